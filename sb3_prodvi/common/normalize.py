@@ -1,0 +1,241 @@
+"""NormMethod: an episode-aware observation normaliser for online RL, as a VecEnv wrapper.
+
+The rule (paper appendix "NormMethod", SPEC section 2; AnonMethod's code is not public):
+
+* Each finished episode contributes its observation mean ``m_e``, variance ``v_e`` and return
+  ``R_e`` (observations are the reset observation, every later one and the terminal one).
+* The last ``|Q|`` episodes' ``(m_e, v_e, R_e)`` are kept in a queue.
+* An episode is folded into the statistics unless its return is *abnormally low*: once the
+  queue holds at least ``NORM.min_episodes_for_exclusion`` episodes, ``R_e`` below Tukey's lower
+  fence ``Q1 - 1.5 * IQR`` of the queued returns is left out. The episode still enters the
+  queue, so a lasting drop in returns stops being an outlier after a while.
+* Folding is an exponential moving average with ``beta = 1 - 1/|Q|`` of the first and second
+  moments, bias-corrected like Adam (so the first accepted episode gives its own statistics,
+  not a mix with the 0/1 prior):  ``mu = M1 / W``, ``sigma^2 = M2 / W - mu^2`` with
+  ``M1 <- beta M1 + (1-beta) m_e``, ``M2 <- beta M2 + (1-beta)(v_e + m_e^2)``,
+  ``W <- beta W + (1-beta)``. The variance is that of the EMA-weighted mixture of episodes,
+  so it includes the spread *between* episodes.
+* ``obs -> clip((obs - mu) / sqrt(sigma^2 + eps), -10, 10)``.
+
+The wrapper subclasses SB3's ``VecNormalize`` (``norm_reward=False``) and keeps its statistics
+in ``obs_rms``, so SB3's off-policy plumbing (raw observations in the replay buffer, batches
+normalised at sample time through ``normalize_obs``) and ``sync_envs_normalization`` (used by
+``EvalCallback``) work unchanged.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecNormalize
+from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
+
+from sb3_prodvi.hyperparams import GYM, NORM
+
+
+def is_abnormally_low(episode_return: float, queued_returns: np.ndarray) -> bool:
+    """NormMethod's exclusion rule: below Tukey's lower fence of the queued returns."""
+    if len(queued_returns) < NORM.min_episodes_for_exclusion:
+        return False
+    q1, q3 = np.percentile(queued_returns, [25.0, 75.0])
+    return bool(episode_return < q1 - NORM.iqr_factor * (q3 - q1))
+
+
+class EpisodeEMAStatistics:
+    """Bias-corrected EMA of per-episode observation moments, plus the queue of recent episodes."""
+
+    def __init__(self, shape: tuple[int, ...], queue_size: int):
+        if queue_size < 1:
+            raise ValueError(f"queue_size must be >= 1, got {queue_size}")
+        self.queue_size = queue_size
+        self.beta = 1.0 - 1.0 / queue_size
+        self.first_moment = np.zeros(shape, dtype=np.float64)
+        self.second_moment = np.zeros(shape, dtype=np.float64)
+        self.weight = 0.0  # 1 - beta^n after n accepted episodes
+        self.queue: deque[tuple[np.ndarray, np.ndarray, float]] = deque(maxlen=queue_size)
+        self.n_accepted = 0
+        self.n_excluded = 0
+
+    @property
+    def mean(self) -> np.ndarray:
+        return self.first_moment / self.weight if self.weight > 0 else np.zeros_like(self.first_moment)
+
+    @property
+    def var(self) -> np.ndarray:
+        if self.weight == 0:
+            return np.ones_like(self.second_moment)
+        return np.maximum(self.second_moment / self.weight - self.mean**2, 0.0)
+
+    def add_episode(self, ep_mean: np.ndarray, ep_var: np.ndarray, ep_return: float) -> bool:
+        """Queue one finished episode; fold it into the EMA unless abnormally low. Returns accepted."""
+        returns = np.array([r for _, _, r in self.queue], dtype=np.float64)
+        accepted = not is_abnormally_low(ep_return, returns)
+        self.queue.append((ep_mean.copy(), ep_var.copy(), float(ep_return)))
+        if accepted:
+            b = self.beta
+            self.first_moment = b * self.first_moment + (1 - b) * ep_mean
+            self.second_moment = b * self.second_moment + (1 - b) * (ep_var + ep_mean**2)
+            self.weight = b * self.weight + (1 - b)
+            self.n_accepted += 1
+        else:
+            self.n_excluded += 1
+        return accepted
+
+
+class NormMethodVecEnv(VecNormalize):
+    """Observation normaliser with episode-level EMA statistics that skip abnormally low returns.
+
+    :param venv: the vectorised environment (flat ``Box`` observations only).
+    :param queue_size: episode history ``|Q|`` (Gym 200, DMControl 400); EMA ``beta = 1 - 1/|Q|``.
+    :param clip_obs: normalised observations are clipped to ``[-clip_obs, clip_obs]``.
+    :param training: update statistics from the episodes seen; ``False`` freezes them
+        (evaluation envs, whose statistics are synced from the training env).
+    """
+
+    def __init__(
+        self,
+        venv: VecEnv,
+        queue_size: int = GYM.norm_queue_size,
+        clip_obs: float = NORM.clip_obs,
+        training: bool = True,
+        epsilon: float = NORM.epsilon,
+    ):
+        space = venv.observation_space
+        if not isinstance(space, spaces.Box) or len(space.shape) != 1:
+            raise ValueError(
+                f"NormMethodVecEnv supports flat Box observation spaces, got {space}. "
+                "Flatten dict observations first (make_env does this for DMControl)."
+            )
+        super().__init__(venv, training=training, norm_obs=True, norm_reward=False, clip_obs=clip_obs, epsilon=epsilon)
+        self.stats = EpisodeEMAStatistics(space.shape, queue_size)
+        self._reset_episode_accumulators()
+        self._raw_terminal: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+    @property
+    def queue_size(self) -> int:
+        return self.stats.queue_size
+
+    def _reset_episode_accumulators(self) -> None:
+        dim = self.observation_space.shape[0]
+        self._ep_count = np.zeros(self.num_envs, dtype=np.int64)
+        self._ep_sum = np.zeros((self.num_envs, dim), dtype=np.float64)
+        self._ep_sumsq = np.zeros((self.num_envs, dim), dtype=np.float64)
+        self._ep_return = np.zeros(self.num_envs, dtype=np.float64)
+
+    def _accumulate(self, env_idx: np.ndarray, obs: np.ndarray) -> None:
+        obs = np.asarray(obs, dtype=np.float64)
+        self._ep_count[env_idx] += 1
+        self._ep_sum[env_idx] += obs
+        self._ep_sumsq[env_idx] += obs**2
+
+    def _finish_episode(self, i: int) -> None:
+        n = max(self._ep_count[i], 1)
+        ep_mean = self._ep_sum[i] / n
+        ep_var = np.maximum(self._ep_sumsq[i] / n - ep_mean**2, 0.0)
+        self.stats.add_episode(ep_mean, ep_var, self._ep_return[i])
+        self.obs_rms.mean = self.stats.mean
+        self.obs_rms.var = self.stats.var
+        self.obs_rms.count = float(self.stats.n_accepted)
+        self._ep_count[i] = 0
+        self._ep_sum[i] = 0.0
+        self._ep_sumsq[i] = 0.0
+        self._ep_return[i] = 0.0
+
+    def reset(self) -> np.ndarray:
+        obs = self.venv.reset()
+        self.old_obs = obs
+        self.returns = np.zeros(self.num_envs)
+        if self.training:
+            self._reset_episode_accumulators()  # an interrupted episode is dropped, not folded in
+            self._accumulate(np.arange(self.num_envs), obs)
+        return self.normalize_obs(obs)
+
+    def step_wait(self) -> VecEnvStepReturn:
+        obs, rewards, dones, infos = self.venv.step_wait()
+        self.old_obs = obs
+        self.old_reward = rewards
+        self._raw_terminal = {}
+        if self.training:
+            self._ep_return += rewards
+            running = np.flatnonzero(~dones)
+            self._accumulate(running, obs[running])
+        for i in np.flatnonzero(dones):
+            raw_terminal = infos[i].get("terminal_observation")
+            if self.training:
+                if raw_terminal is not None:
+                    self._accumulate(np.array([i]), raw_terminal[None])
+                self._finish_episode(i)
+                self._accumulate(np.array([i]), obs[i : i + 1])  # first obs of the next episode
+            if raw_terminal is not None:
+                normalized = self.normalize_obs(raw_terminal)
+                # SB3 recovers the terminal obs with unnormalize_obs(), which cannot undo the clip:
+                # remember the exact raw array for that very object (see unnormalize_obs).
+                self._raw_terminal[id(normalized)] = (normalized, np.array(raw_terminal))
+                infos[i]["terminal_observation"] = normalized
+        return self.normalize_obs(obs), rewards, dones, infos
+
+    def unnormalize_obs(self, obs: np.ndarray) -> np.ndarray:  # type: ignore[override]
+        """Inverse of ``normalize_obs``; exact for the terminal observations of the last step."""
+        cached = self._raw_terminal.get(id(obs))
+        if cached is not None and cached[0] is obs:
+            return cached[1].copy()
+        return super().unnormalize_obs(obs)
+
+    # --- statistics as plain data: saved with the model, synced to evaluation envs ---------------
+
+    def get_statistics(self) -> dict[str, Any]:
+        """Everything needed to reproduce the normaliser, as numpy arrays / floats."""
+        s = self.stats
+        return {
+            "queue_size": s.queue_size,
+            "first_moment": s.first_moment.copy(),
+            "second_moment": s.second_moment.copy(),
+            "weight": s.weight,
+            "queue": [(m.copy(), v.copy(), r) for m, v, r in s.queue],
+            "n_accepted": s.n_accepted,
+            "n_excluded": s.n_excluded,
+            "clip_obs": self.clip_obs,
+            "epsilon": self.epsilon,
+        }
+
+    def set_statistics(self, state: dict[str, Any]) -> None:
+        """Restore statistics produced by :meth:`get_statistics` (e.g. from a saved model)."""
+        if tuple(np.shape(state["first_moment"])) != self.observation_space.shape:
+            raise ValueError(
+                f"normaliser statistics are for observations of shape {np.shape(state['first_moment'])}, "
+                f"this env has {self.observation_space.shape}"
+            )
+        s = EpisodeEMAStatistics(self.observation_space.shape, int(state["queue_size"]))
+        s.first_moment = np.array(state["first_moment"], dtype=np.float64)
+        s.second_moment = np.array(state["second_moment"], dtype=np.float64)
+        s.weight = float(state["weight"])
+        s.queue.extend((np.array(m), np.array(v), float(r)) for m, v, r in state["queue"])
+        s.n_accepted, s.n_excluded = int(state["n_accepted"]), int(state["n_excluded"])
+        self.stats = s
+        self.clip_obs, self.epsilon = float(state["clip_obs"]), float(state["epsilon"])
+        self.obs_rms.mean, self.obs_rms.var, self.obs_rms.count = s.mean, s.var, float(s.n_accepted)
+
+    def set_venv(self, venv: VecEnv) -> None:
+        super().set_venv(venv)
+        self._reset_episode_accumulators()
+        self._raw_terminal = {}
+
+
+def find_normmethod(env: VecEnv | None) -> NormMethodVecEnv | None:
+    """The ``NormMethodVecEnv`` inside a stack of VecEnv wrappers, or ``None``."""
+    while isinstance(env, VecEnvWrapper):
+        if isinstance(env, NormMethodVecEnv):
+            return env
+        env = env.venv
+    return None
+
+
+def sync_normalization(train_env: VecEnv, eval_env: VecEnv) -> None:
+    """Copy NormMethod statistics from a training env to an evaluation env (both wrapped)."""
+    src, dst = find_normmethod(train_env), find_normmethod(eval_env)
+    if src is None or dst is None:
+        raise ValueError("sync_normalization needs a NormMethodVecEnv in both the training and the evaluation env")
+    dst.set_statistics(src.get_statistics())
