@@ -1,0 +1,310 @@
+"""Environment -> Python-class description (the first ProDVI stage, SPEC §3.1).
+
+The description is the source of a Python class whose docstring explains the environment,
+its action space and its observation space dimension by dimension, whose ``__init__`` holds
+configuration variables (timestep, frame skip, gravity, bodies, joints, actuators) and whose
+``do_simulation(self, observation, action)`` is left unimplemented for the LLM.
+
+Three sources, all deterministic (same installed versions -> byte-identical text):
+
+* Gymnasium MuJoCo v5 (Ant, HalfCheetah, Hopper, Humanoid, Walker2d): numbers from the loaded
+  ``MjModel``; qpos/qvel labels from the tables in the env class docstring; the extra parts
+  (``cinert``, ``cvel``, ``qfrc_actuator``, ``cfrc_ext``) labelled from the model's bodies/dofs.
+* DMControl domains (``dog``, ``humanoid``, or task ids such as ``dm_control/dog-run-v0``):
+  see :mod:`sb3_prodvi.prior._dmc_describe`.
+* Any other ``gymnasium.make``-able env with Box spaces: ``obs[i]`` / ``action[j]`` labels plus
+  the user's ``extra_text``.
+
+No torch is imported here (``prior/`` must work without the RL stack).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import textwrap
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sb3_prodvi.prior import _mj_format as fmt
+
+GYM_MUJOCO_ENVS = ("Ant", "HalfCheetah", "Hopper", "Humanoid", "Walker2d")
+
+# facts of the v5 observation that the docstring tables do not state
+_GYM_NOTES = {
+    "Hopper": "In the observation the velocities (qvel) are clipped to [-10, 10].",
+    "Walker2d": "In the observation the velocities (qvel) are clipped to [-10, 10].",
+}
+
+
+@dataclass(frozen=True)
+class EnvDescription:
+    """The pieces of an environment description the prompt templates need.
+
+    ``source`` is the full class text (docstring, ``__init__`` and an unimplemented
+    ``do_simulation``); ``class_name``, ``docstring`` and ``init_body`` are its parts.
+    """
+
+    env_id: str
+    domain: str  # folder name under priors/: the env id for Gym, the domain for DMC
+    class_name: str
+    docstring: str
+    init_body: str
+    obs_labels: tuple[str, ...]
+    action_labels: tuple[str, ...]
+    action_low: tuple[float, ...]
+    action_high: tuple[float, ...]
+    source: str = field(default="")
+
+    @property
+    def obs_dim(self) -> int:
+        return len(self.obs_labels)
+
+    @property
+    def act_dim(self) -> int:
+        return len(self.action_labels)
+
+
+_DO_SIMULATION_STUB = '''
+    def do_simulation(self, observation: np.ndarray, action: np.ndarray) -> np.ndarray:
+        """
+        Apply the given action to the current observation and return the next observation.
+
+        Parameters
+        ----------
+        observation : np.ndarray
+            The current observation, shape (obs_dim,). See the class docstring for what
+            each dimension means.
+        action : np.ndarray
+            The action applied during this step, shape (act_dim,). See the class docstring.
+
+        Returns
+        -------
+        next_observation : np.ndarray
+            The observation one environment step later, shape (obs_dim,).
+        """
+        # TODO: implement the simulation step here
+        pass
+'''
+
+
+def render_class(class_name: str, docstring: str, init_body: str) -> str:
+    """The full class text from its parts (also used for user-supplied pieces)."""
+    doc = textwrap.indent(docstring.rstrip("\n"), " " * 4)
+    body = textwrap.indent(init_body.rstrip("\n"), " " * 8)
+    return (
+        "import math\nimport numpy as np\n\n\n"
+        f"class {class_name}:\n"
+        f'    """\n{doc}\n    """\n\n'
+        "    def __init__(self):\n"
+        '        """\n        Initializes environmental configs and robotic states.\n        """\n'
+        f"{body}\n"
+        f"{_DO_SIMULATION_STUB}"
+    )
+
+
+def compose_docstring(description: str, action_space: str, action_labels, obs_space: str, obs_labels) -> str:
+    """The class docstring: description, then both spaces listed dimension by dimension."""
+    parts = ["Environment Description", "-" * 23, description.strip(), "",
+             "Action Space", "-" * 12, action_space]
+    parts += [f"action[{j}]: {label}" for j, label in enumerate(action_labels)]
+    parts += ["", "Observation Space", "-" * 17, obs_space]
+    parts += [f"observation[{i}]: {label}" for i, label in enumerate(obs_labels)]
+    return "\n".join(parts) + "\n"
+
+
+def _finish(env_id, domain, class_name, description, obs_space, obs_labels, act_labels,
+            low, high, init_lines) -> EnvDescription:
+    act_space = f"Box({fmt.num_list(low)}, {fmt.num_list(high)}, ({len(act_labels)},))"
+    docstring = compose_docstring(description, act_space, act_labels, obs_space, obs_labels)
+    init_body = "\n".join(init_lines)
+    return EnvDescription(
+        env_id=env_id, domain=domain, class_name=class_name, docstring=docstring,
+        init_body=init_body, obs_labels=tuple(obs_labels), action_labels=tuple(act_labels),
+        action_low=tuple(fmt.rounded(x) for x in low), action_high=tuple(fmt.rounded(x) for x in high),
+        source=render_class(class_name, docstring, init_body),
+    )
+
+
+# ----------------------------------------------------------------------------- Gymnasium MuJoCo
+
+
+def _doc_sections(doc: str) -> dict[str, str]:
+    """Split a Gymnasium docstring into its ``## Heading`` sections."""
+    doc = textwrap.dedent(doc)
+    sections, name = {}, None
+    for line in doc.splitlines():
+        match = re.match(r"^##\s+(.+?)\s*$", line)
+        if match:
+            name = match.group(1)
+            sections[name] = []
+        elif name is not None:
+            sections[name].append(line)
+    return {k: "\n".join(v).strip() for k, v in sections.items()}
+
+
+def _table_rows(section: str) -> list[list[str]]:
+    """Markdown table rows whose first cell is an integer (the ``Num`` column)."""
+    rows = []
+    for line in section.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if line.strip().startswith("|") and cells and cells[0].isdigit():
+            rows.append(cells)
+    return rows
+
+
+def _row_label(cells: list[str]) -> str:
+    """'<meaning> (name: <xml name>, joint: <type>, unit: <unit>)' from a 7-column doc row."""
+    meaning, name, joint, unit = cells[1], cells[4], cells[5], cells[6]
+    return f"{meaning} (name: {name}, joint: {joint}, unit: {unit})"
+
+
+def _gym_extra_labels(part: str, model, size: int) -> list[str]:
+    """Labels of the model-derived observation parts, from MuJoCo's own array layouts."""
+    import mujoco
+
+    bodies = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) for b in range(1, model.nbody)]
+    if part in ("cfrc_ext", "cvel"):
+        # MuJoCo spatial vectors put the rotational half first: (torque|angular, force|linear)
+        comps = (["torque x", "torque y", "torque z", "force x", "force y", "force z"]
+                 if part == "cfrc_ext" else
+                 ["angular velocity x", "angular velocity y", "angular velocity z",
+                  "linear velocity x", "linear velocity y", "linear velocity z"])
+        what = "com-based external (contact) force" if part == "cfrc_ext" else "com-based velocity"
+        labels = [f"{what} of body '{b}': {c} ({part})" for b in bodies for c in comps]
+    elif part == "cinert":
+        comps = ["inertia xx", "inertia yy", "inertia zz", "inertia xy", "inertia xz", "inertia yz",
+                 "mass*com offset x", "mass*com offset y", "mass*com offset z", "mass"]
+        labels = [f"com-based inertia of body '{b}': {c} (cinert)" for b in bodies for c in comps]
+    elif part == "qfrc_actuator":
+        dof_joint = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, int(j)) for j in model.dof_jntid]
+        labels = [f"actuator generalized force on dof of joint '{j}' (qfrc_actuator)" for j in dof_joint[-size:]]
+    else:
+        labels = [f"{part}[{i}]" for i in range(size)]
+    if len(labels) != size:
+        raise ValueError(f"cannot label observation part {part!r}: {len(labels)} labels for {size} dims")
+    return labels
+
+
+def _describe_gym_mujoco(env_id: str, base: str) -> EnvDescription:
+    import gymnasium as gym
+
+    env = gym.make(env_id)
+    try:
+        u = env.unwrapped
+        sections = _doc_sections(type(u).__doc__ or "")
+        obs_rows = _table_rows(sections.get("Observation Space", ""))
+        act_rows = _table_rows(sections.get("Action Space", ""))
+        structure = dict(u.observation_structure)
+        n_posvel = structure["qpos"] + structure["qvel"]
+        if len(obs_rows) != n_posvel:
+            raise ValueError(f"{env_id}: docstring table has {len(obs_rows)} rows, qpos+qvel is {n_posvel}")
+        obs_labels = [_row_label(r) for r in obs_rows]
+        for part, size in structure.items():
+            if part not in ("skipped_qpos", "qpos", "qvel") and size:
+                obs_labels += _gym_extra_labels(part, u.model, size)
+        obs_dim = int(np.prod(env.observation_space.shape))
+        assert len(obs_labels) == obs_dim, (env_id, len(obs_labels), obs_dim)
+        model = u.model
+        low, high = env.action_space.low, env.action_space.high
+        if len(act_rows) != model.nu:
+            raise ValueError(f"{env_id}: docstring action table has {len(act_rows)} rows, model has {model.nu}")
+        act_labels = [f"{_row_label(r)}, control range [{fmt.num(lo)}, {fmt.num(hi)}]"
+                      for r, lo, hi in zip(act_rows, low, high)]
+        description = sections.get("Description", "")
+        if base in _GYM_NOTES:
+            description += "\n\n" + _GYM_NOTES[base]
+        excluded = structure.get("skipped_qpos", 0)
+        description += (f"\n\nThe observation omits the first {excluded} qpos element(s) (the global "
+                         "horizontal position), as the environment does by default.")
+        obs_space = f"Box(-inf, inf, ({obs_dim},))"
+        init = [f"self.timestep = {fmt.num(model.opt.timestep)}",
+                f"self.frame_skip = {int(u.frame_skip)}",
+                f"self.dt = {fmt.num(u.dt)}  # seconds per environment step = timestep * frame_skip"]
+        init += fmt.model_init_lines(model)
+        return _finish(env_id, env_id, base, description, obs_space, obs_labels, act_labels, low, high, init)
+    finally:
+        env.close()
+
+
+# ----------------------------------------------------------------------------- generic Box env
+
+
+def _class_name(env_id: str) -> str:
+    stem = re.sub(r"-v\d+$", "", env_id.split("/")[-1])
+    name = "".join(p[:1].upper() + p[1:] for p in re.split(r"[^0-9A-Za-z]+", stem) if p)
+    return name if name and not name[0].isdigit() else f"Env{name}"
+
+
+def _describe_generic(env_id: str, extra_text: str | None) -> EnvDescription:
+    import gymnasium as gym
+    from gymnasium.spaces import Box
+
+    try:
+        env = gym.make(env_id)
+    except gym.error.Error as exc:
+        raise ValueError(f"unknown environment id {env_id!r}: {exc}") from exc
+    try:
+        obs_space, act_space = env.observation_space, env.action_space
+        for what, space in (("observation", obs_space), ("action", act_space)):
+            if not isinstance(space, Box):
+                raise ValueError(f"{env_id}: {what} space is {space}, but ProDVI needs Box spaces")
+        o_low, o_high = obs_space.low.reshape(-1), obs_space.high.reshape(-1)
+        low, high = act_space.low.reshape(-1), act_space.high.reshape(-1)
+        obs_labels = [f"obs[{i}], bounds [{fmt.num(a)}, {fmt.num(b)}]" for i, (a, b) in enumerate(zip(o_low, o_high))]
+        act_labels = [f"action[{j}], control range [{fmt.num(a)}, {fmt.num(b)}]" for j, (a, b) in enumerate(zip(low, high))]
+        description = (extra_text or "").strip() or (
+            f"The Gymnasium environment {env_id}. No further description was supplied; "
+            "the meaning of each dimension is not documented here.")
+        init = [f"self.observation_low = {fmt.num_list(o_low)}",
+                f"self.observation_high = {fmt.num_list(o_high)}",
+                f"self.action_low = {fmt.num_list(low)}",
+                f"self.action_high = {fmt.num_list(high)}"]
+        dt = getattr(env.unwrapped, "dt", None)
+        if isinstance(dt, (int, float)) and math.isfinite(dt):
+            init.insert(0, f"self.dt = {fmt.num(dt)}")
+        obs_text = f"Box(-inf, inf, ({len(obs_labels)},))" if obs_space.shape else "Box()"
+        folder = env_id.replace("/", "_")
+        return _finish(env_id, folder, _class_name(env_id), description, obs_text,
+                       obs_labels, act_labels, low, high, init)
+    finally:
+        env.close()
+
+
+# ----------------------------------------------------------------------------- entry points
+
+
+def gym_mujoco_base(env_id: str) -> str | None:
+    """'Hopper' for 'Hopper-v5' (only v5 of the five Gym MuJoCo tasks), else None."""
+    match = re.fullmatch(r"(\w+)-v5", env_id)
+    return match.group(1) if match and match.group(1) in GYM_MUJOCO_ENVS else None
+
+
+def describe(env_id: str, extra_text: str | None = None) -> EnvDescription:
+    """Build the :class:`EnvDescription` of ``env_id`` (Gym MuJoCo v5, DMC domain/task or Box env).
+
+    ``extra_text`` is appended to the description (Gym/DMC) or is the description (other envs).
+    Raises ``ValueError`` for unknown ids and non-Box spaces.
+    """
+    if not isinstance(env_id, str) or not env_id.strip():
+        raise ValueError(f"env_id must be a non-empty string, got {env_id!r}")
+    from sb3_prodvi.prior import _dmc_describe
+
+    if _dmc_describe.parse_dmc_id(env_id) is not None:
+        desc = _dmc_describe.describe_dmc(env_id)
+    elif gym_mujoco_base(env_id):
+        desc = _describe_gym_mujoco(env_id, gym_mujoco_base(env_id))
+    else:
+        return _describe_generic(env_id, extra_text)
+    if extra_text and extra_text.strip():
+        docstring = desc.docstring.replace(
+            "\n\nAction Space\n", f"\n\n{extra_text.strip()}\n\nAction Space\n", 1)
+        desc = EnvDescription(**{**desc.__dict__, "docstring": docstring,
+                                 "source": render_class(desc.class_name, docstring, desc.init_body)})
+    return desc
+
+
+def describe_env(env_id: str, extra_text: str | None = None) -> str:
+    """The Python-class description of ``env_id`` as source text (see :func:`describe`)."""
+    return describe(env_id, extra_text).source
