@@ -1,0 +1,78 @@
+"""Deep-TD3: vanilla TD3 with deeper, spectral-normalised value networks (the Gym score normaliser)."""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+from stable_baselines3.common.noise import ActionNoise
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.type_aliases import GymEnv, Schedule
+from stable_baselines3.td3 import TD3
+
+from sb3_prodvi.deep._common import checked_env, gaussian_exploration_noise
+from sb3_prodvi.deep.policies import DeepTD3Policy, running_stats_and_sn_vectors
+from sb3_prodvi.hyperparams import OPTIM
+from sb3_prodvi.hyperparams import TD3 as TD3_DEFAULTS
+
+
+class DeepTD3(TD3):
+    """TD3 (Adam, MSE, Polyak targets, no normaliser, no prioritised replay, no auxiliary loss)
+    whose twin value networks have 5 Linear layers, spectral norm on layers 2-4, width 450.
+
+    Defaults follow the original TD3 recipe the paper's reference runs use: learning rate 3e-4,
+    batch 256, 25k uniform random steps, then Gaussian exploration noise ``N(0, 0.1^2)``,
+    target-policy noise 0.2 clipped at 0.5, policy delay 2.
+
+    :param exploration_noise: std of the Gaussian exploration noise on the [-1, 1] action
+        scale, used when ``action_noise`` is ``None``; ``0`` or ``None`` disables it.
+    Other parameters as SB3's ``TD3`` (``tau``, ``gamma``, ``train_freq``, ... via ``kwargs``).
+    """
+
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": DeepTD3Policy}
+    policy: DeepTD3Policy
+
+    def __init__(
+        self,
+        policy: str | type[DeepTD3Policy],
+        env: GymEnv | str | None,
+        learning_rate: float | Schedule = OPTIM.learning_rate,
+        buffer_size: int = OPTIM.buffer_size,
+        learning_starts: int = OPTIM.learning_starts,
+        batch_size: int = OPTIM.batch_size,
+        action_noise: ActionNoise | None = None,
+        exploration_noise: float | None = OPTIM.exploration_noise,
+        policy_delay: int = TD3_DEFAULTS.policy_delay,
+        target_policy_noise: float = TD3_DEFAULTS.target_policy_noise,
+        target_noise_clip: float = TD3_DEFAULTS.target_noise_clip,
+        policy_kwargs: dict[str, Any] | None = None,
+        verbose: int = 0,
+        _init_setup_model: bool = True,
+        **kwargs: Any,
+    ):
+        super().__init__(
+            policy,
+            checked_env(env, verbose),  # type: ignore[arg-type]
+            learning_rate=learning_rate,
+            buffer_size=buffer_size,
+            learning_starts=learning_starts,
+            batch_size=batch_size,
+            action_noise=action_noise,
+            policy_delay=policy_delay,
+            target_policy_noise=target_policy_noise,
+            target_noise_clip=target_noise_clip,
+            policy_kwargs=policy_kwargs,
+            verbose=verbose,
+            _init_setup_model=False,
+            **kwargs,
+        )
+        self.exploration_noise = exploration_noise
+        if self.action_noise is None:
+            self.action_noise = gaussian_exploration_noise(getattr(self, "action_space", None), exploration_noise)
+        if _init_setup_model:
+            self._setup_model()
+
+    def _setup_model(self) -> None:
+        super()._setup_model()
+        # Also hard-copy the spectral-norm vectors into the targets (see running_stats_and_sn_vectors).
+        self.critic_batch_norm_stats = running_stats_and_sn_vectors(self.critic)
+        self.critic_batch_norm_stats_target = running_stats_and_sn_vectors(self.critic_target)
