@@ -1,0 +1,164 @@
+"""What ProDVITD3 and ProDVISAC share around SB3's off-policy loop.
+
+:class:`EncoderCriticAlgorithm` is a mixin placed before SB3's ``TD3`` / ``SAC`` in the MRO. It
+provides the paper's defaults, the value update on the encoder-critic (Huber + aux, per-component
+gradient clipping, LAP priorities), the hard target sync and saving/restoring NormMethod
+statistics with the model. Each algorithm's ``train()`` then only holds its own target and
+actor/entropy updates.
+"""
+
+from __future__ import annotations
+
+import pathlib
+from typing import Any, TypeVar
+
+import numpy as np
+import torch as th
+from stable_baselines3.common.noise import NormalActionNoise
+from stable_baselines3.common.type_aliases import ReplayBufferSamples
+from stable_baselines3.common.vec_env import VecEnv
+from torch import nn
+
+from sb3_prodvi.common.buffers import LAPReplayBuffer
+from sb3_prodvi.common.critic import CriticLoss, EncoderCritic, encoder_critic_loss
+from sb3_prodvi.common.normalize import find_normmethod
+from sb3_prodvi.hyperparams import OPTIM, VALUE, domain_defaults
+
+SelfAlgo = TypeVar("SelfAlgo", bound="EncoderCriticAlgorithm")
+
+
+def validate_env_spaces(env: Any) -> None:
+    """Raise a clear ``ValueError`` before SB3 or torch fail on an unsupported env."""
+    if env is None or isinstance(env, str):
+        return  # a string id is checked after SB3 creates the env
+    from sb3_prodvi.envs import check_supported_spaces
+
+    check_supported_spaces(env.observation_space, env.action_space)
+
+
+def env_id_of(env: VecEnv | None) -> str | None:
+    """The registered id of the first sub-environment, if it has one."""
+    if env is None:
+        return None
+    try:
+        spec = env.get_attr("spec", indices=[0])[0]
+        return spec.id if spec is not None else None
+    except (AttributeError, IndexError):
+        return None
+
+
+def copy_into_target(online: nn.Module, target: nn.Module) -> None:
+    """Hard target update: parameters and buffers (the spectral-norm u/v vectors too)."""
+    target.load_state_dict(online.state_dict())
+
+
+class EncoderCriticAlgorithm:
+    """Mixin for SB3 off-policy algorithms whose critic is an :class:`EncoderCritic`."""
+
+    critic: EncoderCritic
+    critic_target: EncoderCritic
+    replay_buffer: Any
+    env: VecEnv | None
+    _n_updates: int
+
+    def _init_encoder_critic(
+        self, aux: bool, aux_coef: float | None, exploration_noise: float, target_update_interval: int
+    ) -> None:
+        """Called from ``__init__`` after SB3's constructor has wrapped the env."""
+        if self.env is not None:
+            from sb3_prodvi.envs import check_supported_spaces
+
+            check_supported_spaces(self.observation_space, self.action_space)  # type: ignore[attr-defined]
+        if aux_coef is None:
+            aux_coef = domain_defaults(env_id_of(self.env)).aux_coef
+        if aux_coef < 0:
+            raise ValueError(f"aux_coef must be >= 0, got {aux_coef}")
+        if target_update_interval < 1:
+            raise ValueError(f"target_update_interval must be >= 1, got {target_update_interval}")
+        self.aux = bool(aux)
+        self.aux_coef = float(aux_coef) if aux else 0.0
+        self.target_update_interval = int(target_update_interval)
+        self.exploration_noise = float(exploration_noise)
+        self.normalizer_statistics: dict[str, Any] | None = None
+        if self.action_noise is None and exploration_noise > 0 and self.action_space is not None:  # type: ignore[has-type]
+            dim = int(np.prod(self.action_space.shape))  # type: ignore[attr-defined]
+            self.action_noise = NormalActionNoise(np.zeros(dim), exploration_noise * np.ones(dim))
+
+    # --- the value update shared by TD3 and SAC -------------------------------------------------
+
+    def _critic_step(self, data: ReplayBufferSamples, target_q: th.Tensor) -> CriticLoss:
+        loss = encoder_critic_loss(self.critic, data, target_q, self.aux_coef)
+        self.critic.optimizer.zero_grad()
+        loss.total.backward()
+        for part in (self.critic.encoder, self.critic.value_heads, self.critic.decoder):
+            th.nn.utils.clip_grad_norm_(part.parameters(), VALUE.grad_clip_norm)
+        self.critic.optimizer.step()
+        if isinstance(self.replay_buffer, LAPReplayBuffer):
+            self.replay_buffer.update_priorities_from_td(loss.td_abs)
+        return loss
+
+    def _target_pairs(self) -> list[tuple[nn.Module, nn.Module]]:
+        return [(self.critic, self.critic_target)]
+
+    def _sync_targets_if_due(self) -> bool:
+        if self._n_updates % self.target_update_interval != 0:
+            return False
+        for online, target in self._target_pairs():
+            copy_into_target(online, target)
+        return True
+
+    def _log_critic(self, losses: list[CriticLoss]) -> None:
+        logger = self.logger  # type: ignore[attr-defined]
+        logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        logger.record("train/critic_loss", float(np.mean([x.total.item() for x in losses])))
+        logger.record("train/value_loss", float(np.mean([x.value.item() for x in losses])))
+        logger.record("train/aux_loss", float(np.mean([x.aux.item() for x in losses])))
+        if isinstance(self.replay_buffer, LAPReplayBuffer):
+            logger.record("train/max_priority", self.replay_buffer.max_priority)
+
+    # --- NormMethod statistics travel with the model --------------------------------------------
+
+    def save(self, path: str | pathlib.Path, exclude: Any = None, include: Any = None) -> None:
+        """SB3 ``save`` plus the NormMethod statistics of the training env."""
+        norm = find_normmethod(self.env)
+        if norm is not None:
+            self.normalizer_statistics = norm.get_statistics()
+        super().save(path, exclude=exclude, include=include)  # type: ignore[misc]
+
+    @classmethod
+    def load(cls: type[SelfAlgo], path: Any, env: Any = None, **kwargs: Any) -> SelfAlgo:
+        """SB3 ``load``; the saved NormMethod statistics are restored into ``env`` when given."""
+        validate_env_spaces(env)
+        model = super().load(path, env=env, **kwargs)  # type: ignore[misc]
+        model._restore_normalizer()
+        return model
+
+    def set_env(self, env: Any, force_reset: bool = True) -> None:
+        super().set_env(env, force_reset=force_reset)  # type: ignore[misc]
+        self._restore_normalizer()
+
+    def _restore_normalizer(self) -> None:
+        norm = find_normmethod(self.env)
+        if norm is not None and self.normalizer_statistics is not None:
+            norm.set_statistics(self.normalizer_statistics)
+            self.normalizer_statistics = None  # from now on the env holds the live statistics
+
+
+def encoder_critic_constructor_defaults(
+    replay_buffer_class: type | None, learning_starts: int | None, learning_rate: Any
+) -> tuple[type, int, Any]:
+    """Paper defaults for SB3 constructor arguments that the user left unset."""
+    return (
+        replay_buffer_class or LAPReplayBuffer,
+        OPTIM.learning_starts if learning_starts is None else learning_starts,
+        OPTIM.learning_rate if learning_rate is None else learning_rate,
+    )
+
+
+__all__ = [
+    "EncoderCriticAlgorithm",
+    "copy_into_target",
+    "encoder_critic_constructor_defaults",
+    "env_id_of",
+    "validate_env_spaces",
+]

@@ -1,0 +1,158 @@
+"""LAP prioritised replay (Fujimoto et al., 2020) as a subclass of SB3's ``ReplayBuffer``.
+
+Priority of a transition = max(|delta_1|, |delta_2|) clamped at ``min_priority`` then ``^alpha``
+(:func:`lap_priority`); new transitions get the running maximum priority, which is never reset
+(as in MR.Q); sampling is proportional to priority. A sum tree makes sampling and priority
+updates O(batch * log(capacity)) so a 1M buffer costs no more than a small one.
+
+With ``n_envs > 1`` every (position, env) slot is its own leaf: leaf = pos * n_envs + env.
+The tree is a plain numpy array attribute, so priorities survive ``save_replay_buffer`` /
+``load_replay_buffer`` (SB3 pickles the buffer object).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3.common.type_aliases import ReplayBufferSamples
+from stable_baselines3.common.vec_env import VecNormalize
+
+from sb3_prodvi.hyperparams import LAP
+
+
+def lap_priority(td_abs: th.Tensor, alpha: float = LAP.alpha, min_priority: float = LAP.min_priority) -> th.Tensor:
+    """LAP priority from per-sample absolute TD errors (already max-reduced over the twin heads)."""
+    return td_abs.clamp(min=min_priority).pow(alpha)
+
+
+class SumTree:
+    """Binary sum tree over ``capacity`` leaves, vectorised over batches of indices."""
+
+    def __init__(self, capacity: int):
+        self.capacity = capacity
+        self.depth = int(np.ceil(np.log2(max(capacity, 2))))
+        self.n_leaves = 1 << self.depth
+        self.nodes = np.zeros(2 * self.n_leaves, dtype=np.float64)  # nodes[1] is the root
+
+    @property
+    def total(self) -> float:
+        return float(self.nodes[1])
+
+    def set(self, leaves: np.ndarray, values: np.ndarray) -> None:
+        # duplicates in `leaves` keep the last value; parents are recomputed from children
+        node = np.asarray(leaves, dtype=np.int64) + self.n_leaves
+        self.nodes[node] = values
+        for _ in range(self.depth):
+            node = np.unique(node >> 1)
+            self.nodes[node] = self.nodes[2 * node] + self.nodes[2 * node + 1]
+
+    def get(self, leaves: np.ndarray) -> np.ndarray:
+        return self.nodes[np.asarray(leaves, dtype=np.int64) + self.n_leaves]
+
+    def find(self, mass: np.ndarray) -> np.ndarray:
+        """Leaf indices whose cumulative-priority interval contains each ``mass`` in [0, total)."""
+        node = np.ones(len(mass), dtype=np.int64)
+        mass = mass.astype(np.float64, copy=True)
+        for _ in range(self.depth):
+            left = 2 * node
+            left_mass = self.nodes[left]
+            go_right = mass >= left_mass
+            mass -= np.where(go_right, left_mass, 0.0)
+            node = left + go_right
+        return node - self.n_leaves
+
+
+class LAPReplayBuffer(ReplayBuffer):
+    """Replay buffer with LAP prioritised sampling.
+
+    Call :meth:`update_priorities` after each value update with the priorities of the last
+    sampled batch (see :func:`lap_priority`). Otherwise a drop-in ``ReplayBuffer``.
+
+    :param alpha: priority exponent (paper: 0.4); only used by :meth:`update_priorities_from_td`.
+    :param min_priority: lower clamp on |TD| (paper: 1).
+    """
+
+    def __init__(
+        self,
+        buffer_size: int,
+        observation_space: spaces.Space,
+        action_space: spaces.Space,
+        device: th.device | str = "auto",
+        n_envs: int = 1,
+        optimize_memory_usage: bool = False,
+        handle_timeout_termination: bool = True,
+        alpha: float = LAP.alpha,
+        min_priority: float = LAP.min_priority,
+    ):
+        if optimize_memory_usage:
+            raise ValueError("LAPReplayBuffer does not support optimize_memory_usage=True")
+        super().__init__(
+            buffer_size,
+            observation_space,
+            action_space,
+            device=device,
+            n_envs=n_envs,
+            optimize_memory_usage=False,
+            handle_timeout_termination=handle_timeout_termination,
+        )
+        self.alpha = alpha
+        self.min_priority = min_priority
+        self.tree = SumTree(self.buffer_size * self.n_envs)
+        self.max_priority = 1.0
+        self.last_sampled_leaves: np.ndarray | None = None
+
+    def add(
+        self,
+        obs: np.ndarray,
+        next_obs: np.ndarray,
+        action: np.ndarray,
+        reward: np.ndarray,
+        done: np.ndarray,
+        infos: list[dict[str, Any]],
+    ) -> None:
+        leaves = self.pos * self.n_envs + np.arange(self.n_envs)
+        self.tree.set(leaves, np.full(self.n_envs, self.max_priority))
+        super().add(obs, next_obs, action, reward, done, infos)
+
+    def sample(self, batch_size: int, env: VecNormalize | None = None) -> ReplayBufferSamples:
+        if self.size() == 0:
+            raise ValueError("cannot sample from an empty replay buffer")
+        total = self.tree.total
+        mass = np.random.uniform(0.0, total, size=batch_size)  # i.i.d. proportional draws, as in LAP
+        leaves = self.tree.find(np.minimum(mass, np.nextafter(total, 0.0)))
+        self.last_sampled_leaves = leaves
+        return self._get_samples_at(leaves // self.n_envs, leaves % self.n_envs, env)
+
+    def _get_samples_at(self, batch_inds: np.ndarray, env_inds: np.ndarray, env: VecNormalize | None) -> ReplayBufferSamples:
+        data = (
+            self._normalize_obs(self.observations[batch_inds, env_inds, :], env),
+            self.actions[batch_inds, env_inds, :],
+            self._normalize_obs(self.next_observations[batch_inds, env_inds, :], env),
+            (self.dones[batch_inds, env_inds] * (1 - self.timeouts[batch_inds, env_inds])).reshape(-1, 1),
+            self._normalize_reward(self.rewards[batch_inds, env_inds].reshape(-1, 1), env),
+        )
+        return ReplayBufferSamples(*tuple(map(self.to_torch, data)))
+
+    def update_priorities(self, priority: th.Tensor | np.ndarray) -> None:
+        """Set the priorities of the last sampled batch (one value per sampled transition)."""
+        if self.last_sampled_leaves is None:
+            raise RuntimeError("update_priorities called before sample()")
+        if isinstance(priority, th.Tensor):
+            priority = priority.detach().reshape(-1).cpu().numpy()
+        priority = np.asarray(priority, dtype=np.float64).reshape(-1)
+        if len(priority) != len(self.last_sampled_leaves):
+            raise ValueError(f"got {len(priority)} priorities for a batch of {len(self.last_sampled_leaves)}")
+        self.tree.set(self.last_sampled_leaves, priority)
+        self.max_priority = max(self.max_priority, float(priority.max()))
+
+    def update_priorities_from_td(self, td_abs: th.Tensor) -> None:
+        """Priorities from |TD| (already max-reduced over heads) with this buffer's alpha / min_priority."""
+        self.update_priorities(lap_priority(td_abs, self.alpha, self.min_priority))
+
+    def priorities(self) -> np.ndarray:
+        """Current priorities, shape (buffer_size, n_envs); zero for slots not yet filled."""
+        return self.tree.get(np.arange(self.buffer_size * self.n_envs)).reshape(self.buffer_size, self.n_envs)

@@ -1,0 +1,127 @@
+"""The encoder-critic shared by ProDVITD3 and ProDVISAC.
+
+One :class:`StateActionEncoder` feeds two :class:`ValueHead` s (twin Q) and the
+:class:`ObservationDecoder` (auxiliary next-observation prediction). The value loss is Huber on
+both heads, the auxiliary loss ``aux_coef * MSE(decoder(z), next normalised obs)``, and the
+per-sample ``max(|delta_1|, |delta_2|)`` is returned for the LAP priorities.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import torch as th
+import torch.nn.functional as F
+from gymnasium import spaces
+from stable_baselines3.common.policies import BaseModel
+from stable_baselines3.common.preprocessing import get_action_dim
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from stable_baselines3.common.type_aliases import ReplayBufferSamples
+from torch import nn
+
+from sb3_prodvi.common.networks import ObservationDecoder, StateActionEncoder, ValueHead
+from sb3_prodvi.hyperparams import NETWORK, VALUE
+
+
+class EncoderCritic(BaseModel):
+    """Twin value heads on one shared state-action encoder, plus the observation decoder.
+
+    Exposes SB3's critic interface (``forward`` -> tuple of Q tensors, ``q1_forward``) so SB3
+    code and callbacks that expect a ``ContinuousCritic`` keep working.
+    """
+
+    features_extractor: BaseFeaturesExtractor
+
+    def __init__(
+        self,
+        observation_space: spaces.Space,
+        action_space: spaces.Box,
+        features_extractor: BaseFeaturesExtractor,
+        features_dim: int,
+        hidden_dim: int = NETWORK.hidden_dim,
+        z_dim: int = NETWORK.z_dim,
+        normalize_images: bool = True,
+    ):
+        super().__init__(observation_space, action_space, features_extractor=features_extractor, normalize_images=normalize_images)
+        obs_dim = features_dim
+        self.encoder = StateActionEncoder(obs_dim, get_action_dim(action_space), hidden_dim, z_dim)
+        self.value_heads = nn.ModuleList([ValueHead(z_dim, hidden_dim) for _ in range(2)])
+        self.decoder = ObservationDecoder(z_dim, obs_dim, hidden_dim)
+        self.n_critics = 2
+
+    def embed(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        """z_sa for a batch of (normalised) observations and actions."""
+        return self.encoder(self.extract_features(obs, self.features_extractor), actions)
+
+    def q_from_embedding(self, z: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
+        return self.value_heads[0](z), self.value_heads[1](z)
+
+    def forward(self, obs: th.Tensor, actions: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
+        return self.q_from_embedding(self.embed(obs, actions))
+
+    def q1_forward(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        return self.value_heads[0](self.embed(obs, actions))
+
+    def mean_q(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        """Mean of the twin heads: what the actor maximises (as in TD7 / MR.Q)."""
+        q1, q2 = self.forward(obs, actions)
+        return 0.5 * (q1 + q2)
+
+    def state_action_modules(self) -> dict[str, nn.Module]:
+        """The parts that prior distillation pretrains (encoder + decoder)."""
+        return {"encoder": self.encoder, "decoder": self.decoder}
+
+
+class CriticLoss(NamedTuple):
+    total: th.Tensor
+    value: th.Tensor
+    aux: th.Tensor
+    td_abs: th.Tensor  # (batch,) max over the two heads, for LAP
+
+
+def encoder_critic_loss(critic: EncoderCritic, data: ReplayBufferSamples, target_q: th.Tensor, aux_coef: float) -> CriticLoss:
+    """Huber value loss on both heads + ``aux_coef`` * MSE of the decoded next normalised obs."""
+    z = critic.embed(data.observations, data.actions)
+    q1, q2 = critic.q_from_embedding(z)
+    value_loss = F.huber_loss(q1, target_q, delta=VALUE.huber_delta) + F.huber_loss(q2, target_q, delta=VALUE.huber_delta)
+    if aux_coef > 0:
+        aux_loss = F.mse_loss(critic.decoder(z), data.next_observations)
+    else:
+        aux_loss = th.zeros((), device=z.device)
+    td_abs = th.max((q1 - target_q).abs(), (q2 - target_q).abs()).detach().reshape(-1)
+    return CriticLoss(value_loss + aux_coef * aux_loss, value_loss.detach(), aux_loss.detach(), td_abs)
+
+
+class EncoderCriticPolicyMixin:
+    """Policy mixin (TD3Policy / SACPolicy) that builds an :class:`EncoderCritic` as the critic."""
+
+    hidden_dim: int
+    z_dim: int
+
+    def make_critic(self, features_extractor: BaseFeaturesExtractor | None = None) -> EncoderCritic:
+        kwargs = self._update_features_extractor(self.critic_kwargs, features_extractor)  # type: ignore[attr-defined]
+        return EncoderCritic(
+            observation_space=kwargs["observation_space"],
+            action_space=kwargs["action_space"],
+            features_extractor=kwargs["features_extractor"],
+            features_dim=kwargs["features_dim"],
+            hidden_dim=self.hidden_dim,
+            z_dim=self.z_dim,
+            normalize_images=kwargs["normalize_images"],
+        ).to(self.device)  # type: ignore[attr-defined]
+
+    @staticmethod
+    def _encoder_critic_defaults(
+        hidden_dim: int, net_arch: Any, optimizer_class: Any, optimizer_kwargs: dict | None, n_critics: int
+    ) -> tuple[Any, Any, dict]:
+        from sb3_prodvi.hyperparams import OPTIM
+
+        if n_critics != 2:
+            raise ValueError(f"the encoder-critic has exactly two value heads, got n_critics={n_critics}")
+        if net_arch is None:
+            net_arch = [hidden_dim, hidden_dim]  # actor: 3 Linear layers of the same width
+        if optimizer_class is None:
+            optimizer_class = th.optim.AdamW
+        if optimizer_kwargs is None:
+            optimizer_kwargs = {"weight_decay": OPTIM.weight_decay}
+        return net_arch, optimizer_class, optimizer_kwargs

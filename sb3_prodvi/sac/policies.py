@@ -1,0 +1,63 @@
+"""Policy of ProDVISAC: SB3's squashed-Gaussian actor + the shared encoder-critic."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.type_aliases import Schedule
+from stable_baselines3.sac.policies import SACPolicy
+
+from sb3_prodvi.common.critic import EncoderCritic, EncoderCriticPolicyMixin
+from sb3_prodvi.hyperparams import NETWORK
+
+
+class ProDVISACPolicy(EncoderCriticPolicyMixin, SACPolicy):
+    """SAC policy whose critic is the SN state-action encoder with twin value heads and a decoder.
+
+    :param hidden_dim: width of every hidden layer (encoder, value heads, decoder; the actor too
+        unless ``net_arch`` is given). Paper: 450.
+    :param z_dim: size of the state-action embedding z_sa. Paper: 450.
+    :param net_arch: actor hidden layers (default ``[hidden_dim, hidden_dim]``).
+    Other keyword arguments go to SB3's ``SACPolicy``; the optimiser defaults to AdamW (wd 1e-4).
+    """
+
+    critic: EncoderCritic
+    critic_target: EncoderCritic
+
+    def __init__(
+        self,
+        observation_space: spaces.Space,
+        action_space: spaces.Box,
+        lr_schedule: Schedule,
+        hidden_dim: int = NETWORK.hidden_dim,
+        z_dim: int = NETWORK.z_dim,
+        net_arch: list[int] | None = None,
+        optimizer_class: type[th.optim.Optimizer] | None = None,
+        optimizer_kwargs: dict[str, Any] | None = None,
+        n_critics: int = 2,
+        **kwargs: Any,
+    ):
+        self.hidden_dim, self.z_dim = int(hidden_dim), int(z_dim)
+        net_arch, optimizer_class, optimizer_kwargs = self._encoder_critic_defaults(
+            self.hidden_dim, net_arch, optimizer_class, optimizer_kwargs, n_critics
+        )
+        super().__init__(
+            observation_space,
+            action_space,
+            lr_schedule,
+            net_arch=net_arch,
+            optimizer_class=optimizer_class,
+            optimizer_kwargs=optimizer_kwargs,
+            n_critics=n_critics,
+            **kwargs,
+        )
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data.update(hidden_dim=self.hidden_dim, z_dim=self.z_dim)
+        return data
+
+
+MlpPolicy = ProDVISACPolicy

@@ -1,0 +1,145 @@
+"""ProDVISAC: SAC on the same encoder-critic, buffer and normaliser as ProDVITD3.
+
+Squashed-Gaussian actor, automatic entropy tuning, and a hard copy of the critic target every
+250 value updates instead of Polyak averaging. ``aux=False`` gives the "w/o Aux" variant.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar, TypeVar
+
+import numpy as np
+import torch as th
+from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.type_aliases import GymEnv, Schedule
+from stable_baselines3.sac import SAC
+
+from sb3_prodvi.common.algorithm import EncoderCriticAlgorithm, encoder_critic_constructor_defaults, validate_env_spaces
+from sb3_prodvi.hyperparams import OPTIM, VALUE
+from sb3_prodvi.sac.policies import MlpPolicy, ProDVISACPolicy
+
+SelfProDVISAC = TypeVar("SelfProDVISAC", bound="ProDVISAC")
+
+
+class ProDVISAC(EncoderCriticAlgorithm, SAC):
+    """SAC with the ProDVI encoder-critic (paper defaults; see :mod:`sb3_prodvi.hyperparams`).
+
+    :param aux: train the decoder on the next normalised observation (``False``: "w/o Aux").
+    :param aux_coef: weight of the auxiliary loss; ``None`` picks 10 (Gym) or 2 (DMControl).
+    :param target_update_interval: value updates between hard copies of the critic target.
+    Other parameters are SB3's ``SAC`` (``ent_coef="auto"``, ``target_entropy="auto"``);
+    ``learning_starts`` defaults to 25_000 and ``replay_buffer_class`` to ``LAPReplayBuffer``.
+    """
+
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MlpPolicy}
+    policy: ProDVISACPolicy
+
+    def __init__(
+        self,
+        policy: str | type[ProDVISACPolicy],
+        env: GymEnv | str,
+        learning_rate: float | Schedule | None = None,
+        buffer_size: int = OPTIM.buffer_size,
+        learning_starts: int | None = None,
+        batch_size: int = OPTIM.batch_size,
+        gamma: float = VALUE.gamma,
+        train_freq: int | tuple[int, str] = 1,
+        gradient_steps: int = 1,
+        replay_buffer_class: type[ReplayBuffer] | None = None,
+        replay_buffer_kwargs: dict[str, Any] | None = None,
+        ent_coef: str | float = "auto",
+        target_entropy: str | float = "auto",
+        aux: bool = True,
+        aux_coef: float | None = None,
+        target_update_interval: int = VALUE.target_update_interval,
+        stats_window_size: int = 100,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "auto",
+        _init_setup_model: bool = True,
+    ):
+        validate_env_spaces(env)
+        replay_buffer_class, learning_starts, learning_rate = encoder_critic_constructor_defaults(
+            replay_buffer_class, learning_starts, learning_rate
+        )
+        super().__init__(
+            policy,
+            env,
+            learning_rate=learning_rate,
+            buffer_size=buffer_size,
+            learning_starts=learning_starts,
+            batch_size=batch_size,
+            gamma=gamma,
+            train_freq=train_freq,
+            gradient_steps=gradient_steps,
+            replay_buffer_class=replay_buffer_class,
+            replay_buffer_kwargs=replay_buffer_kwargs,
+            ent_coef=ent_coef,
+            target_entropy=target_entropy,
+            stats_window_size=stats_window_size,
+            tensorboard_log=tensorboard_log,
+            policy_kwargs=policy_kwargs,
+            verbose=verbose,
+            seed=seed,
+            device=device,
+            _init_setup_model=False,
+        )
+        # SAC explores through its stochastic policy: no extra action noise
+        self._init_encoder_critic(aux, aux_coef, exploration_noise=0.0, target_update_interval=target_update_interval)
+        if _init_setup_model:
+            self._setup_model()
+
+    def _entropy_coef_step(self, log_prob: th.Tensor) -> th.Tensor:
+        """Automatic entropy tuning (as SB3's SAC); returns the coefficient to use this update."""
+        if self.ent_coef_optimizer is None:
+            return self.ent_coef_tensor
+        ent_coef = th.exp(self.log_ent_coef.detach())
+        ent_coef_loss = -(self.log_ent_coef * (log_prob + self.target_entropy).detach()).mean()
+        self.ent_coef_optimizer.zero_grad()
+        ent_coef_loss.backward()
+        self.ent_coef_optimizer.step()
+        return ent_coef
+
+    def train(self, gradient_steps: int, batch_size: int = OPTIM.batch_size) -> None:
+        self.policy.set_training_mode(True)
+        optimizers = [self.actor.optimizer, self.critic.optimizer]
+        if self.ent_coef_optimizer is not None:
+            optimizers.append(self.ent_coef_optimizer)
+        self._update_learning_rate(optimizers)
+        critic_losses, actor_losses, ent_coefs = [], [], []
+        for _ in range(gradient_steps):
+            self._n_updates += 1
+            data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+
+            actions_pi, log_prob = self.actor.action_log_prob(data.observations)
+            ent_coef = self._entropy_coef_step(log_prob.reshape(-1, 1))
+            ent_coefs.append(ent_coef.item())
+
+            with th.no_grad():  # soft clipped double-Q target
+                next_actions, next_log_prob = self.actor.action_log_prob(data.next_observations)
+                next_q = th.min(*self.critic_target(data.next_observations, next_actions))
+                next_q = next_q - ent_coef * next_log_prob.reshape(-1, 1)
+                target_q = data.rewards + (1 - data.dones) * self.gamma * next_q
+
+            critic_losses.append(self._critic_step(data, target_q))  # Huber + aux, clip, LAP priorities
+
+            min_q_pi = th.min(*self.critic(data.observations, actions_pi))
+            actor_loss = (ent_coef * log_prob.reshape(-1, 1) - min_q_pi).mean()
+            self.actor.optimizer.zero_grad()
+            actor_loss.backward()
+            self.actor.optimizer.step()
+            actor_losses.append(actor_loss.item())
+
+            self._sync_targets_if_due()  # hard copy of the critic every 250 updates
+
+        self._log_critic(critic_losses)
+        self.logger.record("train/actor_loss", float(np.mean(actor_losses)))
+        self.logger.record("train/ent_coef", float(np.mean(ent_coefs)))
+
+    def learn(self: SelfProDVISAC, total_timesteps: int, callback: Any = None, log_interval: int = 4,
+              tb_log_name: str = "ProDVISAC", reset_num_timesteps: bool = True, progress_bar: bool = False) -> SelfProDVISAC:
+        return super().learn(total_timesteps=total_timesteps, callback=callback, log_interval=log_interval,
+                             tb_log_name=tb_log_name, reset_num_timesteps=reset_num_timesteps, progress_bar=progress_bar)

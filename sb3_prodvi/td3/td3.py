@@ -1,0 +1,138 @@
+"""ProDVITD3: TD3 on the shared SN encoder-critic with aux decoder, LAP, Huber, AdamW, hard sync.
+
+This is the paper's backbone ("AnonMethod"); ``aux=False`` is its "w/o Aux" variant.
+Use it with an env wrapped in :class:`~sb3_prodvi.common.normalize.NormMethodVecEnv`
+(``sb3_prodvi.make_env`` does this).
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar, TypeVar
+
+import numpy as np
+import torch as th
+from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3.common.noise import ActionNoise
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.type_aliases import GymEnv, Schedule
+from stable_baselines3.td3 import TD3
+
+from sb3_prodvi.common.algorithm import EncoderCriticAlgorithm, encoder_critic_constructor_defaults, validate_env_spaces
+from sb3_prodvi.hyperparams import OPTIM, TD3 as TD3_DEFAULTS, VALUE
+from sb3_prodvi.td3.policies import MlpPolicy, ProDVITD3Policy
+
+SelfProDVITD3 = TypeVar("SelfProDVITD3", bound="ProDVITD3")
+
+
+class ProDVITD3(EncoderCriticAlgorithm, TD3):
+    """TD3 with the ProDVI encoder-critic (paper defaults; see :mod:`sb3_prodvi.hyperparams`).
+
+    :param aux: train the decoder on the next normalised observation (``False``: "w/o Aux").
+    :param aux_coef: weight of the auxiliary loss; ``None`` picks 10 (Gym) or 2 (DMControl).
+    :param exploration_noise: std of the Gaussian action noise when ``action_noise`` is None.
+    :param target_update_interval: value updates between hard copies of all target networks.
+    Other parameters are SB3's ``TD3``; defaults that differ from SB3 are the paper's:
+    ``learning_rate=3e-4``, ``learning_starts=25_000``, ``replay_buffer_class=LAPReplayBuffer``.
+    ``tau`` is unused (targets are hard-copied).
+    """
+
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MlpPolicy}
+    policy: ProDVITD3Policy
+
+    def __init__(
+        self,
+        policy: str | type[ProDVITD3Policy],
+        env: GymEnv | str,
+        learning_rate: float | Schedule | None = None,
+        buffer_size: int = OPTIM.buffer_size,
+        learning_starts: int | None = None,
+        batch_size: int = OPTIM.batch_size,
+        gamma: float = VALUE.gamma,
+        train_freq: int | tuple[int, str] = 1,
+        gradient_steps: int = 1,
+        action_noise: ActionNoise | None = None,
+        replay_buffer_class: type[ReplayBuffer] | None = None,
+        replay_buffer_kwargs: dict[str, Any] | None = None,
+        policy_delay: int = TD3_DEFAULTS.policy_delay,
+        target_policy_noise: float = TD3_DEFAULTS.target_policy_noise,
+        target_noise_clip: float = TD3_DEFAULTS.target_noise_clip,
+        aux: bool = True,
+        aux_coef: float | None = None,
+        exploration_noise: float = OPTIM.exploration_noise,
+        target_update_interval: int = VALUE.target_update_interval,
+        stats_window_size: int = 100,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "auto",
+        _init_setup_model: bool = True,
+    ):
+        validate_env_spaces(env)
+        replay_buffer_class, learning_starts, learning_rate = encoder_critic_constructor_defaults(
+            replay_buffer_class, learning_starts, learning_rate
+        )
+        super().__init__(
+            policy,
+            env,
+            learning_rate=learning_rate,
+            buffer_size=buffer_size,
+            learning_starts=learning_starts,
+            batch_size=batch_size,
+            gamma=gamma,
+            train_freq=train_freq,
+            gradient_steps=gradient_steps,
+            action_noise=action_noise,
+            replay_buffer_class=replay_buffer_class,
+            replay_buffer_kwargs=replay_buffer_kwargs,
+            policy_delay=policy_delay,
+            target_policy_noise=target_policy_noise,
+            target_noise_clip=target_noise_clip,
+            stats_window_size=stats_window_size,
+            tensorboard_log=tensorboard_log,
+            policy_kwargs=policy_kwargs,
+            verbose=verbose,
+            seed=seed,
+            device=device,
+            _init_setup_model=False,
+        )
+        self._init_encoder_critic(aux, aux_coef, exploration_noise, target_update_interval)
+        if _init_setup_model:
+            self._setup_model()
+
+    def _target_pairs(self) -> list:
+        return [(self.critic, self.critic_target), (self.actor, self.actor_target)]
+
+    def train(self, gradient_steps: int, batch_size: int = OPTIM.batch_size) -> None:
+        self.policy.set_training_mode(True)
+        self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
+        critic_losses, actor_losses = [], []
+        for _ in range(gradient_steps):
+            self._n_updates += 1
+            data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+
+            with th.no_grad():  # clipped double-Q target with target policy smoothing
+                noise = (th.randn_like(data.actions) * self.target_policy_noise).clamp(-self.target_noise_clip, self.target_noise_clip)
+                next_actions = (self.actor_target(data.next_observations) + noise).clamp(-1, 1)
+                next_q = th.min(*self.critic_target(data.next_observations, next_actions))
+                target_q = data.rewards + (1 - data.dones) * self.gamma * next_q
+
+            critic_losses.append(self._critic_step(data, target_q))  # Huber + aux, clip, LAP priorities
+
+            if self._n_updates % self.policy_delay == 0:
+                actor_loss = -self.critic.mean_q(data.observations, self.actor(data.observations)).mean()
+                self.actor.optimizer.zero_grad()
+                actor_loss.backward()
+                self.actor.optimizer.step()
+                actor_losses.append(actor_loss.item())
+
+            self._sync_targets_if_due()  # hard copy of critic and actor every 250 updates
+
+        self._log_critic(critic_losses)
+        if actor_losses:
+            self.logger.record("train/actor_loss", float(np.mean(actor_losses)))
+
+    def learn(self: SelfProDVITD3, total_timesteps: int, callback: Any = None, log_interval: int = 4,
+              tb_log_name: str = "ProDVITD3", reset_num_timesteps: bool = True, progress_bar: bool = False) -> SelfProDVITD3:
+        return super().learn(total_timesteps=total_timesteps, callback=callback, log_interval=log_interval,
+                             tb_log_name=tb_log_name, reset_num_timesteps=reset_num_timesteps, progress_bar=progress_bar)
