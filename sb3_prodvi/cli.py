@@ -60,6 +60,9 @@ def _add_generate(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--timeout", type=float, default=600.0, help="seconds per request")
     p.add_argument("--max-retries", type=int, default=4)
     p.add_argument("--out", default="priors", help="priors root folder")
+    p.add_argument("--text", default=None, help="extra description text (e.g. for a generic Box env)")
+    p.add_argument("--description-file", default=None,
+                   help="file with your own Python-class description to show the model instead of the built one")
     p.set_defaults(func=_run_generate)
 
 

@@ -1,0 +1,226 @@
+"""Ask an OpenAI-compatible chat endpoint for ProDVI priors (SPEC §3.3).
+
+Two stages per prior: the *analysis* request (Part A + Part B) and the *code* request (the
+code-generation prompt with the analysis appended). Every request — prompt messages, raw
+response, finish reason, model, usage, timestamp, retry errors — is appended to the prior's
+``transcript.jsonl`` as it happens, so a failed attempt keeps its transcript: its folder is
+renamed ``failed-<k>-<timestamp>/`` with an ``error.txt`` and the number ``k`` stays free.
+
+Retries are ours (the SDK client is built with ``max_retries=0``): timeouts, connection
+errors, 429 and 5xx are retried up to ``max_retries`` times with exponential backoff
+(``backoff * 2**attempt``, capped at ``max_backoff``); 401/403 and other 4xx fail at once.
+A response cut off by the token limit (``finish_reason == "length"``) is a failure.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import os
+import shutil
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from sb3_prodvi._extras import require
+from sb3_prodvi.prior import prompts
+from sb3_prodvi.prior.describe import EnvDescription, describe
+from sb3_prodvi.prior.extract import ExtractionError, extract_program, strip_think
+from sb3_prodvi.prior.store import Prior, append_transcript, default_root, folder_name, next_k, save_prior
+
+
+class GenerationError(RuntimeError):
+    """A prior could not be generated; ``priors`` holds the ones that were (for ``samples > 1``)."""
+
+    def __init__(self, message: str, priors: list[Prior] | None = None):
+        super().__init__(message)
+        self.priors = list(priors or [])
+
+
+class AuthError(GenerationError):
+    """The endpoint refused the credentials (401/403); never retried."""
+
+
+@dataclass(frozen=True)
+class ChatReply:
+    text: str
+    finish_reason: str | None
+    model: str | None
+    usage: dict | None
+
+
+def _now() -> str:
+    return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="milliseconds")
+
+
+class ChatClient:
+    """A chat-completions client with explicit timeout and a visible, bounded retry loop."""
+
+    def __init__(self, *, model: str, base_url: str | None = None, api_key_env: str = "OPENAI_API_KEY",
+                 timeout: float = 600.0, max_retries: int = 4, backoff: float = 2.0, max_backoff: float = 60.0):
+        openai = require("openai", "llm", "generating priors with an LLM")
+        if not model:
+            raise ValueError("a model name is required (--model)")
+        if timeout <= 0 or max_retries < 0 or backoff < 0:
+            raise ValueError(f"need timeout > 0, max_retries >= 0, backoff >= 0; got {timeout}, {max_retries}, {backoff}")
+        api_key = os.environ.get(api_key_env)
+        if not api_key:
+            raise ValueError(f"environment variable {api_key_env} is not set: put the API key there "
+                             "(any non-empty value for endpoints that need none) or pass --api-key-env")
+        self._openai = openai
+        self.model, self.max_retries = model, int(max_retries)
+        self.backoff, self.max_backoff, self.timeout = float(backoff), float(max_backoff), float(timeout)
+        self.base_url = base_url
+        self._client = openai.OpenAI(api_key=api_key, base_url=base_url, timeout=self.timeout, max_retries=0)
+
+    def _retryable(self, exc: Exception) -> bool:
+        o = self._openai
+        if isinstance(exc, (o.AuthenticationError, o.PermissionDeniedError)):
+            raise AuthError(f"the endpoint refused the API key ({exc.status_code}): {exc.message}") from exc
+        if isinstance(exc, o.APIConnectionError):  # includes APITimeoutError
+            return True
+        if isinstance(exc, o.APIStatusError):
+            return exc.status_code == 429 or exc.status_code >= 500
+        return False
+
+    def chat(self, messages: list[dict], *, temperature: float, errors: list[str]) -> ChatReply:
+        """One chat completion; failed attempts are described in ``errors`` (appended to)."""
+        for attempt in range(self.max_retries + 1):
+            try:
+                resp = self._client.chat.completions.create(
+                    model=self.model, messages=messages, temperature=temperature, timeout=self.timeout)
+            except Exception as exc:  # noqa: BLE001 - classified right below
+                if not isinstance(exc, self._openai.OpenAIError):
+                    raise
+                errors.append(f"attempt {attempt + 1}: {type(exc).__name__}: {exc}")
+                retry = self._retryable(exc)
+                if not retry:
+                    raise GenerationError(f"request failed and is not retried: {type(exc).__name__}: {exc}") from exc
+                if attempt == self.max_retries:
+                    raise GenerationError(
+                        f"request failed after {attempt + 1} attempts (1 + max_retries={self.max_retries}); "
+                        f"last error: {type(exc).__name__}: {exc}") from exc
+                time.sleep(min(self.max_backoff, self.backoff * 2**attempt))
+                continue
+            if not resp.choices:
+                raise GenerationError("the endpoint returned no choices")
+            choice = resp.choices[0]
+            usage = resp.usage.model_dump() if getattr(resp, "usage", None) is not None else None
+            return ChatReply(choice.message.content or "", choice.finish_reason, resp.model, usage)
+        raise AssertionError("unreachable")
+
+
+def _request(client: ChatClient, folder: Path, stage: str, prompt: str, temperature: float) -> str:
+    """Send one stage's prompt, record it in the transcript, return the raw response text."""
+    messages = [{"role": "user", "content": prompt}]
+    record = {"stage": stage, "messages": messages, "requested_model": client.model,
+              "temperature": temperature, "timestamp": _now()}
+    errors: list[str] = []
+    try:
+        reply = client.chat(messages, temperature=temperature, errors=errors)
+    except GenerationError as exc:
+        append_transcript(folder, {**record, "response": None, "finish_reason": None, "model": None,
+                                   "usage": None, "errors": errors, "error": str(exc)})
+        raise
+    append_transcript(folder, {**record, "response": reply.text, "finish_reason": reply.finish_reason,
+                               "model": reply.model, "usage": reply.usage, "errors": errors})
+    if reply.finish_reason == "length":
+        raise GenerationError(f"{stage} response was cut off by the token limit (finish_reason='length')")
+    if not strip_think(reply.text):
+        raise GenerationError(f"{stage} response is empty")
+    return reply.text
+
+
+def _one_prior(client: ChatClient, desc: EnvDescription, class_source: str, *, k: int, root: Path,
+               temperature: float, sampling: dict, on_stage=None) -> Prior:
+    folder = root / folder_name(desc.env_id) / str(k)
+    if folder.exists():
+        raise GenerationError(f"{folder} already exists")
+    folder.mkdir(parents=True)
+    try:
+        if on_stage:
+            on_stage("analysis")
+        analysis_raw = _request(client, folder, "analysis", prompts.analysis_prompt(desc, class_source), temperature)
+        analysis = strip_think(analysis_raw)
+        if on_stage:
+            on_stage("code")
+        code_raw = _request(client, folder, "code", prompts.code_prompt(desc, analysis, class_source), temperature)
+        try:
+            program = extract_program(code_raw)
+        except ExtractionError as exc:
+            raise GenerationError(str(exc)) from exc
+        return save_prior(
+            desc.env_id, k=k, source=program, description=class_source, analysis=analysis + "\n",
+            obs_dim=desc.obs_dim, act_dim=desc.act_dim, action_low=desc.action_low,
+            action_high=desc.action_high, model=client.model, sampling=sampling, domain=desc.domain,
+            provenance=f"generated by sb3-prodvi from the prompts in prompts/ with model {client.model!r}"
+                       f" at {client.base_url or 'the default OpenAI endpoint'}",
+            root=root, overwrite=True)
+    except BaseException as exc:
+        failed = folder.with_name(f"failed-{k}-{_dt.datetime.now(_dt.timezone.utc):%Y%m%dT%H%M%S%fZ}")
+        (folder / "error.txt").write_text(f"{type(exc).__name__}: {exc}\n", encoding="utf-8")
+        shutil.move(str(folder), str(failed))
+        if isinstance(exc, GenerationError):
+            raise type(exc)(f"{exc} (transcript kept in {failed})") from exc
+        raise
+
+
+def generate_prior(env_id: str, *, model: str, base_url: str | None = None, temperature: float = 1.0,
+                   samples: int = 1, api_key_env: str = "OPENAI_API_KEY", timeout: float = 600.0,
+                   max_retries: int = 4, root: str | Path | None = "priors", description: str | None = None,
+                   extra_text: str | None = None, backoff: float = 2.0, progress: bool = True) -> list[Prior]:
+    """Generate ``samples`` independent priors for ``env_id`` and store them under ``root``.
+
+    ``description`` replaces the built class text shown to the model (dims and action bounds
+    still come from the environment); ``extra_text`` is added to the built description.
+    ``root=None`` means the package's default root (``$PRODVI_PRIORS`` or the repo's ``priors/``).
+    Raises :class:`GenerationError` if any sample fails (``.priors`` lists those that succeeded;
+    their folders stay on disk) and :class:`AuthError` at once on 401/403.
+    """
+    if int(samples) < 1:
+        raise ValueError(f"samples must be >= 1, got {samples!r}")
+    desc = describe(env_id, extra_text)
+    class_source = description if description and description.strip() else desc.source
+    client = ChatClient(model=model, base_url=base_url, api_key_env=api_key_env, timeout=timeout,
+                        max_retries=max_retries, backoff=backoff)
+    root = Path(root) if root is not None else default_root()
+    from tqdm import tqdm
+    done: list[Prior] = []
+    failures: list[str] = []
+    bar = tqdm(range(int(samples)), desc=f"priors for {env_id}", unit="prior", disable=not progress)
+    for i in bar:
+        k = next_k(env_id, root)
+        sampling = {"temperature": float(temperature), "samples": int(samples), "sample_index": i + 1,
+                    "base_url": base_url, "timeout": float(timeout), "max_retries": int(max_retries),
+                    "description": "user-supplied" if class_source is not desc.source else "built"}
+        try:
+            done.append(_one_prior(client, desc, class_source, k=k, root=root, temperature=temperature,
+                                   sampling=sampling, on_stage=lambda s, k=k: bar.set_postfix(k=k, stage=s)))
+        except AuthError as exc:
+            raise AuthError(str(exc), done) from exc
+        except GenerationError as exc:
+            failures.append(f"sample {i + 1} (k={k}): {exc}")
+    bar.close()
+    if failures:
+        raise GenerationError(f"{len(failures)} of {samples} priors failed: " + " | ".join(failures), done)
+    return done
+
+
+def generate_from_args(args) -> int:
+    """``prodvi generate``: generate priors from parsed CLI arguments; 0 on success, 1 on failure."""
+    description = None
+    if getattr(args, "description_file", None):
+        description = Path(args.description_file).read_text(encoding="utf-8")
+    try:
+        priors = generate_prior(
+            args.env, model=args.model, base_url=args.base_url, temperature=args.temperature,
+            samples=args.samples, api_key_env=args.api_key_env, timeout=args.timeout,
+            max_retries=args.max_retries, root=args.out, description=description,
+            extra_text=getattr(args, "text", None))
+    except GenerationError as exc:
+        for prior in exc.priors:
+            print(f"saved {prior.path}")
+        print(f"prodvi generate: error: {exc}", flush=True)
+        return 1
+    for prior in priors:
+        print(f"saved {prior.path}  (content hash {prior.content_hash[:12]})")
+    return 0

@@ -1,0 +1,90 @@
+"""Load and fill the ProDVI prompt templates (SPEC §3.2).
+
+The templates are plain text files in the repository's top-level ``prompts/`` folder:
+
+* ``analysis_a.txt`` — Part A: the environment class with an unimplemented ``do_simulation``;
+* ``analysis_b.txt`` — Part B: the step format of the dynamics analysis;
+* ``code_generation.txt`` — Part A + B, the analysis in a fenced block, then the request for
+  one complete ``do_simulation``;
+* ``xml_config.txt``, ``dmc_parser.txt`` — the paper's optional description helpers.
+
+Placeholders are ``string.Template`` names (``$class_source``), so the braces of Python code
+in the templates or in the substituted text need no escaping; substitution is strict (a
+missing value is an error, substituted text is never re-scanned). The folder is found, in
+order, from ``$PRODVI_PROMPTS``, next to the package (editable install or source checkout),
+or from the current working directory's ``prompts/``.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import string
+from pathlib import Path
+
+from sb3_prodvi.prior.describe import EnvDescription
+
+TEMPLATE_NAMES = ("analysis_a", "analysis_b", "code_generation", "xml_config", "dmc_parser")
+
+
+def prompts_dir() -> Path:
+    """The folder holding the ``*.txt`` templates (raises ``FileNotFoundError`` if none is found)."""
+    candidates = []
+    if os.environ.get("PRODVI_PROMPTS"):
+        candidates.append(Path(os.environ["PRODVI_PROMPTS"]))
+    candidates.append(Path(__file__).resolve().parents[2] / "prompts")  # <repo>/prompts
+    candidates.append(Path.cwd() / "prompts")
+    for folder in candidates:
+        if (folder / "analysis_a.txt").is_file():
+            return folder
+    raise FileNotFoundError(
+        "prompt templates not found; looked in " + ", ".join(str(c) for c in candidates)
+        + " (set PRODVI_PROMPTS to the folder holding analysis_a.txt)")
+
+
+def load_template(name: str) -> string.Template:
+    """The template ``prompts/<name>.txt``."""
+    if name not in TEMPLATE_NAMES:
+        raise ValueError(f"unknown prompt template {name!r}; known: {', '.join(TEMPLATE_NAMES)}")
+    return string.Template((prompts_dir() / f"{name}.txt").read_text(encoding="utf-8"))
+
+
+def fill(name: str, **values: str) -> str:
+    """Fill template ``name``; every placeholder must be given (``ValueError`` otherwise)."""
+    template = load_template(name)
+    try:
+        return template.substitute(**values).rstrip("\n")
+    except KeyError as exc:
+        raise ValueError(f"prompt template {name!r} needs a value for {exc.args[0]!r}") from exc
+
+
+def fence_for(text: str) -> str:
+    """A code fence longer than any backtick run inside ``text`` (so ``text`` cannot close it)."""
+    longest = max((len(run) for run in re.findall(r"`+", text)), default=0)
+    return "`" * max(3, longest + 1)
+
+
+def analysis_prompt(desc: EnvDescription, class_source: str | None = None) -> str:
+    """The dynamics-analysis prompt: Part A (the class) followed by Part B (the step format)."""
+    part_a = fill("analysis_a", env_id=desc.env_id, class_name=desc.class_name,
+                  class_source=(class_source or desc.source).rstrip("\n"))
+    part_b = fill("analysis_b", class_name=desc.class_name)
+    return f"{part_a}\n\n{part_b}"
+
+
+def code_prompt(desc: EnvDescription, analysis: str, class_source: str | None = None) -> str:
+    """The code-generation prompt: the analysis prompt, the analysis, then the code request."""
+    analysis = analysis.strip("\n")
+    return fill("code_generation", analysis_prompt=analysis_prompt(desc, class_source),
+                analysis=analysis, fence=fence_for(analysis))
+
+
+def xml_config_prompt(desc: EnvDescription, xml: str) -> str:
+    """The optional prompt asking an LLM to turn an MJCF file into ``__init__`` variables."""
+    doc = "\n".join(("    " + line) if line else "" for line in desc.docstring.rstrip("\n").splitlines())
+    return fill("xml_config", env_id=desc.env_id, class_name=desc.class_name, docstring=doc, xml=xml)
+
+
+def dmc_parser_prompt(domain: str) -> str:
+    """The optional prompt asking an LLM for a DMC observation/action labelling program."""
+    return fill("dmc_parser", domain=domain)

@@ -1,0 +1,215 @@
+"""Prior generation against a real loopback HTTP server speaking the chat-completions API."""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+
+import pytest
+
+from sb3_prodvi.prior.extract import ExtractionError, extract_program, fenced_blocks, strip_think
+from sb3_prodvi.prior.generate import AuthError, GenerationError, generate_prior
+from sb3_prodvi.prior.store import load_prior
+
+ANALYSIS = """Step 1: Torques from actions
+Source variables: action[0], action[1], action[2]
+Target variables: observation[8], observation[9], observation[10]
+Principle: gear times control gives joint torque
+Sub-process: each torque accelerates its hinge."""
+
+PROGRAM = """import numpy as np
+
+def do_simulation(observation, action):
+    nxt = np.array(observation, dtype=float, copy=True)
+    nxt[..., 8:11] += 0.01 * np.asarray(action)
+    nxt[..., 2:5] += 0.008 * nxt[..., 8:11]
+    return nxt
+"""
+
+
+class FakeChatServer:
+    """Scripted chat-completions server on 127.0.0.1; records every request body.
+
+    ``script`` items: ``(status, text, finish_reason)`` or ``("hang", seconds)``; the last item
+    repeats forever.
+    """
+
+    def __init__(self, script):
+        self.script, self.requests = list(script), []
+        server = self
+
+        class Handler(BaseHTTPRequestHandler):
+            def log_message(self, *args):  # keep test output quiet
+                pass
+
+            def do_POST(self):
+                body = json.loads(self.rfile.read(int(self.headers["Content-Length"])) or b"{}")
+                server.requests.append({"path": self.path, "body": body, "auth": self.headers.get("Authorization")})
+                item = server.script[min(len(server.requests), len(server.script)) - 1]
+                if item[0] == "hang":
+                    time.sleep(item[1])
+                    return
+                status, text, finish = item
+                if status == 200:
+                    payload = {"id": "x", "object": "chat.completion", "created": 0, "model": "fake-model",
+                               "choices": [{"index": 0, "finish_reason": finish,
+                                            "message": {"role": "assistant", "content": text}}],
+                               "usage": {"prompt_tokens": 10, "completion_tokens": 5, "total_tokens": 15}}
+                else:
+                    payload = {"error": {"message": text, "type": "error", "code": status}}
+                data = json.dumps(payload).encode()
+                self.send_response(status)
+                self.send_header("Content-Type", "application/json")
+                self.send_header("Content-Length", str(len(data)))
+                self.end_headers()
+                self.wfile.write(data)
+
+        self.httpd = ThreadingHTTPServer(("127.0.0.1", 0), Handler)
+        self.httpd.daemon_threads = True
+        self.thread = threading.Thread(target=self.httpd.serve_forever, daemon=True)
+
+    @property
+    def base_url(self) -> str:
+        return f"http://127.0.0.1:{self.httpd.server_address[1]}/v1"
+
+    def __enter__(self):
+        self.thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self.httpd.shutdown()
+        self.httpd.server_close()
+
+
+@pytest.fixture(autouse=True)
+def _api_key(monkeypatch):
+    monkeypatch.setenv("PRODVI_TEST_KEY", "sk-test")
+
+
+def _generate(server, tmp_path, **kw):
+    opts = dict(model="fake-model", base_url=server.base_url, api_key_env="PRODVI_TEST_KEY",
+                root=tmp_path, timeout=5.0, max_retries=2, backoff=0.01, progress=False)
+    opts.update(kw)
+    return generate_prior("Pendulum-v1", **opts)
+
+
+def test_happy_path_saves_transcript_and_loads(tmp_path):
+    reply = f"Here you go:\n```python\n{PROGRAM}```\nDone."
+    with FakeChatServer([(200, ANALYSIS, "stop"), (200, reply, "stop")]) as server:
+        (prior,) = _generate(server, tmp_path, samples=1)
+    assert len(server.requests) == 2
+    assert server.requests[0]["auth"] == "Bearer sk-test"
+    first, second = (r["body"]["messages"][0]["content"] for r in server.requests)
+    assert "do_simulation" in first and "Step x: <title>" in first
+    assert ANALYSIS in second and first in second  # code prompt = analysis prompt + analysis
+    loaded = load_prior("Pendulum-v1", k=1, root=tmp_path)
+    assert loaded.source == PROGRAM and loaded.analysis.strip() == ANALYSIS
+    assert (loaded.obs_dim, loaded.act_dim) == (3, 1)
+    assert loaded.meta["model"] == "fake-model" and loaded.meta["sampling"]["temperature"] == 1.0
+    records = loaded.transcript
+    assert [r["stage"] for r in records] == ["analysis", "code"]
+    assert records[1]["response"] == reply and records[1]["finish_reason"] == "stop"
+    assert records[0]["messages"][0]["content"] == first and records[0]["usage"]["total_tokens"] == 15
+
+
+def test_samples_get_consecutive_numbers(tmp_path):
+    with FakeChatServer([(200, ANALYSIS, "stop"), (200, PROGRAM, "stop")]) as server:
+        priors = _generate(server, tmp_path, samples=2)
+    assert [p.k for p in priors] == [1, 2] and len(server.requests) == 4
+
+
+def test_length_finish_reason_is_failure_with_transcript(tmp_path):
+    with FakeChatServer([(200, ANALYSIS, "stop"), (200, "```python\ndef do_sim", "length")]) as server:
+        with pytest.raises(GenerationError, match="finish_reason='length'"):
+            _generate(server, tmp_path)
+    (failed,) = [p for p in (tmp_path / "Pendulum-v1").iterdir()]
+    assert failed.name.startswith("failed-1-") and (failed / "error.txt").is_file()
+    lines = (failed / "transcript.jsonl").read_text().splitlines()
+    assert [json.loads(x)["finish_reason"] for x in lines] == ["stop", "length"]
+
+
+def test_429_then_200_is_retried(tmp_path):
+    script = [(429, "slow down", None), (200, ANALYSIS, "stop"), (200, PROGRAM, "stop")]
+    with FakeChatServer(script) as server:
+        _generate(server, tmp_path)
+    assert len(server.requests) == 3
+    record = load_prior("Pendulum-v1", root=tmp_path).transcript[0]
+    assert len(record["errors"]) == 1 and "RateLimitError" in record["errors"][0]
+
+
+def test_500_forever_fails_after_bounded_retries(tmp_path):
+    with FakeChatServer([(500, "boom", None)]) as server:
+        with pytest.raises(GenerationError, match="after 4 attempts"):
+            _generate(server, tmp_path, max_retries=3)
+    assert len(server.requests) == 1 + 3
+
+
+def test_401_is_not_retried(tmp_path):
+    with FakeChatServer([(401, "bad key", None)]) as server:
+        with pytest.raises(AuthError, match="refused the API key"):
+            _generate(server, tmp_path, max_retries=3)
+    assert len(server.requests) == 1
+
+
+def test_hanging_server_times_out(tmp_path):
+    start = time.monotonic()
+    with FakeChatServer([("hang", 3.0)]) as server:
+        with pytest.raises(GenerationError, match="Timeout"):
+            _generate(server, tmp_path, timeout=0.5, max_retries=1)
+        assert len(server.requests) == 2
+    assert time.monotonic() - start < 8.0
+
+
+def test_missing_api_key_is_clear(tmp_path, monkeypatch):
+    monkeypatch.delenv("PRODVI_TEST_KEY")
+    with pytest.raises(ValueError, match="PRODVI_TEST_KEY is not set"):
+        generate_prior("Pendulum-v1", model="m", api_key_env="PRODVI_TEST_KEY", root=tmp_path)
+
+
+# ----------------------------------------------------------------------------- extraction
+
+HELPER = "def torque(a):\n    return 200.0 * a\n"
+COMBINED = "import numpy as np\n\ndef do_simulation(observation, action):\n    return observation + 0.0 * np.sum(torque(action))\n"
+
+
+def test_extract_unfenced_response():
+    assert extract_program(PROGRAM) == PROGRAM
+
+
+def test_extract_picks_last_valid_of_several_blocks():
+    text = f"```python\n{PROGRAM}```\nbetter:\n```py\n{PROGRAM.replace('0.01', '0.02')}```\n```\nnot code\n```"
+    assert "0.02" in extract_program(text) and "0.01" not in extract_program(text)
+
+
+def test_extract_unterminated_last_block_and_think():
+    text = f"<think>```python\ndef do_simulation(o, a):\n    return o\n```</think>Final:\n```python\n{PROGRAM}"
+    assert strip_think(text).startswith("Final:")
+    assert extract_program(text).strip() == PROGRAM.strip()
+    assert len(fenced_blocks("```\na\n```\n```python\nb")) == 2
+
+
+def test_extract_brings_helpers_from_earlier_blocks():
+    text = f"Step 1:\n```python\n{HELPER}```\nCombined:\n```python\n{COMBINED}```"
+    program = extract_program(text)
+    namespace: dict = {}
+    exec(compile(program, "<prior>", "exec"), namespace)  # our own test program
+    assert "def torque" in program and namespace["do_simulation"](1.0, 1.0) == 1.0
+
+
+def test_extract_wraps_a_method_and_adds_numpy_import():
+    text = ("```python\nclass Hopper:\n    def __init__(self):\n        self.k = 2.0\n\n"
+            "    def do_simulation(self, observation, action):\n        return np.asarray(observation) * self.k\n```")
+    program = extract_program(text)
+    assert program.startswith("import numpy as np")
+    namespace: dict = {}
+    exec(compile(program, "<prior>", "exec"), namespace)
+    assert namespace["do_simulation"](3.0, None) == 6.0
+
+
+def test_extract_rejects_bad_blocks_with_reasons():
+    with pytest.raises(ExtractionError, match="does not parse.*imports os"):
+        extract_program("```python\ndef do_simulation(:\n```\n```python\nimport os\ndef do_simulation(o, a):\n    return o\n```")
+    with pytest.raises(ExtractionError, match="does not define do_simulation"):
+        extract_program("```python\nx = 1\n```")
