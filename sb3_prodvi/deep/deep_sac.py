@@ -45,7 +45,7 @@ class DeepSAC(SAC):
             buffer_size=buffer_size,
             learning_starts=learning_starts,
             batch_size=batch_size,
-            policy_kwargs=policy_kwargs,
+            policy_kwargs=dict(policy_kwargs or {}),  # SB3 writes into it: never the caller's dict
             verbose=verbose,
             _init_setup_model=_init_setup_model,
             **kwargs,

@@ -60,7 +60,7 @@ class DeepTD3(TD3):
             policy_delay=policy_delay,
             target_policy_noise=target_policy_noise,
             target_noise_clip=target_noise_clip,
-            policy_kwargs=policy_kwargs,
+            policy_kwargs=dict(policy_kwargs or {}),  # SB3 writes into it: never the caller's dict
             verbose=verbose,
             _init_setup_model=False,
             **kwargs,
