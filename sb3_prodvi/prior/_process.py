@@ -1,0 +1,314 @@
+"""Parent side of one sandbox worker: spawn with limits, talk the protocol, enforce the clock.
+
+Nothing the worker sends is trusted: message sizes are bounded, every read and write has a
+deadline, result arrays are re-checked by the caller, and a worker that overstays its
+deadline is killed together with its process group (SIGALRM cannot interrupt C code, so the
+wall clock is the parent's job).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import json
+import mmap
+import os
+import pwd
+import resource
+import select
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from sb3_prodvi.prior import _worker
+
+WORKER_SCRIPT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "_worker.py")
+_CLONE_NEWUSER, _CLONE_NEWNET = 0x10000000, 0x40000000
+_LIBC = ctypes.CDLL(None, use_errno=True)
+# one BLAS thread: workers are the parallelism, and RLIMIT_NPROC 0 forbids threads anyway
+_WORKER_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+_MAX_OPEN_FILES = 64
+
+
+class WorkerError(RuntimeError):
+    """A worker request failed as a whole: ``kind`` is timeout, crash, protocol or load."""
+
+    def __init__(self, kind: str, message: str) -> None:
+        super().__init__(message)
+        self.kind = kind
+
+
+@dataclass
+class WorkerConfig:
+    """Everything needed to start one worker for one program."""
+
+    source: str
+    obs_dim: int
+    act_dim: int
+    capacity: int  # rows per request (size of the shared memory block)
+    timeout: float  # wall-clock seconds per request
+    memory_mb: int
+    scratch_dir: str
+    guards: bool = True  # restricted builtins in the worker (test-only switch)
+    drop_privileges: bool = True  # run as `nobody` when started as root (test-only switch)
+    landlock: bool = True
+    isolate_network: bool = True
+
+    @property
+    def cpu_seconds(self) -> int:
+        """RLIMIT_CPU: a backstop well above one request; workers are recycled before it."""
+        return int(4 * self.timeout) + 30
+
+
+def nobody_ids() -> tuple[int, int]:
+    """(uid, gid) of the unprivileged user the worker drops to when started as root."""
+    try:
+        entry = pwd.getpwnam("nobody")
+        return entry.pw_uid, entry.pw_gid
+    except KeyError:
+        return 65534, 65534
+
+
+def _preexec(memory_bytes: int, cpu_seconds: int, isolate_network: bool):
+    """Runs in the child between fork and exec: limits that must hold from the first byte."""
+
+    def apply() -> None:
+        resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
+        resource.setrlimit(resource.RLIMIT_CPU, (cpu_seconds, cpu_seconds + 5))
+        # RLIMIT_DATA, not RLIMIT_AS: numpy/OpenBLAS reserve large virtual ranges
+        resource.setrlimit(resource.RLIMIT_DATA, (memory_bytes, memory_bytes))
+        resource.setrlimit(resource.RLIMIT_FSIZE, (0, 0))
+        resource.setrlimit(resource.RLIMIT_NOFILE, (_MAX_OPEN_FILES, _MAX_OPEN_FILES))
+        if isolate_network:  # an empty network namespace: no interfaces but a down loopback
+            flags = _CLONE_NEWNET if os.geteuid() == 0 else _CLONE_NEWUSER | _CLONE_NEWNET
+            _LIBC.unshare(flags)  # failure is detected by the worker's netns check
+
+    return apply
+
+
+def _shared_block(size: int) -> tuple[int, bool]:
+    """An fd of ``size`` bytes to mmap in both processes; True if sealed against resizing.
+
+    Sealing matters: a worker that could shrink the block would make the parent's next read
+    of the mapping raise SIGBUS.
+    """
+    if hasattr(os, "memfd_create"):
+        import fcntl
+
+        fd = os.memfd_create("prodvi-sandbox", os.MFD_CLOEXEC | os.MFD_ALLOW_SEALING)
+        os.ftruncate(fd, size)
+        fcntl.fcntl(fd, fcntl.F_ADD_SEALS, fcntl.F_SEAL_SHRINK | fcntl.F_SEAL_GROW | fcntl.F_SEAL_SEAL)
+        return fd, True
+    handle = tempfile.TemporaryFile()
+    fd = os.dup(handle.fileno())
+    handle.close()
+    os.ftruncate(fd, size)
+    return fd, False
+
+
+def _own_netns() -> str:
+    try:
+        return os.readlink("/proc/self/ns/net")
+    except OSError:
+        return ""
+
+
+def _signal_name(returncode: int | None) -> str:
+    if returncode is None:
+        return "still running"
+    if returncode < 0:
+        try:
+            return f"killed by {signal.Signals(-returncode).name}"
+        except ValueError:
+            return f"killed by signal {-returncode}"
+    return f"exit code {returncode}"
+
+
+class WorkerProcess:
+    """One long-lived worker evaluating batches of one program."""
+
+    def __init__(self, cfg: WorkerConfig) -> None:
+        self.cfg = cfg
+        od, ad, cap = cfg.obs_dim, cfg.act_dim, cfg.capacity
+        self.shm_size = cap * (2 * od + ad) * 8 + cap
+        self._shm_fd, self.shm_sealed = _shared_block(self.shm_size)
+        self._shm = mmap.mmap(self._shm_fd, self.shm_size)
+        self.obs_buf = np.frombuffer(self._shm, np.float64, cap * od, 0).reshape(cap, od)
+        self.act_buf = np.frombuffer(self._shm, np.float64, cap * ad, cap * od * 8).reshape(cap, ad)
+        self.out_buf = np.frombuffer(self._shm, np.float64, cap * od, cap * (od + ad) * 8).reshape(cap, od)
+        self.ok_buf = np.frombuffer(self._shm, np.uint8, cap, cap * (2 * od + ad) * 8)
+        self.pending_n = 0
+        self.deadline = 0.0
+        self._spawn()
+
+    # --- lifecycle ---------------------------------------------------------------------------
+    def _spawn(self) -> None:
+        cfg = self.cfg
+        req_r, self._req_w = os.pipe()
+        self._resp_r, resp_w = os.pipe()
+        site_dir = os.path.dirname(os.path.dirname(np.__file__))
+        argv = [sys.executable, "-I", "-S", "-B", WORKER_SCRIPT, site_dir,
+                str(req_r), str(resp_w), str(self._shm_fd)]
+        try:
+            self.proc = subprocess.Popen(
+                argv, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                env=dict(_WORKER_ENV), cwd=cfg.scratch_dir, pass_fds=(req_r, resp_w, self._shm_fd),
+                start_new_session=True, close_fds=True,
+                preexec_fn=_preexec(cfg.memory_mb << 20, cfg.cpu_seconds, cfg.isolate_network),
+            )
+        finally:
+            os.close(req_r)
+            os.close(resp_w)
+        os.set_blocking(self._req_w, False)
+        os.set_blocking(self.proc.stderr.fileno(), False)
+        drop = os.geteuid() == 0 and cfg.drop_privileges
+        uid, gid = nobody_ids()
+        self._send({
+            "cmd": "init", "source": cfg.source, "obs_dim": cfg.obs_dim, "act_dim": cfg.act_dim,
+            "capacity": cfg.capacity, "shm_size": self.shm_size, "guards": cfg.guards,
+            "drop_uid": uid if drop else None, "drop_gid": gid, "landlock": cfg.landlock,
+            "scratch_dir": cfg.scratch_dir, "parent_netns": _own_netns(),
+        }, time.monotonic() + cfg.timeout)
+        self.deadline = time.monotonic() + cfg.timeout
+
+    def wait_ready(self) -> dict:
+        """Wait for the program to load; returns the worker's protections report."""
+        reply = self._recv(self.deadline)
+        if not reply.get("ok"):
+            self.kill()
+            raise WorkerError("load", str(reply.get("error", "worker setup failed"))[:2000])
+        return dict(reply.get("protections", {}))
+
+    def kill(self) -> None:
+        """Kill the worker and anything it started (its own process group)."""
+        if self.proc.poll() is None:
+            try:
+                os.killpg(self.proc.pid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                self.proc.kill()
+        try:
+            self.proc.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            pass
+
+    def close(self) -> None:
+        """Ask the worker to exit, kill it if it does not, release fds and memory."""
+        if self.proc.poll() is None:
+            try:
+                os.write(self._req_w, _worker.encode_message({"cmd": "exit"}))
+                self.proc.wait(timeout=0.5)
+            except (OSError, subprocess.TimeoutExpired):
+                pass
+        self.kill()
+        for fd in (self._req_w, self._resp_r):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+        if self.proc.stderr:
+            self.proc.stderr.close()
+        self.obs_buf = self.act_buf = self.out_buf = self.ok_buf = None  # release the exports
+        self._shm.close()
+        os.close(self._shm_fd)
+
+    def cpu_seconds_used(self) -> float:
+        """User+system CPU time of the worker so far (from /proc; 0 if unavailable)."""
+        try:
+            with open(f"/proc/{self.proc.pid}/stat") as fh:
+                fields = fh.read().rsplit(")", 1)[1].split()
+            return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+        except (OSError, IndexError, ValueError):
+            return 0.0
+
+    # --- requests -----------------------------------------------------------------------------
+    def fileno(self) -> int:
+        return self._resp_r
+
+    def submit(self, obs: np.ndarray, act: np.ndarray, mode: str) -> None:
+        """Start evaluating ``len(obs)`` rows (≤ capacity); collect() fetches the result."""
+        n = len(obs)
+        self.obs_buf[:n] = obs
+        self.act_buf[:n] = act
+        self.ok_buf[:n] = 0
+        self.pending_n = n
+        self.deadline = time.monotonic() + self.cfg.timeout
+        self._send({"cmd": "eval", "n": n, "mode": mode}, self.deadline)
+
+    def collect(self) -> tuple[np.ndarray, np.ndarray, dict]:
+        """(next_obs copy, ok mask, reply) of the submitted request; raises WorkerError."""
+        reply = self._recv(self.deadline)
+        n, self.pending_n = self.pending_n, 0
+        if not reply.get("ok"):
+            raise WorkerError("protocol", str(reply.get("error"))[:500])
+        out = np.array(self.out_buf[:n])
+        ok = np.array(self.ok_buf[:n]) == 1
+        return out, ok, reply
+
+    # --- framing with deadlines ---------------------------------------------------------------
+    def _send(self, msg: dict, deadline: float) -> None:
+        data = memoryview(_worker.encode_message(msg))
+        while data:
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                self._fail("timeout", f"worker did not accept a request within {self.cfg.timeout:g} s")
+            _, writable, _ = select.select([], [self._req_w], [], remaining)
+            if writable:
+                try:
+                    data = data[os.write(self._req_w, data):]
+                except BlockingIOError:
+                    continue
+                except BrokenPipeError:
+                    self._fail("crash", self._death_message())
+
+    def _read_exact(self, n: int, deadline: float) -> bytes:
+        chunks, got = [], 0
+        while got < n:
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                self._fail("timeout", f"no answer within the {self.cfg.timeout:g} s wall-clock "
+                           "limit; worker killed")
+            readable, _, _ = select.select([self._resp_r], [], [], remaining)
+            if not readable:
+                continue
+            chunk = os.read(self._resp_r, n - got)
+            if not chunk:
+                self._fail("crash", self._death_message())
+            chunks.append(chunk)
+            got += len(chunk)
+        return b"".join(chunks)
+
+    def _recv(self, deadline: float) -> dict:
+        magic, length = _worker.HEADER.unpack(self._read_exact(_worker.HEADER.size, deadline))
+        if magic != _worker.MAGIC or length > _worker.MAX_MESSAGE_BYTES:
+            self._fail("protocol", "worker broke the protocol (bad frame)")
+        try:
+            msg = json.loads(self._read_exact(length, deadline))
+        except (ValueError, UnicodeDecodeError):
+            self._fail("protocol", "worker broke the protocol (bad JSON)")
+        if not isinstance(msg, dict):
+            self._fail("protocol", "worker broke the protocol (not an object)")
+        return msg
+
+    def _fail(self, kind: str, message: str):
+        self.kill()
+        raise WorkerError(kind, message)
+
+    def _death_message(self) -> str:
+        try:
+            self.proc.wait(timeout=2)
+        except subprocess.TimeoutExpired:
+            pass
+        tail = b""
+        try:
+            tail = self.proc.stderr.read() or b""
+        except (OSError, ValueError):
+            pass
+        msg = f"worker died ({_signal_name(self.proc.returncode)})"
+        if self.proc.returncode in (-signal.SIGKILL, -signal.SIGXCPU, -signal.SIGSEGV):
+            msg += " - likely a memory, CPU or stack limit"
+        text = tail.decode(errors="replace").strip()[-600:]
+        return f"{msg}: {text}" if text else msg

@@ -1,0 +1,331 @@
+"""Run an untrusted prior program: static gate, then isolated worker processes (SPEC §3.5).
+
+A prior program is code written by a model; treat it like code from the internet. The
+static gate (:func:`static_check`) refuses the obvious; the isolation is the sandbox:
+
+* a separate worker per program, started with an empty environment (no API keys), a fresh
+  temporary working directory, rlimits (CPU, DATA, FSIZE 0, NOFILE, NPROC 0, CORE 0), one
+  BLAS thread and, where the OS allows, an empty network namespace;
+* when started as root the worker drops to ``nobody``; with Landlock it loses all filesystem
+  access outside its scratch dir, TCP and signals to other processes;
+* a wall-clock limit per request enforced by this (parent) process, which kills the
+  worker's process group; every output is re-checked here.
+
+``PriorSandbox.protections`` says which of these are active on the running machine.
+
+Usage::
+
+    with PriorSandbox(prior.source, obs_dim=11, act_dim=3) as sb:
+        res = sb.evaluate(obs, act)      # res.next_obs, res.ok, res.n_failed, res.errors
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import select
+import shutil
+import tempfile
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sb3_prodvi.prior._gate import GateResult, static_check
+from sb3_prodvi.prior._process import WorkerConfig, WorkerError, WorkerProcess, nobody_ids
+
+__all__ = [
+    "CheckReport", "EvalResult", "GateResult", "PriorRejected", "PriorSandbox",
+    "check_from_args", "check_prior", "static_check",
+]
+
+MAX_KEPT_ERRORS = 10
+_CHUNK_BYTES = 32 << 20  # shared memory per worker; ~65k rows for Hopper
+_MAX_CHUNK_ROWS = 65_536
+_STOP_AFTER_TIMEOUTS = 2  # a program that hangs twice is not given more chances
+# batch results must equal per-sample ones up to floating-point reassociation
+_BATCH_RTOL, _BATCH_ATOL = 1e-7, 1e-9
+
+
+class PriorRejected(RuntimeError):
+    """The prior cannot be used; ``report`` is a readable account of why."""
+
+    def __init__(self, message: str, report: str = "", result: EvalResult | None = None) -> None:
+        super().__init__(message if not report else f"{message}\n{report}")
+        self.report = report or message
+        self.result = result
+
+
+@dataclass
+class EvalResult:
+    """Outputs of a batch: ``next_obs`` (N, obs_dim) float64 with NaN rows where ``ok`` is False."""
+
+    next_obs: np.ndarray
+    ok: np.ndarray
+    n_failed: int
+    errors: list[str] = field(default_factory=list)
+    mode: str = "sample"
+    seconds: float = 0.0
+
+    @property
+    def failure_rate(self) -> float:
+        return self.n_failed / max(1, len(self.ok))
+
+
+def _default_workers() -> int:
+    try:
+        return max(1, min(8, len(os.sched_getaffinity(0))))
+    except AttributeError:
+        return max(1, min(8, os.cpu_count() or 1))
+
+
+class PriorSandbox:
+    """Evaluates ``do_simulation(observation, action)`` of an untrusted program in workers.
+
+    ``timeout`` is the wall-clock limit per worker request (one chunk of rows); ``memory_mb``
+    the RLIMIT_DATA of each worker; ``n_workers`` the per-sample pool size (default: CPUs;
+    batched mode uses one worker unless ``n_workers`` is given). ``evaluate`` raises
+    :class:`PriorRejected` when more than ``max_failure_rate`` of a batch fails.
+    The ``_skip_*`` switches exist only so that tests can reach the OS-level limits.
+    """
+
+    def __init__(self, source: str, obs_dim: int, act_dim: int, *, timeout: float = 60.0,
+                 n_workers: int | None = None, max_failure_rate: float = 0.01,
+                 memory_mb: int = 2048, action_low: np.ndarray | None = None,
+                 action_high: np.ndarray | None = None, probe_size: int = 32,
+                 _skip_static_check: bool = False, _skip_in_process_guards: bool = False,
+                 _skip_privilege_drop: bool = False) -> None:
+        if obs_dim < 1 or act_dim < 1:
+            raise ValueError(f"obs_dim and act_dim must be positive, got {obs_dim}, {act_dim}")
+        self.source, self.obs_dim, self.act_dim = source, int(obs_dim), int(act_dim)
+        self.timeout, self.max_failure_rate, self.memory_mb = timeout, max_failure_rate, memory_mb
+        self.n_workers = n_workers
+        self.gate = GateResult(True, ["static gate skipped (test only)"]) if _skip_static_check \
+            else static_check(source)
+        if not self.gate.ok:
+            raise PriorRejected("the prior program failed the static gate", self.gate.format())
+        low = -np.ones(act_dim) if action_low is None else np.asarray(action_low, np.float64)
+        high = np.ones(act_dim) if action_high is None else np.asarray(action_high, np.float64)
+        self.action_low, self.action_high = np.broadcast_to(low, act_dim), np.broadcast_to(high, act_dim)
+        self.probe_size = probe_size
+        self.capacity = int(max(1, min(_MAX_CHUNK_ROWS, _CHUNK_BYTES // ((2 * obs_dim + act_dim) * 8 + 1))))
+        self._guards = not _skip_in_process_guards
+        self._drop = not _skip_privilege_drop
+        self._static_gate_active = not _skip_static_check
+        self.batched: bool | None = None
+        self.protections: dict = {}
+        self.probe_errors: list[str] = []
+        self._workers: list[WorkerProcess | None] = []
+        self._scratch: str | None = None
+
+    # --- lifecycle -------------------------------------------------------------------------
+    def __enter__(self) -> PriorSandbox:
+        try:
+            self.start()
+            self.probe()
+        except BaseException:
+            self.close()
+            raise
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self.close()
+
+    def start(self) -> None:
+        """Create the scratch dir and the first worker; load the program (may reject it)."""
+        if self._workers:
+            return
+        self._scratch = tempfile.mkdtemp(prefix="prodvi-sandbox-")
+        if os.geteuid() == 0 and self._drop:
+            os.chown(self._scratch, *nobody_ids())  # the worker's cwd, after the uid drop
+        self._workers = [None]
+        self._worker(0)
+
+    def close(self) -> None:
+        """Stop every worker and remove the scratch dir. Safe to call twice."""
+        for w in self._workers:
+            if w is not None:
+                w.close()
+        self._workers = []
+        if self._scratch:
+            shutil.rmtree(self._scratch, ignore_errors=True)
+            self._scratch = None
+
+    def _config(self) -> WorkerConfig:
+        return WorkerConfig(
+            source=self.source, obs_dim=self.obs_dim, act_dim=self.act_dim,
+            capacity=self.capacity, timeout=self.timeout, memory_mb=self.memory_mb,
+            scratch_dir=self._scratch, guards=self._guards, drop_privileges=self._drop,
+        )
+
+    def _worker(self, i: int) -> WorkerProcess:
+        """Worker ``i``, started (or restarted after a kill / CPU budget) on demand."""
+        w = self._workers[i]
+        if w is not None and (w.proc.poll() is not None or
+                              w.cpu_seconds_used() + 1.5 * self.timeout > w.cfg.cpu_seconds):
+            w.close()
+            w = None
+        if w is None:
+            w = WorkerProcess(self._config())
+            try:
+                worker_report = w.wait_ready()
+            except WorkerError as exc:
+                w.close()
+                raise PriorRejected("the prior program could not be loaded", str(exc)) from None
+            self._workers[i] = w
+            if not self.protections:
+                self.protections = self._describe_protections(w, worker_report)
+        return w
+
+    def _describe_protections(self, w: WorkerProcess, rep: dict) -> dict:
+        abi = int(rep.get("landlock_abi", 0))
+        netns = bool(rep.get("netns_isolated"))
+        return {
+            "separate_process": True, "empty_environment": True, "scratch_cwd": True,
+            "wall_clock_kill_s": self.timeout, "rlimit_cpu_s": w.cfg.cpu_seconds,
+            "rlimit_data_mb": self.memory_mb, "rlimit_fsize_zero": True, "rlimit_core_zero": True,
+            "rlimit_nofile": 64, "rlimit_nproc_zero": bool(rep.get("nproc_zero")),
+            "uid_dropped": bool(rep.get("uid_dropped")), "worker_uid": rep.get("uid"),
+            "no_new_privs": bool(rep.get("no_new_privs")), "network_namespace": netns,
+            "landlock_abi": abi, "landlock_filesystem": abi >= 1, "landlock_tcp": abi >= 4,
+            "landlock_signals": abi >= 6, "network_cut": netns or abi >= 4,
+            "sealed_shared_memory": w.shm_sealed, "restricted_builtins": self._guards,
+            "static_gate": self._static_gate_active,
+        }
+
+    # --- probing -----------------------------------------------------------------------------
+    def random_inputs(self, n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """o ~ N(0, I) clipped to ±10 and a ~ U(low, high), as in distillation (SPEC §3.6)."""
+        rng = np.random.default_rng(seed)
+        obs = np.clip(rng.standard_normal((n, self.obs_dim)), -10.0, 10.0)
+        act = rng.uniform(self.action_low, self.action_high, size=(n, self.act_dim))
+        return obs, act
+
+    def probe(self, obs: np.ndarray | None = None, act: np.ndarray | None = None) -> bool:
+        """Decide ``batched``: one call on a whole batch must equal per-sample calls."""
+        self.start()
+        if obs is None or act is None:
+            obs, act = self.random_inputs(min(self.probe_size, self.capacity), seed=12345)
+        # one worker is enough for a probe; the pool starts only if per-sample mode is needed
+        single = self.evaluate(obs, act, mode="sample", check=False, _pool=1)
+        self.probe_errors = list(single.errors)
+        if not single.ok.any():
+            raise PriorRejected("the prior program fails on every probe input",
+                                self._failure_report(single))
+        try:
+            batch = self.evaluate(obs, act, mode="batch", check=False, _pool=1)
+        except PriorRejected:
+            batch = None
+        self.batched = bool(
+            batch is not None and batch.mode == "batch" and np.array_equal(batch.ok, single.ok)
+            and np.allclose(batch.next_obs[single.ok], single.next_obs[single.ok],
+                            rtol=_BATCH_RTOL, atol=_BATCH_ATOL)
+        )
+        return self.batched
+
+    # --- evaluation ----------------------------------------------------------------------------
+    def evaluate(self, obs: np.ndarray, act: np.ndarray, *, mode: str | None = None,
+                 check: bool = True, _pool: int | None = None) -> EvalResult:
+        """Next observations for rows of ``obs`` (N, obs_dim) and ``act`` (N, act_dim).
+
+        ``mode`` forces "batch" or "sample" (default: what ``probe`` found). With ``check``,
+        a failure rate above ``max_failure_rate`` raises :class:`PriorRejected`.
+        """
+        obs = np.ascontiguousarray(np.atleast_2d(obs), dtype=np.float64)
+        act = np.ascontiguousarray(np.atleast_2d(act), dtype=np.float64)
+        if obs.shape[1:] != (self.obs_dim,) or act.shape != (len(obs), self.act_dim):
+            raise ValueError(f"expected obs (N, {self.obs_dim}) and act (N, {self.act_dim}), "
+                             f"got {obs.shape} and {act.shape}")
+        if self.batched is None and mode is None:
+            self.probe()
+        mode = mode or ("batch" if self.batched else "sample")
+        if mode not in ("batch", "sample"):
+            raise ValueError(f"mode must be 'batch' or 'sample', got {mode!r}")
+        self.start()
+        start = time.perf_counter()
+        result = self._run_chunks(obs, act, mode, _pool or self._pool_size(mode, len(obs)))
+        result.seconds = time.perf_counter() - start
+        if check and result.failure_rate > self.max_failure_rate:
+            raise PriorRejected(
+                f"the prior failed on {result.failure_rate:.2%} of inputs "
+                f"(limit {self.max_failure_rate:.2%})", self._failure_report(result), result)
+        return result
+
+    def _pool_size(self, mode: str, n_rows: int) -> int:
+        wanted = self.n_workers or (1 if mode == "batch" else _default_workers())
+        return max(1, min(wanted, n_rows))
+
+    def _run_chunks(self, obs: np.ndarray, act: np.ndarray, mode: str, n_pool: int) -> EvalResult:
+        n = len(obs)
+        if mode == "batch":
+            rows = self.capacity
+        else:  # several chunks per worker balance the load; a hang costs only one chunk
+            rows = min(self.capacity, max(16, math.ceil(n / (4 * n_pool))))
+        chunks = [(s, min(n, s + rows)) for s in range(0, n, rows)]
+        while len(self._workers) < n_pool:
+            self._workers.append(None)
+        next_obs = np.full((n, self.obs_dim), np.nan)
+        ok = np.zeros(n, dtype=bool)
+        errors: list[str] = []
+        modes_used: set[str] = set()
+        busy: dict[int, tuple[int, int]] = {}
+        timeouts = 0
+        todo = list(reversed(chunks))
+        while todo or busy:
+            for i in range(n_pool):
+                if i not in busy and todo and timeouts < _STOP_AFTER_TIMEOUTS:
+                    s, e = todo.pop()
+                    try:
+                        self._worker(i).submit(obs[s:e], act[s:e], mode)
+                        busy[i] = (s, e)
+                    except WorkerError as exc:
+                        timeouts += exc.kind == "timeout"
+                        self._workers[i] = None
+                        errors.append(f"rows {s}-{e - 1}: {exc}")
+            if not busy:
+                break
+            wait = max(0.0, min(self._workers[i].deadline for i in busy) - time.monotonic())
+            ready, _, _ = select.select([self._workers[i] for i in busy], [], [], wait + 0.01)
+            expired = [i for i in busy if time.monotonic() >= self._workers[i].deadline]
+            for w in set(ready) | {self._workers[i] for i in expired}:
+                i = self._workers.index(w)
+                s, e = busy.pop(i)
+                try:
+                    out, row_ok, reply = w.collect()
+                except WorkerError as exc:
+                    timeouts += exc.kind == "timeout"
+                    w.close()
+                    self._workers[i] = None
+                    errors.append(f"rows {s}-{e - 1}: {exc}")
+                    continue
+                modes_used.add(str(reply.get("mode")))
+                row_ok &= np.isfinite(out).all(axis=1)  # never trust the worker's mask
+                next_obs[s:e][row_ok] = out[row_ok]
+                ok[s:e] = row_ok
+                errors.extend(_format_errors(reply.get("errors"), s))
+        if todo:
+            errors.append(f"{sum(e - s for s, e in todo)} rows not evaluated: the program timed "
+                          f"out {timeouts} times")
+        mode_used = mode if modes_used <= {mode} else "/".join(sorted(modes_used))
+        return EvalResult(next_obs, ok, int(n - ok.sum()), errors[:MAX_KEPT_ERRORS], mode_used)
+
+    def _failure_report(self, res: EvalResult) -> str:
+        lines = [f"failed {res.n_failed} of {len(res.ok)} inputs ({res.failure_rate:.2%}); "
+                 f"first errors:"]
+        lines += [f"  {e}" for e in res.errors] or ["  (none recorded)"]
+        return "\n".join(lines)
+
+
+def _format_errors(raw, offset: int) -> list[str]:
+    """Worker error pairs ``[row, message]`` -> "sample <global row>: message" (sanitised)."""
+    out: list[str] = []
+    if not isinstance(raw, list):
+        return out
+    for item in raw[:MAX_KEPT_ERRORS]:
+        if isinstance(item, list) and len(item) == 2 and isinstance(item[0], int):
+            where = "batch call" if item[0] < 0 else f"sample {offset + item[0]}"
+            out.append(f"{where}: {str(item[1])[:300]}".replace("batch call: batch call", "batch call"))
+    return out
+
+
+from sb3_prodvi.prior._check import CheckReport, check_from_args, check_prior  # noqa: E402
