@@ -154,10 +154,10 @@ def _table_rows(section: str) -> list[list[str]]:
     return rows
 
 
-def _row_label(cells: list[str]) -> str:
+def _row_label(cells: list[str], name: str | None = None) -> str:
     """'<meaning> (name: <xml name>, joint: <type>, unit: <unit>)' from a 7-column doc row."""
-    meaning, name, joint, unit = cells[1], cells[4], cells[5], cells[6]
-    return f"{meaning} (name: {name}, joint: {joint}, unit: {unit})"
+    meaning, joint, unit = cells[1], cells[5], cells[6]
+    return f"{meaning} (name: {name or cells[4]}, joint: {joint}, unit: {unit})"
 
 
 def _gym_extra_labels(part: str, model, size: int) -> list[str]:
@@ -189,6 +189,7 @@ def _gym_extra_labels(part: str, model, size: int) -> list[str]:
 
 def _describe_gym_mujoco(env_id: str, base: str) -> EnvDescription:
     import gymnasium as gym
+    import mujoco
 
     env = gym.make(env_id)
     try:
@@ -210,14 +211,18 @@ def _describe_gym_mujoco(env_id: str, base: str) -> EnvDescription:
         low, high = env.action_space.low, env.action_space.high
         if len(act_rows) != model.nu:
             raise ValueError(f"{env_id}: docstring action table has {len(act_rows)} rows, model has {model.nu}")
-        act_labels = [f"{_row_label(r)}, control range [{fmt.num(lo)}, {fmt.num(hi)}]"
-                      for r, lo, hi in zip(act_rows, low, high)]
+        # the joint each actuator drives comes from the model (the doc tables have typos, e.g. Ant's "angle_4")
+        act_joints = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, int(model.actuator_trnid[a][0]))
+                      for a in range(model.nu)]
+        act_labels = [f"{_row_label(r, j)}, control range [{fmt.num(lo)}, {fmt.num(hi)}]"
+                      for r, j, lo, hi in zip(act_rows, act_joints, low, high)]
         description = sections.get("Description", "")
         if base in _GYM_NOTES:
             description += "\n\n" + _GYM_NOTES[base]
         excluded = structure.get("skipped_qpos", 0)
-        description += (f"\n\nThe observation omits the first {excluded} qpos element(s) (the global "
-                         "horizontal position), as the environment does by default.")
+        entries = "entry" if excluded == 1 else f"{excluded} entries"  # of qpos
+        description += (f"\n\nAs by default, the observation leaves out the global horizontal position "
+                        f"of the robot (the first {entries} of qpos).")
         obs_space = f"Box(-inf, inf, ({obs_dim},))"
         init = [f"self.timestep = {fmt.num(model.opt.timestep)}",
                 f"self.frame_skip = {int(u.frame_skip)}",
