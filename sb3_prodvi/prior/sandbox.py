@@ -94,7 +94,7 @@ class PriorSandbox:
                  memory_mb: int = 2048, action_low: np.ndarray | None = None,
                  action_high: np.ndarray | None = None, probe_size: int = 32,
                  _skip_static_check: bool = False, _skip_in_process_guards: bool = False,
-                 _skip_privilege_drop: bool = False) -> None:
+                 _skip_privilege_drop: bool = False, _skip_landlock: bool = False) -> None:
         if obs_dim < 1 or act_dim < 1:
             raise ValueError(f"obs_dim and act_dim must be positive, got {obs_dim}, {act_dim}")
         self.source, self.obs_dim, self.act_dim = source, int(obs_dim), int(act_dim)
@@ -111,6 +111,7 @@ class PriorSandbox:
         self.capacity = int(max(1, min(_MAX_CHUNK_ROWS, _CHUNK_BYTES // ((2 * obs_dim + act_dim) * 8 + 1))))
         self._guards = not _skip_in_process_guards
         self._drop = not _skip_privilege_drop
+        self._landlock = not _skip_landlock
         self._static_gate_active = not _skip_static_check
         self.batched: bool | None = None
         self.protections: dict = {}
@@ -156,6 +157,7 @@ class PriorSandbox:
             source=self.source, obs_dim=self.obs_dim, act_dim=self.act_dim,
             capacity=self.capacity, timeout=self.timeout, memory_mb=self.memory_mb,
             scratch_dir=self._scratch, guards=self._guards, drop_privileges=self._drop,
+            landlock=self._landlock,
         )
 
     def _worker(self, i: int) -> WorkerProcess:
