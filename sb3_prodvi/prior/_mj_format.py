@@ -44,6 +44,19 @@ def _enum_name(enum_cls, value: int, prefix: str) -> str:
 _GEOM_SIZE_LEN = {"plane": 3, "sphere": 1, "capsule": 2, "ellipsoid": 3, "cylinder": 2, "box": 3}
 
 
+def body_name(model, body: int) -> str:
+    """The body's name; an unnamed body is named after its first joint ('body_4(ankle_1)') or its id."""
+    import mujoco
+
+    name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, int(body))
+    if name:
+        return name
+    joints = [j for j in range(model.njnt) if int(model.jnt_bodyid[j]) == int(body)]
+    if joints:
+        return f"body_{int(body)}({mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, joints[0])})"
+    return f"body_{int(body)}"
+
+
 def _dict_lines(name: str, entries: list[tuple[str, str]]) -> list[str]:
     """``self.<name> = {...}`` with one entry per line (entries are (key, value-source))."""
     if not entries:
@@ -77,8 +90,8 @@ def model_init_lines(model) -> list[str]:
     bodies = []
     for b in range(1, model.nbody):  # body 0 is the world
         geoms = "[" + ", ".join(body_geoms.get(b, [])) + "]"
-        bodies.append((name(obj.mjOBJ_BODY, b),
-                       f"{{'parent': {name(obj.mjOBJ_BODY, model.body_parentid[b])!r}, "
+        bodies.append((body_name(model, b),
+                       f"{{'parent': {body_name(model, model.body_parentid[b])!r}, "
                        f"'pos': {num_list(model.body_pos[b])}, 'mass': {num(model.body_mass[b])}, "
                        f"'geoms': {geoms}}}"))
     lines += ["# bodies: parent, position in the parent frame (m), mass (kg), geoms (sizes in m)"]
@@ -91,7 +104,7 @@ def model_init_lines(model) -> list[str]:
         rng = num_list(model.jnt_range[j]) if limited else "None"
         joints.append((name(obj.mjOBJ_JOINT, j),
                        f"{{'type': {_enum_name(mujoco.mjtJoint, model.jnt_type[j], 'mjJNT_')!r}, "
-                       f"'body': {name(obj.mjOBJ_BODY, model.jnt_bodyid[j])!r}, 'range': {rng}, "
+                       f"'body': {body_name(model, model.jnt_bodyid[j])!r}, 'range': {rng}, "
                        f"'damping': {num(model.dof_damping[dof])}, 'stiffness': {num(model.jnt_stiffness[j])}, "
                        f"'armature': {num(model.dof_armature[dof])}}}"))
     lines += ["# joints: type, child body, range (rad or m; None = unlimited), damping, stiffness, armature"]

@@ -164,7 +164,7 @@ def _gym_extra_labels(part: str, model, size: int) -> list[str]:
     """Labels of the model-derived observation parts, from MuJoCo's own array layouts."""
     import mujoco
 
-    bodies = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) for b in range(1, model.nbody)]
+    bodies = [fmt.body_name(model, b) for b in range(1, model.nbody)]
     if part in ("cfrc_ext", "cvel"):
         # MuJoCo spatial vectors put the rotational half first: (torque|angular, force|linear)
         comps = (["torque x", "torque y", "torque z", "force x", "force y", "force z"]
