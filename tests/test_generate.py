@@ -213,3 +213,37 @@ def test_extract_rejects_bad_blocks_with_reasons():
         extract_program("```python\ndef do_simulation(:\n```\n```python\nimport os\ndef do_simulation(o, a):\n    return o\n```")
     with pytest.raises(ExtractionError, match="does not define do_simulation"):
         extract_program("```python\nx = 1\n```")
+
+
+# ----------------------------------------------------------------------------- prompts and CLI
+
+
+def test_code_prompt_fences_the_analysis_safely():
+    from sb3_prodvi.prior import prompts
+    from sb3_prodvi.prior.describe import describe
+
+    desc = describe("Pendulum-v1")
+    analysis = "Step 1: uses ```python\nx = {1: 2}\n``` inside $dollar"
+    text = prompts.code_prompt(desc, analysis)
+    assert "\n````\n" + analysis + "\n````\n" in text  # a fence longer than the analysis' own
+    assert text.startswith(prompts.analysis_prompt(desc)) and "observation[..., 0]" in text
+
+
+def test_cli_generate_end_to_end(tmp_path, capsys):
+    from sb3_prodvi.cli import main
+
+    with FakeChatServer([(200, ANALYSIS, "stop"), (200, PROGRAM, "stop")]) as server:
+        rc = main(["generate", "Pendulum-v1", "--model", "fake-model", "--base-url", server.base_url,
+                   "--api-key-env", "PRODVI_TEST_KEY", "--out", str(tmp_path), "--timeout", "5"])
+    assert rc == 0 and "saved" in capsys.readouterr().out
+    assert load_prior(tmp_path / "Pendulum-v1" / "1").source == PROGRAM
+
+
+def test_prior_modules_do_not_import_torch():
+    import subprocess
+    import sys
+
+    code = ("import sys, sb3_prodvi.prior.describe, sb3_prodvi.prior.prompts, sb3_prodvi.prior.generate, "
+            "sb3_prodvi.prior.store, sb3_prodvi.prior.extract; sb3_prodvi.prior.describe.describe('Hopper-v5'); "
+            "assert 'torch' not in sys.modules")
+    subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, timeout=120)
