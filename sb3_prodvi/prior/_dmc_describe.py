@@ -164,9 +164,10 @@ def describe_dmc(env_id: str):
     act_names = _names(model, "actuator", range(model.nu))
     if len(act_names) != low.size:
         raise ValueError(f"{domain}: {len(act_names)} actuators but action dimension {low.size}")
-    gears = model.actuator_gear[:, 0]
-    act_labels = [f"control of actuator '{n}' (gear {fmt.num(g)}), control range [{fmt.num(lo)}, {fmt.num(hi)}]"
-                  for n, g, lo, hi in zip(act_names, gears, low, high)]
+    raw = model.ptr if hasattr(model, "ptr") else model
+    act_labels = [f"control of actuator '{n}' driving {fmt.actuator_target(raw, a)} (gain {fmt.num(model.actuator_gainprm[a][0])}, "
+                  f"gear {fmt.num(model.actuator_gear[a][0])}), control range [{fmt.num(lo)}, {fmt.num(hi)}]"
+                  for a, (n, lo, hi) in enumerate(zip(act_names, low, high))]
     timestep, control_dt = physics.timestep(), env.control_timestep()
     n_sub = int(round(control_dt / timestep))
     description = _DOMAIN_TEXT.get(domain, f"The DeepMind Control Suite {domain} domain.")
@@ -181,6 +182,6 @@ def describe_dmc(env_id: str):
             f"self.frame_skip = {n_sub}  # physics steps per control step",
             f"self.action_repeat = {DMC.action_repeat}  # control steps per agent step",
             f"self.dt = {fmt.num(control_dt * DMC.action_repeat)}  # seconds per agent step"]
-    init += fmt.model_init_lines(model.ptr if hasattr(model, "ptr") else model)
+    init += fmt.model_init_lines(raw)
     class_name = "".join(p.capitalize() for p in domain.split("_")) + "Domain"
     return _finish(env_id, domain, class_name, description, obs_space, obs_labels, act_labels, low, high, init)

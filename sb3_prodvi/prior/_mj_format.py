@@ -57,6 +57,18 @@ def body_name(model, body: int) -> str:
     return f"body_{int(body)}"
 
 
+def actuator_target(model, actuator: int) -> str:
+    """What an actuator drives: a joint name, or 'tendon <name>' / '<transmission> <id>'."""
+    import mujoco
+
+    kind, target = int(model.actuator_trntype[actuator]), int(model.actuator_trnid[actuator][0])
+    if kind == mujoco.mjtTrn.mjTRN_JOINT:
+        return mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, target) or f"joint_{target}"
+    if kind == mujoco.mjtTrn.mjTRN_TENDON:
+        return f"tendon {mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_TENDON, target) or target}"
+    return f"{_enum_name(mujoco.mjtTrn, kind, 'mjTRN_')} {target}"
+
+
 def _dict_lines(name: str, entries: list[tuple[str, str]]) -> list[str]:
     """``self.<name> = {...}`` with one entry per line (entries are (key, value-source))."""
     if not entries:
@@ -112,18 +124,21 @@ def model_init_lines(model) -> list[str]:
 
     actuators = []
     for a in range(model.nu):
-        target = (name(obj.mjOBJ_JOINT, model.actuator_trnid[a][0])
-                  if model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT else
-                  f"{_enum_name(mujoco.mjtTrn, model.actuator_trntype[a], 'mjTRN_')}_{int(model.actuator_trnid[a][0])}")
+        target = actuator_target(model, a)
         dyn = _enum_name(mujoco.mjtDyn, model.actuator_dyntype[a], "mjDYN_")
-        text = (f"{{'joint': {target!r}, 'gear': {num(model.actuator_gear[a][0])}, "
+        key = "joint" if model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT else "transmission"
+        text = (f"{{{key!r}: {target!r}, 'gear': {num(model.actuator_gear[a][0])}, "
                 f"'ctrl_range': {num_list(model.actuator_ctrlrange[a])}, "
                 f"'gain': {num(model.actuator_gainprm[a][0])}")
+        if model.actuator_biastype[a] != mujoco.mjtBias.mjBIAS_NONE:
+            text += f", 'bias': {num_list(model.actuator_biasprm[a][:3])}"
         if model.actuator_forcelimited[a]:
             text += f", 'force_range': {num_list(model.actuator_forcerange[a])}"
         if dyn != "none":
             text += f", 'dynamics': {dyn!r}, 'time_constant': {num(model.actuator_dynprm[a][0])}"
         actuators.append((name(obj.mjOBJ_ACTUATOR, a), text + "}"))
-    lines += ["# actuators: force = gain * gear * control (control clipped to ctrl_range)"]
+    lines += ["# actuators: force = gain * control (+ bias[0] + bias[1] * length + bias[2] * velocity if given),",
+              "# applied through gear; control is clipped to ctrl_range and, when 'dynamics' is 'filter', replaced",
+              "# by an activation that follows it with the given time constant"]
     lines += _dict_lines("actuators", actuators)
     return lines

@@ -257,7 +257,8 @@ def _describe_generic(env_id: str, extra_text: str | None) -> EnvDescription:
                 raise ValueError(f"{env_id}: {what} space is {space}, but ProDVI needs Box spaces")
         o_low, o_high = obs_space.low.reshape(-1), obs_space.high.reshape(-1)
         low, high = act_space.low.reshape(-1), act_space.high.reshape(-1)
-        obs_labels = [f"obs[{i}], bounds [{fmt.num(a)}, {fmt.num(b)}]" for i, (a, b) in enumerate(zip(o_low, o_high))]
+        obs_labels = [f"obs[{i}]" + ("" if math.isinf(a) and math.isinf(b) else f", bounds [{fmt.num(a)}, {fmt.num(b)}]")
+                      for i, (a, b) in enumerate(zip(o_low, o_high))]
         act_labels = [f"action[{j}], control range [{fmt.num(a)}, {fmt.num(b)}]" for j, (a, b) in enumerate(zip(low, high))]
         description = (extra_text or "").strip() or (
             f"The Gymnasium environment {env_id}. No further description was supplied; "

@@ -62,7 +62,9 @@ class Hopper:
             'leg_joint': {'type': 'hinge', 'body': 'leg', 'range': [-2.617994, 0.0], 'damping': 1.0, 'stiffness': 0.0, 'armature': 1.0},
             'foot_joint': {'type': 'hinge', 'body': 'foot', 'range': [-0.785398, 0.785398], 'damping': 1.0, 'stiffness': 0.0, 'armature': 1.0},
         }
-        # actuators: force = gain * gear * control (control clipped to ctrl_range)
+        # actuators: force = gain * control (+ bias[0] + bias[1] * length + bias[2] * velocity if given),
+        # applied through gear; control is clipped to ctrl_range and, when 'dynamics' is 'filter', replaced
+        # by an activation that follows it with the given time constant
         self.actuators = {
             'actuator_0': {'joint': 'thigh_joint', 'gear': 200.0, 'ctrl_range': [-1.0, 1.0], 'gain': 1.0},
             'actuator_1': {'joint': 'leg_joint', 'gear': 200.0, 'ctrl_range': [-1.0, 1.0], 'gain': 1.0},
