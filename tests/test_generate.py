@@ -32,7 +32,7 @@ def do_simulation(observation, action):
 class FakeChatServer:
     """Scripted chat-completions server on 127.0.0.1; records every request body.
 
-    ``script`` items: ``(status, text, finish_reason)`` or ``("hang", seconds)``; the last item
+    ``script`` items: ``(status, text, finish_reason[, reasoning])`` or ``("hang", seconds)``; the last item
     repeats forever.
     """
 
@@ -51,11 +51,13 @@ class FakeChatServer:
                 if item[0] == "hang":
                     time.sleep(item[1])
                     return
-                status, text, finish = item
+                status, text, finish = item[:3]
+                message = {"role": "assistant", "content": text}
+                if len(item) > 3:  # a separate reasoning field, as vLLM / DeepSeek servers send
+                    message["reasoning_content"] = item[3]
                 if status == 200:
                     payload = {"id": "x", "object": "chat.completion", "created": 0, "model": "fake-model",
-                               "choices": [{"index": 0, "finish_reason": finish,
-                                            "message": {"role": "assistant", "content": text}}],
+                               "choices": [{"index": 0, "finish_reason": finish, "message": message}],
                                "usage": {"prompt_tokens": 10, "completion_tokens": 5, "total_tokens": 15}}
                 else:
                     payload = {"error": {"message": text, "type": "error", "code": status}}
@@ -97,7 +99,7 @@ def _generate(server, tmp_path, **kw):
 
 def test_happy_path_saves_transcript_and_loads(tmp_path):
     reply = f"Here you go:\n```python\n{PROGRAM}```\nDone."
-    with FakeChatServer([(200, ANALYSIS, "stop"), (200, reply, "stop")]) as server:
+    with FakeChatServer([(200, ANALYSIS, "stop", "let me think"), (200, reply, "stop")]) as server:
         (prior,) = _generate(server, tmp_path, samples=1)
     assert len(server.requests) == 2
     assert server.requests[0]["auth"] == "Bearer sk-test"
@@ -112,6 +114,7 @@ def test_happy_path_saves_transcript_and_loads(tmp_path):
     assert [r["stage"] for r in records] == ["analysis", "code"]
     assert records[1]["response"] == reply and records[1]["finish_reason"] == "stop"
     assert records[0]["messages"][0]["content"] == first and records[0]["usage"]["total_tokens"] == 15
+    assert records[0]["reasoning"] == "let me think" and "reasoning" not in records[1]
 
 
 def test_samples_get_consecutive_numbers(tmp_path):
@@ -247,3 +250,10 @@ def test_prior_modules_do_not_import_torch():
             "sb3_prodvi.prior.store, sb3_prodvi.prior.extract; sb3_prodvi.prior.describe.describe('Hopper-v5'); "
             "assert 'torch' not in sys.modules")
     subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, timeout=120)
+
+
+def test_extract_handles_a_stray_self_argument():
+    program = extract_program("def do_simulation(self, observation, action):\n    return observation\n")
+    namespace: dict = {}
+    exec(compile(program, "<prior>", "exec"), namespace)
+    assert namespace["do_simulation"](5.0, 0.0) == 5.0

@@ -16,7 +16,8 @@ Rules, in order:
    a last block that combines them), and a missing ``import numpy as np`` / ``import math``
    is added.
 6. If ``do_simulation`` is only a method, a module-level ``do_simulation(observation, action)``
-   is appended that calls it on one instance of the class.
+   is appended that calls it on one instance of the class; a module-level
+   ``do_simulation(self, observation, action)`` gets a wrapper passing ``self=None``.
 """
 
 from __future__ import annotations
@@ -78,10 +79,11 @@ def _imports(tree: ast.Module) -> set[str]:
 
 
 def _defines_do_simulation(tree: ast.Module) -> str | None:
-    """'module' or the class name holding ``do_simulation``; None if it is not defined."""
+    """'module', 'module-self' (a stray ``self`` first argument), the class holding it, or None."""
     for node in tree.body:
         if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and node.name == "do_simulation":
-            return "module"
+            args = [a.arg for a in node.args.posonlyargs + node.args.args]
+            return "module-self" if len(args) == 3 and args[0] == "self" else "module"
     for node in tree.body:
         if isinstance(node, ast.ClassDef) and any(
                 isinstance(n, ast.FunctionDef) and n.name == "do_simulation" for n in node.body):
@@ -134,7 +136,9 @@ def _complete(code: str, tree: ast.Module, earlier: list[ast.Module]) -> str:
         if not any(node is n for n in seen_nodes):
             seen_nodes.append(node)
     prefix += [ast.unparse(node) for node in seen_nodes]
-    used = _loaded_names(tree) | set().union(*(_loaded_names(n) for n in seen_nodes)) if seen_nodes else _loaded_names(tree)
+    used = set(_loaded_names(tree))
+    for node in seen_nodes:
+        used |= _loaded_names(node)
     imports = []
     if "np" in used and "np" not in have:
         imports.append("import numpy as np")
@@ -152,6 +156,15 @@ def _module_wrapper(class_name: str) -> str:
         f'    """Next observation from {class_name}.do_simulation (one shared instance)."""\n'
         "    return _PRODVI_ENV.do_simulation(observation, action)\n"
     )
+
+
+_SELF_WRAPPER = (
+    "\n\n# Added by sb3-prodvi: do_simulation was written with a leading 'self'; call it without one.\n"
+    "_prodvi_do_simulation_with_self = do_simulation\n\n\n"
+    "def do_simulation(observation, action):\n"
+    '    """Next observation from the module-level function written with a ``self`` argument."""\n'
+    "    return _prodvi_do_simulation_with_self(None, observation, action)\n"
+)
 
 
 def extract_program(response: str) -> str:
@@ -183,7 +196,9 @@ def extract_program(response: str) -> str:
     code, tree, holder, earlier = chosen
     earlier = [t for t in earlier if not (_imports(t) - ALLOWED_IMPORTS)]
     program = _complete(code, tree, earlier)
-    if holder != "module":
+    if holder == "module-self":
+        program += _SELF_WRAPPER
+    elif holder != "module":
         program += _module_wrapper(holder)
     if _parse(program) is None:  # defensive: the assembled program must still parse
         raise ExtractionError("assembled program does not parse")

@@ -46,6 +46,7 @@ class ChatReply:
     finish_reason: str | None
     model: str | None
     usage: dict | None
+    reasoning: str | None = None  # separate reasoning text some servers return (vLLM, DeepSeek)
 
 
 def _now() -> str:
@@ -82,6 +83,16 @@ class ChatClient:
             return exc.status_code == 429 or exc.status_code >= 500
         return False
 
+    def _delay(self, exc: Exception, attempt: int) -> float:
+        """Exponential backoff, stretched to a server's Retry-After (both capped at max_backoff)."""
+        delay = self.backoff * 2**attempt
+        response = getattr(exc, "response", None)
+        try:
+            delay = max(delay, float(response.headers.get("retry-after"))) if response is not None else delay
+        except (TypeError, ValueError):  # header absent or an HTTP date: keep the exponential delay
+            pass
+        return min(self.max_backoff, delay)
+
     def chat(self, messages: list[dict], *, temperature: float, errors: list[str]) -> ChatReply:
         """One chat completion; failed attempts are described in ``errors`` (appended to)."""
         for attempt in range(self.max_retries + 1):
@@ -99,13 +110,16 @@ class ChatClient:
                     raise GenerationError(
                         f"request failed after {attempt + 1} attempts (1 + max_retries={self.max_retries}); "
                         f"last error: {type(exc).__name__}: {exc}") from exc
-                time.sleep(min(self.max_backoff, self.backoff * 2**attempt))
+                time.sleep(self._delay(exc, attempt))
                 continue
             if not resp.choices:
                 raise GenerationError("the endpoint returned no choices")
             choice = resp.choices[0]
             usage = resp.usage.model_dump() if getattr(resp, "usage", None) is not None else None
-            return ChatReply(choice.message.content or "", choice.finish_reason, resp.model, usage)
+            extra = getattr(choice.message, "model_extra", None) or {}
+            reasoning = extra.get("reasoning_content") or extra.get("reasoning")
+            return ChatReply(choice.message.content or "", choice.finish_reason, resp.model, usage,
+                             reasoning if isinstance(reasoning, str) else None)
         raise AssertionError("unreachable")
 
 
@@ -121,8 +135,11 @@ def _request(client: ChatClient, folder: Path, stage: str, prompt: str, temperat
         append_transcript(folder, {**record, "response": None, "finish_reason": None, "model": None,
                                    "usage": None, "errors": errors, "error": str(exc)})
         raise
-    append_transcript(folder, {**record, "response": reply.text, "finish_reason": reply.finish_reason,
-                               "model": reply.model, "usage": reply.usage, "errors": errors})
+    done = {**record, "response": reply.text, "finish_reason": reply.finish_reason,
+            "model": reply.model, "usage": reply.usage, "errors": errors}
+    if reply.reasoning:
+        done["reasoning"] = reply.reasoning
+    append_transcript(folder, done)
     if reply.finish_reason == "length":
         raise GenerationError(f"{stage} response was cut off by the token limit (finish_reason='length')")
     if not strip_think(reply.text):
