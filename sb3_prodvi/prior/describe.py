@@ -206,7 +206,8 @@ def _describe_gym_mujoco(env_id: str, base: str) -> EnvDescription:
             if part not in ("skipped_qpos", "qpos", "qvel") and size:
                 obs_labels += _gym_extra_labels(part, u.model, size)
         obs_dim = int(np.prod(env.observation_space.shape))
-        assert len(obs_labels) == obs_dim, (env_id, len(obs_labels), obs_dim)
+        if len(obs_labels) != obs_dim:  # every dimension must be labelled (an explicit check, not an assert)
+            raise RuntimeError(f"{env_id}: built {len(obs_labels)} observation labels for {obs_dim} dimensions")
         model = u.model
         low, high = env.action_space.low, env.action_space.high
         if len(act_rows) != model.nu:
