@@ -4,11 +4,17 @@
 
 1. shimmy's ``DmControlCompatibilityV0`` around ``dm_control.suite.load(domain, task)``
    (``gymnasium.make`` of the id shimmy registers, without Gymnasium's passive checker);
-2. :class:`ActionRepeat` (``DMC.action_repeat`` = 2): each agent action is applied for 2
+2. :class:`FlattenDMCObservation`: the dict observation becomes one ``float32`` vector;
+3. :class:`DMCActionRepeat` (``DMC.action_repeat`` = 2): each agent action is applied for 2
    control steps ("frames"), rewards are summed, and the repeat stops early when the episode
    terminates or is truncated. A DMC episode is 1000 frames, i.e. 500 agent steps, and the
-   paper's 500k agent steps are 1M frames;
-3. :class:`FlattenDMCObservation`: the dict observation becomes one ``float32`` vector.
+   paper's 500k agent steps are 1M frames.
+
+Reset, seeding, spaces, rendering and closing go through shimmy. Stepping calls the
+dm_control environment directly and converts only the last frame's observation: shimmy's
+per-frame dict copies cost about as much as everything else in the wrapper stack together
+(``benchmarks/bench_dmc.py``). Termination follows shimmy's rule: a last time step with
+discount 0 is ``terminated``, any other last step ``truncated``.
 
 Flattening order (stable, documented, shared with ``sb3_prodvi.prior.describe``): the keys in
 the order of the dm_control task's ``observation_spec()`` (the order the task's
@@ -128,6 +134,41 @@ class FlattenDMCObservation(gym.ObservationWrapper):
         return np.concatenate([np.ravel(observation[key]) for key in self._keys], dtype=np.float32)
 
 
+class DMCActionRepeat(ActionRepeat):
+    """:class:`ActionRepeat` for a :class:`FlattenDMCObservation`-wrapped shimmy env, stepping
+    dm_control directly (see the module docstring). ``info`` holds ``frames`` and
+    ``timestep.discount`` of the last frame.
+
+    With ``render_mode="human"`` it falls back to stepping through shimmy, which renders.
+    """
+
+    def __init__(self, env: gym.Env, repeat: int = DMC.action_repeat):
+        super().__init__(env, repeat)
+        flatten = env
+        while not isinstance(flatten, FlattenDMCObservation):
+            if not isinstance(flatten, gym.Wrapper):
+                raise ValueError("DMCActionRepeat must wrap a FlattenDMCObservation-wrapped shimmy env")
+            flatten = flatten.env
+        self._flatten = flatten
+        self._dm_env = env.unwrapped._env
+        self._direct = getattr(env.unwrapped, "render_mode", None) != "human"
+
+    def step(self, action):
+        if not self._direct:
+            return super().step(action)
+        total_reward = 0.0
+        for frame in range(1, self.repeat + 1):
+            timestep = self._dm_env.step(action)
+            total_reward += float(timestep.reward or 0.0)
+            if timestep.last():
+                break
+        done = timestep.last()
+        terminated = bool(done and timestep.discount == 0)
+        truncated = bool(done and not terminated)
+        info = {"frames": frame, "timestep.discount": float(timestep.discount)}
+        return self._flatten.observation(timestep.observation), total_reward, terminated, truncated, info
+
+
 def _check_dmc_id(env_id: str) -> None:
     if env_id not in gym.registry:
         known = [k for k in gym.registry if k.startswith("dm_control/")]
@@ -144,7 +185,7 @@ def make_dmc_env(
     action_repeat: int = DMC.action_repeat,
     env_kwargs: dict[str, Any] | None = None,
 ) -> gym.Env:
-    """One DMC environment: shimmy + :class:`ActionRepeat` + :class:`FlattenDMCObservation`.
+    """One DMC environment: shimmy + :class:`FlattenDMCObservation` + :class:`DMCActionRepeat`.
 
     :param env_id: a shimmy id, e.g. ``"dm_control/dog-run-v0"``.
     :param action_repeat: frames per agent step (paper: 2).
@@ -156,17 +197,15 @@ def make_dmc_env(
     _require_dmc()
     _check_dmc_id(env_id)
     kwargs = {"disable_env_checker": True, **(env_kwargs or {})}
-    env = gym.make(env_id, **kwargs)
-    if action_repeat != 1:
-        env = ActionRepeat(env, action_repeat)
-    return FlattenDMCObservation(env)
+    env = FlattenDMCObservation(gym.make(env_id, **kwargs))
+    return DMCActionRepeat(env, action_repeat)
 
 
 @lru_cache(maxsize=None)
 def _cached_layout(env_id: str) -> tuple[tuple[str, int], ...]:
     env = make_dmc_env(env_id, action_repeat=1)
     try:
-        return tuple(env.layout)  # type: ignore[attr-defined]
+        return tuple(env.get_wrapper_attr("layout"))
     finally:
         env.close()
 

@@ -28,7 +28,10 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.preprocessing import is_image_space
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
+from sb3_prodvi.dmc import dmc_observation_layout  # noqa: F401  (re-exported; imports no dm_control)
 from sb3_prodvi.hyperparams import NORM, domain_defaults, is_dmc_id
+
+__all__ = ["PAPER_GYM_TASKS", "check_supported_spaces", "dmc_observation_layout", "make_env"]
 
 SUPPORTED = "ProDVI supports flat Box observations and Box actions"
 

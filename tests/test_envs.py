@@ -151,3 +151,16 @@ def test_check_supported_spaces(obs_space, act_space, what):
 
 def test_check_supported_spaces_accepts_flat_box():
     check_supported_spaces(spaces.Box(-np.inf, np.inf, (17,), np.float64), spaces.Box(-1, 1, (6,), np.float32))
+
+
+def test_action_repeat_stops_at_episode_end():
+    """Pendulum is truncated after 200 frames: with repeat 3 the 67th agent step takes only 2."""
+    env = make_env("Pendulum-v1", seed=0, action_repeat=3, normalize=False)
+    env.reset()
+    frames = []
+    for _ in range(67):
+        _, _, dones, infos = env.step(np.zeros((1, 1), dtype=np.float32))
+        frames.append(infos[0]["frames"])
+    env.close()
+    assert frames == [3] * 66 + [2] and dones[0]
+    assert infos[0]["episode"]["l"] == 67
