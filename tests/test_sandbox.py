@@ -275,12 +275,13 @@ def test_environment_secret_is_not_visible(monkeypatch):
            "        try:\n            with open(path, 'rb') as fh:\n"
            "                seen += fh.read().count(b'hunter2')\n"
            "        except OSError:\n            pass\n"
-           "    allowed = {'OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS', 'LC_CTYPE'}\n"
+           "    allowed = {'OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS', 'LC_CTYPE',\n"
+           "               'GLIBC_TUNABLES'}\n"
            "    return np.zeros(11) + seen + len(set(os.environ) - allowed)\n")
     sb, res = run(src, n=4, probe_size=4, **UNGUARDED)
     assert res.ok.all()
     # neither os.environ nor /proc showed the secret; the environment holds only the BLAS
-    # thread settings (and the LC_CTYPE Python's locale coercion adds)
+    # thread and malloc settings (and the LC_CTYPE that Python's locale coercion adds)
     assert (res.next_obs == 0).all()
 
 

@@ -20,6 +20,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,9 +30,15 @@ from sb3_prodvi.prior import _worker
 WORKER_SCRIPT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "_worker.py")
 _CLONE_NEWUSER, _CLONE_NEWNET = 0x10000000, 0x40000000
 _LIBC = ctypes.CDLL(None, use_errno=True)
-# one BLAS thread: workers are the parallelism, and RLIMIT_NPROC 0 forbids threads anyway
-_WORKER_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+# One BLAS thread: workers are the parallelism, and RLIMIT_NPROC 0 forbids threads anyway.
+# The malloc tunables keep numpy's large temporaries on the heap instead of a fresh mmap
+# (and page faults) per array: a batched prior runs ~1.5x faster with them.
+_WORKER_ENV = {
+    "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
+    "GLIBC_TUNABLES": "glibc.malloc.mmap_threshold=33554432:glibc.malloc.trim_threshold=134217728",
+}
 _MAX_OPEN_FILES = 64
+SLOTS = 2  # requests in flight per worker: the parent copies one slot while the worker computes
 
 
 class WorkerError(RuntimeError):
@@ -134,15 +141,12 @@ class WorkerProcess:
     def __init__(self, cfg: WorkerConfig) -> None:
         self.cfg = cfg
         od, ad, cap = cfg.obs_dim, cfg.act_dim, cfg.capacity
-        self.shm_size = cap * (2 * od + ad) * 8 + cap
+        self.shm_size = SLOTS * _worker.slot_bytes(cap, od, ad)
         self._shm_fd, self.shm_sealed = _shared_block(self.shm_size)
         self._shm = mmap.mmap(self._shm_fd, self.shm_size)
-        self.obs_buf = np.frombuffer(self._shm, np.float64, cap * od, 0).reshape(cap, od)
-        self.act_buf = np.frombuffer(self._shm, np.float64, cap * ad, cap * od * 8).reshape(cap, ad)
-        self.out_buf = np.frombuffer(self._shm, np.float64, cap * od, cap * (od + ad) * 8).reshape(cap, od)
-        self.ok_buf = np.frombuffer(self._shm, np.uint8, cap, cap * (2 * od + ad) * 8)
-        self.pending_n = 0
-        self.deadline = 0.0
+        self._slots = [_worker.slot_views(np, self._shm, k, cap, od, ad) for k in range(SLOTS)]
+        self.in_flight: deque[tuple[int, int, object]] = deque()  # (slot, rows, caller tag)
+        self.deadline = 0.0  # for the oldest request in flight
         self._spawn()
 
     # --- lifecycle ---------------------------------------------------------------------------
@@ -169,7 +173,8 @@ class WorkerProcess:
         uid, gid = nobody_ids()
         self._send({
             "cmd": "init", "source": cfg.source, "obs_dim": cfg.obs_dim, "act_dim": cfg.act_dim,
-            "capacity": cfg.capacity, "shm_size": self.shm_size, "guards": cfg.guards,
+            "capacity": cfg.capacity, "slots": SLOTS, "shm_size": self.shm_size,
+            "guards": cfg.guards,
             "drop_uid": uid if drop else None, "drop_gid": gid, "landlock": cfg.landlock,
             "scratch_dir": cfg.scratch_dir, "parent_netns": _own_netns(),
         }, time.monotonic() + cfg.timeout)
@@ -211,7 +216,7 @@ class WorkerProcess:
                 pass
         if self.proc.stderr:
             self.proc.stderr.close()
-        self.obs_buf = self.act_buf = self.out_buf = self.ok_buf = None  # release the exports
+        self._slots = []  # drop the numpy views, or the mmap cannot close
         self._shm.close()
         os.close(self._shm_fd)
 
@@ -228,25 +233,45 @@ class WorkerProcess:
     def fileno(self) -> int:
         return self._resp_r
 
-    def submit(self, obs: np.ndarray, act: np.ndarray, mode: str) -> None:
-        """Start evaluating ``len(obs)`` rows (≤ capacity); collect() fetches the result."""
-        n = len(obs)
-        self.obs_buf[:n] = obs
-        self.act_buf[:n] = act
-        self.ok_buf[:n] = 0
-        self.pending_n = n
-        self.deadline = time.monotonic() + self.cfg.timeout
-        self._send({"cmd": "eval", "n": n, "mode": mode}, self.deadline)
+    @property
+    def has_free_slot(self) -> bool:
+        return len(self.in_flight) < SLOTS
 
-    def collect(self) -> tuple[np.ndarray, np.ndarray, dict]:
-        """(next_obs copy, ok mask, reply) of the submitted request; raises WorkerError."""
+    def submit(self, obs: np.ndarray, act: np.ndarray, mode: str, tag: object = None) -> None:
+        """Queue ``len(obs)`` rows (≤ capacity) in a free slot; ``collect_into`` fetches the
+        oldest request's result. ``tag`` comes back with it."""
+        used = {slot for slot, _, _ in self.in_flight}
+        slot = next(k for k in range(SLOTS) if k not in used)
+        n = len(obs)
+        obs_buf, act_buf, _, ok_buf = self._slots[slot]
+        obs_buf[:n] = obs
+        act_buf[:n] = act
+        ok_buf[:n] = 0
+        if not self.in_flight:
+            self.deadline = time.monotonic() + self.cfg.timeout
+        self.in_flight.append((slot, n, tag))
+        self._send({"cmd": "eval", "n": n, "mode": mode, "slot": slot},
+                   time.monotonic() + self.cfg.timeout)
+
+    def collect_into(self, dest: np.ndarray) -> tuple[np.ndarray, dict]:
+        """Copy the oldest request's next observations into ``dest`` (n, obs_dim).
+
+        Returns (ok mask, reply); raises WorkerError. Rows the worker did not mark ok, or
+        that are not finite (the worker is not trusted), are set to NaN.
+        """
         reply = self._recv(self.deadline)
-        n, self.pending_n = self.pending_n, 0
-        if not reply.get("ok"):
-            raise WorkerError("protocol", str(reply.get("error"))[:500])
-        out = np.array(self.out_buf[:n])
-        ok = np.array(self.ok_buf[:n]) == 1
-        return out, ok, reply
+        slot, n, _ = self.in_flight.popleft()
+        # the next request has been waiting in the pipe; its clock starts now
+        self.deadline = time.monotonic() + self.cfg.timeout
+        if not reply.get("ok") or reply.get("slot") != slot:
+            self._fail("protocol", f"worker refused or misrouted a request: "
+                       f"{str(reply.get('error', reply.get('slot')))[:300]}")
+        _, _, out_buf, ok_buf = self._slots[slot]
+        np.copyto(dest, out_buf[:n])
+        ok = (ok_buf[:n] == 1) & np.isfinite(dest).all(axis=1)
+        if not ok.all():
+            dest[~ok] = np.nan
+        return ok, reply
 
     # --- framing with deadlines ---------------------------------------------------------------
     def _send(self, msg: dict, deadline: float) -> None:

@@ -14,7 +14,8 @@ only numpy, math and the standard library. The order of its life matters:
 Protocol (dedicated pipe fds, never stdin/stdout, so a program's prints cannot corrupt it):
 every message is ``b"PDVI" + uint32 length + JSON``; errors are ``[row, message]`` pairs
 (row -1 for the batch call as a whole). Arrays travel through a shared memory
-block (fd ``SHM``) laid out as obs | act | next_obs | ok-mask, ``capacity`` rows each.
+block (fd ``SHM``) of ``slots`` slots, each laid out as obs | act | next_obs | ok-mask with
+``capacity`` rows; two slots let the parent fill one while the worker computes the other.
 """
 
 from __future__ import annotations
@@ -239,10 +240,16 @@ def _eval_per_sample(np, fn, obs, act, out, ok, errors: list) -> None:
 
 
 def _eval_batch(np, fn, obs, act, out, ok, errors: list) -> bool:
-    """One call on the whole batch; False (and nothing written) if it fails as a whole."""
+    """One call on the whole batch; False (and nothing written) if it fails as a whole.
+
+    The inputs are read-only views of shared memory (no copy: batched mode is about
+    throughput); a program that writes into its inputs fails here and runs per sample.
+    """
     n, obs_dim = obs.shape
+    obs_view, act_view = obs.view(), act.view()
+    obs_view.flags.writeable = act_view.flags.writeable = False
     try:
-        res = np.asarray(fn(obs.copy(), act.copy()))
+        res = np.asarray(fn(obs_view, act_view))
         if res.dtype.kind not in "iuf":
             raise TypeError(f"batch output dtype {res.dtype} is not numeric")
         if res.shape != (n, obs_dim):
@@ -259,22 +266,33 @@ def _eval_batch(np, fn, obs, act, out, ok, errors: list) -> bool:
     return True
 
 
+def slot_bytes(cap: int, od: int, ad: int) -> int:
+    """Bytes of one shared-memory slot: obs | act | next_obs (float64) | ok mask (uint8)."""
+    return -(-(cap * (2 * od + ad) * 8 + cap) // 64) * 64  # 64-byte aligned slots
+
+
+def slot_views(np, buf, slot: int, cap: int, od: int, ad: int):
+    """(obs, act, next_obs, ok) arrays of ``slot`` in the shared block ``buf``."""
+    base = slot * slot_bytes(cap, od, ad)
+    obs = np.frombuffer(buf, np.float64, cap * od, base).reshape(cap, od)
+    act = np.frombuffer(buf, np.float64, cap * ad, base + cap * od * 8).reshape(cap, ad)
+    out = np.frombuffer(buf, np.float64, cap * od, base + cap * (od + ad) * 8).reshape(cap, od)
+    ok = np.frombuffer(buf, np.uint8, cap, base + cap * (2 * od + ad) * 8)
+    return obs, act, out, ok
+
+
 def _serve(np, fn, init: dict, shm: mmap.mmap, req_fd: int, resp_fd: int, sink) -> None:
     cap, od, ad = init["capacity"], init["obs_dim"], init["act_dim"]
-    f8 = 8
-    obs_all = np.frombuffer(shm, np.float64, cap * od, 0).reshape(cap, od)
-    act_all = np.frombuffer(shm, np.float64, cap * ad, cap * od * f8).reshape(cap, ad)
-    out_all = np.frombuffer(shm, np.float64, cap * od, cap * (od + ad) * f8).reshape(cap, od)
-    ok_all = np.frombuffer(shm, np.uint8, cap, cap * (2 * od + ad) * f8)
+    slots = [slot_views(np, shm, k, cap, od, ad) for k in range(init["slots"])]
     while True:
         req = _recv(req_fd)
         if req is None or req.get("cmd") != "eval":
             return
-        n = int(req["n"])
-        if not 0 < n <= cap:
-            _send(resp_fd, {"ok": False, "error": f"bad batch size {n}"})
+        n, slot = int(req["n"]), int(req.get("slot", 0))
+        if not (0 < n <= cap and 0 <= slot < len(slots)):
+            _send(resp_fd, {"ok": False, "error": f"bad request: {n} rows in slot {slot}"})
             continue
-        obs, act, out, ok = obs_all[:n], act_all[:n], out_all[:n], ok_all[:n]
+        obs, act, out, ok = (a[:n] for a in slots[slot])
         errors: list = []
         start = time.perf_counter()
         mode = req.get("mode", "sample")
@@ -283,7 +301,7 @@ def _serve(np, fn, init: dict, shm: mmap.mmap, req_fd: int, resp_fd: int, sink) 
             _eval_per_sample(np, fn, obs, act, out, ok, errors)
         elif mode != "batch":
             _eval_per_sample(np, fn, obs, act, out, ok, errors)
-        _send(resp_fd, {"ok": True, "mode": mode, "errors": errors[: MAX_ERRORS + 1],
+        _send(resp_fd, {"ok": True, "slot": slot, "mode": mode, "errors": errors[: MAX_ERRORS + 1],
                         "seconds": time.perf_counter() - start, "printed": sink.bytes_written})
 
 

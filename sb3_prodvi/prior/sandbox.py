@@ -27,6 +27,7 @@ import select
 import shutil
 import tempfile
 import time
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -83,8 +84,8 @@ class PriorSandbox:
     """Evaluates ``do_simulation(observation, action)`` of an untrusted program in workers.
 
     ``timeout`` is the wall-clock limit per worker request (one chunk of rows); ``memory_mb``
-    the RLIMIT_DATA of each worker; ``n_workers`` the per-sample pool size (default: CPUs;
-    batched mode uses one worker unless ``n_workers`` is given). ``evaluate`` raises
+    the RLIMIT_DATA of each worker; ``n_workers`` the size of the worker pool (default: CPUs;
+    a batch is split into chunks of ``capacity`` rows in batched mode, finer per sample). ``evaluate`` raises
     :class:`PriorRejected` when more than ``max_failure_rate`` of a batch fails.
     The ``_skip_*`` switches exist only so that tests can reach the OS-level limits.
     """
@@ -254,57 +255,71 @@ class PriorSandbox:
         return result
 
     def _pool_size(self, mode: str, n_rows: int) -> int:
-        wanted = self.n_workers or (1 if mode == "batch" else _default_workers())
-        return max(1, min(wanted, n_rows))
+        """Workers for ``n_rows``: at most ``n_workers`` (default CPUs), at most one per chunk."""
+        rows = self.capacity if mode == "batch" else 16
+        return max(1, min(self.n_workers or _default_workers(), math.ceil(n_rows / rows)))
 
     def _run_chunks(self, obs: np.ndarray, act: np.ndarray, mode: str, n_pool: int) -> EvalResult:
+        """Spread row chunks over ``n_pool`` workers, two requests in flight per worker."""
         n = len(obs)
         if mode == "batch":
             rows = self.capacity
         else:  # several chunks per worker balance the load; a hang costs only one chunk
             rows = min(self.capacity, max(16, math.ceil(n / (4 * n_pool))))
-        chunks = [(s, min(n, s + rows)) for s in range(0, n, rows)]
+        todo = deque((s, min(n, s + rows)) for s in range(0, n, rows))
         while len(self._workers) < n_pool:
             self._workers.append(None)
-        next_obs = np.full((n, self.obs_dim), np.nan)
+        next_obs = np.empty((n, self.obs_dim))  # every row is written or set to NaN below
         ok = np.zeros(n, dtype=bool)
         errors: list[str] = []
         modes_used: set[str] = set()
-        busy: dict[int, tuple[int, int]] = {}
         timeouts = 0
-        todo = list(reversed(chunks))
-        while todo or busy:
+
+        def abandon(i: int, exc: WorkerError) -> None:
+            """Worker i failed: its oldest chunk is to blame, the others are run again."""
+            nonlocal timeouts
+            timeouts += exc.kind == "timeout"
+            w = self._workers[i]
+            (s, e), *innocent = [tag for _, _, tag in w.in_flight]
+            next_obs[s:e] = np.nan
+            errors.append(f"rows {s}-{e - 1}: {exc}")
+            todo.extendleft(reversed(innocent))
+            w.close()
+            self._workers[i] = None
+
+        while True:
             for i in range(n_pool):
-                if i not in busy and todo and timeouts < _STOP_AFTER_TIMEOUTS:
-                    s, e = todo.pop()
+                w = self._workers[i]
+                if not todo or timeouts >= _STOP_AFTER_TIMEOUTS:
+                    break
+                if w is None or not w.in_flight:
+                    w = self._worker(i)  # (re)start only while idle: nothing is lost
+                while todo and w.has_free_slot:
+                    s, e = todo.popleft()
                     try:
-                        self._worker(i).submit(obs[s:e], act[s:e], mode)
-                        busy[i] = (s, e)
+                        w.submit(obs[s:e], act[s:e], mode, tag=(s, e))
                     except WorkerError as exc:
-                        timeouts += exc.kind == "timeout"
-                        self._workers[i] = None
-                        errors.append(f"rows {s}-{e - 1}: {exc}")
-            if not busy:
+                        abandon(i, exc)
+                        break
+            flying = [w for w in self._workers[:n_pool] if w is not None and w.in_flight]
+            if not flying:
                 break
-            wait = max(0.0, min(self._workers[i].deadline for i in busy) - time.monotonic())
-            ready, _, _ = select.select([self._workers[i] for i in busy], [], [], wait + 0.01)
-            expired = [i for i in busy if time.monotonic() >= self._workers[i].deadline]
-            for w in set(ready) | {self._workers[i] for i in expired}:
-                i = self._workers.index(w)
-                s, e = busy.pop(i)
+            wait = max(0.0, min(w.deadline for w in flying) - time.monotonic())
+            ready, _, _ = select.select(flying, [], [], wait + 0.01)
+            for w in flying:
+                if w not in ready and time.monotonic() < w.deadline:
+                    continue
+                s, e = w.in_flight[0][2]
                 try:
-                    out, row_ok, reply = w.collect()
+                    row_ok, reply = w.collect_into(next_obs[s:e])
                 except WorkerError as exc:
-                    timeouts += exc.kind == "timeout"
-                    w.close()
-                    self._workers[i] = None
-                    errors.append(f"rows {s}-{e - 1}: {exc}")
+                    abandon(self._workers.index(w), exc)
                     continue
                 modes_used.add(str(reply.get("mode")))
-                row_ok &= np.isfinite(out).all(axis=1)  # never trust the worker's mask
-                next_obs[s:e][row_ok] = out[row_ok]
                 ok[s:e] = row_ok
                 errors.extend(_format_errors(reply.get("errors"), s))
+        for s, e in todo:
+            next_obs[s:e] = np.nan
         if todo:
             errors.append(f"{sum(e - s for s, e in todo)} rows not evaluated: the program timed "
                           f"out {timeouts} times")

@@ -1,0 +1,199 @@
+"""Prior execution throughput: per-sample vs batched, and sandboxed vs in-process (issue 3.8).
+
+Measured side by side in one run on the shipped Hopper prior (``load_prior("Hopper-v5")``;
+a built-in vectorised Hopper-like program stands in if no prior is shipped, and the output
+says so). Each measurement is repeated and the best repetition kept, with the in-process and
+sandboxed runs interleaved, because the machine is shared and noisy.
+
+Targets: batched >= 1M samples/s, batched >= 50x per-sample, sandboxed / in-process >= 0.8
+(batched). The in-process baseline runs the program in this process, which is acceptable only
+because the shipped prior is reviewed code and passes the static gate first.
+
+Usage: python benchmarks/bench_prior.py [--rows 1048576] [--sample-rows 4000] [--repeats 5]
+       [--no-write]    (otherwise the output replaces ``## bench_prior`` in RESULTS.md)
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import os
+import platform
+import sys
+import time
+from contextlib import redirect_stdout
+from pathlib import Path
+
+import numpy as np
+
+from sb3_prodvi.prior.sandbox import PriorSandbox, static_check
+
+RESULTS = Path(__file__).resolve().parent / "RESULTS.md"
+SECTION = "## bench_prior"
+
+FALLBACK_HOPPER_LIKE = """
+import numpy as np
+
+DT, GEAR = 0.008, 200.0
+INERTIA = np.array([8.0, 2.5, 1.5])
+
+def do_simulation(observation, action):
+    o = np.asarray(observation, dtype=np.float64)
+    a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+    nxt = o.copy()
+    qacc = GEAR * a / INERTIA - o[..., 8:11] - 9.81 * np.sin(o[..., 2:5])
+    nxt[..., 8:11] = np.clip(o[..., 8:11] + DT * qacc, -10, 10)
+    nxt[..., 2:5] = o[..., 2:5] + DT * nxt[..., 8:11]
+    nxt[..., 5] = np.clip(o[..., 5] + DT * np.cos(o[..., 1]) * a.sum(axis=-1), -10, 10)
+    nxt[..., 6] = np.clip(o[..., 6] - DT * 9.81, -10, 10)
+    nxt[..., 0] = o[..., 0] + DT * nxt[..., 6]
+    nxt[..., 1] = o[..., 1] + DT * o[..., 7]
+    return nxt
+"""
+
+
+def load_program() -> tuple[str, str, int, int, np.ndarray, np.ndarray]:
+    """(label, source, obs_dim, act_dim, action_low, action_high) of the program to measure."""
+    try:
+        from sb3_prodvi.prior.store import load_prior
+
+        p = load_prior("Hopper-v5")
+        return f"shipped prior {p.path}", p.source, p.obs_dim, p.act_dim, p.action_low, p.action_high
+    except (ImportError, FileNotFoundError, ValueError) as exc:
+        label = f"FALLBACK Hopper-like program in bench_prior.py (no shipped prior: {exc})"
+        return label, FALLBACK_HOPPER_LIKE, 11, 3, -np.ones(3), np.ones(3)
+
+
+def best_rate(n_rows: int, run, repeats: int) -> float:
+    """Highest rows/s over ``repeats`` calls of ``run()``."""
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        run()
+        best = min(best, time.perf_counter() - t0)
+    return n_rows / best
+
+
+def _tune_malloc_like_the_worker() -> bool:
+    """Give this process the worker's malloc settings (M_MMAP_THRESHOLD, M_TRIM_THRESHOLD)."""
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None)
+        return bool(libc.mallopt(-3, 32 << 20)) and bool(libc.mallopt(-1, 128 << 20))
+    except (OSError, AttributeError):
+        return False
+
+
+def measure(rows: int, sample_rows: int, repeats: int) -> str:
+    label, source, od, ad, low, high = load_program()
+    gate = static_check(source)
+    if not gate.ok:
+        raise SystemExit(f"{label} fails the static gate; not running it in-process:\n{gate.format()}")
+    namespace: dict = {"__name__": "prior"}
+    exec(compile(source, "<prior>", "exec"), namespace)  # baseline only; reviewed program
+    fn = namespace["do_simulation"]
+    kw = dict(action_low=low, action_high=high)
+    with PriorSandbox(source, od, ad, **kw) as pool, \
+            PriorSandbox(source, od, ad, n_workers=1, **kw) as single:
+        obs, act = pool.random_inputs(rows, seed=0)
+        chunk = pool.capacity
+
+        def in_process_batched():
+            for s in range(0, rows, chunk):
+                fn(obs[s:s + chunk], act[s:s + chunk])
+
+        def in_process_per_sample():
+            for i in range(sample_rows):
+                fn(obs[i], act[i])
+
+        for sb in (pool, single):
+            sb.evaluate(obs, act)  # warm-up: starts the pool, settles the allocators
+        best = dict.fromkeys(("inproc", "inproc_tuned", "single", "pool"), 0.0)
+        for phase in ("inproc", "inproc_tuned"):
+            if phase == "inproc_tuned":
+                tuned = _tune_malloc_like_the_worker()
+            for _ in range(repeats):  # interleaved, best of each
+                best[phase] = max(best[phase], best_rate(rows, in_process_batched, 1))
+                best["single"] = max(best["single"], best_rate(rows, lambda: single.evaluate(obs, act), 1))
+                best["pool"] = max(best["pool"], best_rate(rows, lambda: pool.evaluate(obs, act), 1))
+        inproc_s = best_rate(sample_rows, in_process_per_sample, max(1, repeats // 2))
+        sandbox_s = best_rate(sample_rows, lambda: pool.evaluate(
+            obs[:sample_rows], act[:sample_rows], mode="sample"), max(1, repeats // 2))
+        n_pool = sum(w is not None for w in pool._workers)
+        batched, protections = pool.batched, pool.protections
+
+    inproc_b = max(best["inproc"], best["inproc_tuned"])  # the stricter baseline
+    speedup = best["single"] / sandbox_s
+    ratio_single, ratio_pool = best["single"] / inproc_b, best["pool"] / inproc_b
+    active = [k for k in ("uid_dropped", "network_namespace", "landlock_filesystem",
+                          "rlimit_nproc_zero", "restricted_builtins") if protections.get(k)]
+
+    def mark(ok: bool) -> str:
+        return "met" if ok else "NOT met"
+
+    def row(mode: str, inproc: str, sandboxed: float, ratio: str) -> None:
+        print(f"| {mode:<22} | {inproc:>16} | {sandboxed:>12,.0f} | {ratio:>10} |")
+
+    out = io.StringIO()
+    with redirect_stdout(out):
+        print(f"program: {label}")
+        print(f"machine: {platform.machine()}, {os.cpu_count()} CPUs shared with other jobs, "
+              f"load avg {os.getloadavg()[0]:.1f}; python {platform.python_version()}, "
+              f"numpy {np.__version__}")
+        print(f"batch detection: batched={batched}; chunk {chunk} rows; active isolation: "
+              f"{', '.join(active)}")
+        print(f"rows: batched {rows}, per-sample {sample_rows}; best of {repeats} "
+              f"(in-process and sandboxed runs interleaved)")
+        print()
+        print(f"| {'mode':<22} | {'in-process':>16} | {'sandboxed':>12} | {'ratio':>10} |")
+        print(f"|{'-' * 24}|{'-' * 18}|{'-' * 14}|{'-' * 12}|")
+        row(f"per-sample, {n_pool} workers", f"{inproc_s:,.0f}", sandbox_s, f"{sandbox_s / inproc_s:.2f}")
+        row("batched, 1 worker", f"{inproc_b:,.0f}", best["single"], f"{ratio_single:.2f}")
+        row(f"batched, {n_pool} workers", f"{inproc_b:,.0f}", best["pool"], f"{ratio_pool:.2f}")
+        print("(samples/s; ratio = sandboxed / in-process; in-process is single-threaded)")
+        print(f"in-process batched: {best['inproc']:,.0f} with the default allocator, "
+              f"{best['inproc_tuned']:,.0f} with the worker's malloc settings"
+              f"{'' if tuned else ' (mallopt unavailable)'}; the better one is the baseline")
+        print()
+        print(f"- batched sandboxed, 1 worker: {best['single']:,.0f} samples/s >= 1M: "
+              f"{mark(best['single'] >= 1e6)}")
+        print(f"- batched / per-sample (sandboxed, 1 worker vs {n_pool}-worker pool): "
+              f"{speedup:.0f}x >= 50x: {mark(speedup >= 50)}")
+        print(f"- sandboxed / in-process (batched, 1 worker): {ratio_single:.2f} >= 0.8: "
+              f"{mark(ratio_single >= 0.8)}")
+    return out.getvalue()
+
+
+def write_section(text: str) -> None:
+    """Replace only the ``## bench_prior`` section of RESULTS.md (other sections are others')."""
+    body = f"{SECTION}\n\n`python benchmarks/bench_prior.py` ({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())})\n\n```\n{text}```\n"
+    old = RESULTS.read_text(encoding="utf-8") if RESULTS.exists() else "# Benchmark results\n"
+    start = old.find(SECTION + "\n")
+    if start < 0:
+        new = old.rstrip("\n") + "\n\n" + body
+    else:
+        nxt = old.find("\n## ", start + len(SECTION))
+        new = old[:start] + body + (old[nxt + 1:] if nxt >= 0 else "")
+        if nxt >= 0 and not body.endswith("\n\n"):
+            new = old[:start] + body + "\n" + old[nxt + 1:]
+    RESULTS.write_text(new, encoding="utf-8")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--rows", type=int, default=1 << 20)
+    ap.add_argument("--sample-rows", type=int, default=4_000)
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--no-write", action="store_true")
+    args = ap.parse_args(argv)
+    text = measure(args.rows, args.sample_rows, args.repeats)
+    sys.stdout.write(text)
+    if not args.no_write:
+        write_section(text)
+        print(f"(written to {RESULTS})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
