@@ -1,0 +1,23 @@
+"""Shared fixtures. Tests use tiny networks and budgets; one torch thread keeps 2-core CI fast."""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+
+os.environ.setdefault("MUJOCO_GL", "disable")
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _one_torch_thread():
+    try:
+        import torch
+    except ImportError:  # prior/ tests run without torch
+        yield
+        return
+    torch.set_num_threads(1)
+    yield
+
+
+TINY = dict(hidden_dim=32, z_dim=32)

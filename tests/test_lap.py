@@ -1,0 +1,113 @@
+"""LAP prioritised replay: priority formula, max-priority for new data, proportional sampling."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch as th
+from gymnasium import spaces
+
+from sb3_prodvi.common.buffers import LAPReplayBuffer, SumTree, lap_priority
+
+OBS, ACT = spaces.Box(-np.inf, np.inf, (3,), np.float32), spaces.Box(-1, 1, (2,), np.float32)
+
+
+def fill(buf: LAPReplayBuffer, n: int) -> None:
+    """Transition t has obs[0] == t (and env index in obs[1]) so a sample tells where it came from."""
+    for t in range(n):
+        obs = np.stack([[t, e, 0.0] for e in range(buf.n_envs)]).astype(np.float32)
+        buf.add(obs, obs, np.zeros((buf.n_envs, 2)), np.zeros(buf.n_envs), np.zeros(buf.n_envs), [{}] * buf.n_envs)
+
+
+def test_lap_priority_formula():
+    td = th.tensor([0.0, 0.5, 1.0, 2.0, 10.0])
+    expected = np.maximum(td.numpy(), 1.0) ** 0.4
+    np.testing.assert_allclose(lap_priority(td).numpy(), expected, rtol=1e-6)
+    np.testing.assert_allclose(lap_priority(td, alpha=1.0, min_priority=0.0).numpy(), td.numpy())
+
+
+def test_sum_tree_find_and_total():
+    tree = SumTree(5)
+    tree.set(np.arange(5), np.array([1.0, 2.0, 3.0, 4.0, 0.0]))
+    assert tree.total == pytest.approx(10.0)
+    # intervals: [0,1) -> 0, [1,3) -> 1, [3,6) -> 2, [6,10) -> 3; leaf 4 has zero mass
+    np.testing.assert_array_equal(tree.find(np.array([0.0, 0.99, 1.0, 2.99, 3.0, 6.0, 9.999])), [0, 0, 1, 1, 2, 3, 3])
+    tree.set(np.array([1, 1]), np.array([5.0, 0.5]))  # duplicate index: last value wins
+    assert tree.total == pytest.approx(8.5)
+
+
+def test_new_transitions_get_running_max_priority():
+    buf = LAPReplayBuffer(100, OBS, ACT, device="cpu")
+    fill(buf, 10)
+    np.testing.assert_allclose(buf.priorities()[:10, 0], 1.0)
+    buf.sample(8)
+    buf.update_priorities(np.full(8, 3.0))
+    assert buf.max_priority == pytest.approx(3.0)
+    fill(buf, 1)
+    assert buf.priorities()[10, 0] == pytest.approx(3.0)
+    buf.sample(8)
+    buf.update_priorities(np.full(8, 0.1))  # lower priorities never lower the running max
+    assert buf.max_priority == pytest.approx(3.0)
+
+
+def test_sampling_frequency_is_proportional_to_priority():
+    np.random.seed(0)
+    buf = LAPReplayBuffer(16, OBS, ACT, device="cpu")
+    fill(buf, 4)
+    buf.tree.set(np.arange(4), np.array([1.0, 2.0, 3.0, 4.0]))
+    counts = np.zeros(4)
+    for _ in range(200):
+        data = buf.sample(512)
+        counts += np.bincount(data.observations[:, 0].long().numpy(), minlength=4)
+    freq = counts / counts.sum()
+    np.testing.assert_allclose(freq, [0.1, 0.2, 0.3, 0.4], atol=0.01)
+    # samples are the transitions at the sampled leaves
+    np.testing.assert_array_equal(data.observations[:, 0].long().numpy(), buf.last_sampled_leaves)
+
+
+def test_update_priorities_targets_the_sampled_leaves():
+    np.random.seed(1)
+    buf = LAPReplayBuffer(64, OBS, ACT, device="cpu")
+    fill(buf, 32)
+    data = buf.sample(16)
+    new = np.linspace(1.0, 4.0, 16)
+    buf.update_priorities(th.tensor(new))
+    rows = data.observations[:, 0].long().numpy()
+    last = {r: p for r, p in zip(rows, new)}  # duplicates: the last write wins
+    for r, p in last.items():
+        assert buf.priorities()[r, 0] == pytest.approx(p)
+    untouched = np.setdiff1d(np.arange(32), rows)
+    np.testing.assert_allclose(buf.priorities()[untouched, 0], 1.0)
+    with pytest.raises(ValueError):
+        buf.update_priorities(np.ones(3))
+
+
+def test_multiple_envs_have_their_own_leaves():
+    np.random.seed(2)
+    buf = LAPReplayBuffer(150, OBS, ACT, device="cpu", n_envs=3)  # SB3: 150 // 3 positions
+    fill(buf, 20)
+    assert buf.priorities().shape == (50, 3)
+    buf.tree.set(np.arange(150), np.zeros(150))
+    buf.tree.set(np.array([5 * 3 + 2]), np.array([1.0]))  # only (pos 5, env 2) can be drawn
+    data = buf.sample(32)
+    np.testing.assert_array_equal(data.observations[:, 0].numpy(), 5)
+    np.testing.assert_array_equal(data.observations[:, 1].numpy(), 2)
+
+
+def test_wrap_around_overwrites_priority_with_max():
+    buf = LAPReplayBuffer(8, OBS, ACT, device="cpu")
+    fill(buf, 8)
+    buf.tree.set(np.arange(8), np.full(8, 0.5))
+    buf.max_priority = 7.0
+    fill(buf, 2)  # overwrites slots 0 and 1
+    np.testing.assert_allclose(buf.priorities()[:, 0], [7.0, 7.0, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5])
+
+
+def test_empty_and_unsupported():
+    buf = LAPReplayBuffer(8, OBS, ACT, device="cpu")
+    with pytest.raises(ValueError, match="empty"):
+        buf.sample(4)
+    with pytest.raises(RuntimeError):
+        buf.update_priorities(np.ones(4))
+    with pytest.raises(ValueError, match="optimize_memory_usage"):
+        LAPReplayBuffer(8, OBS, ACT, optimize_memory_usage=True)
