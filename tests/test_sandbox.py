@@ -209,6 +209,30 @@ def test_infinite_loop_at_import_time_is_killed():
     assert time.monotonic() - start < 5
 
 
+def test_a_hang_on_one_input_costs_only_its_chunk():
+    src = PER_SAMPLE.replace("    x =", "    while float(observation[0]) == 7.0:\n        pass\n    x =")
+    with PriorSandbox(src, OBS, ACT, timeout=1.0, n_workers=2) as sb:
+        obs, act = sb.random_inputs(400, seed=6)
+        obs[123, 0] = 7.0
+        res = sb.evaluate(obs, act, check=False)
+        # per-sample chunks of 50 rows: rows 100-149 are lost, every other chunk (including
+        # the one queued behind the hang in the same worker) is evaluated
+        assert res.n_failed == 50 and not res.ok[100:150].any() and res.ok[:100].all()
+        assert any("wall-clock" in e for e in res.errors)
+        np.testing.assert_allclose(res.next_obs[res.ok], per_sample_reference(obs, act)[res.ok])
+        assert sb.evaluate(obs[:10], act[:10]).ok.all()  # the pool recovered
+
+
+def test_signals_to_the_parent_and_exiting_the_worker_are_contained():
+    kill = ("import os, signal\ndef do_simulation(observation, action):\n"
+            "    os.kill(os.getppid(), signal.SIGKILL)\n    return observation\n")
+    exc = rejected(kill, probe_size=2, **UNGUARDED)  # this test process is still alive
+    assert "PermissionError" in exc.report or "Operation not permitted" in exc.report
+    leave = "import os\ndef do_simulation(observation, action):\n    os._exit(3)\n"
+    exc = rejected(leave, probe_size=2, **UNGUARDED)
+    assert "worker died (exit code 3)" in exc.report, exc.report
+
+
 @pytest.mark.parametrize("bomb", [
     "np.ones((30000, 30000))",
     "[bytearray(10 ** 7) for _ in range(1000)]",

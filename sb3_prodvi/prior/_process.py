@@ -83,14 +83,20 @@ def nobody_ids() -> tuple[int, int]:
 def _preexec(memory_bytes: int, cpu_seconds: int, isolate_network: bool):
     """Runs in the child between fork and exec: limits that must hold from the first byte."""
 
+    limits = [(resource.RLIMIT_CORE, 0), (resource.RLIMIT_CPU, cpu_seconds),
+              # RLIMIT_DATA, not RLIMIT_AS: numpy/OpenBLAS reserve large virtual ranges
+              (resource.RLIMIT_DATA, memory_bytes), (resource.RLIMIT_FSIZE, 0),
+              (resource.RLIMIT_NOFILE, _MAX_OPEN_FILES)]
+
     def apply() -> None:
-        resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
-        resource.setrlimit(resource.RLIMIT_CPU, (cpu_seconds, cpu_seconds + 5))
-        # RLIMIT_DATA, not RLIMIT_AS: numpy/OpenBLAS reserve large virtual ranges
-        resource.setrlimit(resource.RLIMIT_DATA, (memory_bytes, memory_bytes))
-        resource.setrlimit(resource.RLIMIT_FSIZE, (0, 0))
-        resource.setrlimit(resource.RLIMIT_NOFILE, (_MAX_OPEN_FILES, _MAX_OPEN_FILES))
-        if isolate_network:  # an empty network namespace: no interfaces but a down loopback
+        for which, value in limits:
+            hard = value + 5 if which == resource.RLIMIT_CPU else value  # SIGXCPU, then SIGKILL
+            try:
+                resource.setrlimit(which, (value, hard))
+            except (ValueError, OSError):
+                pass  # an OS without this limit; the worker still runs
+        if isolate_network and hasattr(_LIBC, "unshare"):
+            # an empty network namespace: no interfaces but a down loopback
             flags = _CLONE_NEWNET if os.geteuid() == 0 else _CLONE_NEWUSER | _CLONE_NEWNET
             _LIBC.unshare(flags)  # failure is detected by the worker's netns check
 

@@ -192,19 +192,32 @@ def _redirect_std_fds(devnull: int) -> None:
     os.close(devnull)
 
 
+def _attempt(step, *args, default=False):
+    """Run one hardening step; a step the OS does not offer degrades to ``default``."""
+    try:
+        return step(*args)
+    except (OSError, AttributeError, ValueError):
+        return default
+
+
 def _harden(init: dict) -> dict:
+    """Lock the worker down before any untrusted code runs; report what took effect."""
     protections: dict = {}
     devnull = os.open(os.devnull, os.O_RDWR)  # before Landlock, which would refuse it
     if init.get("drop_uid") is not None:
-        protections["uid_dropped"] = _drop_privileges(init["drop_uid"], init["drop_gid"])
+        protections["uid_dropped"] = _attempt(_drop_privileges, init["drop_uid"], init["drop_gid"])
     protections["uid"] = os.getuid()
-    protections["no_new_privs"] = _no_new_privs()
-    protections["landlock_abi"] = _landlock(init.get("scratch_dir")) if init.get("landlock") else 0
-    try:  # root ignores RLIMIT_NPROC, hence after the uid drop; 0 = no fork, no threads
-        resource.setrlimit(resource.RLIMIT_NPROC, (0, 0))
-        protections["nproc_zero"] = True
-    except (ValueError, OSError):
-        protections["nproc_zero"] = False
+    protections["no_new_privs"] = _attempt(_no_new_privs)
+    linux = sys.platform.startswith("linux")
+    protections["landlock_abi"] = (
+        _attempt(_landlock, init.get("scratch_dir"), default=0) if init.get("landlock") and linux else 0)
+    # root ignores RLIMIT_NPROC, hence after the uid drop; 0 = no fork and no new threads
+    protections["nproc_zero"] = _attempt(resource.setrlimit, resource.RLIMIT_NPROC, (0, 0)) is None
+    protections["rlimits"] = {  # as they are, not as requested (-1 = unlimited)
+        name.lower(): resource.getrlimit(getattr(resource, f"RLIMIT_{name}"))[0]
+        for name in ("CPU", "DATA", "FSIZE", "NOFILE", "CORE", "NPROC")
+        if hasattr(resource, f"RLIMIT_{name}")
+    }
     _redirect_std_fds(devnull)
     return protections
 

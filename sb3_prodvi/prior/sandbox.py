@@ -27,6 +27,7 @@ import select
 import shutil
 import tempfile
 import time
+import weakref
 from collections import deque
 from dataclasses import dataclass, field
 
@@ -117,8 +118,13 @@ class PriorSandbox:
         self.batched: bool | None = None
         self.protections: dict = {}
         self.probe_errors: list[str] = []
-        self._workers: list[WorkerProcess | None] = []
+        # one list object for the lifetime of the sandbox, shared with the finalizer
+        self._workers_box: list[WorkerProcess | None] = []
         self._scratch: str | None = None
+
+    @property
+    def _workers(self) -> list[WorkerProcess | None]:
+        return self._workers_box
 
     # --- lifecycle -------------------------------------------------------------------------
     def __enter__(self) -> PriorSandbox:
@@ -138,19 +144,17 @@ class PriorSandbox:
         if self._workers:
             return
         self._scratch = tempfile.mkdtemp(prefix="prodvi-sandbox-")
+        # a sandbox dropped without close() still stops its workers and removes the dir
+        self._finalizer = weakref.finalize(self, _release, self._workers_box, self._scratch)
         if os.geteuid() == 0 and self._drop:
             os.chown(self._scratch, *nobody_ids())  # the worker's cwd, after the uid drop
-        self._workers = [None]
+        self._workers.append(None)
         self._worker(0)
 
     def close(self) -> None:
         """Stop every worker and remove the scratch dir. Safe to call twice."""
-        for w in self._workers:
-            if w is not None:
-                w.close()
-        self._workers = []
         if self._scratch:
-            shutil.rmtree(self._scratch, ignore_errors=True)
+            self._finalizer()
             self._scratch = None
 
     def _config(self) -> WorkerConfig:
@@ -181,13 +185,22 @@ class PriorSandbox:
         return w
 
     def _describe_protections(self, w: WorkerProcess, rep: dict) -> dict:
+        """Which isolation measures took effect, from the worker's own report."""
         abi = int(rep.get("landlock_abi", 0))
         netns = bool(rep.get("netns_isolated"))
+        lim = rep.get("rlimits", {}) if isinstance(rep.get("rlimits"), dict) else {}
+
+        def limit(name: str):
+            value = lim.get(name, -1)
+            return None if not isinstance(value, int) or value < 0 else value
+
+        data = limit("data")
         return {
             "separate_process": True, "empty_environment": True, "scratch_cwd": True,
-            "wall_clock_kill_s": self.timeout, "rlimit_cpu_s": w.cfg.cpu_seconds,
-            "rlimit_data_mb": self.memory_mb, "rlimit_fsize_zero": True, "rlimit_core_zero": True,
-            "rlimit_nofile": 64, "rlimit_nproc_zero": bool(rep.get("nproc_zero")),
+            "wall_clock_kill_s": self.timeout, "rlimit_cpu_s": limit("cpu"),
+            "rlimit_data_mb": None if data is None else data >> 20,
+            "rlimit_fsize_zero": limit("fsize") == 0, "rlimit_core_zero": limit("core") == 0,
+            "rlimit_nofile": limit("nofile"), "rlimit_nproc_zero": bool(rep.get("nproc_zero")),
             "uid_dropped": bool(rep.get("uid_dropped")), "worker_uid": rep.get("uid"),
             "no_new_privs": bool(rep.get("no_new_privs")), "network_namespace": netns,
             "landlock_abi": abi, "landlock_filesystem": abi >= 1, "landlock_tcp": abi >= 4,
@@ -333,6 +346,15 @@ class PriorSandbox:
         return "\n".join(lines)
 
 
+def _release(workers: list, scratch: str) -> None:
+    """Close every worker in ``workers`` (emptying it) and remove ``scratch``."""
+    while workers:
+        w = workers.pop()
+        if w is not None:
+            w.close()
+    shutil.rmtree(scratch, ignore_errors=True)
+
+
 def _format_errors(raw, offset: int) -> list[str]:
     """Worker error pairs ``[row, message]`` -> "sample <global row>: message" (sanitised)."""
     out: list[str] = []
@@ -340,8 +362,8 @@ def _format_errors(raw, offset: int) -> list[str]:
         return out
     for item in raw[:MAX_KEPT_ERRORS]:
         if isinstance(item, list) and len(item) == 2 and isinstance(item[0], int):
-            where = "batch call" if item[0] < 0 else f"sample {offset + item[0]}"
-            out.append(f"{where}: {str(item[1])[:300]}".replace("batch call: batch call", "batch call"))
+            message = str(item[1])[:300]
+            out.append(message if item[0] < 0 else f"sample {offset + item[0]}: {message}")
     return out
 
 
