@@ -31,7 +31,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 from sb3_prodvi.dmc import dmc_observation_layout  # noqa: F401  (re-exported; imports no dm_control)
 from sb3_prodvi.hyperparams import NORM, domain_defaults, is_dmc_id
 
-__all__ = ["PAPER_GYM_TASKS", "check_supported_spaces", "dmc_observation_layout", "make_env"]
+__all__ = ["PAPER_GYM_TASKS", "check_supported_spaces", "dmc_observation_layout", "env_id_of", "make_env"]
 
 SUPPORTED = "ProDVI supports flat Box observations and Box actions"
 
@@ -74,10 +74,26 @@ def check_supported_spaces(observation_space: spaces.Space, action_space: spaces
             f"{SUPPORTED}; got a {type(action_space).__name__} action space {action_space} "
             "(discrete actions are not supported)."
         )
-    if len(action_space.shape) != 1 or not (np.all(np.isfinite(action_space.low)) and np.all(np.isfinite(action_space.high))):
+    bounded = np.all(np.isfinite(action_space.low)) and np.all(np.isfinite(action_space.high))
+    if len(action_space.shape) != 1 or not bounded:
         raise ValueError(
             f"{SUPPORTED}; the action Box must be one-dimensional with finite bounds, got {action_space}."
         )
+
+
+def env_id_of(env: gym.Env | VecEnv | None) -> str | None:
+    """The registered id behind an env or VecEnv (``"dm_control/dog-run-v0"``), ``None`` if unknown.
+
+    Algorithms use it to pick domain defaults (``domain_defaults(env_id_of(env))``) for an env
+    built by :func:`make_env` or ``gymnasium.make``.
+    """
+    if env is None:
+        return None
+    try:
+        spec = env.get_attr("spec", indices=0)[0] if isinstance(env, VecEnv) else env.spec
+    except (AttributeError, IndexError):
+        return None
+    return getattr(spec, "id", None)
 
 
 def _check_gym_id(env_id: str) -> None:

@@ -13,7 +13,7 @@ suite = pytest.importorskip("dm_control.suite")
 from sb3_prodvi._extras import MissingExtraError  # noqa: E402
 from sb3_prodvi.common.normalize import NormMethodVecEnv  # noqa: E402
 from sb3_prodvi.dmc import PAPER_DMC_TASKS, dmc_observation_layout, make_dmc_env  # noqa: E402
-from sb3_prodvi.envs import make_env  # noqa: E402
+from sb3_prodvi.envs import env_id_of, make_env  # noqa: E402
 from sb3_prodvi.hyperparams import DMC  # noqa: E402
 
 # The documented layouts (sb3_prodvi.dmc module docstring).
@@ -41,6 +41,7 @@ def test_task_constructs_and_repeats_actions(env_id):
     env = make_env(env_id, seed=0)
     try:
         assert isinstance(env, NormMethodVecEnv) and env.queue_size == DMC.norm_queue_size
+        assert env_id_of(env) == env_id
         assert env.observation_space.shape == (obs_dim,) and env.observation_space.dtype == np.float32
         assert env.action_space.shape == (act_dim,)
         assert sum(size for _, size in dmc_observation_layout(env_id)) == obs_dim

@@ -164,3 +164,13 @@ def test_action_repeat_stops_at_episode_end():
     env.close()
     assert frames == [3] * 66 + [2] and dones[0]
     assert infos[0]["episode"]["l"] == 67
+
+
+def test_env_id_of():
+    from sb3_prodvi.envs import env_id_of
+
+    env = make_env("Pendulum-v1", n_envs=2)
+    assert env_id_of(env) == "Pendulum-v1"
+    assert env_id_of(env.venv.envs[0]) == "Pendulum-v1"
+    assert env_id_of(None) is None
+    env.close()

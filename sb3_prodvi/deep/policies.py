@@ -124,7 +124,9 @@ class SpectralNormContinuousCritic(ContinuousCritic):
             self.q_networks.append(q_net)
 
 
-def _make_sn_critic(policy: TD3Policy | SACPolicy, features_extractor: BaseFeaturesExtractor | None) -> ContinuousCritic:
+def _make_sn_critic(
+    policy: TD3Policy | SACPolicy, features_extractor: BaseFeaturesExtractor | None
+) -> ContinuousCritic:
     critic_kwargs = policy._update_features_extractor(policy.critic_kwargs, features_extractor)
     return SpectralNormContinuousCritic(**critic_kwargs).to(policy.device)
 
