@@ -20,4 +20,4 @@ def _one_torch_thread():
     yield
 
 
-TINY = dict(hidden_dim=32, z_dim=32)
+TINY = dict(hidden_dim=32, z_dim=32)  # copy before use: SB3 adds keys to policy_kwargs

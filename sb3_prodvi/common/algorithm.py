@@ -29,10 +29,19 @@ SelfAlgo = TypeVar("SelfAlgo", bound="EncoderCriticAlgorithm")
 
 def validate_env_spaces(env: Any) -> None:
     """Raise a clear ``ValueError`` before SB3 or torch fail on an unsupported env."""
-    if env is None or isinstance(env, str):
-        return  # a string id is checked after SB3 creates the env
     from sb3_prodvi.envs import check_supported_spaces
 
+    if env is None:
+        return
+    if isinstance(env, str):  # SB3 would gym.make it and then assert on the action space
+        import gymnasium as gym
+
+        probe = gym.make(env)
+        try:
+            check_supported_spaces(probe.observation_space, probe.action_space)
+        finally:
+            probe.close()
+        return
     check_supported_spaces(env.observation_space, env.action_space)
 
 

@@ -1,0 +1,163 @@
+"""ProDVITD3 / ProDVISAC behaviour: target sync cadence, aux on/off, save/load, bad input."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch as th
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from sb3_prodvi import ProDVISAC, ProDVITD3, make_env
+from sb3_prodvi.common.critic import encoder_critic_loss
+from sb3_prodvi.common.normalize import find_normmethod
+from tests.conftest import TINY
+
+ALGOS = [ProDVITD3, ProDVISAC]
+
+
+def small_model(cls, env_id="Pendulum-v1", steps=150, **kwargs):
+    env = make_env(env_id, seed=0)
+    kwargs.setdefault("policy_kwargs", dict(TINY))
+    model = cls("MlpPolicy", env, learning_starts=100, buffer_size=2000, batch_size=32, seed=0, **kwargs)
+    model.learn(steps)
+    return model
+
+
+def params_equal(a: th.nn.Module, b: th.nn.Module) -> bool:
+    sa, sb = a.state_dict(), b.state_dict()
+    return all(th.equal(sa[k], sb[k]) for k in sa)
+
+
+def test_paper_defaults():
+    model = ProDVITD3("MlpPolicy", make_env("Hopper-v5"), buffer_size=100)
+    assert (model.learning_starts, model.batch_size, model.gamma) == (25_000, 256, 0.99)
+    assert (model.policy_delay, model.target_policy_noise, model.target_noise_clip) == (2, 0.2, 0.5)
+    assert model.target_update_interval == 250 and model.aux_coef == 10.0
+    np.testing.assert_allclose(model.action_noise._sigma, 0.1)
+    assert type(model.replay_buffer).__name__ == "LAPReplayBuffer"
+    assert ProDVITD3("MlpPolicy", make_env("Hopper-v5"), buffer_size=100, aux=False).aux_coef == 0.0
+    sac = ProDVISAC("MlpPolicy", make_env("Hopper-v5"), buffer_size=100)
+    assert sac.action_noise is None and sac.target_update_interval == 250 and sac.log_ent_coef is not None
+
+
+@pytest.mark.parametrize("cls", ALGOS)
+def test_hard_target_sync_every_interval(cls):
+    model = small_model(cls, target_update_interval=5)
+    model._n_updates = 0
+    model.train(gradient_steps=4, batch_size=32)
+    assert not params_equal(model.critic, model.critic_target)
+    model.train(gradient_steps=1, batch_size=32)  # the 5th update copies
+    assert params_equal(model.critic, model.critic_target)
+    if cls is ProDVITD3:
+        assert params_equal(model.actor, model.actor_target)
+    model.train(gradient_steps=1, batch_size=32)
+    assert not params_equal(model.critic, model.critic_target)
+
+
+@pytest.mark.parametrize("cls", ALGOS)
+def test_aux_loss_enters_the_critic_loss(cls):
+    model = small_model(cls)
+    data = model.replay_buffer.sample(64, env=model._vec_normalize_env)
+    model.critic.set_training_mode(False)
+    target = th.zeros(64, 1)
+    with_aux = encoder_critic_loss(model.critic, data, target, aux_coef=10.0)
+    without = encoder_critic_loss(model.critic, data, target, aux_coef=0.0)
+    assert with_aux.aux > 0 and without.aux == 0
+    th.testing.assert_close(with_aux.total, without.total + 10.0 * with_aux.aux)
+    th.testing.assert_close(with_aux.value, without.value)
+
+
+@pytest.mark.parametrize("cls", ALGOS)
+def test_without_aux_the_decoder_is_not_trained(cls):
+    model = small_model(cls, aux=False)
+    before = {k: v.clone() for k, v in model.critic.decoder.state_dict().items()}
+    encoder_before = {k: v.clone() for k, v in model.critic.encoder.state_dict().items()}
+    model.train(gradient_steps=3, batch_size=32)
+    assert all(th.equal(before[k], v) for k, v in model.critic.decoder.state_dict().items())
+    assert not all(th.equal(encoder_before[k], v) for k, v in model.critic.encoder.state_dict().items())
+
+
+@pytest.mark.parametrize("cls", ALGOS)
+def test_priorities_follow_td_errors(cls):
+    model = small_model(cls)
+    buf = model.replay_buffer
+    model.train(gradient_steps=1, batch_size=32)
+    leaves = buf.last_sampled_leaves
+    p = buf.tree.get(leaves)
+    assert np.all(p >= 1.0) and buf.max_priority >= p.max() - 1e-9
+
+
+@pytest.mark.parametrize("cls", ALGOS)
+def test_save_load_is_exact(cls, tmp_path):
+    model = small_model(cls, steps=250)
+    path = tmp_path / "model.zip"
+    model.save(path)
+    env2 = make_env("Pendulum-v1", seed=5)
+    loaded = cls.load(path, env=env2)
+    src, dst = find_normmethod(model.env), find_normmethod(env2)
+    np.testing.assert_array_equal(src.obs_rms.mean, dst.obs_rms.mean)
+    np.testing.assert_array_equal(src.obs_rms.var, dst.obs_rms.var)
+    assert dst.stats.n_accepted == src.stats.n_accepted and len(dst.stats.queue) == len(src.stats.queue)
+    for name in ("critic", "critic_target", "actor"):
+        assert params_equal(getattr(model, name), getattr(loaded, name)), name
+    assert str(model.critic.optimizer.state_dict()) == str(loaded.critic.optimizer.state_dict())
+    raw = np.random.default_rng(0).normal(size=(16, 3)).astype(np.float32)
+    a1, _ = model.predict(src.normalize_obs(raw), deterministic=True)
+    a2, _ = loaded.predict(dst.normalize_obs(raw), deterministic=True)
+    np.testing.assert_array_equal(a1, a2)
+    assert (loaded.aux_coef, loaded.target_update_interval) == (model.aux_coef, model.target_update_interval)
+    loaded.learn(20)  # training continues after loading
+
+
+@pytest.mark.parametrize("cls", ALGOS)
+def test_replay_buffer_priorities_survive_save_and_load(cls, tmp_path):
+    model = small_model(cls, steps=200)
+    model.save_replay_buffer(tmp_path / "buffer.pkl")
+    other = cls("MlpPolicy", make_env("Pendulum-v1"), buffer_size=2000, policy_kwargs=dict(TINY))
+    other.load_replay_buffer(tmp_path / "buffer.pkl")
+    np.testing.assert_array_equal(other.replay_buffer.priorities(), model.replay_buffer.priorities())
+    assert other.replay_buffer.max_priority == model.replay_buffer.max_priority
+
+
+def test_load_with_mismatched_env_is_a_value_error(tmp_path):
+    model = small_model(ProDVITD3)
+    model.save(tmp_path / "m.zip")
+    with pytest.raises(ValueError, match="Observation spaces do not match"):
+        ProDVITD3.load(tmp_path / "m.zip", env=make_env("Hopper-v5"))
+    with pytest.raises(ValueError, match="supports flat Box"):
+        ProDVITD3.load(tmp_path / "m.zip", env=DummyVecEnv([lambda: gym.make("CartPole-v1")]))
+
+
+@pytest.mark.parametrize("cls", ALGOS)
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: gym.make("CartPole-v1"),  # discrete actions
+        lambda: gym.make("FrozenLake-v1"),  # discrete observations
+        lambda: gym.wrappers.TransformObservation(
+            gym.make("Pendulum-v1"), lambda o: {"x": o}, gym.spaces.Dict({"x": gym.make("Pendulum-v1").observation_space})
+        ),
+        lambda: gym.wrappers.TransformObservation(
+            gym.make("Pendulum-v1"),
+            lambda o: np.zeros((8, 8, 3), np.uint8),
+            gym.spaces.Box(0, 255, (8, 8, 3), np.uint8),
+        ),
+    ],
+    ids=["discrete-action", "discrete-obs", "dict-obs", "image-obs"],
+)
+def test_unsupported_envs_raise_value_error(cls, make):
+    with pytest.raises(ValueError, match="supports"):
+        cls("MlpPolicy", DummyVecEnv([make]))
+
+
+def test_bad_arguments_raise_value_error():
+    env = make_env("Pendulum-v1")
+    with pytest.raises(ValueError, match="aux_coef"):
+        ProDVITD3("MlpPolicy", env, aux_coef=-1.0)
+    with pytest.raises(ValueError, match="n_critics"):
+        ProDVITD3("MlpPolicy", env, policy_kwargs=dict(n_critics=3))
+    with pytest.raises(ValueError, match="target_update_interval"):
+        ProDVISAC("MlpPolicy", env, target_update_interval=0)
+    with pytest.raises(ValueError, match="supports"):
+        ProDVITD3("MlpPolicy", "CartPole-v1")
