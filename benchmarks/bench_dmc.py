@@ -111,6 +111,9 @@ def format_report(res: dict) -> str:
     met = "MET" if res["ratio"] >= TARGET else "NOT MET"
     return "\n".join(
         [
+            f"`python benchmarks/bench_dmc.py --task {res['env_id'].split('/')[1][:-3]} --rounds {res['rounds']} "
+            f"--steps {res['steps']}`",
+            "",
             f"Task {res['env_id']}, action repeat {DMC.action_repeat}, {res['rounds']} rounds x "
             f"{res['steps']} agent steps per method, alternating every {CHUNK} steps "
             f"({datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC, {platform.machine()}, "

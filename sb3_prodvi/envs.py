@@ -28,7 +28,8 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.preprocessing import is_image_space
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
-from sb3_prodvi.dmc import dmc_observation_layout  # noqa: F401  (re-exported; imports no dm_control)
+# sb3_prodvi.dmc imports dm_control / shimmy only when a DMC env is built.
+from sb3_prodvi.dmc import ActionRepeat, _check_dmc_id, _require_dmc, dmc_observation_layout, make_dmc_env
 from sb3_prodvi.hyperparams import NORM, domain_defaults, is_dmc_id
 
 __all__ = ["PAPER_GYM_TASKS", "check_supported_spaces", "dmc_observation_layout", "env_id_of", "make_env"]
@@ -123,17 +124,11 @@ class _GymFactory:
 
     def __call__(self) -> gym.Env:
         env = gym.make(self.env_id, **self.env_kwargs)
-        if self.action_repeat != 1:
-            from sb3_prodvi.dmc import ActionRepeat
-
-            env = ActionRepeat(env, self.action_repeat)
-        return env
+        return ActionRepeat(env, self.action_repeat) if self.action_repeat != 1 else env
 
 
 class _DMCFactory(_GymFactory):
     def __call__(self) -> gym.Env:
-        from sb3_prodvi.dmc import make_dmc_env
-
         return make_dmc_env(self.env_id, self.action_repeat, self.env_kwargs)
 
 
@@ -177,8 +172,6 @@ def make_env(
     if repeat < 1:
         raise ValueError(f"action_repeat must be >= 1, got {action_repeat}")
     if is_dmc_id(env_id):
-        from sb3_prodvi.dmc import _check_dmc_id, _require_dmc
-
         _require_dmc()  # shimmy registers the dm_control/ ids on import
         _check_dmc_id(env_id)
     else:

@@ -174,3 +174,14 @@ def test_env_id_of():
     assert env_id_of(env.venv.envs[0]) == "Pendulum-v1"
     assert env_id_of(None) is None
     env.close()
+
+
+def test_env_factories_pickle_for_subproc_vec_env():
+    """SubprocVecEnv ships the per-env builders to worker processes: they must pickle."""
+    import pickle
+
+    from sb3_prodvi.envs import _env_factory
+
+    for env_id in ("Pendulum-v1", "dm_control/dog-run-v0"):
+        factory = pickle.loads(pickle.dumps(_env_factory(env_id, 2, {})))
+        assert factory.env_id == env_id and factory.action_repeat == 2
