@@ -99,9 +99,13 @@ def measure(rows: int, sample_rows: int, repeats: int) -> str:
         obs, act = pool.random_inputs(rows, seed=0)
         chunk = pool.capacity
 
+        # both sides deliver the outputs into one preallocated (N, obs_dim) array, as a
+        # dataset builder would
+        dest = np.empty((rows, od))
+
         def in_process_batched():
             for s in range(0, rows, chunk):
-                fn(obs[s:s + chunk], act[s:s + chunk])
+                dest[s:s + chunk] = fn(obs[s:s + chunk], act[s:s + chunk])
 
         def in_process_per_sample():
             for i in range(sample_rows):
@@ -115,8 +119,10 @@ def measure(rows: int, sample_rows: int, repeats: int) -> str:
                 tuned = _tune_malloc_like_the_worker()
             for _ in range(repeats):  # interleaved, best of each
                 best[phase] = max(best[phase], best_rate(rows, in_process_batched, 1))
-                best["single"] = max(best["single"], best_rate(rows, lambda: single.evaluate(obs, act), 1))
-                best["pool"] = max(best["pool"], best_rate(rows, lambda: pool.evaluate(obs, act), 1))
+                best["single"] = max(best["single"], best_rate(
+                    rows, lambda: single.evaluate(obs, act, out=dest), 1))
+                best["pool"] = max(best["pool"], best_rate(
+                    rows, lambda: pool.evaluate(obs, act, out=dest), 1))
         inproc_s = best_rate(sample_rows, in_process_per_sample, max(1, repeats // 2))
         sandbox_s = best_rate(sample_rows, lambda: pool.evaluate(
             obs[:sample_rows], act[:sample_rows], mode="sample"), max(1, repeats // 2))
@@ -174,9 +180,8 @@ def write_section(text: str) -> None:
         new = old.rstrip("\n") + "\n\n" + body
     else:
         nxt = old.find("\n## ", start + len(SECTION))
-        new = old[:start] + body + (old[nxt + 1:] if nxt >= 0 else "")
-        if nxt >= 0 and not body.endswith("\n\n"):
-            new = old[:start] + body + "\n" + old[nxt + 1:]
+        tail = old[nxt + 1:] if nxt >= 0 else ""
+        new = old[:start] + body + ("\n" + tail if tail else "")
     RESULTS.write_text(new, encoding="utf-8")
 
 

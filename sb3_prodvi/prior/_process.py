@@ -274,7 +274,7 @@ class WorkerProcess:
                        f"{str(reply.get('error', reply.get('slot')))[:300]}")
         _, _, out_buf, ok_buf = self._slots[slot]
         np.copyto(dest, out_buf[:n])
-        ok = (ok_buf[:n] == 1) & np.isfinite(dest).all(axis=1)
+        ok = (ok_buf[:n] == 1) & _worker.finite_rows(np, dest)
         if not ok.all():
             dest[~ok] = np.nan
         return ok, reply

@@ -235,6 +235,18 @@ def _check_row(np, out, obs_dim: int):
     return arr
 
 
+def finite_rows(np, a):
+    """Boolean mask of the rows of ``a`` (n, d) that are all finite.
+
+    The whole-array test first: a reduction along short rows is ~10x slower, and almost
+    every batch is entirely finite.
+    """
+    finite = np.isfinite(a)
+    if finite.all():
+        return np.ones(len(a), dtype=bool)
+    return finite.all(axis=1)
+
+
 def _describe(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}"[:300]
 
@@ -271,9 +283,10 @@ def _eval_batch(np, fn, obs, act, out, ok, errors: list) -> bool:
         errors.append([-1, f"batch call: {_describe(exc)}"])
         return False
     out[:] = res
-    finite = np.isfinite(out).all(axis=1)
+    finite = finite_rows(np, out)
     ok[:] = finite
-    out[~finite] = math.nan
+    if not finite.all():
+        out[~finite] = math.nan
     for i in np.flatnonzero(~finite)[: MAX_ERRORS - len(errors)]:
         errors.append([int(i), "non-finite output"])
     return True

@@ -241,11 +241,14 @@ class PriorSandbox:
 
     # --- evaluation ----------------------------------------------------------------------------
     def evaluate(self, obs: np.ndarray, act: np.ndarray, *, mode: str | None = None,
-                 check: bool = True, _pool: int | None = None) -> EvalResult:
+                 check: bool = True, out: np.ndarray | None = None,
+                 _pool: int | None = None) -> EvalResult:
         """Next observations for rows of ``obs`` (N, obs_dim) and ``act`` (N, act_dim).
 
         ``mode`` forces "batch" or "sample" (default: what ``probe`` found). With ``check``,
-        a failure rate above ``max_failure_rate`` raises :class:`PriorRejected`.
+        a failure rate above ``max_failure_rate`` raises :class:`PriorRejected`. ``out``, a
+        C-contiguous float64 (N, obs_dim) array, receives the results (saves an allocation
+        when a caller fills a dataset chunk by chunk); it becomes ``result.next_obs``.
         """
         obs = np.ascontiguousarray(np.atleast_2d(obs), dtype=np.float64)
         act = np.ascontiguousarray(np.atleast_2d(act), dtype=np.float64)
@@ -257,9 +260,15 @@ class PriorSandbox:
         mode = mode or ("batch" if self.batched else "sample")
         if mode not in ("batch", "sample"):
             raise ValueError(f"mode must be 'batch' or 'sample', got {mode!r}")
+        if out is None:
+            out = np.empty((len(obs), self.obs_dim))  # every row is written or set to NaN
+        elif out.shape != (len(obs), self.obs_dim) or out.dtype != np.float64 \
+                or not out.flags.c_contiguous:
+            raise ValueError(f"out must be a C-contiguous float64 array of shape "
+                             f"({len(obs)}, {self.obs_dim})")
         self.start()
         start = time.perf_counter()
-        result = self._run_chunks(obs, act, mode, _pool or self._pool_size(mode, len(obs)))
+        result = self._run_chunks(obs, act, mode, _pool or self._pool_size(mode, len(obs)), out)
         result.seconds = time.perf_counter() - start
         if check and result.failure_rate > self.max_failure_rate:
             raise PriorRejected(
@@ -272,7 +281,8 @@ class PriorSandbox:
         rows = self.capacity if mode == "batch" else 16
         return max(1, min(self.n_workers or _default_workers(), math.ceil(n_rows / rows)))
 
-    def _run_chunks(self, obs: np.ndarray, act: np.ndarray, mode: str, n_pool: int) -> EvalResult:
+    def _run_chunks(self, obs: np.ndarray, act: np.ndarray, mode: str, n_pool: int,
+                    next_obs: np.ndarray) -> EvalResult:
         """Spread row chunks over ``n_pool`` workers, two requests in flight per worker."""
         n = len(obs)
         if mode == "batch":
@@ -282,7 +292,6 @@ class PriorSandbox:
         todo = deque((s, min(n, s + rows)) for s in range(0, n, rows))
         while len(self._workers) < n_pool:
             self._workers.append(None)
-        next_obs = np.empty((n, self.obs_dim))  # every row is written or set to NaN below
         ok = np.zeros(n, dtype=bool)
         errors: list[str] = []
         modes_used: set[str] = set()
