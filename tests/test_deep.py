@@ -94,3 +94,10 @@ def test_td3_exploration_noise_default_and_off():
 def test_bad_env_is_a_clear_error(algo):
     with pytest.raises(ValueError, match="ProDVI supports flat Box observations and Box actions"):
         algo("MlpPolicy", "CartPole-v1")
+
+
+def test_warns_on_normalised_env():
+    env = make_env("Pendulum-v1")
+    with pytest.warns(UserWarning, match="normalize=False"):
+        DeepTD3("MlpPolicy", env, policy_kwargs=TINY)
+    env.close()

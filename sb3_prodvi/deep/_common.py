@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.type_aliases import GymEnv
+from stable_baselines3.common.vec_env import VecEnv, unwrap_vec_normalize
 
 from sb3_prodvi.envs import check_supported_spaces
 
@@ -21,6 +23,13 @@ def checked_env(env: GymEnv | str | None, verbose: int = 0) -> GymEnv | None:
 
         env = maybe_make_env(env, verbose)
     check_supported_spaces(env.observation_space, env.action_space)
+    if isinstance(env, VecEnv) and unwrap_vec_normalize(env) is not None:
+        warnings.warn(
+            "Deep-TD3 / Deep-SAC are the paper's references without observation normalisation, but the "
+            "env normalises observations; build it with make_env(env_id, normalize=False).",
+            UserWarning,
+            stacklevel=3,
+        )
     return env
 
 
