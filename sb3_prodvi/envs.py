@@ -32,7 +32,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 from sb3_prodvi.dmc import ActionRepeat, _check_dmc_id, _require_dmc, dmc_observation_layout, make_dmc_env
 from sb3_prodvi.hyperparams import NORM, domain_defaults, is_dmc_id
 
-__all__ = ["PAPER_GYM_TASKS", "check_supported_spaces", "dmc_observation_layout", "env_id_of", "make_env"]
+__all__ = ["PAPER_GYM_TASKS", "check_supported_spaces", "dmc_observation_layout", "make_env"]
 
 SUPPORTED = "ProDVI supports flat Box observations and Box actions"
 
@@ -80,21 +80,6 @@ def check_supported_spaces(observation_space: spaces.Space, action_space: spaces
         raise ValueError(
             f"{SUPPORTED}; the action Box must be one-dimensional with finite bounds, got {action_space}."
         )
-
-
-def env_id_of(env: gym.Env | VecEnv | None) -> str | None:
-    """The registered id behind an env or VecEnv (``"dm_control/dog-run-v0"``), ``None`` if unknown.
-
-    Algorithms use it to pick domain defaults (``domain_defaults(env_id_of(env))``) for an env
-    built by :func:`make_env` or ``gymnasium.make``.
-    """
-    if env is None:
-        return None
-    try:
-        spec = env.get_attr("spec", indices=0)[0] if isinstance(env, VecEnv) else env.spec
-    except (AttributeError, IndexError):
-        return None
-    return getattr(spec, "id", None)
 
 
 def _check_gym_id(env_id: str) -> None:

@@ -13,7 +13,8 @@ suite = pytest.importorskip("dm_control.suite")
 from sb3_prodvi._extras import MissingExtraError  # noqa: E402
 from sb3_prodvi.common.normalize import NormMethodVecEnv  # noqa: E402
 from sb3_prodvi.dmc import PAPER_DMC_TASKS, dmc_observation_layout, make_dmc_env  # noqa: E402
-from sb3_prodvi.envs import env_id_of, make_env  # noqa: E402
+from sb3_prodvi.common.algorithm import env_id_of  # noqa: E402
+from sb3_prodvi.envs import make_env  # noqa: E402
 from sb3_prodvi.hyperparams import DMC  # noqa: E402
 
 # The documented layouts (sb3_prodvi.dmc module docstring).
@@ -113,3 +114,18 @@ def test_bad_dmc_id_and_missing_extra(monkeypatch):
     monkeypatch.setitem(sys.modules, "shimmy", None)  # as if the [dmc] extra were not installed
     with pytest.raises(MissingExtraError, match=r"sb3-prodvi\[dmc\]"):
         make_env("dm_control/dog-run-v0")
+
+
+def test_short_prodvitd3_run_on_dmc():
+    """The ProDVI backbone trains on a DMC task built by make_env and picks the DMC aux weight."""
+    from sb3_prodvi.td3 import ProDVITD3
+
+    env = make_env("dm_control/humanoid-run-v0", seed=0)
+    model = ProDVITD3(
+        "MlpPolicy", env, learning_starts=50, batch_size=16, buffer_size=500,
+        policy_kwargs=dict(hidden_dim=16, z_dim=16), seed=0,
+    )  # fmt: skip
+    assert model.aux_coef == DMC.aux_coef
+    model.learn(120)
+    assert model.num_timesteps == 120
+    env.close()

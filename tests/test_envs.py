@@ -166,16 +166,6 @@ def test_action_repeat_stops_at_episode_end():
     assert infos[0]["episode"]["l"] == 67
 
 
-def test_env_id_of():
-    from sb3_prodvi.envs import env_id_of
-
-    env = make_env("Pendulum-v1", n_envs=2)
-    assert env_id_of(env) == "Pendulum-v1"
-    assert env_id_of(env.venv.envs[0]) == "Pendulum-v1"
-    assert env_id_of(None) is None
-    env.close()
-
-
 def test_env_factories_pickle_for_subproc_vec_env():
     """SubprocVecEnv ships the per-env builders to worker processes: they must pickle."""
     import pickle
