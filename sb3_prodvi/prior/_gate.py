@@ -26,25 +26,28 @@ DENIED_BUILTINS = frozenset(
     }
 )
 
-# attribute names denied on any object: frame/code introspection and array-to-file methods
+# numpy's file I/O, pickling, foreign-function and build/test entry points: denied as an
+# attribute of ANY object, so that `m = np; m.load(...)` or a module passed as an argument
+# does not slip through
+_IO_ATTRIBUTES = {
+    "load", "loads", "save", "savez", "savez_compressed", "savetxt", "loadtxt", "genfromtxt",
+    "fromfile", "fromregex", "memmap", "open_memmap", "DataSource", "tofile", "dump", "dumps",
+    "ctypeslib", "ctypes", "f2py", "distutils", "testing", "lib", "show_config", "show_runtime",
+}
+
+# attribute names denied on any object: frame/code introspection plus the I/O names above
 DENIED_ATTRIBUTES = frozenset(
     {
         "gi_frame", "gi_code", "cr_frame", "cr_code", "ag_frame", "ag_code", "f_globals",
         "f_locals", "f_builtins", "f_back", "f_code", "tb_frame", "tb_next", "co_code",
-        "func_globals", "mro", "tofile", "dump", "ctypes",
+        "func_globals", "mro",
     }
+    | _IO_ATTRIBUTES
 )
 
-# attributes denied anywhere in a numpy attribute chain (np.X, np.a.X, ...): file I/O,
-# foreign-function and build/test tooling
-DENIED_NUMPY_ATTRIBUTES = frozenset(
-    {
-        "lib", "ctypeslib", "f2py", "distutils", "testing", "core", "load", "save", "savez",
-        "savez_compressed", "savetxt", "loadtxt", "genfromtxt", "fromfile", "fromregex",
-        "memmap", "DataSource", "tofile", "show_config", "show_runtime", "info", "os", "sys",
-        "_pytesttester", "test",
-    }
-)
+# further names denied in a numpy attribute chain (np.X, np.a.X, ...) and in `from numpy
+# import X`; names starting with "_" are denied there too
+DENIED_NUMPY_ATTRIBUTES = frozenset(_IO_ATTRIBUTES | {"core", "info", "os", "sys", "test"})
 
 
 @dataclass
@@ -228,10 +231,13 @@ def static_check(source: str) -> GateResult:
     except (ValueError, RecursionError, MemoryError) as exc:
         return GateResult(False, [f"cannot parse: {type(exc).__name__}: {exc}"])
     visitor = _GateVisitor()
-    # imports first, so aliases are known before attribute chains are judged
-    for node in ast.walk(tree):
-        if isinstance(node, (ast.Import, ast.ImportFrom)):
-            visitor.visit(node)
-    visitor.visit(tree)
+    try:
+        # imports first, so aliases are known before attribute chains are judged
+        for node in ast.walk(tree):
+            if isinstance(node, (ast.Import, ast.ImportFrom)):
+                visitor.visit(node)
+        visitor.visit(tree)
+    except RecursionError:
+        return GateResult(False, ["program nested too deeply to check"])
     reasons = _check_entry_point(tree) + visitor.reasons
     return GateResult(not reasons, reasons)

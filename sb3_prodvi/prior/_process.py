@@ -38,6 +38,7 @@ _WORKER_ENV = {
     "GLIBC_TUNABLES": "glibc.malloc.mmap_threshold=33554432:glibc.malloc.trim_threshold=134217728",
 }
 _MAX_OPEN_FILES = 64
+_STARTUP_SECONDS = 60.0
 SLOTS = 2  # requests in flight per worker: the parent copies one slot while the worker computes
 
 
@@ -153,7 +154,13 @@ class WorkerProcess:
         self._slots = [_worker.slot_views(np, self._shm, k, cap, od, ad) for k in range(SLOTS)]
         self.in_flight: deque[tuple[int, int, object]] = deque()  # (slot, rows, caller tag)
         self.deadline = 0.0  # for the oldest request in flight
-        self._spawn()
+        self.proc: subprocess.Popen | None = None
+        self._req_w = self._resp_r = -1
+        try:
+            self._spawn()
+        except BaseException:
+            self.close()
+            raise
 
     # --- lifecycle ---------------------------------------------------------------------------
     def _spawn(self) -> None:
@@ -175,6 +182,9 @@ class WorkerProcess:
             os.close(resp_w)
         os.set_blocking(self._req_w, False)
         os.set_blocking(self.proc.stderr.fileno(), False)
+        # interpreter start and numpy import (trusted code, slow on a loaded machine) get a
+        # generous allowance; the program's own loading gets the normal timeout
+        self._recv(time.monotonic() + max(_STARTUP_SECONDS, cfg.timeout))
         drop = os.geteuid() == 0 and cfg.drop_privileges
         uid, gid = nobody_ids()
         self._send({
@@ -196,6 +206,8 @@ class WorkerProcess:
 
     def kill(self) -> None:
         """Kill the worker and anything it started (its own process group)."""
+        if self.proc is None:
+            return
         if self.proc.poll() is None:
             try:
                 os.killpg(self.proc.pid, signal.SIGKILL)
@@ -208,23 +220,22 @@ class WorkerProcess:
 
     def close(self) -> None:
         """Ask the worker to exit, kill it if it does not, release fds and memory."""
-        if self.proc.poll() is None:
+        if self.proc is not None and self.proc.poll() is None:
             try:
                 os.write(self._req_w, _worker.encode_message({"cmd": "exit"}))
                 self.proc.wait(timeout=0.5)
             except (OSError, subprocess.TimeoutExpired):
                 pass
         self.kill()
-        for fd in (self._req_w, self._resp_r):
-            try:
+        for fd in (self._req_w, self._resp_r, self._shm_fd):
+            if fd >= 0:
                 os.close(fd)
-            except OSError:
-                pass
-        if self.proc.stderr:
+        self._req_w = self._resp_r = self._shm_fd = -1  # closing twice must not hit reused fds
+        if self.proc is not None and self.proc.stderr:
             self.proc.stderr.close()
         self._slots = []  # drop the numpy views, or the mmap cannot close
         self._shm.close()
-        os.close(self._shm_fd)
+        self.in_flight.clear()
 
     def cpu_seconds_used(self) -> float:
         """User+system CPU time of the worker so far (from /proc; 0 if unavailable)."""

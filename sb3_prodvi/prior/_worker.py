@@ -141,7 +141,7 @@ def _landlock(scratch_dir: str | None) -> int:
         if scratch_dir:
             dir_fd = os.open(scratch_dir, os.O_PATH | os.O_DIRECTORY)
             try:
-                rule = PathBeneath(handled_fs, dir_fd)
+                rule = PathBeneath(handled_fs & ~1, dir_fd)  # everything but EXECUTE
                 libc.syscall(sys_add_rule, ruleset, 1, ctypes.byref(rule), ctypes.c_uint32(0))
             finally:
                 os.close(dir_fd)
@@ -248,7 +248,10 @@ def finite_rows(np, a):
 
 
 def _describe(exc: BaseException) -> str:
-    return f"{type(exc).__name__}: {exc}"[:300]
+    try:
+        return f"{type(exc).__name__}: {exc}"[:300]
+    except BaseException:  # an exception whose __str__ itself fails
+        return "an exception that cannot be printed"
 
 
 def _eval_per_sample(np, fn, obs, act, out, ok, errors: list) -> None:
@@ -343,6 +346,7 @@ def main(argv: list[str]) -> int:
     import warnings
 
     warnings.simplefilter("ignore")
+    _send(resp_fd, {"hello": True})  # started: the parent's clock for the program begins
     init = _recv(req_fd)
     if init is None or init.get("cmd") != "init":
         return 3

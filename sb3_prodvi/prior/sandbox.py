@@ -85,10 +85,12 @@ class PriorSandbox:
     """Evaluates ``do_simulation(observation, action)`` of an untrusted program in workers.
 
     ``timeout`` is the wall-clock limit per worker request (one chunk of rows); ``memory_mb``
-    the RLIMIT_DATA of each worker; ``n_workers`` the size of the worker pool (default: CPUs;
-    a batch is split into chunks of ``capacity`` rows in batched mode, finer per sample). ``evaluate`` raises
-    :class:`PriorRejected` when more than ``max_failure_rate`` of a batch fails.
+    the RLIMIT_DATA of each worker; ``n_workers`` the size of the worker pool (default: the
+    CPUs; a batch is cut into chunks of ``capacity`` rows in batched mode, finer per sample).
+    ``evaluate`` raises :class:`PriorRejected` when more than ``max_failure_rate`` of a batch
+    fails. ``action_low``/``action_high`` bound the probe's random actions (default ±1).
     The ``_skip_*`` switches exist only so that tests can reach the OS-level limits.
+    Not thread-safe: use one sandbox per thread.
     """
 
     def __init__(self, source: str, obs_dim: int, act_dim: int, *, timeout: float = 60.0,
@@ -173,11 +175,14 @@ class PriorSandbox:
             w.close()
             w = None
         if w is None:
-            w = WorkerProcess(self._config())
             try:
-                worker_report = w.wait_ready()
+                w = WorkerProcess(self._config())  # cleans up after itself if it fails
+                try:
+                    worker_report = w.wait_ready()
+                except BaseException:
+                    w.close()
+                    raise
             except WorkerError as exc:
-                w.close()
                 raise PriorRejected("the prior program could not be loaded", str(exc)) from None
             self._workers[i] = w
             if not self.protections:
@@ -268,13 +273,25 @@ class PriorSandbox:
                              f"({len(obs)}, {self.obs_dim})")
         self.start()
         start = time.perf_counter()
-        result = self._run_chunks(obs, act, mode, _pool or self._pool_size(mode, len(obs)), out)
+        try:
+            result = self._run_chunks(obs, act, mode, _pool or self._pool_size(mode, len(obs)), out)
+        except BaseException:
+            # interrupted (Ctrl-C, a worker that can no longer load): answers still in flight
+            # would be read by the next call as its own, so those workers go
+            self._drop_busy_workers()
+            raise
         result.seconds = time.perf_counter() - start
         if check and result.failure_rate > self.max_failure_rate:
             raise PriorRejected(
                 f"the prior failed on {result.failure_rate:.2%} of inputs "
                 f"(limit {self.max_failure_rate:.2%})", self._failure_report(result), result)
         return result
+
+    def _drop_busy_workers(self) -> None:
+        for i, w in enumerate(self._workers):
+            if w is not None and w.in_flight:
+                w.close()
+                self._workers[i] = None
 
     def _pool_size(self, mode: str, n_rows: int) -> int:
         """Workers for ``n_rows``: at most ``n_workers`` (default CPUs), at most one per chunk."""
@@ -339,7 +356,8 @@ class PriorSandbox:
                     continue
                 modes_used.add(str(reply.get("mode")))
                 ok[s:e] = row_ok
-                errors.extend(_format_errors(reply.get("errors"), s))
+                if len(errors) < MAX_KEPT_ERRORS:
+                    errors.extend(_format_errors(reply.get("errors"), s))
         for s, e in todo:
             next_obs[s:e] = np.nan
         if todo:
