@@ -19,6 +19,7 @@ import uuid
 import numpy as np
 import pytest
 
+from sb3_prodvi.prior._process import WORKER_ENV
 from sb3_prodvi.prior.sandbox import (
     PriorRejected, PriorSandbox, check_from_args, check_prior, static_check,
 )
@@ -122,6 +123,8 @@ def test_vectorised_program_is_batched_and_equals_per_sample():
         single = sb.evaluate(obs, act, mode="sample")
         pids = [w.proc.pid for w in sb._workers if w is not None]
         scratch = sb._scratch
+        with pytest.raises(ValueError, match="expected obs"):
+            sb.evaluate(obs[:, :5], act)
     assert batch.mode == "batch" and single.mode == "sample"
     assert batch.ok.all() and batch.n_failed == 0 and batch.next_obs.shape == (3000, OBS)
     np.testing.assert_allclose(batch.next_obs, single.next_obs, rtol=1e-12, atol=1e-12)
@@ -299,9 +302,8 @@ def test_environment_secret_is_not_visible(monkeypatch):
            "        try:\n            with open(path, 'rb') as fh:\n"
            "                seen += fh.read().count(b'hunter2')\n"
            "        except OSError:\n            pass\n"
-           "    allowed = {'OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS', 'LC_CTYPE',\n"
-           "               'GLIBC_TUNABLES'}\n"
-           "    return np.zeros(11) + seen + len(set(os.environ) - allowed)\n")
+           f"    allowed = {sorted(WORKER_ENV) + ['LC_CTYPE']!r}\n"
+           "    return np.zeros(11) + seen + len(set(os.environ) - set(allowed))\n")
     sb, res = run(src, n=4, probe_size=4, **UNGUARDED)
     assert res.ok.all()
     # neither os.environ nor /proc showed the secret; the environment holds only the BLAS
@@ -389,3 +391,16 @@ def test_check_prior_report_and_cli(tmp_path, capsys):
     assert check_from_args(args) == 0
     out = capsys.readouterr().out
     assert "per-sample" in out and "failures: 0 / 500" in out and math.isfinite(report.samples_per_s)
+
+
+def test_check_the_shipped_hopper_prior(capsys):
+    pytest.importorskip("sb3_prodvi.prior.store")
+    from sb3_prodvi.prior.store import load_prior
+
+    try:
+        load_prior("Hopper-v5")
+    except FileNotFoundError:
+        pytest.skip("no shipped Hopper-v5 prior")
+    assert check_from_args(argparse.Namespace(prior="Hopper-v5", k=1, n=2000, seed=0)) == 0
+    out = capsys.readouterr().out
+    assert "verdict: OK" in out and "batched" in out

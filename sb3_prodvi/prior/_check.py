@@ -78,7 +78,8 @@ class CheckReport:
 
 
 def _format_protections(p: dict) -> str:
-    active = ["separate process", "empty env", "scratch cwd",
+    active = ["separate process", f"environment only {'/'.join(p.get('environment', []))}",
+              "scratch cwd",
               f"wall clock {p.get('wall_clock_kill_s'):g}s (parent kills)",
               f"rlimits CPU {p.get('rlimit_cpu_s')}s DATA {p.get('rlimit_data_mb')}MB FSIZE 0 "
               f"NOFILE {p.get('rlimit_nofile')} CORE 0"]

@@ -33,7 +33,7 @@ _LIBC = ctypes.CDLL(None, use_errno=True)
 # One BLAS thread: workers are the parallelism, and RLIMIT_NPROC 0 forbids threads anyway.
 # The malloc tunables keep numpy's large temporaries on the heap instead of a fresh mmap
 # (and page faults) per array: a batched prior runs ~1.5x faster with them.
-_WORKER_ENV = {
+WORKER_ENV = {
     "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
     "GLIBC_TUNABLES": "glibc.malloc.mmap_threshold=33554432:glibc.malloc.trim_threshold=134217728",
 }
@@ -173,7 +173,7 @@ class WorkerProcess:
         try:
             self.proc = subprocess.Popen(
                 argv, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                env=dict(_WORKER_ENV), cwd=cfg.scratch_dir, pass_fds=(req_r, resp_w, self._shm_fd),
+                env=dict(WORKER_ENV), cwd=cfg.scratch_dir, pass_fds=(req_r, resp_w, self._shm_fd),
                 start_new_session=True, close_fds=True,
                 preexec_fn=_preexec(cfg.memory_mb << 20, cfg.cpu_seconds, cfg.isolate_network),
             )

@@ -3,7 +3,8 @@
 A prior program is code written by a model; treat it like code from the internet. The
 static gate (:func:`static_check`) refuses the obvious; the isolation is the sandbox:
 
-* a separate worker per program, started with an empty environment (no API keys), a fresh
+* a separate worker per program, started with a clean environment (nothing inherited: no
+  API keys; only the BLAS-thread and malloc settings of ``WORKER_ENV``), a fresh
   temporary working directory, rlimits (CPU, DATA, FSIZE 0, NOFILE, NPROC 0, CORE 0), one
   BLAS thread and, where the OS allows, an empty network namespace;
 * when started as root the worker drops to ``nobody``; with Landlock it loses all filesystem
@@ -34,7 +35,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sb3_prodvi.prior._gate import GateResult, static_check
-from sb3_prodvi.prior._process import WorkerConfig, WorkerError, WorkerProcess, nobody_ids
+from sb3_prodvi.prior._process import (
+    WORKER_ENV, WorkerConfig, WorkerError, WorkerProcess, nobody_ids,
+)
 
 __all__ = [
     "CheckReport", "EvalResult", "GateResult", "PriorRejected", "PriorSandbox",
@@ -201,7 +204,8 @@ class PriorSandbox:
 
         data = limit("data")
         return {
-            "separate_process": True, "empty_environment": True, "scratch_cwd": True,
+            "separate_process": True, "scratch_cwd": True,
+            "environment": sorted(WORKER_ENV),  # nothing inherited: no keys, no tokens
             "wall_clock_kill_s": self.timeout, "rlimit_cpu_s": limit("cpu"),
             "rlimit_data_mb": None if data is None else data >> 20,
             "rlimit_fsize_zero": limit("fsize") == 0, "rlimit_core_zero": limit("core") == 0,
