@@ -177,6 +177,10 @@ class NormMethodVecEnv(VecNormalize):
                 infos[i]["terminal_observation"] = normalized
         return self.normalize_obs(obs), rewards, dones, infos
 
+    def normalize_obs(self, obs: np.ndarray) -> np.ndarray:  # type: ignore[override]
+        """``clip((obs - mu) / sqrt(var + eps), -clip_obs, clip_obs)`` as float32 (a new array)."""
+        return self._normalize_obs(obs, self.obs_rms).astype(np.float32)  # no deepcopy needed: fresh array
+
     def unnormalize_obs(self, obs: np.ndarray) -> np.ndarray:  # type: ignore[override]
         """Inverse of ``normalize_obs``; exact for the terminal observations of the last step."""
         cached = self._raw_terminal.get(id(obs))
