@@ -8,7 +8,6 @@ wall clock is the parent's job).
 
 from __future__ import annotations
 
-import ctypes
 import json
 import mmap
 import os
@@ -28,8 +27,6 @@ import numpy as np
 from sb3_prodvi.prior import _worker
 
 WORKER_SCRIPT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "_worker.py")
-_CLONE_NEWUSER, _CLONE_NEWNET = 0x10000000, 0x40000000
-_LIBC = ctypes.CDLL(None, use_errno=True)
 # One BLAS thread: workers are the parallelism, and RLIMIT_NPROC 0 forbids threads anyway.
 # The malloc tunables keep numpy's large temporaries on the heap instead of a fresh mmap
 # (and page faults) per array: a batched prior runs ~1.5x faster with them.
@@ -81,8 +78,12 @@ def nobody_ids() -> tuple[int, int]:
         return 65534, 65534
 
 
-def _preexec(memory_bytes: int, cpu_seconds: int, isolate_network: bool):
-    """Runs in the child between fork and exec: limits that must hold from the first byte."""
+def _preexec(memory_bytes: int, cpu_seconds: int):
+    """Runs in the child between fork and exec: limits that must hold from the first byte.
+
+    Only setrlimit calls: code between fork and exec must stay trivial when the parent has
+    threads (torch). The network namespace is the worker's own first act (_worker.py).
+    """
 
     limits = [(resource.RLIMIT_CORE, 0), (resource.RLIMIT_CPU, cpu_seconds),
               # RLIMIT_DATA, not RLIMIT_AS: numpy/OpenBLAS reserve large virtual ranges
@@ -96,10 +97,6 @@ def _preexec(memory_bytes: int, cpu_seconds: int, isolate_network: bool):
                 resource.setrlimit(which, (value, hard))
             except (ValueError, OSError):
                 pass  # an OS without this limit; the worker still runs
-        if isolate_network and hasattr(_LIBC, "unshare"):
-            # an empty network namespace: no interfaces but a down loopback
-            flags = _CLONE_NEWNET if os.geteuid() == 0 else _CLONE_NEWUSER | _CLONE_NEWNET
-            _LIBC.unshare(flags)  # failure is detected by the worker's netns check
 
     return apply
 
@@ -169,13 +166,13 @@ class WorkerProcess:
         self._resp_r, resp_w = os.pipe()
         site_dir = os.path.dirname(os.path.dirname(np.__file__))
         argv = [sys.executable, "-I", "-S", "-B", WORKER_SCRIPT, site_dir,
-                str(req_r), str(resp_w), str(self._shm_fd)]
+                str(req_r), str(resp_w), str(self._shm_fd), str(int(cfg.isolate_network))]
         try:
             self.proc = subprocess.Popen(
                 argv, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                 env=dict(WORKER_ENV), cwd=cfg.scratch_dir, pass_fds=(req_r, resp_w, self._shm_fd),
                 start_new_session=True, close_fds=True,
-                preexec_fn=_preexec(cfg.memory_mb << 20, cfg.cpu_seconds, cfg.isolate_network),
+                preexec_fn=_preexec(cfg.memory_mb << 20, cfg.cpu_seconds),
             )
         finally:
             os.close(req_r)

@@ -1,9 +1,10 @@
 """Sandbox worker: runs one untrusted prior program in its own, locked-down process.
 
-Started by :mod:`sb3_prodvi.prior._process` as ``python -I -S -B _worker.py SITE REQ RESP SHM``
-with an empty environment, rlimits and (where allowed) a fresh network namespace. It imports
-only numpy, math and the standard library. The order of its life matters:
+Started by :mod:`sb3_prodvi.prior._process` as
+``python -I -S -B _worker.py SITE REQ RESP SHM NET`` with a clean environment and rlimits.
+It imports only numpy, math and the standard library. The order of its life matters:
 
+0. (NET=1) enter a fresh network namespace while still single-threaded;
 1. import numpy (and the numpy submodules a program may use) while files can still be read;
 2. read the ``init`` request (program source, dims, options) and compile the program;
 3. harden itself: drop to an unprivileged uid, ``no_new_privs``, Landlock (no filesystem
@@ -97,6 +98,19 @@ class _DiscardingStream:
 
     def flush(self) -> None:
         pass
+
+
+def _unshare_network() -> None:
+    """Move into a fresh, empty network namespace (no interfaces but a down loopback).
+
+    Must run while the process is single-threaded (before numpy starts BLAS threads). As
+    root a network namespace alone; otherwise inside a new user namespace, which grants no
+    rights outside it. Failure is fine: the parent compares namespaces afterwards.
+    """
+    clone_newuser, clone_newnet = 0x10000000, 0x40000000
+    libc = ctypes.CDLL(None, use_errno=True)
+    flags = clone_newnet if os.geteuid() == 0 else clone_newuser | clone_newnet
+    libc.unshare(flags)
 
 
 def _drop_privileges(uid: int, gid: int) -> bool:
@@ -337,6 +351,8 @@ def _serve(np, fn, init: dict, shm: mmap.mmap, req_fd: int, resp_fd: int, sink) 
 def main(argv: list[str]) -> int:
     signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # file writes fail with EFBIG, not a kill
     site_dir, req_fd, resp_fd, shm_fd = argv[1], int(argv[2]), int(argv[3]), int(argv[4])
+    if argv[5] == "1" and sys.platform.startswith("linux"):
+        _attempt(_unshare_network)
     sys.path.insert(0, site_dir)
     import numpy as np
 
