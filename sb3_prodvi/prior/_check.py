@@ -64,8 +64,10 @@ class CheckReport:
                 f"throughput: {self.samples_per_s:,.0f} samples/s",
             ]
         if self.errors:
+            from sb3_prodvi.prior.sandbox import summarise_errors
+
             lines.append("first errors:")
-            lines += [f"  {e}" for e in self.errors]
+            lines += [f"  {e}" for e in summarise_errors(self.errors)]
         if self.out_min is not None:
             lines.append("per-dimension outputs (successful samples):")
             lines.append(f"  {'dim':>4} {'min':>12} {'max':>12} {'mean':>12}")
@@ -150,7 +152,7 @@ def check_prior(prior_or_source, *, obs_dim: int | None = None, act_dim: int | N
             res = sandbox.evaluate(obs, act, check=False)
     except PriorRejected as exc:
         report.protections = report.protections or sandbox.protections
-        report.rejection = exc.report
+        report.rejection = str(exc)
         return report
     report.n, report.n_failed, report.errors = n, res.n_failed, res.errors
     report.samples_per_s = n / max(res.seconds, 1e-9)

@@ -373,7 +373,7 @@ class PriorSandbox:
     def _failure_report(self, res: EvalResult) -> str:
         lines = [f"failed {res.n_failed} of {len(res.ok)} inputs ({res.failure_rate:.2%}); "
                  f"first errors:"]
-        lines += [f"  {e}" for e in res.errors] or ["  (none recorded)"]
+        lines += [f"  {e}" for e in summarise_errors(res.errors)] or ["  (none recorded)"]
         return "\n".join(lines)
 
 
@@ -384,6 +384,19 @@ def _release(workers: list, scratch: str) -> None:
         if w is not None:
             w.close()
     shutil.rmtree(scratch, ignore_errors=True)
+
+
+def summarise_errors(errors: list[str]) -> list[str]:
+    """Group "sample i: message" lines by message: "message (samples 0, 1, 5)"."""
+    groups: dict[str, list[str]] = {}
+    for err in errors:
+        where, sep, message = err.partition(": ")
+        if sep and where.startswith("sample "):
+            groups.setdefault(message, []).append(where[len("sample "):])
+        else:
+            groups.setdefault(err, [])
+    return [f"{msg} (sample{'s' if len(rows) > 1 else ''} {', '.join(rows)})" if rows else msg
+            for msg, rows in groups.items()]
 
 
 def _format_errors(raw, offset: int) -> list[str]:
