@@ -139,6 +139,34 @@ def _signal_name(returncode: int | None) -> str:
     return f"exit code {returncode}"
 
 
+def describe_protections(rep: dict, *, timeout: float, shm_sealed: bool,
+                         restricted_builtins: bool, static_gate: bool) -> dict:
+    """Which isolation measures took effect, from a worker's own (ready) report."""
+    abi = int(rep.get("landlock_abi", 0))
+    netns = bool(rep.get("netns_isolated"))
+    lim = rep.get("rlimits") if isinstance(rep.get("rlimits"), dict) else {}
+
+    def limit(name: str) -> int | None:  # None = unlimited or unknown
+        value = lim.get(name, -1)
+        return value if isinstance(value, int) and value >= 0 else None
+
+    data = limit("data")
+    return {
+        "separate_process": True, "scratch_cwd": True,
+        "environment": sorted(WORKER_ENV),  # nothing inherited: no keys, no tokens
+        "wall_clock_kill_s": timeout, "rlimit_cpu_s": limit("cpu"),
+        "rlimit_data_mb": None if data is None else data >> 20,
+        "rlimit_fsize_zero": limit("fsize") == 0, "rlimit_core_zero": limit("core") == 0,
+        "rlimit_nofile": limit("nofile"), "rlimit_nproc_zero": bool(rep.get("nproc_zero")),
+        "uid_dropped": bool(rep.get("uid_dropped")), "worker_uid": rep.get("uid"),
+        "no_new_privs": bool(rep.get("no_new_privs")), "network_namespace": netns,
+        "landlock_abi": abi, "landlock_filesystem": abi >= 1, "landlock_tcp": abi >= 4,
+        "landlock_signals": abi >= 6, "network_cut": netns or abi >= 4,
+        "sealed_shared_memory": shm_sealed, "restricted_builtins": restricted_builtins,
+        "static_gate": static_gate,
+    }
+
+
 class WorkerProcess:
     """One long-lived worker evaluating batches of one program."""
 

@@ -36,7 +36,7 @@ import numpy as np
 
 from sb3_prodvi.prior._gate import GateResult, static_check
 from sb3_prodvi.prior._process import (
-    WORKER_ENV, WorkerConfig, WorkerError, WorkerProcess, nobody_ids,
+    WorkerConfig, WorkerError, WorkerProcess, describe_protections, nobody_ids,
 )
 
 __all__ = [
@@ -189,34 +189,10 @@ class PriorSandbox:
                 raise PriorRejected("the prior program could not be loaded", str(exc)) from None
             self._workers[i] = w
             if not self.protections:
-                self.protections = self._describe_protections(w, worker_report)
+                self.protections = describe_protections(
+                    worker_report, timeout=self.timeout, shm_sealed=w.shm_sealed,
+                    restricted_builtins=self._guards, static_gate=self._static_gate_active)
         return w
-
-    def _describe_protections(self, w: WorkerProcess, rep: dict) -> dict:
-        """Which isolation measures took effect, from the worker's own report."""
-        abi = int(rep.get("landlock_abi", 0))
-        netns = bool(rep.get("netns_isolated"))
-        lim = rep.get("rlimits", {}) if isinstance(rep.get("rlimits"), dict) else {}
-
-        def limit(name: str):
-            value = lim.get(name, -1)
-            return None if not isinstance(value, int) or value < 0 else value
-
-        data = limit("data")
-        return {
-            "separate_process": True, "scratch_cwd": True,
-            "environment": sorted(WORKER_ENV),  # nothing inherited: no keys, no tokens
-            "wall_clock_kill_s": self.timeout, "rlimit_cpu_s": limit("cpu"),
-            "rlimit_data_mb": None if data is None else data >> 20,
-            "rlimit_fsize_zero": limit("fsize") == 0, "rlimit_core_zero": limit("core") == 0,
-            "rlimit_nofile": limit("nofile"), "rlimit_nproc_zero": bool(rep.get("nproc_zero")),
-            "uid_dropped": bool(rep.get("uid_dropped")), "worker_uid": rep.get("uid"),
-            "no_new_privs": bool(rep.get("no_new_privs")), "network_namespace": netns,
-            "landlock_abi": abi, "landlock_filesystem": abi >= 1, "landlock_tcp": abi >= 4,
-            "landlock_signals": abi >= 6, "network_cut": netns or abi >= 4,
-            "sealed_shared_memory": w.shm_sealed, "restricted_builtins": self._guards,
-            "static_gate": self._static_gate_active,
-        }
 
     # --- probing -----------------------------------------------------------------------------
     def random_inputs(self, n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
