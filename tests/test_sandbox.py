@@ -404,3 +404,20 @@ def test_check_the_shipped_hopper_prior(capsys):
     assert check_from_args(argparse.Namespace(prior="Hopper-v5", k=1, n=2000, seed=0)) == 0
     out = capsys.readouterr().out
     assert "verdict: OK" in out and "batched" in out
+
+
+def test_works_when_the_parent_has_fds_above_fd_setsize():
+    import resource
+
+    soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
+    if hard != resource.RLIM_INFINITY and hard < 1200:
+        pytest.skip("cannot open 1100 files here")
+    resource.setrlimit(resource.RLIMIT_NOFILE, (max(soft, 1200), hard))
+    fds = [os.open(os.devnull, os.O_RDONLY) for _ in range(1100)]
+    try:
+        sb, res = run(VECTORISED, n=100)
+        assert res.ok.all()
+    finally:
+        for fd in fds:
+            os.close(fd)
+        resource.setrlimit(resource.RLIMIT_NOFILE, (soft, hard))

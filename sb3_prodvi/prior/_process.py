@@ -121,6 +121,18 @@ def _shared_block(size: int) -> tuple[int, bool]:
     return fd, False
 
 
+def wait_ready_fds(fds: list[int], timeout: float, *, write: bool = False) -> list[int]:
+    """The fds among ``fds`` ready to read (or write) within ``timeout`` seconds.
+
+    poll, not select: a process with many open files (torch) has fds above FD_SETSIZE.
+    """
+    poller = select.poll()
+    mask = select.POLLOUT if write else select.POLLIN | select.POLLHUP | select.POLLERR
+    for fd in fds:
+        poller.register(fd, mask)
+    return [fd for fd, _ in poller.poll(max(0.0, timeout) * 1000.0)]
+
+
 def _own_netns() -> str:
     try:
         return os.readlink("/proc/self/ns/net")
@@ -322,8 +334,7 @@ class WorkerProcess:
             remaining = deadline - time.monotonic()
             if remaining <= 0:
                 self._fail("timeout", f"worker did not accept a request within {self.cfg.timeout:g} s")
-            _, writable, _ = select.select([], [self._req_w], [], remaining)
-            if writable:
+            if wait_ready_fds([self._req_w], remaining, write=True):
                 try:
                     data = data[os.write(self._req_w, data):]
                 except BlockingIOError:
@@ -338,8 +349,7 @@ class WorkerProcess:
             if remaining <= 0:
                 self._fail("timeout", f"no answer within the {self.cfg.timeout:g} s wall-clock "
                            "limit; worker killed")
-            readable, _, _ = select.select([self._resp_r], [], [], remaining)
-            if not readable:
+            if not wait_ready_fds([self._resp_r], remaining):
                 continue
             chunk = os.read(self._resp_r, n - got)
             if not chunk:

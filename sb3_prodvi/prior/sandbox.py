@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import math
 import os
-import select
 import shutil
 import tempfile
 import time
@@ -36,7 +35,7 @@ import numpy as np
 
 from sb3_prodvi.prior._gate import GateResult, static_check
 from sb3_prodvi.prior._process import (
-    WorkerConfig, WorkerError, WorkerProcess, describe_protections, nobody_ids,
+    WorkerConfig, WorkerError, WorkerProcess, describe_protections, nobody_ids, wait_ready_fds,
 )
 
 __all__ = [
@@ -324,9 +323,9 @@ class PriorSandbox:
             if not flying:
                 break
             wait = max(0.0, min(w.deadline for w in flying) - time.monotonic())
-            ready, _, _ = select.select(flying, [], [], wait + 0.01)
+            ready = set(wait_ready_fds([w.fileno() for w in flying], wait + 0.01))
             for w in flying:
-                if w not in ready and time.monotonic() < w.deadline:
+                if w.fileno() not in ready and time.monotonic() < w.deadline:
                     continue
                 s, e = w.in_flight[0][2]
                 try:
