@@ -110,6 +110,11 @@ class EncoderCriticPolicyMixin:
             normalize_images=kwargs["normalize_images"],
         ).to(self.device)  # type: ignore[attr-defined]
 
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()  # type: ignore[misc]
+        data.update(hidden_dim=self.hidden_dim, z_dim=self.z_dim)
+        return data
+
     @staticmethod
     def _encoder_critic_defaults(
         hidden_dim: int, net_arch: Any, optimizer_class: Any, optimizer_kwargs: dict | None, n_critics: int

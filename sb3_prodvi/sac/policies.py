@@ -54,10 +54,5 @@ class ProDVISACPolicy(EncoderCriticPolicyMixin, SACPolicy):
             **kwargs,
         )
 
-    def _get_constructor_parameters(self) -> dict[str, Any]:
-        data = super()._get_constructor_parameters()
-        data.update(hidden_dim=self.hidden_dim, z_dim=self.z_dim)
-        return data
-
 
 MlpPolicy = ProDVISACPolicy

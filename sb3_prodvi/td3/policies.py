@@ -64,10 +64,5 @@ class ProDVITD3Policy(EncoderCriticPolicyMixin, TD3Policy):
             share_features_extractor=share_features_extractor,
         )
 
-    def _get_constructor_parameters(self) -> dict[str, Any]:
-        data = super()._get_constructor_parameters()
-        data.update(hidden_dim=self.hidden_dim, z_dim=self.z_dim)
-        return data
-
 
 MlpPolicy = ProDVITD3Policy
