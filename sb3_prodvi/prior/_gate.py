@@ -26,13 +26,12 @@ DENIED_BUILTINS = frozenset(
     }
 )
 
-# numpy's file I/O, pickling, foreign-function and build/test entry points: denied as an
-# attribute of ANY object, so that `m = np; m.load(...)` or a module passed as an argument
-# does not slip through
+# numpy's file I/O, pickling, foreign-function and build/test entry points whose names are
+# unambiguous: denied as an attribute of ANY object (a module passed around as an argument)
 _IO_ATTRIBUTES = {
-    "load", "loads", "save", "savez", "savez_compressed", "savetxt", "loadtxt", "genfromtxt",
-    "fromfile", "fromregex", "memmap", "open_memmap", "DataSource", "tofile", "dump", "dumps",
-    "ctypeslib", "ctypes", "f2py", "distutils", "testing", "lib", "show_config", "show_runtime",
+    "loads", "savez", "savez_compressed", "savetxt", "loadtxt", "genfromtxt", "fromfile",
+    "fromregex", "memmap", "open_memmap", "DataSource", "tofile", "dump", "dumps",
+    "ctypeslib", "ctypes", "f2py", "distutils", "show_config", "show_runtime",
 }
 
 # attribute names denied on any object: frame/code introspection plus the I/O names above
@@ -46,8 +45,11 @@ DENIED_ATTRIBUTES = frozenset(
 )
 
 # further names denied in a numpy attribute chain (np.X, np.a.X, ...) and in `from numpy
-# import X`; names starting with "_" are denied there too
-DENIED_NUMPY_ATTRIBUTES = frozenset(_IO_ATTRIBUTES | {"core", "info", "os", "sys", "test"})
+# import X`; names starting with "_" are denied there too. Common words ("load", "save",
+# "test") are judged only here, so that a program's own `self.load` stays legal.
+DENIED_NUMPY_ATTRIBUTES = frozenset(
+    _IO_ATTRIBUTES | {"load", "save", "lib", "testing", "core", "info", "os", "sys", "test"}
+)
 
 
 @dataclass
@@ -212,6 +214,20 @@ def _check_entry_point(tree: ast.Module) -> list[str]:
     return []
 
 
+def _follow_numpy_aliases(tree: ast.Module, aliases: set[str]) -> None:
+    """Add names bound by plain assignment from a numpy alias (``m = np``) to ``aliases``."""
+    assigns = [n for n in ast.walk(tree) if isinstance(n, ast.Assign) and isinstance(n.value, ast.Name)]
+    changed = True
+    while changed:
+        changed = False
+        for node in assigns:
+            if node.value.id in aliases:
+                for target in node.targets:
+                    if isinstance(target, ast.Name) and target.id not in aliases:
+                        aliases.add(target.id)
+                        changed = True
+
+
 def static_check(source: str) -> GateResult:
     """Check a prior program's source without running it.
 
@@ -236,6 +252,7 @@ def static_check(source: str) -> GateResult:
         for node in ast.walk(tree):
             if isinstance(node, (ast.Import, ast.ImportFrom)):
                 visitor.visit(node)
+        _follow_numpy_aliases(tree, visitor.numpy_aliases)
         visitor.visit(tree)
     except RecursionError:
         return GateResult(False, ["program nested too deeply to check"])
