@@ -13,8 +13,10 @@ It imports only numpy, math and the standard library. The order of its life matt
 4. only then execute the program and serve ``eval`` requests until ``exit`` or EOF.
 
 Protocol (dedicated pipe fds, never stdin/stdout, so a program's prints cannot corrupt it):
-every message is ``b"PDVI" + uint32 length + JSON``; errors are ``[row, message]`` pairs
-(row -1 for the batch call as a whole). Arrays travel through a shared memory
+every message is ``b"PDVI" + uint32 length + JSON``. The worker says ``hello`` once numpy is
+imported; ``init`` is answered by ``ok`` + protections (or an error); each ``eval`` (rows,
+slot, mode) by ``ok`` + ``[row, message]`` error pairs (row -1: the batch call as a whole);
+``exit`` or EOF ends the worker. Arrays travel through a shared memory
 block (fd ``SHM``) of ``slots`` slots, each laid out as obs | act | next_obs | ok-mask with
 ``capacity`` rows; two slots let the parent fill one while the worker computes the other.
 """
