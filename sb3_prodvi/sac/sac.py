@@ -129,7 +129,9 @@ class ProDVISAC(EncoderCriticAlgorithm, SAC):
             min_q_pi = th.min(*self.critic(data.observations, actions_pi))
             actor_loss = (ent_coef * log_prob.reshape(-1, 1) - min_q_pi).mean()
             self.actor.optimizer.zero_grad()
-            actor_loss.backward()
+            # gradients into the actor only: the critic weight gradients of this pass would be
+            # discarded by the next critic zero_grad anyway (same update, less work)
+            actor_loss.backward(inputs=list(self.actor.parameters()))
             self.actor.optimizer.step()
             actor_losses.append(actor_loss.item())
 

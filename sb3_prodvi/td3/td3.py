@@ -122,7 +122,9 @@ class ProDVITD3(EncoderCriticAlgorithm, TD3):
             if self._n_updates % self.policy_delay == 0:
                 actor_loss = -self.critic.mean_q(data.observations, self.actor(data.observations)).mean()
                 self.actor.optimizer.zero_grad()
-                actor_loss.backward()
+                # gradients into the actor only: the critic weight gradients of this pass would be
+                # discarded by the next critic zero_grad anyway (same update, ~10% less work)
+                actor_loss.backward(inputs=list(self.actor.parameters()))
                 self.actor.optimizer.step()
                 actor_losses.append(actor_loss.item())
 
