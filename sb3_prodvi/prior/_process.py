@@ -65,8 +65,9 @@ class WorkerConfig:
 
     @property
     def cpu_seconds(self) -> int:
-        """RLIMIT_CPU: a backstop well above one request; workers are recycled before it."""
-        return int(4 * self.timeout) + 30
+        """RLIMIT_CPU: a backstop well above the requests in flight (each bounded by the
+        wall clock); workers are drained and replaced before they reach it."""
+        return int(2 * (SLOTS + 1) * self.timeout) + 30
 
 
 def nobody_ids() -> tuple[int, int]:

@@ -35,7 +35,8 @@ import numpy as np
 
 from sb3_prodvi.prior._gate import GateResult, static_check
 from sb3_prodvi.prior._process import (
-    WorkerConfig, WorkerError, WorkerProcess, describe_protections, nobody_ids, wait_ready_fds,
+    SLOTS, WorkerConfig, WorkerError, WorkerProcess, describe_protections, nobody_ids,
+    wait_ready_fds,
 )
 
 __all__ = [
@@ -161,6 +162,11 @@ class PriorSandbox:
             self._finalizer()
             self._scratch = None
 
+    def _worn_out(self, w: WorkerProcess) -> bool:
+        """True when the worker's RLIMIT_CPU could be hit by the requests it may still get:
+        it is then drained and replaced, rather than killed mid-request by SIGXCPU."""
+        return w.cpu_seconds_used() + (SLOTS + 0.5) * self.timeout > w.cfg.cpu_seconds
+
     def _config(self) -> WorkerConfig:
         return WorkerConfig(
             source=self.source, obs_dim=self.obs_dim, act_dim=self.act_dim,
@@ -172,8 +178,7 @@ class PriorSandbox:
     def _worker(self, i: int) -> WorkerProcess:
         """Worker ``i``, started (or restarted after a kill / CPU budget) on demand."""
         w = self._workers[i]
-        if w is not None and (w.proc.poll() is not None or
-                              w.cpu_seconds_used() + 1.5 * self.timeout > w.cfg.cpu_seconds):
+        if w is not None and (w.proc.poll() is not None or self._worn_out(w)):
             w.close()
             w = None
         if w is None:
@@ -310,6 +315,8 @@ class PriorSandbox:
                 w = self._workers[i]
                 if not todo or timeouts >= _STOP_AFTER_TIMEOUTS:
                     break
+                if w is not None and w.in_flight and self._worn_out(w):
+                    continue  # drain it; it is replaced once idle
                 if w is None or not w.in_flight:
                     w = self._worker(i)  # (re)start only while idle: nothing is lost
                 while todo and w.has_free_slot:
