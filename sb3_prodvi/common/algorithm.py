@@ -27,22 +27,27 @@ from sb3_prodvi.hyperparams import OPTIM, VALUE, domain_defaults
 SelfAlgo = TypeVar("SelfAlgo", bound="EncoderCriticAlgorithm")
 
 
-def validate_env_spaces(env: Any) -> None:
-    """Raise a clear ``ValueError`` before SB3 or torch fail on an unsupported env."""
+def validate_env_spaces(env: Any, verbose: int = 0) -> Any:
+    """Make ``env`` if it is an id, then check its spaces: a clear ``ValueError`` before SB3's
+    asserts or torch fail on an unsupported env. Returns the (made) env."""
+    if env is None:
+        return None
+    if isinstance(env, str):
+        from stable_baselines3.common.base_class import maybe_make_env
+
+        env = maybe_make_env(env, verbose)
     from sb3_prodvi.envs import check_supported_spaces
 
-    if env is None:
-        return
-    if isinstance(env, str):  # SB3 would gym.make it and then assert on the action space
-        import gymnasium as gym
-
-        probe = gym.make(env)
-        try:
-            check_supported_spaces(probe.observation_space, probe.action_space)
-        finally:
-            probe.close()
-        return
     check_supported_spaces(env.observation_space, env.action_space)
+    return env
+
+
+def gaussian_exploration_noise(action_space: Any, sigma: float | None) -> NormalActionNoise | None:
+    """``N(0, sigma^2)`` per action dimension on SB3's [-1, 1] action scale, or ``None``."""
+    if not sigma or action_space is None:
+        return None
+    dim = int(np.prod(action_space.shape))
+    return NormalActionNoise(mean=np.zeros(dim), sigma=float(sigma) * np.ones(dim))
 
 
 def env_id_of(env: VecEnv | None) -> str | None:
@@ -74,10 +79,6 @@ class EncoderCriticAlgorithm:
         self, aux: bool, aux_coef: float | None, exploration_noise: float, target_update_interval: int
     ) -> None:
         """Called from ``__init__`` after SB3's constructor has wrapped the env."""
-        if self.env is not None:
-            from sb3_prodvi.envs import check_supported_spaces
-
-            check_supported_spaces(self.observation_space, self.action_space)  # type: ignore[attr-defined]
         if aux_coef is None:
             aux_coef = domain_defaults(env_id_of(self.env)).aux_coef
         if aux_coef < 0:
@@ -89,9 +90,8 @@ class EncoderCriticAlgorithm:
         self.target_update_interval = int(target_update_interval)
         self.exploration_noise = float(exploration_noise)
         self.normalizer_statistics: dict[str, Any] | None = None
-        if self.action_noise is None and exploration_noise > 0 and self.action_space is not None:  # type: ignore[has-type]
-            dim = int(np.prod(self.action_space.shape))  # type: ignore[attr-defined]
-            self.action_noise = NormalActionNoise(np.zeros(dim), exploration_noise * np.ones(dim))
+        if self.action_noise is None:  # type: ignore[has-type]
+            self.action_noise = gaussian_exploration_noise(self.action_space, exploration_noise)  # type: ignore[attr-defined]
 
     # --- the value update shared by TD3 and SAC -------------------------------------------------
 
@@ -137,7 +137,7 @@ class EncoderCriticAlgorithm:
     @classmethod
     def load(cls: type[SelfAlgo], path: Any, env: Any = None, **kwargs: Any) -> SelfAlgo:
         """SB3 ``load``; the saved NormMethod statistics are restored into ``env`` when given."""
-        validate_env_spaces(env)
+        env = validate_env_spaces(env)
         model = super().load(path, env=env, **kwargs)  # type: ignore[misc]
         model._restore_normalizer()
         return model
@@ -169,5 +169,6 @@ __all__ = [
     "copy_into_target",
     "encoder_critic_constructor_defaults",
     "env_id_of",
+    "gaussian_exploration_noise",
     "validate_env_spaces",
 ]

@@ -68,13 +68,12 @@ class ProDVITD3(EncoderCriticAlgorithm, TD3):
         device: th.device | str = "auto",
         _init_setup_model: bool = True,
     ):
-        validate_env_spaces(env)
         replay_buffer_class, learning_starts, learning_rate = encoder_critic_constructor_defaults(
             replay_buffer_class, learning_starts, learning_rate
         )
         super().__init__(
             policy,
-            env,
+            validate_env_spaces(env, verbose),
             learning_rate=learning_rate,
             buffer_size=buffer_size,
             learning_starts=learning_starts,
@@ -90,7 +89,7 @@ class ProDVITD3(EncoderCriticAlgorithm, TD3):
             target_noise_clip=target_noise_clip,
             stats_window_size=stats_window_size,
             tensorboard_log=tensorboard_log,
-            policy_kwargs=policy_kwargs,
+            policy_kwargs=dict(policy_kwargs or {}),  # SB3 writes into it: never the caller's dict
             verbose=verbose,
             seed=seed,
             device=device,
