@@ -124,52 +124,36 @@ class SpectralNormContinuousCritic(ContinuousCritic):
             self.q_networks.append(q_net)
 
 
-def _make_sn_critic(
-    policy: TD3Policy | SACPolicy, features_extractor: BaseFeaturesExtractor | None
-) -> ContinuousCritic:
-    critic_kwargs = policy._update_features_extractor(policy.critic_kwargs, features_extractor)
-    return SpectralNormContinuousCritic(**critic_kwargs).to(policy.device)
+class _DeepPolicyMixin:
+    """Shared by both Deep policies: the uniform-width ``hidden_dim`` option and the SN critic."""
+
+    def __init__(
+        self,
+        observation_space: spaces.Space,
+        action_space: spaces.Box,
+        lr_schedule: Schedule,
+        net_arch: list[int] | dict[str, list[int]] | None = None,
+        hidden_dim: int | None = None,
+        **kwargs: Any,
+    ):
+        super().__init__(observation_space, action_space, lr_schedule, deep_net_arch(net_arch, hidden_dim), **kwargs)  # type: ignore[call-arg]
+
+    def make_critic(self, features_extractor: BaseFeaturesExtractor | None = None) -> ContinuousCritic:
+        critic_kwargs = self._update_features_extractor(self.critic_kwargs, features_extractor)  # type: ignore[attr-defined]
+        return SpectralNormContinuousCritic(**critic_kwargs).to(self.device)  # type: ignore[attr-defined]
 
 
-class DeepTD3Policy(TD3Policy):
+class DeepTD3Policy(_DeepPolicyMixin, TD3Policy):
     """TD3 policy with the Deep-TD3 networks: actor ``[450, 450]``, value nets ``[450] * 4`` with SN.
 
     :param hidden_dim: uniform width of every hidden layer (alternative to ``net_arch``).
     Other arguments as SB3's ``TD3Policy``.
     """
 
-    def __init__(
-        self,
-        observation_space: spaces.Space,
-        action_space: spaces.Box,
-        lr_schedule: Schedule,
-        net_arch: list[int] | dict[str, list[int]] | None = None,
-        hidden_dim: int | None = None,
-        **kwargs: Any,
-    ):
-        super().__init__(observation_space, action_space, lr_schedule, deep_net_arch(net_arch, hidden_dim), **kwargs)
 
-    def make_critic(self, features_extractor: BaseFeaturesExtractor | None = None) -> ContinuousCritic:
-        return _make_sn_critic(self, features_extractor)
-
-
-class DeepSACPolicy(SACPolicy):
+class DeepSACPolicy(_DeepPolicyMixin, SACPolicy):
     """SAC policy with the Deep-SAC networks: actor ``[450, 450]``, value nets ``[450] * 4`` with SN.
 
     :param hidden_dim: uniform width of every hidden layer (alternative to ``net_arch``).
     Other arguments as SB3's ``SACPolicy``.
     """
-
-    def __init__(
-        self,
-        observation_space: spaces.Space,
-        action_space: spaces.Box,
-        lr_schedule: Schedule,
-        net_arch: list[int] | dict[str, list[int]] | None = None,
-        hidden_dim: int | None = None,
-        **kwargs: Any,
-    ):
-        super().__init__(observation_space, action_space, lr_schedule, deep_net_arch(net_arch, hidden_dim), **kwargs)
-
-    def make_critic(self, features_extractor: BaseFeaturesExtractor | None = None) -> ContinuousCritic:
-        return _make_sn_critic(self, features_extractor)
