@@ -1,0 +1,411 @@
+"""Backbone throughput: ProDVITD3 / ProDVISAC against bare PyTorch loops and SB3's TD3.
+
+Four ratios, each measured side by side in one run (alternating rounds, medians; see
+``_bench_utils``), on Hopper-v5-sized problems (obs 11, action 3):
+
+1. ProDVITD3 gradient updates/s ÷ a bare, CleanRL-style PyTorch TD3 loop on the *same* modules
+   (``StateActionEncoder``, 2 × ``ValueHead``, ``ObservationDecoder``, a 3-Linear tanh actor,
+   AdamW) and the same math (target noise + twin min, Huber on both heads + aux MSE,
+   per-component grad clip, policy delay 2, hard target copy every 250), sampling by
+   ``torch.randint`` from preallocated tensors. Ours is ``model.train()`` on a pre-filled
+   buffer, so it also pays for LAP sampling, priority updates and NormMethod normalisation at
+   sample time. Target >= 0.85.
+2. The same for ProDVISAC ÷ a bare SAC loop (squashed Gaussian, entropy tuning, hard sync).
+   Target >= 0.85.
+3. ProDVITD3 env steps/s ÷ SB3 ``TD3`` (``net_arch=[w, w, w]``) on Hopper-v5, one update per
+   step after a short random start. ProDVITD3 does more per update (decoder + aux loss,
+   spectral norm, LAP, NormMethod); that is the comparison issue 2 asks for. Target >= 0.8.
+4. LAP ``sample`` + ``update_priorities`` on a full 1M-transition buffer ÷ one bare full-width
+   update from (1). Target <= 0.05.
+
+Rates are per CPU second of this process with one torch thread by default (robust on a
+shared machine); wall-clock ratios are reported alongside. The targets apply to the full mode.
+
+Usage::
+
+    python benchmarks/bench_backbone.py            # full: widths 450, batch 256 (< 15 min)
+    python benchmarks/bench_backbone.py --quick    # smoke check (< 2 min), does not touch RESULTS.md
+
+The full mode writes the ``## bench_backbone`` section of ``benchmarks/RESULTS.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import os
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch as th
+import torch.nn.functional as F
+from gymnasium import spaces
+from torch import nn
+from torch.distributions import Normal
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _bench_utils import (  # noqa: E402
+    Rates, Row, alternate, format_table, machine_description, ratio_row, spread, timed, write_section,
+)
+
+from sb3_prodvi.common.buffers import LAPReplayBuffer  # noqa: E402
+from sb3_prodvi.common.networks import ObservationDecoder, StateActionEncoder, ValueHead  # noqa: E402
+from sb3_prodvi.envs import make_env  # noqa: E402
+from sb3_prodvi.hyperparams import GYM, LAP, OPTIM, TD3 as TD3_HP, VALUE  # noqa: E402
+
+ENV_ID = "Hopper-v5"
+OBS_DIM, ACT_DIM = 11, 3  # Hopper-v5
+SECTION = "## bench_backbone"
+
+
+@dataclass(frozen=True)
+class BenchConfig:
+    """Sizes of one benchmark mode (units are per round and per side)."""
+
+    name: str
+    hidden: int
+    batch: int
+    rounds: int
+    td3_updates: int
+    sac_updates: int
+    env_steps: int
+    learning_starts: int
+    warmup: int
+    lap_buffer: int
+    lap_calls: int
+
+
+MODES = {
+    "full": BenchConfig("full", hidden=450, batch=256, rounds=7, td3_updates=40, sac_updates=30, env_steps=80,
+                        learning_starts=1000, warmup=10, lap_buffer=1_000_000, lap_calls=200),
+    "quick": BenchConfig("quick", hidden=64, batch=256, rounds=3, td3_updates=60, sac_updates=60, env_steps=60,
+                         learning_starts=500, warmup=10, lap_buffer=100_000, lap_calls=100),
+}
+
+
+# --- bare PyTorch loops ----------------------------------------------------------------------
+
+
+class ReplayTensors:
+    """Preallocated float32 tensors of random transitions, sampled by ``torch.randint``."""
+
+    def __init__(self, n: int, obs_dim: int, act_dim: int):
+        self.n = n
+        self.obs, self.next_obs = th.randn(n, obs_dim), th.randn(n, obs_dim)
+        self.actions = th.rand(n, act_dim) * 2 - 1
+        self.rewards = th.randn(n, 1)
+        self.dones = (th.rand(n, 1) < 0.01).float()
+
+    def sample(self, batch: int) -> tuple[th.Tensor, ...]:
+        idx = th.randint(0, self.n, (batch,))
+        return self.obs[idx], self.actions[idx], self.next_obs[idx], self.rewards[idx], self.dones[idx]
+
+
+class BareEncoderCritic(nn.Module):
+    """The ProDVI encoder-critic built from the library's modules, without any SB3 wrapper."""
+
+    def __init__(self, obs_dim: int, act_dim: int, hidden: int):
+        super().__init__()
+        self.encoder = StateActionEncoder(obs_dim, act_dim, hidden, hidden)
+        self.value_heads = nn.ModuleList([ValueHead(hidden, hidden) for _ in range(2)])
+        self.decoder = ObservationDecoder(hidden, obs_dim, hidden)
+
+    def forward(self, obs: th.Tensor, act: th.Tensor) -> tuple[th.Tensor, th.Tensor, th.Tensor]:
+        z = self.encoder(obs, act)
+        return self.value_heads[0](z), self.value_heads[1](z), z
+
+
+class BareLoop:
+    """What the bare TD3 and SAC loops share: critic, its optimiser, data and the value update."""
+
+    def __init__(self, hidden: int, batch: int, n_data: int = 10_000):
+        self.batch = batch
+        self.critic = BareEncoderCritic(OBS_DIM, ACT_DIM, hidden)
+        self.critic_target = copy.deepcopy(self.critic).eval()  # eval like SB3's targets: no SN power step
+        self.critic_opt = th.optim.AdamW(self.critic.parameters(), lr=OPTIM.learning_rate, weight_decay=OPTIM.weight_decay)
+        self.data = ReplayTensors(n_data, OBS_DIM, ACT_DIM)
+        self.aux_coef = GYM.aux_coef
+        self.n_updates = 0
+
+    def critic_step(self, obs, act, next_obs, target_q) -> None:
+        q1, q2, z = self.critic(obs, act)
+        loss = F.huber_loss(q1, target_q, delta=VALUE.huber_delta) + F.huber_loss(q2, target_q, delta=VALUE.huber_delta)
+        loss = loss + self.aux_coef * F.mse_loss(self.critic.decoder(z), next_obs)
+        self.critic_opt.zero_grad()
+        loss.backward()
+        for part in (self.critic.encoder, self.critic.value_heads, self.critic.decoder):
+            nn.utils.clip_grad_norm_(part.parameters(), VALUE.grad_clip_norm)
+        self.critic_opt.step()
+
+
+class BareTD3(BareLoop):
+    """CleanRL-style TD3 update on ProDVITD3's networks."""
+
+    def __init__(self, hidden: int, batch: int):
+        super().__init__(hidden, batch)
+        self.actor = nn.Sequential(nn.Linear(OBS_DIM, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(),
+                                   nn.Linear(hidden, ACT_DIM), nn.Tanh())
+        self.actor_target = copy.deepcopy(self.actor).eval()
+        self.actor_opt = th.optim.AdamW(self.actor.parameters(), lr=OPTIM.learning_rate, weight_decay=OPTIM.weight_decay)
+
+    def run(self, n: int) -> None:
+        for _ in range(n):
+            self.n_updates += 1
+            obs, act, next_obs, rew, done = self.data.sample(self.batch)
+            with th.no_grad():
+                noise = (th.randn_like(act) * TD3_HP.target_policy_noise).clamp(-TD3_HP.target_noise_clip, TD3_HP.target_noise_clip)
+                next_act = (self.actor_target(next_obs) + noise).clamp(-1, 1)
+                tq1, tq2, _ = self.critic_target(next_obs, next_act)
+                target_q = rew + (1 - done) * VALUE.gamma * th.min(tq1, tq2)
+            self.critic_step(obs, act, next_obs, target_q)
+            if self.n_updates % TD3_HP.policy_delay == 0:
+                q1, q2, _ = self.critic(obs, self.actor(obs))
+                actor_loss = -(0.5 * (q1 + q2)).mean()
+                self.actor_opt.zero_grad()
+                actor_loss.backward(inputs=list(self.actor.parameters()))  # as ProDVITD3: actor grads only
+                self.actor_opt.step()
+            if self.n_updates % VALUE.target_update_interval == 0:
+                self.critic_target.load_state_dict(self.critic.state_dict())
+                self.actor_target.load_state_dict(self.actor.state_dict())
+
+
+class GaussianActor(nn.Module):
+    """SB3's SAC actor math: 2 ReLU layers, mean and clamped log-std heads, tanh squash."""
+
+    def __init__(self, hidden: int):
+        super().__init__()
+        self.latent = nn.Sequential(nn.Linear(OBS_DIM, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU())
+        self.mu, self.log_std = nn.Linear(hidden, ACT_DIM), nn.Linear(hidden, ACT_DIM)
+
+    def action_log_prob(self, obs: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
+        latent = self.latent(obs)
+        dist = Normal(self.mu(latent), self.log_std(latent).clamp(-20, 2).exp())
+        gaussian = dist.rsample()
+        action = th.tanh(gaussian)
+        log_prob = dist.log_prob(gaussian).sum(dim=1) - th.log(1 - action**2 + 1e-6).sum(dim=1)
+        return action, log_prob
+
+
+class BareSAC(BareLoop):
+    """CleanRL-style SAC update (entropy tuning, hard critic sync) on ProDVISAC's networks."""
+
+    def __init__(self, hidden: int, batch: int):
+        super().__init__(hidden, batch)
+        self.actor = GaussianActor(hidden)
+        self.actor_opt = th.optim.AdamW(self.actor.parameters(), lr=OPTIM.learning_rate, weight_decay=OPTIM.weight_decay)
+        self.log_alpha = th.zeros(1, requires_grad=True)
+        self.alpha_opt = th.optim.Adam([self.log_alpha], lr=OPTIM.learning_rate)
+        self.target_entropy = -float(ACT_DIM)
+
+    def run(self, n: int) -> None:
+        for _ in range(n):
+            self.n_updates += 1
+            obs, act, next_obs, rew, done = self.data.sample(self.batch)
+            action_pi, log_prob = self.actor.action_log_prob(obs)
+            log_prob = log_prob.reshape(-1, 1)
+            alpha = self.log_alpha.detach().exp()
+            alpha_loss = -(self.log_alpha * (log_prob + self.target_entropy).detach()).mean()
+            self.alpha_opt.zero_grad()
+            alpha_loss.backward()
+            self.alpha_opt.step()
+            with th.no_grad():
+                next_act, next_log_prob = self.actor.action_log_prob(next_obs)
+                tq1, tq2, _ = self.critic_target(next_obs, next_act)
+                next_q = th.min(tq1, tq2) - alpha * next_log_prob.reshape(-1, 1)
+                target_q = rew + (1 - done) * VALUE.gamma * next_q
+            self.critic_step(obs, act, next_obs, target_q)
+            q1, q2, _ = self.critic(obs, action_pi)
+            actor_loss = (alpha * log_prob - th.min(q1, q2)).mean()
+            self.actor_opt.zero_grad()
+            actor_loss.backward(inputs=list(self.actor.parameters()))  # as ProDVISAC: actor grads only
+            self.actor_opt.step()
+            if self.n_updates % VALUE.target_update_interval == 0:
+                self.critic_target.load_state_dict(self.critic.state_dict())
+
+
+# --- the measurements ------------------------------------------------------------------------
+
+
+def prefilled_model(cls: type, cfg: BenchConfig, seed: int):
+    """A ProDVITD3/ProDVISAC on Hopper-v5 whose LAP buffer holds ``learning_starts`` real transitions."""
+    model = cls("MlpPolicy", make_env(ENV_ID, seed=seed), learning_starts=cfg.learning_starts, batch_size=cfg.batch,
+                policy_kwargs=dict(hidden_dim=cfg.hidden, z_dim=cfg.hidden), seed=seed, device="cpu")
+    model.learn(cfg.learning_starts + 1)  # random steps, then one update: buffer, NormMethod stats, logger
+    return model
+
+
+def updates_vs_bare(model, bare: BareLoop, cfg: BenchConfig, per_round: int) -> tuple[Rates, Rates]:
+    """Alternating rounds of ``model.train(n)`` and ``bare.run(n)``; updates per second of each."""
+    def ours(n: int) -> None:
+        model.train(gradient_steps=n, batch_size=cfg.batch)
+
+    ours(cfg.warmup)
+    bare.run(cfg.warmup)
+    return alternate(cfg.rounds, per_round, ours, bare.run)
+
+
+def flops_per_update(model, batch: int) -> float:
+    """FLOPs of one gradient update (mean over 2, so TD3's delayed actor step counts half)."""
+    from torch.utils.flop_counter import FlopCounterMode
+
+    counter = FlopCounterMode(display=False)
+    with counter:
+        model.train(gradient_steps=2, batch_size=batch)
+    return counter.get_total_flops() / 2
+
+
+def env_steps_vs_sb3(cfg: BenchConfig, seed: int) -> tuple[Rates, Rates, float, float]:
+    """ProDVITD3 vs SB3 TD3 (net_arch [w, w, w], default buffer): env steps/s, one update per step.
+
+    Also returns each side's FLOPs per update: their ratio bounds what the step rates can reach.
+    """
+    from stable_baselines3 import TD3
+
+    from sb3_prodvi import ProDVITD3
+
+    ours = ProDVITD3("MlpPolicy", make_env(ENV_ID, seed=seed), learning_starts=cfg.learning_starts, batch_size=cfg.batch,
+                     policy_kwargs=dict(hidden_dim=cfg.hidden, z_dim=cfg.hidden), seed=seed, device="cpu")
+    sb3 = TD3("MlpPolicy", make_env(ENV_ID, seed=seed, normalize=False), learning_starts=cfg.learning_starts,
+              batch_size=cfg.batch, policy_kwargs=dict(net_arch=[cfg.hidden] * 3), seed=seed, device="cpu")
+    for model in (ours, sb3):
+        model.learn(cfg.learning_starts + cfg.warmup)  # random start steps + a few updates, untimed
+    flops = flops_per_update(ours, cfg.batch), flops_per_update(sb3, cfg.batch)
+
+    def steps(model):
+        return lambda n: model.learn(n, reset_num_timesteps=False)
+
+    return (*alternate(cfg.rounds, cfg.env_steps, steps(ours), steps(sb3)), *flops)
+
+
+def full_lap_buffer(size: int, seed: int) -> LAPReplayBuffer:
+    """A full LAPReplayBuffer of Hopper-sized random transitions, written array-wise."""
+    obs_space = spaces.Box(-np.inf, np.inf, (OBS_DIM,), np.float64)  # Hopper-v5's observation dtype
+    act_space = spaces.Box(-1.0, 1.0, (ACT_DIM,), np.float32)
+    buf = LAPReplayBuffer(size, obs_space, act_space, device="cpu")
+    rng = np.random.default_rng(seed)
+    buf.observations[:] = rng.standard_normal(buf.observations.shape)
+    buf.next_observations[:] = rng.standard_normal(buf.next_observations.shape)
+    buf.actions[:] = rng.uniform(-1, 1, buf.actions.shape)
+    buf.rewards[:] = rng.standard_normal(buf.rewards.shape)
+    buf.dones[:] = rng.random(buf.dones.shape) < 0.01
+    buf.full, buf.pos = True, 0
+    priorities = rng.uniform(LAP.min_priority, 5.0, size) ** LAP.alpha  # what LAP priorities look like
+    buf.tree.set(np.arange(size), priorities)
+    buf.max_priority = float(priorities.max())
+    return buf
+
+
+def lap_seconds_per_call(cfg: BenchConfig, norm_env, seed: int) -> Rates:
+    """Rates of ``sample(batch, env)`` + ``update_priorities_from_td`` on a full buffer (calls/s)."""
+    buf = full_lap_buffer(cfg.lap_buffer, seed)
+    td_abs = th.rand(cfg.batch) * 4  # |TD| as the critic step hands it over (a torch tensor)
+
+    def lap_calls(n: int) -> None:
+        for _ in range(n):
+            buf.sample(cfg.batch, env=norm_env)
+            buf.update_priorities_from_td(td_abs)
+
+    lap_calls(cfg.warmup)
+    rates = Rates()
+    for _ in range(cfg.rounds):
+        wall, cpu = timed(lambda: lap_calls(cfg.lap_calls))
+        rates.wall.append(cfg.lap_calls / wall)
+        rates.cpu.append(cfg.lap_calls / max(cpu, 1e-9))
+    return rates
+
+
+def run(cfg: BenchConfig, seed: int = 0) -> tuple[list[Row], list[str]]:
+    """All four measurements (in the order 1, 4, 2, 3: (4) reuses (1)); rows and detail lines."""
+    from sb3_prodvi import ProDVISAC, ProDVITD3
+
+    def log(msg: str) -> None:
+        print(f"[{time.strftime('%H:%M:%S')}] {msg}", flush=True)
+
+    rows: dict[int, Row] = {}
+    details: dict[int, str] = {}
+    log(f"(1) ProDVITD3.train vs bare TD3 loop ({cfg.rounds} rounds x {cfg.td3_updates} updates)")
+    th.manual_seed(seed)
+    td3_model = prefilled_model(ProDVITD3, cfg, seed)
+    ours, ref = updates_vs_bare(td3_model, BareTD3(cfg.hidden, cfg.batch), cfg, cfg.td3_updates)
+    rows[1] = ratio_row("ProDVITD3 updates/s ÷ bare PyTorch TD3", "upd/s", ours, ref, ">= 0.85")
+    details[1] = f"ProDVITD3 {spread(ours)}; bare TD3 {spread(ref)} (updates/s)"
+
+    log("(4) LAP sample + priority update on a full buffer")
+    lap = lap_seconds_per_call(cfg, td3_model._vec_normalize_env, seed)
+    lap_s, update_s = 1.0 / lap.median_cpu, 1.0 / ref.median_cpu
+    rows[4] = Row(f"LAP sample+update ({cfg.lap_buffer:,} full) ÷ one bare update", f"{lap_s * 1e3:.3f} ms",
+                  f"{update_s * 1e3:.2f} ms", lap_s / update_s, "<= 0.05", wall_ratio=ref.median_wall / lap.median_wall)
+    details[4] = (f"LAP sample(batch {cfg.batch}, NormMethod) + update_priorities_from_td: {spread(lap)} (calls/s); "
+                  f"÷ ProDVITD3's own update: {lap_s * ours.median_cpu:.4f}")
+    del td3_model
+
+    log(f"(2) ProDVISAC.train vs bare SAC loop ({cfg.rounds} rounds x {cfg.sac_updates} updates)")
+    th.manual_seed(seed)
+    ours, ref = updates_vs_bare(prefilled_model(ProDVISAC, cfg, seed), BareSAC(cfg.hidden, cfg.batch), cfg, cfg.sac_updates)
+    rows[2] = ratio_row("ProDVISAC updates/s ÷ bare PyTorch SAC", "upd/s", ours, ref, ">= 0.85")
+    details[2] = f"ProDVISAC {spread(ours)}; bare SAC {spread(ref)} (updates/s)"
+
+    log(f"(3) ProDVITD3 vs SB3 TD3 env steps ({cfg.rounds} rounds x {cfg.env_steps} steps, 1 update/step)")
+    ours, ref, ours_flops, ref_flops = env_steps_vs_sb3(cfg, seed)
+    rows[3] = ratio_row(f"ProDVITD3 env steps/s ÷ SB3 TD3 [{cfg.hidden}]x3 ({ENV_ID})", "steps/s", ours, ref, ">= 0.8")
+    details[3] = (f"ProDVITD3 {spread(ours)}; SB3 TD3 {spread(ref)} (env steps/s). FLOPs per update (torch "
+                  f"FlopCounterMode): ProDVITD3 {ours_flops / 1e9:.2f} G, SB3 TD3 {ref_flops / 1e9:.2f} G: "
+                  f"at equal efficiency the ratio would be {ref_flops / ours_flops:.2f}")
+    order = sorted(rows)
+    return [rows[i] for i in order], [f"{i}. {details[i]}" for i in order]
+
+
+NOTES = """\
+* Rates are medians over alternating rounds, per CPU second of this process (one torch thread;
+  wall-clock ratios alongside). Targets apply to the full mode.
+* (1)/(2): ours is `model.train(gradient_steps=n, batch_size=256)` on a LAP buffer pre-filled with
+  real Hopper-v5 transitions, so it includes LAP sampling, priority updates and NormMethod
+  normalisation at sample time; the bare loop samples preallocated tensors with `torch.randint`.
+  Both sides back-propagate the actor loss into the actor parameters only (as ProDVITD3/SAC do).
+* (3): both run `learn()` with one update per env step after a short random start; SB3 TD3 uses its
+  default buffer and a plain Monitor + DummyVecEnv. ProDVITD3 does more work per update (decoder +
+  aux loss, spectral norm, LAP, NormMethod, hard target copies): the fair comparison issue 2 asks for.
+  Why the target is out of reach at equal math (torch.profiler, paper widths, one thread): the
+  encoder-critic runs 7 width-450 layers per pass (encoder 2, heads 2 x 2, decoder 1) against 4 in
+  SB3's twin [450]x3 MLPs, and the actor objective goes through the encoder and both heads, so
+  matmul time alone is ~36 vs ~22 ms per update; spectral norm on 6 layers (W / sigma and its
+  backward) adds ~9 ms, ELU ~3 ms, AdamW on 1.6M vs Adam on 1.2M parameters ~1 ms more.
+  Framework overhead is not the cause: see (1), and LAP + NormMethod in (4).
+* (4): the denominator is the bare update of (1) (the stricter choice; ProDVITD3's own in the details)."""
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="small widths, few rounds: a smoke check (< 2 min)")
+    parser.add_argument("--threads", type=int, default=1, help="torch threads for every side (default 1)")
+    parser.add_argument("--rounds", type=int, default=None, help="override the number of alternating rounds")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--write", action=argparse.BooleanOptionalAction, default=None,
+                        help="update benchmarks/RESULTS.md (default: full mode only)")
+    args = parser.parse_args(argv)
+    cfg = MODES["quick" if args.quick else "full"]
+    if args.rounds is not None:
+        cfg = BenchConfig(**{**cfg.__dict__, "rounds": args.rounds})
+    th.set_num_threads(args.threads)  # the same for every side
+    load_before, start = os.getloadavg(), time.perf_counter()
+    rows, details = run(cfg, args.seed)
+    minutes = (time.perf_counter() - start) / 60
+    machine = machine_description(args.threads, load_before, os.getloadavg())
+    body = "\n".join([
+        f"`python benchmarks/bench_backbone.py{' --quick' if args.quick else ''}` — mode **{cfg.name}** "
+        f"(widths {cfg.hidden}, batch {cfg.batch}, {cfg.rounds} rounds), {minutes:.1f} min.",
+        f"Machine: {machine}.", "", format_table(rows), "",
+        "Per-round spread:", *(f"* {d}" for d in details), "", NOTES,
+    ])
+    print("\n" + body)
+    if args.write if args.write is not None else not args.quick:
+        write_section(SECTION, body)
+        print(f"\nwritten to {Path(__file__).with_name('RESULTS.md')}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
