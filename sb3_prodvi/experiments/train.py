@@ -65,6 +65,18 @@ def _model_kwargs(cfg: TrainConfig) -> dict[str, Any]:
     return kwargs
 
 
+def _save_after_eval(path: Path) -> Any:
+    """An SB3 callback that saves the model, for ``EvalCallback(callback_after_eval=...)``."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class SaveModel(BaseCallback):
+        def _on_step(self) -> bool:
+            self.model.save(path)
+            return True
+
+    return SaveModel()
+
+
 def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0) -> dict[str, Any]:
     """Train one agent and return ``{"final_return", "final_std", "normalized_score", ...}``."""
     from stable_baselines3.common.callbacks import EvalCallback
@@ -91,6 +103,7 @@ def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0) 
         deterministic=True,
         log_path=str(out) if out else None,
         best_model_save_path=str(out) if out else None,
+        callback_after_eval=_save_after_eval(out / "model.zip") if out else None,
         verbose=0,
     )
     started = time.time()
