@@ -26,6 +26,12 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--eval-freq", type=int, default=None, help="env steps between evaluations (paper: 5000)")
     p.add_argument("--out", default=None, help="folder for the model, logs and evaluations")
     p.add_argument("--device", default="auto")
+    p.add_argument("--prior", type=int, default=None, metavar="K",
+                   help="distil the shipped prior #K of the env into the encoder first (ProDVI); default: none")
+    p.add_argument("--synthetic", type=int, default=None, metavar="N",
+                   help="synthetic transitions for --prior (paper: 7000000)")
+    p.add_argument("--alpha", type=float, default=None,
+                   help="shrink-and-perturb coefficient for --prior (paper: 0.5)")
     p.set_defaults(func=_run_train)
 
 

@@ -127,6 +127,10 @@ class EncoderCriticAlgorithm:
 
     # --- NormMethod statistics travel with the model --------------------------------------------
 
+    def _excluded_save_params(self) -> list[str]:
+        # the Prior object (its program text) stays out of the zip; the small prior_info dict is saved
+        return [*super()._excluded_save_params(), "prior"]  # type: ignore[misc]
+
     def save(self, path: str | pathlib.Path, exclude: Any = None, include: Any = None) -> None:
         """SB3 ``save`` plus the NormMethod statistics of the training env."""
         norm = find_normmethod(self.env)

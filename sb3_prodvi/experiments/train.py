@@ -45,6 +45,9 @@ class TrainConfig:
     eval_episodes: int = EVAL_EPISODES
     device: str = "auto"
     out: str | None = None
+    prior_k: int | None = None  # distil shipped prior #k of env_id (ProDVI); None: no prior
+    n_synthetic: int | None = None  # None: paper default (7M)
+    alpha: float | None = None  # shrink-and-perturb; None: paper default (0.5)
     algo_kwargs: dict[str, Any] = field(default_factory=dict)
 
 
@@ -62,7 +65,26 @@ def _model_kwargs(cfg: TrainConfig) -> dict[str, Any]:
         kwargs["aux"] = cfg.aux
     elif not cfg.aux:
         raise ValueError("--no-aux applies to prodvi_td3 / prodvi_sac only")
+    kwargs.update(_prior_kwargs(cfg))
     return kwargs
+
+
+def _prior_kwargs(cfg: TrainConfig) -> dict[str, Any]:
+    """``prior=`` / ``prior_kwargs=`` for the algorithm from ``--prior K --synthetic N --alpha A``."""
+    if cfg.prior_k is None:
+        if cfg.n_synthetic is not None or cfg.alpha is not None:
+            raise ValueError("--synthetic and --alpha apply only with --prior K")
+        return {}
+    if not cfg.algo.startswith("prodvi"):
+        raise ValueError("--prior applies to prodvi_td3 / prodvi_sac only")
+    from sb3_prodvi.prior.store import load_prior
+
+    prior_kwargs: dict[str, Any] = {}
+    if cfg.n_synthetic is not None:
+        prior_kwargs["n_synthetic"] = cfg.n_synthetic
+    if cfg.alpha is not None:
+        prior_kwargs["alpha"] = cfg.alpha
+    return {"prior": load_prior(cfg.env_id, cfg.prior_k), "prior_kwargs": prior_kwargs}
 
 
 def _save_after_eval(path: Path) -> Any:
@@ -125,6 +147,12 @@ def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0) 
         "seconds": seconds,
         "steps_per_second": cfg.steps / max(seconds, 1e-9),
     }
+    prior_info = getattr(model, "prior_info", None)
+    if prior_info:
+        report = prior_info["report"]
+        result["prior"] = {"k": prior_info["k"], "content_hash": prior_info["content_hash"],
+                           **{key: report[key] for key in ("n_used", "n_failed", "epochs", "alpha", "final_loss",
+                                                           "seconds", "cache_hit", "cache_path")}}
     try:
         reference_scores(cfg.env_id)
         ref = "deep_sac" if cfg.algo.endswith("sac") else "deep_td3"
@@ -153,8 +181,21 @@ def train_from_args(args: argparse.Namespace) -> int:
         eval_episodes=args.eval_episodes,
         device=args.device,
         out=args.out,
+        prior_k=getattr(args, "prior", None),
+        n_synthetic=getattr(args, "synthetic", None),
+        alpha=getattr(args, "alpha", None),
     )
-    result = run_training(cfg, progress_bar=True)
+    from sb3_prodvi.prior.sandbox import PriorRejected
+
+    try:
+        result = run_training(cfg, progress_bar=True)
+    except PriorRejected as exc:
+        raise ValueError(f"prior #{cfg.prior_k} of {cfg.env_id} rejected: {exc}") from None
+    if "prior" in result:
+        p = result["prior"]
+        print(f"prior #{p['k']}: {p['n_used']} synthetic transitions ({p['n_failed']} failed), "
+              f"pretraining loss {p['final_loss']:.4f}, alpha {p['alpha']}"
+              + (" (from the cache)" if p["cache_hit"] else f", {p['seconds']:.1f} s"))
     line = (
         f"{cfg.algo} on {cfg.env_id}, seed {cfg.seed}, {cfg.steps} steps "
         f"({result['steps_per_second']:.1f} steps/s): final evaluation return "

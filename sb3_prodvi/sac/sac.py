@@ -17,6 +17,7 @@ from stable_baselines3.sac import SAC
 
 from sb3_prodvi.common.algorithm import EncoderCriticAlgorithm, encoder_critic_constructor_defaults, validate_env_spaces
 from sb3_prodvi.hyperparams import OPTIM, VALUE
+from sb3_prodvi.prior.distill import apply_prior
 from sb3_prodvi.sac.policies import MlpPolicy, ProDVISACPolicy
 
 SelfProDVISAC = TypeVar("SelfProDVISAC", bound="ProDVISAC")
@@ -28,6 +29,9 @@ class ProDVISAC(EncoderCriticAlgorithm, SAC):
     :param aux: train the decoder on the next normalised observation (``False``: "w/o Aux").
     :param aux_coef: weight of the auxiliary loss; ``None`` picks 10 (Gym) or 2 (DMControl).
     :param target_update_interval: value updates between hard copies of the critic target.
+    :param prior: a :class:`~sb3_prodvi.prior.store.Prior` (``load_prior(env_id)``): distil it into the
+        encoder after construction (:func:`~sb3_prodvi.prior.distill.pretrain_from_prior`); not saved,
+        ``prior_info`` (env id, k, hash, kwargs, report) is. ``prior_kwargs``: its keyword arguments.
     Other parameters are SB3's ``SAC`` (``ent_coef="auto"``, ``target_entropy="auto"``);
     ``learning_starts`` defaults to 25_000 and ``replay_buffer_class`` to ``LAPReplayBuffer``.
     """
@@ -53,6 +57,8 @@ class ProDVISAC(EncoderCriticAlgorithm, SAC):
         aux: bool = True,
         aux_coef: float | None = None,
         target_update_interval: int = VALUE.target_update_interval,
+        prior: Any = None,
+        prior_kwargs: dict[str, Any] | None = None,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -88,8 +94,11 @@ class ProDVISAC(EncoderCriticAlgorithm, SAC):
         )
         # SAC explores through its stochastic policy: no extra action noise
         self._init_encoder_critic(aux, aux_coef, exploration_noise=0.0, target_update_interval=target_update_interval)
+        self.prior, self.prior_kwargs, self.prior_info = prior, dict(prior_kwargs or {}), None
         if _init_setup_model:
             self._setup_model()
+            # distil the prior into the fresh encoder (not on load(): the saved weights follow)
+            self.prior_info = apply_prior(self, prior, self.prior_kwargs)
 
     def _entropy_coef_step(self, log_prob: th.Tensor) -> th.Tensor:
         """Automatic entropy tuning (as SB3's SAC); returns the coefficient to use this update."""

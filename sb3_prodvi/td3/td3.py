@@ -19,6 +19,7 @@ from stable_baselines3.td3 import TD3
 
 from sb3_prodvi.common.algorithm import EncoderCriticAlgorithm, encoder_critic_constructor_defaults, validate_env_spaces
 from sb3_prodvi.hyperparams import OPTIM, TD3 as TD3_DEFAULTS, VALUE
+from sb3_prodvi.prior.distill import apply_prior
 from sb3_prodvi.td3.policies import MlpPolicy, ProDVITD3Policy
 
 SelfProDVITD3 = TypeVar("SelfProDVITD3", bound="ProDVITD3")
@@ -31,6 +32,9 @@ class ProDVITD3(EncoderCriticAlgorithm, TD3):
     :param aux_coef: weight of the auxiliary loss; ``None`` picks 10 (Gym) or 2 (DMControl).
     :param exploration_noise: std of the Gaussian action noise when ``action_noise`` is None.
     :param target_update_interval: value updates between hard copies of all target networks.
+    :param prior: a :class:`~sb3_prodvi.prior.store.Prior` (``load_prior(env_id)``): distil it into the
+        encoder after construction (:func:`~sb3_prodvi.prior.distill.pretrain_from_prior`); not saved,
+        ``prior_info`` (env id, k, hash, kwargs, report) is. ``prior_kwargs``: its keyword arguments.
     Other parameters are SB3's ``TD3``; defaults that differ from SB3 are the paper's:
     ``learning_rate=3e-4``, ``learning_starts=25_000``, ``replay_buffer_class=LAPReplayBuffer``.
     ``tau`` is unused (targets are hard-copied).
@@ -60,6 +64,8 @@ class ProDVITD3(EncoderCriticAlgorithm, TD3):
         aux_coef: float | None = None,
         exploration_noise: float = OPTIM.exploration_noise,
         target_update_interval: int = VALUE.target_update_interval,
+        prior: Any = None,
+        prior_kwargs: dict[str, Any] | None = None,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -96,8 +102,11 @@ class ProDVITD3(EncoderCriticAlgorithm, TD3):
             _init_setup_model=False,
         )
         self._init_encoder_critic(aux, aux_coef, exploration_noise, target_update_interval)
+        self.prior, self.prior_kwargs, self.prior_info = prior, dict(prior_kwargs or {}), None
         if _init_setup_model:
             self._setup_model()
+            # distil the prior into the fresh encoder (not on load(): the saved weights follow)
+            self.prior_info = apply_prior(self, prior, self.prior_kwargs)
 
     def _target_pairs(self) -> list:
         return [(self.critic, self.critic_target), (self.actor, self.actor_target)]

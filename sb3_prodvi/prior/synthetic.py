@@ -1,0 +1,196 @@
+"""The synthetic transitions of prior distillation (SPEC §3.6), in bounded memory.
+
+``o ~ N(0, I)`` clipped to ``±obs_clip``, ``a ~ U(low, high)``, ``ô = g(o, a)`` computed only
+through a :class:`~sb3_prodvi.prior.sandbox.PriorSandbox` (the untrusted program never runs in
+this process), and targets ``õ = clip((ô − μ) / σ, ±obs_clip)`` with ``μ, σ`` the per-dimension
+mean and std of ``ô`` over the whole dataset.
+
+Memory: the dataset is a sequence of chunks (``CHUNK_ROWS`` rows each, the last one shorter)
+whose inputs are a pure function of ``(seed, chunk index)``. Pass 1 streams every chunk through
+the prior once and merges float64 statistics chunk by chunk (Chan et al.'s parallel variance).
+When the whole dataset fits in ``max_ram_bytes`` (default 1 GiB; Hopper's 7M rows are ~0.7 GB
+in float32) pass 1 also keeps the chunks, normalised once afterwards; otherwise each training
+epoch regenerates a chunk from its seed and re-runs the prior on it (the sandbox evaluates
+~1M rows/s batched, far faster than the pretraining consumes them). A prior that is not a pure
+function (e.g. draws random numbers) then gives slightly different targets per epoch.
+
+Rows where the prior failed (``ok == False``) are dropped and counted; the sandbox itself
+raises :class:`~sb3_prodvi.prior.sandbox.PriorRejected` when a chunk's failure rate is above
+its limit. This module imports numpy only (no torch).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+
+from sb3_prodvi.hyperparams import PRODVI
+
+CHUNK_ROWS = 262_144
+MAX_RAM_BYTES = 1 << 30
+STD_FLOOR = 1e-6  # a target dimension with a smaller std is constant: divide by 1 instead
+
+__all__ = ["CHUNK_ROWS", "MAX_RAM_BYTES", "STD_FLOOR", "SyntheticTransitions", "TargetStatistics",
+           "scale_actions", "synthetic_inputs"]
+
+
+def synthetic_inputs(seed: int, index: int, n_rows: int, obs_dim: int, action_low: np.ndarray,
+                     action_high: np.ndarray, obs_clip: float = PRODVI.obs_clip) -> tuple[np.ndarray, np.ndarray]:
+    """Inputs of chunk ``index``: ``o ~ N(0, I)`` clipped to ``±obs_clip`` and ``a ~ U(low, high)``.
+
+    A pure function of ``(seed, index)`` (and the shapes): float64 arrays ``(n_rows, obs_dim)``
+    and ``(n_rows, act_dim)``.
+    """
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), int(index)]))
+    obs = np.clip(rng.standard_normal((n_rows, obs_dim)), -obs_clip, obs_clip)
+    act = rng.uniform(action_low, action_high, size=(n_rows, len(action_low)))
+    return obs, act
+
+
+def scale_actions(act: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """Env-unit actions -> SB3's [-1, 1] scale (what the critic is fed online), float32."""
+    span = np.where(high > low, high - low, 1.0)
+    return (2.0 * (act - low) / span - 1.0).astype(np.float32)
+
+
+@dataclass
+class TargetStatistics:
+    """Per-dimension mean and std (population, floored) of the prior's outputs over the dataset."""
+
+    count: int
+    mean: np.ndarray
+    std: np.ndarray
+    n_constant: int = 0  # dimensions whose std was below STD_FLOOR (divided by 1)
+
+    def normalise(self, next_obs: np.ndarray, clip: float = PRODVI.obs_clip) -> np.ndarray:
+        """``clip((x − mean) / std, ±clip)`` as float32."""
+        return np.clip((next_obs - self.mean) / self.std, -clip, clip).astype(np.float32)
+
+    def summary(self) -> dict[str, Any]:
+        """A small json-able account (lists of floats) for reports and saved models."""
+        return {"count": int(self.count), "mean": [float(x) for x in self.mean],
+                "std": [float(x) for x in self.std], "n_constant": int(self.n_constant)}
+
+
+class _ChanAccumulator:
+    """Streaming float64 mean / sum of squared deviations, merged chunk by chunk."""
+
+    def __init__(self, dim: int) -> None:
+        self.n, self.mean, self.m2 = 0, np.zeros(dim), np.zeros(dim)
+
+    def add(self, x: np.ndarray) -> None:
+        if len(x) == 0:
+            return
+        x = np.asarray(x, dtype=np.float64)
+        n_b, mean_b = len(x), x.mean(axis=0)
+        m2_b = ((x - mean_b) ** 2).sum(axis=0)
+        n = self.n + n_b
+        delta = mean_b - self.mean
+        self.mean = self.mean + delta * (n_b / n)
+        self.m2 = self.m2 + m2_b + delta ** 2 * (self.n * n_b / n)
+        self.n = n
+
+    def statistics(self) -> TargetStatistics:
+        std = np.sqrt(self.m2 / max(1, self.n))
+        constant = ~np.isfinite(std) | (std < STD_FLOOR)
+        return TargetStatistics(self.n, self.mean.copy(), np.where(constant, 1.0, std), int(constant.sum()))
+
+
+class SyntheticTransitions:
+    """The synthetic dataset as deterministic chunks evaluated by an open sandbox.
+
+    ``sandbox`` is an entered :class:`~sb3_prodvi.prior.sandbox.PriorSandbox` (kept open while
+    the dataset is used when it regenerates chunks). Call :meth:`fit_statistics` once (pass 1),
+    then :meth:`chunk` returns ``(obs, act, target)`` float32 arrays of one chunk, failed rows
+    dropped, targets normalised and clipped.
+    """
+
+    def __init__(self, sandbox: Any, n: int, seed: int, action_low: np.ndarray, action_high: np.ndarray,
+                 *, obs_clip: float = PRODVI.obs_clip, chunk_rows: int = CHUNK_ROWS,
+                 max_ram_bytes: int = MAX_RAM_BYTES) -> None:
+        if int(n) < 1:
+            raise ValueError(f"the number of synthetic transitions must be positive, got {n}")
+        if int(chunk_rows) < 1:
+            raise ValueError(f"chunk_rows must be positive, got {chunk_rows}")
+        if int(seed) < 0:
+            raise ValueError(f"seed must be a non-negative integer, got {seed}")
+        self.sandbox, self.n, self.seed = sandbox, int(n), int(seed)
+        self.obs_dim, self.act_dim = int(sandbox.obs_dim), int(sandbox.act_dim)
+        self.action_low = np.broadcast_to(np.asarray(action_low, np.float64), self.act_dim).copy()
+        self.action_high = np.broadcast_to(np.asarray(action_high, np.float64), self.act_dim).copy()
+        if not (np.all(np.isfinite(self.action_low)) and np.all(np.isfinite(self.action_high))
+                and np.all(self.action_low <= self.action_high)):
+            raise ValueError(f"action bounds must be finite with low <= high, got {self.action_low} "
+                             f"and {self.action_high}")
+        self.obs_clip, self.chunk_rows = float(obs_clip), int(chunk_rows)
+        self.in_memory = self.n * (2 * self.obs_dim + self.act_dim) * 4 <= max_ram_bytes
+        self.statistics: TargetStatistics | None = None
+        self.rows_used: list[int] = []  # rows kept per chunk (pass 1)
+        self.n_failed = 0
+        self.errors: list[str] = []
+        self.modes: set[str] = set()
+        self._kept: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+
+    @property
+    def n_chunks(self) -> int:
+        return math.ceil(self.n / self.chunk_rows)
+
+    @property
+    def n_used(self) -> int:
+        return int(sum(self.rows_used))
+
+    def chunk_size(self, index: int) -> int:
+        """Rows generated for chunk ``index`` (before dropping failures)."""
+        if not 0 <= index < self.n_chunks:
+            raise IndexError(f"chunk {index} out of range 0..{self.n_chunks - 1}")
+        return min(self.chunk_rows, self.n - index * self.chunk_rows)
+
+    def inputs(self, index: int) -> tuple[np.ndarray, np.ndarray]:
+        """The (obs, act) float64 inputs of chunk ``index``: the same on every call."""
+        return synthetic_inputs(self.seed, index, self.chunk_size(index), self.obs_dim,
+                                self.action_low, self.action_high, self.obs_clip)
+
+    def raw_chunk(self, index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Inputs and the prior's raw outputs ``ô`` of chunk ``index``, failed rows dropped."""
+        obs, act = self.inputs(index)
+        result = self.sandbox.evaluate(obs, act)  # raises PriorRejected above the failure limit
+        self.modes.add(result.mode)
+        if result.n_failed and len(self.errors) < 10:
+            self.errors.extend(result.errors[: 10 - len(self.errors)])
+        ok = result.ok
+        return obs[ok], act[ok], result.next_obs[ok]
+
+    def fit_statistics(self, progress: Callable[[int], Any] | None = None) -> TargetStatistics:
+        """Pass 1: run every chunk through the prior once and compute the target statistics.
+
+        ``progress(rows)`` is called after each chunk. Keeps the chunks when ``in_memory``.
+        """
+        acc = _ChanAccumulator(self.obs_dim)
+        self.rows_used, self.n_failed, self._kept = [], 0, []
+        for index in range(self.n_chunks):
+            obs, act, next_obs = self.raw_chunk(index)
+            acc.add(next_obs)
+            self.rows_used.append(len(obs))
+            self.n_failed += self.chunk_size(index) - len(obs)
+            if self.in_memory:
+                self._kept.append((obs.astype(np.float32), act.astype(np.float32), next_obs))
+            if progress is not None:
+                progress(self.chunk_size(index))
+        if acc.n == 0:
+            raise ValueError("the prior failed on every synthetic input: nothing to pretrain on")
+        self.statistics = acc.statistics()
+        # normalise the kept chunks once (float64 raw outputs are released chunk by chunk)
+        self._kept = [(o, a, self.statistics.normalise(t, self.obs_clip)) for o, a, t in self._kept]
+        return self.statistics
+
+    def chunk(self, index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(obs, act, target)`` float32 of chunk ``index``; targets normalised and clipped."""
+        if self.statistics is None:
+            raise RuntimeError("call fit_statistics() before reading chunks")
+        if self.in_memory:
+            return self._kept[index]
+        obs, act, next_obs = self.raw_chunk(index)  # regenerated from (seed, index)
+        return obs.astype(np.float32), act.astype(np.float32), self.statistics.normalise(next_obs, self.obs_clip)
