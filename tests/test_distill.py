@@ -108,8 +108,10 @@ def test_chunks_are_deterministic_bounded_and_normalised():
         assert targets.dtype == np.float32 and np.abs(targets).max() <= 10.0
         assert targets[:, 1].max() == 10.0  # the heavy tail is clipped
         assert np.all(targets[:, 2] == 0.0)
-        for i in range(3):  # regenerated chunks equal the kept ones
-            assert all(np.array_equal(x, y) for x, y in zip(data.chunk(i), again.chunk(i)))
+        for i in range(3):  # regenerated chunks equal the kept ones (kept targets: float32 storage)
+            (o1, a1, t1), (o2, a2, t2) = data.chunk(i), again.chunk(i)
+            assert np.array_equal(o1, o2) and np.array_equal(a1, a2)
+            np.testing.assert_allclose(t1, t2, rtol=0, atol=1e-5)
 
 
 def test_failed_samples_are_dropped_and_counted():

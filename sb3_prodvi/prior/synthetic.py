@@ -9,7 +9,9 @@ Memory: the dataset is a sequence of chunks (``CHUNK_ROWS`` rows each, the last 
 whose inputs are a pure function of ``(seed, chunk index)``. Pass 1 streams every chunk through
 the prior once and merges float64 statistics chunk by chunk (Chan et al.'s parallel variance).
 When the whole dataset fits in ``max_ram_bytes`` (default 1 GiB; Hopper's 7M rows are ~0.7 GB
-in float32) pass 1 also keeps the chunks, normalised once afterwards; otherwise each training
+in float32) pass 1 also keeps the chunks in float32 (raw targets relative to the first chunk's
+mean, so precision follows their spread, not their offset), normalised once at the end in place;
+otherwise each training
 epoch regenerates a chunk from its seed and re-runs the prior on it (the sandbox evaluates
 ~1M rows/s batched, far faster than the pretraining consumes them). A prior that is not a pure
 function (e.g. draws random numbers) then gives slightly different targets per epoch.
@@ -169,6 +171,7 @@ class SyntheticTransitions:
         ``progress(rows)`` is called after each chunk. Keeps the chunks when ``in_memory``.
         """
         acc = _ChanAccumulator(self.obs_dim)
+        offset: np.ndarray | None = None
         self.rows_used, self.n_failed, self._kept = [], 0, []
         for index in range(self.n_chunks):
             obs, act, next_obs = self.raw_chunk(index)
@@ -176,14 +179,17 @@ class SyntheticTransitions:
             self.rows_used.append(len(obs))
             self.n_failed += self.chunk_size(index) - len(obs)
             if self.in_memory:
-                self._kept.append((obs.astype(np.float32), act.astype(np.float32), next_obs))
+                # float32 relative to the first chunk's mean: precision follows the spread, not the offset
+                offset = next_obs.mean(axis=0) if offset is None or not np.isfinite(offset).all() else offset
+                self._kept.append((obs.astype(np.float32), act.astype(np.float32),
+                                   (next_obs - offset).astype(np.float32)))
             if progress is not None:
                 progress(self.chunk_size(index))
         if acc.n == 0:
             raise ValueError("the prior failed on every synthetic input: nothing to pretrain on")
         self.statistics = acc.statistics()
-        # normalise the kept chunks once (float64 raw outputs are released chunk by chunk)
-        self._kept = [(o, a, self.statistics.normalise(t, self.obs_clip)) for o, a, t in self._kept]
+        for i, (o, a, t) in enumerate(self._kept):  # normalise the kept chunks once, in place
+            self._kept[i] = (o, a, self.statistics.normalise(t.astype(np.float64) + offset, self.obs_clip))
         return self.statistics
 
     def chunk(self, index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
