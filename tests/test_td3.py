@@ -161,3 +161,11 @@ def test_bad_arguments_raise_value_error():
         ProDVISAC("MlpPolicy", env, target_update_interval=0)
     with pytest.raises(ValueError, match="supports"):
         ProDVITD3("MlpPolicy", "CartPole-v1")
+
+
+@pytest.mark.parametrize("cls", ALGOS)
+def test_env_id_gets_normmethod_and_raw_env_warns(cls):
+    model = cls("MlpPolicy", "Pendulum-v1", buffer_size=100, policy_kwargs=dict(TINY))
+    assert find_normmethod(model.env) is not None and model._vec_normalize_env is find_normmethod(model.env)
+    with pytest.warns(UserWarning, match="NormMethodVecEnv"):
+        cls("MlpPolicy", DummyVecEnv([lambda: gym.make("Pendulum-v1")]), buffer_size=100, policy_kwargs=dict(TINY))

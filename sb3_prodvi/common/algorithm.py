@@ -10,6 +10,7 @@ actor/entropy updates.
 from __future__ import annotations
 
 import pathlib
+import warnings
 from typing import Any, TypeVar
 
 import numpy as np
@@ -39,6 +40,24 @@ def validate_env_spaces(env: Any, verbose: int = 0) -> Any:
     from sb3_prodvi.envs import check_supported_spaces
 
     check_supported_spaces(env.observation_space, env.action_space)
+    return env
+
+
+def prepare_normalized_env(env: Any, verbose: int = 0) -> Any:
+    """Env for a ProDVI algorithm: an id becomes ``make_env(id)`` (NormMethod-wrapped); any other
+    env is checked, with a warning when no NormMethodVecEnv normalises its observations."""
+    if isinstance(env, str):
+        from sb3_prodvi.envs import make_env
+
+        return make_env(env)
+    env = validate_env_spaces(env, verbose)
+    if env is not None and find_normmethod(env) is None:
+        warnings.warn(
+            "ProDVI expects observations normalised by NormMethodVecEnv (the aux targets and the "
+            "prior's synthetic data live in that space); build the env with sb3_prodvi.make_env(env_id).",
+            UserWarning,
+            stacklevel=3,
+        )
     return env
 
 
@@ -141,7 +160,7 @@ class EncoderCriticAlgorithm:
     @classmethod
     def load(cls: type[SelfAlgo], path: Any, env: Any = None, **kwargs: Any) -> SelfAlgo:
         """SB3 ``load``; the saved NormMethod statistics are restored into ``env`` when given."""
-        env = validate_env_spaces(env)
+        env = prepare_normalized_env(env)
         model = super().load(path, env=env, **kwargs)  # type: ignore[misc]
         model._restore_normalizer()
         return model
@@ -174,5 +193,6 @@ __all__ = [
     "encoder_critic_constructor_defaults",
     "env_id_of",
     "gaussian_exploration_noise",
+    "prepare_normalized_env",
     "validate_env_spaces",
 ]

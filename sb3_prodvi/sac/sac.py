@@ -15,7 +15,7 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.sac import SAC
 
-from sb3_prodvi.common.algorithm import EncoderCriticAlgorithm, encoder_critic_constructor_defaults, validate_env_spaces
+from sb3_prodvi.common.algorithm import EncoderCriticAlgorithm, encoder_critic_constructor_defaults, prepare_normalized_env
 from sb3_prodvi.hyperparams import OPTIM, VALUE
 from sb3_prodvi.prior.distill import apply_prior
 from sb3_prodvi.sac.policies import MlpPolicy, ProDVISACPolicy
@@ -72,7 +72,7 @@ class ProDVISAC(EncoderCriticAlgorithm, SAC):
         )
         super().__init__(
             policy,
-            validate_env_spaces(env, verbose),
+            prepare_normalized_env(env, verbose),
             learning_rate=learning_rate,
             buffer_size=buffer_size,
             learning_starts=learning_starts,

@@ -17,7 +17,7 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.td3 import TD3
 
-from sb3_prodvi.common.algorithm import EncoderCriticAlgorithm, encoder_critic_constructor_defaults, validate_env_spaces
+from sb3_prodvi.common.algorithm import EncoderCriticAlgorithm, encoder_critic_constructor_defaults, prepare_normalized_env
 from sb3_prodvi.hyperparams import OPTIM, TD3 as TD3_DEFAULTS, VALUE
 from sb3_prodvi.prior.distill import apply_prior
 from sb3_prodvi.td3.policies import MlpPolicy, ProDVITD3Policy
@@ -79,7 +79,7 @@ class ProDVITD3(EncoderCriticAlgorithm, TD3):
         )
         super().__init__(
             policy,
-            validate_env_spaces(env, verbose),
+            prepare_normalized_env(env, verbose),
             learning_rate=learning_rate,
             buffer_size=buffer_size,
             learning_starts=learning_starts,
