@@ -169,3 +169,53 @@ def test_env_id_gets_normmethod_and_raw_env_warns(cls):
     assert find_normmethod(model.env) is not None and model._vec_normalize_env is find_normmethod(model.env)
     with pytest.warns(UserWarning, match="NormMethodVecEnv"):
         cls("MlpPolicy", DummyVecEnv([lambda: gym.make("Pendulum-v1")]), buffer_size=100, policy_kwargs=dict(TINY))
+
+
+class HugeTerminalObservation(gym.Wrapper):
+    """Pendulum cut to 50-step episodes whose last observation is ~1e4: far outside +-10 sigma."""
+
+    def __init__(self):
+        super().__init__(gym.wrappers.TimeLimit(gym.make("Pendulum-v1").unwrapped, 50))
+        self.terminal_obs: list[np.ndarray] = []
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        if terminated or truncated:
+            obs = (obs * 1e4).astype(np.float32)
+            self.terminal_obs.append(obs)
+        return obs, reward, terminated, truncated, info
+
+
+@pytest.mark.parametrize("cls", ALGOS)
+def test_replay_buffer_stores_the_exact_raw_terminal_observation(cls):
+    from stable_baselines3.common.monitor import Monitor
+
+    from sb3_prodvi.common.normalize import NormMethodVecEnv
+
+    wrapped = HugeTerminalObservation()
+    env = NormMethodVecEnv(DummyVecEnv([lambda: Monitor(wrapped)]), queue_size=5)
+    model = cls("MlpPolicy", env, learning_starts=60, buffer_size=1000, batch_size=16, policy_kwargs=dict(TINY), seed=0)
+    model.learn(300)
+    buf = model.replay_buffer
+    ends = np.flatnonzero(buf.timeouts[: buf.pos, 0])
+    assert len(ends) == len(wrapped.terminal_obs) == 6
+    for row, raw in zip(ends, wrapped.terminal_obs):
+        np.testing.assert_array_equal(buf.next_observations[row, 0], raw)  # not mu + 10 sigma
+
+
+def test_set_env_after_save_keeps_the_live_statistics(tmp_path):
+    model = small_model(ProDVITD3, steps=250)
+    model.save(tmp_path / "m.zip")
+    model.learn(450, reset_num_timesteps=False)  # more episodes after the save
+    live = find_normmethod(model.env).get_statistics()
+    assert model.normalizer_statistics is None
+    new_env = make_env("Pendulum-v1", seed=9)
+    model.set_env(new_env)
+    assert find_normmethod(new_env).stats.n_accepted == 0  # no stale snapshot pushed into it
+    assert live["n_accepted"] > 1
+
+
+def test_partial_optimizer_kwargs_keep_the_paper_weight_decay():
+    model = ProDVITD3("MlpPolicy", make_env("Pendulum-v1"), buffer_size=100,
+                      policy_kwargs=dict(TINY, optimizer_kwargs={"eps": 1e-5}))
+    assert model.critic.optimizer.defaults["weight_decay"] == 1e-4 and model.critic.optimizer.defaults["eps"] == 1e-5

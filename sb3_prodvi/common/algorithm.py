@@ -153,9 +153,13 @@ class EncoderCriticAlgorithm:
     def save(self, path: str | pathlib.Path, exclude: Any = None, include: Any = None) -> None:
         """SB3 ``save`` plus the NormMethod statistics of the training env."""
         norm = find_normmethod(self.env)
+        pending = self.normalizer_statistics  # statistics loaded without an env, not yet applied
         if norm is not None:
             self.normalizer_statistics = norm.get_statistics()
-        super().save(path, exclude=exclude, include=include)  # type: ignore[misc]
+        try:
+            super().save(path, exclude=exclude, include=include)  # type: ignore[misc]
+        finally:
+            self.normalizer_statistics = pending  # the env keeps the live ones; never restore a snapshot
 
     @classmethod
     def load(cls: type[SelfAlgo], path: Any, env: Any = None, **kwargs: Any) -> SelfAlgo:

@@ -127,6 +127,5 @@ class EncoderCriticPolicyMixin:
             net_arch = [hidden_dim, hidden_dim]  # actor: 3 Linear layers of the same width
         if optimizer_class is None:
             optimizer_class = th.optim.AdamW
-        if optimizer_kwargs is None:
-            optimizer_kwargs = {"weight_decay": OPTIM.weight_decay}
+        optimizer_kwargs = {"weight_decay": OPTIM.weight_decay, **(optimizer_kwargs or {})}
         return net_arch, optimizer_class, optimizer_kwargs

@@ -112,7 +112,7 @@ class NormMethodVecEnv(VecNormalize):
         super().__init__(venv, training=training, norm_obs=True, norm_reward=False, clip_obs=clip_obs, epsilon=epsilon)
         self.stats = EpisodeEMAStatistics(space.shape, queue_size)
         self._reset_episode_accumulators()
-        self._raw_terminal: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._raw_terminal: list[tuple[np.ndarray, np.ndarray]] = []  # (normalised, raw) of this step
 
     @property
     def queue_size(self) -> int:
@@ -157,7 +157,7 @@ class NormMethodVecEnv(VecNormalize):
         obs, rewards, dones, infos = self.venv.step_wait()
         self.old_obs = obs
         self.old_reward = rewards
-        self._raw_terminal = {}
+        self._raw_terminal = []
         if self.training:
             self._ep_return += rewards
             running = np.flatnonzero(~dones)
@@ -172,8 +172,8 @@ class NormMethodVecEnv(VecNormalize):
             if raw_terminal is not None:
                 normalized = self.normalize_obs(raw_terminal)
                 # SB3 recovers the terminal obs with unnormalize_obs(), which cannot undo the clip:
-                # remember the exact raw array for that very object (see unnormalize_obs).
-                self._raw_terminal[id(normalized)] = (normalized, np.array(raw_terminal))
+                # remember the exact raw array for this step's terminal obs (see unnormalize_obs).
+                self._raw_terminal.append((normalized, np.array(raw_terminal)))
                 infos[i]["terminal_observation"] = normalized
         return self.normalize_obs(obs), rewards, dones, infos
 
@@ -182,10 +182,13 @@ class NormMethodVecEnv(VecNormalize):
         return self._normalize_obs(obs, self.obs_rms).astype(np.float32)  # no deepcopy needed: fresh array
 
     def unnormalize_obs(self, obs: np.ndarray) -> np.ndarray:  # type: ignore[override]
-        """Inverse of ``normalize_obs``; exact for the terminal observations of the last step."""
-        cached = self._raw_terminal.get(id(obs))
-        if cached is not None and cached[0] is obs:
-            return cached[1].copy()
+        """Inverse of ``normalize_obs``; exact for the terminal observations of the last step.
+
+        SB3 copies ``infos[i]["terminal_observation"]`` into a row of its own array before calling
+        this, so the match is by value (the float32 values survive that copy exactly)."""
+        for normalized, raw in self._raw_terminal:
+            if np.shape(obs) == normalized.shape and np.array_equal(obs, normalized):
+                return raw.copy()
         return super().unnormalize_obs(obs)
 
     # --- statistics as plain data: saved with the model, synced to evaluation envs ---------------
@@ -225,7 +228,7 @@ class NormMethodVecEnv(VecNormalize):
     def set_venv(self, venv: VecEnv) -> None:
         super().set_venv(venv)
         self._reset_episode_accumulators()
-        self._raw_terminal = {}
+        self._raw_terminal = []
 
 
 def find_normmethod(env: VecEnv | None) -> NormMethodVecEnv | None:

@@ -354,7 +354,9 @@ def pretrain_from_prior(
                   z_dim=z_dim, n_synthetic=n_synthetic, epochs=epochs, batch_size=batch_size,
                   learning_rate=float(learning_rate), weight_decay=float(weight_decay), seed=seed,
                   obs_clip=float(PRODVI.obs_clip), encoder_action_low=[float(x) for x in space.low],
-                  encoder_action_high=[float(x) for x in space.high], version=__version__)
+                  encoder_action_high=[float(x) for x in space.high], version=__version__,
+                  chunk_rows=CHUNK_ROWS, max_ram_bytes=int(max_ram_bytes),
+                  sandbox={k: repr(v) for k, v in sorted((sandbox_kwargs or {}).items())})
     path = Path(cache_dir).expanduser() if cache_dir is not None else default_cache_dir()
     path = path / f"{cache_key(fields)}.pt"
 
