@@ -25,12 +25,8 @@ decoder on ``MSE(d(f(o, a)), õ')`` with AdamW, and initialises the model's enco
 from __future__ import annotations
 
 import contextlib
-import copy
-import hashlib
 import inspect
-import json
 import os
-import tempfile
 import time
 import warnings
 from dataclasses import asdict, dataclass, field
@@ -44,12 +40,12 @@ from torch import nn
 
 from sb3_prodvi.common.networks import ObservationDecoder, StateActionEncoder
 from sb3_prodvi.hyperparams import PRODVI
+from sb3_prodvi.prior._pretrain_cache import cache_key, default_cache_dir, load_cached, save_cached
 from sb3_prodvi.prior.synthetic import CHUNK_ROWS, MAX_RAM_BYTES, SyntheticTransitions, scale_actions
 
 __all__ = ["PretrainReport", "apply_prior", "cache_key", "default_cache_dir", "pretrain_from_prior",
            "pretrain_state_action_modules", "shrink_and_perturb", "synthetic_loss"]
 
-CACHE_FORMAT = 1
 _POWER_ITERATIONS = 20  # refresh of the SN u/v estimates after shrink-and-perturb
 
 
@@ -235,64 +231,6 @@ def pretrain_state_action_modules(
     return encoder, decoder, report
 
 
-# --- cache ---------------------------------------------------------------------------------------
-
-def default_cache_dir() -> Path:
-    """``$PRODVI_CACHE`` if set, else ``~/.cache/sb3_prodvi/pretrained``."""
-    env = os.environ.get("PRODVI_CACHE")
-    return Path(env).expanduser() if env else Path.home() / ".cache" / "sb3_prodvi" / "pretrained"
-
-
-def cache_key(fields: dict[str, Any]) -> str:
-    """sha256 hex digest of the json of ``fields`` (sorted keys): the cache file's name."""
-    return hashlib.sha256(json.dumps(fields, sort_keys=True).encode("utf-8")).hexdigest()
-
-
-def _load_cached(path: Path, fields: dict[str, Any], encoder: nn.Module, decoder: nn.Module) -> dict | None:
-    """Load a cache entry into ``encoder``/``decoder``; None (and a warning) if unusable."""
-    if not path.is_file():
-        return None
-    try:
-        entry = th.load(path, map_location="cpu", weights_only=True)
-        if entry.get("format") != CACHE_FORMAT or entry.get("fields") != fields:
-            raise ValueError("written for other settings")
-        enc, dec = copy.deepcopy(encoder), copy.deepcopy(decoder)  # only commit if both load
-        enc.load_state_dict(entry["encoder"])
-        dec.load_state_dict(entry["decoder"])
-    except Exception as exc:  # corrupt, truncated, foreign: rebuild it
-        warnings.warn(f"ignoring unusable pretraining cache file {path} ({type(exc).__name__}: {exc}); "
-                      f"rebuilding it", stacklevel=3)
-        return None
-    encoder.load_state_dict(enc.state_dict())
-    decoder.load_state_dict(dec.state_dict())
-    return entry["report"]
-
-
-def _save_cached(path: Path, fields: dict[str, Any], encoder: nn.Module, decoder: nn.Module,
-                 report: dict[str, Any]) -> bool:
-    """Atomic write (temporary file in the same folder + rename); False if not writable."""
-    def cpu(module: nn.Module) -> dict[str, th.Tensor]:
-        return {k: v.detach().cpu().clone() for k, v in module.state_dict().items()}
-
-    entry = {"format": CACHE_FORMAT, "fields": fields, "encoder": cpu(encoder), "decoder": cpu(decoder),
-             "report": report}
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".tmp", dir=path.parent)
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                th.save(entry, fh)
-            os.replace(tmp, path)
-        except BaseException:
-            with contextlib.suppress(OSError):
-                os.unlink(tmp)
-            raise
-    except OSError as exc:
-        warnings.warn(f"could not write the pretraining cache {path}: {exc}", stacklevel=3)
-        return False
-    return True
-
-
 # --- the entry point -----------------------------------------------------------------------------
 
 def _model_dims(model: Any) -> tuple[int, int, int, int]:
@@ -367,7 +305,7 @@ def pretrain_from_prior(
         if {k: v.shape for k, v in ours.state_dict().items()} != {k: v.shape for k, v in theirs.state_dict().items()}:
             raise ValueError(f"the model's {type(theirs).__name__} is not the standard architecture "
                              f"(hidden_dim={hidden_dim}, z_dim={z_dim}): cannot distil into it")
-    cached = _load_cached(path, fields, encoder, decoder) if use_cache else None
+    cached = load_cached(path, fields, encoder, decoder) if use_cache else None
     if cached is not None:
         report = PretrainReport(**{**cached, "cache_hit": True, "cache_path": str(path)})
     else:
@@ -376,7 +314,7 @@ def pretrain_from_prior(
             batch_size=batch_size, learning_rate=learning_rate, weight_decay=weight_decay, device=device,
             progress=progress, max_ram_bytes=max_ram_bytes, sandbox_kwargs=sandbox_kwargs,
             encoder_action_bounds=(space.low, space.high))
-        if use_cache and _save_cached(path, fields, encoder, decoder, asdict(report)):
+        if use_cache and save_cached(path, fields, encoder, decoder, asdict(report)):
             report.cache_path = str(path)
 
     critic, target = model.critic, model.critic_target

@@ -1,0 +1,77 @@
+"""On-disk cache of pretrained encoder+decoder weights (SPEC §3.9), used by :mod:`distill`.
+
+Entries are keyed by the sha256 of the settings that determine the result; writes are atomic
+(temporary file + rename); an unreadable or mismatching entry is ignored and rebuilt.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import copy
+import hashlib
+import json
+import os
+import tempfile
+import warnings
+from pathlib import Path
+from typing import Any
+
+import torch as th
+from torch import nn
+
+CACHE_FORMAT = 1
+
+def default_cache_dir() -> Path:
+    """``$PRODVI_CACHE`` if set, else ``~/.cache/sb3_prodvi/pretrained``."""
+    env = os.environ.get("PRODVI_CACHE")
+    return Path(env).expanduser() if env else Path.home() / ".cache" / "sb3_prodvi" / "pretrained"
+
+
+def cache_key(fields: dict[str, Any]) -> str:
+    """sha256 hex digest of the json of ``fields`` (sorted keys): the cache file's name."""
+    return hashlib.sha256(json.dumps(fields, sort_keys=True).encode("utf-8")).hexdigest()
+
+
+def load_cached(path: Path, fields: dict[str, Any], encoder: nn.Module, decoder: nn.Module) -> dict | None:
+    """Load a cache entry into ``encoder``/``decoder``; None (and a warning) if unusable."""
+    if not path.is_file():
+        return None
+    try:
+        entry = th.load(path, map_location="cpu", weights_only=True)
+        if entry.get("format") != CACHE_FORMAT or entry.get("fields") != fields:
+            raise ValueError("written for other settings")
+        enc, dec = copy.deepcopy(encoder), copy.deepcopy(decoder)  # only commit if both load
+        enc.load_state_dict(entry["encoder"])
+        dec.load_state_dict(entry["decoder"])
+    except Exception as exc:  # corrupt, truncated, foreign: rebuild it
+        warnings.warn(f"ignoring unusable pretraining cache file {path} ({type(exc).__name__}: {exc}); "
+                      f"rebuilding it", stacklevel=3)
+        return None
+    encoder.load_state_dict(enc.state_dict())
+    decoder.load_state_dict(dec.state_dict())
+    return entry["report"]
+
+
+def save_cached(path: Path, fields: dict[str, Any], encoder: nn.Module, decoder: nn.Module,
+                 report: dict[str, Any]) -> bool:
+    """Atomic write (temporary file in the same folder + rename); False if not writable."""
+    def cpu(module: nn.Module) -> dict[str, th.Tensor]:
+        return {k: v.detach().cpu().clone() for k, v in module.state_dict().items()}
+
+    entry = {"format": CACHE_FORMAT, "fields": fields, "encoder": cpu(encoder), "decoder": cpu(decoder),
+             "report": report}
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".tmp", dir=path.parent)
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                th.save(entry, fh)
+            os.replace(tmp, path)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+            raise
+    except OSError as exc:
+        warnings.warn(f"could not write the pretraining cache {path}: {exc}", stacklevel=3)
+        return False
+    return True
