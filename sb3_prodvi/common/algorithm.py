@@ -123,7 +123,7 @@ class EncoderCriticAlgorithm:
         self.critic.optimizer.step()
         if isinstance(self.replay_buffer, LAPReplayBuffer):
             self.replay_buffer.update_priorities_from_td(loss.td_abs)
-        return loss
+        return loss._replace(total=loss.total.detach())  # callers keep it for logging only
 
     def _target_pairs(self) -> list[tuple[nn.Module, nn.Module]]:
         return [(self.critic, self.critic_target)]
