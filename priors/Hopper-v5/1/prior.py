@@ -105,9 +105,13 @@ def torso_velocity(vx, vz, force, weight, pinned):
 
 
 def torso_pitch_rate(sin_torso, torso_rate, thigh_torque, weight):
-    """Step 8: reaction torque of the thigh motor; in stance also gravity about the foot."""
-    air = -thigh_torque * (1.0 / I_BODY)
-    stance = (M_TOTAL * GRAVITY * sin_torso - thigh_torque) * (1.0 / I_PIVOT)
+    """Step 8: reaction torque of the thigh motor; in stance also gravity about the foot.
+
+    The thigh hinge turns about -y and the torso pitch about +y, so the reaction of a positive
+    thigh torque pitches the torso in the positive direction.
+    """
+    air = thigh_torque * (1.0 / I_BODY)
+    stance = (M_TOTAL * GRAVITY * sin_torso + thigh_torque) * (1.0 / I_PIVOT)
     alpha = air + weight * (stance - air)
     return _clip(torso_rate + DT * alpha, -VEL_CLIP, VEL_CLIP)
 
@@ -124,17 +128,18 @@ def do_simulation(observation, action):
     motor = motor_torques(act)  # Step 1
     torques = [motor[j] + passive_torque(angles[j], rates[j], JOINT_LOW[j], JOINT_HIGH[j])
                for j in range(3)]  # Step 2
-    phi_1 = torso_angle + angles[0]
-    phi_2 = phi_1 + angles[1]
-    trig = [sin_cos(phi) for phi in (torso_angle, phi_1, phi_2, phi_2 + angles[2])]
+    # absolute segment angles about +y: the leg hinges turn about -y, so their angles are subtracted
+    phi_1 = torso_angle - angles[0]
+    phi_2 = phi_1 - angles[1]
+    trig = [sin_cos(phi) for phi in (torso_angle, phi_1, phi_2, phi_2 - angles[2])]
     depth, weight, lever = foot_contact(height, trig)  # Step 5
     new_rates = [joint_rate(rates[j], torques[j], JOINT_INERTIA[j], weight) for j in range(3)]  # Step 3
     new_angles = [angles[j] + DT * new_rates[j] for j in range(3)]  # Step 4
     force = ground_force(depth, vz)  # Step 6
     new_torso_rate = torso_pitch_rate(trig[0][0], torso_rate, motor[0], weight)  # Step 8
-    rate_1 = new_torso_rate + new_rates[0]
-    rate_2 = rate_1 + new_rates[1]
-    pinned = pinned_foot_velocity(trig, (new_torso_rate, rate_1, rate_2, rate_2 + new_rates[2]), lever)
+    rate_1 = new_torso_rate - new_rates[0]
+    rate_2 = rate_1 - new_rates[1]
+    pinned = pinned_foot_velocity(trig, (new_torso_rate, rate_1, rate_2, rate_2 - new_rates[2]), lever)
     new_vx, new_vz = torso_velocity(vx, vz, force, weight, pinned)  # Steps 6-7
 
     # Step 9: same layout as the input observation
