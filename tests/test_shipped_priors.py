@@ -22,19 +22,32 @@ def prior(request):
     return load_prior(request.param)  # verifies the content hash
 
 
-def test_meta_matches_the_env(prior):
-    env_id = prior.meta["env_id"]
-    if env_id.startswith("dm_control/") or prior.meta.get("domain", env_id) != env_id:
-        pytest.skip("DMC domain prior: no single gymnasium env to compare with")
-    gym = pytest.importorskip("gymnasium")
-    env = gym.make(env_id)
+def _env_spaces(prior):
+    """Observation and action spaces of the env a prior is for; a DMC domain prior is compared with
+    that domain's run task (every task of a domain shares the dynamics and spaces)."""
+    env_id, domain = prior.meta["env_id"], prior.meta.get("domain")
+    if not env_id.startswith("dm_control/") and domain in ("dog", "humanoid"):
+        env_id = f"dm_control/{domain}-run-v0"
+    if env_id.startswith("dm_control/"):
+        from sb3_prodvi.envs import make_env
+
+        env = make_env(env_id, normalize=False)
+    else:
+        import gymnasium as gym
+
+        env = gym.make(env_id)
     try:
-        assert prior.meta["obs_dim"] == env.observation_space.shape[0]
-        assert prior.meta["act_dim"] == env.action_space.shape[0]
-        assert prior.meta["action_low"] == pytest.approx(env.action_space.low.tolist())
-        assert prior.meta["action_high"] == pytest.approx(env.action_space.high.tolist())
+        return env.observation_space, env.action_space
     finally:
         env.close()
+
+
+def test_meta_matches_the_env(prior):
+    obs_space, act_space = _env_spaces(prior)
+    assert prior.meta["obs_dim"] == obs_space.shape[0]
+    assert prior.meta["act_dim"] == act_space.shape[0]
+    assert prior.meta["action_low"] == pytest.approx(act_space.low.tolist())
+    assert prior.meta["action_high"] == pytest.approx(act_space.high.tolist())
 
 
 def test_meta_is_honest(prior):
