@@ -21,20 +21,19 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import re
 import statistics
 import time
 from datetime import datetime, timezone
-from pathlib import Path
 
 import numpy as np
+
+from _bench_utils import RESULTS, write_section  # benchmarks/ is the script dir
 
 from sb3_prodvi.envs import make_env
 from sb3_prodvi.hyperparams import DMC
 
 TARGET = 0.9
 CHUNK = 50  # agent steps per alternation between raw and stack
-RESULTS = Path(__file__).with_name("RESULTS.md")
 SECTION = "## bench_dmc"
 
 
@@ -133,18 +132,6 @@ def format_report(res: dict) -> str:
     )
 
 
-def write_section(body: str, path: Path = RESULTS) -> None:
-    """Replace (or append) only the ``## bench_dmc`` section of RESULTS.md."""
-    text = path.read_text() if path.exists() else "# Benchmark results\n"
-    section = f"{SECTION}\n\n{body}\n"
-    pattern = re.compile(rf"^{re.escape(SECTION)}\n.*?(?=^## |\Z)", re.S | re.M)
-    if pattern.search(text):
-        text = pattern.sub(lambda _: section + "\n", text, count=1).rstrip() + "\n"
-    else:
-        text = text.rstrip() + "\n\n" + section
-    path.write_text(text)
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--task", default="dog-run", help="DMC domain-task, e.g. dog-run, humanoid-walk")
@@ -155,7 +142,7 @@ def main() -> None:
     report = format_report(run(args.task, args.rounds, args.steps))
     print(report)
     if not args.no_write:
-        write_section(report)
+        write_section(SECTION, report)
         print(f"\nwritten to {RESULTS}")
 
 

@@ -22,13 +22,13 @@ import platform
 import sys
 import time
 from contextlib import redirect_stdout
-from pathlib import Path
 
 import numpy as np
 
+from _bench_utils import RESULTS, write_section  # benchmarks/ is the script dir
+
 from sb3_prodvi.prior.sandbox import PriorSandbox, static_check
 
-RESULTS = Path(__file__).resolve().parent / "RESULTS.md"
 SECTION = "## bench_prior"
 
 FALLBACK_HOPPER_LIKE = """
@@ -171,20 +171,6 @@ def measure(rows: int, sample_rows: int, repeats: int) -> str:
     return out.getvalue()
 
 
-def write_section(text: str) -> None:
-    """Replace only the ``## bench_prior`` section of RESULTS.md (other sections are others')."""
-    body = f"{SECTION}\n\n`python benchmarks/bench_prior.py` ({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())})\n\n```\n{text}```\n"
-    old = RESULTS.read_text(encoding="utf-8") if RESULTS.exists() else "# Benchmark results\n"
-    start = old.find(SECTION + "\n")
-    if start < 0:
-        new = old.rstrip("\n") + "\n\n" + body
-    else:
-        nxt = old.find("\n## ", start + len(SECTION))
-        tail = old[nxt + 1:] if nxt >= 0 else ""
-        new = old[:start] + body + ("\n" + tail if tail else "")
-    RESULTS.write_text(new, encoding="utf-8")
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--rows", type=int, default=1 << 20)
@@ -195,7 +181,8 @@ def main(argv: list[str] | None = None) -> int:
     text = measure(args.rows, args.sample_rows, args.repeats)
     sys.stdout.write(text)
     if not args.no_write:
-        write_section(text)
+        stamp = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
+        write_section(SECTION, f"`python benchmarks/bench_prior.py` ({stamp})\n\n```\n{text}```")
         print(f"(written to {RESULTS})")
     return 0
 
