@@ -164,7 +164,7 @@ class EncoderCriticAlgorithm:
     @classmethod
     def load(cls: type[SelfAlgo], path: Any, env: Any = None, **kwargs: Any) -> SelfAlgo:
         """SB3 ``load``; the saved NormMethod statistics are restored into ``env`` when given."""
-        env = prepare_normalized_env(env)
+        env = validate_env_spaces(env)  # before SB3's asserts; __init__ then warns about a raw env once
         model = super().load(path, env=env, **kwargs)  # type: ignore[misc]
         model._restore_normalizer()
         return model

@@ -20,7 +20,7 @@ from stable_baselines3.common.type_aliases import ReplayBufferSamples
 from torch import nn
 
 from sb3_prodvi.common.networks import ObservationDecoder, StateActionEncoder, ValueHead
-from sb3_prodvi.hyperparams import NETWORK, VALUE
+from sb3_prodvi.hyperparams import NETWORK, OPTIM, VALUE
 
 
 class EncoderCritic(BaseModel):
@@ -119,8 +119,6 @@ class EncoderCriticPolicyMixin:
     def _encoder_critic_defaults(
         hidden_dim: int, net_arch: Any, optimizer_class: Any, optimizer_kwargs: dict | None, n_critics: int
     ) -> tuple[Any, Any, dict]:
-        from sb3_prodvi.hyperparams import OPTIM
-
         if n_critics != 2:
             raise ValueError(f"the encoder-critic has exactly two value heads, got n_critics={n_critics}")
         if net_arch is None:

@@ -103,6 +103,7 @@ def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0) 
     """Train one agent and return ``{"final_return", "final_std", "normalized_score", ...}``."""
     from stable_baselines3.common.callbacks import EvalCallback
     from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.vec_env import sync_envs_normalization
 
     from sb3_prodvi.envs import make_env
     from sb3_prodvi.scores import normalized_score, reference_scores
@@ -133,8 +134,6 @@ def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0) 
     seconds = time.time() - started
     if out is not None:
         model.save(out / "model.zip")
-    from stable_baselines3.common.vec_env import sync_envs_normalization
-
     sync_envs_normalization(env, eval_env)
     mean, std = evaluate_policy(model, eval_env, n_eval_episodes=cfg.eval_episodes, deterministic=True)
     result: dict[str, Any] = {
