@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sb3_prodvi.prior._gate import GateResult, static_check
+from sb3_prodvi.prior.synthetic import sample_inputs  # the one definition of the input distribution
 from sb3_prodvi.prior._process import (
     SLOTS, WorkerConfig, WorkerError, WorkerProcess, describe_protections, nobody_ids,
     wait_ready_fds,
@@ -201,10 +202,7 @@ class PriorSandbox:
     # --- probing -----------------------------------------------------------------------------
     def random_inputs(self, n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """o ~ N(0, I) clipped to ±10 and a ~ U(low, high), as in distillation (SPEC §3.6)."""
-        rng = np.random.default_rng(seed)
-        obs = np.clip(rng.standard_normal((n, self.obs_dim)), -10.0, 10.0)
-        act = rng.uniform(self.action_low, self.action_high, size=(n, self.act_dim))
-        return obs, act
+        return sample_inputs(np.random.default_rng(seed), n, self.obs_dim, self.action_low, self.action_high)
 
     def probe(self, obs: np.ndarray | None = None, act: np.ndarray | None = None) -> bool:
         """Decide ``batched``: one call on a whole batch must equal per-sample calls."""

@@ -36,20 +36,23 @@ MAX_RAM_BYTES = 1 << 30
 STD_FLOOR = 1e-6  # a target dimension with a smaller std is constant: divide by 1 instead
 
 __all__ = ["CHUNK_ROWS", "MAX_RAM_BYTES", "STD_FLOOR", "SyntheticTransitions", "TargetStatistics",
-           "scale_actions", "synthetic_inputs"]
+           "sample_inputs", "scale_actions", "synthetic_inputs"]
+
+
+def sample_inputs(rng: np.random.Generator, n_rows: int, obs_dim: int, action_low: np.ndarray,
+                  action_high: np.ndarray, obs_clip: float = PRODVI.obs_clip) -> tuple[np.ndarray, np.ndarray]:
+    """The prior's input distribution (SPEC §3.6): ``o ~ N(0, I)`` clipped to ``±obs_clip`` and
+    ``a ~ U(low, high)``, as float64 arrays ``(n_rows, obs_dim)`` and ``(n_rows, act_dim)``."""
+    obs = np.clip(rng.standard_normal((n_rows, obs_dim)), -obs_clip, obs_clip)
+    act = rng.uniform(action_low, action_high, size=(n_rows, len(action_low)))
+    return obs, act
 
 
 def synthetic_inputs(seed: int, index: int, n_rows: int, obs_dim: int, action_low: np.ndarray,
                      action_high: np.ndarray, obs_clip: float = PRODVI.obs_clip) -> tuple[np.ndarray, np.ndarray]:
-    """Inputs of chunk ``index``: ``o ~ N(0, I)`` clipped to ``±obs_clip`` and ``a ~ U(low, high)``.
-
-    A pure function of ``(seed, index)`` (and the shapes): float64 arrays ``(n_rows, obs_dim)``
-    and ``(n_rows, act_dim)``.
-    """
+    """Inputs of chunk ``index``: :func:`sample_inputs`, a pure function of ``(seed, index)``."""
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), int(index)]))
-    obs = np.clip(rng.standard_normal((n_rows, obs_dim)), -obs_clip, obs_clip)
-    act = rng.uniform(action_low, action_high, size=(n_rows, len(action_low)))
-    return obs, act
+    return sample_inputs(rng, n_rows, obs_dim, action_low, action_high, obs_clip)
 
 
 def scale_actions(act: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
