@@ -136,9 +136,7 @@ class NormMethodVecEnv(VecNormalize):
         ep_mean = self._ep_sum[i] / n
         ep_var = np.maximum(self._ep_sumsq[i] / n - ep_mean**2, 0.0)
         self.stats.add_episode(ep_mean, ep_var, self._ep_return[i])
-        self.obs_rms.mean = self.stats.mean
-        self.obs_rms.var = self.stats.var
-        self.obs_rms.count = float(self.stats.n_accepted)
+        self._publish_statistics()
         self._ep_count[i] = 0
         self._ep_sum[i] = 0.0
         self._ep_sumsq[i] = 0.0
@@ -223,7 +221,12 @@ class NormMethodVecEnv(VecNormalize):
         s.n_accepted, s.n_excluded = int(state["n_accepted"]), int(state["n_excluded"])
         self.stats = s
         self.clip_obs, self.epsilon = float(state["clip_obs"]), float(state["epsilon"])
-        self.obs_rms.mean, self.obs_rms.var, self.obs_rms.count = s.mean, s.var, float(s.n_accepted)
+        self._publish_statistics()
+
+    def _publish_statistics(self) -> None:
+        """Copy the EMA statistics into ``obs_rms``: what ``normalize_obs`` and SB3's sync read."""
+        self.obs_rms.mean, self.obs_rms.var = self.stats.mean, self.stats.var
+        self.obs_rms.count = float(self.stats.n_accepted)
 
     def set_venv(self, venv: VecEnv) -> None:
         super().set_venv(venv)
