@@ -10,9 +10,9 @@ The templates are plain text files in the repository's top-level ``prompts/`` fo
 
 Placeholders are ``string.Template`` names (``$class_source``), so the braces of Python code
 in the templates or in the substituted text need no escaping; substitution is strict (a
-missing value is an error, substituted text is never re-scanned). The folder is found, in
-order, from ``$PRODVI_PROMPTS``, next to the package (editable install or source checkout),
-or from the current working directory's ``prompts/``.
+missing value is an error, substituted text is never re-scanned). The folder is
+``$PRODVI_PROMPTS`` if set, else the templates shipped inside the package (packaged as
+``sb3_prodvi._data.prompts``; the top-level ``prompts/`` of an editable install or checkout).
 """
 
 from __future__ import annotations
@@ -29,17 +29,16 @@ TEMPLATE_NAMES = ("analysis_a", "analysis_b", "code_generation", "xml_config", "
 
 def prompts_dir() -> Path:
     """The folder holding the ``*.txt`` templates (raises ``FileNotFoundError`` if none is found)."""
-    candidates = []
+    from sb3_prodvi._data import data_dir
+
     if os.environ.get("PRODVI_PROMPTS"):
-        candidates.append(Path(os.environ["PRODVI_PROMPTS"]))
-    candidates.append(Path(__file__).resolve().parents[2] / "prompts")  # <repo>/prompts
-    candidates.append(Path.cwd() / "prompts")
-    for folder in candidates:
-        if (folder / "analysis_a.txt").is_file():
-            return folder
-    raise FileNotFoundError(
-        "prompt templates not found; looked in " + ", ".join(str(c) for c in candidates)
-        + " (set PRODVI_PROMPTS to the folder holding analysis_a.txt)")
+        folder = Path(os.environ["PRODVI_PROMPTS"]).expanduser()
+        source = "$PRODVI_PROMPTS"
+    else:
+        folder, source = data_dir("prompts"), "the installed package"
+    if not (folder / "analysis_a.txt").is_file():
+        raise FileNotFoundError(f"prompt templates not found: {folder} (from {source}) holds no analysis_a.txt")
+    return folder
 
 
 def load_template(name: str) -> string.Template:

@@ -10,9 +10,21 @@ Each prior folder holds
   creation time, package version and ``content_hash`` = sha256 over description, analysis and
   program (in that order, each as UTF-8 bytes followed by a NUL separator).
 
-DMC tasks share their domain's priors (``dm_control/dog-run-v0`` -> ``priors/dog/``). The
-default root is the repository's ``priors/``, overridden by ``$PRODVI_PRIORS`` or ``root=``.
-Nothing here executes a prior: running one is the sandbox's job.
+DMC tasks share their domain's priors (``dm_control/dog-run-v0`` -> ``priors/dog/``).
+
+Where priors live. :func:`load_prior` searches, in order,
+
+1. the **user root** (:func:`user_root`): ``$PRODVI_PRIORS`` if set, else the platform user-data
+   dir — ``$XDG_DATA_HOME/sb3-prodvi/priors`` (default ``~/.local/share/sb3-prodvi/priors``) on
+   Linux, ``~/Library/Application Support/sb3-prodvi/priors`` on macOS,
+   ``%LOCALAPPDATA%\\sb3-prodvi\\priors`` on Windows;
+2. the **shipped root** (:func:`shipped_root`): the priors inside the installed package (the
+   repository's top-level ``priors/``, packaged as ``sb3_prodvi._data.priors``).
+
+New priors (``save_prior`` / ``prodvi generate`` without ``--out``) go to the user root and are
+numbered after every prior on that search path, so a new prior never hides a shipped one. An
+explicit ``root=`` (``--prior-path DIR`` / ``--out DIR`` on the command line) is the only root
+searched or written. Nothing here executes a prior: running one is the sandbox's job.
 """
 
 from __future__ import annotations
@@ -22,6 +34,7 @@ import hashlib
 import json
 import os
 import re
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -30,10 +43,46 @@ import numpy as np
 FILES = ("description.py", "analysis.md", "prior.py", "transcript.jsonl", "meta.json")
 
 
-def default_root() -> Path:
-    """``$PRODVI_PRIORS`` if set, else ``<repo>/priors`` next to the package."""
+def user_root() -> Path:
+    """The user priors root: ``$PRODVI_PRIORS`` if set, else ``<user data dir>/sb3-prodvi/priors``.
+
+    It need not exist yet; it is searched before the shipped priors and is where new priors go.
+    """
     env = os.environ.get("PRODVI_PRIORS")
-    return Path(env) if env else Path(__file__).resolve().parents[2] / "priors"
+    if env:
+        return Path(env).expanduser()
+    if os.name == "nt":
+        base = Path(os.environ.get("LOCALAPPDATA") or Path.home() / "AppData" / "Local")
+    elif sys.platform == "darwin":
+        base = Path.home() / "Library" / "Application Support"
+    else:
+        xdg = os.environ.get("XDG_DATA_HOME", "")
+        base = Path(xdg) if os.path.isabs(xdg) else Path.home() / ".local" / "share"
+    return base / "sb3-prodvi" / "priors"
+
+
+def shipped_root() -> Path:
+    """The priors shipped with the package (read-only; found with :mod:`importlib.resources`)."""
+    from sb3_prodvi._data import data_dir
+
+    return data_dir("priors")
+
+
+def default_root() -> Path:
+    """Where new priors are written when no root is given: :func:`user_root`."""
+    return user_root()
+
+
+def search_roots(root: str | Path | None = None) -> list[Path]:
+    """The roots :func:`load_prior` searches: ``[root]`` if given, else user root then shipped root."""
+    if root is not None:
+        return [Path(root).expanduser()]
+    roots = [user_root()]
+    try:
+        shipped = shipped_root()
+    except FileNotFoundError:  # a broken install: the user root still works
+        return roots
+    return roots if shipped.resolve() == roots[0].resolve() else roots + [shipped]
 
 
 def folder_name(env_id: str) -> str:
@@ -101,15 +150,23 @@ def append_transcript(folder: Path, record: dict) -> None:
 
 
 def available_ks(env_id: str, root: str | Path | None = None) -> list[int]:
-    """The prior numbers stored for ``env_id`` (sorted)."""
-    folder = Path(root or default_root()) / folder_name(env_id)
-    if not folder.is_dir():
-        return []
-    return sorted(int(p.name) for p in folder.iterdir() if p.is_dir() and p.name.isdigit())
+    """The prior numbers stored for ``env_id`` (sorted) under ``root``, or on the search path."""
+    ks: set[int] = set()
+    for base in search_roots(root):
+        folder = base / folder_name(env_id)
+        if folder.is_dir():
+            ks.update(int(p.name) for p in folder.iterdir() if p.is_dir() and p.name.isdigit())
+    return sorted(ks)
 
 
 def next_k(env_id: str, root: str | Path | None = None) -> int:
-    """The first unused prior number for ``env_id`` (1 for a new env)."""
+    """The first unused prior number for ``env_id`` (1 for a new env).
+
+    For the user root (``root=None`` or :func:`user_root`) the shipped priors count as used, so
+    a new user prior never shadows a shipped one of the same number.
+    """
+    if root is not None and Path(root).expanduser().resolve() == user_root().resolve():
+        root = None
     ks = available_ks(env_id, root)
     return (max(ks) + 1) if ks else 1
 
@@ -169,22 +226,26 @@ def _resolve(name_or_path: str | Path, k: int, root: str | Path | None) -> Path:
     if (path / "meta.json").is_file():
         return path
     name = str(name_or_path)
-    base = Path(root or default_root())
-    folder = base / folder_name(name) / str(int(k))
-    if (folder / "meta.json").is_file():
-        return folder
-    ks = available_ks(name, base)
+    roots = search_roots(root)
+    for base in roots:
+        folder = base / folder_name(name) / str(int(k))
+        if (folder / "meta.json").is_file():
+            return folder
+    searched = " or ".join(str(base) for base in roots)
+    ks = available_ks(name, root)
     if ks:
-        raise FileNotFoundError(f"no prior #{k} for {name!r} under {base}; available: {', '.join(map(str, ks))}")
+        raise FileNotFoundError(f"no prior #{k} for {name!r} under {searched}; available: {', '.join(map(str, ks))}")
     looks_like_path = os.sep in name or name.startswith(".") or re.search(r"\.py$", name)
     where = f"{path} is not a prior folder (no meta.json)" if looks_like_path else \
-        f"no priors for {name!r} under {base / folder_name(name)}"
+        f"no priors for {name!r} under {' or '.join(str(base / folder_name(name)) for base in roots)}"
     raise FileNotFoundError(where)
 
 
 def load_prior(name_or_path: str | Path, k: int = 1, root: str | Path | None = None) -> Prior:
     """Load a stored prior by env id (``"Hopper-v5"``, ``"dm_control/dog-run-v0"``) or path.
 
+    By id, prior ``#k`` comes from the first root of :func:`search_roots` that holds it (the user
+    root, then the shipped priors; only ``root`` when given).
     Verifies ``meta.json``'s content hash against the stored texts; raises ``ValueError`` on a
     mismatch and ``FileNotFoundError`` (listing the available ``k``) when nothing matches.
     """
