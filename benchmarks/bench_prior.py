@@ -27,7 +27,7 @@ import numpy as np
 
 from _bench_utils import RESULTS, write_section  # benchmarks/ is the script dir
 
-from sb3_prodvi.prior.sandbox import PriorSandbox, static_check
+from sb3_prodvi.sandbox import PriorSandbox, static_check
 
 SECTION = "## bench_prior"
 

@@ -19,7 +19,7 @@ _PUBLIC = {
     "NormMethodVecEnv": "sb3_prodvi.common.normalize",
     "LAPReplayBuffer": "sb3_prodvi.common.buffers",
     "load_prior": "sb3_prodvi.prior.store",
-    "pretrain_from_prior": "sb3_prodvi.prior.distill",
+    "pretrain_from_prior": "sb3_prodvi.distill",
     "normalized_score": "sb3_prodvi.scores",
 }
 

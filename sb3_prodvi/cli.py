@@ -88,7 +88,7 @@ def _add_check(sub: argparse._SubParsersAction) -> None:
 
 
 def _run_check(args: argparse.Namespace) -> int:
-    from sb3_prodvi.prior.sandbox import check_from_args
+    from sb3_prodvi.sandbox import check_from_args
 
     return check_from_args(args)
 

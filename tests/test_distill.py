@@ -14,11 +14,11 @@ import torch as th
 
 from sb3_prodvi import ProDVISAC, ProDVITD3, load_prior, make_env, pretrain_from_prior
 from sb3_prodvi.common.networks import StateActionEncoder
-from sb3_prodvi.prior.distill import (
+from sb3_prodvi.distill.pretrain import (
     _fresh_modules, cache_key, pretrain_state_action_modules, shrink_and_perturb, synthetic_loss,
 )
-from sb3_prodvi.prior.sandbox import PriorRejected, PriorSandbox
-from sb3_prodvi.prior.synthetic import SyntheticTransitions, scale_actions, synthetic_inputs
+from sb3_prodvi.sandbox import PriorRejected, PriorSandbox
+from sb3_prodvi.distill.synthetic import SyntheticTransitions, scale_actions, synthetic_inputs
 from tests.conftest import TINY
 
 OBS, ACT = 11, 3
@@ -287,5 +287,5 @@ def test_synthetic_data_module_does_not_import_torch():
     import subprocess
     import sys
 
-    code = "import sys, sb3_prodvi.prior.synthetic, sb3_prodvi.prior.sandbox; assert 'torch' not in sys.modules"
+    code = "import sys, sb3_prodvi.distill.synthetic, sb3_prodvi.sandbox; assert 'torch' not in sys.modules"
     subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, timeout=120)

@@ -19,8 +19,8 @@ import uuid
 import numpy as np
 import pytest
 
-from sb3_prodvi.prior._process import WORKER_ENV
-from sb3_prodvi.prior.sandbox import (
+from sb3_prodvi.sandbox.process import WORKER_ENV
+from sb3_prodvi.sandbox import (
     PriorRejected, PriorSandbox, check_from_args, check_prior, static_check,
 )
 

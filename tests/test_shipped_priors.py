@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from sb3_prodvi.prior.sandbox import check_prior
+from sb3_prodvi.sandbox import check_prior
 from sb3_prodvi.prior.store import load_prior
 
 PRIORS = Path(__file__).resolve().parents[1] / "priors"

@@ -1,4 +1,4 @@
-"""On-disk cache of pretrained encoder+decoder weights (SPEC §3.9), used by :mod:`distill`.
+"""On-disk cache of pretrained encoder+decoder weights (SPEC §3.9), used by :mod:`~sb3_prodvi.distill.pretrain`.
 
 Entries are keyed by the sha256 of the settings that determine the result; writes are atomic
 (temporary file + rename); an unreadable or mismatching entry is ignored and rebuilt.

@@ -1,7 +1,7 @@
 """Prior distillation (SPEC §3.6–3.9, paper "Dynamics Prior Distillation" and Algorithm 1).
 
 :func:`pretrain_from_prior` runs the prior program in the sandbox on random inputs
-(:mod:`sb3_prodvi.prior.synthetic`), pretrains a copy of the model's state-action encoder and
+(:mod:`sb3_prodvi.distill.synthetic`), pretrains a copy of the model's state-action encoder and
 decoder on ``MSE(d(f(o, a)), õ')`` with AdamW, and initialises the model's encoder with
 ``θ_init = α·θ̄ + (1 − α)·θ₀`` (:func:`shrink_and_perturb`). Choices:
 
@@ -40,8 +40,9 @@ from torch import nn
 
 from sb3_prodvi.common.networks import ObservationDecoder, StateActionEncoder
 from sb3_prodvi.hyperparams import PRODVI
-from sb3_prodvi.prior._pretrain_cache import cache_key, default_cache_dir, load_cached, save_cached
-from sb3_prodvi.prior.synthetic import CHUNK_ROWS, MAX_RAM_BYTES, SyntheticTransitions, scale_actions
+from sb3_prodvi.sandbox import PriorSandbox
+from sb3_prodvi.distill.cache import cache_key, default_cache_dir, load_cached, save_cached
+from sb3_prodvi.distill.synthetic import CHUNK_ROWS, MAX_RAM_BYTES, SyntheticTransitions, scale_actions
 
 __all__ = ["PretrainReport", "apply_prior", "cache_key", "default_cache_dir", "pretrain_from_prior",
            "pretrain_state_action_modules", "shrink_and_perturb", "synthetic_loss"]
@@ -200,8 +201,6 @@ def pretrain_state_action_modules(
     No model and no cache: :func:`pretrain_from_prior` adds those. ``encoder_action_bounds``
     are the bounds mapped to [-1, 1] for the encoder (default: the prior's action bounds).
     """
-    from sb3_prodvi.prior.sandbox import PriorSandbox
-
     started = time.perf_counter()
     device = th.device(device)
     low, high = prior.action_low, prior.action_high
@@ -265,7 +264,7 @@ def pretrain_from_prior(
     :param seed: seeds the synthetic data, the pretrained network's initialisation and the
         shuffling (part of the cache key); θ₀ comes from the caller's torch RNG.
     :param cache_dir: default ``$PRODVI_CACHE`` or ``~/.cache/sb3_prodvi/pretrained``.
-    :param sandbox_kwargs: passed to :class:`~sb3_prodvi.prior.sandbox.PriorSandbox`
+    :param sandbox_kwargs: passed to :class:`~sb3_prodvi.sandbox.PriorSandbox`
         (``timeout``, ``n_workers``, ``max_failure_rate``, ...).
     :raises ValueError: dims of prior and model differ; alpha outside [0, 1]; n_synthetic,
         epochs or batch_size not positive. :class:`PriorRejected` when the prior fails too often.

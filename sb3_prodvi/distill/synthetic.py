@@ -1,7 +1,7 @@
 """The synthetic transitions of prior distillation (SPEC §3.6), in bounded memory.
 
 ``o ~ N(0, I)`` clipped to ``±obs_clip``, ``a ~ U(low, high)``, ``ô = g(o, a)`` computed only
-through a :class:`~sb3_prodvi.prior.sandbox.PriorSandbox` (the untrusted program never runs in
+through a :class:`~sb3_prodvi.sandbox.PriorSandbox` (the untrusted program never runs in
 this process), and targets ``õ = clip((ô − μ) / σ, ±obs_clip)`` with ``μ, σ`` the per-dimension
 mean and std of ``ô`` over the whole dataset.
 
@@ -17,7 +17,7 @@ epoch regenerates a chunk from its seed and re-runs the prior on it (the sandbox
 function (e.g. draws random numbers) then gives slightly different targets per epoch.
 
 Rows where the prior failed (``ok == False``) are dropped and counted; the sandbox itself
-raises :class:`~sb3_prodvi.prior.sandbox.PriorRejected` when a chunk's failure rate is above
+raises :class:`~sb3_prodvi.sandbox.PriorRejected` when a chunk's failure rate is above
 its limit. This module imports numpy only (no torch).
 """
 
@@ -30,6 +30,7 @@ from typing import Any, Callable
 import numpy as np
 
 from sb3_prodvi.hyperparams import PRODVI
+from sb3_prodvi.sandbox.inputs import sample_inputs
 
 CHUNK_ROWS = 262_144
 MAX_RAM_BYTES = 1 << 30
@@ -37,15 +38,6 @@ STD_FLOOR = 1e-6  # a target dimension with a smaller std is constant: divide by
 
 __all__ = ["CHUNK_ROWS", "MAX_RAM_BYTES", "STD_FLOOR", "SyntheticTransitions", "TargetStatistics",
            "sample_inputs", "scale_actions", "synthetic_inputs"]
-
-
-def sample_inputs(rng: np.random.Generator, n_rows: int, obs_dim: int, action_low: np.ndarray,
-                  action_high: np.ndarray, obs_clip: float = PRODVI.obs_clip) -> tuple[np.ndarray, np.ndarray]:
-    """The prior's input distribution (SPEC §3.6): ``o ~ N(0, I)`` clipped to ``±obs_clip`` and
-    ``a ~ U(low, high)``, as float64 arrays ``(n_rows, obs_dim)`` and ``(n_rows, act_dim)``."""
-    obs = np.clip(rng.standard_normal((n_rows, obs_dim)), -obs_clip, obs_clip)
-    act = rng.uniform(action_low, action_high, size=(n_rows, len(action_low)))
-    return obs, act
 
 
 def synthetic_inputs(seed: int, index: int, n_rows: int, obs_dim: int, action_low: np.ndarray,
@@ -107,7 +99,7 @@ class _ChanAccumulator:
 class SyntheticTransitions:
     """The synthetic dataset as deterministic chunks evaluated by an open sandbox.
 
-    ``sandbox`` is an entered :class:`~sb3_prodvi.prior.sandbox.PriorSandbox` (kept open while
+    ``sandbox`` is an entered :class:`~sb3_prodvi.sandbox.PriorSandbox` (kept open while
     the dataset is used when it regenerates chunks). Call :meth:`fit_statistics` once (pass 1),
     then :meth:`chunk` returns ``(obs, act, target)`` float32 arrays of one chunk, failed rows
     dropped, targets normalised and clipped.

@@ -184,7 +184,7 @@ def train_from_args(args: argparse.Namespace) -> int:
         n_synthetic=getattr(args, "synthetic", None),
         alpha=getattr(args, "alpha", None),
     )
-    from sb3_prodvi.prior.sandbox import PriorRejected
+    from sb3_prodvi.sandbox import PriorRejected
 
     try:
         result = run_training(cfg, progress_bar=True)

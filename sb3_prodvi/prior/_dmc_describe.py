@@ -17,6 +17,7 @@ import numpy as np
 
 from sb3_prodvi.hyperparams import DMC
 from sb3_prodvi.prior import _mj_format as fmt
+from sb3_prodvi.prior._class_text import EnvDescription, finish_description
 
 _DEFAULT_TASK = {"dog": "run", "humanoid": "run"}
 _DOMAIN_TEXT = {
@@ -138,11 +139,9 @@ def _labels_for_key(domain: str, key: str, physics, size: int) -> list[str]:
     return [f"{key}[{i}]" for i in range(size)]
 
 
-def describe_dmc(env_id: str):
+def describe_dmc(env_id: str) -> EnvDescription:
     """The :class:`~sb3_prodvi.prior.describe.EnvDescription` of a DMC domain or task id."""
     from dm_control import suite
-
-    from sb3_prodvi.prior.describe import _finish
 
     domain, task = parse_dmc_id(env_id)
     task = task or _DEFAULT_TASK.get(domain)
@@ -184,4 +183,4 @@ def describe_dmc(env_id: str):
             f"self.dt = {fmt.num(control_dt * DMC.action_repeat)}  # seconds per agent step"]
     init += fmt.model_init_lines(raw)
     class_name = "".join(p.capitalize() for p in domain.split("_")) + "Domain"
-    return _finish(env_id, domain, class_name, description, obs_space, obs_labels, act_labels, low, high, init)
+    return finish_description(env_id, domain, class_name, description, obs_space, obs_labels, act_labels, low, high, init)

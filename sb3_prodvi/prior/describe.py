@@ -23,11 +23,14 @@ from __future__ import annotations
 import math
 import re
 import textwrap
-from dataclasses import dataclass, field
 
 import numpy as np
 
+from sb3_prodvi.prior import _dmc_describe
 from sb3_prodvi.prior import _mj_format as fmt
+from sb3_prodvi.prior._class_text import EnvDescription, compose_docstring, finish_description, render_class
+
+__all__ = ["EnvDescription", "compose_docstring", "describe", "describe_env", "gym_mujoco_base", "render_class"]
 
 GYM_MUJOCO_ENVS = ("Ant", "HalfCheetah", "Hopper", "Humanoid", "Walker2d")
 
@@ -36,95 +39,6 @@ _GYM_NOTES = {
     "Hopper": "In the observation the velocities (qvel) are clipped to [-10, 10].",
     "Walker2d": "In the observation the velocities (qvel) are clipped to [-10, 10].",
 }
-
-
-@dataclass(frozen=True)
-class EnvDescription:
-    """The pieces of an environment description the prompt templates need.
-
-    ``source`` is the full class text (docstring, ``__init__`` and an unimplemented
-    ``do_simulation``); ``class_name``, ``docstring`` and ``init_body`` are its parts.
-    """
-
-    env_id: str
-    domain: str  # folder name under priors/: the env id for Gym, the domain for DMC
-    class_name: str
-    docstring: str
-    init_body: str
-    obs_labels: tuple[str, ...]
-    action_labels: tuple[str, ...]
-    action_low: tuple[float, ...]
-    action_high: tuple[float, ...]
-    source: str = field(default="")
-
-    @property
-    def obs_dim(self) -> int:
-        return len(self.obs_labels)
-
-    @property
-    def act_dim(self) -> int:
-        return len(self.action_labels)
-
-
-_DO_SIMULATION_STUB = '''
-    def do_simulation(self, observation: np.ndarray, action: np.ndarray) -> np.ndarray:
-        """
-        Apply the given action to the current observation and return the next observation.
-
-        Parameters
-        ----------
-        observation : np.ndarray
-            The current observation, shape (obs_dim,). See the class docstring for what
-            each dimension means.
-        action : np.ndarray
-            The action applied during this step, shape (act_dim,). See the class docstring.
-
-        Returns
-        -------
-        next_observation : np.ndarray
-            The observation one environment step later, shape (obs_dim,).
-        """
-        # TODO: implement the simulation step here
-        pass
-'''
-
-
-def render_class(class_name: str, docstring: str, init_body: str) -> str:
-    """The full class text from its parts (also used for user-supplied pieces)."""
-    doc = textwrap.indent(docstring.rstrip("\n"), " " * 4)
-    body = textwrap.indent(init_body.rstrip("\n"), " " * 8)
-    return (
-        "import math\nimport numpy as np\n\n\n"
-        f"class {class_name}:\n"
-        f'    """\n{doc}\n    """\n\n'
-        "    def __init__(self):\n"
-        '        """\n        Initializes environmental configs and robotic states.\n        """\n'
-        f"{body}\n"
-        f"{_DO_SIMULATION_STUB}"
-    )
-
-
-def compose_docstring(description: str, action_space: str, action_labels, obs_space: str, obs_labels) -> str:
-    """The class docstring: description, then both spaces listed dimension by dimension."""
-    parts = ["Environment Description", "-" * 23, description.strip(), "",
-             "Action Space", "-" * 12, action_space]
-    parts += [f"action[{j}]: {label}" for j, label in enumerate(action_labels)]
-    parts += ["", "Observation Space", "-" * 17, obs_space]
-    parts += [f"observation[{i}]: {label}" for i, label in enumerate(obs_labels)]
-    return "\n".join(parts) + "\n"
-
-
-def _finish(env_id, domain, class_name, description, obs_space, obs_labels, act_labels,
-            low, high, init_lines) -> EnvDescription:
-    act_space = f"Box({fmt.num_list(low)}, {fmt.num_list(high)}, ({len(act_labels)},))"
-    docstring = compose_docstring(description, act_space, act_labels, obs_space, obs_labels)
-    init_body = "\n".join(init_lines)
-    return EnvDescription(
-        env_id=env_id, domain=domain, class_name=class_name, docstring=docstring,
-        init_body=init_body, obs_labels=tuple(obs_labels), action_labels=tuple(act_labels),
-        action_low=tuple(fmt.rounded(x) for x in low), action_high=tuple(fmt.rounded(x) for x in high),
-        source=render_class(class_name, docstring, init_body),
-    )
 
 
 # ----------------------------------------------------------------------------- Gymnasium MuJoCo
@@ -229,7 +143,7 @@ def _describe_gym_mujoco(env_id: str, base: str) -> EnvDescription:
                 f"self.frame_skip = {int(u.frame_skip)}",
                 f"self.dt = {fmt.num(u.dt)}  # seconds per environment step = timestep * frame_skip"]
         init += fmt.model_init_lines(model)
-        return _finish(env_id, env_id, base, description, obs_space, obs_labels, act_labels, low, high, init)
+        return finish_description(env_id, env_id, base, description, obs_space, obs_labels, act_labels, low, high, init)
     finally:
         env.close()
 
@@ -273,7 +187,7 @@ def _describe_generic(env_id: str, extra_text: str | None) -> EnvDescription:
             init.insert(0, f"self.dt = {fmt.num(dt)}")
         obs_text = f"Box(-inf, inf, ({len(obs_labels)},))" if obs_space.shape else "Box()"
         folder = env_id.replace("/", "_")
-        return _finish(env_id, folder, _class_name(env_id), description, obs_text,
+        return finish_description(env_id, folder, _class_name(env_id), description, obs_text,
                        obs_labels, act_labels, low, high, init)
     finally:
         env.close()
@@ -296,8 +210,6 @@ def describe(env_id: str, extra_text: str | None = None) -> EnvDescription:
     """
     if not isinstance(env_id, str) or not env_id.strip():
         raise ValueError(f"env_id must be a non-empty string, got {env_id!r}")
-    from sb3_prodvi.prior import _dmc_describe
-
     if _dmc_describe.parse_dmc_id(env_id) is not None:
         desc = _dmc_describe.describe_dmc(env_id)
     elif gym_mujoco_base(env_id):

@@ -17,7 +17,7 @@ from stable_baselines3.sac import SAC
 
 from sb3_prodvi.common.algorithm import EncoderCriticAlgorithm, encoder_critic_constructor_defaults, prepare_normalized_env
 from sb3_prodvi.hyperparams import OPTIM, VALUE
-from sb3_prodvi.prior.distill import apply_prior
+from sb3_prodvi.distill import apply_prior
 from sb3_prodvi.sac.policies import MlpPolicy, ProDVISACPolicy
 
 SelfProDVISAC = TypeVar("SelfProDVISAC", bound="ProDVISAC")

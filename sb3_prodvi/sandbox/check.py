@@ -1,6 +1,6 @@
 """``prodvi check PRIOR``: run a prior in the sandbox on random inputs and report (issue 3.6).
 
-Re-exported by :mod:`sb3_prodvi.prior.sandbox`; kept apart to keep that module short.
+Builds on :mod:`sb3_prodvi.sandbox.pool`; the CLI calls :func:`check_from_args`.
 """
 
 from __future__ import annotations
@@ -13,7 +13,9 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from sb3_prodvi.prior._gate import GateResult, static_check
+from sb3_prodvi.prior.store import load_prior
+from sb3_prodvi.sandbox.gate import GateResult, static_check
+from sb3_prodvi.sandbox.pool import PriorRejected, PriorSandbox, summarise_errors
 
 
 @dataclass
@@ -64,8 +66,6 @@ class CheckReport:
                 f"throughput: {self.samples_per_s:,.0f} samples/s",
             ]
         if self.errors:
-            from sb3_prodvi.prior.sandbox import summarise_errors
-
             lines.append("first errors:")
             lines += [f"  {e}" for e in summarise_errors(self.errors)]
         if self.out_min is not None:
@@ -134,8 +134,6 @@ def check_prior(prior_or_source, *, obs_dim: int | None = None, act_dim: int | N
     ``prior_or_source`` is a loaded ``Prior``, a path to a program with ``meta.json`` beside
     it, or source text (then ``obs_dim``/``act_dim`` are required).
     """
-    from sb3_prodvi.prior.sandbox import PriorRejected, PriorSandbox
-
     label, source, od, ad, low, high = _as_prior(prior_or_source, obs_dim, act_dim,
                                                  action_low, action_high)
     report = CheckReport(label, int(od), int(ad), static_check(source), seed=seed,
@@ -169,8 +167,6 @@ def check_prior(prior_or_source, *, obs_dim: int | None = None, act_dim: int | N
 def check_from_args(args) -> int:
     """``prodvi check``: resolve ``args.prior`` (env id, prior folder or program path), print
     the report; exit code 0 if the prior passes, 1 if it is rejected."""
-    from sb3_prodvi.prior.store import load_prior
-
     target = Path(args.prior)
     try:
         prior = load_prior(args.prior, k=args.k)

@@ -3,7 +3,7 @@
 The gate is defence in depth only. It rejects the obvious escape routes (imports other than
 numpy/math, dunder access, dynamic evaluation, numpy file I/O) so that a careless or hostile
 program fails early with a readable list of reasons; the real sandbox is the isolated worker
-process (:mod:`sb3_prodvi.prior._worker`).
+process (:mod:`sb3_prodvi.sandbox.worker`).
 """
 
 from __future__ import annotations

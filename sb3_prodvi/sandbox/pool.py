@@ -33,17 +33,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sb3_prodvi.prior._gate import GateResult, static_check
-from sb3_prodvi.prior.synthetic import sample_inputs  # the one definition of the input distribution
-from sb3_prodvi.prior._process import (
+from sb3_prodvi.sandbox.gate import GateResult, static_check
+from sb3_prodvi.sandbox.inputs import sample_inputs  # the one definition of the input distribution
+from sb3_prodvi.sandbox.process import (
     SLOTS, WorkerConfig, WorkerError, WorkerProcess, describe_protections, nobody_ids,
     wait_ready_fds,
 )
 
-__all__ = [
-    "CheckReport", "EvalResult", "GateResult", "PriorRejected", "PriorSandbox",
-    "check_from_args", "check_prior", "static_check",
-]
+__all__ = ["EvalResult", "PriorRejected", "PriorSandbox", "summarise_errors"]
 
 MAX_KEPT_ERRORS = 10
 _CHUNK_BYTES = 32 << 20  # shared memory per worker; ~65k rows for Hopper
@@ -390,5 +387,3 @@ def _format_errors(raw, offset: int) -> list[str]:
             out.append(message if item[0] < 0 else f"sample {offset + item[0]}: {message}")
     return out
 
-
-from sb3_prodvi.prior._check import CheckReport, check_from_args, check_prior  # noqa: E402

@@ -24,9 +24,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sb3_prodvi.prior import _worker
+from sb3_prodvi.sandbox import worker as _worker
 
-WORKER_SCRIPT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "_worker.py")
+WORKER_SCRIPT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "worker.py")
 # One BLAS thread: workers are the parallelism, and RLIMIT_NPROC 0 forbids threads anyway.
 # The malloc tunables keep numpy's large temporaries on the heap instead of a fresh mmap
 # (and page faults) per array: a batched prior runs ~1.5x faster with them.
@@ -83,7 +83,7 @@ def _preexec(memory_bytes: int, cpu_seconds: int):
     """Runs in the child between fork and exec: limits that must hold from the first byte.
 
     Only setrlimit calls: code between fork and exec must stay trivial when the parent has
-    threads (torch). The network namespace is the worker's own first act (_worker.py).
+    threads (torch). The network namespace is the worker's own first act (worker.py).
     """
 
     limits = [(resource.RLIMIT_CORE, 0), (resource.RLIMIT_CPU, cpu_seconds),

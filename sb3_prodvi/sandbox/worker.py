@@ -1,6 +1,6 @@
 """Sandbox worker: runs one untrusted prior program in its own, locked-down process.
 
-Started by :mod:`sb3_prodvi.prior._process` as
+Started by :mod:`sb3_prodvi.sandbox.process` as
 ``python -I -S -B _worker.py SITE REQ RESP SHM NET`` with a clean environment and rlimits.
 It imports only numpy, math and the standard library. The order of its life matters:
 

@@ -19,7 +19,7 @@ from stable_baselines3.td3 import TD3
 
 from sb3_prodvi.common.algorithm import EncoderCriticAlgorithm, encoder_critic_constructor_defaults, prepare_normalized_env
 from sb3_prodvi.hyperparams import OPTIM, TD3 as TD3_DEFAULTS, VALUE
-from sb3_prodvi.prior.distill import apply_prior
+from sb3_prodvi.distill import apply_prior
 from sb3_prodvi.td3.policies import MlpPolicy, ProDVITD3Policy
 
 SelfProDVITD3 = TypeVar("SelfProDVITD3", bound="ProDVITD3")

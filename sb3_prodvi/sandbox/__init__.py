@@ -1,0 +1,22 @@
+"""Stage 2 of the prior pipeline: running an untrusted prior program (SPEC §3.5). No torch.
+
+* :mod:`~sb3_prodvi.sandbox.gate` — the static check before anything runs;
+* :mod:`~sb3_prodvi.sandbox.worker` / :mod:`~sb3_prodvi.sandbox.process` — the isolated
+  worker process and its parent side (limits, clock, protocol);
+* :mod:`~sb3_prodvi.sandbox.pool` — :class:`PriorSandbox`, the pool of workers that evaluates
+  ``do_simulation`` on batches;
+* :mod:`~sb3_prodvi.sandbox.inputs` — the prior's input distribution;
+* :mod:`~sb3_prodvi.sandbox.check` — ``prodvi check``: the report on a prior.
+
+Imports only :mod:`sb3_prodvi.prior` (stage 1), numpy and the standard library.
+"""
+
+from sb3_prodvi.sandbox.check import CheckReport, check_from_args, check_prior, load_bare_program
+from sb3_prodvi.sandbox.gate import GateResult, static_check
+from sb3_prodvi.sandbox.inputs import sample_inputs
+from sb3_prodvi.sandbox.pool import EvalResult, PriorRejected, PriorSandbox, summarise_errors
+
+__all__ = [
+    "CheckReport", "EvalResult", "GateResult", "PriorRejected", "PriorSandbox", "check_from_args",
+    "check_prior", "load_bare_program", "sample_inputs", "static_check", "summarise_errors",
+]
