@@ -3,6 +3,8 @@
 ``make_env`` returns the vectorised, monitored, NormMethod-normalised environment every
 ProDVI algorithm trains on:
 
+Observations are float32 (MuJoCo's float64 is cast): the replay buffer stores the space's dtype.
+
 * Gymnasium ids (the paper's MuJoCo ``-v5`` tasks, or any env with flat ``Box`` observations
   and bounded ``Box`` actions): ``gymnasium.make(env_id)``, no action repeat;
 * DeepMind Control ids (``dm_control/<domain>-<task>-v0``, needs ``pip install
@@ -29,10 +31,11 @@ from stable_baselines3.common.preprocessing import is_image_space
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
 # sb3_prodvi.dmc imports dm_control / shimmy only when a DMC env is built.
+from sb3_prodvi.common.buffers import float32_space
 from sb3_prodvi.dmc import ActionRepeat, _check_dmc_id, _require_dmc, dmc_observation_layout, make_dmc_env
 from sb3_prodvi.hyperparams import NORM, domain_defaults, is_dmc_id
 
-__all__ = ["PAPER_GYM_TASKS", "check_supported_spaces", "dmc_observation_layout", "make_env"]
+__all__ = ["PAPER_GYM_TASKS", "check_supported_spaces", "dmc_observation_layout", "float32_observations", "make_env"]
 
 SUPPORTED = "ProDVI supports flat Box observations and Box actions"
 
@@ -103,17 +106,39 @@ def _env_factory(env_id: str, action_repeat: int, env_kwargs: dict[str, Any]) ->
     return _GymFactory(env_id, action_repeat, env_kwargs)
 
 
+def float32_observations(env: gym.Env) -> gym.Env:
+    """Cast a floating-point Box observation space (MuJoCo's float64) to float32.
+
+    SB3's replay buffer stores observations in the space's dtype: float64 doubles its memory
+    (Humanoid-v5, 1M transitions, obs + next_obs: 5.6 GB instead of 2.8 GB) and buys nothing,
+    since the networks compute in float32 anyway.
+    """
+    return env if float32_space(env.observation_space) is env.observation_space else _Float32Observation(env)
+
+
+class _Float32Observation(gym.ObservationWrapper):
+    def __init__(self, env: gym.Env):
+        super().__init__(env)
+        self.observation_space = float32_space(env.observation_space)
+
+    def observation(self, observation: np.ndarray) -> np.ndarray:
+        return np.asarray(observation, dtype=np.float32)
+
+
 class _GymFactory:
     def __init__(self, env_id: str, action_repeat: int, env_kwargs: dict[str, Any]):
         self.env_id, self.action_repeat, self.env_kwargs = env_id, action_repeat, env_kwargs
 
     def __call__(self) -> gym.Env:
+        return float32_observations(self._make())
+
+    def _make(self) -> gym.Env:
         env = gym.make(self.env_id, **self.env_kwargs)
         return ActionRepeat(env, self.action_repeat) if self.action_repeat != 1 else env
 
 
 class _DMCFactory(_GymFactory):
-    def __call__(self) -> gym.Env:
+    def _make(self) -> gym.Env:
         return make_dmc_env(self.env_id, self.action_repeat, self.env_kwargs)
 
 

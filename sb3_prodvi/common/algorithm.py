@@ -15,13 +15,14 @@ from typing import Any, TypeVar
 
 import numpy as np
 import torch as th
-from stable_baselines3.common.noise import NormalActionNoise
+from stable_baselines3.common.buffers import NStepReplayBuffer
 from stable_baselines3.common.type_aliases import ReplayBufferSamples
 from stable_baselines3.common.vec_env import VecEnv
 from torch import nn
 
 from sb3_prodvi.common.buffers import LAPReplayBuffer
 from sb3_prodvi.common.critic import CriticLoss, EncoderCritic, encoder_critic_loss
+from sb3_prodvi.common.exploration import UniformWarmupMixin, gaussian_exploration_noise
 from sb3_prodvi.common.normalize import find_normmethod
 from sb3_prodvi.hyperparams import OPTIM, VALUE, domain_defaults
 
@@ -61,14 +62,6 @@ def prepare_normalized_env(env: Any, verbose: int = 0) -> Any:
     return env
 
 
-def gaussian_exploration_noise(action_space: Any, sigma: float | None) -> NormalActionNoise | None:
-    """``N(0, sigma^2)`` per action dimension on SB3's [-1, 1] action scale, or ``None``."""
-    if not sigma or action_space is None:
-        return None
-    dim = int(np.prod(action_space.shape))
-    return NormalActionNoise(mean=np.zeros(dim), sigma=float(sigma) * np.ones(dim))
-
-
 def env_id_of(env: VecEnv | None) -> str | None:
     """The registered id of the first sub-environment, if it has one."""
     if env is None:
@@ -85,7 +78,7 @@ def copy_into_target(online: nn.Module, target: nn.Module) -> None:
     target.load_state_dict(online.state_dict())
 
 
-class EncoderCriticAlgorithm:
+class EncoderCriticAlgorithm(UniformWarmupMixin):
     """Mixin for SB3 off-policy algorithms whose critic is an :class:`EncoderCritic`."""
 
     critic: EncoderCritic
@@ -95,22 +88,62 @@ class EncoderCriticAlgorithm:
     _n_updates: int
 
     def _init_encoder_critic(
-        self, aux: bool, aux_coef: float | None, exploration_noise: float, target_update_interval: int
+        self,
+        aux: bool,
+        aux_coef: float | None,
+        exploration_noise: float,
+        target_update_interval: int,
+        tau: float | None = None,
+        n_steps: int = 1,
     ) -> None:
-        """Called from ``__init__`` after SB3's constructor has wrapped the env."""
+        """Called from ``__init__`` after SB3's constructor has wrapped the env (``env`` may be
+        ``None``: ``load(path)`` for prediction only). Refuses or warns about every argument
+        that would otherwise be silently ignored."""
+        if aux_coef is not None and aux_coef < 0:
+            raise ValueError(f"aux_coef must be >= 0, got {aux_coef}")
+        if not aux and aux_coef:
+            raise ValueError(
+                f"aux=False turns the auxiliary loss off, so aux_coef={aux_coef} would be ignored: "
+                "pass aux=False alone ('w/o Aux') or aux=True with aux_coef."
+            )
         if aux_coef is None:
             aux_coef = domain_defaults(env_id_of(self.env)).aux_coef
-        if aux_coef < 0:
-            raise ValueError(f"aux_coef must be >= 0, got {aux_coef}")
         if target_update_interval < 1:
             raise ValueError(f"target_update_interval must be >= 1, got {target_update_interval}")
+        if target_update_interval == 1:
+            warnings.warn(
+                "target_update_interval=1 hard-copies the targets after every update, so they equal the "
+                "online networks. Here it counts value updates between hard copies (paper: 250), not "
+                "Polyak steps as in SB3's SAC.",
+                UserWarning,
+                stacklevel=3,
+            )
+        if tau is not None:
+            warnings.warn(
+                f"tau={tau} is ignored: ProDVI replaces Polyak averaging with a hard copy of the target "
+                f"networks every target_update_interval={target_update_interval} value updates.",
+                UserWarning,
+                stacklevel=3,
+            )
+        self._refuse_n_step_returns(n_steps)
         self.aux = bool(aux)
         self.aux_coef = float(aux_coef) if aux else 0.0
         self.target_update_interval = int(target_update_interval)
         self.exploration_noise = float(exploration_noise)
         self.normalizer_statistics: dict[str, Any] | None = None
         if self.action_noise is None:  # type: ignore[has-type]
-            self.action_noise = gaussian_exploration_noise(self.action_space, exploration_noise)  # type: ignore[attr-defined]
+            # no action space yet when load() builds the model without an env; the saved noise follows
+            self.action_noise = gaussian_exploration_noise(getattr(self, "action_space", None), exploration_noise)
+
+    def _refuse_n_step_returns(self, n_steps: int) -> None:
+        buffer_class = self.replay_buffer_class  # type: ignore[attr-defined]
+        buffer_n_steps = (self.replay_buffer_kwargs or {}).get("n_steps", 1)  # type: ignore[attr-defined]
+        if n_steps > 1 or buffer_n_steps > 1 or (buffer_class is not None and issubclass(buffer_class, NStepReplayBuffer)):
+            raise ValueError(
+                "n-step returns are not supported: the auxiliary decoder's target is the next observation "
+                "(an n-step buffer's next_observations lies n steps ahead) and LAP's priorities are one-step "
+                "TD errors; the paper uses 1-step targets. Use the default LAPReplayBuffer."
+            )
 
     # --- the value update shared by TD3 and SAC -------------------------------------------------
 
@@ -163,7 +196,17 @@ class EncoderCriticAlgorithm:
 
     @classmethod
     def load(cls: type[SelfAlgo], path: Any, env: Any = None, **kwargs: Any) -> SelfAlgo:
-        """SB3 ``load``; the saved NormMethod statistics are restored into ``env`` when given."""
+        """SB3 ``load``; the saved NormMethod statistics are restored into ``env`` when given.
+
+        ``env`` may be an id: it is built with ``make_env`` (NormMethod-wrapped), as the
+        constructor does. Without an env (prediction only) the statistics stay in
+        ``model.normalizer_statistics`` until ``set_env``; ``predict`` then expects observations
+        normalised by them.
+        """
+        if isinstance(env, str):
+            from sb3_prodvi.envs import make_env
+
+            env = make_env(env)
         env = validate_env_spaces(env)  # before SB3's asserts; __init__ then warns about a raw env once
         model = super().load(path, env=env, **kwargs)  # type: ignore[misc]
         model._restore_normalizer()
@@ -196,7 +239,6 @@ __all__ = [
     "copy_into_target",
     "encoder_critic_constructor_defaults",
     "env_id_of",
-    "gaussian_exploration_noise",
     "prepare_normalized_env",
     "validate_env_spaces",
 ]

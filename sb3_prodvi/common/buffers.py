@@ -7,7 +7,8 @@ updates O(batch * log(capacity)) so a 1M buffer costs no more than a small one.
 
 With ``n_envs > 1`` every (position, env) slot is its own leaf: leaf = pos * n_envs + env.
 The tree is a plain numpy array attribute, so priorities survive ``save_replay_buffer`` /
-``load_replay_buffer`` (SB3 pickles the buffer object).
+``load_replay_buffer`` (SB3 pickles the buffer object). Observations are stored as float32
+whatever the space's float dtype (:func:`float32_space`; MuJoCo's float64 only doubles memory).
 """
 
 from __future__ import annotations
@@ -66,6 +67,14 @@ class SumTree:
         return node - self.n_leaves
 
 
+def float32_space(space: spaces.Space) -> spaces.Space:
+    """A floating-point ``Box`` as float32 (bounds cast, huge ones to +-inf); any other space as is."""
+    if not (isinstance(space, spaces.Box) and np.issubdtype(space.dtype, np.floating)) or space.dtype == np.float32:
+        return space
+    with np.errstate(over="ignore"):
+        return spaces.Box(space.low.astype(np.float32), space.high.astype(np.float32), dtype=np.float32)
+
+
 class LAPReplayBuffer(ReplayBuffer):
     """Replay buffer with LAP prioritised sampling.
 
@@ -92,7 +101,7 @@ class LAPReplayBuffer(ReplayBuffer):
             raise ValueError("LAPReplayBuffer does not support optimize_memory_usage=True")
         super().__init__(
             buffer_size,
-            observation_space,
+            float32_space(observation_space),
             action_space,
             device=device,
             n_envs=n_envs,

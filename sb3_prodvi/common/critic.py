@@ -8,6 +8,7 @@ per-sample ``max(|delta_1|, |delta_2|)`` is returned for the LAP priorities.
 
 from __future__ import annotations
 
+import warnings
 from typing import Any, NamedTuple
 
 import torch as th
@@ -117,12 +118,40 @@ class EncoderCriticPolicyMixin:
 
     @staticmethod
     def _encoder_critic_defaults(
-        hidden_dim: int, net_arch: Any, optimizer_class: Any, optimizer_kwargs: dict | None, n_critics: int
+        hidden_dim: int,
+        net_arch: Any,
+        optimizer_class: Any,
+        optimizer_kwargs: dict | None,
+        n_critics: int,
+        activation_fn: type[nn.Module] = nn.ReLU,
+        share_features_extractor: bool = False,
     ) -> tuple[Any, Any, dict]:
+        """Paper defaults for the policy, and a clear error or warning for every SB3 policy argument
+        that cannot reach the encoder-critic (whose layout is the paper's)."""
         if n_critics != 2:
             raise ValueError(f"the encoder-critic has exactly two value heads, got n_critics={n_critics}")
+        if isinstance(net_arch, dict):
+            if set(net_arch) - {"pi"}:
+                raise ValueError(
+                    f"net_arch={net_arch}: only the actor's layers ('pi') can be set; the critic is the "
+                    "encoder-critic (3-layer SN encoder, twin 3-layer heads, decoder), sized by "
+                    "policy_kwargs hidden_dim and z_dim."
+                )
+            net_arch = net_arch.get("pi")
         if net_arch is None:
             net_arch = [hidden_dim, hidden_dim]  # actor: 3 Linear layers of the same width
+        if activation_fn is not nn.ReLU:
+            warnings.warn(
+                f"activation_fn={activation_fn.__name__} applies to the actor only; the encoder-critic keeps "
+                "the paper's activations (ELU in encoder and decoder, ReLU in the value heads).",
+                UserWarning,
+                stacklevel=4,
+            )
+        if share_features_extractor:
+            raise ValueError(
+                "share_features_extractor=True has no effect: the observation encoder is the identity "
+                "(observations go straight into the state-action encoder), so there is nothing to share."
+            )
         if optimizer_class is None:
             optimizer_class = th.optim.AdamW
         optimizer_kwargs = {"weight_decay": OPTIM.weight_decay, **(optimizer_kwargs or {})}

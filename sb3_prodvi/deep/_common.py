@@ -7,7 +7,8 @@ import warnings
 from stable_baselines3.common.type_aliases import GymEnv
 from stable_baselines3.common.vec_env import VecEnv, unwrap_vec_normalize
 
-from sb3_prodvi.common.algorithm import gaussian_exploration_noise, validate_env_spaces
+from sb3_prodvi.common.algorithm import validate_env_spaces
+from sb3_prodvi.common.exploration import gaussian_exploration_noise
 
 __all__ = ["checked_env", "gaussian_exploration_noise"]
 

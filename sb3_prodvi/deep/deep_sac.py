@@ -8,17 +8,18 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.sac import SAC
 
+from sb3_prodvi.common.exploration import UniformWarmupMixin
 from sb3_prodvi.deep._common import checked_env
 from sb3_prodvi.deep.policies import DeepSACPolicy, running_stats_and_sn_vectors
 from sb3_prodvi.hyperparams import OPTIM
 
 
-class DeepSAC(SAC):
+class DeepSAC(UniformWarmupMixin, SAC):
     """SAC (Adam, MSE, Polyak targets, automatic entropy tuning, no normaliser, no prioritised
     replay, no auxiliary loss) whose twin value networks have 5 Linear layers, spectral norm on
     layers 2-4, width 450; the squashed-Gaussian actor has SAC's depth at width 450.
 
-    Defaults: learning rate 3e-4, batch 256, 25k uniform random steps (as Deep-TD3).
+    Defaults: learning rate 3e-4, batch 256, 25k pure uniform random steps (as Deep-TD3).
     Other parameters as SB3's ``SAC`` (``tau``, ``ent_coef``, ``train_freq``, ... via ``kwargs``).
     """
 

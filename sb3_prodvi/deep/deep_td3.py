@@ -9,18 +9,19 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.td3 import TD3
 
+from sb3_prodvi.common.exploration import UniformWarmupMixin
 from sb3_prodvi.deep._common import checked_env, gaussian_exploration_noise
 from sb3_prodvi.deep.policies import DeepTD3Policy, running_stats_and_sn_vectors
 from sb3_prodvi.hyperparams import OPTIM
 from sb3_prodvi.hyperparams import TD3 as TD3_DEFAULTS
 
 
-class DeepTD3(TD3):
+class DeepTD3(UniformWarmupMixin, TD3):
     """TD3 (Adam, MSE, Polyak targets, no normaliser, no prioritised replay, no auxiliary loss)
     whose twin value networks have 5 Linear layers, spectral norm on layers 2-4, width 450.
 
     Defaults follow the original TD3 recipe the paper's reference runs use: learning rate 3e-4,
-    batch 256, 25k uniform random steps, then Gaussian exploration noise ``N(0, 0.1^2)``,
+    batch 256, 25k pure uniform random steps (no noise added), then Gaussian exploration noise ``N(0, 0.1^2)``,
     target-policy noise 0.2 clipped at 0.5, policy delay 2.
 
     :param exploration_noise: std of the Gaussian exploration noise on the [-1, 1] action

@@ -8,6 +8,7 @@ import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.type_aliases import Schedule
 from stable_baselines3.sac.policies import SACPolicy
+from torch import nn
 
 from sb3_prodvi.common.critic import EncoderCritic, EncoderCriticPolicyMixin
 from sb3_prodvi.hyperparams import NETWORK
@@ -19,7 +20,10 @@ class ProDVISACPolicy(EncoderCriticPolicyMixin, SACPolicy):
     :param hidden_dim: width of every hidden layer (encoder, value heads, decoder; the actor too
         unless ``net_arch`` is given). Paper: 450.
     :param z_dim: size of the state-action embedding z_sa. Paper: 450.
-    :param net_arch: actor hidden layers (default ``[hidden_dim, hidden_dim]``).
+    :param net_arch: actor hidden layers (default ``[hidden_dim, hidden_dim]``), a list or
+        ``dict(pi=[...])``; a ``qf`` entry is refused (the critic is the encoder-critic).
+    :param activation_fn: the actor's activation (a warning: the critic keeps the paper's).
+    :param share_features_extractor: must be ``False`` (the observation encoder is the identity).
     Other keyword arguments go to SB3's ``SACPolicy``; the optimiser defaults to AdamW (wd 1e-4).
     """
 
@@ -37,11 +41,13 @@ class ProDVISACPolicy(EncoderCriticPolicyMixin, SACPolicy):
         optimizer_class: type[th.optim.Optimizer] | None = None,
         optimizer_kwargs: dict[str, Any] | None = None,
         n_critics: int = 2,
+        activation_fn: type[nn.Module] = nn.ReLU,
+        share_features_extractor: bool = False,
         **kwargs: Any,
     ):
         self.hidden_dim, self.z_dim = int(hidden_dim), int(z_dim)
         net_arch, optimizer_class, optimizer_kwargs = self._encoder_critic_defaults(
-            self.hidden_dim, net_arch, optimizer_class, optimizer_kwargs, n_critics
+            self.hidden_dim, net_arch, optimizer_class, optimizer_kwargs, n_critics, activation_fn, share_features_extractor
         )
         super().__init__(
             observation_space,
@@ -51,6 +57,8 @@ class ProDVISACPolicy(EncoderCriticPolicyMixin, SACPolicy):
             optimizer_class=optimizer_class,
             optimizer_kwargs=optimizer_kwargs,
             n_critics=n_critics,
+            activation_fn=activation_fn,
+            share_features_extractor=share_features_extractor,
             **kwargs,
         )
 

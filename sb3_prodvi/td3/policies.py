@@ -21,7 +21,10 @@ class ProDVITD3Policy(EncoderCriticPolicyMixin, TD3Policy):
     :param hidden_dim: width of every hidden layer (encoder, value heads, decoder; the actor too
         unless ``net_arch`` is given). Paper: 450.
     :param z_dim: size of the state-action embedding z_sa. Paper: 450.
-    :param net_arch: actor hidden layers (default ``[hidden_dim, hidden_dim]``: 3 Linear, ReLU, tanh).
+    :param net_arch: actor hidden layers (default ``[hidden_dim, hidden_dim]``: 3 Linear, ReLU, tanh),
+        a list or ``dict(pi=[...])``; a ``qf`` entry is refused (the critic is the encoder-critic).
+    :param activation_fn: the actor's activation (a warning: the critic keeps the paper's).
+    :param share_features_extractor: must be ``False`` (the observation encoder is the identity).
     Other parameters as in SB3's ``TD3Policy``; the optimiser defaults to AdamW (wd 1e-4).
     """
 
@@ -47,7 +50,7 @@ class ProDVITD3Policy(EncoderCriticPolicyMixin, TD3Policy):
     ):
         self.hidden_dim, self.z_dim = int(hidden_dim), int(z_dim)
         net_arch, optimizer_class, optimizer_kwargs = self._encoder_critic_defaults(
-            self.hidden_dim, net_arch, optimizer_class, optimizer_kwargs, n_critics
+            self.hidden_dim, net_arch, optimizer_class, optimizer_kwargs, n_critics, activation_fn, share_features_extractor
         )
         super().__init__(
             observation_space,
