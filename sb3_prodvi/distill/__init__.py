@@ -9,15 +9,28 @@
 Imports :mod:`sb3_prodvi.sandbox` and :mod:`sb3_prodvi.prior`, never the reverse.
 """
 
-from sb3_prodvi.distill.cache import cache_key, default_cache_dir
-from sb3_prodvi.distill.pretrain import (
-    PretrainReport, apply_prior, pretrain_from_prior, pretrain_state_action_modules, shrink_and_perturb,
-    synthetic_loss,
-)
-from sb3_prodvi.distill.synthetic import SyntheticTransitions, TargetStatistics, scale_actions, synthetic_inputs
+from __future__ import annotations
 
-__all__ = [
-    "PretrainReport", "SyntheticTransitions", "TargetStatistics", "apply_prior", "cache_key",
-    "default_cache_dir", "pretrain_from_prior", "pretrain_state_action_modules", "scale_actions",
-    "shrink_and_perturb", "synthetic_inputs", "synthetic_loss",
-]
+import importlib
+
+_NAMES = {
+    **dict.fromkeys(("cache_key", "default_cache_dir"), "cache"),
+    **dict.fromkeys(("PretrainReport", "apply_prior", "pretrain_from_prior", "pretrain_state_action_modules",
+                     "shrink_and_perturb", "synthetic_loss"), "pretrain"),
+    **dict.fromkeys(("SyntheticTransitions", "TargetStatistics", "scale_actions", "synthetic_inputs"),
+                    "synthetic"),
+}
+
+__all__ = sorted(_NAMES)
+
+
+def __getattr__(name: str):
+    # lazy, so that the numpy-only synthetic data (``sb3_prodvi.distill.synthetic``) imports
+    # without torch; the names load from their module on first use
+    if name in _NAMES:
+        return getattr(importlib.import_module(f"sb3_prodvi.distill.{_NAMES[name]}"), name)
+    raise AttributeError(f"module 'sb3_prodvi.distill' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_NAMES})
