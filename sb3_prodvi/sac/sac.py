@@ -28,7 +28,10 @@ class ProDVISAC(EncoderCriticAlgorithm, SAC):
 
     :param aux: train the decoder on the next normalised observation (``False``: "w/o Aux").
     :param aux_coef: weight of the auxiliary loss; ``None`` picks 10 (Gym) or 2 (DMControl).
-    :param target_update_interval: value updates between hard copies of the critic target.
+    :param target_update_interval: value updates between hard copies of the critic target. Unlike
+        SB3's SAC (Polyak steps every N updates), this counts updates between hard copies.
+    :param tau: not used (hard copies replace Polyak averaging; a warning says so when it is given).
+    :param n_steps: must be 1 (n-step returns are refused: see ``_refuse_n_step_returns``).
     :param prior: a :class:`~sb3_prodvi.prior.store.Prior` (``load_prior(env_id)``): distil it into the
         encoder after construction (:func:`~sb3_prodvi.prior.distill.pretrain_from_prior`); not saved,
         ``prior_info`` (env id, k, hash, kwargs, report) is. ``prior_kwargs``: its keyword arguments.
@@ -57,6 +60,8 @@ class ProDVISAC(EncoderCriticAlgorithm, SAC):
         aux: bool = True,
         aux_coef: float | None = None,
         target_update_interval: int = VALUE.target_update_interval,
+        tau: float | None = None,
+        n_steps: int = VALUE.n_step,
         prior: Any = None,
         prior_kwargs: dict[str, Any] | None = None,
         stats_window_size: int = 100,
@@ -93,7 +98,7 @@ class ProDVISAC(EncoderCriticAlgorithm, SAC):
             _init_setup_model=False,
         )
         # SAC explores through its stochastic policy: no extra action noise
-        self._init_encoder_critic(aux, aux_coef, exploration_noise=0.0, target_update_interval=target_update_interval)
+        self._init_encoder_critic(aux, aux_coef, 0.0, target_update_interval, tau, n_steps)
         self.prior, self.prior_kwargs, self.prior_info = prior, dict(prior_kwargs or {}), None
         if _init_setup_model:
             self._setup_model()

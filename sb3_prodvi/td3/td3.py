@@ -37,7 +37,9 @@ class ProDVITD3(EncoderCriticAlgorithm, TD3):
         ``prior_info`` (env id, k, hash, kwargs, report) is. ``prior_kwargs``: its keyword arguments.
     Other parameters are SB3's ``TD3``; defaults that differ from SB3 are the paper's:
     ``learning_rate=3e-4``, ``learning_starts=25_000``, ``replay_buffer_class=LAPReplayBuffer``.
-    ``tau`` is unused (targets are hard-copied).
+    :param tau: not used: the targets are hard-copied every ``target_update_interval`` updates
+        (a warning says so when it is given).
+    :param n_steps: must be 1 (n-step returns are refused: see ``_refuse_n_step_returns``).
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MlpPolicy}
@@ -64,6 +66,8 @@ class ProDVITD3(EncoderCriticAlgorithm, TD3):
         aux_coef: float | None = None,
         exploration_noise: float = OPTIM.exploration_noise,
         target_update_interval: int = VALUE.target_update_interval,
+        tau: float | None = None,
+        n_steps: int = VALUE.n_step,
         prior: Any = None,
         prior_kwargs: dict[str, Any] | None = None,
         stats_window_size: int = 100,
@@ -101,7 +105,7 @@ class ProDVITD3(EncoderCriticAlgorithm, TD3):
             device=device,
             _init_setup_model=False,
         )
-        self._init_encoder_critic(aux, aux_coef, exploration_noise, target_update_interval)
+        self._init_encoder_critic(aux, aux_coef, exploration_noise, target_update_interval, tau, n_steps)
         self.prior, self.prior_kwargs, self.prior_info = prior, dict(prior_kwargs or {}), None
         if _init_setup_model:
             self._setup_model()
