@@ -7,7 +7,8 @@ import json
 import numpy as np
 import pytest
 
-from sb3_prodvi.prior.store import available_ks, folder_name, load_prior, next_k, save_prior
+from sb3_prodvi.prior.store import (available_ks, folder_name, load_prior, next_k, save_prior, search_roots,
+                                    shipped_root, user_root)
 
 PROGRAM = "import numpy as np\n\ndef do_simulation(observation, action):\n    return np.asarray(observation)\n"
 
@@ -61,8 +62,10 @@ def test_dmc_task_maps_to_domain(tmp_path, monkeypatch):
     assert load_prior("dog").obs_dim == 223
 
 
-def test_shipped_hopper_prior_is_batch_capable_and_finite():
+def test_shipped_hopper_prior_is_batch_capable_and_finite(tmp_path, monkeypatch):
+    monkeypatch.setenv("PRODVI_PRIORS", str(tmp_path))  # an empty user root: the shipped prior answers
     prior = load_prior("Hopper-v5", k=1)
+    assert prior.path == shipped_root() / "Hopper-v5" / "1"
     assert (prior.obs_dim, prior.act_dim) == (11, 3)
     meta = json.loads((prior.path / "meta.json").read_text())
     assert "no LLM was queried" in meta["model"] and "no LLM was queried" in meta["provenance"]
@@ -79,3 +82,33 @@ def test_shipped_hopper_prior_is_batch_capable_and_finite():
     np.testing.assert_allclose(single, batch[:256], rtol=1e-12, atol=1e-12)
     extreme = do_simulation(np.clip(10 * rng.standard_normal((4096, 11)), -10, 10), np.sign(act))
     assert np.isfinite(extreme).all() and np.abs(extreme[:, 5:]).max() <= 10.0
+
+
+def test_user_root_location(tmp_path, monkeypatch):
+    monkeypatch.delenv("PRODVI_PRIORS", raising=False)
+    monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path / "xdg"))
+    assert user_root() == tmp_path / "xdg" / "sb3-prodvi" / "priors"
+    monkeypatch.setenv("XDG_DATA_HOME", "relative/ignored")  # the XDG spec: only absolute paths count
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    assert user_root() == tmp_path / "home" / ".local" / "share" / "sb3-prodvi" / "priors"
+    monkeypatch.setenv("PRODVI_PRIORS", str(tmp_path / "mine"))
+    assert user_root() == tmp_path / "mine" and search_roots() == [tmp_path / "mine", shipped_root()]
+    assert search_roots(tmp_path / "only") == [tmp_path / "only"]
+
+
+def test_user_priors_come_first_and_never_shadow_shipped_ones(tmp_path, monkeypatch):
+    monkeypatch.setenv("PRODVI_PRIORS", str(tmp_path))
+    assert (shipped_root() / "Hopper-v5" / "1" / "meta.json").is_file()
+    assert next_k("Hopper-v5") == 2 and next_k("Hopper-v5", tmp_path) == 2  # shipped #1 counts as used
+    assert next_k("Hopper-v5", tmp_path / "elsewhere") == 1  # an explicit other root: its own numbers
+    mine = _save(None, k=next_k("Hopper-v5"))  # root=None writes to the user root
+    assert mine.path == tmp_path / "Hopper-v5" / "2"
+    assert load_prior("Hopper-v5", k=2).path == mine.path and load_prior("Hopper-v5", k=1).path.parent.parent == \
+        shipped_root()
+    assert available_ks("Hopper-v5") == [1, 2] and available_ks("Hopper-v5", tmp_path) == [2]
+    _save(None, k=1)  # a user prior given the number of a shipped one on purpose is found first
+    assert load_prior("Hopper-v5", k=1).path == tmp_path / "Hopper-v5" / "1"
+    with pytest.raises(FileNotFoundError, match="available: 1, 2"):
+        load_prior("Hopper-v5", k=9)
+    with pytest.raises(FileNotFoundError, match="no priors for 'Hopper-v5'"):
+        load_prior("Hopper-v5", root=tmp_path / "elsewhere")  # an explicit root is the only one searched

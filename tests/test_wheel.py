@@ -1,0 +1,117 @@
+"""The built wheel ships the priors and prompt templates (issue 7, item 2).
+
+Builds a wheel from a copy of the checkout, installs it (``--no-deps``) into a fresh venv that
+borrows torch & co. from the system site-packages, and runs the package from a temporary cwd,
+so the checkout (and the system's editable install, which the venv can also see) cannot be
+what answers: every test asserts the imported files are the venv's.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+SOURCES = ("pyproject.toml", "setup.py", "README.md", "sb3_prodvi", "priors", "prompts")
+
+
+def _run(cmd: list[str], cwd: Path, env: dict[str, str], timeout: float = 300) -> str:
+    proc = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
+    assert proc.returncode == 0, f"{cmd} failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}"
+    return proc.stdout
+
+
+def _copy_sources(src: Path) -> None:
+    """Copy what the build needs from the checkout to ``src`` (not its caches or egg-info)."""
+    src.mkdir()
+    for name in SOURCES:
+        if (REPO / name).is_dir():
+            shutil.copytree(REPO / name, src / name, ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
+        else:
+            shutil.copy2(REPO / name, src / name)
+
+
+@pytest.fixture(scope="module")
+def venv(tmp_path_factory):
+    """(python, prodvi, cwd, env) of a venv with only the built wheel of sb3-prodvi."""
+    base = tmp_path_factory.mktemp("wheel")
+    src = base / "src"
+    _copy_sources(src)
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME", "PYTHONSTARTUP")}
+    env.update(MUJOCO_GL="disable", PIP_DISABLE_PIP_VERSION_CHECK="1", PYTHONNOUSERSITE="1",
+               PRODVI_PRIORS=str(base / "user_priors"), PRODVI_CACHE=str(base / "cache"))
+    _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-w", str(base / "dist"),
+          str(src)], cwd=base, env=env)
+    wheels = list((base / "dist").glob("sb3_prodvi-*.whl"))
+    assert len(wheels) == 1, wheels
+    venv_dir = base / "venv"
+    _run([sys.executable, "-m", "venv", "--system-site-packages", "--without-pip", str(venv_dir)], cwd=base, env=env)
+    bindir = venv_dir / ("Scripts" if os.name == "nt" else "bin")
+    python = bindir / "python"
+    _run([str(python), "-m", "pip", "install", "--no-deps", "--no-index", "--force-reinstall", str(wheels[0])],
+         cwd=base, env=env)
+    cwd = base / "cwd"  # neither the checkout nor the source copy
+    cwd.mkdir()
+    return python, bindir / "prodvi", cwd, env, venv_dir
+
+
+def test_wheel_holds_the_package_data(venv):
+    python, _, cwd, env, venv_dir = venv
+    out = _run([str(python), "-c", "import sb3_prodvi, sb3_prodvi._data as d; print(sb3_prodvi.__file__); "
+                "print(d.data_dir('priors')); print(d.data_dir('prompts'))"], cwd=cwd, env=env)
+    package, priors, prompts = (Path(line) for line in out.splitlines())
+    for path in (package, priors, prompts):
+        assert venv_dir in path.parents, f"{path} is not the venv's: the checkout or the editable install answered"
+    assert priors == package.parent / "_data" / "priors" and (priors / "Hopper-v5" / "1" / "prior.py").is_file()
+    assert sorted(p.name for p in prompts.glob("*.txt")) == sorted(p.name for p in (REPO / "prompts").glob("*.txt"))
+    shipped = sorted(str(p.relative_to(REPO / "priors")) for p in (REPO / "priors").rglob("*") if p.is_file())
+    installed = [p for p in priors.rglob("*") if p.is_file() and "__pycache__" not in p.parts]  # pip compiles *.py
+    assert sorted(str(p.relative_to(priors)) for p in installed) == shipped
+
+
+def test_load_prior_and_prompts_from_the_wheel(venv):
+    python, _, cwd, env, venv_dir = venv
+    code = ("from sb3_prodvi import load_prior\n"
+            "from sb3_prodvi.prior.describe import describe\n"
+            "from sb3_prodvi.prior.prompts import analysis_prompt, code_prompt\n"
+            "p = load_prior('Hopper-v5')\n"
+            "print(p.path)\n"
+            "text = code_prompt(describe('Hopper-v5'), p.analysis)\n"
+            "assert 'def do_simulation' in text and '$class_source' not in text, text[:300]\n"
+            "print(len(analysis_prompt(describe('Hopper-v5'))))\n")
+    path, n_chars = _run([str(python), "-c", code], cwd=cwd, env=env).splitlines()
+    assert venv_dir in Path(path).parents and Path(path).name == "1"
+    assert int(n_chars) > 1000
+
+
+def test_prodvi_check_from_the_wheel(venv):
+    _, prodvi, cwd, env, venv_dir = venv
+    out = _run([str(prodvi), "check", "Hopper-v5", "--n", "300"], cwd=cwd, env=env)
+    first = out.splitlines()[0]
+    assert first.startswith("prior: ") and str(venv_dir) in first, first
+    assert "verdict: OK" in out
+
+
+def test_editable_install_reads_the_top_level_folders(tmp_path):
+    """``pip install -e`` (what CI uses) finds the same data in the checkout's priors/ and prompts/."""
+    src = tmp_path / "src"
+    _copy_sources(src)
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME", "PYTHONSTARTUP")}
+    env.update(PIP_DISABLE_PIP_VERSION_CHECK="1", PYTHONNOUSERSITE="1", PRODVI_PRIORS=str(tmp_path / "user"))
+    _run([sys.executable, "-m", "venv", "--system-site-packages", "--without-pip", str(tmp_path / "venv")],
+         cwd=tmp_path, env=env)
+    python = tmp_path / "venv" / ("Scripts" if os.name == "nt" else "bin") / "python"
+    _run([str(python), "-m", "pip", "install", "--no-deps", "--no-index", "--no-build-isolation", "-e", str(src)],
+         cwd=tmp_path, env=env)
+    out = _run([str(python), "-c", "import sb3_prodvi; from sb3_prodvi import load_prior; "
+                "from sb3_prodvi.prior.prompts import prompts_dir; "
+                "print(sb3_prodvi.__file__); print(load_prior('Hopper-v5').path); print(prompts_dir())"],
+               cwd=tmp_path, env=env)
+    package, prior, prompts = (Path(line) for line in out.splitlines())
+    assert package == src / "sb3_prodvi" / "__init__.py"
+    assert prior == src / "priors" / "Hopper-v5" / "1" and prompts == src / "prompts"
