@@ -1,37 +1,128 @@
 """The ``prodvi`` command line: argument parsing only; every subcommand calls one layer.
 
 Subcommands:
-  train     short or full training run of ProDVITD3 / ProDVISAC / DeepTD3 / DeepSAC
+  train     train ProDVITD3 / ProDVISAC / DeepTD3 / DeepSAC, evaluating periodically
   describe  print the Python-class description of an environment
-  generate  ask an OpenAI-compatible LLM for a prior and store it under priors/
+  generate  ask an OpenAI-compatible LLM for a prior and store it in the user priors root
   check     run a prior in the sandbox and print a report
+
+Priors are looked up in the user priors root ($PRODVI_PRIORS, else
+~/.local/share/sb3-prodvi/priors or $XDG_DATA_HOME/sb3-prodvi/priors), then among the priors
+shipped with the package; --prior-path DIR searches DIR only.
 """
 
 from __future__ import annotations
 
 import argparse
+import re
 import sys
+
+ALGOS = ("prodvi_td3", "prodvi_sac", "deep_td3", "deep_sac")  # = experiments.train.ALGOS
+
+
+class _HelpFormatter(argparse.HelpFormatter):
+    """Appends ``(default: ...)`` to options that have one."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if ("%(default)" not in text and action.option_strings
+                and action.default not in (None, False, argparse.SUPPRESS)):
+            text += " (default: %(default)s)"
+        return text
+
+
+def _int_at_least(low: int):
+    def parse(value: str) -> int:
+        try:
+            number = int(value)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {value!r}") from None
+        if number < low:
+            raise argparse.ArgumentTypeError(f"must be {'positive' if low == 1 else f'>= {low}'}, got {number}")
+        return number
+
+    parse.__name__ = "positive integer" if low == 1 else "integer"
+    return parse
+
+
+_positive, _non_negative = _int_at_least(1), _int_at_least(0)
+
+
+def _positive_float(value: str) -> float:
+    try:
+        number = float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {value!r}") from None
+    if not number > 0:
+        raise argparse.ArgumentTypeError(f"must be positive, got {value}")
+    return number
+
+
+def _unit_float(value: str) -> float:
+    try:
+        number = float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {value!r}") from None
+    if not 0.0 <= number <= 1.0:
+        raise argparse.ArgumentTypeError(f"must be in [0, 1], got {value}")
+    return number
+
+
+def _device(value: str) -> str:
+    """``auto``, ``cpu``, ``cuda``, ``cuda:N`` or ``mps``, and available on this machine."""
+    if not re.fullmatch(r"auto|cpu|cuda(:\d+)?|mps", value):
+        raise argparse.ArgumentTypeError(f"expected auto, cpu, cuda, cuda:N or mps, got {value!r}")
+    if value.startswith("cuda"):
+        import torch
+
+        if not torch.cuda.is_available():
+            raise argparse.ArgumentTypeError(f"{value}: CUDA is not available on this machine")
+        index = int(value.partition(":")[2] or 0)
+        if index >= torch.cuda.device_count():
+            raise argparse.ArgumentTypeError(f"{value}: only {torch.cuda.device_count()} CUDA device(s)")
+    elif value == "mps":
+        import torch
+
+        if not torch.backends.mps.is_available():
+            raise argparse.ArgumentTypeError("mps is not available on this machine")
+    return value
+
+
+_PRIOR_PATH_HELP = "priors root to search instead of the user priors root and the shipped priors"
 
 
 def _add_train(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("train", help="train an agent and print its final evaluation return")
+    p = sub.add_parser(
+        "train", formatter_class=_HelpFormatter, help="train an agent and print its final evaluation return",
+        description="Train an agent with the paper's protocol: evaluate every --eval-freq steps (each evaluation "
+                    "is printed), save the model, replay buffer and evaluations to --out at every evaluation, "
+                    "then print the final evaluation return. --resume continues a run saved in --out.")
     p.add_argument("env", help="environment id, e.g. Hopper-v5 or dm_control/dog-run-v0")
-    p.add_argument("--algo", default="prodvi_td3", help="prodvi_td3 | prodvi_sac | deep_td3 | deep_sac")
-    p.add_argument("--steps", type=int, default=1_000_000, help="environment steps")
-    p.add_argument("--seed", type=int, default=42)
-    p.add_argument("--learning-starts", type=int, default=None, help="uniform random steps (paper: 25k)")
-    p.add_argument("--hidden-dim", type=int, default=None, help="width of every network (paper: 450)")
+    p.add_argument("--algo", default="prodvi_td3", choices=ALGOS, help="algorithm")
+    p.add_argument("--steps", type=_positive, default=1_000_000,
+                   help="environment steps in total (with --resume: the total to reach)")
+    p.add_argument("--seed", type=int, default=42, help="random seed")
+    p.add_argument("--learning-starts", type=_non_negative, default=None,
+                   help="uniform random steps before the first update (default: the paper's 25000)")
+    p.add_argument("--hidden-dim", type=_positive, default=None,
+                   help="width of every network (default: the paper's 450)")
     p.add_argument("--no-aux", action="store_true", help="the 'w/o Aux' variant")
-    p.add_argument("--eval-episodes", type=int, default=10)
-    p.add_argument("--eval-freq", type=int, default=None, help="env steps between evaluations (paper: 5000)")
-    p.add_argument("--out", default=None, help="folder for the model, logs and evaluations")
-    p.add_argument("--device", default="auto")
-    p.add_argument("--prior", type=int, default=None, metavar="K",
-                   help="distil the shipped prior #K of the env into the encoder first (ProDVI); default: none")
-    p.add_argument("--synthetic", type=int, default=None, metavar="N",
-                   help="synthetic transitions for --prior (paper: 7000000)")
-    p.add_argument("--alpha", type=float, default=None,
-                   help="shrink-and-perturb coefficient for --prior (paper: 0.5)")
+    p.add_argument("--eval-episodes", type=_positive, default=10, help="episodes per evaluation")
+    p.add_argument("--eval-freq", type=_positive, default=None,
+                   help="env steps between evaluations (default: the paper's 5000)")
+    p.add_argument("--out", default=None,
+                   help="folder for the model, replay buffer, logs and evaluations; must be new or empty "
+                        "unless --resume (default: save nothing)")
+    p.add_argument("--resume", action="store_true",
+                   help="continue the run in --out from its last checkpoint up to --steps in total")
+    p.add_argument("--device", type=_device, default="auto", help="torch device: auto, cpu, cuda[:N] or mps")
+    p.add_argument("--prior", type=_positive, default=None, metavar="K",
+                   help="distil prior #K of the env into the encoder first (ProDVI); default: none")
+    p.add_argument("--prior-path", default=None, metavar="DIR", help=_PRIOR_PATH_HELP + " (for --prior)")
+    p.add_argument("--synthetic", type=_positive, default=None, metavar="N",
+                   help="synthetic transitions for --prior (default: the paper's 7000000)")
+    p.add_argument("--alpha", type=_unit_float, default=None,
+                   help="shrink-and-perturb coefficient for --prior (default: the paper's 0.5)")
     p.set_defaults(func=_run_train)
 
 
@@ -42,7 +133,10 @@ def _run_train(args: argparse.Namespace) -> int:
 
 
 def _add_describe(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("describe", help="print the Python-class description of an environment")
+    p = sub.add_parser("describe", formatter_class=_HelpFormatter,
+                       help="print the Python-class description of an environment",
+                       description="Print the Python class shown to the LLM for an environment (what "
+                                   "generate sends as part A of the analysis prompt).")
     p.add_argument("env", help="environment id or DMC domain (Hopper-v5, dog, humanoid, ...)")
     p.add_argument("--text", default=None, help="extra description text for a generic Box env")
     p.set_defaults(func=_run_describe)
@@ -56,16 +150,23 @@ def _run_describe(args: argparse.Namespace) -> int:
 
 
 def _add_generate(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("generate", help="generate a prior with an OpenAI-compatible LLM")
-    p.add_argument("env")
+    p = sub.add_parser(
+        "generate", formatter_class=_HelpFormatter, help="generate a prior with an OpenAI-compatible LLM",
+        description="Ask an OpenAI-compatible LLM for a dynamics analysis, then a do_simulation program, and "
+                    "store each prior (with its full transcript) as <out>/<env>/<k>/. Each of the two stages "
+                    "is one request, retried on timeouts, connection errors, 429 and 5xx: with the defaults a "
+                    "stage gives up after at most 3 x 120 s plus 6 s of backoff (about 6 minutes).")
+    p.add_argument("env", help="environment id, e.g. Hopper-v5 or dm_control/dog-run-v0")
     p.add_argument("--base-url", default=None, help="endpoint (default: $OPENAI_BASE_URL or api.openai.com)")
-    p.add_argument("--model", required=True)
-    p.add_argument("--temperature", type=float, default=1.0)
-    p.add_argument("--samples", type=int, default=1, help="independent priors to generate (K)")
+    p.add_argument("--model", required=True, help="model name at the endpoint")
+    p.add_argument("--temperature", type=float, default=1.0, help="sampling temperature")
+    p.add_argument("--samples", type=_positive, default=1, help="independent priors to generate (K)")
     p.add_argument("--api-key-env", default="OPENAI_API_KEY", help="environment variable holding the key")
-    p.add_argument("--timeout", type=float, default=600.0, help="seconds per request")
-    p.add_argument("--max-retries", type=int, default=4)
-    p.add_argument("--out", default="priors", help="priors root folder")
+    p.add_argument("--timeout", type=_positive_float, default=120.0, help="seconds per request")
+    p.add_argument("--max-retries", type=_non_negative, default=2, help="retries per request after the first try")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="priors root to write to (default: the user priors root, $PRODVI_PRIORS or "
+                        "~/.local/share/sb3-prodvi/priors, where train --prior and check look first)")
     p.add_argument("--text", default=None, help="extra description text (e.g. for a generic Box env)")
     p.add_argument("--description-file", default=None,
                    help="file with your own Python-class description to show the model instead of the built one")
@@ -79,30 +180,48 @@ def _run_generate(args: argparse.Namespace) -> int:
 
 
 def _add_check(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("check", help="run a prior in the sandbox and print a report")
-    p.add_argument("prior", help="env id (shipped prior) or a prior folder / prior.py path")
-    p.add_argument("--k", type=int, default=1, help="which shipped prior of that env")
-    p.add_argument("--n", type=int, default=10_000, help="random inputs")
-    p.add_argument("--seed", type=int, default=0)
+    p = sub.add_parser("check", formatter_class=_HelpFormatter, help="run a prior in the sandbox and print a report",
+                       description="Run a stored prior on random inputs in the sandbox and print what it does: "
+                                   "failures, throughput, per-dimension outputs and the verdict (exit code 0 if "
+                                   "it passes, 1 if it is rejected).")
+    p.add_argument("prior", help="env id (a stored prior) or a prior folder / prior.py path")
+    p.add_argument("--k", type=_positive, default=1, help="which prior of that env")
+    p.add_argument("--prior-path", default=None, metavar="DIR", help=_PRIOR_PATH_HELP)
+    p.add_argument("--n", type=_positive, default=10_000, help="random inputs")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random inputs")
     p.set_defaults(func=_run_check)
 
 
 def _run_check(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from sb3_prodvi.prior.store import load_prior
     from sb3_prodvi.sandbox import check_from_args
 
+    if args.prior_path is not None and not Path(args.prior).exists():
+        args.prior = str(load_prior(args.prior, k=args.k, root=args.prior_path).path)  # an id, looked up there
     return check_from_args(args)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="prodvi", description=__doc__.split("\n")[0])
-    sub = parser.add_subparsers(dest="command", required=True)
+    """The ``prodvi`` argument parser (subcommands train, describe, generate, check)."""
+    from sb3_prodvi import __version__
+
+    parser = argparse.ArgumentParser(prog="prodvi", formatter_class=argparse.RawDescriptionHelpFormatter,
+                                     description=__doc__.split("\n", 1)[1].strip())
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="{train,describe,generate,check}")
     for add in (_add_train, _add_describe, _add_generate, _add_check):
         add(sub)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    """Run ``prodvi``; returns the exit code (2 and one line on stderr for a user error)."""
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as exc:  # --help, --version, or argparse's one-line usage error
+        return exc.code if isinstance(exc.code, int) else 2
     try:
         return int(args.func(args) or 0)
     except (ValueError, FileNotFoundError, ImportError) as exc:

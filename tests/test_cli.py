@@ -1,45 +1,186 @@
-"""The ``prodvi`` command line: ``train`` end to end at a tiny budget, and clear errors."""
+"""The ``prodvi`` command line: ``train`` end to end (and resumed) at a tiny budget, validation
+before anything runs, help and version, ``generate`` defaults, ``--prior-path``."""
 
 from __future__ import annotations
 
 import json
+import shutil
 
 import numpy as np
+import pytest
+from test_generate import ANALYSIS, PROGRAM, FakeChatServer
 
-from sb3_prodvi import ProDVITD3, make_env
-from sb3_prodvi.cli import main
+from sb3_prodvi import ProDVITD3, __version__, make_env
+from sb3_prodvi.cli import build_parser, main
+from sb3_prodvi.common.normalize import find_normmethod
+from sb3_prodvi.prior.store import available_ks, load_prior, shipped_root
+
+TINY = ["--learning-starts", "100", "--hidden-dim", "32", "--eval-episodes", "1", "--eval-freq", "100", "--seed", "3"]
 
 
-def test_train_prints_final_return_and_saves_everything(tmp_path, capsys):
+def _saved(out):
+    """The saved model (with its env, normaliser restored) and replay buffer of a run folder."""
+    env = make_env("Pendulum-v1")
+    model = ProDVITD3.load(out / "model.zip", env=env)
+    model.load_replay_buffer(out / "replay_buffer.pkl")
+    stats = find_normmethod(env).get_statistics()
+    return model, stats["n_accepted"] + stats["n_excluded"]
+
+
+def test_train_saves_everything_and_resume_continues_the_run(tmp_path, capsys):
     out = tmp_path / "run"
-    rc = main(["train", "Pendulum-v1", "--steps", "300", "--learning-starts", "100", "--hidden-dim", "16",
-               "--eval-episodes", "1", "--eval-freq", "150", "--out", str(out), "--seed", "3"])
-    assert rc == 0
+    assert main(["train", "Pendulum-v1", "--steps", "400", *TINY, "--out", str(out)]) == 0
     printed = capsys.readouterr().out
     assert "final evaluation return" in printed
     result = json.loads((out / "result.json").read_text())
-    assert result["steps"] == 300 and np.isfinite(result["final_return"])
+    assert result["steps"] == 400 and np.isfinite(result["final_return"])
     assert f"{result['final_return']:.1f}" in printed
     evals = np.load(out / "evaluations.npz")
-    assert list(evals["timesteps"]) == [150, 300]
+    assert list(evals["timesteps"]) == [100, 200, 300, 400]
+    for step, rewards in zip(evals["timesteps"], evals["results"]):  # every evaluation is printed
+        assert f"eval at step {step}: return {np.mean(rewards):.1f} +- {np.std(rewards):.1f} over 1 episodes" in printed
     assert json.loads((out / "config.json").read_text())["seed"] == 3
-    model = ProDVITD3.load(out / "model.zip", env=make_env("Pendulum-v1"))  # saved after every evaluation
-    assert model.num_timesteps == 300
-    assert list((out / "monitor").glob("*.monitor.csv"))
+    assert list((out / "monitor").glob("*.monitor.csv")) and not list(out.glob(".*"))  # no temp files left
+    model, episodes = _saved(out)
+    assert model.num_timesteps == 400 and model.replay_buffer.size() == 400 and episodes == 2
+    priorities = model.replay_buffer.priorities()[:400, 0]
+    assert len(np.unique(priorities)) > 10  # the LAP priorities were saved, not reset to max
+
+    # the same --out again is refused, and nothing in it is touched
+    before = {p.name: p.stat().st_mtime_ns for p in out.iterdir()}
+    assert main(["train", "Pendulum-v1", "--steps", "600", *TINY, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "is not empty" in err and "--resume" in err and "Traceback" not in err
+    assert main(["train", "Pendulum-v1", "--steps", "600", *TINY, "--hidden-dim", "64", "--out", str(out),
+                 "--resume"]) == 2
+    assert "hidden_dim: saved 32, given 64" in capsys.readouterr().err
+    assert {p.name: p.stat().st_mtime_ns for p in out.iterdir()} == before
+
+    assert main(["train", "Pendulum-v1", "--steps", "600", *TINY, "--out", str(out), "--resume"]) == 0
+    printed = capsys.readouterr().out
+    assert "resuming the run" in printed and "at step 400 (400 transitions" in printed
+    assert "eval at step 500" in printed and "eval at step 600" in printed and "eval at step 400" not in printed
+    resumed = np.load(out / "evaluations.npz")
+    assert list(resumed["timesteps"]) == [100, 200, 300, 400, 500, 600]
+    np.testing.assert_array_equal(resumed["results"][:4], evals["results"])
+    model, episodes = _saved(out)
+    assert model.num_timesteps == 600 and model.replay_buffer.size() == 600
+    assert episodes == 3  # the normaliser's episode history continued (a fresh one would hold 1)
+    result = json.loads((out / "result.json").read_text())
+    assert result["steps"] == 600 and result["resumed_from"] == 400
+    assert (out / "monitor" / "resume-400" / "0.monitor.csv").is_file()
+    assert len((out / "monitor" / "0.monitor.csv").read_text().splitlines()) == 2 + 2  # kept: 2 header lines + 2
 
 
-def test_train_reports_normalised_score_for_paper_tasks(tmp_path, capsys):
+def test_resume_needs_a_saved_run(tmp_path, capsys):
+    assert main(["train", "Pendulum-v1", "--steps", "10", "--resume"]) == 2
+    assert "--resume needs --out" in capsys.readouterr().err
+    assert main(["train", "Pendulum-v1", "--steps", "10", "--out", str(tmp_path), "--resume"]) == 2
+    assert "holds no resumable run (missing config.json, model.zip, replay_buffer.pkl)" in capsys.readouterr().err
+
+
+def test_checkpoint_write_is_atomic(tmp_path):
+    from sb3_prodvi.experiments.checkpoint import atomic_write
+
+    target = tmp_path / "model.zip"
+    target.write_bytes(b"previous checkpoint")
+
+    def killed_midway(path):
+        path.write_bytes(b"half a ")
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        atomic_write(target, killed_midway)
+    assert target.read_bytes() == b"previous checkpoint" and [p.name for p in tmp_path.iterdir()] == ["model.zip"]
+    atomic_write(target, lambda path: path.write_bytes(b"new"))
+    assert target.read_bytes() == b"new"
+
+
+def test_train_reports_normalised_score_for_paper_tasks(capsys):
     rc = main(["train", "Hopper-v5", "--algo", "deep_td3", "--steps", "120", "--learning-starts", "60",
-               "--hidden-dim", "16", "--eval-episodes", "1"])
+               "--hidden-dim", "16", "--eval-episodes", "1", "--eval-freq", "60"])
     assert rc == 0
-    assert "deep_td3-normalised score" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "deep_td3-normalised score" in printed and "eval at step 60: return" in printed
+
+
+@pytest.mark.parametrize("args, where", [
+    (["train", "Pendulum-v1", "--eval-episodes", "0"], "argument --eval-episodes: must be positive, got 0"),
+    (["train", "Pendulum-v1", "--eval-freq", "-5"], "argument --eval-freq: must be positive, got -5"),
+    (["train", "Pendulum-v1", "--hidden-dim", "0"], "argument --hidden-dim: must be positive"),
+    (["train", "Pendulum-v1", "--hidden-dim", "1.5"], "argument --hidden-dim: expected an integer, got '1.5'"),
+    (["train", "Pendulum-v1", "--learning-starts", "-1"], "argument --learning-starts: must be >= 0, got -1"),
+    (["train", "Pendulum-v1", "--steps", "0"], "argument --steps: must be positive"),
+    (["train", "Pendulum-v1", "--device", "gpu"], "argument --device: expected auto, cpu, cuda, cuda:N or mps"),
+    (["train", "Pendulum-v1", "--algo", "dqn"], "argument --algo: invalid choice: 'dqn'"),
+    (["train", "Pendulum-v1", "--alpha", "2"], "argument --alpha: must be in [0, 1]"),
+    (["check", "Hopper-v5", "--n", "0"], "argument --n: must be positive, got 0"),
+    (["check", "Hopper-v5", "--k", "0"], "argument --k: must be positive"),
+    (["generate", "Hopper-v5", "--model", "m", "--timeout", "0"], "argument --timeout: must be positive"),
+])
+def test_bad_arguments_are_refused_before_anything_runs(args, where, capsys):
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert where in err.strip().splitlines()[-1] and "Traceback" not in err
+
+
+def test_unavailable_cuda_is_refused(capsys):
+    import torch
+
+    if torch.cuda.is_available():
+        pytest.skip("this machine has CUDA")
+    assert main(["train", "Pendulum-v1", "--device", "cuda"]) == 2
+    assert "argument --device: cuda: CUDA is not available on this machine" in capsys.readouterr().err
 
 
 def test_bad_input_is_one_line_not_a_traceback(capsys):
-    assert main(["train", "Pendulum-v1", "--algo", "dqn", "--steps", "10"]) == 2
-    err = capsys.readouterr().err
-    assert "unknown algorithm 'dqn'" in err and "Traceback" not in err
     assert main(["train", "CartPole-v1", "--steps", "10"]) == 2
     assert "supports" in capsys.readouterr().err
     assert main(["train", "NoSuchEnv-v0", "--steps", "10"]) == 2
     assert main(["train", "Pendulum-v1", "--algo", "deep_td3", "--no-aux", "--steps", "10"]) == 2
+    assert main(["train", "Pendulum-v1", "--prior-path", "x", "--steps", "10"]) == 2
+    assert "apply only with --prior K" in capsys.readouterr().err
+
+
+def test_help_shows_defaults_and_version(capsys):
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out.strip() == f"prodvi {__version__}"
+    assert main(["train", "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "(default: 1000000)" in text and "(default: prodvi_td3)" in text and "--resume" in text
+    assert "the paper's 25000" in text and "evaluate every --eval-freq steps" in text
+    assert main(["--help"]) == 0
+    assert "user priors root" in capsys.readouterr().out
+    assert main(["generate", "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "(default: 120.0)" in text and "(default: 2)" in text and "about 6 minutes" in text
+
+
+def test_generate_defaults_to_the_user_root_that_train_and_check_search(tmp_path, monkeypatch, capsys):
+    args = build_parser().parse_args(["generate", "Hopper-v5", "--model", "m"])
+    assert (args.timeout, args.max_retries, args.out) == (120.0, 2, None)
+    monkeypatch.setenv("PRODVI_PRIORS", str(tmp_path / "user"))
+    monkeypatch.setenv("PRODVI_TEST_KEY", "sk-test")
+    with FakeChatServer([(200, ANALYSIS, "stop"), (200, PROGRAM, "stop")]) as server:
+        assert main(["generate", "Hopper-v5", "--model", "fake-model", "--base-url", server.base_url,
+                     "--api-key-env", "PRODVI_TEST_KEY"]) == 0
+    k = max(available_ks("Hopper-v5", shipped_root())) + 1  # numbered after the shipped Hopper priors
+    folder = tmp_path / "user" / "Hopper-v5" / str(k)
+    assert f"saved {folder}" in capsys.readouterr().out
+    prior = load_prior("Hopper-v5", k=k)
+    assert prior.path == folder and prior.source == PROGRAM
+    assert (prior.meta["sampling"]["timeout"], prior.meta["sampling"]["max_retries"]) == (120.0, 2)
+    assert load_prior("Hopper-v5", k=1).path == shipped_root() / "Hopper-v5" / "1"
+    assert main(["check", "Hopper-v5", "--k", str(k), "--n", "200"]) == 0
+    assert capsys.readouterr().out.startswith(f"prior: {folder}")
+
+
+def test_prior_path_is_the_root_searched(tmp_path, capsys):
+    mine = tmp_path / "mine"
+    shutil.copytree(shipped_root() / "Hopper-v5" / "1", mine / "Hopper-v5" / "7")
+    assert main(["check", "Hopper-v5", "--k", "7", "--prior-path", str(mine), "--n", "200"]) == 0
+    assert capsys.readouterr().out.startswith(f"prior: {mine / 'Hopper-v5' / '7'}")
+    assert main(["check", "Hopper-v5", "--prior-path", str(mine), "--n", "200"]) == 2  # k=1 is not there
+    assert f"no prior #1 for 'Hopper-v5' under {mine}; available: 7" in capsys.readouterr().err
+    assert main(["train", "Hopper-v5", "--prior", "1", "--prior-path", str(tmp_path / "none"), "--steps", "10"]) == 2
+    assert f"no priors for 'Hopper-v5' under {tmp_path / 'none' / 'Hopper-v5'}" in capsys.readouterr().err

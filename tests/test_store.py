@@ -98,17 +98,19 @@ def test_user_root_location(tmp_path, monkeypatch):
 
 def test_user_priors_come_first_and_never_shadow_shipped_ones(tmp_path, monkeypatch):
     monkeypatch.setenv("PRODVI_PRIORS", str(tmp_path))
-    assert (shipped_root() / "Hopper-v5" / "1" / "meta.json").is_file()
-    assert next_k("Hopper-v5") == 2 and next_k("Hopper-v5", tmp_path) == 2  # shipped #1 counts as used
+    shipped = available_ks("Hopper-v5", shipped_root())
+    assert shipped and (shipped_root() / "Hopper-v5" / "1" / "meta.json").is_file()
+    new = max(shipped) + 1
+    assert next_k("Hopper-v5") == new and next_k("Hopper-v5", tmp_path) == new  # shipped numbers count as used
     assert next_k("Hopper-v5", tmp_path / "elsewhere") == 1  # an explicit other root: its own numbers
     mine = _save(None, k=next_k("Hopper-v5"))  # root=None writes to the user root
-    assert mine.path == tmp_path / "Hopper-v5" / "2"
-    assert load_prior("Hopper-v5", k=2).path == mine.path and load_prior("Hopper-v5", k=1).path.parent.parent == \
-        shipped_root()
-    assert available_ks("Hopper-v5") == [1, 2] and available_ks("Hopper-v5", tmp_path) == [2]
+    assert mine.path == tmp_path / "Hopper-v5" / str(new)
+    assert load_prior("Hopper-v5", k=new).path == mine.path
+    assert load_prior("Hopper-v5", k=1).path == shipped_root() / "Hopper-v5" / "1"
+    assert available_ks("Hopper-v5") == [*shipped, new] and available_ks("Hopper-v5", tmp_path) == [new]
     _save(None, k=1)  # a user prior given the number of a shipped one on purpose is found first
     assert load_prior("Hopper-v5", k=1).path == tmp_path / "Hopper-v5" / "1"
-    with pytest.raises(FileNotFoundError, match="available: 1, 2"):
-        load_prior("Hopper-v5", k=9)
+    with pytest.raises(FileNotFoundError, match=f"available: {', '.join(map(str, [*shipped, new]))}"):
+        load_prior("Hopper-v5", k=new + 5)
     with pytest.raises(FileNotFoundError, match="no priors for 'Hopper-v5'"):
         load_prior("Hopper-v5", root=tmp_path / "elsewhere")  # an explicit root is the only one searched

@@ -1,14 +1,20 @@
 """One training run, the paper's protocol at any budget: train, evaluate periodically, report.
 
-Used by ``prodvi train``. Everything a run produces goes to ``out/``: the model (also saved at
-every evaluation, so a crash loses at most ``eval_freq`` steps), ``evaluations.npz`` (SB3's
-EvalCallback format), monitor csvs, ``config.json`` and ``result.json``.
+Used by ``prodvi train``. Everything a run produces goes to ``out/``: ``config.json``, monitor
+csvs (``monitor/``; a resumed run adds ``monitor/resume-<step>/``), ``best_model.zip``,
+``result.json`` and the checkpoint, written at every evaluation and at the end:
+``evaluations.npz`` (SB3's EvalCallback format), ``replay_buffer.pkl`` (with the LAP
+priorities) and ``model.zip`` (with the normaliser statistics). Each checkpoint file is written
+to a temporary name and renamed, the model last, so a kill mid-save loses nothing: the previous
+checkpoint stays whole. ``resume=True`` continues such a run up to its new ``steps`` total.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import tempfile
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -19,6 +25,8 @@ import numpy as np
 from sb3_prodvi.hyperparams import EVAL_EPISODES, EVAL_FREQ
 
 ALGOS = ("prodvi_td3", "prodvi_sac", "deep_td3", "deep_sac")
+# settings a resumed run may change; every other TrainConfig field must equal the saved one
+RESUMABLE_CHANGES = ("steps", "device", "out")
 
 
 def algorithm_class(name: str) -> type:
@@ -45,7 +53,8 @@ class TrainConfig:
     eval_episodes: int = EVAL_EPISODES
     device: str = "auto"
     out: str | None = None
-    prior_k: int | None = None  # distil shipped prior #k of env_id (ProDVI); None: no prior
+    prior_k: int | None = None  # distil stored prior #k of env_id (ProDVI); None: no prior
+    prior_path: str | None = None  # priors root for prior_k; None: user root, then shipped priors
     n_synthetic: int | None = None  # None: paper default (7M)
     alpha: float | None = None  # shrink-and-perturb; None: paper default (0.5)
     algo_kwargs: dict[str, Any] = field(default_factory=dict)
@@ -72,8 +81,8 @@ def _model_kwargs(cfg: TrainConfig) -> dict[str, Any]:
 def _prior_kwargs(cfg: TrainConfig) -> dict[str, Any]:
     """``prior=`` / ``prior_kwargs=`` for the algorithm from ``--prior K --synthetic N --alpha A``."""
     if cfg.prior_k is None:
-        if cfg.n_synthetic is not None or cfg.alpha is not None:
-            raise ValueError("--synthetic and --alpha apply only with --prior K")
+        if cfg.n_synthetic is not None or cfg.alpha is not None or cfg.prior_path is not None:
+            raise ValueError("--synthetic, --alpha and --prior-path apply only with --prior K")
         return {}
     if not cfg.algo.startswith("prodvi"):
         raise ValueError("--prior applies to prodvi_td3 / prodvi_sac only")
@@ -84,68 +93,107 @@ def _prior_kwargs(cfg: TrainConfig) -> dict[str, Any]:
         prior_kwargs["n_synthetic"] = cfg.n_synthetic
     if cfg.alpha is not None:
         prior_kwargs["alpha"] = cfg.alpha
-    return {"prior": load_prior(cfg.env_id, cfg.prior_k), "prior_kwargs": prior_kwargs}
+    return {"prior": load_prior(cfg.env_id, cfg.prior_k, root=cfg.prior_path), "prior_kwargs": prior_kwargs}
 
 
-def _save_after_eval(path: Path) -> Any:
-    """An SB3 callback that saves the model, for ``EvalCallback(callback_after_eval=...)``."""
-    from stable_baselines3.common.callbacks import BaseCallback
+def _score_text(env_id: str, algo: str) -> Any:
+    """``mean -> ", <ref>-normalised score x"`` for the paper's tasks, ``""`` for the others."""
+    from sb3_prodvi.scores import normalized_score, reference_scores
 
-    class SaveModel(BaseCallback):
-        def _on_step(self) -> bool:
-            self.model.save(path)
-            return True
+    try:
+        reference_scores(env_id)
+    except ValueError:  # no reference scores for this env (e.g. Pendulum)
+        return lambda mean: ""
+    ref = "deep_sac" if algo.endswith("sac") else "deep_td3"
+    return lambda mean: f", {ref}-normalised score {float(normalized_score(env_id, mean, reference=ref)):.3f}"
 
-    return SaveModel()
 
+def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0,
+                 resume: bool = False) -> dict[str, Any]:
+    """Train one agent and return ``{"final_return", "final_std", "normalized_score", ...}``.
 
-def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0) -> dict[str, Any]:
-    """Train one agent and return ``{"final_return", "final_std", "normalized_score", ...}``."""
+    Each evaluation is printed and, with ``cfg.out``, checkpointed (see the module docstring).
+    A non-empty ``cfg.out`` is refused unless ``resume``; ``resume`` loads the model, replay
+    buffer, normaliser statistics and evaluation history saved there and trains on to
+    ``cfg.steps`` steps in total (every other setting must equal the saved ``config.json``).
+    """
     from stable_baselines3.common.callbacks import EvalCallback
     from stable_baselines3.common.evaluation import evaluate_policy
     from stable_baselines3.common.vec_env import sync_envs_normalization
 
     from sb3_prodvi.envs import make_env
+    from sb3_prodvi.experiments import checkpoint as ckpt
     from sb3_prodvi.scores import normalized_score, reference_scores
 
     if cfg.steps < 1:
         raise ValueError(f"--steps must be positive, got {cfg.steps}")
+    out = Path(cfg.out) if cfg.out else None
+    ckpt.check_out_dir(out, resume)
     cls = algorithm_class(cfg.algo)
     normalize = cfg.algo.startswith("prodvi")  # Deep-TD3/SAC are vanilla: no normaliser
-    out = Path(cfg.out) if cfg.out else None
+    start = 0
+    if resume:
+        ckpt.check_same_config(json.loads((out / "config.json").read_text()), asdict(cfg), RESUMABLE_CHANGES)
+        start = ckpt.saved_num_timesteps(out)
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         (out / "config.json").write_text(json.dumps(asdict(cfg), indent=2, default=str))
-    env = make_env(cfg.env_id, seed=cfg.seed, normalize=normalize, monitor_dir=str(out / "monitor") if out else None)
+    monitor = None if out is None else out / "monitor" / (f"resume-{start}" if resume else "")
+    env = make_env(cfg.env_id, seed=cfg.seed + start, normalize=normalize, monitor_dir=str(monitor) if monitor else None)
     eval_env = make_env(cfg.env_id, seed=cfg.seed + 10_000, normalize=normalize, training=False)
-    model = cls("MlpPolicy", env, seed=cfg.seed, device=cfg.device, verbose=verbose, **_model_kwargs(cfg))
+    if resume:
+        model = cls.load(out / ckpt.MODEL, env=env, device=cfg.device, verbose=verbose)
+        model.load_replay_buffer(out / ckpt.BUFFER)
+        model.set_random_seed(cfg.seed + start)
+        print(f"resuming the run in {out} at step {model.num_timesteps} "
+              f"({model.replay_buffer.size()} transitions in the replay buffer)", flush=True)
+    else:
+        model = cls("MlpPolicy", env, seed=cfg.seed, device=cfg.device, verbose=verbose, **_model_kwargs(cfg))
+    scratch = tempfile.TemporaryDirectory() if out is None else None  # EvalCallback needs a log_path
+    log_root = out / ckpt.EVAL_SCRATCH if out is not None else Path(scratch.name)
+    after_eval = ckpt.after_eval_callback(out, _score_text(cfg.env_id, cfg.algo))
     callback = EvalCallback(
         eval_env,
         eval_freq=max(1, min(cfg.eval_freq, cfg.steps)),
         n_eval_episodes=cfg.eval_episodes,
         deterministic=True,
-        log_path=str(out) if out else None,
+        log_path=str(log_root),
         best_model_save_path=str(out) if out else None,
-        callback_after_eval=_save_after_eval(out / "model.zip") if out else None,
+        callback_after_eval=after_eval,
         verbose=0,
     )
+    callback.n_calls = start  # one env, one call per step: evaluations stay at multiples of eval_freq
+    if resume:
+        ckpt.restore_evaluations(callback, out, upto=start)
+    remaining = cfg.steps - start
     started = time.time()
-    model.learn(cfg.steps, callback=callback, progress_bar=progress_bar)
+    try:
+        if remaining > 0:
+            model.learn(remaining, callback=callback, progress_bar=progress_bar, reset_num_timesteps=not resume)
+            if out is not None:  # also after an evaluation at the last step: SB3 stores that transition later
+                ckpt.save_checkpoint(model, out)
+        else:
+            print(f"the run in {out} is already at step {start} (--steps {cfg.steps}): nothing to train")
+    finally:
+        if scratch is not None:
+            scratch.cleanup()
+        elif log_root.is_dir() and not any(log_root.iterdir()):
+            log_root.rmdir()
     seconds = time.time() - started
-    if out is not None:
-        model.save(out / "model.zip")
     sync_envs_normalization(env, eval_env)
     mean, std = evaluate_policy(model, eval_env, n_eval_episodes=cfg.eval_episodes, deterministic=True)
     result: dict[str, Any] = {
         "env_id": cfg.env_id,
         "algo": cfg.algo,
         "seed": cfg.seed,
-        "steps": cfg.steps,
+        "steps": int(model.num_timesteps),
         "final_return": float(mean),
         "final_std": float(std),
         "seconds": seconds,
-        "steps_per_second": cfg.steps / max(seconds, 1e-9),
+        "steps_per_second": max(remaining, 0) / max(seconds, 1e-9),
     }
+    if resume:
+        result["resumed_from"] = start
     prior_info = getattr(model, "prior_info", None)
     if prior_info:
         report = prior_info["report"]
@@ -165,7 +213,6 @@ def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0) 
     eval_env.close()
     return result
 
-
 def train_from_args(args: argparse.Namespace) -> int:
     """``prodvi train``: run, then print the final evaluation return."""
     cfg = TrainConfig(
@@ -181,13 +228,14 @@ def train_from_args(args: argparse.Namespace) -> int:
         device=args.device,
         out=args.out,
         prior_k=getattr(args, "prior", None),
+        prior_path=getattr(args, "prior_path", None),
         n_synthetic=getattr(args, "synthetic", None),
         alpha=getattr(args, "alpha", None),
     )
     from sb3_prodvi.sandbox import PriorRejected
 
     try:
-        result = run_training(cfg, progress_bar=True)
+        result = run_training(cfg, progress_bar=True, resume=getattr(args, "resume", False))
     except PriorRejected as exc:
         raise ValueError(f"prior #{cfg.prior_k} of {cfg.env_id} rejected: {exc}") from None
     if "prior" in result:
@@ -196,7 +244,7 @@ def train_from_args(args: argparse.Namespace) -> int:
               f"pretraining loss {p['final_loss']:.4f}, alpha {p['alpha']}"
               + (" (from the cache)" if p["cache_hit"] else f", {p['seconds']:.1f} s"))
     line = (
-        f"{cfg.algo} on {cfg.env_id}, seed {cfg.seed}, {cfg.steps} steps "
+        f"{cfg.algo} on {cfg.env_id}, seed {cfg.seed}, {result['steps']} steps "
         f"({result['steps_per_second']:.1f} steps/s): final evaluation return "
         f"{result['final_return']:.1f} +- {result['final_std']:.1f} over {cfg.eval_episodes} episodes"
     )
