@@ -4,7 +4,11 @@ before anything runs, help and version, ``generate`` defaults, ``--prior-path``.
 from __future__ import annotations
 
 import json
+import os
 import shutil
+import subprocess
+import sys
+import time
 
 import numpy as np
 import pytest
@@ -70,6 +74,30 @@ def test_train_saves_everything_and_resume_continues_the_run(tmp_path, capsys):
     assert result["steps"] == 600 and result["resumed_from"] == 400
     assert (out / "monitor" / "resume-400" / "0.monitor.csv").is_file()
     assert len((out / "monitor" / "0.monitor.csv").read_text().splitlines()) == 2 + 2  # kept: 2 header lines + 2
+
+
+def test_resume_after_a_kill(tmp_path):
+    """SIGKILL a run at any moment after its second checkpoint: what is on disk resumes cleanly."""
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-m", "sb3_prodvi.cli", "train", "Pendulum-v1", *TINY, "--out", str(out)]
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "MUJOCO_GL": "disable"}
+    proc = subprocess.Popen([*cmd, "--steps", "100000"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline and proc.poll() is None:
+            if (out / "evaluations.npz").is_file() and len(np.load(out / "evaluations.npz")["timesteps"]) >= 2:
+                break
+            time.sleep(0.05)
+    finally:
+        proc.kill()
+        proc.wait()
+    saved = ProDVITD3.load(out / "model.zip", env=make_env("Pendulum-v1")).num_timesteps
+    assert saved >= 100 and saved % 100 == 0
+    assert main(["train", "Pendulum-v1", *TINY, "--out", str(out), "--steps", str(saved + 200), "--resume"]) == 0
+    timesteps = list(np.load(out / "evaluations.npz")["timesteps"])
+    assert timesteps == list(range(100, saved + 201, 100))  # no gap, no duplicate around the kill
+    model, _ = _saved(out)
+    assert model.num_timesteps == saved + 200 and model.replay_buffer.size() >= saved - 1 + 200
 
 
 def test_resume_needs_a_saved_run(tmp_path, capsys):
