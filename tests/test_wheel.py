@@ -69,7 +69,8 @@ def test_wheel_holds_the_package_data(venv):
         assert venv_dir in path.parents, f"{path} is not the venv's: the checkout or the editable install answered"
     assert priors == package.parent / "_data" / "priors" and (priors / "Hopper-v5" / "1" / "prior.py").is_file()
     assert sorted(p.name for p in prompts.glob("*.txt")) == sorted(p.name for p in (REPO / "prompts").glob("*.txt"))
-    shipped = sorted(str(p.relative_to(REPO / "priors")) for p in (REPO / "priors").rglob("*") if p.is_file())
+    shipped = sorted(str(p.relative_to(REPO / "priors")) for p in (REPO / "priors").rglob("*")
+                     if p.is_file() and "__pycache__" not in p.parts)
     installed = [p for p in priors.rglob("*") if p.is_file() and "__pycache__" not in p.parts]  # pip compiles *.py
     assert sorted(str(p.relative_to(priors)) for p in installed) == shipped
 
