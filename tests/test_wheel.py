@@ -17,7 +17,17 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-SOURCES = ("pyproject.toml", "setup.py", "README.md", "sb3_prodvi", "priors", "prompts")
+SOURCES = ("pyproject.toml", "setup.py", "README.md", "sb3_prodvi")
+
+
+def _package_data_dirs() -> list[str]:
+    """The top-level folders pyproject.toml maps into the package (priors/, prompts/, ...)."""
+    try:
+        import tomllib
+    except ImportError:  # Python 3.10
+        return ["priors", "prompts"]
+    config = tomllib.loads((REPO / "pyproject.toml").read_text(encoding="utf-8"))
+    return sorted(config["tool"]["setuptools"]["package-dir"].values())
 
 
 def _run(cmd: list[str], cwd: Path, env: dict[str, str], timeout: float = 300) -> str:
@@ -29,7 +39,7 @@ def _run(cmd: list[str], cwd: Path, env: dict[str, str], timeout: float = 300) -
 def _copy_sources(src: Path) -> None:
     """Copy what the build needs from the checkout to ``src`` (not its caches or egg-info)."""
     src.mkdir()
-    for name in SOURCES:
+    for name in (*SOURCES, *_package_data_dirs()):
         if (REPO / name).is_dir():
             shutil.copytree(REPO / name, src / name, ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
         else:
@@ -116,3 +126,11 @@ def test_editable_install_reads_the_top_level_folders(tmp_path):
     package, prior, prompts = (Path(line) for line in out.splitlines())
     assert package == src / "sb3_prodvi" / "__init__.py"
     assert prior == src / "priors" / "Hopper-v5" / "1" and prompts == src / "prompts"
+
+
+def test_prodvi_train_with_the_shipped_prior_from_the_wheel(venv):
+    _, prodvi, cwd, env, venv_dir = venv
+    out = _run([str(prodvi), "train", "Hopper-v5", "--prior", "1", "--synthetic", "2000", "--steps", "60",
+                "--learning-starts", "30", "--hidden-dim", "32", "--eval-episodes", "1", "--eval-freq", "60"],
+               cwd=cwd, env={**env, "OMP_NUM_THREADS": "1"}, timeout=600)
+    assert "prior #1: 2000 synthetic transitions" in out and "final evaluation return" in out
