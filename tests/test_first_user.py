@@ -91,10 +91,13 @@ def test_share_features_extractor_is_refused(cls):
 
 
 @pytest.mark.parametrize("cls", ALGOS)
-def test_aux_off_with_an_aux_coef_is_refused(cls):
-    with pytest.raises(ValueError, match="aux=False"):
-        _tiny(cls, aux=False, aux_coef=5.0)
-    assert _tiny(cls, aux=False).aux_coef == 0.0
+def test_aux_off_with_an_aux_coef_warns_that_it_is_unused(cls):
+    with pytest.warns(UserWarning, match="aux_coef=5.0 is not used"):
+        model = _tiny(cls, aux=False, aux_coef=5.0)
+    assert model.aux_coef == 0.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UserWarning)
+        assert _tiny(cls, aux=False).aux_coef == 0.0
 
 
 @pytest.mark.parametrize("cls", [*ALGOS, DeepTD3, DeepSAC])

@@ -1,4 +1,4 @@
-"""Package data: the shipped priors and the prompt templates.
+"""Package data: the shipped priors, the prompt templates and the rl-zoo3 configs.
 
 In the repository they are the top-level ``priors/`` and ``prompts/`` folders. The build
 (``pyproject.toml`` + ``setup.py``) maps them to the packages ``sb3_prodvi._data.priors`` and
@@ -12,11 +12,11 @@ from __future__ import annotations
 import importlib.resources
 from pathlib import Path
 
-NAMES = ("priors", "prompts")
+NAMES = ("priors", "prompts", "zoo_configs")
 
 
 def data_dir(name: str) -> Path:
-    """The folder of shipped package data ``name`` (``"priors"`` or ``"prompts"``).
+    """The folder of shipped package data ``name`` (``"priors"``, ``"prompts"`` or ``"zoo_configs"``).
 
     Looked up with :mod:`importlib.resources` inside the installed package first (wheel or
     ``pip install .``), then as the top-level folder of the source checkout (editable install).

@@ -102,9 +102,10 @@ class EncoderCriticAlgorithm(UniformWarmupMixin):
         if aux_coef is not None and aux_coef < 0:
             raise ValueError(f"aux_coef must be >= 0, got {aux_coef}")
         if not aux and aux_coef:
-            raise ValueError(
-                f"aux=False turns the auxiliary loss off, so aux_coef={aux_coef} would be ignored: "
-                "pass aux=False alone ('w/o Aux') or aux=True with aux_coef."
+            warnings.warn(
+                f"aux=False turns the auxiliary loss off ('w/o Aux'): aux_coef={aux_coef} is not used.",
+                UserWarning,
+                stacklevel=3,
             )
         if aux_coef is None:
             aux_coef = domain_defaults(env_id_of(self.env)).aux_coef

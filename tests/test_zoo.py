@@ -1,0 +1,196 @@
+"""rl-zoo3 integration: every shipped config builds, train/enjoy/record-video/-optimize through the
+entry point, a frozen eval normaliser, priors from YAML."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+import yaml
+
+pytest.importorskip("rl_zoo3")
+
+from sb3_prodvi import zoo  # noqa: E402
+from sb3_prodvi._data import data_dir  # noqa: E402
+from sb3_prodvi.common.normalize import find_normmethod  # noqa: E402
+
+GYM = ["Ant-v5", "HalfCheetah-v5", "Hopper-v5", "Humanoid-v5", "Walker2d-v5"]
+DMC = [f"dm_control/dog-{t}-v0" for t in ("run", "stand", "trot", "walk")] + [
+    f"dm_control/humanoid-{t}-v0" for t in ("run", "stand", "walk")
+]
+TINY = {"learning_starts": 100, "buffer_size": 2000, "policy_kwargs": "dict(hidden_dim=16, z_dim=16)"}
+
+
+def _configs():
+    return {algo: yaml.safe_load((data_dir("zoo_configs") / f"{algo}.yml").read_text()) for algo in zoo.ALGORITHMS}
+
+
+def test_every_config_has_the_paper_tasks_with_numbers_not_strings():
+    for algo, config in _configs().items():
+        assert set(GYM + DMC) <= set(config), algo
+        for env_id, entry in config.items():
+            assert entry["n_timesteps"] == (500_000 if env_id.startswith("dm_control/") else 1_000_000)
+            assert isinstance(entry["learning_rate"], float) and entry["learning_rate"] == 3e-4
+            assert entry["learning_starts"] == 25_000
+            if algo.startswith("prodvi"):
+                dmc = env_id.startswith("dm_control/")
+                assert entry["aux_coef"] == (2.0 if dmc else 10.0)
+                assert entry["make_env"] == {"normalize": True, "queue_size": 400 if dmc else 200}
+
+
+def test_every_config_entry_builds_its_model():
+    """Each entry's keys go to the constructor (as rl-zoo3 passes them), so a misspelt key fails here."""
+    zoo.register()
+    import rl_zoo3
+    from rl_zoo3.exp_manager import ExperimentManager
+
+    from sb3_prodvi.envs import make_env
+
+    envs = {}
+    for algo, config in _configs().items():
+        for env_id in GYM + DMC:
+            entry = dict(config[env_id])
+            env_spec = entry.pop("make_env")
+            entry.pop("n_timesteps")
+            entry["policy_kwargs"] = eval(entry["policy_kwargs"]) if "policy_kwargs" in entry else {}
+            entry["policy_kwargs"].update(hidden_dim=8, z_dim=8) if algo.startswith("prodvi") else entry["policy_kwargs"].update(net_arch=[8, 8])
+            entry["buffer_size"] = 10
+            entry = ExperimentManager._preprocess_schedules(entry)
+            key = (env_id, tuple(sorted(env_spec.items())))
+            if key not in envs:
+                envs[key] = make_env(env_id, **env_spec)
+            model = rl_zoo3.ALGOS[algo](env=envs[key], **entry)
+            if algo.startswith("prodvi"):
+                assert find_normmethod(model.env).stats.queue_size == env_spec["queue_size"]
+                assert model.aux_coef == config[env_id]["aux_coef"]
+    for env in envs.values():
+        env.close()
+
+
+def _write_conf(tmp_path, **extra):
+    entry = {"n_timesteps": 300, "policy": "MlpPolicy", "make_env": {"normalize": True}, "batch_size": 32, **TINY, **extra}
+    path = tmp_path / "conf.yml"
+    path.write_text(yaml.safe_dump({"Hopper-v5": entry}))
+    return path
+
+
+def _train(tmp_path, conf, *flags):
+    zoo.main(["train", "--algo", "prodvi_td3", "--env", "Hopper-v5", "-f", str(tmp_path / "logs"), "--seed", "1",
+              "--eval-freq", "150", "--eval-episodes", "2", "--conf-file", str(conf), *flags])
+    return tmp_path / "logs" / "prodvi_td3" / "Hopper-v5_1"
+
+
+@pytest.fixture
+def recorded_evals(monkeypatch):
+    """rl-zoo3's EvalCallback, observed: after each evaluation, the eval env's statistics next to the
+    training env's (the callback syncs them just before evaluating)."""
+    import rl_zoo3.exp_manager
+    from stable_baselines3.common.callbacks import EvalCallback
+
+    records = []
+
+    class Recording(EvalCallback):
+        def _on_step(self) -> bool:
+            evaluating = self.eval_freq > 0 and self.n_calls % self.eval_freq == 0
+            result = super()._on_step()
+            if evaluating:
+                ev, tr = find_normmethod(self.eval_env), find_normmethod(self.training_env)
+                records.append((ev.training, ev.obs_rms.mean.copy(), tr.obs_rms.mean.copy(), ev.stats.n_accepted))
+            return result
+
+    monkeypatch.setattr(rl_zoo3.exp_manager, "EvalCallback", Recording)
+    return records
+
+
+def test_train_then_enjoy_through_the_entry_point(tmp_path, recorded_evals, capsys):
+    run = _train(tmp_path, _write_conf(tmp_path))
+    assert (run / "Hopper-v5.zip").is_file() and (run / "evaluations.npz").is_file()
+    assert len(np.load(run / "evaluations.npz")["timesteps"]) == 2
+    # the eval env's normaliser was frozen: evaluation episodes did not move its statistics
+    assert len(recorded_evals) == 2
+    for training, eval_mean, train_mean, n_accepted in recorded_evals:
+        assert training is False and n_accepted == 0
+        np.testing.assert_array_equal(eval_mean, train_mean)
+    assert np.any(recorded_evals[-1][2] != 0.0)  # and the training statistics did move
+
+    from sb3_prodvi import ProDVITD3
+
+    saved = ProDVITD3.load(run / "Hopper-v5.zip")
+    capsys.readouterr()
+    zoo.main(["enjoy", "--algo", "prodvi_td3", "--env", "Hopper-v5", "-f", str(tmp_path / "logs"), "--exp-id", "1",
+              "-n", "60", "--no-render"])
+    out = capsys.readouterr().out
+    assert "Episode Reward" in out or "Mean reward" in out
+    # enjoy's env got the saved statistics (from the model zip), frozen
+    import rl_zoo3.utils
+
+    env = rl_zoo3.utils.create_test_env("Hopper-v5", stats_path=str(run / "Hopper-v5"), should_render=False,
+                                        hyperparams=yaml.unsafe_load((run / "Hopper-v5" / "config.yml").read_text()))
+    norm = find_normmethod(env)
+    assert norm.training is False
+    np.testing.assert_array_equal(norm.stats.first_moment, saved.normalizer_statistics["first_moment"])
+
+
+def test_train_with_a_prior_from_yaml(tmp_path):
+    run = _train(tmp_path, _write_conf(tmp_path, prior=1, prior_kwargs={"n_synthetic": 2000, "epochs": 1, "use_cache": False}))
+    from sb3_prodvi import ProDVITD3
+
+    info = ProDVITD3.load(run / "Hopper-v5.zip").prior_info
+    assert info is not None and info["k"] == 1 and info["env_id"] == "Hopper-v5"
+
+
+def test_make_env_next_to_normalize_is_refused(tmp_path):
+    with pytest.raises(ValueError, match="make_env"):
+        _train(tmp_path, _write_conf(tmp_path, normalize=True))
+
+
+def test_optimize_two_trials_reports_a_best_trial(tmp_path, capsys):
+    zoo.main(["train", "--algo", "prodvi_td3", "--env", "Hopper-v5", "-n", "200", "-optimize", "--n-trials", "2",
+              "--n-jobs", "1", "--sampler", "random", "--pruner", "none", "--n-evaluations", "1", "--eval-episodes", "1",
+              "-f", str(tmp_path / "opt"), "--seed", "1", "--no-optim-plots", "--conf-file", str(_write_conf(tmp_path))])
+    out = capsys.readouterr().out
+    assert "Number of finished trials:  2" in out and "Best trial:" in out
+    assert "tau" not in out.split("Best trial:")[1]
+    assert list((tmp_path / "opt" / "prodvi_td3").glob("report_*.csv"))
+
+
+def test_the_sampler_proposes_only_arguments_the_algorithms_take():
+    import inspect
+
+    import optuna
+
+    from sb3_prodvi import ProDVISAC, ProDVITD3
+
+    for algo, cls in (("prodvi_td3", ProDVITD3), ("prodvi_sac", ProDVISAC)):
+        zoo._trial.context = {"algo": algo, "prior": object(), "prior_kwargs": {"n_synthetic": 10}}
+        params = zoo.sample_prodvi_params(optuna.trial.FixedTrial({
+            "learning_rate": 3e-4, "batch_size": 256, "aux_coef": 10.0, "target_update_interval": 250,
+            "policy_delay": 2, "target_policy_noise": 0.2, "exploration_noise": 0.1, "shrink_alpha": 0.5,
+            "queue_size": 200}), 3, 1, {})
+        assert set(params) <= set(inspect.signature(cls.__init__).parameters), algo
+        assert params["prior_kwargs"] == {"n_synthetic": 10, "alpha": 0.5}
+        assert zoo._trial.env_overrides == {"queue_size": 200}
+    zoo._trial.context, zoo._trial.env_overrides = {}, {}
+
+
+def test_record_video(tmp_path):
+    """In a subprocess: rendering needs MUJOCO_GL=egl, which the rest of the suite leaves disabled."""
+    probe = subprocess.run([sys.executable, "-c", "import gymnasium as gym; e = gym.make('Hopper-v5', render_mode='rgb_array');"
+                            " e.reset(); assert e.render().shape[-1] == 3"], env={**os.environ, "MUJOCO_GL": "egl"},
+                           capture_output=True, timeout=120)
+    if probe.returncode != 0:
+        pytest.skip("no offscreen OpenGL (EGL) on this machine")
+    run = _train(tmp_path, _write_conf(tmp_path))
+    assert run.is_dir()
+    script = textwrap.dedent(f"""
+        from sb3_prodvi import zoo
+        zoo.main(["record-video", "--algo", "prodvi_td3", "--env", "Hopper-v5", "-f", {str(tmp_path / 'logs')!r},
+                  "--exp-id", "1", "-n", "40", "-o", {str(tmp_path / 'video')!r}])
+    """)
+    subprocess.run([sys.executable, "-c", script], env={**os.environ, "MUJOCO_GL": "egl"}, check=True,
+                   capture_output=True, timeout=600)
+    assert list((tmp_path / "video").glob("*.mp4"))
