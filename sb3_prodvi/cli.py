@@ -17,9 +17,6 @@ import argparse
 import re
 import sys
 
-ALGOS = ("prodvi_td3", "prodvi_sac", "deep_td3", "deep_sac")  # = experiments.train.ALGOS
-
-
 class _HelpFormatter(argparse.HelpFormatter):
     """Appends ``(default: ...)`` to options that have one."""
 
@@ -92,6 +89,8 @@ _PRIOR_PATH_HELP = "priors root to search instead of the user priors root and th
 
 
 def _add_train(sub: argparse._SubParsersAction) -> None:
+    from sb3_prodvi.experiments.train import ALGOS  # numpy + hyperparams only: cheap
+
     p = sub.add_parser(
         "train", formatter_class=_HelpFormatter, help="train an agent and print its final evaluation return",
         description="Train an agent with the paper's protocol: evaluate every --eval-freq steps (each evaluation "

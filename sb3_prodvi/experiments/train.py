@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import tempfile
 import time
 from dataclasses import asdict, dataclass, field
@@ -139,7 +138,8 @@ def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0,
         out.mkdir(parents=True, exist_ok=True)
         (out / "config.json").write_text(json.dumps(asdict(cfg), indent=2, default=str))
     monitor = None if out is None else out / "monitor" / (f"resume-{start}" if resume else "")
-    env = make_env(cfg.env_id, seed=cfg.seed + start, normalize=normalize, monitor_dir=str(monitor) if monitor else None)
+    env = make_env(cfg.env_id, seed=cfg.seed + start, normalize=normalize,
+                   monitor_dir=str(monitor) if monitor else None)
     eval_env = make_env(cfg.env_id, seed=cfg.seed + 10_000, normalize=normalize, training=False)
     if resume:
         model = cls.load(out / ckpt.MODEL, env=env, device=cfg.device, verbose=verbose)
