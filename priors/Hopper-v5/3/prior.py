@@ -78,25 +78,58 @@ def kinematics(z, pitch, q):
     return ang, jx, jz, cx, cz, pts
 
 
-def substep(z, pitch, q, vx, vz, w, qd, tau_motor):
+def body_terms(z, pitch, q):
+    """Kinematics plus the momentum maps of the current configuration."""
     ang, jx, jz, cx, cz, pts = kinematics(z, pitch, q)
     gx = sum(MASS[b] * cx[b] for b in range(NL)) / M_TOT
     gz = sum(MASS[b] * cz[b] for b in range(NL)) / M_TOT
     i_tot = sum(I_LINK[b] + MASS[b] * ((cx[b] - gx) ** 2 + (cz[b] - gz) ** 2) for b in range(NL))
+    jnt = []
+    for j in range(NJ):
+        bj = JOINT_LINK[j]
+        px, pz = jx[bj], jz[bj]
+        rest = [b for b in range(NL) if b not in SUB[j]]
+        i_dist = sum(I_LINK[b] + MASS[b] * ((cx[b] - px) ** 2 + (cz[b] - pz) ** 2) for b in SUB[j])
+        i_prox = sum(I_LINK[b] + MASS[b] * ((cx[b] - px) ** 2 + (cz[b] - pz) ** 2) for b in rest)
+        h_j = sum(I_LINK[b] + MASS[b] * ((cx[b] - gx) * (cx[b] - px) + (cz[b] - gz) * (cz[b] - pz))
+                  for b in SUB[j])
+        jcx = sum(MASS[b] * (cz[b] - pz) for b in SUB[j]) / M_TOT
+        jcz = sum(-MASS[b] * (cx[b] - px) for b in SUB[j]) / M_TOT
+        grav_sub = sum(MASS[b] * GRAV * (cx[b] - px) for b in SUB[j])
+        jnt.append(dict(px=px, pz=pz, i_red=i_dist * i_prox / (i_dist + i_prox), h=h_j,
+                        jcx=jcx, jcz=jcz, grav_sub=grav_sub))
+    jcpx, jcpz = _perp(gx, gz, jx[0], jz[0])
+    return dict(jx=jx, jz=jz, pts=pts, gx=gx, gz=gz, i_tot=i_tot, jnt=jnt, jcpx=jcpx, jcpz=jcpz)
 
-    # contact heights and soft "is grounded" weights
+
+def momenta(T, vx, vz, w, qd):
+    """COM velocity and angular momentum about the COM (step 5)."""
+    vcx = vx + T['jcpx'] * w + sum(T['jnt'][j]['jcx'] * qd[j] for j in range(NJ))
+    vcz = vz + T['jcpz'] * w + sum(T['jnt'][j]['jcz'] * qd[j] for j in range(NJ))
+    ang_l = T['i_tot'] * w + sum(T['jnt'][j]['h'] * qd[j] for j in range(NJ))
+    return vcx, vcz, ang_l
+
+
+def torso_velocity(T, vcx, vcz, ang_l, qd):
+    """Invert the momentum maps: torso spin and velocity that carry the given momenta."""
+    w = (ang_l - sum(T['jnt'][j]['h'] * qd[j] for j in range(NJ))) / T['i_tot']
+    vx = vcx - T['jcpx'] * w - sum(T['jnt'][j]['jcx'] * qd[j] for j in range(NJ))
+    vz = vcz - T['jcpz'] * w - sum(T['jnt'][j]['jcz'] * qd[j] for j in range(NJ))
+    return vx, vz, w
+
+
+def substep(z, pitch, q, vx, vz, w, qd, tau_motor):
+    T = body_terms(z, pitch, q)
+    vcx, vcz, ang_l = momenta(T, vx, vz, w, qd)
+    pts = T['pts']
     heights = [pts[k][1] + Z_OFFSET - CONTACTS[k][3] for k in range(len(CONTACTS))]
     wgt = [np.clip((0.01 - h) / 0.02, 0.0, 1.0) for h in heights]
 
-    # ---------------- step 3: per-joint torque balance with context-dependent inertia
-    qd_new = []
+    # ---------------- steps 3-4: per-joint spring/damper/motor response and joint limits
+    qd_new, i_flex = [], []
     for j in range(NJ):
         lo, hi, damp, stiff, arm, gear = JOINTS[j]
-        bj = JOINT_LINK[j]
-        px, pz = jx[bj], jz[bj]
-        i_dist = sum(I_LINK[b] + MASS[b] * ((cx[b] - px) ** 2 + (cz[b] - pz) ** 2) for b in SUB[j])
-        i_prox = sum(I_LINK[b] + MASS[b] * ((cx[b] - px) ** 2 + (cz[b] - pz) ** 2)
-                     for b in range(NL) if b not in SUB[j])
+        J = T['jnt'][j]
         g_s = np.zeros_like(z)
         g_r = np.zeros_like(z)
         for k, (b, *_c) in enumerate(CONTACTS):
@@ -104,81 +137,69 @@ def substep(z, pitch, q, vx, vz, w, qd, tau_motor):
                 g_s = np.maximum(g_s, wgt[k])
             else:
                 g_r = np.maximum(g_r, wgt[k])
-        i_red = i_dist * i_prox / (i_dist + i_prox)
-        i_eff = arm + ((1 - g_s) * (1 - g_r) * i_red + g_s * (1 - g_r) * i_prox
-                       + (1 - g_s) * g_r * i_dist + g_s * g_r * (i_dist + i_prox))
-        grav_sub = sum(MASS[b] * GRAV * (cx[b] - px) for b in SUB[j])
-        grav_rest = sum(MASS[b] * GRAV * (cx[b] - px) for b in range(NL) if b not in SUB[j])
-        tau_g = g_s * (1 - g_r) * (-grav_rest) + (1 - g_s) * g_r * grav_sub
-        tau = tau_motor[j] - stiff * q[j] + tau_g
-        v = (qd[j] + H_SUB * tau / i_eff) / (1.0 + H_SUB * damp / i_eff)
-        # ---------------- step 4: joint limits (one-sided velocity constraint)
+        i_eff = arm + J['i_red']
+        i_flex.append(i_eff)
+        # a limb hanging from a supported body is pulled down by its own weight; the load on stance
+        # joints reaches them through the contact impulses (step 7)
+        tau = tau_motor[j] - stiff * q[j] + (1 - g_s) * g_r * J['grav_sub']
+        v = (qd[j] + H_SUB * tau / i_eff) / (1.0 + H_SUB * damp / i_eff + H_SUB ** 2 * stiff / i_eff)
         vmin = np.where(q[j] >= lo, (lo - q[j]) / H_SUB, np.minimum((lo - q[j]) / TAU_LIMIT, 10.0))
         vmax = np.where(q[j] <= hi, (hi - q[j]) / H_SUB, np.maximum((hi - q[j]) / TAU_LIMIT, -10.0))
-        v = np.minimum(np.maximum(v, vmin), vmax)
-        qd_new.append(np.clip(v, -50.0, 50.0))
-
-    # ---------------- steps 5-6: momentum redistribution + gravity on the COM
-    dw = np.zeros_like(z)
-    dvx = np.zeros_like(z)
-    dvz = -GRAV * H_SUB * np.ones_like(z)
-    for j in range(NJ):
-        bj = JOINT_LINK[j]
-        px, pz = jx[bj], jz[bj]
-        dq = qd_new[j] - qd[j]
-        h_j = sum(I_LINK[b] + MASS[b] * ((cx[b] - gx) * (cx[b] - px) + (cz[b] - gz) * (cz[b] - pz))
-                  for b in SUB[j])
-        dw = dw - h_j * dq / i_tot
-        jcx = sum(MASS[b] * _perp(cx[b], cz[b], px, pz)[0] for b in SUB[j]) / M_TOT
-        jcz = sum(MASS[b] * _perp(cx[b], cz[b], px, pz)[1] for b in SUB[j]) / M_TOT
-        dvx = dvx - jcx * dq
-        dvz = dvz - jcz * dq
-    tpx, tpz = _perp(gx, gz, jx[0], jz[0])
-    dvx = dvx - tpx * dw
-    dvz = dvz - tpz * dw
-    w = w + dw
-    vx = vx + dvx
-    vz = vz + dvz
+        qd_new.append(np.clip(np.minimum(np.maximum(v, vmin), vmax), -50.0, 50.0))
     qd = qd_new
 
-    # ---------------- step 7: contact impulses on the composite body (projected Gauss-Seidel)
+    # ---------------- step 6: gravity acts on the COM only
+    vcz = vcz - GRAV * H_SUB
+
+    # ---------------- step 7: frictional contact impulses (projected Gauss-Seidel)
     acc_n = [np.zeros_like(z) for _ in CONTACTS]
     acc_t = [np.zeros_like(z) for _ in CONTACTS]
-    ox, oz = _perp(jx[0], jz[0], gx, gz)    # torso-origin velocity per unit composite spin about COM
     for _it in range(4):
         for k, (b, *_c) in enumerate(CONTACTS):
             active = heights[k] < 0.002
             ptx, ptz = pts[k]
-            ux, uz = _perp(ptx, ptz, jx[0], jz[0])
+            vx, vz, w = torso_velocity(T, vcx, vcz, ang_l, qd)
+            ux, uz = _perp(ptx, ptz, T['jx'][0], T['jz'][0])
             vpx, vpz = vx + w * ux, vz + w * uz
+            dxp, dzp = ptx - T['gx'], ptz - T['gz']
+            kxx = 1.0 / M_TOT + dzp ** 2 / T['i_tot']
+            kzz = 1.0 / M_TOT + dxp ** 2 / T['i_tot']
+            jac = []
             for j in ANC[b]:
-                bj = JOINT_LINK[j]
-                ax, az = _perp(ptx, ptz, jx[bj], jz[bj])
+                ax, az = _perp(ptx, ptz, T['jnt'][j]['px'], T['jnt'][j]['pz'])
+                jac.append((j, ax, az))
                 vpx = vpx + qd[j] * ax
                 vpz = vpz + qd[j] * az
-            dxp, dzp = ptx - gx, ptz - gz
-            kxx = 1.0 / M_TOT + dzp ** 2 / i_tot
-            kzz = 1.0 / M_TOT + dxp ** 2 / i_tot
+                kxx = kxx + ax ** 2 / i_flex[j]
+                kzz = kzz + az ** 2 / i_flex[j]
             v_target = np.clip(-heights[k] / TAU_CONTACT, 0.0, 1.0)
             pn = np.where(active, np.maximum(acc_n[k] + (v_target - vpz) / kzz, 0.0), 0.0)
-            dpn = pn - acc_n[k]
-            acc_n[k] = pn
-            vpx_after = vpx + dpn * (-dzp * dxp / i_tot)
-            pt = np.clip(acc_t[k] - vpx_after / kxx, -MU * pn, MU * pn)
-            dpt = pt - acc_t[k]
-            acc_t[k] = pt
-            dspin = (dzp * dpt - dxp * dpn) / i_tot
-            vx = vx + dpt / M_TOT + dspin * ox
-            vz = vz + dpn / M_TOT + dspin * oz
-            w = w + dspin
+            pt = np.clip(acc_t[k] - vpx / kxx, -MU * pn, MU * pn)
+            dpn, dpt = pn - acc_n[k], pt - acc_t[k]
+            acc_n[k], acc_t[k] = pn, pt
+            # external impulse: changes the whole-body momenta ...
+            vcx = vcx + dpt / M_TOT
+            vcz = vcz + dpn / M_TOT
+            ang_l = ang_l + (dzp * dpt - dxp * dpn)
+            # ... and, through the hinges of the touching limb, the joint rates (J^T P)
+            for (j, ax, az) in jac:
+                qd[j] = qd[j] + (ax * dpt + az * dpn) / i_flex[j]
 
-    vx = np.clip(vx, -50.0, 50.0)
-    vz = np.clip(vz, -50.0, 50.0)
+    vcx = np.clip(vcx, -50.0, 50.0)
+    vcz = np.clip(vcz, -50.0, 50.0)
+    qd = [np.clip(v, -50.0, 50.0) for v in qd]
+    vx, vz, w = torso_velocity(T, vcx, vcz, ang_l, qd)
     w = np.clip(w, -50.0, 50.0)
-    # ---------------- step 8: semi-implicit position update
+    # ---------------- step 8: semi-implicit position update, then re-express the conserved momenta
+    # in the new configuration (this carries the centripetal / configuration-change terms)
     z = z + H_SUB * vz
     pitch = pitch + H_SUB * w
     q = [q[j] + H_SUB * qd[j] for j in range(NJ)]
+    T2 = body_terms(z, pitch, q)
+    vx, vz, w = torso_velocity(T2, vcx, vcz, ang_l, qd)
+    vx = np.clip(vx, -50.0, 50.0)
+    vz = np.clip(vz, -50.0, 50.0)
+    w = np.clip(w, -50.0, 50.0)
     return z, pitch, q, vx, vz, w, qd
 
 
