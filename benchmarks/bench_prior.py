@@ -11,15 +11,29 @@ because the shipped prior is reviewed code and passes the static gate first.
 
 Usage: python benchmarks/bench_prior.py [--rows 1048576] [--sample-rows 4000] [--repeats 5]
        [--no-write]    (otherwise the output replaces ``## bench_prior`` in RESULTS.md)
+
+``--memory`` instead measures distillation memory (issue 7, item 6): for each env and N, a
+fresh child process builds the synthetic data of the shipped prior through the sandbox and
+pretrains the paper-width encoder+decoder on it (``--memory-epochs``, default 1), while this
+process samples the RSS of the child and all its descendants (the sandbox workers) from /proc
+every 50 ms. The peak of the tree's summed RSS is reported (shared pages, e.g. the workers'
+shared memory, count once per process: an upper bound), with PSS beside it. The output replaces
+``## bench_prior memory`` in RESULTS.md.
+
+    python benchmarks/bench_prior.py --memory [--memory-envs Humanoid-v5,dm_control/dog-run-v0]
+           [--memory-n 100000,300000,1000000] [--memory-epochs 1]
 """
 
 from __future__ import annotations
 
 import argparse
 import io
+import json
 import os
 import platform
+import subprocess
 import sys
+import threading
 import time
 from contextlib import redirect_stdout
 
@@ -27,9 +41,11 @@ import numpy as np
 
 from _bench_utils import RESULTS, write_section  # benchmarks/ is the script dir
 
+from sb3_prodvi.hyperparams import NETWORK, PRODVI
 from sb3_prodvi.sandbox import PriorSandbox, static_check
 
 SECTION = "## bench_prior"
+MEMORY_SECTION = "## bench_prior memory"
 
 FALLBACK_HOPPER_LIKE = """
 import numpy as np
@@ -171,18 +187,153 @@ def measure(rows: int, sample_rows: int, repeats: int) -> str:
     return out.getvalue()
 
 
+# --- distillation memory (--memory) --------------------------------------------------------------
+
+_PAGE = os.sysconf("SC_PAGE_SIZE")
+
+
+def _children() -> dict[int, list[int]]:
+    """ppid -> child pids of every process visible in /proc."""
+    tree: dict[int, list[int]] = {}
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as fh:
+                    ppid = int(fh.read().rsplit(")", 1)[1].split()[1])
+            except (OSError, IndexError, ValueError):
+                continue
+            tree.setdefault(ppid, []).append(int(entry))
+    return tree
+
+
+def tree_memory(root: int, pss: bool = False) -> tuple[int, int]:
+    """(number of processes, summed RSS or PSS bytes) of ``root`` and all its descendants."""
+    tree, todo, total, count = _children(), [root], 0, 0
+    while todo:
+        pid = todo.pop()
+        todo.extend(tree.get(pid, []))
+        try:
+            if pss:
+                with open(f"/proc/{pid}/smaps_rollup") as fh:
+                    total += next(int(line.split()[1]) * 1024 for line in fh if line.startswith("Pss:"))
+            else:
+                with open(f"/proc/{pid}/statm") as fh:
+                    total += int(fh.read().split()[1]) * _PAGE
+            count += 1
+        except (OSError, StopIteration, ValueError):
+            pass  # the process ended between the listing and the read
+    return count, total
+
+
+class TreeSampler(threading.Thread):
+    """Samples :func:`tree_memory` of ``pid`` every ``interval`` s; keeps the peaks."""
+
+    def __init__(self, pid: int, interval: float = 0.05) -> None:
+        super().__init__(daemon=True)
+        self.pid, self.interval, self.done = pid, interval, threading.Event()
+        self.peak_rss = self.peak_pss = self.max_processes = 0
+
+    def run(self) -> None:
+        while not self.done.is_set():
+            n, rss = tree_memory(self.pid)
+            _, pss = tree_memory(self.pid, pss=True)
+            self.peak_rss, self.peak_pss = max(self.peak_rss, rss), max(self.peak_pss, pss)
+            self.max_processes = max(self.max_processes, n)
+            self.done.wait(self.interval)
+
+
+def memory_child(env_id: str, n: int, epochs: int, width: int, batch_size: int) -> None:
+    """(In the child) distil the shipped prior of ``env_id`` on ``n`` rows; print a json line."""
+    from sb3_prodvi.prior.store import load_prior
+    try:
+        from sb3_prodvi.distill.pretrain import pretrain_state_action_modules
+    except ImportError:  # the layout before issue 7 (to measure "before" on an old checkout)
+        from sb3_prodvi.prior.distill import pretrain_state_action_modules
+
+    prior = load_prior(env_id)
+    started = time.perf_counter()
+    try:
+        from sb3_prodvi.distill import DistillConfig
+    except ImportError:  # before issue 7: keyword arguments
+        _, _, report = pretrain_state_action_modules(prior, width, width, n_synthetic=n, epochs=epochs,
+                                                     batch_size=batch_size, progress=False)
+    else:
+        _, _, report = pretrain_state_action_modules(prior, width, width, DistillConfig(n_synthetic=n, epochs=epochs, batch_size=batch_size),
+                                                     progress=False)
+    print(json.dumps({"obs_dim": prior.obs_dim, "act_dim": prior.act_dim, "n_used": report.n_used,
+                      "in_memory": report.in_memory, "seconds": time.perf_counter() - started,
+                      "final_loss": report.final_loss}))
+
+
+def measure_memory(env_ids: list[str], ns: list[int], epochs: int, width: int, batch_size: int) -> str:
+    """One child per (env, N); the peak RSS / PSS of its process tree, as a markdown table."""
+    load_before = os.getloadavg()
+    lines = ["| env | obs, act | N | rows kept in RAM | peak RSS, tree | peak PSS, tree | processes | seconds |",
+             "|---|---|---|---|---|---|---|---|"]
+    for env_id in env_ids:
+        for n in ns:
+            proc = subprocess.Popen([sys.executable, __file__, "--memory-child", env_id, str(n), str(epochs),
+                                     str(width), str(batch_size)],
+                                    stdout=subprocess.PIPE, text=True)
+            sampler = TreeSampler(proc.pid)
+            sampler.start()
+            out, _ = proc.communicate()
+            sampler.done.set()
+            sampler.join()
+            if proc.returncode:
+                raise SystemExit(f"memory child for {env_id} N={n} failed ({proc.returncode})")
+            info = json.loads(out.strip().splitlines()[-1])
+            gib = 1 << 30
+            lines.append(f"| {env_id} | {info['obs_dim']}, {info['act_dim']} | {n:,} | "
+                         f"{'yes' if info['in_memory'] else 'no (regenerated per epoch)'} | "
+                         f"{sampler.peak_rss / gib:.2f} GiB | {sampler.peak_pss / gib:.2f} GiB | "
+                         f"{sampler.max_processes} | {info['seconds']:.0f} |")
+            print(lines[-1], flush=True)
+    load_after = os.getloadavg()
+    head = (f"machine: {platform.machine()}, {os.cpu_count()} CPUs shared with other jobs; load average "
+            f"(1, 5, 15 min) {load_before[0]:.1f}, {load_before[1]:.1f}, {load_before[2]:.1f} at start, "
+            f"{load_after[0]:.1f}, {load_after[1]:.1f}, {load_after[2]:.1f} at end; python "
+            f"{platform.python_version()}, numpy {np.__version__}\n"
+            f"distillation of the shipped prior #1, encoder+decoder widths {width} (paper: {NETWORK.hidden_dim}), "
+            f"{epochs} epoch(s) at batch {batch_size} (paper: {PRODVI.batch_size}); "
+            f"RSS/PSS of the child and its sandbox workers summed, sampled every 50 ms\n\n")
+    return head + "\n".join(lines) + "\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--rows", type=int, default=1 << 20)
     ap.add_argument("--sample-rows", type=int, default=4_000)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--no-write", action="store_true")
+    ap.add_argument("--memory", action="store_true", help="measure distillation memory instead")
+    ap.add_argument("--memory-envs", default="Humanoid-v5,dm_control/dog-run-v0")
+    ap.add_argument("--memory-n", default="100000,300000,1000000")
+    ap.add_argument("--memory-epochs", type=int, default=1)
+    ap.add_argument("--memory-width", type=int, default=NETWORK.hidden_dim,
+                    help="encoder/decoder widths (memory barely depends on them; time does)")
+    ap.add_argument("--memory-batch", type=int, default=PRODVI.batch_size,
+                    help="pretraining batch size (memory barely depends on it; the number of steps does)")
+    ap.add_argument("--memory-child", nargs=5, metavar=("ENV", "N", "EPOCHS", "WIDTH", "BATCH"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
-    text = measure(args.rows, args.sample_rows, args.repeats)
-    sys.stdout.write(text)
+    if args.memory_child:
+        memory_child(args.memory_child[0], *(int(x) for x in args.memory_child[1:]))
+        return 0
+    stamp = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
+    if args.memory:
+        ns = [int(x) for x in args.memory_n.split(",")]
+        text = measure_memory(args.memory_envs.split(","), ns, args.memory_epochs, args.memory_width,
+                              args.memory_batch)
+        section = MEMORY_SECTION
+        command = (f"python benchmarks/bench_prior.py --memory --memory-width {args.memory_width} "
+                   f"--memory-batch {args.memory_batch}")
+    else:
+        text = measure(args.rows, args.sample_rows, args.repeats)
+        section, command = SECTION, "python benchmarks/bench_prior.py"
+        sys.stdout.write(text)
     if not args.no_write:
-        stamp = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
-        write_section(SECTION, f"`python benchmarks/bench_prior.py` ({stamp})\n\n```\n{text}```")
+        write_section(section, f"`{command}` ({stamp})\n\n```\n{text}```" if not args.memory
+                      else f"`{command} --memory-n {args.memory_n}` ({stamp})\n\n{text}")
         print(f"(written to {RESULTS})")
     return 0
 

@@ -14,6 +14,7 @@ import torch as th
 
 from sb3_prodvi import ProDVISAC, ProDVITD3, load_prior, make_env, pretrain_from_prior
 from sb3_prodvi.common.networks import StateActionEncoder
+from sb3_prodvi.distill import DistillConfig
 from sb3_prodvi.distill.pretrain import (
     _fresh_modules, cache_key, pretrain_state_action_modules, shrink_and_perturb, synthetic_loss,
 )
@@ -138,8 +139,8 @@ def test_a_prior_failing_too_often_is_rejected(cache):
 
 def test_pretraining_lowers_the_loss_on_held_out_synthetic_data():
     prior = load_prior("Hopper-v5")
-    encoder, decoder, report = pretrain_state_action_modules(prior, 64, 64, n_synthetic=N, epochs=2,
-                                                             seed=0, progress=False)
+    encoder, decoder, report = pretrain_state_action_modules(prior, 64, 64, DistillConfig(n_synthetic=N, epochs=2),
+                                                             progress=False)
     assert report.n_used == N and report.n_failed == 0 and np.isfinite(report.final_loss)
     untrained_encoder, untrained_decoder = _fresh_modules(OBS, ACT, 64, 64, seed=0)  # the start point
     with PriorSandbox(prior.source, OBS, ACT) as sb:

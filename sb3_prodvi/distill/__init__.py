@@ -4,6 +4,7 @@
   through the sandbox in bounded memory (numpy only);
 * :mod:`~sb3_prodvi.distill.pretrain` — encoder+decoder pretraining, :func:`shrink_and_perturb`,
   :func:`pretrain_from_prior` and :func:`apply_prior` (what ``prior=`` runs);
+* :mod:`~sb3_prodvi.distill.config` — :class:`DistillConfig`, the settings of one distillation;
 * :mod:`~sb3_prodvi.distill.cache` — pretrained weights on disk, keyed by what actually ran.
 
 Imports :mod:`sb3_prodvi.sandbox` and :mod:`sb3_prodvi.prior`, never the reverse.
@@ -14,10 +15,12 @@ from __future__ import annotations
 import importlib
 
 _NAMES = {
-    **dict.fromkeys(("cache_key", "default_cache_dir"), "cache"),
+    **dict.fromkeys(("cache_key", "default_cache_dir", "pretraining_fields"), "cache"),
+    "DistillConfig": "config",
     **dict.fromkeys(("PretrainReport", "apply_prior", "pretrain_from_prior", "pretrain_state_action_modules",
                      "shrink_and_perturb", "synthetic_loss"), "pretrain"),
-    **dict.fromkeys(("SyntheticTransitions", "TargetStatistics", "scale_actions", "synthetic_inputs"),
+    **dict.fromkeys(("SyntheticTransitions", "TargetStatistics", "chunk_rows_for", "scale_actions",
+                     "synthetic_inputs"),
                     "synthetic"),
 }
 

@@ -1,6 +1,10 @@
 """On-disk cache of pretrained encoder+decoder weights (SPEC §3.9), used by :mod:`~sb3_prodvi.distill.pretrain`.
 
-Entries are keyed by the sha256 of the settings that determine the result; writes are atomic
+Entries are keyed by the sha256 of what determines the result, taken from what actually runs
+(:func:`pretraining_fields`): the program text given to the sandbox, the description, the
+dims, the action bounds sampled and those the encoder is fed, the network shapes, the
+:class:`~sb3_prodvi.distill.config.DistillConfig`, the sandbox settings and the torch, numpy
+and package versions — not the hash a prior's ``meta.json`` claims. Writes are atomic
 (temporary file + rename); an unreadable or mismatching entry is ignored and rebuilt.
 """
 
@@ -14,12 +18,19 @@ import os
 import tempfile
 import warnings
 from pathlib import Path
+from dataclasses import asdict
 from typing import Any
 
+import numpy as np
 import torch as th
 from torch import nn
 
-CACHE_FORMAT = 1
+from sb3_prodvi.distill.config import DistillConfig
+
+CACHE_FORMAT = 2
+
+__all__ = ["CACHE_FORMAT", "cache_key", "default_cache_dir", "load_cached", "pretraining_fields", "save_cached"]
+
 
 def default_cache_dir() -> Path:
     """``$PRODVI_CACHE`` if set, else ``~/.cache/sb3_prodvi/pretrained``."""
@@ -30,6 +41,34 @@ def default_cache_dir() -> Path:
 def cache_key(fields: dict[str, Any]) -> str:
     """sha256 hex digest of the json of ``fields`` (sorted keys): the cache file's name."""
     return hashlib.sha256(json.dumps(fields, sort_keys=True).encode("utf-8")).hexdigest()
+
+
+def _sha256(text: str) -> str:
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def _floats(x) -> list[float]:
+    return [float(v) for v in np.asarray(x, np.float64).ravel()]
+
+
+def pretraining_fields(source: str, description: str, obs_dim: int, act_dim: int, hidden_dim: int,
+                       z_dim: int, config: DistillConfig, sample_bounds: tuple, encoder_bounds: tuple,
+                       sandbox_kwargs: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The json-able fields a pretraining result is keyed by (see the module docstring).
+
+    ``source`` is the program text the sandbox runs, ``sample_bounds`` the ``(low, high)`` the
+    synthetic actions are drawn from, ``encoder_bounds`` those mapped to the encoder's [-1, 1].
+    """
+    from sb3_prodvi import __version__
+
+    return {
+        "format": CACHE_FORMAT, "program_sha256": _sha256(source), "description_sha256": _sha256(description),
+        "obs_dim": int(obs_dim), "act_dim": int(act_dim), "hidden_dim": int(hidden_dim), "z_dim": int(z_dim),
+        "sample_action_low": _floats(sample_bounds[0]), "sample_action_high": _floats(sample_bounds[1]),
+        "encoder_action_low": _floats(encoder_bounds[0]), "encoder_action_high": _floats(encoder_bounds[1]),
+        "config": asdict(config), "sandbox": {k: repr(v) for k, v in sorted((sandbox_kwargs or {}).items())},
+        "torch": str(th.__version__), "numpy": str(np.__version__), "version": str(__version__),
+    }
 
 
 def load_cached(path: Path, fields: dict[str, Any], encoder: nn.Module, decoder: nn.Module) -> dict | None:

@@ -17,7 +17,8 @@ decoder on ``MSE(d(f(o, a)), õ')`` with AdamW, and initialises the model's enco
   the ``_u`` / ``_v`` buffers are power-iteration estimates, not parameters: the pretrained ones
   are kept, then :func:`pretrain_from_prior` runs a few power iterations on ``θ_init`` so the
   target critic (eval mode: no iterations) does not use stale estimates.
-* **Cache**: the pre-shrink encoder+decoder state_dicts, keyed by :func:`cache_key`, in
+* **Cache**: the pre-shrink encoder+decoder state_dicts, keyed by :func:`cache_key` of what
+  actually runs (:func:`~sb3_prodvi.distill.cache.pretraining_fields`), in
   ``cache_dir`` / ``$PRODVI_CACHE`` / ``~/.cache/sb3_prodvi/pretrained``; written atomically
   (temporary file + rename); an unreadable or mismatching file is ignored and rebuilt.
 """
@@ -39,13 +40,14 @@ import torch.nn.functional as F
 from torch import nn
 
 from sb3_prodvi.common.networks import ObservationDecoder, StateActionEncoder
+from sb3_prodvi.distill.cache import cache_key, default_cache_dir, load_cached, pretraining_fields, save_cached
+from sb3_prodvi.distill.config import DistillConfig
+from sb3_prodvi.distill.synthetic import MAX_RAM_BYTES, SyntheticTransitions, scale_actions
 from sb3_prodvi.hyperparams import PRODVI
 from sb3_prodvi.sandbox import PriorSandbox
-from sb3_prodvi.distill.cache import cache_key, default_cache_dir, load_cached, save_cached
-from sb3_prodvi.distill.synthetic import CHUNK_ROWS, MAX_RAM_BYTES, SyntheticTransitions, scale_actions
 
-__all__ = ["PretrainReport", "apply_prior", "cache_key", "default_cache_dir", "pretrain_from_prior",
-           "pretrain_state_action_modules", "shrink_and_perturb", "synthetic_loss"]
+__all__ = ["DistillConfig", "PretrainReport", "apply_prior", "cache_key", "default_cache_dir",
+           "pretrain_from_prior", "pretrain_state_action_modules", "shrink_and_perturb", "synthetic_loss"]
 
 _POWER_ITERATIONS = 20  # refresh of the SN u/v estimates after shrink-and-perturb
 
@@ -181,6 +183,7 @@ def _train(encoder: nn.Module, decoder: nn.Module, data: SyntheticTransitions, *
                         shown = min(len(o), s + batch_size)
                         bar.set_postfix(epoch=epoch + 1, loss=f"{loss_sum.item() / n_batches:.4f}")
                 bar.update(len(o) - shown)
+                del obs, act, target, o, a, t, order  # release this chunk before the next is built
             last_epoch_loss = loss_sum.item() / max(1, n_batches)
             bar.set_postfix(epoch=epoch + 1, loss=f"{last_epoch_loss:.4f}")
     finally:
@@ -189,42 +192,41 @@ def _train(encoder: nn.Module, decoder: nn.Module, data: SyntheticTransitions, *
 
 
 def pretrain_state_action_modules(
-    prior: Any, hidden_dim: int, z_dim: int, *, n_synthetic: int = PRODVI.n_synthetic,
-    epochs: int = PRODVI.epochs, seed: int = 0, batch_size: int = PRODVI.batch_size,
-    learning_rate: float = PRODVI.learning_rate, weight_decay: float = PRODVI.weight_decay,
-    device: th.device | str = "cpu", progress: bool = True, chunk_rows: int = CHUNK_ROWS,
-    max_ram_bytes: int = MAX_RAM_BYTES, sandbox_kwargs: dict[str, Any] | None = None,
+    prior: Any, hidden_dim: int, z_dim: int, config: DistillConfig = DistillConfig(), *,
+    device: th.device | str = "cpu", progress: bool = True, sandbox_kwargs: dict[str, Any] | None = None,
     encoder_action_bounds: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[StateActionEncoder, ObservationDecoder, PretrainReport]:
     """Build the synthetic dataset of ``prior`` in the sandbox and pretrain encoder + decoder.
 
-    No model and no cache: :func:`pretrain_from_prior` adds those. ``encoder_action_bounds``
-    are the bounds mapped to [-1, 1] for the encoder (default: the prior's action bounds).
+    No model and no cache: :func:`pretrain_from_prior` adds those. ``prior`` needs ``source``,
+    ``obs_dim``, ``act_dim``, ``action_low`` and ``action_high`` (the bounds actions are drawn
+    from); ``encoder_action_bounds`` are the bounds mapped to [-1, 1] for the encoder (default:
+    the prior's). ``sandbox_kwargs`` go to :class:`~sb3_prodvi.sandbox.PriorSandbox`.
     """
     started = time.perf_counter()
     device = th.device(device)
     low, high = prior.action_low, prior.action_high
     scale = encoder_action_bounds or (low, high)
-    encoder, decoder = _fresh_modules(prior.obs_dim, prior.act_dim, hidden_dim, z_dim, seed)
+    encoder, decoder = _fresh_modules(prior.obs_dim, prior.act_dim, hidden_dim, z_dim, config.seed)
     encoder.to(device), decoder.to(device)
     with PriorSandbox(prior.source, prior.obs_dim, prior.act_dim, action_low=low, action_high=high,
                       **(sandbox_kwargs or {})) as sandbox:
-        data = SyntheticTransitions(sandbox, n_synthetic, seed, low, high, obs_clip=PRODVI.obs_clip,
-                                    chunk_rows=chunk_rows, max_ram_bytes=max_ram_bytes)
+        data = SyntheticTransitions(sandbox, config.n_synthetic, config.seed, low, high, obs_clip=config.obs_clip,
+                                    chunk_bytes=config.chunk_bytes, max_ram_bytes=config.max_ram_bytes)
         from tqdm.auto import tqdm
 
         with tqdm(total=data.n, disable=not progress, unit="sample", unit_scale=True,
                   desc="ProDVI synthetic data", dynamic_ncols=True) as bar:
             stats = data.fit_statistics(progress=bar.update)
-        final_loss = _train(encoder, decoder, data, epochs=epochs, batch_size=batch_size, lr=learning_rate,
-                            weight_decay=weight_decay, seed=seed, device=device,
-                            scale=(np.asarray(scale[0], np.float64), np.asarray(scale[1], np.float64)),
-                            progress=progress)
+        final_loss = _train(encoder, decoder, data, epochs=config.epochs, batch_size=config.batch_size,
+                            lr=config.learning_rate, weight_decay=config.weight_decay, seed=config.seed,
+                            device=device, progress=progress,
+                            scale=(np.asarray(scale[0], np.float64), np.asarray(scale[1], np.float64)))
     summary = stats.summary()
     report = PretrainReport(
-        n_requested=data.n, n_used=data.n_used, n_failed=data.n_failed, epochs=epochs,
+        n_requested=data.n, n_used=data.n_used, n_failed=data.n_failed, epochs=config.epochs,
         final_loss=final_loss, seconds=time.perf_counter() - started, cache_hit=False, cache_path=None,
-        alpha=1.0, seed=seed, target_mean=summary["mean"], target_std=summary["std"],
+        alpha=1.0, seed=config.seed, target_mean=summary["mean"], target_std=summary["std"],
         n_constant_dims=stats.n_constant, in_memory=data.in_memory,
         sandbox_mode="/".join(sorted(data.modes)), errors=list(data.errors))
     return encoder, decoder, report
@@ -258,7 +260,9 @@ def pretrain_from_prior(
     Pretrains (or loads from the cache) an encoder+decoder of the model's critic shapes on
     ``n_synthetic`` synthetic transitions for ``epochs`` epochs, then sets the online and target
     encoders to ``alpha * pretrained + (1 - alpha) * fresh``. The decoder stays as it is.
-    Call it before training (the critic optimiser's moments are not reset).
+    Call it before training (the critic optimiser's moments are not reset). Sets
+    ``model.prior_info`` (env id, k, content hash, the settings used, the report), which is
+    saved with the model.
 
     :param prior: a :class:`~sb3_prodvi.prior.store.Prior` (``load_prior("Hopper-v5")``).
     :param seed: seeds the synthetic data, the pretrained network's initialisation and the
@@ -266,39 +270,33 @@ def pretrain_from_prior(
     :param cache_dir: default ``$PRODVI_CACHE`` or ``~/.cache/sb3_prodvi/pretrained``.
     :param sandbox_kwargs: passed to :class:`~sb3_prodvi.sandbox.PriorSandbox`
         (``timeout``, ``n_workers``, ``max_failure_rate``, ...).
+    :param max_ram_bytes: keep the float32 targets in RAM up to this size (else regenerate them).
     :raises ValueError: dims of prior and model differ; alpha outside [0, 1]; n_synthetic,
         epochs or batch_size not positive. :class:`PriorRejected` when the prior fails too often.
     """
-    from sb3_prodvi import __version__
-
     obs_dim, act_dim, hidden_dim, z_dim = _model_dims(model)
     if (prior.obs_dim, prior.act_dim) != (obs_dim, act_dim):
         raise ValueError(f"prior {getattr(prior, 'env_id', '?')} #{getattr(prior, 'k', '?')} has obs_dim={prior.obs_dim}, "
                          f"act_dim={prior.act_dim} but the model's env has obs_dim={obs_dim}, act_dim={act_dim}")
-    if not isinstance(alpha, (int, float, np.number)) or not 0.0 <= float(alpha) <= 1.0:
+    if isinstance(alpha, bool) or not isinstance(alpha, (int, float, np.number)) or not 0.0 <= float(alpha) <= 1.0:
         raise ValueError(f"alpha must be a number in [0, 1], got {alpha!r}")
-    for name, value, least in (("n_synthetic", n_synthetic, 1), ("epochs", epochs, 1),
-                               ("batch_size", batch_size, 1), ("seed", seed, 0)):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
-            raise ValueError(f"{name} must be an integer >= {least}, got {value!r}")
+    config = DistillConfig(n_synthetic=n_synthetic, epochs=epochs, batch_size=batch_size,
+                           learning_rate=learning_rate, weight_decay=weight_decay, seed=seed,
+                           max_ram_bytes=max_ram_bytes)
     space = model.action_space
     if not (np.allclose(space.low, prior.action_low) and np.allclose(space.high, prior.action_high)):
         warnings.warn(f"the prior's action bounds {prior.action_low}..{prior.action_high} differ from the "
                       f"env's {space.low}..{space.high}; sampling the prior's", stacklevel=2)
-    n_synthetic, epochs, batch_size, seed = int(n_synthetic), int(epochs), int(batch_size), int(seed)
     device = model.device
-    fields = dict(prior_hash=prior.content_hash, obs_dim=obs_dim, act_dim=act_dim, hidden_dim=hidden_dim,
-                  z_dim=z_dim, n_synthetic=n_synthetic, epochs=epochs, batch_size=batch_size,
-                  learning_rate=float(learning_rate), weight_decay=float(weight_decay), seed=seed,
-                  obs_clip=float(PRODVI.obs_clip), encoder_action_low=[float(x) for x in space.low],
-                  encoder_action_high=[float(x) for x in space.high], version=__version__,
-                  chunk_rows=CHUNK_ROWS, max_ram_bytes=int(max_ram_bytes),
-                  sandbox={k: repr(v) for k, v in sorted((sandbox_kwargs or {}).items())})
+    # keyed by what runs below: this source, these bounds (not the hash meta.json claims)
+    fields = pretraining_fields(prior.source, getattr(prior, "description", ""), obs_dim, act_dim, hidden_dim,
+                                z_dim, config, (prior.action_low, prior.action_high), (space.low, space.high),
+                                sandbox_kwargs)
     path = Path(cache_dir).expanduser() if cache_dir is not None else default_cache_dir()
     path = path / f"{cache_key(fields)}.pt"
 
     started = time.perf_counter()
-    encoder, decoder = _fresh_modules(obs_dim, act_dim, hidden_dim, z_dim, seed)
+    encoder, decoder = _fresh_modules(obs_dim, act_dim, hidden_dim, z_dim, config.seed)
     encoder.to(device), decoder.to(device)
     for ours, theirs in ((encoder, model.critic.encoder), (decoder, model.critic.decoder)):
         if {k: v.shape for k, v in ours.state_dict().items()} != {k: v.shape for k, v in theirs.state_dict().items()}:
@@ -309,9 +307,7 @@ def pretrain_from_prior(
         report = PretrainReport(**{**cached, "cache_hit": True, "cache_path": str(path)})
     else:
         encoder, decoder, report = pretrain_state_action_modules(
-            prior, hidden_dim, z_dim, n_synthetic=n_synthetic, epochs=epochs, seed=seed,
-            batch_size=batch_size, learning_rate=learning_rate, weight_decay=weight_decay, device=device,
-            progress=progress, max_ram_bytes=max_ram_bytes, sandbox_kwargs=sandbox_kwargs,
+            prior, hidden_dim, z_dim, config, device=device, progress=progress, sandbox_kwargs=sandbox_kwargs,
             encoder_action_bounds=(space.low, space.high))
         if use_cache and save_cached(path, fields, encoder, decoder, asdict(report)):
             report.cache_path = str(path)
@@ -322,14 +318,22 @@ def pretrain_from_prior(
     _refresh_spectral_norm(critic.encoder, obs_dim + act_dim, device)
     target.encoder.load_state_dict(critic.encoder.state_dict())
     report.alpha, report.seconds = float(alpha), time.perf_counter() - started
+    settings = {**asdict(config), "alpha": float(alpha), "use_cache": bool(use_cache),
+                "cache_dir": None if cache_dir is None else str(cache_dir),
+                "sandbox_kwargs": dict(sandbox_kwargs or {})}
+    model.prior_info = {"env_id": getattr(prior, "env_id", None), "k": getattr(prior, "k", None),
+                        "content_hash": getattr(prior, "content_hash", None),
+                        "program_sha256": fields["program_sha256"], "kwargs": settings,
+                        "report": report.summary()}
     return report
 
 
 def apply_prior(model: Any, prior: Any, prior_kwargs: dict[str, Any] | None) -> dict[str, Any] | None:
     """What ``ProDVITD3(..., prior=, prior_kwargs=)`` runs after ``_setup_model``.
 
-    Returns the ``prior_info`` dict saved with the model (env id, k, content hash, kwargs,
-    report summary), or None without a prior. ``seed`` defaults to the model's seed (else 0).
+    Returns the ``prior_info`` dict saved with the model (env id, k, content hash, the settings
+    used, report summary; see :func:`pretrain_from_prior`), or None without a prior. ``seed``
+    defaults to the model's seed (else 0).
     """
     kwargs = dict(prior_kwargs or {})
     if prior is None:
@@ -344,7 +348,5 @@ def apply_prior(model: Any, prior: Any, prior_kwargs: dict[str, Any] | None) -> 
         raise ValueError(f"unknown prior_kwargs {unknown}; accepted: {', '.join(sorted(allowed))}")
     if kwargs.get("seed") is None:
         kwargs["seed"] = int(model.seed) if model.seed is not None and model.seed >= 0 else 0
-    report = pretrain_from_prior(model, prior, **kwargs)
-    return {"env_id": prior.env_id, "k": prior.k, "content_hash": prior.content_hash,
-            "kwargs": {k: (str(v) if k == "cache_dir" else v) for k, v in kwargs.items()},
-            "report": report.summary()}
+    pretrain_from_prior(model, prior, **kwargs)
+    return model.prior_info

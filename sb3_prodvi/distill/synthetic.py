@@ -5,16 +5,26 @@ through a :class:`~sb3_prodvi.sandbox.PriorSandbox` (the untrusted program never
 this process), and targets ``õ = clip((ô − μ) / σ, ±obs_clip)`` with ``μ, σ`` the per-dimension
 mean and std of ``ô`` over the whole dataset.
 
-Memory: the dataset is a sequence of chunks (``CHUNK_ROWS`` rows each, the last one shorter)
-whose inputs are a pure function of ``(seed, chunk index)``. Pass 1 streams every chunk through
-the prior once and merges float64 statistics chunk by chunk (Chan et al.'s parallel variance).
-When the whole dataset fits in ``max_ram_bytes`` (default 1 GiB; Hopper's 7M rows are ~0.7 GB
-in float32) pass 1 also keeps the chunks in float32 (raw targets relative to the first chunk's
-mean, so precision follows their spread, not their offset), normalised once at the end in place;
-otherwise each training
-epoch regenerates a chunk from its seed and re-runs the prior on it (the sandbox evaluates
-~1M rows/s batched, far faster than the pretraining consumes them). A prior that is not a pure
-function (e.g. draws random numbers) then gives slightly different targets per epoch.
+Memory is bounded whatever N and the observation size:
+
+* The dataset is a sequence of chunks whose size is set in bytes: as many rows as make
+  ``chunk_bytes`` (default 64 MiB) of float64 inputs and outputs, at most ``MAX_CHUNK_ROWS``
+  (Hopper: 262,144 rows; Humanoid, 348 dims: 11,766). A chunk's inputs are a pure function of
+  ``(seed, chunk index)``. Each chunk is released before the next one is built, a chunk where
+  every row succeeded is not copied, and normalisation works in place.
+* Pass 1 streams every chunk through the prior once and merges float64 statistics chunk by
+  chunk (Chan et al.'s parallel variance).
+* When the float32 targets of the whole dataset fit in ``max_ram_bytes`` (default 512 MiB;
+  Hopper's 7M rows are 0.31 GB) pass 1 keeps only those (raw targets relative to the first
+  chunk's mean, so precision follows their spread, not their offset), normalised once at the
+  end in place; the inputs are regenerated from their seed when a chunk is read, which costs
+  far less than training on it. Otherwise each training epoch regenerates a chunk and re-runs
+  the prior on it (the sandbox evaluates ~1M rows/s batched, far faster than the pretraining
+  consumes them). A prior that is not a pure function (e.g. draws random numbers) then gives
+  slightly different targets per epoch.
+
+Peak memory is therefore the process baseline + the sandbox workers + a few chunks +
+at most ``max_ram_bytes``, the same at 7M rows as at 1M (``benchmarks/bench_prior.py --memory``).
 
 Rows where the prior failed (``ok == False``) are dropped and counted; the sandbox itself
 raises :class:`~sb3_prodvi.sandbox.PriorRejected` when a chunk's failure rate is above
@@ -32,12 +42,18 @@ import numpy as np
 from sb3_prodvi.hyperparams import PRODVI
 from sb3_prodvi.sandbox.inputs import sample_inputs
 
-CHUNK_ROWS = 262_144
-MAX_RAM_BYTES = 1 << 30
+CHUNK_BYTES = 64 << 20  # float64 inputs + outputs of one chunk
+MAX_CHUNK_ROWS = 262_144
+MAX_RAM_BYTES = 512 << 20  # float32 targets kept between epochs
 STD_FLOOR = 1e-6  # a target dimension with a smaller std is constant: divide by 1 instead
 
-__all__ = ["CHUNK_ROWS", "MAX_RAM_BYTES", "STD_FLOOR", "SyntheticTransitions", "TargetStatistics",
-           "sample_inputs", "scale_actions", "synthetic_inputs"]
+__all__ = ["CHUNK_BYTES", "MAX_CHUNK_ROWS", "MAX_RAM_BYTES", "STD_FLOOR", "SyntheticTransitions",
+           "TargetStatistics", "chunk_rows_for", "sample_inputs", "scale_actions", "synthetic_inputs"]
+
+
+def chunk_rows_for(obs_dim: int, act_dim: int, chunk_bytes: int = CHUNK_BYTES) -> int:
+    """Rows of a chunk: its float64 inputs and outputs fill ``chunk_bytes`` (at most ``MAX_CHUNK_ROWS``)."""
+    return int(max(1, min(MAX_CHUNK_ROWS, int(chunk_bytes) // ((2 * int(obs_dim) + int(act_dim)) * 8))))
 
 
 def synthetic_inputs(seed: int, index: int, n_rows: int, obs_dim: int, action_low: np.ndarray,
@@ -62,9 +78,15 @@ class TargetStatistics:
     std: np.ndarray
     n_constant: int = 0  # dimensions whose std was below STD_FLOOR (divided by 1)
 
-    def normalise(self, next_obs: np.ndarray, clip: float = PRODVI.obs_clip) -> np.ndarray:
-        """``clip((x − mean) / std, ±clip)`` as float32."""
-        return np.clip((next_obs - self.mean) / self.std, -clip, clip).astype(np.float32)
+    def normalise(self, next_obs: np.ndarray, clip: float = PRODVI.obs_clip, *,
+                  in_place: bool = False) -> np.ndarray:
+        """``clip((x − mean) / std, ±clip)`` as float32; ``in_place`` reuses a float64 ``next_obs``
+        as the scratch space (no temporary of its size)."""
+        x = next_obs if in_place and next_obs.dtype == np.float64 else np.array(next_obs, np.float64)
+        x -= self.mean
+        x /= self.std
+        np.clip(x, -clip, clip, out=x)
+        return x.astype(np.float32)
 
     def summary(self) -> dict[str, Any]:
         """A small json-able account (lists of floats) for reports and saved models."""
@@ -83,7 +105,10 @@ class _ChanAccumulator:
             return
         x = np.asarray(x, dtype=np.float64)
         n_b, mean_b = len(x), x.mean(axis=0)
-        m2_b = ((x - mean_b) ** 2).sum(axis=0)
+        dev = x - mean_b
+        dev *= dev
+        m2_b = dev.sum(axis=0)
+        del dev
         n = self.n + n_b
         delta = mean_b - self.mean
         self.mean = self.mean + delta * (n_b / n)
@@ -99,23 +124,27 @@ class _ChanAccumulator:
 class SyntheticTransitions:
     """The synthetic dataset as deterministic chunks evaluated by an open sandbox.
 
-    ``sandbox`` is an entered :class:`~sb3_prodvi.sandbox.PriorSandbox` (kept open while
-    the dataset is used when it regenerates chunks). Call :meth:`fit_statistics` once (pass 1),
+    ``sandbox`` is an entered :class:`~sb3_prodvi.sandbox.PriorSandbox` (kept open while the
+    dataset is used when it regenerates chunks). Call :meth:`fit_statistics` once (pass 1),
     then :meth:`chunk` returns ``(obs, act, target)`` float32 arrays of one chunk, failed rows
-    dropped, targets normalised and clipped.
+    dropped, targets normalised and clipped. ``chunk_rows`` overrides the rows per chunk
+    (default: :func:`chunk_rows_for` of ``chunk_bytes``); ``max_ram_bytes`` bounds the float32
+    targets kept between epochs (larger datasets are regenerated every epoch).
     """
 
     def __init__(self, sandbox: Any, n: int, seed: int, action_low: np.ndarray, action_high: np.ndarray,
-                 *, obs_clip: float = PRODVI.obs_clip, chunk_rows: int = CHUNK_ROWS,
-                 max_ram_bytes: int = MAX_RAM_BYTES) -> None:
+                 *, obs_clip: float = PRODVI.obs_clip, chunk_bytes: int = CHUNK_BYTES,
+                 chunk_rows: int | None = None, max_ram_bytes: int = MAX_RAM_BYTES) -> None:
         if int(n) < 1:
             raise ValueError(f"the number of synthetic transitions must be positive, got {n}")
-        if int(chunk_rows) < 1:
-            raise ValueError(f"chunk_rows must be positive, got {chunk_rows}")
         if int(seed) < 0:
             raise ValueError(f"seed must be a non-negative integer, got {seed}")
         self.sandbox, self.n, self.seed = sandbox, int(n), int(seed)
         self.obs_dim, self.act_dim = int(sandbox.obs_dim), int(sandbox.act_dim)
+        if chunk_rows is None:
+            chunk_rows = chunk_rows_for(self.obs_dim, self.act_dim, chunk_bytes)
+        if int(chunk_rows) < 1:
+            raise ValueError(f"chunk_rows must be positive, got {chunk_rows}")
         self.action_low = np.broadcast_to(np.asarray(action_low, np.float64), self.act_dim).copy()
         self.action_high = np.broadcast_to(np.asarray(action_high, np.float64), self.act_dim).copy()
         if not (np.all(np.isfinite(self.action_low)) and np.all(np.isfinite(self.action_high))
@@ -123,13 +152,14 @@ class SyntheticTransitions:
             raise ValueError(f"action bounds must be finite with low <= high, got {self.action_low} "
                              f"and {self.action_high}")
         self.obs_clip, self.chunk_rows = float(obs_clip), int(chunk_rows)
-        self.in_memory = self.n * (2 * self.obs_dim + self.act_dim) * 4 <= max_ram_bytes
+        self.in_memory = self.n * self.obs_dim * 4 <= max_ram_bytes  # the float32 targets
         self.statistics: TargetStatistics | None = None
         self.rows_used: list[int] = []  # rows kept per chunk (pass 1)
         self.n_failed = 0
         self.errors: list[str] = []
         self.modes: set[str] = set()
-        self._kept: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        self._targets: list[np.ndarray] = []  # in memory: float32 targets per chunk
+        self._ok: dict[int, np.ndarray] = {}  # in memory: the ok mask of chunks with failures
 
     @property
     def n_chunks(self) -> int:
@@ -150,41 +180,56 @@ class SyntheticTransitions:
         return synthetic_inputs(self.seed, index, self.chunk_size(index), self.obs_dim,
                                 self.action_low, self.action_high, self.obs_clip)
 
-    def raw_chunk(self, index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Inputs and the prior's raw outputs ``ô`` of chunk ``index``, failed rows dropped."""
+    def _evaluate(self, index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Inputs, raw outputs ``ô`` and ok mask of chunk ``index``, all rows (no copy)."""
         obs, act = self.inputs(index)
         result = self.sandbox.evaluate(obs, act)  # raises PriorRejected above the failure limit
         self.modes.add(result.mode)
         if result.n_failed and len(self.errors) < 10:
             self.errors.extend(result.errors[: 10 - len(self.errors)])
-        ok = result.ok
-        return obs[ok], act[ok], result.next_obs[ok]
+        return obs, act, result.next_obs, result.ok
+
+    def raw_chunk(self, index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Inputs and the prior's raw outputs ``ô`` of chunk ``index``, failed rows dropped."""
+        obs, act, next_obs, ok = self._evaluate(index)
+        if ok.all():  # the usual case: no copies
+            return obs, act, next_obs
+        return obs[ok], act[ok], next_obs[ok]
 
     def fit_statistics(self, progress: Callable[[int], Any] | None = None) -> TargetStatistics:
         """Pass 1: run every chunk through the prior once and compute the target statistics.
 
-        ``progress(rows)`` is called after each chunk. Keeps the chunks when ``in_memory``.
+        ``progress(rows)`` is called after each chunk. Keeps the float32 targets when ``in_memory``.
         """
         acc = _ChanAccumulator(self.obs_dim)
         offset: np.ndarray | None = None
-        self.rows_used, self.n_failed, self._kept = [], 0, []
+        self.rows_used, self.n_failed, self._targets, self._ok = [], 0, [], {}
         for index in range(self.n_chunks):
-            obs, act, next_obs = self.raw_chunk(index)
+            obs, act, next_obs, ok = self._evaluate(index)
+            del obs, act  # regenerated from (seed, index) when read
+            if not ok.all():
+                next_obs = next_obs[ok]
+                if self.in_memory:
+                    self._ok[index] = ok
             acc.add(next_obs)
-            self.rows_used.append(len(obs))
-            self.n_failed += self.chunk_size(index) - len(obs)
+            self.rows_used.append(len(next_obs))
+            self.n_failed += self.chunk_size(index) - len(next_obs)
             if self.in_memory:
                 # float32 relative to the first chunk's mean: precision follows the spread, not the offset
                 offset = next_obs.mean(axis=0) if offset is None or not np.isfinite(offset).all() else offset
-                self._kept.append((obs.astype(np.float32), act.astype(np.float32),
-                                   (next_obs - offset).astype(np.float32)))
+                target = np.empty(next_obs.shape, np.float32)
+                np.subtract(next_obs, offset, out=target, casting="same_kind")
+                self._targets.append(target)
+            del next_obs, ok  # before the next chunk is built
             if progress is not None:
                 progress(self.chunk_size(index))
         if acc.n == 0:
             raise ValueError("the prior failed on every synthetic input: nothing to pretrain on")
         self.statistics = acc.statistics()
-        for i, (o, a, t) in enumerate(self._kept):  # normalise the kept chunks once, in place
-            self._kept[i] = (o, a, self.statistics.normalise(t.astype(np.float64) + offset, self.obs_clip))
+        for target in self._targets:  # normalise the kept targets once, in place
+            raw = target.astype(np.float64)
+            raw += offset
+            target[...] = self.statistics.normalise(raw, self.obs_clip, in_place=True)
         return self.statistics
 
     def chunk(self, index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -192,6 +237,10 @@ class SyntheticTransitions:
         if self.statistics is None:
             raise RuntimeError("call fit_statistics() before reading chunks")
         if self.in_memory:
-            return self._kept[index]
+            obs, act = self.inputs(index)
+            if index in self._ok:
+                obs, act = obs[self._ok[index]], act[self._ok[index]]
+            return obs.astype(np.float32), act.astype(np.float32), self._targets[index]
         obs, act, next_obs = self.raw_chunk(index)  # regenerated from (seed, index)
-        return obs.astype(np.float32), act.astype(np.float32), self.statistics.normalise(next_obs, self.obs_clip)
+        return (obs.astype(np.float32), act.astype(np.float32),
+                self.statistics.normalise(next_obs, self.obs_clip, in_place=True))

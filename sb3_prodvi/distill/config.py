@@ -1,0 +1,58 @@
+"""The settings of one distillation, as one object (STYLE.md: a component's settings travel
+together). :func:`dataclasses.asdict` of a :class:`DistillConfig` is part of the pretraining
+cache key (:func:`~sb3_prodvi.distill.cache.pretraining_fields`). Defaults from ``hyperparams.py``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sb3_prodvi.distill.synthetic import CHUNK_BYTES, MAX_RAM_BYTES
+from sb3_prodvi.hyperparams import PRODVI
+
+__all__ = ["DistillConfig"]
+
+
+@dataclass(frozen=True)
+class DistillConfig:
+    """What determines the pretrained encoder+decoder, besides the prior and the network shapes.
+
+    :param n_synthetic: synthetic transitions N (paper: 7M).
+    :param epochs: passes over the synthetic data.
+    :param batch_size: rows per AdamW step.
+    :param learning_rate: AdamW learning rate.
+    :param weight_decay: AdamW weight decay.
+    :param seed: seeds the synthetic inputs, the pretrained network's initialisation and the shuffling.
+    :param obs_clip: synthetic observations and normalised targets are clipped to ``±obs_clip``.
+    :param chunk_bytes: float64 bytes of one chunk of synthetic data (sets the rows per chunk).
+    :param max_ram_bytes: the float32 targets are kept between epochs when they fit in this;
+        otherwise every epoch regenerates them through the sandbox.
+    :raises ValueError: a count that is not a positive integer (seed: non-negative), or a rate
+        that is not a finite number >= 0.
+    """
+
+    n_synthetic: int = PRODVI.n_synthetic
+    epochs: int = PRODVI.epochs
+    batch_size: int = PRODVI.batch_size
+    learning_rate: float = PRODVI.learning_rate
+    weight_decay: float = PRODVI.weight_decay
+    seed: int = 0
+    obs_clip: float = PRODVI.obs_clip
+    chunk_bytes: int = CHUNK_BYTES
+    max_ram_bytes: int = MAX_RAM_BYTES
+
+    def __post_init__(self) -> None:
+        for name, least in (("n_synthetic", 1), ("epochs", 1), ("batch_size", 1), ("seed", 0),
+                            ("chunk_bytes", 1), ("max_ram_bytes", 0)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
+                raise ValueError(f"{name} must be an integer >= {least}, got {value!r}")
+            object.__setattr__(self, name, int(value))
+        for name in ("learning_rate", "weight_decay", "obs_clip"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.number)) \
+                    or not np.isfinite(value) or value < 0:
+                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+            object.__setattr__(self, name, float(value))
