@@ -50,9 +50,23 @@ def test_meta_matches_the_env(prior):
     assert prior.meta["action_high"] == pytest.approx(act_space.high.tolist())
 
 
+def test_three_independent_priors_per_paper_domain():
+    domains = ["Ant-v5", "HalfCheetah-v5", "Hopper-v5", "Humanoid-v5", "Walker2d-v5", "dog", "humanoid"]
+    for domain in domains:
+        sources = [load_prior(PRIORS / domain / str(k)).source for k in (1, 2, 3)]
+        assert len(set(sources)) == 3, domain
+
+
 def test_meta_is_honest(prior):
-    assert "no LLM was queried" in prior.meta["model"]
-    assert prior.meta.get("provenance")
+    """No invented model names; #1 says it was checked against the real model, #2/#3 that they are blind."""
+    meta = prior.meta
+    assert "no LLM was queried" in meta["model"] or "no API was queried" in meta["model"]
+    assert meta.get("provenance")
+    if meta["k"] == 1:
+        assert meta["condition"].startswith("checked") and "compiled" in meta["provenance"]
+    else:
+        assert meta["condition"].startswith("blind") and "Written blind" in meta["provenance"]
+        assert meta["sampling"]["repair_rounds"] == sum(r["stage"].startswith("repair") for r in prior.transcript)
 
 
 def test_sandbox_check(prior):
