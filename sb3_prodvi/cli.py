@@ -5,6 +5,7 @@ Subcommands:
   describe  print the Python-class description of an environment
   generate  ask an OpenAI-compatible LLM for a prior and store it in the user priors root
   check     run a prior in the sandbox and print a report
+  zoo       rl-zoo3 (train / enjoy / record-video / -optimize) with the four algorithms
 
 Priors are looked up in the user priors root ($PRODVI_PRIORS, else
 ~/.local/share/sb3-prodvi/priors or $XDG_DATA_HOME/sb3-prodvi/priors), then among the priors
@@ -202,15 +203,30 @@ def _run_check(args: argparse.Namespace) -> int:
     return check_from_args(args)
 
 
+def _add_zoo(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("zoo", help="rl-zoo3 with the four algorithms: train | enjoy | record-video (needs [zoo])",
+                       description="Everything after `zoo` goes to rl-zoo3 (train / enjoy / record-video with all "
+                                   "of rl-zoo3's flags); train reads the shipped zoo_configs/<algo>.yml unless "
+                                   "--conf-file is given. See the README section 'With rl-zoo3'.")
+    p.add_argument("zoo_args", nargs=argparse.REMAINDER, metavar="{train,enjoy,record-video} ...")
+    p.set_defaults(func=_run_zoo)
+
+
+def _run_zoo(args: argparse.Namespace) -> int:
+    from sb3_prodvi.zoo import main as zoo_main
+
+    return zoo_main(args.zoo_args)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    """The ``prodvi`` argument parser (subcommands train, describe, generate, check)."""
+    """The ``prodvi`` argument parser (one subparser per subcommand)."""
     from sb3_prodvi import __version__
 
     parser = argparse.ArgumentParser(prog="prodvi", formatter_class=argparse.RawDescriptionHelpFormatter,
                                      description=__doc__.split("\n", 1)[1].strip())
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="{train,describe,generate,check}")
-    for add in (_add_train, _add_describe, _add_generate, _add_check):
+    sub = parser.add_subparsers(dest="command", required=True)
+    for add in (_add_train, _add_describe, _add_generate, _add_check, _add_zoo):
         add(sub)
     return parser
 

@@ -194,3 +194,13 @@ def test_record_video(tmp_path):
     subprocess.run([sys.executable, "-c", script], env={**os.environ, "MUJOCO_GL": "egl"}, check=True,
                    capture_output=True, timeout=600)
     assert list((tmp_path / "video").glob("*.mp4"))
+
+
+def test_prodvi_zoo_subcommand_passes_flags_through(tmp_path):
+    from sb3_prodvi.cli import main
+
+    conf = _write_conf(tmp_path)
+    assert main(["zoo", "train", "--algo", "prodvi_td3", "--env", "Hopper-v5", "-n", "150", "-f", str(tmp_path / "logs"),
+                 "--eval-freq", "-1", "--seed", "2", "--conf-file", str(conf)]) == 0
+    assert (tmp_path / "logs" / "prodvi_td3" / "Hopper-v5_1" / "Hopper-v5.zip").is_file()
+    assert main(["zoo", "fly"]) == 2
