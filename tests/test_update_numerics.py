@@ -1,0 +1,206 @@
+"""The optimised update (issue 10) does the same math as the plain one, to float32 tolerance.
+
+The reference below is a frozen copy of ProDVITD3/ProDVISAC ``train()`` as it was before the
+speed work: every network runs through its plain ``nn.Sequential`` (``module.net``), i.e. torch's
+own spectral-norm parametrisation (power iteration + ``W / sigma`` at every train-mode forward,
+also in the actor objective). Two models built from the same seed train 100 updates from the
+same RNG state, one with ``model.train`` and one with the reference; parameters, SN vectors,
+targets and per-update losses must agree. A deliberately different reference (no power
+iteration in the actor objective) must *not* agree: the check can fail.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+import torch as th
+import torch.nn.functional as F
+
+from sb3_prodvi import ProDVISAC, ProDVITD3, make_env
+from sb3_prodvi.common.algorithm import copy_into_target
+from sb3_prodvi.hyperparams import VALUE
+
+N_UPDATES = 100
+RTOL, ATOL = 1e-4, 1e-5  # float32 after 100 AdamW steps
+SIZES = dict(hidden_dim=64, z_dim=64)
+
+
+def _model(cls, **kwargs):
+    model = cls("MlpPolicy", make_env("Hopper-v5", seed=0), learning_starts=300, buffer_size=2000, batch_size=64,
+                target_update_interval=40, policy_kwargs=dict(SIZES), seed=0, device="cpu", **kwargs)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="learning_starts=")  # on purpose: no update yet
+        model.learn(300)  # random steps only: buffer and NormMethod statistics
+    return model
+
+
+# --- frozen copy of today's update -------------------------------------------------------------
+
+def _q(critic, obs, act):
+    z = critic.encoder.net(th.cat([obs, act], dim=-1))
+    return critic.value_heads[0].net(z), critic.value_heads[1].net(z), z
+
+
+def _critic_step(model, data, target_q) -> float:
+    critic = model.critic
+    q1, q2, z = _q(critic, data.observations, data.actions)
+    value = F.huber_loss(q1, target_q, delta=VALUE.huber_delta) + F.huber_loss(q2, target_q, delta=VALUE.huber_delta)
+    aux = F.mse_loss(critic.decoder.net(z), data.next_observations) if model.aux_coef > 0 else th.zeros(())
+    total = value + model.aux_coef * aux
+    td_abs = th.max((q1 - target_q).abs(), (q2 - target_q).abs()).detach().reshape(-1)
+    critic.optimizer.zero_grad()
+    total.backward()
+    for part in (critic.encoder, critic.value_heads, critic.decoder):
+        th.nn.utils.clip_grad_norm_(part.parameters(), VALUE.grad_clip_norm)
+    critic.optimizer.step()
+    model.replay_buffer.update_priorities_from_td(td_abs)
+    return total.item()
+
+
+def _actor_pass_mode(model, power_iteration: bool):
+    if not power_iteration:  # the mutant: eval-mode critic in the actor objective
+        model.critic.set_training_mode(False)
+
+
+def reference_td3(model, n: int, power_iteration_in_actor_pass: bool = True) -> list[float]:
+    model.policy.set_training_mode(True)
+    losses = []
+    for step in range(1, n + 1):
+        data = model.replay_buffer.sample(model.batch_size, env=model.get_vec_normalize_env())
+        with th.no_grad():
+            noise = (th.randn_like(data.actions) * model.target_policy_noise).clamp(-model.target_noise_clip,
+                                                                                     model.target_noise_clip)
+            next_actions = (model.actor_target(data.next_observations) + noise).clamp(-1, 1)
+            tq1, tq2, _ = _q(model.critic_target, data.next_observations, next_actions)
+            target_q = data.rewards + (1 - data.dones) * model.gamma * th.min(tq1, tq2)
+        losses.append(_critic_step(model, data, target_q))
+        if step % model.policy_delay == 0:
+            _actor_pass_mode(model, power_iteration_in_actor_pass)
+            q1, q2, _ = _q(model.critic, data.observations, model.actor(data.observations))
+            actor_loss = -(0.5 * (q1 + q2)).mean()
+            model.actor.optimizer.zero_grad()
+            actor_loss.backward(inputs=list(model.actor.parameters()))
+            model.actor.optimizer.step()
+            model.critic.set_training_mode(True)
+            losses.append(actor_loss.item())
+        if step % model.target_update_interval == 0:
+            copy_into_target(model.critic, model.critic_target)
+            copy_into_target(model.actor, model.actor_target)
+    return losses
+
+
+def reference_sac(model, n: int, power_iteration_in_actor_pass: bool = True) -> list[float]:
+    model.policy.set_training_mode(True)
+    losses = []
+    for step in range(1, n + 1):
+        data = model.replay_buffer.sample(model.batch_size, env=model.get_vec_normalize_env())
+        actions_pi, log_prob = model.actor.action_log_prob(data.observations)
+        log_prob = log_prob.reshape(-1, 1)
+        ent_coef = th.exp(model.log_ent_coef.detach())
+        ent_coef_loss = -(model.log_ent_coef * (log_prob + model.target_entropy).detach()).mean()
+        model.ent_coef_optimizer.zero_grad()
+        ent_coef_loss.backward()
+        model.ent_coef_optimizer.step()
+        with th.no_grad():
+            next_actions, next_log_prob = model.actor.action_log_prob(data.next_observations)
+            tq1, tq2, _ = _q(model.critic_target, data.next_observations, next_actions)
+            next_q = th.min(tq1, tq2) - ent_coef * next_log_prob.reshape(-1, 1)
+            target_q = data.rewards + (1 - data.dones) * model.gamma * next_q
+        losses.append(_critic_step(model, data, target_q))
+        _actor_pass_mode(model, power_iteration_in_actor_pass)
+        q1, q2, _ = _q(model.critic, data.observations, actions_pi)
+        actor_loss = (ent_coef * log_prob - th.min(q1, q2)).mean()
+        model.actor.optimizer.zero_grad()
+        actor_loss.backward(inputs=list(model.actor.parameters()))
+        model.actor.optimizer.step()
+        model.critic.set_training_mode(True)
+        losses.append(actor_loss.item())
+        if step % model.target_update_interval == 0:
+            copy_into_target(model.critic, model.critic_target)
+    return losses
+
+
+REFERENCES = {ProDVITD3: reference_td3, ProDVISAC: reference_sac}
+
+
+# --- running and comparing -------------------------------------------------------------------
+
+def _seed(seed: int = 123) -> None:
+    th.manual_seed(seed)
+    np.random.seed(seed)  # LAP draws its sample with numpy
+
+
+def _logged_losses(model) -> list[float]:
+    """The per-update losses ``train`` logged, in the reference's order."""
+    values = model.logger.name_to_value
+    return [values["train/critic_loss"], values["train/actor_loss"]]
+
+
+def run_ours(model, n: int) -> list[float]:
+    """``model.train`` one update at a time, so the logged losses are per update."""
+    losses = []
+    for _ in range(n):
+        model.train(gradient_steps=1, batch_size=model.batch_size)
+        critic_loss = model.logger.name_to_value["train/critic_loss"]
+        losses.append(critic_loss)
+        if "train/actor_loss" in model.logger.name_to_value:
+            losses.append(model.logger.name_to_value["train/actor_loss"])
+        model.logger.name_to_value.clear()
+    return losses
+
+
+def _state(model) -> dict[str, th.Tensor]:
+    state = {f"policy.{k}": v.clone() for k, v in model.policy.state_dict().items()}
+    if getattr(model, "log_ent_coef", None) is not None:
+        state["log_ent_coef"] = model.log_ent_coef.detach().clone()
+    return state
+
+
+def _max_mismatch(a: dict[str, th.Tensor], b: dict[str, th.Tensor]) -> tuple[str, float]:
+    """The worst entry by |a - b| / (ATOL + RTOL |b|) (> 1 means outside tolerance)."""
+    worst = ("", 0.0)
+    for k in a:
+        err = ((a[k] - b[k]).abs() / (ATOL + RTOL * b[k].abs())).max().item()
+        worst = max(worst, (k, err), key=lambda x: x[1])
+    return worst
+
+
+def _train_both(cls, compile_: bool = False, power_iteration_in_actor_pass: bool = True):
+    ours = _model(cls, compile=compile_) if compile_ else _model(cls)
+    ref = _model(cls)
+    start_ours, start_ref = _state(ours), _state(ref)
+    assert all(th.equal(start_ours[k], start_ref[k]) for k in start_ref), "the two models must start equal"
+    _seed()
+    ref_losses = REFERENCES[cls](ref, N_UPDATES, power_iteration_in_actor_pass)
+    _seed()
+    our_losses = run_ours(ours, N_UPDATES)
+    return ours, ref, our_losses, ref_losses
+
+
+@pytest.mark.parametrize("cls", [ProDVITD3, ProDVISAC], ids=["td3", "sac"])
+def test_train_matches_the_plain_update_over_100_steps(cls):
+    ours, ref, our_losses, ref_losses = _train_both(cls)
+    np.testing.assert_allclose(our_losses, ref_losses, rtol=RTOL, atol=ATOL)
+    name, err = _max_mismatch(_state(ours), _state(ref))
+    assert err <= 1.0, f"{name} differs from the reference by {err:.2f} x tolerance"
+
+
+@pytest.mark.parametrize("cls", [ProDVITD3, ProDVISAC], ids=["td3", "sac"])
+def test_the_comparison_detects_a_skipped_power_iteration(cls):
+    # the optimisation the issue invites but the math forbids: the actor objective's SN forward
+    # also advances u and v today; a reference without it must fall outside the tolerance
+    ours, ref, _, _ = _train_both(cls, power_iteration_in_actor_pass=False)
+    name, err = _max_mismatch(_state(ours), _state(ref))
+    assert err > 10.0, f"a different update stayed within tolerance ({name}: {err:.2f})"
+
+
+@pytest.mark.parametrize("cls", [ProDVITD3, ProDVISAC], ids=["td3", "sac"])
+def test_compiled_train_matches_the_plain_update_over_100_steps(cls):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a fallback to eager would make this test vacuous
+        ours, ref, our_losses, ref_losses = _train_both(cls, compile_=True)
+    np.testing.assert_allclose(our_losses, ref_losses, rtol=RTOL, atol=ATOL)
+    name, err = _max_mismatch(_state(ours), _state(ref))
+    assert err <= 1.0, f"{name} differs from the reference by {err:.2f} x tolerance"
