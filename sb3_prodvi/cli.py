@@ -6,6 +6,7 @@ Subcommands:
   generate  ask an OpenAI-compatible LLM for a prior and store it in the user priors root
   check     run a prior in the sandbox and print a report
   zoo       rl-zoo3 (train / enjoy / record-video / -optimize) with the four algorithms
+  study     the paper's prior studies: accuracy of each prior against the real env
 
 Priors are looked up in the user priors root ($PRODVI_PRIORS, else
 ~/.local/share/sb3-prodvi/priors or $XDG_DATA_HOME/sb3-prodvi/priors), then among the priors
@@ -170,6 +171,9 @@ def _add_generate(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--text", default=None, help="extra description text (e.g. for a generic Box env)")
     p.add_argument("--description-file", default=None,
                    help="file with your own Python-class description to show the model instead of the built one")
+    p.add_argument("--repair", type=_non_negative, default=0, metavar="N",
+                   help="check each program in the sandbox; send a rejected one back to the model with the "
+                        "check report for up to N repair rounds (0: save unchecked)")
     p.set_defaults(func=_run_generate)
 
 
@@ -218,6 +222,38 @@ def _run_zoo(args: argparse.Namespace) -> int:
     return zoo_main(args.zoo_args)
 
 
+def _add_study(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("study", formatter_class=_HelpFormatter, help="the paper's prior studies (accuracy)",
+                       description="accuracy: each stored prior's one-step prediction against the real env on "
+                                   "random-action transitions, next to the copy baseline (next obs = obs).")
+    p.add_argument("study", choices=["accuracy"])
+    p.add_argument("envs", nargs="+", metavar="ENV", help="env ids (a DMC task uses its domain's priors)")
+    p.add_argument("--k", type=int, nargs="+", default=[1, 2, 3], help="which stored priors")
+    p.add_argument("--n", type=_positive, default=100_000, help="random-action transitions per env")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--prior-path", default=None, help="priors root (default: user root, then shipped)")
+    p.add_argument("--out", default=None, help="also write the table (.md) and the numbers (.json) here")
+    p.set_defaults(func=_run_study)
+
+
+def _run_study(args: argparse.Namespace) -> int:
+    import json
+    from pathlib import Path
+
+    from sb3_prodvi.experiments.accuracy import format_table, prior_accuracy
+
+    rows = [r for env in args.envs for r in prior_accuracy(env, tuple(args.k), args.n, args.seed, args.prior_path)]
+    table = format_table(rows)
+    print(table)
+    if args.out:
+        out = Path(args.out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.with_suffix(".md").write_text(f"Prior accuracy on {args.n} random-action transitions per env "
+                                          f"(seed {args.seed}); see sb3_prodvi/experiments/accuracy.py.\n\n{table}\n")
+        out.with_suffix(".json").write_text(json.dumps([r.summary() for r in rows], indent=2))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``prodvi`` argument parser (one subparser per subcommand)."""
     from sb3_prodvi import __version__
@@ -226,7 +262,7 @@ def build_parser() -> argparse.ArgumentParser:
                                      description=__doc__.split("\n", 1)[1].strip())
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
-    for add in (_add_train, _add_describe, _add_generate, _add_check, _add_zoo):
+    for add in (_add_train, _add_describe, _add_generate, _add_check, _add_zoo, _add_study):
         add(sub)
     return parser
 

@@ -1,0 +1,65 @@
+"""prodvi study accuracy: per-transition errors, the copy baseline, real transitions."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from sb3_prodvi.cli import main
+from sb3_prodvi.experiments.accuracy import collect_random_transitions, prediction_errors, prior_accuracy
+from sb3_prodvi.prior.describe import describe
+from sb3_prodvi.prior.store import save_prior
+
+
+def test_prediction_errors_by_hand():
+    true = np.array([[1.0, 0.0, 2.0], [2.0, 0.0, 4.0]])
+    pred = np.array([[2.0, 0.5, 2.0], [2.0, 0.0, 0.0]])
+    std = true.std(axis=0)  # [0.5, 0, 1]: the constant dim is left out of std_mse
+    errs = prediction_errors(pred, true, std)
+    np.testing.assert_allclose(errs["mse"], [(1 + 0.25 + 0) / 3, (0 + 0 + 16) / 3])
+    np.testing.assert_allclose(errs["mape"], [(1 / 1 + 0.5 / 1e-3 + 0) / 3, (0 + 0 + 4 / 4) / 3])
+    np.testing.assert_allclose(errs["std_mse"], [((1 / 0.5) ** 2 + 0) / 2, (0 + (4 / 1) ** 2) / 2])
+
+
+def test_transitions_are_real_and_keep_terminal_observations():
+    obs, act, nxt = collect_random_transitions("Hopper-v5", 300, seed=0)
+    assert obs.shape == nxt.shape == (300, 11) and act.shape == (300, 3)
+    assert np.all(np.abs(act) <= 1)
+    same = np.all(nxt[:-1] == obs[1:], axis=1)
+    # random Hopper episodes end within 300 steps: there next_obs is the terminal obs, not the reset one
+    assert 0 < np.sum(~same) < 50
+    assert np.mean(same) > 0.8
+
+
+def _copy_prior(root, k=1):
+    desc = describe("Hopper-v5")
+    source = "import numpy as np\n\n\ndef do_simulation(observation, action):\n    return np.array(observation, dtype=float)\n"
+    save_prior("Hopper-v5", k=k, source=source, description=desc.source, analysis="copy\n", obs_dim=11, act_dim=3,
+               action_low=desc.action_low, action_high=desc.action_high, model="none (test)", root=root)
+
+
+def test_a_copy_program_scores_exactly_the_copy_baseline(tmp_path):
+    _copy_prior(tmp_path)
+    data = collect_random_transitions("Hopper-v5", 200, seed=1)
+    baseline, prior = prior_accuracy("Hopper-v5", ks=(1,), root=str(tmp_path), data=data)
+    assert baseline.name == "copy baseline" and prior.name == "prior #1" and prior.n_failed == 0
+    assert prior.mse == pytest.approx(baseline.mse) and prior.std_mse == pytest.approx(baseline.std_mse)
+    assert baseline.mse[0] > 0
+
+
+def test_the_shipped_prior_beats_the_copy_baseline_on_hopper():
+    baseline, prior1 = prior_accuracy("Hopper-v5", ks=(1,), n=500, seed=0)
+    assert prior1.std_mse[0] < baseline.std_mse[0]
+
+
+def test_study_accuracy_command_writes_table_and_numbers(tmp_path, capsys):
+    _copy_prior(tmp_path / "priors")
+    out = tmp_path / "acc"
+    assert main(["study", "accuracy", "Hopper-v5", "--k", "1", "--n", "100", "--prior-path", str(tmp_path / "priors"),
+                 "--out", str(out)]) == 0
+    assert "copy baseline" in capsys.readouterr().out
+    rows = json.loads(out.with_suffix(".json").read_text())
+    assert [r["name"] for r in rows] == ["copy baseline", "prior #1"]
+    assert "| Hopper-v5 | prior #1 |" in out.with_suffix(".md").read_text()
