@@ -1,7 +1,10 @@
 """Ask an OpenAI-compatible chat endpoint for ProDVI priors (SPEC §3.3).
 
 Two stages per prior: the *analysis* request (Part A + Part B) and the *code* request (the
-code-generation prompt with the analysis appended). Every request — prompt messages, raw
+code-generation prompt with the analysis appended); with ``repair=N`` the program is then
+checked in the sandbox and, while it is rejected, up to N *repair* rounds continue the code
+conversation (stages ``repair-1``, ``repair-2``, ...; see :mod:`~sb3_prodvi.prior.repair`) and
+``meta.json`` records ``sampling.repair_rounds``. Every request — prompt messages, raw
 response, finish reason, model, usage, timestamp, retry errors — is appended to the prior's
 ``transcript.jsonl`` as it happens, so a failed attempt keeps its transcript: its folder is
 renamed ``failed-<k>-<timestamp>/`` with an ``error.txt`` and the number ``k`` stays free.
@@ -25,6 +28,7 @@ from sb3_prodvi._extras import require
 from sb3_prodvi.prior import prompts
 from sb3_prodvi.prior.describe import EnvDescription, describe
 from sb3_prodvi.prior.extract import ExtractionError, extract_program, strip_think
+from sb3_prodvi.prior.repair import Check, RepairOutcome, repair_conversation
 from sb3_prodvi.prior.store import Prior, append_transcript, default_root, folder_name, next_k, save_prior
 
 
@@ -123,9 +127,9 @@ class ChatClient:
         raise AssertionError("unreachable")
 
 
-def _request(client: ChatClient, folder: Path, stage: str, prompt: str, temperature: float) -> str:
-    """Send one stage's prompt, record it in the transcript, return the raw response text."""
-    messages = [{"role": "user", "content": prompt}]
+def _request(client: ChatClient, folder: Path, stage: str, prompt: str | list[dict], temperature: float) -> str:
+    """Send one stage's prompt (or whole conversation), record it in the transcript, return the raw reply."""
+    messages = [{"role": "user", "content": prompt}] if isinstance(prompt, str) else list(prompt)
     record = {"stage": stage, "messages": messages, "requested_model": client.model,
               "temperature": temperature, "timestamp": _now()}
     errors: list[str] = []
@@ -147,8 +151,37 @@ def _request(client: ChatClient, folder: Path, stage: str, prompt: str, temperat
     return reply.text
 
 
+def _keep_attempts(folder: Path, outcome: RepairOutcome) -> None:
+    """Write each rejected attempt (``attempt-<i>.py``, its report ``attempt-<i>.txt``) into ``folder``."""
+    for i, (program, verdict) in enumerate(outcome.attempts):
+        if program is not None:
+            (folder / f"attempt-{i}.py").write_text(program, encoding="utf-8")
+        (folder / f"attempt-{i}.txt").write_text(verdict.report + "\n", encoding="utf-8")
+
+
+def _checked_program(client: ChatClient, folder: Path, desc: EnvDescription, code_prompt: str, code_raw: str, *,
+                     repair: int, temperature: float, check: Check | None, on_stage=None) -> tuple[str, int, str]:
+    """The program of ``code_raw`` once the check accepts it, repaired in up to ``repair`` rounds:
+    ``(program, rounds used, check summary)``; raises :class:`GenerationError` if never accepted."""
+    def send(stage: str, messages: list[dict]) -> str:
+        if on_stage:
+            on_stage(stage)
+        return _request(client, folder, stage, messages, temperature)
+
+    outcome = repair_conversation(send, code_prompt, code_raw, obs_dim=desc.obs_dim, act_dim=desc.act_dim,
+                                  action_low=desc.action_low, action_high=desc.action_high,
+                                  rounds=repair, check=check)
+    if not outcome.ok:
+        _keep_attempts(folder, outcome)
+        raise GenerationError(f"program still rejected after {outcome.rounds} repair round(s) "
+                              f"({len(outcome.attempts)} programs checked, --repair {repair}); "
+                              f"last check: {outcome.last.summary}")
+    return outcome.program, outcome.rounds, outcome.last.summary
+
+
 def _one_prior(client: ChatClient, desc: EnvDescription, class_source: str, *, k: int, root: Path,
-               temperature: float, sampling: dict, on_stage=None) -> Prior:
+               temperature: float, sampling: dict, on_stage=None, repair: int = 0,
+               check: Check | None = None) -> Prior:
     folder = root / folder_name(desc.env_id) / str(k)
     if folder.exists():
         raise GenerationError(f"{folder} already exists")
@@ -160,11 +193,18 @@ def _one_prior(client: ChatClient, desc: EnvDescription, class_source: str, *, k
         analysis = strip_think(analysis_raw)
         if on_stage:
             on_stage("code")
-        code_raw = _request(client, folder, "code", prompts.code_prompt(desc, analysis, class_source), temperature)
-        try:
-            program = extract_program(code_raw)
-        except ExtractionError as exc:
-            raise GenerationError(str(exc)) from exc
+        code_prompt = prompts.code_prompt(desc, analysis, class_source)
+        code_raw = _request(client, folder, "code", code_prompt, temperature)
+        if repair > 0:
+            program, rounds, summary = _checked_program(client, folder, desc, code_prompt, code_raw, repair=repair,
+                                                        temperature=temperature, check=check, on_stage=on_stage)
+            sampling = {**sampling, "repair_rounds": rounds, "check": summary}
+        else:
+            try:
+                program = extract_program(code_raw)
+            except ExtractionError as exc:
+                raise GenerationError(str(exc)) from exc
+            sampling = {**sampling, "repair_rounds": 0, "check": "not run (repair=0)"}
         return save_prior(
             desc.env_id, k=k, source=program, description=class_source, analysis=analysis + "\n",
             obs_dim=desc.obs_dim, act_dim=desc.act_dim, action_low=desc.action_low,
@@ -183,18 +223,26 @@ def _one_prior(client: ChatClient, desc: EnvDescription, class_source: str, *, k
 
 def generate_prior(env_id: str, *, model: str, base_url: str | None = None, temperature: float = 1.0,
                    samples: int = 1, api_key_env: str = "OPENAI_API_KEY", timeout: float = 600.0,
-                   max_retries: int = 4, root: str | Path | None = "priors", description: str | None = None,
-                   extra_text: str | None = None, backoff: float = 2.0, progress: bool = True) -> list[Prior]:
+                   max_retries: int = 4, root: str | Path | None = None, description: str | None = None,
+                   extra_text: str | None = None, backoff: float = 2.0, progress: bool = True,
+                   repair: int = 0, check: Check | None = None) -> list[Prior]:
     """Generate ``samples`` independent priors for ``env_id`` and store them under ``root``.
 
     ``description`` replaces the built class text shown to the model (dims and action bounds
     still come from the environment); ``extra_text`` is added to the built description.
-    ``root=None`` means the package's default root (``$PRODVI_PRIORS`` or the repo's ``priors/``).
+    ``root=None`` means the user priors root (:func:`~sb3_prodvi.prior.store.default_root`:
+    ``$PRODVI_PRIORS``, else the platform user-data dir), where ``load_prior`` looks first.
+    ``repair=N`` checks each program in the sandbox (``check``, default
+    :func:`~sb3_prodvi.prior.repair.sandbox_check`) and sends a rejected one back to the model
+    for up to N repair rounds; ``meta.json``'s ``sampling.repair_rounds`` says how many it took.
+    With ``repair=0`` the program is saved unchecked (run ``prodvi check`` on it).
     Raises :class:`GenerationError` if any sample fails (``.priors`` lists those that succeeded;
     their folders stay on disk) and :class:`AuthError` at once on 401/403.
     """
     if int(samples) < 1:
         raise ValueError(f"samples must be >= 1, got {samples!r}")
+    if int(repair) < 0:
+        raise ValueError(f"repair must be >= 0, got {repair!r}")
     desc = describe(env_id, extra_text)
     class_source = description if description and description.strip() else desc.source
     client = ChatClient(model=model, base_url=base_url, api_key_env=api_key_env, timeout=timeout,
@@ -208,10 +256,12 @@ def generate_prior(env_id: str, *, model: str, base_url: str | None = None, temp
         k = next_k(env_id, root)
         sampling = {"temperature": float(temperature), "samples": int(samples), "sample_index": i + 1,
                     "base_url": base_url, "timeout": float(timeout), "max_retries": int(max_retries),
+                    "repair": int(repair),
                     "description": "user-supplied" if class_source is not desc.source else "built"}
         try:
             done.append(_one_prior(client, desc, class_source, k=k, root=root, temperature=temperature,
-                                   sampling=sampling, on_stage=lambda s, k=k: bar.set_postfix(k=k, stage=s)))
+                                   sampling=sampling, on_stage=lambda s, k=k: bar.set_postfix(k=k, stage=s),
+                                   repair=int(repair), check=check))
         except AuthError as exc:
             raise AuthError(str(exc), done) from exc
         except GenerationError as exc:
@@ -232,12 +282,14 @@ def generate_from_args(args) -> int:
             args.env, model=args.model, base_url=args.base_url, temperature=args.temperature,
             samples=args.samples, api_key_env=args.api_key_env, timeout=args.timeout,
             max_retries=args.max_retries, root=args.out, description=description,
-            extra_text=getattr(args, "text", None))
+            extra_text=getattr(args, "text", None), repair=getattr(args, "repair", 0))
     except GenerationError as exc:
         for prior in exc.priors:
             print(f"saved {prior.path}")
         print(f"prodvi generate: error: {exc}", flush=True)
         return 1
     for prior in priors:
-        print(f"saved {prior.path}  (content hash {prior.content_hash[:12]})")
+        rounds = prior.meta.get("sampling", {}).get("repair_rounds", 0)
+        print(f"saved {prior.path}  (content hash {prior.content_hash[:12]}"
+              + (f", {rounds} repair round(s)" if rounds else "") + ")")
     return 0

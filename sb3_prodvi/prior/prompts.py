@@ -6,6 +6,8 @@ The templates are plain text files in the repository's top-level ``prompts/`` fo
 * ``analysis_b.txt`` — Part B: the step format of the dynamics analysis;
 * ``code_generation.txt`` — Part A + B, the analysis in a fenced block, then the request for
   one complete ``do_simulation``;
+* ``repair.txt`` — sent in the same conversation when a program is rejected: the check report
+  and the program, asking for a corrected one (``prodvi generate --repair N``);
 * ``xml_config.txt``, ``dmc_parser.txt`` — the paper's optional description helpers.
 
 Placeholders are ``string.Template`` names (``$class_source``), so the braces of Python code
@@ -24,7 +26,7 @@ from pathlib import Path
 
 from sb3_prodvi.prior.describe import EnvDescription
 
-TEMPLATE_NAMES = ("analysis_a", "analysis_b", "code_generation", "xml_config", "dmc_parser")
+TEMPLATE_NAMES = ("analysis_a", "analysis_b", "code_generation", "repair", "xml_config", "dmc_parser")
 
 
 def prompts_dir() -> Path:
@@ -76,6 +78,16 @@ def code_prompt(desc: EnvDescription, analysis: str, class_source: str | None = 
     analysis = analysis.strip("\n")
     return fill("code_generation", analysis_prompt=analysis_prompt(desc, class_source),
                 analysis=analysis, fence=fence_for(analysis))
+
+
+def repair_prompt(report: str, program: str | None, round_: int, rounds: int) -> str:
+    """The repair request for round ``round_`` of ``rounds``: the check ``report`` and the rejected
+    ``program`` (``None`` when no program could be extracted from the reply)."""
+    report = report.strip("\n")
+    program = (program if program is not None else
+               "# (no program could be extracted from your reply: see the report above)").strip("\n")
+    return fill("repair", report=report, program=program, round=str(round_), rounds=str(rounds),
+                fence=fence_for(report), program_fence=fence_for(program))
 
 
 def xml_config_prompt(desc: EnvDescription, xml: str) -> str:
