@@ -9,8 +9,10 @@ actor/entropy updates.
 
 from __future__ import annotations
 
+import contextlib
 import pathlib
 import warnings
+from collections.abc import Iterator
 from typing import Any, TypeVar
 
 import numpy as np
@@ -76,6 +78,37 @@ def env_id_of(env: VecEnv | None) -> str | None:
 def copy_into_target(online: nn.Module, target: nn.Module) -> None:
     """Hard target update: parameters and buffers (the spectral-norm u/v vectors too)."""
     target.load_state_dict(online.state_dict())
+
+
+@contextlib.contextmanager
+def frozen_parameters(module: nn.Module) -> Iterator[None]:
+    """Forwards inside record no graph for ``module``'s parameters (restored on exit).
+
+    For the actor objective: its backward goes into the actor only, so the critic's weights need
+    no gradient bookkeeping (and a compiled graph then computes no critic weight gradients).
+    """
+    params = [p for p in module.parameters() if p.requires_grad]
+    for p in params:
+        p.requires_grad_(False)
+    try:
+        yield
+    finally:
+        for p in params:
+            p.requires_grad_(True)
+
+
+def compile_available() -> str | None:
+    """None when ``torch.compile`` can run here, else the reason it cannot."""
+    if not hasattr(th, "compile"):
+        return f"torch {th.__version__} has no torch.compile"
+    try:
+        import torch._dynamo
+
+        if not torch._dynamo.is_dynamo_supported():
+            return "torch.compile (dynamo) is not supported on this Python / platform"
+    except Exception as err:  # noqa: BLE001 - any import problem means: not available
+        return f"torch.compile is unavailable ({err})"
+    return None
 
 
 class EncoderCriticAlgorithm(UniformWarmupMixin):
@@ -145,6 +178,38 @@ class EncoderCriticAlgorithm(UniformWarmupMixin):
                 "(an n-step buffer's next_observations lies n steps ahead) and LAP's priorities are one-step "
                 "TD errors; the paper uses 1-step targets. Use the default LAPReplayBuffer."
             )
+
+    # --- optional torch.compile -------------------------------------------------------------------
+
+    def _init_compile(self, compile: bool) -> None:  # noqa: A002 - the constructor argument's name
+        self.compile = bool(compile)
+
+    def _setup_model(self) -> None:
+        super()._setup_model()  # type: ignore[misc]
+        if getattr(self, "compile", False):  # also on load(): the flag is saved with the model
+            self._compile_networks()
+
+    def _compile_networks(self) -> None:
+        """``nn.Module.compile`` (in place: state_dict keys stay) on every network of the update."""
+        reason = compile_available()
+        if reason is not None:
+            warnings.warn(f"compile=True: {reason}; training eagerly.", UserWarning, stacklevel=3)
+            self.compile = False
+            return
+        for critic in (self.critic, self.critic_target):
+            for module in (critic.encoder, *critic.value_heads, critic.decoder):
+                module.compile()
+        for name in ("actor", "actor_target"):
+            if getattr(self, name, None) is not None:
+                getattr(self, name).compile()
+
+    def _compile_fallback(self) -> contextlib.AbstractContextManager:
+        """Where a compiled graph fails to build, dynamo runs that module eagerly (and says so)."""
+        if not getattr(self, "compile", False):
+            return contextlib.nullcontext()
+        import torch._dynamo
+
+        return torch._dynamo.config.patch(suppress_errors=True)
 
     # --- the value update shared by TD3 and SAC -------------------------------------------------
 
@@ -238,8 +303,10 @@ def encoder_critic_constructor_defaults(
 __all__ = [
     "EncoderCriticAlgorithm",
     "copy_into_target",
+    "compile_available",
     "encoder_critic_constructor_defaults",
     "env_id_of",
+    "frozen_parameters",
     "prepare_normalized_env",
     "validate_env_spaces",
 ]

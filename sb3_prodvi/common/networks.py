@@ -6,12 +6,20 @@
 
 The actors are SB3's own (``stable_baselines3.td3.policies.Actor`` / ``sac.policies.Actor``)
 with two hidden layers, which gives the paper's 3-Linear ReLU policy with a tanh squash.
+
+Speed (issue 10): the modules keep torch's spectral-norm parametrisation (state_dict, power
+iteration state), but ``forward`` runs each layer through :func:`linear_layer`, which folds
+``1 / sigma`` into the matmul instead of materialising ``W / sigma`` and back-propagates through
+sigma in closed form: the same math to float32 rounding, half of spectral norm's cost. The
+plain ``module.net(x)`` is the reference path (tests compare the two).
 """
 
 from __future__ import annotations
 
 import torch as th
+import torch.nn.functional as F
 from torch import nn
+from torch.nn.utils import parametrize
 from torch.nn.utils.parametrizations import spectral_norm
 
 from sb3_prodvi.hyperparams import NETWORK
@@ -20,6 +28,61 @@ from sb3_prodvi.hyperparams import NETWORK
 def _linear(in_dim: int, out_dim: int, sn: bool) -> nn.Module:
     layer = nn.Linear(in_dim, out_dim)
     return spectral_norm(layer) if sn else layer
+
+
+class _SpectralLinear(th.autograd.Function):
+    """``x (W / sigma)^T + b`` with ``sigma = u^T W v`` (u, v constants, as in torch's SN).
+
+    Backward in closed form: ``dW = (G - <G, W / sigma> u v^T) / sigma`` with ``G = g^T x``, one
+    rank-1 update instead of autograd's chain through the division and ``mv``.
+    """
+
+    @staticmethod
+    def forward(ctx, x, weight, bias, u, v):  # noqa: D102
+        sigma = th.vdot(u, th.mv(weight, v)).item()
+        ctx.save_for_backward(x, weight, u, v)
+        ctx.inv_sigma = 1.0 / sigma
+        return th.addmm(bias, x, weight.t(), alpha=ctx.inv_sigma)
+
+    @staticmethod
+    def backward(ctx, grad):  # noqa: D102
+        x, weight, u, v = ctx.saved_tensors
+        inv = ctx.inv_sigma
+        grad_x = grad_w = grad_b = None
+        if ctx.needs_input_grad[0]:
+            grad_x = th.mm(grad, weight).mul_(inv)
+        if ctx.needs_input_grad[1]:
+            grad_w = th.mm(grad.t(), x).mul_(inv)  # G / sigma
+            grad_w.addr_(u, v, alpha=-th.vdot(grad_w.reshape(-1), weight.reshape(-1)).item() * inv)
+        if ctx.needs_input_grad[2]:
+            grad_b = grad.sum(0)
+        return grad_x, grad_w, grad_b, None, None
+
+
+def linear_layer(x: th.Tensor, layer: nn.Linear) -> th.Tensor:
+    """``layer(x)`` for a plain or spectral-normalised ``nn.Linear``: the same math, less work.
+
+    A spectral-norm layer in train mode advances its power iteration in place, exactly as
+    torch's parametrisation does at each forward; in eval mode it uses the stored u, v. Under
+    ``torch.compile`` the parametrisation itself runs (inductor fuses ``W / sigma``).
+    """
+    if not parametrize.is_parametrized(layer, "weight"):
+        return F.linear(x, layer.weight, layer.bias)
+    if th.compiler.is_compiling():
+        return layer(x)
+    sn = layer.parametrizations.weight[0]
+    weight = layer.parametrizations.weight.original
+    if sn.training:
+        sn._power_method(weight, sn.n_power_iterations)  # in place on u, v (no grad), as torch does
+    # clones: a later forward's in-place power step must not touch what this backward needs
+    return _SpectralLinear.apply(x, weight, layer.bias, sn._u.clone(), sn._v.clone())
+
+
+def run_sequential(net: nn.Sequential, x: th.Tensor) -> th.Tensor:
+    """``net(x)`` with every Linear through :func:`linear_layer`."""
+    for module in net:
+        x = linear_layer(x, module) if isinstance(module, nn.Linear) else module(x)
+    return x
 
 
 class StateActionEncoder(nn.Module):
@@ -37,7 +100,7 @@ class StateActionEncoder(nn.Module):
         )
 
     def forward(self, obs: th.Tensor, action: th.Tensor) -> th.Tensor:
-        return self.net(th.cat([obs, action], dim=-1))
+        return run_sequential(self.net, th.cat([obs, action], dim=-1))
 
 
 class ValueHead(nn.Module):
@@ -54,7 +117,7 @@ class ValueHead(nn.Module):
         )
 
     def forward(self, z: th.Tensor) -> th.Tensor:
-        return self.net(z)
+        return run_sequential(self.net, z)
 
 
 class ObservationDecoder(nn.Module):

@@ -15,7 +15,9 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.sac import SAC
 
-from sb3_prodvi.common.algorithm import EncoderCriticAlgorithm, encoder_critic_constructor_defaults, prepare_normalized_env
+from sb3_prodvi.common.algorithm import (
+    EncoderCriticAlgorithm, encoder_critic_constructor_defaults, frozen_parameters, prepare_normalized_env,
+)
 from sb3_prodvi.hyperparams import OPTIM, VALUE
 from sb3_prodvi.distill import apply_prior
 from sb3_prodvi.sac.policies import MlpPolicy, ProDVISACPolicy
@@ -35,6 +37,9 @@ class ProDVISAC(EncoderCriticAlgorithm, SAC):
     :param prior: a :class:`~sb3_prodvi.prior.store.Prior` (``load_prior(env_id)``): distil it into the
         encoder after construction (:func:`~sb3_prodvi.prior.distill.pretrain_from_prior`); not saved,
         ``prior_info`` (env id, k, hash, kwargs, report) is. ``prior_kwargs``: its keyword arguments.
+    :param compile: ``torch.compile`` the networks of the update (the same math; a one-off compile
+        of a few minutes, then faster updates; see ``benchmarks/RESULTS.md``). Falls back to eager
+        with a warning where compile is unavailable or a graph fails to build. Saved with the model.
     Other parameters are SB3's ``SAC`` (``ent_coef="auto"``, ``target_entropy="auto"``);
     ``learning_starts`` defaults to 25_000 and ``replay_buffer_class`` to ``LAPReplayBuffer``.
     """
@@ -64,6 +69,7 @@ class ProDVISAC(EncoderCriticAlgorithm, SAC):
         n_steps: int = VALUE.n_step,
         prior: Any = None,
         prior_kwargs: dict[str, Any] | None = None,
+        compile: bool = False,  # noqa: A002 - the documented argument name
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -100,6 +106,7 @@ class ProDVISAC(EncoderCriticAlgorithm, SAC):
         # SAC explores through its stochastic policy: no extra action noise
         self._init_encoder_critic(aux, aux_coef, 0.0, target_update_interval, tau, n_steps)
         self.prior, self.prior_kwargs, self.prior_info = prior, dict(prior_kwargs or {}), None
+        self._init_compile(compile)
         if _init_setup_model:
             self._setup_model()
             # distil the prior into the fresh encoder (not on load(): the saved weights follow)
@@ -118,6 +125,10 @@ class ProDVISAC(EncoderCriticAlgorithm, SAC):
 
     def train(self, gradient_steps: int, batch_size: int = OPTIM.batch_size) -> None:
         self.policy.set_training_mode(True)
+        with self._compile_fallback():
+            self._train(gradient_steps, batch_size)
+
+    def _train(self, gradient_steps: int, batch_size: int) -> None:
         optimizers = [self.actor.optimizer, self.critic.optimizer]
         if self.ent_coef_optimizer is not None:
             optimizers.append(self.ent_coef_optimizer)
@@ -139,7 +150,8 @@ class ProDVISAC(EncoderCriticAlgorithm, SAC):
 
             critic_losses.append(self._critic_step(data, target_q))  # Huber + aux, clip, LAP priorities
 
-            min_q_pi = th.min(*self.critic(data.observations, actions_pi))
+            with frozen_parameters(self.critic):  # the critic is read here, not trained
+                min_q_pi = th.min(*self.critic(data.observations, actions_pi))
             actor_loss = (ent_coef * log_prob.reshape(-1, 1) - min_q_pi).mean()
             self.actor.optimizer.zero_grad()
             # gradients into the actor only: the critic weight gradients of this pass would be

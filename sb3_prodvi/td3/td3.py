@@ -17,7 +17,9 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.td3 import TD3
 
-from sb3_prodvi.common.algorithm import EncoderCriticAlgorithm, encoder_critic_constructor_defaults, prepare_normalized_env
+from sb3_prodvi.common.algorithm import (
+    EncoderCriticAlgorithm, encoder_critic_constructor_defaults, frozen_parameters, prepare_normalized_env,
+)
 from sb3_prodvi.hyperparams import OPTIM, TD3 as TD3_DEFAULTS, VALUE
 from sb3_prodvi.distill import apply_prior
 from sb3_prodvi.td3.policies import MlpPolicy, ProDVITD3Policy
@@ -35,6 +37,9 @@ class ProDVITD3(EncoderCriticAlgorithm, TD3):
     :param prior: a :class:`~sb3_prodvi.prior.store.Prior` (``load_prior(env_id)``): distil it into the
         encoder after construction (:func:`~sb3_prodvi.prior.distill.pretrain_from_prior`); not saved,
         ``prior_info`` (env id, k, hash, kwargs, report) is. ``prior_kwargs``: its keyword arguments.
+    :param compile: ``torch.compile`` the networks of the update (the same math; a one-off compile
+        of a few minutes, then faster updates; see ``benchmarks/RESULTS.md``). Falls back to eager
+        with a warning where compile is unavailable or a graph fails to build. Saved with the model.
     Other parameters are SB3's ``TD3``; defaults that differ from SB3 are the paper's:
     ``learning_rate=3e-4``, ``learning_starts=25_000``, ``replay_buffer_class=LAPReplayBuffer``.
     :param tau: not used: the targets are hard-copied every ``target_update_interval`` updates
@@ -70,6 +75,7 @@ class ProDVITD3(EncoderCriticAlgorithm, TD3):
         n_steps: int = VALUE.n_step,
         prior: Any = None,
         prior_kwargs: dict[str, Any] | None = None,
+        compile: bool = False,  # noqa: A002 - the documented argument name
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -107,6 +113,7 @@ class ProDVITD3(EncoderCriticAlgorithm, TD3):
         )
         self._init_encoder_critic(aux, aux_coef, exploration_noise, target_update_interval, tau, n_steps)
         self.prior, self.prior_kwargs, self.prior_info = prior, dict(prior_kwargs or {}), None
+        self._init_compile(compile)
         if _init_setup_model:
             self._setup_model()
             # distil the prior into the fresh encoder (not on load(): the saved weights follow)
@@ -117,6 +124,10 @@ class ProDVITD3(EncoderCriticAlgorithm, TD3):
 
     def train(self, gradient_steps: int, batch_size: int = OPTIM.batch_size) -> None:
         self.policy.set_training_mode(True)
+        with self._compile_fallback():
+            self._train(gradient_steps, batch_size)
+
+    def _train(self, gradient_steps: int, batch_size: int) -> None:
         self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
         critic_losses, actor_losses = [], []
         for _ in range(gradient_steps):
@@ -132,7 +143,8 @@ class ProDVITD3(EncoderCriticAlgorithm, TD3):
             critic_losses.append(self._critic_step(data, target_q))  # Huber + aux, clip, LAP priorities
 
             if self._n_updates % self.policy_delay == 0:
-                actor_loss = -self.critic.mean_q(data.observations, self.actor(data.observations)).mean()
+                with frozen_parameters(self.critic):  # the critic is read here, not trained
+                    actor_loss = -self.critic.mean_q(data.observations, self.actor(data.observations)).mean()
                 self.actor.optimizer.zero_grad()
                 # gradients into the actor only: the critic weight gradients of this pass would be
                 # discarded by the next critic zero_grad anyway (same update, ~10% less work)
