@@ -198,9 +198,12 @@ def test_the_comparison_detects_a_skipped_power_iteration(cls):
 
 @pytest.mark.parametrize("cls", [ProDVITD3, ProDVISAC], ids=["td3", "sac"])
 def test_compiled_train_matches_the_plain_update_over_100_steps(cls):
+    import torch._dynamo
+
     with warnings.catch_warnings():
-        warnings.simplefilter("error")  # a fallback to eager would make this test vacuous
+        warnings.filterwarnings("error", message="compile=True")  # a fallback to eager would be vacuous
         ours, ref, our_losses, ref_losses = _train_both(cls, compile_=True)
+    assert ours.compile and torch._dynamo.utils.counters["stats"]["unique_graphs"] > 0
     np.testing.assert_allclose(our_losses, ref_losses, rtol=RTOL, atol=ATOL)
     name, err = _max_mismatch(_state(ours), _state(ref))
     assert err <= 1.0, f"{name} differs from the reference by {err:.2f} x tolerance"

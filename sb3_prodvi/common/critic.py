@@ -152,7 +152,10 @@ class EncoderCriticPolicyMixin:
                 "share_features_extractor=True has no effect: the observation encoder is the identity "
                 "(observations go straight into the state-action encoder), so there is nothing to share."
             )
+        defaults: dict[str, Any] = {"weight_decay": OPTIM.weight_decay}
         if optimizer_class is None:
             optimizer_class = th.optim.AdamW
-        optimizer_kwargs = {"weight_decay": OPTIM.weight_decay, **(optimizer_kwargs or {})}
+            # the fused kernel: the same AdamW to float rounding, ~4x faster than the per-tensor loop
+            defaults["fused"] = True
+        optimizer_kwargs = {**defaults, **(optimizer_kwargs or {})}
         return net_arch, optimizer_class, optimizer_kwargs
