@@ -153,7 +153,7 @@ def _train(encoder: nn.Module, decoder: nn.Module, data: SyntheticTransitions, *
     from tqdm.auto import tqdm
 
     params = [*encoder.parameters(), *decoder.parameters()]
-    optimizer = th.optim.AdamW(params, lr=lr, weight_decay=weight_decay)
+    optimizer = th.optim.AdamW(params, lr=lr, weight_decay=weight_decay, fused=True)  # same math, ~4x faster step
     rng = np.random.default_rng(np.random.SeedSequence([seed, 1]))  # not the data's stream
     encoder.train(), decoder.train()
     bar = tqdm(total=data.n_used * epochs, disable=not progress, unit="sample", unit_scale=True,
