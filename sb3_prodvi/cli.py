@@ -5,6 +5,7 @@ Subcommands:
   describe  print the Python-class description of an environment
   generate  ask an OpenAI-compatible LLM for a prior and store it in the user priors root
   check     run a prior in the sandbox and print a report
+  seal      check a hand-written or edited prior.py and seal its folder (meta.json, content hash)
   zoo       rl-zoo3 (train / enjoy / record-video / -optimize) with the four algorithms
   study     the paper's prior studies: accuracy of each prior against the real env
 
@@ -87,7 +88,23 @@ def _device(value: str) -> str:
     return value
 
 
-_PRIOR_PATH_HELP = "priors root to search instead of the user priors root and the shipped priors"
+_PRIOR_PATH_HELP = ("priors root DIR/<env>/<k>/ to search instead of the user priors root and the shipped priors, "
+                    "or one prior folder (DIR/meta.json)")
+
+
+def _add_env_source(p: argparse.ArgumentParser) -> None:
+    """Options making a user's own Gymnasium env known (applied by :func:`main` before the subcommand)."""
+    p.add_argument("--gym-packages", action="append", default=[], metavar="MODULE",
+                   help="import MODULE first, so that it registers its env ids (repeat for several)")
+    p.add_argument("--entry-point", default=None, metavar="MODULE:CLASS",
+                   help="register the env id for this gymnasium.Env class (unless the id is registered)")
+
+
+def _use_env_source(args: argparse.Namespace) -> None:
+    if getattr(args, "gym_packages", None) or getattr(args, "entry_point", None):
+        from sb3_prodvi.prior.describe import register_env_source
+
+        register_env_source(getattr(args, "env", None), args.gym_packages, args.entry_point)
 
 
 def _add_train(sub: argparse._SubParsersAction) -> None:
@@ -119,11 +136,13 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--device", type=_device, default="auto", help="torch device: auto, cpu, cuda[:N] or mps")
     p.add_argument("--prior", type=_positive, default=None, metavar="K",
                    help="distil prior #K of the env into the encoder first (ProDVI); default: none")
-    p.add_argument("--prior-path", default=None, metavar="DIR", help=_PRIOR_PATH_HELP + " (for --prior)")
+    p.add_argument("--prior-path", default=None, metavar="DIR",
+                   help=_PRIOR_PATH_HELP + " (a root needs --prior K, a prior folder does not)")
     p.add_argument("--synthetic", type=_positive, default=None, metavar="N",
                    help="synthetic transitions for --prior (default: the paper's 7000000)")
     p.add_argument("--alpha", type=_unit_float, default=None,
                    help="shrink-and-perturb coefficient for --prior (default: the paper's 0.5)")
+    _add_env_source(p)
     p.set_defaults(func=_run_train)
 
 
@@ -140,13 +159,29 @@ def _add_describe(sub: argparse._SubParsersAction) -> None:
                                    "generate sends as part A of the analysis prompt).")
     p.add_argument("env", help="environment id or DMC domain (Hopper-v5, dog, humanoid, ...)")
     p.add_argument("--text", default=None, help="extra description text for a generic Box env")
+    p.add_argument("--notes", default=None, metavar="FILE",
+                   help="file with your own text on what the package cannot infer (what each dimension means, "
+                        "the physics); it becomes the description of a generic Box env, or is added to a built one")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="write DIR/description.py (a prior folder's description) instead of printing it")
+    _add_env_source(p)
     p.set_defaults(func=_run_describe)
 
 
 def _run_describe(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
     from sb3_prodvi.prior.describe import describe_env
 
-    sys.stdout.write(describe_env(args.env, extra_text=args.text))
+    notes = [args.text or "", Path(args.notes).read_text(encoding="utf-8") if args.notes else ""]
+    text = describe_env(args.env, extra_text="\n\n".join(n.strip() for n in notes if n.strip()) or None)
+    if args.out is None:
+        sys.stdout.write(text)
+        return 0
+    out = Path(args.out) / "description.py"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(text, encoding="utf-8")
+    print(f"wrote {out}")
     return 0
 
 
@@ -174,6 +209,7 @@ def _add_generate(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--repair", type=_non_negative, default=0, metavar="N",
                    help="check each program in the sandbox; send a rejected one back to the model with the "
                         "check report for up to N repair rounds (0: save unchecked)")
+    _add_env_source(p)
     p.set_defaults(func=_run_generate)
 
 
@@ -207,6 +243,26 @@ def _run_check(args: argparse.Namespace) -> int:
     return check_from_args(args)
 
 
+def _add_seal(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("seal", formatter_class=_HelpFormatter, help="check a hand-written or edited prior.py and seal it",
+                       description="Seal DIR/prior.py into a prior folder: compute obs/act dims and action bounds "
+                                   "from the env, run the sandbox check (the program must pass), write description.py "
+                                   "(the built one) and analysis.md if missing, then write or update meta.json with "
+                                   "the content hash. Re-run after editing any of the files.")
+    p.add_argument("folder", metavar="DIR", help="folder holding prior.py (e.g. the --out of prodvi describe)")
+    p.add_argument("--env", default=None, help="environment id (default: the one in DIR/meta.json)")
+    p.add_argument("--model", default=None, help="who wrote the program (default: kept, or 'none (hand-written)')")
+    p.add_argument("--provenance", default=None, help="how the program was made (default: kept, or 'hand-written')")
+    _add_env_source(p)
+    p.set_defaults(func=_run_seal)
+
+
+def _run_seal(args: argparse.Namespace) -> int:
+    from sb3_prodvi.prior.store import seal_from_args
+
+    return seal_from_args(args)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``prodvi`` argument parser (one subparser per subcommand)."""
     from sb3_prodvi import __version__
@@ -215,7 +271,7 @@ def build_parser() -> argparse.ArgumentParser:
                                      description=__doc__.split("\n", 1)[1].strip())
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
-    for add in (_add_train, _add_describe, _add_generate, _add_check):
+    for add in (_add_train, _add_describe, _add_generate, _add_check, _add_seal):
         add(sub)
     from sb3_prodvi import cli_experiments  # zoo, study, ... (kept apart: cli.py stays one screenful per layer)
 
@@ -230,6 +286,7 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as exc:  # --help, --version, or argparse's one-line usage error
         return exc.code if isinstance(exc.code, int) else 2
     try:
+        _use_env_source(args)
         return int(args.func(args) or 0)
     except (ValueError, FileNotFoundError, ImportError) as exc:
         # user errors get one clear line, not a traceback

@@ -15,7 +15,7 @@ import argparse
 import json
 import tempfile
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -78,15 +78,27 @@ def _model_kwargs(cfg: TrainConfig) -> dict[str, Any]:
 
 
 def _prior_kwargs(cfg: TrainConfig) -> dict[str, Any]:
-    """``prior=`` / ``prior_kwargs=`` for the algorithm from ``--prior K --synthetic N --alpha A``."""
+    """``prior=`` / ``prior_kwargs=`` for the algorithm from ``--prior K --synthetic N --alpha A``.
+
+    ``--prior-path`` names a priors root (``DIR/<env>/<k>/``, with ``--prior K``) or one prior
+    folder (``DIR/meta.json``; then ``--prior`` may be left out, and must be that prior's k if given).
+    """
+    from sb3_prodvi.prior.store import is_prior_folder, load_prior
+
+    if cfg.prior_path is not None and is_prior_folder(cfg.prior_path):
+        folder_k = load_prior(cfg.env_id, root=cfg.prior_path).k
+        if cfg.prior_k is not None and cfg.prior_k != folder_k:
+            raise ValueError(f"--prior-path {cfg.prior_path} is prior #{folder_k}, not #{cfg.prior_k}: "
+                             "drop --prior or pass the priors root instead")
+        cfg = replace(cfg, prior_k=folder_k)
     if cfg.prior_k is None:
         if cfg.n_synthetic is not None or cfg.alpha is not None or cfg.prior_path is not None:
-            raise ValueError("--synthetic, --alpha and --prior-path apply only with --prior K")
+            raise ValueError("--synthetic, --alpha and --prior-path apply only with --prior K (then --prior-path "
+                             "DIR is a priors root holding DIR/<env>/<k>/) or with --prior-path DIR pointing at "
+                             "one prior folder (DIR/meta.json)")
         return {}
     if not cfg.algo.startswith("prodvi"):
         raise ValueError("--prior applies to prodvi_td3 / prodvi_sac only")
-    from sb3_prodvi.prior.store import load_prior
-
     prior_kwargs: dict[str, Any] = {}
     if cfg.n_synthetic is not None:
         prior_kwargs["n_synthetic"] = cfg.n_synthetic
@@ -237,7 +249,8 @@ def train_from_args(args: argparse.Namespace) -> int:
     try:
         result = run_training(cfg, progress_bar=True, resume=getattr(args, "resume", False))
     except PriorRejected as exc:
-        raise ValueError(f"prior #{cfg.prior_k} of {cfg.env_id} rejected: {exc}") from None
+        which = f"#{cfg.prior_k}" if cfg.prior_k is not None else f"in {cfg.prior_path}"
+        raise ValueError(f"prior {which} of {cfg.env_id} rejected: {exc}") from None
     if "prior" in result:
         p = result["prior"]
         print(f"prior #{p['k']}: {p['n_used']} synthetic transitions ({p['n_failed']} failed), "

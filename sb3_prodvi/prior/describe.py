@@ -30,7 +30,8 @@ from sb3_prodvi.prior import _dmc_describe
 from sb3_prodvi.prior import _mj_format as fmt
 from sb3_prodvi.prior._class_text import EnvDescription, compose_docstring, finish_description, render_class
 
-__all__ = ["EnvDescription", "compose_docstring", "describe", "describe_env", "gym_mujoco_base", "render_class"]
+__all__ = ["EnvDescription", "compose_docstring", "describe", "describe_env", "gym_mujoco_base",
+           "register_env_source", "render_class"]
 
 GYM_MUJOCO_ENVS = ("Ant", "HalfCheetah", "Hopper", "Humanoid", "Walker2d")
 
@@ -222,6 +223,32 @@ def describe(env_id: str, extra_text: str | None = None) -> EnvDescription:
         desc = EnvDescription(**{**desc.__dict__, "docstring": docstring,
                                  "source": render_class(desc.class_name, docstring, desc.init_body)})
     return desc
+
+
+def register_env_source(env_id: str | None = None, gym_packages=(), entry_point: str | None = None) -> None:
+    """Make a user environment known to ``gymnasium.make`` before it is described or trained on.
+
+    Each of ``gym_packages`` is imported (a package registering its ids on import, as Gymnasium's
+    ``--gym-packages`` convention has it); ``entry_point`` (``"module:Class"``) registers
+    ``env_id`` for that class unless the id is registered already. Raises ``ImportError`` for a
+    module that does not import and ``ValueError`` for a malformed entry point.
+    """
+    import importlib
+
+    import gymnasium as gym
+
+    for module in gym_packages or ():
+        importlib.import_module(module)
+    if entry_point:
+        module, sep, attr = entry_point.partition(":")
+        if not (module and sep and attr):
+            raise ValueError(f"entry point must look like 'package.module:ClassName', got {entry_point!r}")
+        if not hasattr(importlib.import_module(module), attr):  # fail here, clearly, not inside gymnasium.make
+            raise ImportError(f"entry point {entry_point!r}: module {module!r} has no attribute {attr!r}")
+        if not env_id:
+            raise ValueError("an entry point needs the env id to register it under")
+        if env_id not in gym.registry:
+            gym.register(id=env_id, entry_point=entry_point)
 
 
 def describe_env(env_id: str, extra_text: str | None = None) -> str:
