@@ -114,3 +114,64 @@ def test_user_priors_come_first_and_never_shadow_shipped_ones(tmp_path, monkeypa
         load_prior("Hopper-v5", k=new + 5)
     with pytest.raises(FileNotFoundError, match="no priors for 'Hopper-v5'"):
         load_prior("Hopper-v5", root=tmp_path / "elsewhere")  # an explicit root is the only one searched
+
+
+# ----------------------------------------------------------------------------- seal (hand-written priors)
+
+PENDULUM = ("import numpy as np\n\ndef do_simulation(observation, action):\n"
+            "    return np.asarray(observation) + 0.0 * np.asarray(action)[..., :1]\n")
+
+
+def test_seal_computes_dims_bounds_and_hash_from_the_env(tmp_path):
+    from sb3_prodvi.prior.describe import describe_env
+    from sb3_prodvi.prior.store import seal_prior
+
+    (tmp_path / "prior.py").write_text(PENDULUM)
+    prior = seal_prior(tmp_path, "Pendulum-v1")
+    assert (prior.env_id, prior.obs_dim, prior.act_dim, prior.k) == ("Pendulum-v1", 3, 1, 1)
+    np.testing.assert_array_equal(prior.action_low, [-2.0])
+    np.testing.assert_array_equal(prior.action_high, [2.0])
+    assert prior.meta["model"] == "none (hand-written)" and "hand-written" in prior.meta["provenance"]
+    assert prior.description == describe_env("Pendulum-v1") and "No analysis" in prior.analysis
+    assert prior.meta["check"].startswith("passed") and "reseals" not in prior.meta
+    assert load_prior(tmp_path).content_hash == prior.content_hash
+
+
+def test_an_edited_prior_is_rechecked_and_resealed_with_its_history(tmp_path):
+    from sb3_prodvi.prior.store import seal_prior
+
+    first = _save(tmp_path, env_id="Pendulum-v1", source=PENDULUM, obs_dim=3, act_dim=1,
+                  action_low=[-2], action_high=[2])
+    (first.path / "prior.py").write_text(PENDULUM.replace("0.0 *", "0.5 *"))
+    with pytest.raises(ValueError, match="content hash mismatch"):
+        load_prior(first.path)
+    again = seal_prior(first.path, provenance="test-model's program, action term edited by hand")  # env from meta
+    assert again.meta["model"] == "test-model" and again.meta["created"] == first.meta["created"]
+    assert again.meta["provenance"] == "test-model's program, action term edited by hand"
+    assert [r["previous_content_hash"] for r in again.meta["reseals"]] == [first.content_hash]
+    assert again.content_hash != first.content_hash and load_prior(again.path).source.count("0.5 *") == 1
+    assert again.meta["sampling"] == {"temperature": 0.7} and again.transcript == first.transcript
+
+
+def test_seal_refuses_a_failing_program_and_writes_nothing(tmp_path):
+    from sb3_prodvi.prior.store import SealRefused, seal_prior
+
+    (tmp_path / "prior.py").write_text(PENDULUM)
+    sealed = seal_prior(tmp_path, "Pendulum-v1")
+    meta_before = (tmp_path / "meta.json").read_text()
+    (tmp_path / "prior.py").write_text(PENDULUM.replace("return ", "return 1e400 * "))  # inf everywhere
+    with pytest.raises(SealRefused, match="fails the sandbox check, not sealed: .*non-finite") as info:
+        seal_prior(tmp_path)
+    assert "verdict: REJECTED" in info.value.verdict.report
+    assert (tmp_path / "meta.json").read_text() == meta_before and sealed.content_hash in meta_before
+    with pytest.raises(ValueError, match="say which environment"):
+        (tmp_path / "other").mkdir()
+        (tmp_path / "other" / "prior.py").write_text(PENDULUM)
+        seal_prior(tmp_path / "other")
+
+
+def test_a_prior_folder_given_as_root_is_that_prior(tmp_path):
+    prior = _save(tmp_path, k=2)
+    assert load_prior("Hopper-v5", root=prior.path).path == prior.path  # whatever k
+    with pytest.raises(ValueError, match="holds a prior for 'Hopper-v5', not for 'Walker2d-v5'"):
+        load_prior("Walker2d-v5", root=prior.path)
