@@ -74,7 +74,11 @@ def saved_num_timesteps(out: Path) -> int:
 
 
 def restore_evaluations(callback: Any, out: Path, upto: int) -> None:
-    """Refill an ``EvalCallback``'s history from ``out/evaluations.npz`` (evaluations <= ``upto``)."""
+    """Refill an ``EvalCallback``'s history from ``out/evaluations.npz`` (evaluations <= ``upto``),
+    and drop the lines of ``evaluations.jsonl`` after ``upto``."""
+    from sb3_prodvi.experiments.runlog import trim_evaluations
+
+    trim_evaluations(out, upto)
     path = out / EVALUATIONS
     if not path.is_file():
         return
@@ -90,24 +94,29 @@ def restore_evaluations(callback: Any, out: Path, upto: int) -> None:
         callback.last_mean_reward = float(np.mean(callback.evaluations_results[-1]))
 
 
-def after_eval_callback(out: Path | None, score: Callable[[float], str]) -> Any:
-    """The ``callback_after_eval`` of the run's ``EvalCallback``: print the evaluation, checkpoint.
+def after_eval_callback(out: Path | None, env_id: str, algo: str) -> Any:
+    """The ``callback_after_eval`` of the run's ``EvalCallback``: print the evaluation, log it to
+    ``evaluations.jsonl`` (:mod:`.runlog`) and checkpoint."""
+    import time
 
-    ``score(mean)`` gives the text appended to the printed line (e.g. the normalised score).
-    """
     from stable_baselines3.common.callbacks import BaseCallback
 
+    from sb3_prodvi.experiments.runlog import append_evaluation, evaluation_record
+
     class AfterEval(BaseCallback):
-        """Prints ``step N: return mean +- std ...`` and writes the checkpoint to ``out``."""
+        """Prints ``step N: return mean +- std ...`` and writes the log and checkpoint to ``out``."""
 
         def _on_step(self) -> bool:
             parent = self.parent
-            rewards = parent.evaluations_results[-1]
-            mean, std = float(np.mean(rewards)), float(np.std(rewards))
-            print(f"eval at step {self.num_timesteps}: return {mean:.1f} +- {std:.1f} over {len(rewards)} "
-                  f"episodes{score(mean)}", flush=True)
+            record = evaluation_record(self.num_timesteps, parent.evaluations_results[-1],
+                                       parent.evaluations_length[-1], env_id, algo, time.time())
+            score = "" if record["normalized"] is None else \
+                f", {record['reference']}-normalised score {record['normalized']:.3f}"
+            print(f"eval at step {self.num_timesteps}: return {record['mean']:.1f} +- {record['std']:.1f} over "
+                  f"{len(record['returns'])} episodes{score}", flush=True)
             if out is not None:
                 os.replace(Path(parent.log_path).with_suffix(".npz"), out / EVALUATIONS)
+                append_evaluation(out, record)
                 save_checkpoint(self.model, out)
             return True
 

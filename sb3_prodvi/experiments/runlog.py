@@ -1,0 +1,117 @@
+"""What a run records about itself, for ``prodvi report`` and for whoever reruns it.
+
+* ``evaluations.jsonl``: one line per evaluation, ``{"step", "returns" (each episode), "lengths",
+  "mean", "std", "normalized", "reference", "wall_time"}``; ``normalized`` is the Deep-TD3
+  (TD3 runs) or Deep-SAC (SAC runs) normalised score of ``mean`` for the paper's Gym tasks, else
+  ``null``. Rewritten whole at each evaluation (temporary file + rename), so a kill never leaves
+  half a line; a resumed run drops lines after its checkpoint's step.
+* ``run.json``: Python, package and dependency versions, the git revision of the source when it
+  is a git checkout, the machine, the start time.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import json
+import os
+import platform
+import subprocess
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+EVALUATIONS_LOG = "evaluations.jsonl"
+RUN_INFO = "run.json"
+_PACKAGES = ("sb3-prodvi", "torch", "stable-baselines3", "sb3-contrib", "gymnasium", "mujoco", "numpy",
+             "shimmy", "dm-control", "ray", "rl-zoo3")
+
+__all__ = ["EVALUATIONS_LOG", "RUN_INFO", "append_evaluation", "evaluation_record", "read_evaluations",
+           "run_metadata", "trim_evaluations", "write_run_info"]
+
+
+def _git_revision() -> str | None:
+    src = Path(__file__).resolve().parents[2]
+    try:
+        rev = subprocess.run(["git", "-C", str(src), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10)
+        dirty = subprocess.run(["git", "-C", str(src), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    if rev.returncode != 0:
+        return None
+    return rev.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
+
+
+def run_metadata() -> dict[str, Any]:
+    """Versions, git revision and machine of this process (json-able)."""
+    versions = {}
+    for name in _PACKAGES:
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            pass
+    return {
+        "python": platform.python_version(),
+        "versions": versions,
+        "git_revision": _git_revision(),
+        "machine": {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
+                    "cpus": os.cpu_count()},
+        "started": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
+    }
+
+
+def write_run_info(out: Path, resumed_from: int | None = None) -> None:
+    """``run.json``; a resumed run appends its own entry under ``"resumes"``."""
+    path = out / RUN_INFO
+    info = run_metadata()
+    if resumed_from is not None and path.is_file():
+        saved = json.loads(path.read_text())
+        saved.setdefault("resumes", []).append({"at_step": resumed_from, **info})
+        info = saved
+    _atomic_text(path, json.dumps(info, indent=2))
+
+
+def evaluation_record(step: int, returns: list[float], lengths: list[int], env_id: str, algo: str,
+                      wall_time: float) -> dict[str, Any]:
+    """One line of ``evaluations.jsonl`` (see the module docstring)."""
+    from sb3_prodvi.scores import normalized_score, reference_scores
+
+    mean = float(np.mean(returns))
+    reference, normalized = None, None
+    try:
+        reference_scores(env_id)
+        reference = "deep_sac" if algo.endswith("sac") else "deep_td3"
+        normalized = float(normalized_score(env_id, mean, reference=reference))
+    except ValueError:
+        pass  # no reference scores (DMC, or an env outside the paper)
+    return {"step": int(step), "returns": [float(r) for r in returns], "lengths": [int(n) for n in lengths],
+            "mean": mean, "std": float(np.std(returns)), "normalized": normalized, "reference": reference,
+            "wall_time": float(wall_time)}
+
+
+def read_evaluations(out: Path) -> list[dict[str, Any]]:
+    path = out / EVALUATIONS_LOG
+    if not path.is_file():
+        return []
+    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+
+
+def append_evaluation(out: Path, record: dict[str, Any]) -> None:
+    _write_evaluations(out, [*read_evaluations(out), record])
+
+
+def trim_evaluations(out: Path, upto: int) -> None:
+    """Keep the evaluations at steps <= ``upto`` (the resumed checkpoint's step)."""
+    _write_evaluations(out, [r for r in read_evaluations(out) if r["step"] <= upto])
+
+
+def _write_evaluations(out: Path, records: list[dict[str, Any]]) -> None:
+    _atomic_text(out / EVALUATIONS_LOG, "".join(json.dumps(r) + "\n" for r in records))
+
+
+def _atomic_text(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
