@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from sb3_prodvi.experiments.runlog import write_run_info
 from sb3_prodvi.hyperparams import EVAL_EPISODES, EVAL_FREQ
 
 ALGOS = ("prodvi_td3", "prodvi_sac", "deep_td3", "deep_sac")
@@ -107,18 +108,6 @@ def _prior_kwargs(cfg: TrainConfig) -> dict[str, Any]:
     return {"prior": load_prior(cfg.env_id, cfg.prior_k, root=cfg.prior_path), "prior_kwargs": prior_kwargs}
 
 
-def _score_text(env_id: str, algo: str) -> Any:
-    """``mean -> ", <ref>-normalised score x"`` for the paper's tasks, ``""`` for the others."""
-    from sb3_prodvi.scores import normalized_score, reference_scores
-
-    try:
-        reference_scores(env_id)
-    except ValueError:  # no reference scores for this env (e.g. Pendulum)
-        return lambda mean: ""
-    ref = "deep_sac" if algo.endswith("sac") else "deep_td3"
-    return lambda mean: f", {ref}-normalised score {float(normalized_score(env_id, mean, reference=ref)):.3f}"
-
-
 def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0,
                  resume: bool = False) -> dict[str, Any]:
     """Train one agent and return ``{"final_return", "final_std", "normalized_score", ...}``.
@@ -149,6 +138,7 @@ def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0,
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         (out / "config.json").write_text(json.dumps(asdict(cfg), indent=2, default=str))
+        write_run_info(out, resumed_from=start if resume else None)
     monitor = None if out is None else out / "monitor" / (f"resume-{start}" if resume else "")
     env = make_env(cfg.env_id, seed=cfg.seed + start, normalize=normalize,
                    monitor_dir=str(monitor) if monitor else None)
@@ -163,7 +153,7 @@ def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0,
         model = cls("MlpPolicy", env, seed=cfg.seed, device=cfg.device, verbose=verbose, **_model_kwargs(cfg))
     scratch = tempfile.TemporaryDirectory() if out is None else None  # EvalCallback needs a log_path
     log_root = out / ckpt.EVAL_SCRATCH if out is not None else Path(scratch.name)
-    after_eval = ckpt.after_eval_callback(out, _score_text(cfg.env_id, cfg.algo))
+    after_eval = ckpt.after_eval_callback(out, cfg.env_id, cfg.algo)
     callback = EvalCallback(
         eval_env,
         eval_freq=max(1, min(cfg.eval_freq, cfg.steps)),
