@@ -142,6 +142,9 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
                    help="synthetic transitions for --prior (default: the paper's 7000000)")
     p.add_argument("--alpha", type=_unit_float, default=None,
                    help="shrink-and-perturb coefficient for --prior (default: the paper's 0.5)")
+    p.add_argument("--compile", action="store_true",
+                   help="torch.compile the update (prodvi_td3 / prodvi_sac; same math, one-off compile, then "
+                        "faster; eager with a warning where compile is unavailable)")
     _add_env_source(p)
     p.set_defaults(func=_run_train)
 

@@ -233,7 +233,10 @@ def train_from_args(args: argparse.Namespace) -> int:
         prior_path=getattr(args, "prior_path", None),
         n_synthetic=getattr(args, "synthetic", None),
         alpha=getattr(args, "alpha", None),
+        algo_kwargs={"compile": True} if getattr(args, "compile", False) else {},
     )
+    if cfg.algo_kwargs and not cfg.algo.startswith("prodvi"):
+        raise ValueError("--compile applies to prodvi_td3 / prodvi_sac only")
     from sb3_prodvi.sandbox import PriorRejected
 
     try:
