@@ -1,4 +1,4 @@
-"""``prodvi`` subcommands of the experiments layer: ``zoo`` (rl-zoo3) and ``study``.
+"""``prodvi`` subcommands of the experiments layer: ``zoo`` (rl-zoo3), ``study`` and ``report``.
 
 Argument parsing only, as in :mod:`sb3_prodvi.cli` (whose validators and help formatter these
 share); each subcommand calls one function of :mod:`sb3_prodvi.zoo` or :mod:`sb3_prodvi.experiments`.
@@ -58,7 +58,94 @@ def _run_study(args: argparse.Namespace) -> int:
     return 0
 
 
+def _budgets(value: str) -> tuple[float, ...]:
+    """``0.25,0.5,1.0`` -> fractions in (0, 1]."""
+    try:
+        out = tuple(float(v) for v in value.split(",") if v.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"budgets must be comma-separated numbers, got {value!r}") from None
+    if not out or any(not 0 < b <= 1 for b in out):
+        raise argparse.ArgumentTypeError(f"budgets must be fractions in (0, 1], got {value!r}")
+    return out
+
+
+def _add_report(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("report", formatter_class=_HelpFormatter,
+                       help="tables (mean/IQM, bootstrap CIs) and plots from run folders (needs [plots])",
+                       description="Recompute the paper's tables from the raw logs of every run folder under DIR "
+                                   "(config.json, evaluations.jsonl, result.json when finished): report.md, "
+                                   "report.json and PNG plots. See sb3_prodvi/experiments/report.py.")
+    p.add_argument("dir", metavar="DIR", help="folder holding run folders at any depth")
+    p.add_argument("--out", default=None, help="output folder (default: DIR/report)")
+    p.add_argument("--budgets", type=_budgets, default=(0.25, 0.5, 1.0),
+                   help="fractions of each run's steps at which to score")
+    p.add_argument("--reps", type=_positive, default=2000, help="bootstrap replications")
+    p.add_argument("--seed", type=int, default=0, help="bootstrap seed")
+    p.add_argument("--no-plots", action="store_true", help="tables only")
+    p.set_defaults(func=_run_report)
+
+
+def _run_report(args: argparse.Namespace) -> int:
+    from sb3_prodvi.experiments.report import write_report
+
+    md = write_report(args.dir, args.out, args.budgets, args.reps, args.seed, plots=not args.no_plots)
+    print(f"report in {md}")
+    return 0
+
+
+def _add_sweep(sub: argparse._SubParsersAction) -> None:
+    from sb3_prodvi.experiments.sweep import PRESETS
+
+    presets = ", ".join(f"{k} ({v['variants']} on {v['tasks']}, {v['algo']})" for k, v in PRESETS.items())
+    p = sub.add_parser(
+        "sweep", formatter_class=_HelpFormatter, help="tasks x variants x seeds on Ray (resumable; needs [sweep])",
+        description="Run every (task, variant, seed) of a sweep as one `prodvi train --out DIR/runs/...` on Ray: "
+                    "local by default, an existing cluster with --address. Rerunning the same command resumes: "
+                    "finished runs are skipped, checkpointed ones resumed. Variants: noaux, backbone, deep, "
+                    "each of the first two optionally +prodvi, +prodvi#K (prior K), +prodvi[n=N,alpha=A]. "
+                    f"Presets: {presets}.")
+    p.add_argument("--out", required=True, help="sweep folder (runs in OUT/runs/, settings in OUT/sweep.json)")
+    p.add_argument("--preset", choices=sorted(PRESETS), default=None, help="the paper's tasks/algo/variants")
+    p.add_argument("--tasks", default=None, help="gym, dmc, or a comma-separated list of env ids (default: gym)")
+    p.add_argument("--algo", choices=["td3", "sac"], default=None, help="algorithm family (default: td3)")
+    p.add_argument("--variants", default=None, help="comma-separated (default: the main table's four)")
+    p.add_argument("--seeds", default="42,99,123,520,668", help="comma-separated seeds")
+    p.add_argument("--steps", type=_positive, default=None, help="env steps per run (default: Gym 1M, DMC 500k)")
+    p.add_argument("--learning-starts", type=int, default=None, help="uniform random steps (paper: 25000)")
+    p.add_argument("--hidden-dim", type=_positive, default=None, help="network width (paper: 450)")
+    p.add_argument("--eval-freq", type=_positive, default=5000, help="env steps between evaluations")
+    p.add_argument("--eval-episodes", type=_positive, default=10, help="episodes per evaluation")
+    p.add_argument("--synthetic", type=_positive, default=None, help="synthetic transitions for +prodvi (paper: 7M)")
+    p.add_argument("--alpha", type=float, default=None, help="shrink-and-perturb for +prodvi (paper: 0.5)")
+    p.add_argument("--device", default="auto")
+    p.add_argument("--address", default=None, help="Ray cluster address (default: start Ray locally)")
+    p.add_argument("--cpus-per-trial", type=float, default=1.0)
+    p.add_argument("--gpus-per-trial", type=float, default=0.0)
+    p.add_argument("--status", action="store_true", help="print the progress view (done/partial/left) and exit")
+    p.set_defaults(func=_run_sweep)
+
+
+def _run_sweep(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from sb3_prodvi.experiments.sweep import PRESETS, plan, run_sweep, status_table, write_sweep_file
+
+    preset = PRESETS.get(args.preset or "", {})
+    settings = {"tasks": args.tasks or preset.get("tasks", "gym"), "algo": args.algo or preset.get("algo", "td3"),
+                "variants": args.variants or preset.get("variants", PRESETS["main"]["variants"]),
+                "seeds": args.seeds, "steps": args.steps}
+    overrides = {"learning_starts": args.learning_starts, "hidden_dim": args.hidden_dim, "eval_freq": args.eval_freq,
+                 "eval_episodes": args.eval_episodes, "n_synthetic": args.synthetic, "alpha": args.alpha,
+                 "device": args.device}
+    specs = plan(args.out, **settings, **overrides)
+    if not args.status:
+        write_sweep_file(Path(args.out), {**settings, **overrides, "preset": args.preset})
+        run_sweep(specs, address=args.address, cpus_per_trial=args.cpus_per_trial, gpus_per_trial=args.gpus_per_trial)
+    print(status_table(specs))
+    return 0
+
+
 def add_subcommands(sub: argparse._SubParsersAction) -> None:
     """Register this module's subcommands on ``prodvi``'s subparsers."""
-    for add in (_add_zoo, _add_study):
+    for add in (_add_zoo, _add_study, _add_report, _add_sweep):
         add(sub)

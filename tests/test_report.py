@@ -1,0 +1,256 @@
+"""``prodvi report``: IQM and stratified bootstrap CIs against hand-computed cases, the
+score-at-budget rule, normalisation, variant names, partial runs, and a whole report from a
+hand-written results folder (no training)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sb3_prodvi.experiments import aggregate
+from sb3_prodvi.experiments.report import derive_variant, load_runs, write_report
+from sb3_prodvi.scores import REFERENCE_SCORES
+
+REPS = 300
+
+
+# ---------------------------------------------------------------------------- statistics
+
+def test_iqm_of_a_two_task_four_run_matrix_is_the_mean_of_the_middle_four():
+    scores = np.array([[1.0, 10.0], [2.0, 20.0], [3.0, 30.0], [4.0, 40.0]])  # (runs, tasks)
+    # sorted: 1 2 | 3 4 10 20 | 30 40 -> (3 + 4 + 10 + 20) / 4
+    assert aggregate.iqm(scores) == pytest.approx(9.25)
+    assert aggregate.mean(scores) == pytest.approx(13.75)
+    est = aggregate.interval_estimates({"v": scores}, reps=REPS)["v"]
+    assert est["iqm"].point == pytest.approx(9.25) and est["mean"].point == pytest.approx(13.75)
+
+
+def test_all_equal_scores_give_a_zero_width_ci_at_the_value():
+    est = aggregate.interval_estimates({"v": np.full((5, 3), 0.7)}, reps=REPS)["v"]
+    for e in est.values():
+        assert (e.point, e.lo, e.hi) == pytest.approx((0.7, 0.7, 0.7))
+
+
+def test_stratified_bootstrap_never_mixes_tasks():
+    # task A all 0, task B all 1: every resample of runs within each task has mean exactly 0.5
+    # (an unstratified bootstrap over the 6 cells would give a wide interval)
+    scores = np.array([[0.0, 1.0]] * 3)
+    est = aggregate.interval_estimates({"v": scores}, reps=REPS)["v"]
+    assert (est["mean"].lo, est["mean"].hi) == (0.5, 0.5)
+    assert (est["iqm"].lo, est["iqm"].hi) == (0.5, 0.5)
+
+
+def test_two_runs_zero_and_one_give_the_full_unit_interval():
+    # resampled means are 0, 0.5, 1 with probabilities 1/4, 1/2, 1/4: the 2.5% and 97.5%
+    # percentiles are 0 and 1
+    est = aggregate.interval_estimates({"v": np.array([[0.0], [1.0]])}, ("mean",), reps=2000)["v"]["mean"]
+    assert (est.point, est.lo, est.hi) == (0.5, 0.0, 1.0)
+
+
+def test_ci_contains_the_point_estimate_and_a_fixed_seed_reproduces_it():
+    rng = np.random.default_rng(3)
+    scores = rng.normal(size=(5, 4))
+    a = aggregate.interval_estimates({"v": scores, "w": scores + 1}, reps=REPS, seed=7)
+    b = aggregate.interval_estimates({"v": scores}, reps=REPS, seed=7)  # other keys do not shift it
+    c = aggregate.interval_estimates({"v": scores}, reps=REPS, seed=8)
+    for m in aggregate.METRICS:
+        e = a["v"][m]
+        assert e.lo < e.point < e.hi
+        assert e == b["v"][m]
+    assert c["v"]["mean"] != a["v"]["mean"]
+
+
+def test_curve_estimates_match_the_pointwise_aggregates():
+    scores = np.arange(24, dtype=float).reshape(3, 2, 4)  # (runs, tasks, points)
+    point, lo, hi = aggregate.curve_estimates(scores, "iqm", reps=REPS)
+    for i in range(4):
+        assert point[i] == pytest.approx(aggregate.iqm(scores[..., i]))
+    assert np.all(lo <= point) and np.all(point <= hi)
+
+
+def test_interval_estimates_reject_bad_input():
+    with pytest.raises(ValueError, match="shape"):
+        aggregate.interval_estimates({"v": np.ones(3)})
+    with pytest.raises(ValueError, match="NaN"):
+        aggregate.interval_estimates({"v": np.array([[np.nan, 1.0]])})
+
+
+def test_score_at_budget_takes_the_largest_step_at_or_below_it():
+    steps, scores = [10_000, 5_000, 20_000, 15_000], [2.0, 1.0, 4.0, 3.0]
+    assert aggregate.score_at_budget(steps, scores, 12_500) == (10_000, 2.0)
+    assert aggregate.score_at_budget(steps, scores, 15_000) == (15_000, 3.0)
+    assert aggregate.score_at_budget(steps, scores, 1e9) == (20_000, 4.0)
+    assert aggregate.score_at_budget(steps, scores, 4_999) is None
+    assert aggregate.score_at_budget([5, 5], [1.0, 9.0], 5) == (5, 9.0)  # a repeated step keeps its last
+    grid = aggregate.scores_on_grid(steps, scores, [0, 5_000, 19_999])
+    assert np.isnan(grid[0]) and list(grid[1:]) == [1.0, 3.0]
+
+
+# ---------------------------------------------------------------------------- variants
+
+@pytest.mark.parametrize("config, variant", [
+    ({"algo": "deep_td3", "aux": False, "prior_k": None}, "deep"),
+    ({"algo": "prodvi_td3", "aux": False, "prior_k": None}, "noaux"),
+    ({"algo": "prodvi_td3", "aux": False, "prior_k": 1}, "noaux+prodvi"),
+    ({"algo": "prodvi_sac", "aux": True, "prior_k": None}, "backbone"),
+    ({"algo": "prodvi_sac", "aux": True, "prior_k": 1}, "backbone+prodvi"),
+    ({"algo": "prodvi_td3", "aux": True, "prior_k": 3}, "backbone+prodvi#3"),
+    ({"algo": "prodvi_td3", "aux": True, "prior_k": 1, "variant": "backbone+prodvi#2"}, "backbone+prodvi#2"),
+])
+def test_variant_from_config(config, variant):
+    assert derive_variant(config) == variant
+
+
+# ---------------------------------------------------------------------------- a results folder
+
+STEPS, EVALS = 20_000, (5_000, 10_000, 15_000, 20_000)
+
+
+def _raw(env_id: str, ref: str, score: float) -> float:
+    """The return whose normalised score is ``score`` (raw returns outside the Gym tasks)."""
+    r = REFERENCE_SCORES.get(env_id)
+    return score if r is None else r.random + score * (getattr(r, ref) - r.random)
+
+
+def _write_run(root: Path, name: str, env_id: str, algo: str, seed: int, finals: list[float], *, aux=True,
+               prior_k=None, variant=None, finished=True, ref="deep_td3") -> None:
+    """A run whose score at EVALS[i] is ``finals[i]`` (normalised on Gym, raw elsewhere); two
+    episodes per evaluation, spread around that score, and a misleading extra key."""
+    folder = root / name
+    folder.mkdir(parents=True)
+    cfg = {"env_id": env_id, "algo": algo, "steps": STEPS, "seed": seed, "aux": aux, "prior_k": prior_k}
+    if variant:
+        cfg["variant"] = variant
+    (folder / "config.json").write_text(json.dumps(cfg))
+    lines = []
+    for step, s in zip(EVALS, finals):
+        x = _raw(env_id, ref, s)
+        lines.append(json.dumps({"step": step, "returns": [x - 5.0, x + 5.0], "mean": x, "normalized": 123.0}))
+    (folder / "evaluations.jsonl").write_text("\n".join(lines) + "\n")
+    if finished:
+        (folder / "result.json").write_text("{}")
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory) -> Path:
+    root = tmp_path_factory.mktemp("results")
+    td3 = dict(algo="prodvi_td3")
+    # TD3 gym, backbone: Hopper 3 seeds, Walker2d 2 seeds (common minimum 2)
+    for seed, f in zip((42, 99, 123), (0.2, 0.4, 0.6)):
+        _write_run(root, f"gym/hopper/backbone/s{seed}", "Hopper-v5", seed=seed, finals=[0, 0.1, 0.1, f], **td3)
+    for seed, f in zip((42, 99), (0.1, 0.9)):
+        _write_run(root, f"gym/walker/backbone/s{seed}", "Walker2d-v5", seed=seed, finals=[0, 0, 0.05, f], **td3)
+    # TD3 gym, backbone+prodvi: a partial Walker2d run that stopped at 10k
+    for seed in (42, 99):
+        _write_run(root, f"gym/hopper/prodvi/s{seed}", "Hopper-v5", seed=seed, finals=[0.3] * 4, prior_k=1, **td3)
+    _write_run(root, "gym/walker/prodvi/s42", "Walker2d-v5", seed=42, finals=[0.5] * 4, prior_k=1, **td3)
+    _write_run(root, "gym/walker/prodvi/s99", "Walker2d-v5", seed=99, finals=[0.7, 0.7], prior_k=1,
+               finished=False, **td3)
+    _write_run(root, "gym/hopper/deep/s42", "Hopper-v5", algo="deep_td3", seed=42, finals=[1.0] * 4, aux=False)
+    # SAC: the same Hopper return scores by Deep-SAC; a DMC task and Pendulum raw
+    _write_run(root, "sac/hopper/s42", "Hopper-v5", algo="prodvi_sac", seed=42, finals=[0.5] * 4, ref="deep_sac")
+    _write_run(root, "sac/cartpole/s42", "dm_control/cartpole-swingup-v0", algo="prodvi_sac", seed=42,
+               finals=[100, 200, 300, 400], variant="backbone+prodvi#2")
+    _write_run(root, "other/pendulum/s42", "Pendulum-v1", algo="prodvi_td3", seed=42, finals=[-900, -500, -300, -150])
+    (root / "empty").mkdir()
+    (root / "empty" / "config.json").write_text(json.dumps({"env_id": "Hopper-v5", "algo": "prodvi_td3",
+                                                             "steps": STEPS, "seed": 1, "aux": True, "prior_k": None}))
+    return root
+
+
+def test_runs_load_with_their_variant_partial_flag_and_normalisation(results):
+    runs, notes = load_runs(results)
+    assert len(runs) == 13 and any("empty" in n for n in notes)
+    by_path = {r.path: r for r in runs}
+    partial = by_path["gym/walker/prodvi/s99"]
+    assert not partial.finished and partial.variant == "backbone+prodvi" and partial.last_step == 10_000
+    assert partial.at_budget(1.0) == (10_000, pytest.approx(0.7), True)  # its last evaluation, flagged
+    assert partial.at_budget(0.5)[2] is False  # it did reach 10k: not flagged at half the budget
+    ref = REFERENCE_SCORES["Hopper-v5"]
+    sac = by_path["sac/hopper/s42"]
+    assert sac.at_budget(1.0)[1] == pytest.approx(0.5)
+    assert sac.scores[-1] == pytest.approx(ref.random + 0.5 * (ref.deep_sac - ref.random))  # mean of the episodes
+    assert by_path["sac/cartpole/s42"].variant == "backbone+prodvi#2"
+    assert by_path["sac/cartpole/s42"].at_budget(0.25)[1] == 100.0  # DMC: raw
+    assert by_path["other/pendulum/s42"].suite == "other"
+
+
+@pytest.fixture(scope="module")
+def report(results):
+    md = write_report(results, reps=REPS, seed=0)
+    return md, json.loads((md.parent / "report.json").read_text())
+
+
+def _section(report, family, suite):
+    return next(s for s in report["sections"] if (s["family"], s["suite"]) == (family, suite))
+
+
+def test_report_files_exist(report):
+    md, data = report
+    assert md == md.parent / "report.md" and md.parent.name == "report"
+    assert {(s["family"], s["suite"]) for s in data["sections"]} == {("td3", "gym"), ("td3", "other"),
+                                                                     ("sac", "gym"), ("sac", "dmc")}
+    pngs = {Path(p).name for p in data["plots"]}
+    for name in ("td3_gym_curves.png", "td3_gym_aggregate_iqm.png", "td3_gym_intervals_1.png",
+                 "td3_gym_intervals_0.25.png", "sac_dmc_curves.png"):
+        assert name in pngs and (md.parent / "plots" / name).stat().st_size > 5_000
+
+
+def test_report_aggregates_use_the_common_minimum_of_seeds(report):
+    md, data = report
+    gym = _section(data, "td3", "gym")
+    assert gym["variants"] == ["backbone", "backbone+prodvi", "deep"]
+    full = next(t for t in gym["budgets"] if t["budget"] == 1.0)
+    bb = full["aggregate"]["backbone"]
+    # Hopper seeds 42, 99 (0.2, 0.4) and Walker2d (0.1, 0.9): mean 0.4; IQM of 0.1 .2 .4 .9 = 0.3
+    assert bb["runs_per_task"] == 2 and bb["seeds"]["Hopper-v5"] == [42, 99]
+    assert bb["mean"]["point"] == pytest.approx(0.4) and bb["iqm"]["point"] == pytest.approx(0.3)
+    assert bb["mean"]["lo"] <= 0.4 <= bb["mean"]["hi"] and not bb["partial"]
+    assert any("common minimum" in n and "backbone" in n for n in gym["notes"])
+    # the per-task table keeps every seed: Hopper (0.2 + 0.4 + 0.6) / 3
+    hop = full["per_task"]["Hopper-v5"]["backbone"]
+    assert hop["n"] == 3 and hop["mean"]["point"] == pytest.approx(0.4)
+    # at 0.5 of 20k the 10k evaluation counts: Hopper 0.1 everywhere
+    half = next(t for t in gym["budgets"] if t["budget"] == 0.5)
+    assert half["per_task"]["Hopper-v5"]["backbone"]["mean"] == pytest.approx({"point": 0.1, "lo": 0.1, "hi": 0.1})
+    # backbone+prodvi: Hopper 0.3, 0.3 and Walker2d 0.5, 0.7 (partial, its 10k evaluation) -> mean 0.45, flagged
+    pv = full["aggregate"]["backbone+prodvi"]
+    assert pv["mean"]["point"] == pytest.approx(0.45) and pv["partial"]
+    assert not half["aggregate"]["backbone+prodvi"]["partial"]
+
+
+def test_report_normalises_by_the_family_reference_and_keeps_dmc_raw(report):
+    _, data = report
+    sac = next(t for t in _section(data, "sac", "gym")["budgets"] if t["budget"] == 1.0)
+    assert sac["per_task"]["Hopper-v5"]["backbone"]["mean"]["point"] == pytest.approx(0.5)
+    dmc = _section(data, "sac", "dmc")
+    assert dmc["score"] == "raw return" and _section(data, "sac", "gym")["score"] == "Deep-SAC-normalised score"
+    quarter = next(t for t in dmc["budgets"] if t["budget"] == 0.25)
+    assert quarter["aggregate"]["backbone+prodvi#2"]["mean"]["point"] == pytest.approx(100.0)
+    other = next(t for t in _section(data, "td3", "other")["budgets"] if t["budget"] == 0.5)
+    assert other["per_task"]["Pendulum-v1"]["backbone"]["mean"]["point"] == pytest.approx(-500.0)
+
+
+def test_report_markdown_holds_the_tables(report):
+    md, _ = report
+    text = md.read_text()
+    assert "## TD3 · Gym (MuJoCo -v5) — Deep-TD3-normalised score" in text
+    assert "## SAC · DMC — raw return" in text
+    assert "| backbone | 0.000 [0.000, 0.000] | 0.050 [" in text  # mean at 0.25 (5k: all 0), 0.5 (10k)
+    assert "0.400 [" in text and "0.450 [" in text and " †" in text
+    assert "| `gym/walker/prodvi/s99` | `Walker2d-v5` | backbone+prodvi | 99 | 10000 | 20000 |" in text
+    assert "common minimum" in text and "plots/td3_gym_curves.png" in text
+
+
+def test_cli_report_writes_to_out(results, tmp_path, capsys):
+    from sb3_prodvi.cli import main
+
+    out = tmp_path / "rep"
+    assert main(["report", str(results), "--out", str(out), "--budgets", "0.5,1", "--reps", "50",
+                 "--no-plots"]) == 0
+    data = json.loads((out / "report.json").read_text())
+    assert data["budgets"] == [0.5, 1.0] and data["reps"] == 50 and data["plots"] == []
+    assert str(out / "report.md") in capsys.readouterr().out
