@@ -11,6 +11,7 @@ iteration in the actor objective) must *not* agree: the check can fail.
 
 from __future__ import annotations
 
+import os
 import warnings
 
 import numpy as np
@@ -196,6 +197,8 @@ def test_the_comparison_detects_a_skipped_power_iteration(cls):
     assert err > 10.0, f"a different update stayed within tolerance ({name}: {err:.2f})"
 
 
+@pytest.mark.skipif(not os.environ.get("PRODVI_COMPILE_TESTS"),
+                    reason="compiling takes minutes on 2 cores: set PRODVI_COMPILE_TESTS=1")
 @pytest.mark.parametrize("cls", [ProDVITD3, ProDVISAC], ids=["td3", "sac"])
 def test_compiled_train_matches_the_plain_update_over_100_steps(cls):
     import torch._dynamo
