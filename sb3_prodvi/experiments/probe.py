@@ -109,18 +109,20 @@ def normalise_transitions(obs: np.ndarray, act: np.ndarray, next_obs: np.ndarray
 
 
 def collect_replay(env_id: str, steps: int, seed: int = SEEDS[0], learning_starts: int | None = None,
-                   save_path: str | None = None, progress: bool = False) -> Any:
+                   save_path: str | None = None, progress: bool = False, train_freq: int = 1) -> Any:
     """Train a Deep-TD3 agent on ``make_env(env_id, normalize=False)`` for ``steps`` env steps
     and return its replay buffer (saved as an SB3 pickle at ``save_path`` if given).
 
     ``learning_starts`` defaults to a quarter of ``steps`` (the paper's 25k of 1M would leave a
-    short run without a single update)."""
+    short run without a single update); ``train_freq`` > 1 makes one gradient update every
+    ``train_freq`` env steps (SB3's ``train_freq``; 1 is standard TD3), for a cheaper agent."""
     from sb3_prodvi.deep import DeepTD3
     from sb3_prodvi.envs import make_env
 
     env = make_env(env_id, seed=seed, normalize=False)
     starts = max(1, steps // 4) if learning_starts is None else learning_starts
-    model = DeepTD3("MlpPolicy", env, learning_starts=starts, buffer_size=max(steps, 2), seed=seed, device="cpu")
+    model = DeepTD3("MlpPolicy", env, learning_starts=starts, buffer_size=max(steps, 2), seed=seed, device="cpu",
+                    train_freq=train_freq)
     try:
         model.learn(steps, progress_bar=progress)
         if save_path:
@@ -278,13 +280,15 @@ def _aggregate(runs: list[dict[str, Any]], points: list[int]) -> dict[str, Any]:
 
 def probe_study(env_id: str, k: int = 1, seeds: tuple[int, ...] = SEEDS, config: ProbeConfig = ProbeConfig(),
                 replay_steps: int = 20_000, learning_starts: int | None = None, replay_path: str | None = None,
-                save_replay: str | None = None, agent_seed: int | None = None, prior_root: str | None = None,
+                save_replay: str | None = None, agent_seed: int | None = None, agent_train_freq: int = 1,
+                prior_root: str | None = None,
                 cache_dir: str | None = None, use_cache: bool = True, progress: bool = False,
                 log=print) -> ProbeResult:
     """Run the probe on ``env_id`` with stored prior ``#k`` for each seed (see the module docstring).
 
     :param replay_path: load this SB3 replay-buffer pickle instead of training a Deep-TD3 agent.
     :param agent_seed: the Deep-TD3 agent's seed (default: the first probe seed).
+    :param agent_train_freq: env steps per Deep-TD3 gradient update (see :func:`collect_replay`).
     :param log: called with progress lines (``None``: silent).
     """
     from sb3_prodvi.envs import make_env
@@ -303,9 +307,10 @@ def probe_study(env_id: str, k: int = 1, seeds: tuple[int, ...] = SEEDS, config:
         buffer, source = load_replay(replay_path), {"replay_path": str(replay_path)}
     else:
         log(f"[probe] Deep-TD3 on {env_id}: {replay_steps} steps (seed {agent_seed})")
-        buffer = collect_replay(env_id, replay_steps, agent_seed, learning_starts, save_replay, progress)
+        buffer = collect_replay(env_id, replay_steps, agent_seed, learning_starts, save_replay, progress,
+                                agent_train_freq)
         source = {"replay_steps": replay_steps, "agent_seed": agent_seed, "learning_starts": learning_starts,
-                  "saved_to": save_replay}
+                  "agent_train_freq": agent_train_freq, "saved_to": save_replay}
     obs, act, nxt, stats = normalise_transitions(*replay_transitions(buffer), clip=config.clip)
     if obs.shape[1] != prior.obs_dim or act.shape[1] != prior.act_dim:
         raise ValueError(f"replay dims (obs {obs.shape[1]}, act {act.shape[1]}) differ from prior #{k} of {env_id} "
