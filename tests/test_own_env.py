@@ -4,6 +4,9 @@ check -> train, on InvertedPendulum-v5 (an env the package ships no prior for), 
 from __future__ import annotations
 
 import json
+import re
+import shlex
+from pathlib import Path
 
 import pytest
 
@@ -11,6 +14,7 @@ from sb3_prodvi.cli import main
 from sb3_prodvi.prior.store import load_prior
 
 ENV = "InvertedPendulum-v5"
+README = Path(__file__).resolve().parents[1] / "README.md"
 
 NOTES = """A cart slides along a rail; a pole hinged on the cart is to be kept upright.
 obs[0] is the cart position (m), obs[1] the pole angle from vertical (rad), obs[2] the cart
@@ -20,10 +24,10 @@ velocity (m/s), obs[3] the pole angular velocity (rad/s). action[0] pushes the c
 # A tiny physics prior: the textbook cart-pole, one explicit Euler step of dt = 0.04 s.
 PRIOR = """import numpy as np
 
-DT = 0.04  # seconds per env step
+DT = 0.04  # seconds per env step (self.dt in description.py)
 GRAVITY = 9.81
-POLE_LENGTH = 0.6  # m, hinge to the pole's centre of mass x 2
-FORCE_PER_ACTION = 0.5  # m/s^2 of cart acceleration per unit of action
+POLE_LENGTH = 0.6
+FORCE_PER_ACTION = 0.5  # cart acceleration (m/s^2) per unit of action
 
 
 def do_simulation(observation, action):
@@ -44,22 +48,42 @@ def isolated(tmp_path, monkeypatch):
     return tmp_path
 
 
-def test_readme_walk_through_on_inverted_pendulum(isolated, capsys):
-    folder = isolated / "my-pendulum-prior"
-    notes = isolated / "notes.txt"
-    notes.write_text(NOTES)
+def _readme_walk() -> tuple[str, str, list[list[str]]]:
+    """The notes, the prior.py and the prodvi commands of the README's "Your own environment"."""
+    text = README.read_text(encoding="utf-8")
+    section = text[text.index("## Your own environment"):]
+    section = section[: section.index("\n## ", 1)]
+    section = "\n".join(line[3:] if line.startswith("   ") else line for line in section.splitlines())  # list items
+    notes = re.search(r"cat > notes.txt <<'EOF'\n(.*?)\nEOF\n", section, re.DOTALL).group(1) + "\n"
+    program = re.search(r"```python\n(.*?)```", section, re.DOTALL).group(1)
+    commands = []
+    for block in re.findall(r"```bash\n(.*?)```", section, re.DOTALL):
+        for line in block.replace("\\\n", " ").splitlines():
+            if line.startswith("prodvi "):
+                commands.append(shlex.split(line, comments=True)[1:])
+    return notes, program, commands
+
+
+def test_readme_walk_through_on_inverted_pendulum(isolated, monkeypatch, capsys):
+    notes, program, commands = _readme_walk()
+    assert [c[0] for c in commands] == ["describe", "seal", "check", "train"]
+    assert program == PRIOR and notes == NOTES  # the README shows what this test runs
+    monkeypatch.chdir(isolated)
+    (isolated / "notes.txt").write_text(notes)
+    folder = isolated / "my-pendulum"
+    describe, seal, check, train = commands
 
     # 1. describe, with the user's notes, into the prior folder
-    assert main(["describe", ENV, "--notes", str(notes), "--out", str(folder)]) == 0
+    assert main(describe) == 0
     description = (folder / "description.py").read_text()
     assert "class InvertedPendulum" in description and "pole angle from vertical" in description
     assert "self.action_low = [-3.0]" in description and "self.dt = 0.04" in description
 
     # 2. a hand-written prior.py, sealed: dims, bounds and hash from the env, honest metadata
-    (folder / "prior.py").write_text(PRIOR)
+    (folder / "prior.py").write_text(program)
     capsys.readouterr()
-    assert main(["seal", str(folder), "--env", ENV]) == 0
-    assert "sealed" in capsys.readouterr().out
+    assert main(seal) == 0
+    assert "sealed my-pendulum for InvertedPendulum-v5 (obs_dim 4, act_dim 1" in capsys.readouterr().out
     meta = json.loads((folder / "meta.json").read_text())
     assert (meta["env_id"], meta["obs_dim"], meta["act_dim"]) == (ENV, 4, 1)
     assert (meta["action_low"], meta["action_high"]) == ([-3.0], [3.0])
@@ -68,15 +92,14 @@ def test_readme_walk_through_on_inverted_pendulum(isolated, capsys):
     assert load_prior(folder).content_hash == meta["content_hash"]
 
     # 3. check
-    assert main(["check", str(folder)]) == 0
+    assert main(check) == 0
     report = capsys.readouterr().out
     assert "verdict: OK" in report and "batched" in report
 
     # 4. train a tiny run with that prior folder
+    assert train[train.index("--synthetic") + 1] == "2000" and train[train.index("--steps") + 1] == "300"
     run = isolated / "run"
-    assert main(["train", ENV, "--prior-path", str(folder), "--synthetic", "2000", "--steps", "300",
-                 "--learning-starts", "100", "--hidden-dim", "32", "--eval-freq", "150", "--eval-episodes", "1",
-                 "--device", "cpu", "--out", str(run)]) == 0
+    assert main([*train, "--device", "cpu", "--out", str(run)]) == 0
     out = capsys.readouterr().out
     assert "prior #1: 2000 synthetic transitions (0 failed)" in out and "final evaluation return" in out
     result = json.loads((run / "result.json").read_text())
