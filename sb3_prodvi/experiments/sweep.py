@@ -1,0 +1,246 @@
+"""``prodvi sweep``: tasks x variants x seeds on Ray (local by default, a cluster by ``--address``).
+
+One run is one ``prodvi train --out DIR/runs/<algo>/<task>/<variant>/seed<k>`` (the run protocol
+of :mod:`.train`: evaluations every ``eval_freq`` steps, checkpoints, ``evaluations.jsonl``), so
+``prodvi report DIR`` reads a sweep like any other runs. The sweep is resumable: a run with a
+``result.json`` is skipped, one with a checkpoint is resumed (``--resume``), any other starts
+afresh. Priors are distilled first, once per (prior, seed, settings), as Ray tasks of their own,
+so the runs that share a pretrained encoder (``noaux+prodvi`` and ``backbone+prodvi``) find it
+in the pretraining cache instead of racing to build it.
+
+Variants (``--variants``, comma-separated):
+
+* ``noaux`` / ``backbone``: the backbone without / with the auxiliary decoder loss;
+* ``+prodvi``: with prior #1; ``+prodvi#K``: prior #K (robustness); ``+prodvi[n=N,alpha=A]``
+  (or ``#K[...]``): distillation settings (sensitivity);
+* ``deep``: the Deep-TD3 / Deep-SAC reference agent.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import re
+import shutil
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+from sb3_prodvi.experiments.train import TrainConfig
+
+__all__ = ["PRESETS", "RunSpec", "TASK_SETS", "parse_variant", "plan", "run_status", "run_sweep", "status_table"]
+
+TASK_SETS = {
+    "gym": ("Ant-v5", "HalfCheetah-v5", "Hopper-v5", "Humanoid-v5", "Walker2d-v5"),
+    "dmc": tuple(f"dm_control/dog-{t}-v0" for t in ("run", "stand", "trot", "walk"))
+    + tuple(f"dm_control/humanoid-{t}-v0" for t in ("run", "stand", "walk")),
+}
+_MAIN = "noaux,noaux+prodvi,backbone,backbone+prodvi"
+_SENSITIVITY = ",".join([f"backbone+prodvi[n={n}000000,alpha=1]" for n in (1, 3, 5, 7, 10)]
+                        + [f"backbone+prodvi[n=7000000,alpha={a}]" for a in ("0.8", "0.5", "0.2")])
+#: the paper's experiments: tasks, algorithm family, variants (seeds 42,99,123,520,668; paper budgets)
+PRESETS: dict[str, dict[str, str]] = {
+    "main": {"tasks": "gym,dmc", "algo": "td3", "variants": _MAIN},
+    "sac": {"tasks": "gym,dmc", "algo": "sac", "variants": _MAIN},
+    "robustness": {"tasks": "gym,dmc", "algo": "td3", "variants": "backbone+prodvi#2,backbone+prodvi#3"},
+    "sensitivity": {"tasks": "gym", "algo": "td3", "variants": _SENSITIVITY},
+}
+_VARIANT = re.compile(r"^(?P<base>noaux|backbone|deep)(?P<prodvi>\+prodvi(?:#(?P<k>\d+))?(?:\[(?P<opts>[^\]]*)\])?)?$")
+
+
+def parse_variant(name: str, family: str) -> dict[str, Any]:
+    """TrainConfig fields of a variant name (see the module docstring) for ``family`` td3 | sac."""
+    if family not in ("td3", "sac"):
+        raise ValueError(f"--algo must be td3 or sac, got {family!r}")
+    m = _VARIANT.match(name.strip())
+    if m is None:
+        raise ValueError(f"unknown variant {name!r}: use noaux, backbone or deep, optionally +prodvi, "
+                         "+prodvi#K, +prodvi[n=N,alpha=A]")
+    if m["base"] == "deep":
+        if m["prodvi"]:
+            raise ValueError(f"variant {name!r}: the Deep reference agents take no prior")
+        return {"algo": f"deep_{family}", "aux": True, "prior_k": None}
+    fields: dict[str, Any] = {"algo": f"prodvi_{family}", "aux": m["base"] == "backbone", "prior_k": None}
+    if m["prodvi"]:
+        fields["prior_k"] = int(m["k"] or 1)
+        for opt in filter(None, (o.strip() for o in (m["opts"] or "").split(","))):
+            key, _, value = opt.partition("=")
+            if key == "n":
+                fields["n_synthetic"] = int(float(value))
+            elif key == "alpha":
+                fields["alpha"] = float(value)
+            else:
+                raise ValueError(f"variant {name!r}: unknown option {key!r} (n, alpha)")
+    return fields
+
+
+def _tasks(spec: str) -> list[str]:
+    tasks: list[str] = []
+    for part in filter(None, (p.strip() for p in spec.split(","))):
+        tasks.extend(TASK_SETS.get(part, (part,)))
+    return list(dict.fromkeys(tasks))
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.+#=-]+", "_", text)
+
+
+@dataclass
+class RunSpec:
+    """One run of a sweep: its variant name and the full :class:`TrainConfig` (``out`` is its folder)."""
+
+    variant: str
+    config: TrainConfig
+
+    @property
+    def out(self) -> Path:
+        return Path(self.config.out)  # type: ignore[arg-type]
+
+
+def plan(out: str | Path, tasks: str, algo: str, variants: str, seeds: str, steps: int | None = None,
+         **overrides: Any) -> list[RunSpec]:
+    """Every (task, variant, seed) run of a sweep; ``steps`` None uses the paper's (Gym 1M, DMC 500k).
+
+    ``overrides`` are further :class:`TrainConfig` fields for every run (``learning_starts``,
+    ``hidden_dim``, ``eval_freq``, ``eval_episodes``, ``device``, ``n_synthetic``, ``alpha``, ...).
+    """
+    seed_list = [int(s) for s in str(seeds).split(",") if s.strip()]
+    names = [v.strip() for v in re.split(r",(?![^\[]*\])", variants) if v.strip()]  # commas inside [...] stay
+    if not seed_list or not names or not _tasks(tasks):
+        raise ValueError("a sweep needs at least one task, one variant and one seed")
+    unknown = set(overrides) - set(TrainConfig.__dataclass_fields__)
+    if unknown:
+        raise ValueError(f"unknown run settings {sorted(unknown)}")
+    specs = []
+    for task in _tasks(tasks):
+        budget = steps or (500_000 if task.startswith("dm_control/") else 1_000_000)
+        for name in names:
+            fields = {**overrides, **parse_variant(name, algo)}
+            if fields["prior_k"] is None:
+                fields.update(n_synthetic=None, alpha=None)  # distillation settings only apply with a prior
+            for seed in seed_list:
+                run_dir = Path(out) / "runs" / fields["algo"] / _slug(task) / _slug(name) / f"seed{seed}"
+                specs.append(RunSpec(name, TrainConfig(env_id=task, steps=budget, seed=seed, out=str(run_dir), **fields)))
+    return specs
+
+
+def run_status(run_dir: Path) -> str:
+    """``done`` (result.json), ``partial`` (a checkpoint to resume) or ``pending``."""
+    if (run_dir / "result.json").is_file():
+        return "done"
+    if (run_dir / "model.zip").is_file() and (run_dir / "replay_buffer.pkl").is_file():
+        return "partial"
+    return "pending"
+
+
+def _last_step(run_dir: Path) -> int:
+    from sb3_prodvi.experiments.runlog import read_evaluations
+
+    evals = read_evaluations(run_dir)
+    return evals[-1]["step"] if evals else 0
+
+
+def status_table(specs: list[RunSpec]) -> str:
+    """The progress view: counts, then one line per run that is not done."""
+    states = [(s, run_status(s.out)) for s in specs]
+    counts = {k: sum(st == k for _, st in states) for k in ("done", "partial", "pending")}
+    lines = [f"{counts['done']} done, {counts['partial']} partial, {counts['pending']} left of {len(specs)} runs"]
+    for s, st in states:
+        if st != "done":
+            lines.append(f"  {st:8s} {s.config.env_id} {s.variant} seed {s.config.seed}: "
+                         f"step {_last_step(s.out)} of {s.config.steps}")
+    return "\n".join(lines)
+
+
+def _run_one(config: dict[str, Any], threads: int) -> dict[str, Any]:
+    """One run in a Ray worker (or in this process): resume a checkpoint, else start afresh."""
+    import torch
+
+    from sb3_prodvi.experiments.train import run_training
+
+    torch.set_num_threads(threads)
+    cfg = TrainConfig(**config)
+    out = Path(cfg.out)  # type: ignore[arg-type]
+    status = run_status(out)
+    if status == "done":
+        return json.loads((out / "result.json").read_text())
+    if status == "pending" and out.exists():
+        shutil.rmtree(out)  # died before its first checkpoint: nothing to keep
+    out.parent.mkdir(parents=True, exist_ok=True)
+    # beside the run folder, not in it: a fresh run needs an empty --out
+    with open(out.with_name(f"{out.name}.log"), "a") as log, contextlib.redirect_stdout(log):
+        return run_training(cfg, progress_bar=False, resume=status == "partial")
+
+
+def _distill_one(config: dict[str, Any], threads: int) -> str:
+    """Build the run's model once so that its prior is distilled into the pretraining cache."""
+    import torch
+
+    from sb3_prodvi.envs import make_env
+    from sb3_prodvi.experiments.train import _model_kwargs, algorithm_class
+
+    torch.set_num_threads(threads)
+    cfg = TrainConfig(**config)
+    env = make_env(cfg.env_id, seed=cfg.seed)
+    try:
+        model = algorithm_class(cfg.algo)("MlpPolicy", env, seed=cfg.seed, device=cfg.device, **_model_kwargs(cfg))
+        return str(model.prior_info["report"].get("cache_path"))
+    finally:
+        env.close()
+
+
+def _distill_key(cfg: TrainConfig) -> tuple:
+    return (cfg.env_id, cfg.prior_k, cfg.prior_path, cfg.seed, cfg.n_synthetic, cfg.alpha, cfg.hidden_dim, cfg.device)
+
+
+def run_sweep(specs: list[RunSpec], *, address: str | None = None, cpus_per_trial: float = 1.0,
+              gpus_per_trial: float = 0.0, progress: bool = True) -> dict[str, int]:
+    """Run every spec that is not done on Ray; returns the final counts of :func:`status_table`."""
+    from sb3_prodvi._extras import require
+
+    ray = require("ray", "sweep", "prodvi sweep")
+    todo = [s for s in specs if run_status(s.out) != "done"]
+    if todo:
+        if not ray.is_initialized():
+            ray.init(address=address, include_dashboard=False, log_to_driver=False,
+                     **({} if address else {"num_cpus": os.cpu_count()}))
+        threads = max(1, int(cpus_per_trial))
+        options = {"num_cpus": cpus_per_trial, "num_gpus": gpus_per_trial}
+        distill = ray.remote(_distill_one).options(**options)
+        train = ray.remote(_run_one).options(**options)
+        leaders = {}
+        for s in todo:
+            if s.config.prior_k is not None and run_status(s.out) == "pending":
+                leaders.setdefault(_distill_key(s.config), s)
+        ray.get([distill.remote(asdict(s.config), threads) for s in leaders.values()])
+        pending = {train.remote(asdict(s.config), threads): s for s in todo}
+        bar = None
+        if progress:
+            from tqdm.auto import tqdm
+
+            bar = tqdm(total=len(specs), initial=len(specs) - len(todo), desc="sweep runs", unit="run")
+        failed = []
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1)
+            spec = pending.pop(ready[0])
+            try:
+                ray.get(ready[0])
+            except Exception as exc:  # one failed run does not stop the others; each is named at the end
+                failed.append(f"{spec.out}: {type(exc).__name__}: {str(exc).strip().splitlines()[-1]}")
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix_str(f"{len(pending)} running or left; last: {spec.config.env_id} {spec.variant} "
+                                    f"seed {spec.config.seed}")
+        if bar is not None:
+            bar.close()
+        if failed:
+            raise RuntimeError(f"{len(failed)} of {len(todo)} runs failed (rerun the same command to resume):\n"
+                               + "\n".join(failed))
+    return {k: sum(run_status(s.out) == k for s in specs) for k in ("done", "partial", "pending")}
+
+
+def write_sweep_file(out: Path, args: dict[str, Any]) -> None:
+    """``DIR/sweep.json``: the command's settings, so the exact sweep can be rerun or resumed."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "sweep.json").write_text(json.dumps(args, indent=2, default=str))

@@ -1,0 +1,70 @@
+"""prodvi sweep: variants, the plan, Ray local with tiny runs, resuming a sweep."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import pytest
+
+from sb3_prodvi.experiments.sweep import PRESETS, parse_variant, plan, run_status, run_sweep, status_table
+from sb3_prodvi.experiments.train import run_training
+
+TINY = dict(learning_starts=100, hidden_dim=16, eval_freq=150, eval_episodes=1, n_synthetic=2000)
+
+
+def test_variants_map_to_run_settings():
+    assert parse_variant("noaux", "td3") == {"algo": "prodvi_td3", "aux": False, "prior_k": None}
+    assert parse_variant("backbone+prodvi", "sac") == {"algo": "prodvi_sac", "aux": True, "prior_k": 1}
+    assert parse_variant("noaux+prodvi#3", "td3")["prior_k"] == 3
+    assert parse_variant("backbone+prodvi[n=3000000,alpha=0.8]", "td3") == {
+        "algo": "prodvi_td3", "aux": True, "prior_k": 1, "n_synthetic": 3_000_000, "alpha": 0.8}
+    assert parse_variant("deep", "sac")["algo"] == "deep_sac"
+    for bad in ("backbone+prior", "deep+prodvi", "backbone+prodvi[beta=1]"):
+        with pytest.raises(ValueError):
+            parse_variant(bad, "td3")
+
+
+def test_the_main_preset_is_the_papers_grid(tmp_path):
+    specs = plan(tmp_path, **PRESETS["main"], seeds="42,99,123,520,668")
+    assert len(specs) == 12 * 4 * 5
+    steps = {s.config.env_id: s.config.steps for s in specs}
+    assert steps["Hopper-v5"] == 1_000_000 and steps["dm_control/dog-run-v0"] == 500_000
+    outs = {s.out for s in specs}
+    assert len(outs) == len(specs)  # one folder per run
+    sens = plan(tmp_path, **PRESETS["sensitivity"], seeds="42")
+    assert {(s.config.n_synthetic, s.config.alpha) for s in sens} >= {(1_000_000, 1.0), (7_000_000, 0.2)}
+
+
+def test_without_a_prior_distillation_settings_are_dropped(tmp_path):
+    (spec,) = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=10, n_synthetic=5, alpha=0.2)
+    assert spec.config.prior_k is None and spec.config.n_synthetic is None and spec.config.alpha is None
+
+
+def test_ray_sweep_runs_skips_done_and_resumes_partial(tmp_path):
+    ray = pytest.importorskip("ray")
+    specs = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone,backbone+prodvi", seeds="1,2",
+                 steps=300, **TINY)
+    done, partial = specs[0], specs[1]
+    run_training(done.config, progress_bar=False)  # finished before the sweep
+    done_mtime = os.path.getmtime(done.out / "result.json")
+    from dataclasses import replace
+
+    run_training(replace(partial.config, steps=150), progress_bar=False)
+    (partial.out / "result.json").unlink()  # as if killed after its checkpoint at step 150
+    assert [run_status(s.out) for s in specs] == ["done", "partial", "pending", "pending"]
+    assert "1 done, 1 partial, 2 left of 4 runs" in status_table(specs)
+    try:
+        counts = run_sweep(specs, progress=False)
+    finally:
+        ray.shutdown()
+    assert counts == {"done": 4, "partial": 0, "pending": 0}
+    assert os.path.getmtime(done.out / "result.json") == done_mtime  # skipped
+    assert "resuming the run" in partial.out.with_name(partial.out.name + ".log").read_text()
+    for s in specs:
+        result = json.loads((s.out / "result.json").read_text())
+        assert result["steps"] == 300
+        lines = (s.out / "evaluations.jsonl").read_text().splitlines()
+        assert [json.loads(x)["step"] for x in lines] == [150, 300]
+    prodvi_result = json.loads((specs[2].out / "result.json").read_text())
+    assert prodvi_result["prior"]["k"] == 1
