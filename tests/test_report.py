@@ -28,6 +28,14 @@ def test_iqm_of_a_two_task_four_run_matrix_is_the_mean_of_the_middle_four():
     assert est["iqm"].point == pytest.approx(9.25) and est["mean"].point == pytest.approx(13.75)
 
 
+@pytest.mark.parametrize("shape", [(5, 1), (3, 2), (5, 3), (10, 7)])
+def test_iqm_equals_rliable_aggregate_iqm(shape):
+    from rliable import metrics
+
+    scores = np.random.default_rng(sum(shape)).normal(size=shape)
+    assert aggregate.iqm(scores) == pytest.approx(metrics.aggregate_iqm(scores), abs=1e-12)
+
+
 def test_all_equal_scores_give_a_zero_width_ci_at_the_value():
     est = aggregate.interval_estimates({"v": np.full((5, 3), 0.7)}, reps=REPS)["v"]
     for e in est.values():
@@ -56,6 +64,11 @@ def test_ci_contains_the_point_estimate_and_a_fixed_seed_reproduces_it():
     a = aggregate.interval_estimates({"v": scores, "w": scores + 1}, reps=REPS, seed=7)
     b = aggregate.interval_estimates({"v": scores}, reps=REPS, seed=7)  # other keys do not shift it
     c = aggregate.interval_estimates({"v": scores}, reps=REPS, seed=8)
+    np.random.seed(5)
+    expected = np.random.random()
+    np.random.seed(5)
+    aggregate.interval_estimates({"v": scores}, reps=REPS, seed=7)
+    assert np.random.random() == expected  # the caller's global numpy state is left alone
     for m in aggregate.METRICS:
         e = a["v"][m]
         assert e.lo < e.point < e.hi
@@ -180,7 +193,7 @@ def test_runs_load_with_their_variant_partial_flag_and_normalisation(results):
 
 @pytest.fixture(scope="module")
 def report(results):
-    md = write_report(results, reps=REPS, seed=0)
+    md = write_report(results, reps=REPS, seed=0, plots=False)  # plots: test_report_plots (one section, faster)
     return md, json.loads((md.parent / "report.json").read_text())
 
 
@@ -190,13 +203,25 @@ def _section(report, family, suite):
 
 def test_report_files_exist(report):
     md, data = report
-    assert md == md.parent / "report.md" and md.parent.name == "report"
+    assert md == md.parent / "report.md" and md.parent.name == "report" and (md.parent / "report.json").is_file()
     assert {(s["family"], s["suite"]) for s in data["sections"]} == {("td3", "gym"), ("td3", "other"),
                                                                      ("sac", "gym"), ("sac", "dmc")}
-    pngs = {Path(p).name for p in data["plots"]}
-    for name in ("td3_gym_curves.png", "td3_gym_aggregate_iqm.png", "td3_gym_intervals_1.png",
-                 "td3_gym_intervals_0.25.png", "sac_dmc_curves.png"):
-        assert name in pngs and (md.parent / "plots" / name).stat().st_size > 5_000
+
+
+def test_report_plots(results, tmp_path):
+    md = write_report(results / "gym", tmp_path, reps=REPS)  # the TD3 gym runs only
+    data = json.loads((tmp_path / "report.json").read_text())
+    names = ("td3_gym_curves.png", "td3_gym_aggregate_iqm.png", "td3_gym_intervals.png")
+    assert sorted(data["plots"]) == sorted(f"plots/{n}" for n in names)
+    for name in names:
+        assert (tmp_path / "plots" / name).stat().st_size > 5_000
+        assert f"(plots/{name})" in md.read_text()
+    curves = data["sections"][0]["curves"]
+    # the partial Walker2d run stops at 10k: that variant's curve stops there, the others go on to 20k
+    assert curves["per_task"]["Walker2d-v5"]["backbone+prodvi"]["x"] == [5_000, 10_000]
+    assert curves["per_task"]["Walker2d-v5"]["backbone"]["x"][-1] == 20_000
+    assert curves["per_task"]["Hopper-v5"]["backbone"]["point"] == pytest.approx([0, 0.1, 0.1, 0.4])
+    assert curves["aggregate_iqm"]["backbone"]["x"] == [0.25, 0.5, 0.75, 1.0]
 
 
 def test_report_aggregates_use_the_common_minimum_of_seeds(report):
@@ -242,7 +267,7 @@ def test_report_markdown_holds_the_tables(report):
     assert "| backbone | 0.000 [0.000, 0.000] | 0.050 [" in text  # mean at 0.25 (5k: all 0), 0.5 (10k)
     assert "0.400 [" in text and "0.450 [" in text and " †" in text
     assert "| `gym/walker/prodvi/s99` | `Walker2d-v5` | backbone+prodvi | 99 | 10000 | 20000 |" in text
-    assert "common minimum" in text and "plots/td3_gym_curves.png" in text
+    assert "common minimum" in text and "## Plots" not in text
 
 
 def test_cli_report_writes_to_out(results, tmp_path, capsys):

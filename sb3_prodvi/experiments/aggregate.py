@@ -22,17 +22,24 @@ from collections.abc import Mapping, Sequence
 from typing import NamedTuple
 
 import numpy as np
-from scipy import stats
-
 from sb3_prodvi._extras import require
 
 __all__ = ["Estimate", "METRICS", "iqm", "mean", "interval_estimates", "curve_estimates",
            "score_at_budget", "scores_on_grid"]
 
 
+def _trimmed(values: np.ndarray) -> np.ndarray:
+    """The 25% trimmed mean along axis 0, cutting ``int(0.25 * n)`` values at each end: what
+    ``scipy.stats.trim_mean(..., 0.25)`` (and so rliable's ``aggregate_iqm``) computes, ~30x faster,
+    which matters inside a bootstrap of thousands of replications."""
+    n = values.shape[0]
+    cut = int(0.25 * n)
+    return np.mean(np.sort(values, axis=0)[cut:n - cut], axis=0)
+
+
 def iqm(scores: np.ndarray) -> float:
     """Interquartile mean: the mean of the middle 50% of all entries (25% cut at each end)."""
-    return float(stats.trim_mean(np.asarray(scores, dtype=np.float64), proportiontocut=0.25, axis=None))
+    return float(_trimmed(np.asarray(scores, dtype=np.float64).ravel()))
 
 
 def mean(scores: np.ndarray) -> float:
@@ -104,7 +111,7 @@ def interval_estimates(score_dict: Mapping[str, np.ndarray], metrics: Sequence[s
     :return: ``{key: {metric: Estimate(point, lo, hi)}}``.
     """
     _, rl_metrics = _rliable()
-    funcs = {"mean": rl_metrics.aggregate_mean, "iqm": rl_metrics.aggregate_iqm}
+    funcs = {"mean": rl_metrics.aggregate_mean, "iqm": iqm}  # iqm == rl_metrics.aggregate_iqm, faster
     unknown = [m for m in metrics if m not in funcs]
     if unknown:
         raise ValueError(f"unknown metrics {unknown}; known: {list(funcs)}")
@@ -128,7 +135,7 @@ def curve_estimates(scores: np.ndarray, metric: str = "iqm", reps: int = 2000, s
     if scores.ndim != 3:
         raise ValueError(f"curve scores must have shape (n_runs, n_tasks, n_points), got {scores.shape}")
     flat = {"mean": lambda x: np.mean(x.reshape(-1, x.shape[-1]), axis=0),
-            "iqm": lambda x: stats.trim_mean(x.reshape(-1, x.shape[-1]), proportiontocut=0.25, axis=0)}
+            "iqm": lambda x: _trimmed(x.reshape(-1, x.shape[-1]))}
     if metric not in flat:
         raise ValueError(f"unknown metric {metric!r}; known: {list(flat)}")
     points, cis = _bootstrap(scores, flat[metric], reps, seed, confidence)

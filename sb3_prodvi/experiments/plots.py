@@ -6,7 +6,7 @@ Per section (family x suite), in ``OUT/plots/``:
   bootstrap band, one line per variant;
 * ``<family>_<suite>_aggregate_iqm.png`` — IQM over runs x tasks vs the fraction of the budget,
   with its 95% stratified bootstrap band;
-* ``<family>_<suite>_intervals_<budget>.png`` — mean and IQM with 95% CIs per variant at a budget.
+* ``<family>_<suite>_intervals.png`` — mean and IQM with 95% CIs per variant, a row per budget.
 
 Only drawing happens here; the statistics are computed by :mod:`.report` / :mod:`.aggregate`.
 """
@@ -38,20 +38,30 @@ def _colors(variants: list[str]) -> dict[str, Any]:
 
 def _draw(ax, curves: dict[str, Any], colors: dict[str, Any]) -> None:
     for v, c in curves.items():
-        label = v + (" (partial)" if c.get("partial") else "")
-        ax.plot(c["x"], c["point"], color=colors[v], label=label, lw=1.6)
+        ax.plot(c["x"], c["point"], color=colors[v], lw=1.6)
         ax.fill_between(c["x"], c["lo"], c["hi"], color=colors[v], alpha=0.2, lw=0)
     ax.grid(alpha=0.3)
 
 
+def _legend(fig, variants: list[str], colors: dict[str, Any], partial: set[str]) -> None:
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], color=colors[v], lw=2) for v in variants]
+    labels = [v + (" (partial)" if v in partial else "") for v in variants]
+    fig.legend(handles, labels, loc="lower center", ncol=min(len(variants), 4), frameon=False)
+
+
 def plot_curves(path: Path, title: str, panels: dict[str, dict[str, Any]], variants: list[str],
                 xlabel: str, ylabel: str) -> Path:
-    """One panel per key of ``panels`` (``{panel: {variant: {"x", "point", "lo", "hi"}}}``)."""
+    """One panel per key of ``panels`` (``{panel: {variant: {"x", "point", "lo", "hi", "partial"}}}``);
+    a partial variant's curve stops at its partial runs' last evaluation."""
     plt = _pyplot()
     n = max(len(panels), 1)
     cols = min(n, 4)
     rows = math.ceil(n / cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows + 0.6), squeeze=False)
+    legend_rows = math.ceil(len(variants) / 4)
+    fig, axes = plt.subplots(rows, cols, figsize=(max(4.2 * cols, 7.0), 3.2 * rows + 0.5 + 0.3 * legend_rows),
+                             squeeze=False)
     colors = _colors(variants)
     for ax, (name, curves) in zip(axes.flat, panels.items()):
         _draw(ax, curves, colors)
@@ -60,46 +70,62 @@ def plot_curves(path: Path, title: str, panels: dict[str, dict[str, Any]], varia
         ax.set_ylabel(ylabel)
     for ax in list(axes.flat)[len(panels):]:
         ax.axis("off")
-    handles, labels = {}, {}
-    for ax in axes.flat:
-        for h, lab in zip(*ax.get_legend_handles_labels()):
-            handles.setdefault(lab, h)
-            labels[lab] = lab
-    fig.legend(list(handles.values()), list(labels), loc="lower center", ncol=min(len(handles), 5), frameon=False)
+    partial = {v for curves in panels.values() for v, c in curves.items() if c.get("partial")}
+    _legend(fig, [v for v in variants if any(v in c for c in panels.values())], colors, partial)
     fig.suptitle(title)
-    fig.tight_layout(rect=(0, 0.08 if rows == 1 else 0.05, 1, 1))
-    fig.savefig(path, dpi=110)
+    fig.tight_layout(rect=(0, (0.06 + 0.04 * legend_rows) / rows, 1, 1))
+    fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
 
 
-def plot_intervals(path: Path, title: str, aggregate: dict[str, Any], variants: list[str], xlabel: str) -> Path:
-    """Mean and IQM with CIs, a row per variant (rliable's interval-plot layout, without seaborn)."""
+def _pct(b: float) -> str:
+    return f"{b:.0%}" if round(b * 100) == b * 100 else f"{b:g}"
+
+
+def plot_intervals(path: Path, title: str, tables: list[dict[str, Any]], variants: list[str], xlabel: str) -> Path:
+    """Mean and IQM with 95% CIs: a row of two panels per budget, a bar per variant (rliable's
+    interval-plot layout, drawn without seaborn); the point estimate is a black tick, † marks a
+    number that uses a partial run's last evaluation."""
     plt = _pyplot()
-    shown = [v for v in variants if v in aggregate]
+    tables = [t for t in tables if t["aggregate"]]
+    shown = [v for v in variants if any(v in t["aggregate"] for t in tables)]
     colors = _colors(variants)
-    fig, axes = plt.subplots(1, 2, figsize=(8.5, 0.55 * len(shown) + 1.4), sharey=True)
-    for ax, metric in zip(axes, ("mean", "iqm")):
-        for i, v in enumerate(shown):
-            e = aggregate[v][metric]
-            ax.barh(i, e["hi"] - e["lo"], left=e["lo"], height=0.6, color=colors[v], alpha=0.75)
-            ax.vlines(e["point"], i - 0.3, i + 0.3, color="black", lw=1.5)
-        ax.set_title("IQM" if metric == "iqm" else "Mean")
+    fig, axes = plt.subplots(len(tables), 2, figsize=(9.0, (0.45 * len(shown) + 0.9) * len(tables) + 0.6),
+                             sharey=True, sharex="col", squeeze=False)
+    for row, table in zip(axes, tables):
+        agg = table["aggregate"]
+        for ax, metric in zip(row, ("mean", "iqm")):
+            for i, v in enumerate(shown):
+                if v not in agg:
+                    continue
+                e = agg[v][metric]
+                ax.barh(i, e["hi"] - e["lo"], left=e["lo"], height=0.6, color=colors[v], alpha=0.75)
+                ax.plot([e["point"]], [i], marker="|", markersize=14, mew=2, color="black")
+                if agg[v]["partial"]:
+                    ax.annotate(" †", (e["hi"], i), va="center")
+            ax.set_title(f"{'IQM' if metric == 'iqm' else 'Mean'} at {_pct(table['budget'])} of the budget",
+                         fontsize=10)
+            ax.grid(axis="x", alpha=0.3)
+            ax.use_sticky_edges = False  # bars would pin the x limits to their edges
+            ax.margins(x=0.08)
+        row[0].set_yticks(range(len(shown)), shown)
+    axes[0, 0].invert_yaxis()
+    for ax in axes[-1]:
         ax.set_xlabel(xlabel)
-        ax.grid(axis="x", alpha=0.3)
-    axes[0].set_yticks(range(len(shown)), [v + (" †" if aggregate[v]["partial"] else "") for v in shown])
-    axes[0].invert_yaxis()
     fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
 
 
 def plot_report(report: dict[str, Any], out: Path) -> list[Path]:
-    """All PNGs of a report (see the module docstring); returns their paths."""
+    """All PNGs of a report (see the module docstring), replacing the PNGs in ``out/plots``; returns their paths."""
     folder = Path(out) / "plots"
     folder.mkdir(parents=True, exist_ok=True)
+    for stale in folder.glob("*.png"):  # a previous report's plots (other budgets, sections)
+        stale.unlink()
     written = []
     for sec in report["sections"]:
         name = f"{sec['family']}_{sec['suite']}"
@@ -111,13 +137,10 @@ def plot_report(report: dict[str, Any], out: Path) -> list[Path]:
                                        curves["per_task"], sec["variants"], "env steps", ylabel))
         if curves.get("aggregate_iqm"):
             written.append(plot_curves(folder / f"{name}_aggregate_iqm.png",
-                                       f"{head}: IQM over runs × tasks, 95% stratified bootstrap CI",
+                                       f"{head}: IQM over runs × tasks, 95% CI",
                                        {f"{len(sec['tasks'])} tasks": curves["aggregate_iqm"]}, sec["variants"],
                                        "fraction of the budget", f"IQM {ylabel}"))
-        for table in sec["budgets"]:
-            if table["aggregate"]:
-                b = table["budget"]
-                written.append(plot_intervals(folder / f"{name}_intervals_{b:g}.png",
-                                              f"{head} at {b:g} of the budget (95% CIs)", table["aggregate"],
-                                              sec["variants"], ylabel))
+        if any(t["aggregate"] for t in sec["budgets"]):
+            written.append(plot_intervals(folder / f"{name}_intervals.png", f"{head}: 95% stratified bootstrap CIs",
+                                          sec["budgets"], sec["variants"], ylabel))
     return written

@@ -266,11 +266,13 @@ def build_report(runs: list[Run], budgets: tuple[float, ...] = (0.25, 0.5, 1.0),
             if not chosen:
                 continue
             groups = _group(chosen)
-            tables, notes = [], []
+            tables, at = [], {}  # at: note -> the budgets it holds for
             for b in budgets:
                 table, table_notes = _budget_table(groups, b, reps, seed)
                 tables.append(table)
-                notes += [f"budget {b:g}: {n}" for n in table_notes]
+                for n in table_notes:
+                    at.setdefault(n, []).append(f"{b:g}")
+            notes = [f"budget{'s' if len(bs) > 1 else ''} {', '.join(bs)}: {n}" for n, bs in at.items()]
             sections.append({"family": family, "suite": suite, "score": score_label(family, suite),
                              "variants": list(groups), "tasks": sorted({r.env_id for r in chosen}),
                              "steps": sorted({r.steps for r in chosen}), "budgets": tables, "notes": notes,

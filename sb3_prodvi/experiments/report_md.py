@@ -33,7 +33,8 @@ def _row(cells: list[str]) -> str:
 
 
 def _budget_header(b: float, steps: list[int]) -> str:
-    return f"{b:g}" + (f" ({_steps(b * steps[0])})" if len(steps) == 1 else " of each run's steps")
+    pct = f"{b:.0%}" if round(b * 100) == b * 100 else f"{b:g}"
+    return pct + (f" ({_steps(b * steps[0])})" if len(steps) == 1 else " of each run's steps")
 
 
 def _section(sec: dict[str, Any]) -> list[str]:
@@ -56,7 +57,7 @@ def _section(sec: dict[str, Any]) -> list[str]:
             lines.append(_row([v, *cells, shape]))
         lines.append("")
     for t, head in zip(budgets, heads):
-        lines += [f"**Per task at {head}**: mean over seeds, 95% bootstrap CI, (seeds)", "",
+        lines += [f"**Per task at {head}**: mean over seeds, 95% bootstrap CI (number of seeds)", "",
                   _row(["task", *sec["variants"]]), _row(["---"] * (len(sec["variants"]) + 1))]
         for task in sec["tasks"]:
             row = t["per_task"].get(task, {})
