@@ -61,8 +61,9 @@ def _compact(text: str) -> str:
 
 
 def sandbox_check(source: str, obs_dim: int, act_dim: int, action_low, action_high, *,
-                  n: int = 10_000, seed: int = 0) -> Verdict:
-    """The sandbox's verdict on ``source`` — what ``prodvi check`` runs, on ``n`` random inputs.
+                  n: int = 10_000, seed: int = 0, timeout: float = 60.0) -> Verdict:
+    """The sandbox's verdict on ``source`` — what ``prodvi check`` runs, on ``n`` random inputs
+    with a wall-clock limit of ``timeout`` seconds per call into the worker.
 
     :func:`sb3_prodvi.sandbox.check_prior` is resolved here, at call time (see the module
     docstring). The report drops the isolation line and shows at most
@@ -70,7 +71,7 @@ def sandbox_check(source: str, obs_dim: int, act_dim: int, action_low, action_hi
     """
     sandbox = importlib.import_module("sb3_prodvi.sandbox")
     report = sandbox.check_prior(source, obs_dim=int(obs_dim), act_dim=int(act_dim), action_low=action_low,
-                                 action_high=action_high, n=n, seed=seed)
+                                 action_high=action_high, n=n, seed=seed, timeout=timeout)
     if report.ok:
         summary = (f"passed: {report.n_failed} of {report.n} inputs failed, "
                    f"{'batched' if report.batched else 'per-sample'}")
