@@ -204,12 +204,17 @@ class EncoderCriticAlgorithm(UniformWarmupMixin):
                 getattr(self, name).compile()
 
     def _compile_fallback(self) -> contextlib.AbstractContextManager:
-        """Where a compiled graph fails to build, dynamo runs that module eagerly (and says so)."""
+        """Where a compiled graph fails to build, dynamo runs that module eagerly (and says so).
+
+        Each module class shares one code object across instances (online, target, other models in
+        the process) and modes (train / eval, grad / no_grad, frozen): more variants than dynamo's
+        default limit of 8, after which it would silently stay eager.
+        """
         if not getattr(self, "compile", False):
             return contextlib.nullcontext()
         import torch._dynamo
 
-        return torch._dynamo.config.patch(suppress_errors=True)
+        return torch._dynamo.config.patch(suppress_errors=True, recompile_limit=64)
 
     # --- the value update shared by TD3 and SAC -------------------------------------------------
 
