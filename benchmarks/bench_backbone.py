@@ -1,6 +1,6 @@
 """Backbone throughput: ProDVITD3 / ProDVISAC against bare PyTorch loops and SB3's TD3.
 
-Four ratios, each measured side by side in one run (alternating rounds, medians; see
+Ratios, each measured side by side in one run (alternating rounds, medians; see
 ``_bench_utils``), on Hopper-v5-sized problems (obs 11, action 3):
 
 1. ProDVITD3 gradient updates/s ÷ a bare, CleanRL-style PyTorch TD3 loop on the *same* modules
@@ -17,6 +17,11 @@ Four ratios, each measured side by side in one run (alternating rounds, medians;
    spectral norm, LAP, NormMethod); that is the comparison issue 2 asks for. Target >= 0.8.
 4. LAP ``sample`` + ``update_priorities`` on a full 1M-transition buffer ÷ one bare full-width
    update from (1). Target <= 0.05.
+5.-8. (issue 10) ProDVITD3 / ProDVISAC updates/s, eager and ``compile=True``, ÷ today's eager
+   loop (the update before the speed work); 1 vs 2 torch threads. Targets >= 1.15 and >= 1.4.
+9. ProDVISAC env steps/s ÷ SB3 ``SAC`` [w]x3. Target >= 0.8.
+10.-11. Pretraining samples/s (``distill.pretrain._train``) ÷ a bare loop of the same math
+   (>= 0.9) and ÷ today's loop (> 1); 1 vs 2 threads.
 
 Rates are per CPU second of this process with one torch thread by default (robust on a
 shared machine); wall-clock ratios are reported alongside. The targets apply to the full mode.
@@ -32,7 +37,6 @@ The full mode writes the ``## bench_backbone`` section of ``benchmarks/RESULTS.m
 from __future__ import annotations
 
 import argparse
-import copy
 import os
 import sys
 import time
@@ -41,23 +45,20 @@ from pathlib import Path
 
 import numpy as np
 import torch as th
-import torch.nn.functional as F
 from gymnasium import spaces
-from torch import nn
-from torch.distributions import Normal
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _bench_utils import (  # noqa: E402
     Rates, Row, alternate, format_table, machine_description, ratio_row, spread, timed, write_section,
 )
 
+from _bare_loops import ACT_DIM, OBS_DIM, BareLoop, BareSAC, BareTD3  # noqa: E402
+from _bench_speed import PretrainSides, alternate_many, log, matmul_peak, with_threads  # noqa: E402
 from sb3_prodvi.common.buffers import LAPReplayBuffer  # noqa: E402
-from sb3_prodvi.common.networks import ObservationDecoder, StateActionEncoder, ValueHead  # noqa: E402
 from sb3_prodvi.envs import make_env  # noqa: E402
-from sb3_prodvi.hyperparams import GYM, LAP, OPTIM, TD3 as TD3_HP, VALUE  # noqa: E402
+from sb3_prodvi.hyperparams import LAP  # noqa: E402
 
 ENV_ID = "Hopper-v5"
-OBS_DIM, ACT_DIM = 11, 3  # Hopper-v5
 SECTION = "## bench_backbone"
 
 
@@ -86,153 +87,13 @@ MODES = {
 }
 
 
-# --- bare PyTorch loops ----------------------------------------------------------------------
-
-
-class ReplayTensors:
-    """Preallocated float32 tensors of random transitions, sampled by ``torch.randint``."""
-
-    def __init__(self, n: int, obs_dim: int, act_dim: int):
-        self.n = n
-        self.obs, self.next_obs = th.randn(n, obs_dim), th.randn(n, obs_dim)
-        self.actions = th.rand(n, act_dim) * 2 - 1
-        self.rewards = th.randn(n, 1)
-        self.dones = (th.rand(n, 1) < 0.01).float()
-
-    def sample(self, batch: int) -> tuple[th.Tensor, ...]:
-        idx = th.randint(0, self.n, (batch,))
-        return self.obs[idx], self.actions[idx], self.next_obs[idx], self.rewards[idx], self.dones[idx]
-
-
-class BareEncoderCritic(nn.Module):
-    """The ProDVI encoder-critic built from the library's modules, without any SB3 wrapper."""
-
-    def __init__(self, obs_dim: int, act_dim: int, hidden: int):
-        super().__init__()
-        self.encoder = StateActionEncoder(obs_dim, act_dim, hidden, hidden)
-        self.value_heads = nn.ModuleList([ValueHead(hidden, hidden) for _ in range(2)])
-        self.decoder = ObservationDecoder(hidden, obs_dim, hidden)
-
-    def forward(self, obs: th.Tensor, act: th.Tensor) -> tuple[th.Tensor, th.Tensor, th.Tensor]:
-        z = self.encoder(obs, act)
-        return self.value_heads[0](z), self.value_heads[1](z), z
-
-
-class BareLoop:
-    """What the bare TD3 and SAC loops share: critic, its optimiser, data and the value update."""
-
-    def __init__(self, hidden: int, batch: int, n_data: int = 10_000):
-        self.batch = batch
-        self.critic = BareEncoderCritic(OBS_DIM, ACT_DIM, hidden)
-        self.critic_target = copy.deepcopy(self.critic).eval()  # eval like SB3's targets: no SN power step
-        self.critic_opt = th.optim.AdamW(self.critic.parameters(), lr=OPTIM.learning_rate, weight_decay=OPTIM.weight_decay)
-        self.data = ReplayTensors(n_data, OBS_DIM, ACT_DIM)
-        self.aux_coef = GYM.aux_coef
-        self.n_updates = 0
-
-    def critic_step(self, obs, act, next_obs, target_q) -> None:
-        q1, q2, z = self.critic(obs, act)
-        loss = F.huber_loss(q1, target_q, delta=VALUE.huber_delta) + F.huber_loss(q2, target_q, delta=VALUE.huber_delta)
-        loss = loss + self.aux_coef * F.mse_loss(self.critic.decoder(z), next_obs)
-        self.critic_opt.zero_grad()
-        loss.backward()
-        for part in (self.critic.encoder, self.critic.value_heads, self.critic.decoder):
-            nn.utils.clip_grad_norm_(part.parameters(), VALUE.grad_clip_norm)
-        self.critic_opt.step()
-
-
-class BareTD3(BareLoop):
-    """CleanRL-style TD3 update on ProDVITD3's networks."""
-
-    def __init__(self, hidden: int, batch: int):
-        super().__init__(hidden, batch)
-        self.actor = nn.Sequential(nn.Linear(OBS_DIM, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(),
-                                   nn.Linear(hidden, ACT_DIM), nn.Tanh())
-        self.actor_target = copy.deepcopy(self.actor).eval()
-        self.actor_opt = th.optim.AdamW(self.actor.parameters(), lr=OPTIM.learning_rate, weight_decay=OPTIM.weight_decay)
-
-    def run(self, n: int) -> None:
-        for _ in range(n):
-            self.n_updates += 1
-            obs, act, next_obs, rew, done = self.data.sample(self.batch)
-            with th.no_grad():
-                noise = (th.randn_like(act) * TD3_HP.target_policy_noise).clamp(-TD3_HP.target_noise_clip, TD3_HP.target_noise_clip)
-                next_act = (self.actor_target(next_obs) + noise).clamp(-1, 1)
-                tq1, tq2, _ = self.critic_target(next_obs, next_act)
-                target_q = rew + (1 - done) * VALUE.gamma * th.min(tq1, tq2)
-            self.critic_step(obs, act, next_obs, target_q)
-            if self.n_updates % TD3_HP.policy_delay == 0:
-                q1, q2, _ = self.critic(obs, self.actor(obs))
-                actor_loss = -(0.5 * (q1 + q2)).mean()
-                self.actor_opt.zero_grad()
-                actor_loss.backward(inputs=list(self.actor.parameters()))  # as ProDVITD3: actor grads only
-                self.actor_opt.step()
-            if self.n_updates % VALUE.target_update_interval == 0:
-                self.critic_target.load_state_dict(self.critic.state_dict())
-                self.actor_target.load_state_dict(self.actor.state_dict())
-
-
-class GaussianActor(nn.Module):
-    """SB3's SAC actor math: 2 ReLU layers, mean and clamped log-std heads, tanh squash."""
-
-    def __init__(self, hidden: int):
-        super().__init__()
-        self.latent = nn.Sequential(nn.Linear(OBS_DIM, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU())
-        self.mu, self.log_std = nn.Linear(hidden, ACT_DIM), nn.Linear(hidden, ACT_DIM)
-
-    def action_log_prob(self, obs: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
-        latent = self.latent(obs)
-        dist = Normal(self.mu(latent), self.log_std(latent).clamp(-20, 2).exp())
-        gaussian = dist.rsample()
-        action = th.tanh(gaussian)
-        log_prob = dist.log_prob(gaussian).sum(dim=1) - th.log(1 - action**2 + 1e-6).sum(dim=1)
-        return action, log_prob
-
-
-class BareSAC(BareLoop):
-    """CleanRL-style SAC update (entropy tuning, hard critic sync) on ProDVISAC's networks."""
-
-    def __init__(self, hidden: int, batch: int):
-        super().__init__(hidden, batch)
-        self.actor = GaussianActor(hidden)
-        self.actor_opt = th.optim.AdamW(self.actor.parameters(), lr=OPTIM.learning_rate, weight_decay=OPTIM.weight_decay)
-        self.log_alpha = th.zeros(1, requires_grad=True)
-        self.alpha_opt = th.optim.Adam([self.log_alpha], lr=OPTIM.learning_rate)
-        self.target_entropy = -float(ACT_DIM)
-
-    def run(self, n: int) -> None:
-        for _ in range(n):
-            self.n_updates += 1
-            obs, act, next_obs, rew, done = self.data.sample(self.batch)
-            action_pi, log_prob = self.actor.action_log_prob(obs)
-            log_prob = log_prob.reshape(-1, 1)
-            alpha = self.log_alpha.detach().exp()
-            alpha_loss = -(self.log_alpha * (log_prob + self.target_entropy).detach()).mean()
-            self.alpha_opt.zero_grad()
-            alpha_loss.backward()
-            self.alpha_opt.step()
-            with th.no_grad():
-                next_act, next_log_prob = self.actor.action_log_prob(next_obs)
-                tq1, tq2, _ = self.critic_target(next_obs, next_act)
-                next_q = th.min(tq1, tq2) - alpha * next_log_prob.reshape(-1, 1)
-                target_q = rew + (1 - done) * VALUE.gamma * next_q
-            self.critic_step(obs, act, next_obs, target_q)
-            q1, q2, _ = self.critic(obs, action_pi)
-            actor_loss = (alpha * log_prob - th.min(q1, q2)).mean()
-            self.actor_opt.zero_grad()
-            actor_loss.backward(inputs=list(self.actor.parameters()))  # as ProDVISAC: actor grads only
-            self.actor_opt.step()
-            if self.n_updates % VALUE.target_update_interval == 0:
-                self.critic_target.load_state_dict(self.critic.state_dict())
-
-
 # --- the measurements ------------------------------------------------------------------------
 
 
-def prefilled_model(cls: type, cfg: BenchConfig, seed: int):
+def prefilled_model(cls: type, cfg: BenchConfig, seed: int, compile: bool = False):  # noqa: A002
     """A ProDVITD3/ProDVISAC on Hopper-v5 whose LAP buffer holds ``learning_starts`` real transitions."""
     model = cls("MlpPolicy", make_env(ENV_ID, seed=seed), learning_starts=cfg.learning_starts, batch_size=cfg.batch,
-                policy_kwargs=dict(hidden_dim=cfg.hidden, z_dim=cfg.hidden), seed=seed, device="cpu")
+                policy_kwargs=dict(hidden_dim=cfg.hidden, z_dim=cfg.hidden), seed=seed, device="cpu", compile=compile)
     model.learn(cfg.learning_starts + 1)  # random steps, then one update: buffer, NormMethod stats, logger
     return model
 
@@ -257,18 +118,19 @@ def flops_per_update(model, batch: int) -> float:
     return counter.get_total_flops() / 2
 
 
-def env_steps_vs_sb3(cfg: BenchConfig, seed: int) -> tuple[Rates, Rates, float, float]:
+def env_steps_vs_sb3(cfg: BenchConfig, seed: int, sac: bool = False) -> tuple[Rates, Rates, float, float]:
     """ProDVITD3 vs SB3 TD3 (net_arch [w, w, w], default buffer): env steps/s, one update per step.
 
     Also returns each side's FLOPs per update: their ratio bounds what the step rates can reach.
     """
-    from stable_baselines3 import TD3
+    from stable_baselines3 import SAC, TD3
 
-    from sb3_prodvi import ProDVITD3
+    from sb3_prodvi import ProDVISAC, ProDVITD3
 
-    ours = ProDVITD3("MlpPolicy", make_env(ENV_ID, seed=seed), learning_starts=cfg.learning_starts, batch_size=cfg.batch,
+    ours_cls, sb3_cls = (ProDVISAC, SAC) if sac else (ProDVITD3, TD3)
+    ours = ours_cls("MlpPolicy", make_env(ENV_ID, seed=seed), learning_starts=cfg.learning_starts, batch_size=cfg.batch,
                      policy_kwargs=dict(hidden_dim=cfg.hidden, z_dim=cfg.hidden), seed=seed, device="cpu")
-    sb3 = TD3("MlpPolicy", make_env(ENV_ID, seed=seed, normalize=False), learning_starts=cfg.learning_starts,
+    sb3 = sb3_cls("MlpPolicy", make_env(ENV_ID, seed=seed, normalize=False), learning_starts=cfg.learning_starts,
               batch_size=cfg.batch, policy_kwargs=dict(net_arch=[cfg.hidden] * 3), seed=seed, device="cpu")
     for model in (ours, sb3):
         model.learn(cfg.learning_starts + cfg.warmup)  # random start steps + a few updates, untimed
@@ -317,12 +179,63 @@ def lap_seconds_per_call(cfg: BenchConfig, norm_env, seed: int) -> Rates:
     return rates
 
 
+def speed_rows(cfg: BenchConfig, seed: int, rows: dict, details: dict) -> None:
+    """Issue 10: eager and compile=True ÷ today's loop, SAC env steps, pretraining, threads, FLOP/s."""
+    from sb3_prodvi import ProDVISAC, ProDVITD3
+
+    peak = matmul_peak(cfg.rounds)
+    for i, (cls, today_cls, units) in enumerate(((ProDVITD3, BareTD3, cfg.td3_updates),
+                                                 (ProDVISAC, BareSAC, cfg.sac_updates))):
+        name = cls.__name__
+        log(f"({5 + i}) {name} eager / compile=True / today's loop")
+        th.manual_seed(seed)
+        eager, compiled = prefilled_model(cls, cfg, seed), prefilled_model(cls, cfg, seed, compile=True)
+        today = today_cls(cfg.hidden, cfg.batch, today=True)
+        started = time.perf_counter()
+        compiled.train(gradient_steps=cfg.warmup, batch_size=cfg.batch)  # compiles (cold)
+        cold = time.perf_counter() - started
+        sides = {"eager": lambda n: eager.train(gradient_steps=n, batch_size=cfg.batch),
+                 "compiled": lambda n: compiled.train(gradient_steps=n, batch_size=cfg.batch), "today": today.run}
+        for side in sides.values():
+            side(cfg.warmup)
+        r = alternate_many(cfg.rounds, units, sides)
+        rows[5 + 2 * i] = ratio_row(f"{name} updates/s (eager) ÷ today's eager loop", "upd/s", r["eager"], r["today"], ">= 1.15")
+        rows[6 + 2 * i] = ratio_row(f"{name} updates/s (compile=True) ÷ today's eager loop", "upd/s", r["compiled"],
+                                    r["today"], ">= 1.4")
+        flops = flops_per_update(eager, cfg.batch)
+        details[5 + 2 * i] = (f"{name} eager {spread(r['eager'])}; compiled {spread(r['compiled'])} (cold compile "
+                              f"{cold:.0f} s); today's loop {spread(r['today'])}. {flops / 1e9:.2f} GFLOP/update: "
+                              f"eager {flops * r['eager'].median_cpu / 1e9:.1f}, compiled "
+                              f"{flops * r['compiled'].median_cpu / 1e9:.1f}, today {flops * r['today'].median_cpu / 1e9:.1f} "
+                              f"GFLOP/s vs a 450x450 matmul's {peak.median_cpu / 1e9:.1f} GFLOP/s (same run, CPU time)")
+        log(f"({6 + 2 * i}) {name} updates/s with 1 vs 2 torch threads")
+        t = alternate_many(cfg.rounds, units, {"1": with_threads(1, sides["eager"]), "2": with_threads(2, sides["eager"])})
+        details[6 + 2 * i] = f"{name} update threads: 1 thread {spread(t['1'])}; 2 threads {spread(t['2'])} (updates/s)"
+        del eager, compiled
+
+    log("(9) ProDVISAC vs SB3 SAC env steps")
+    ours, ref, ours_flops, ref_flops = env_steps_vs_sb3(cfg, seed, sac=True)
+    rows[9] = ratio_row(f"ProDVISAC env steps/s ÷ SB3 SAC [{cfg.hidden}]x3 ({ENV_ID})", "steps/s", ours, ref, ">= 0.8")
+    details[9] = (f"ProDVISAC {spread(ours)}; SB3 SAC {spread(ref)} (env steps/s); FLOPs per update {ours_flops / 1e9:.2f} G "
+                  f"vs {ref_flops / 1e9:.2f} G: at equal efficiency the ratio would be {ref_flops / ours_flops:.2f}")
+
+    log("(10) pretraining samples/s: ours / bare / today's; then 1 vs 2 threads")
+    pre = PretrainSides(OBS_DIM, ACT_DIM, cfg.hidden)
+    sides = {"ours": pre.ours, "bare": pre.bare_loop, "today": pre.today_loop}
+    for side in sides.values():
+        side(cfg.batch * cfg.warmup)
+    r = alternate_many(cfg.rounds, cfg.batch * cfg.td3_updates, sides)
+    rows[10] = ratio_row("pretraining samples/s ÷ bare loop", "samples/s", r["ours"], r["bare"], ">= 0.9")
+    rows[11] = ratio_row("pretraining samples/s ÷ today's loop", "samples/s", r["ours"], r["today"], ">= 1.0")
+    t = alternate_many(cfg.rounds, cfg.batch * cfg.td3_updates,
+                       {"1": with_threads(1, pre.ours), "2": with_threads(2, pre.ours)})
+    details[10] = f"pretraining ours {spread(r['ours'])}; bare {spread(r['bare'])}; today {spread(r['today'])} (samples/s)"
+    details[11] = f"pretraining threads: 1 thread {spread(t['1'])}; 2 threads {spread(t['2'])} (samples/s)"
+
+
 def run(cfg: BenchConfig, seed: int = 0) -> tuple[list[Row], list[str]]:
     """All four measurements (in the order 1, 4, 2, 3: (4) reuses (1)); rows and detail lines."""
     from sb3_prodvi import ProDVISAC, ProDVITD3
-
-    def log(msg: str) -> None:
-        print(f"[{time.strftime('%H:%M:%S')}] {msg}", flush=True)
 
     rows: dict[int, Row] = {}
     details: dict[int, str] = {}
@@ -354,6 +267,7 @@ def run(cfg: BenchConfig, seed: int = 0) -> tuple[list[Row], list[str]]:
     details[3] = (f"ProDVITD3 {spread(ours)}; SB3 TD3 {spread(ref)} (env steps/s). FLOPs per update (torch "
                   f"FlopCounterMode): ProDVITD3 {ours_flops / 1e9:.2f} G, SB3 TD3 {ref_flops / 1e9:.2f} G: "
                   f"at equal efficiency the ratio would be {ref_flops / ours_flops:.2f}")
+    speed_rows(cfg, seed, rows, details)
     order = sorted(rows)
     return [rows[i] for i in order], [f"{i}. {details[i]}" for i in order]
 
@@ -374,7 +288,19 @@ NOTES = """\
   matmul time alone is ~36 vs ~22 ms per update; spectral norm on 6 layers (W / sigma and its
   backward) adds ~9 ms, ELU ~3 ms, AdamW on 1.6M vs Adam on 1.2M parameters ~1 ms more.
   Framework overhead is not the cause: see (1), and LAP + NormMethod in (4).
-* (4): the denominator is the bare update of (1) (the stricter choice; ProDVITD3's own in the details)."""
+* (4): the denominator is the bare update of (1) (the stricter choice; ProDVITD3's own in the details).
+* (5)-(8), issue 10: "today's eager loop" is the bare loop of (1)/(2) as the update was before the speed
+  work: torch's spectral-norm parametrisation at every forward (`module.net`), the per-tensor AdamW
+  loop, and a critic recording a graph in the actor objective. Ours now: SN layers fold 1/sigma
+  into the matmul with a closed-form backward (power iterations unchanged: one per train-mode
+  forward, i.e. in the critic step *and* the actor objective, as before), fused AdamW, critic
+  weights frozen in the actor objective. `compile=True`: `nn.Module.compile` on every network
+  (cold compile time in the details). The bare loops of (1)/(2) now use the new math too.
+  Same numerics: `tests/test_update_numerics.py` (100 updates vs a frozen copy of the old update).
+* Threads (details 6 and 8, 11): the same eager update / pretraining loop alternating 1 and 2
+  torch threads; with 2 threads CPU time also counts the second thread, so compare the wall rates.
+* FLOP/s: FLOPs of one update (torch FlopCounterMode) × updates per CPU second, beside a 450x450
+  float32 matmul timed in the same run."""
 
 
 def main(argv: list[str] | None = None) -> int:
