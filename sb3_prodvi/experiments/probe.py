@@ -283,7 +283,7 @@ def probe_study(env_id: str, k: int = 1, seeds: tuple[int, ...] = SEEDS, config:
                 save_replay: str | None = None, agent_seed: int | None = None, agent_train_freq: int = 1,
                 prior_root: str | None = None,
                 cache_dir: str | None = None, use_cache: bool = True, progress: bool = False,
-                log=print) -> ProbeResult:
+                log=lambda line: print(line, flush=True)) -> ProbeResult:
     """Run the probe on ``env_id`` with stored prior ``#k`` for each seed (see the module docstring).
 
     :param replay_path: load this SB3 replay-buffer pickle instead of training a Deep-TD3 agent.
