@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import argparse
 
-from sb3_prodvi.cli import _HelpFormatter, _positive
+from sb3_prodvi._cli_args import _HelpFormatter, _positive
 
 
 def _add_zoo(sub: argparse._SubParsersAction) -> None:
