@@ -112,6 +112,11 @@ def test_score_at_budget_takes_the_largest_step_at_or_below_it():
     ({"algo": "prodvi_sac", "aux": True, "prior_k": 1}, "backbone+prodvi"),
     ({"algo": "prodvi_td3", "aux": True, "prior_k": 3}, "backbone+prodvi#3"),
     ({"algo": "prodvi_td3", "aux": True, "prior_k": 1, "variant": "backbone+prodvi#2"}, "backbone+prodvi#2"),
+    ({"algo": "prodvi_td3", "aux": True, "prior_k": 1, "n_synthetic": 1_000_000, "alpha": 1.0},
+     "backbone+prodvi[n=1000000,alpha=1]"),
+    ({"algo": "prodvi_td3", "aux": False, "prior_k": 2, "n_synthetic": None, "alpha": 0.2},
+     "noaux+prodvi#2[alpha=0.2]"),
+    ({"algo": "prodvi_td3", "aux": True, "prior_k": None, "n_synthetic": 5}, "backbone"),  # no prior: no settings
 ])
 def test_variant_from_config(config, variant):
     assert derive_variant(config) == variant
@@ -279,3 +284,16 @@ def test_cli_report_writes_to_out(results, tmp_path, capsys):
     data = json.loads((out / "report.json").read_text())
     assert data["budgets"] == [0.5, 1.0] and data["reps"] == 50 and data["plots"] == []
     assert str(out / "report.md") in capsys.readouterr().out
+
+
+def test_a_half_written_last_line_is_dropped_and_a_bad_config_is_named(tmp_path):
+    _write_run(tmp_path, "a", "Hopper-v5", algo="prodvi_td3", seed=1, finals=[0.1, 0.2], finished=False)
+    with open(tmp_path / "a" / "evaluations.jsonl", "a") as f:
+        f.write('{"step": 15000, "retu')  # killed mid-write
+    runs, _ = load_runs(tmp_path)
+    assert runs[0].last_step == 10_000 and not runs[0].finished
+    (tmp_path / "b").mkdir()
+    (tmp_path / "b" / "config.json").write_text(json.dumps({"env_id": "Hopper-v5", "algo": "ppo", "steps": 1,
+                                                            "seed": 0}))
+    with pytest.raises(ValueError, match="unknown algo 'ppo'"):
+        load_runs(tmp_path)

@@ -42,14 +42,22 @@ _CURVE_POINTS = 60  # at most this many points per learning curve
 
 def derive_variant(config: dict[str, Any]) -> str:
     """``config["variant"]`` if set, else deep_* -> ``deep``; otherwise ``backbone`` (aux) or
-    ``noaux``, plus ``+prodvi`` for prior 1, ``+prodvi#k`` for prior k, nothing without a prior."""
+    ``noaux``, plus ``+prodvi`` for prior 1, ``+prodvi#k`` for prior k, nothing without a prior.
+
+    A prior run whose config sets distillation settings (``n_synthetic``, ``alpha``, as the
+    sensitivity sweep does) gets them appended in ``prodvi sweep``'s spelling,
+    ``backbone+prodvi[n=1000000,alpha=1]``, so runs of different settings stay apart."""
     if config.get("variant"):
         return str(config["variant"])
     if str(config["algo"]).startswith("deep_"):
         return "deep"
     base = "backbone" if config.get("aux") else "noaux"
     k = config.get("prior_k")
-    return base if k is None else base + ("+prodvi" if int(k) == 1 else f"+prodvi#{int(k)}")
+    if k is None:
+        return base
+    opts = ([f"n={int(config['n_synthetic'])}"] if config.get("n_synthetic") is not None else []) + \
+        ([f"alpha={float(config['alpha']):g}"] if config.get("alpha") is not None else [])
+    return base + ("+prodvi" if int(k) == 1 else f"+prodvi#{int(k)}") + (f"[{','.join(opts)}]" if opts else "")
 
 
 def suite_of(env_id: str) -> str:
@@ -212,7 +220,9 @@ def _common_runs(tasks: dict[str, list[Run]]) -> dict[str, list[Run]]:
 
 def _grid(values: np.ndarray) -> np.ndarray:
     values = np.unique(values)
-    return values if len(values) <= _CURVE_POINTS else values[np.linspace(0, len(values) - 1, _CURVE_POINTS).astype(int)]
+    if len(values) <= _CURVE_POINTS:
+        return values
+    return values[np.linspace(0, len(values) - 1, _CURVE_POINTS).astype(int)]
 
 
 def _run_curve(run: Run, grid_steps: np.ndarray) -> np.ndarray:

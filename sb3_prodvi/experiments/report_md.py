@@ -84,7 +84,7 @@ def format_markdown(report: dict[str, Any]) -> str:
         f"Mean and IQM (25% trimmed mean) over all runs × tasks of a variant.",
         "- When a variant's tasks have different numbers of runs, the aggregate uses the common minimum "
         "(lowest seeds); the section notes say where.",
-        "- † : includes a partial run (no `result.json`) that stopped before that budget; its last evaluation is used.",
+        "- †: includes a partial run (no `result.json`) that stopped before that budget; its last evaluation is used.",
         "",
     ]
     for sec in report["sections"]:
