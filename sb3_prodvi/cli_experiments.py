@@ -140,7 +140,7 @@ def _add_report(sub: argparse._SubParsersAction) -> None:
                                    "report.json and PNG plots. See sb3_prodvi/experiments/report.py.")
     p.add_argument("dir", metavar="DIR", help="folder holding run folders at any depth")
     p.add_argument("--out", default=None, help="output folder (default: DIR/report)")
-    p.add_argument("--budgets", type=_budgets, default=(0.25, 0.5, 1.0),
+    p.add_argument("--budgets", type=_budgets, default="0.25,0.5,1.0",
                    help="fractions of each run's steps at which to score")
     p.add_argument("--reps", type=_positive, default=2000, help="bootstrap replications")
     p.add_argument("--seed", type=int, default=0, help="bootstrap seed")
