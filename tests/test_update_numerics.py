@@ -210,3 +210,34 @@ def test_compiled_train_matches_the_plain_update_over_100_steps(cls):
     np.testing.assert_allclose(our_losses, ref_losses, rtol=RTOL, atol=ATOL)
     name, err = _max_mismatch(_state(ours), _state(ref))
     assert err <= 1.0, f"{name} differs from the reference by {err:.2f} x tolerance"
+
+
+def test_spectral_linear_matches_the_parametrisation_in_value_and_gradient():
+    from torch import nn
+    from torch.nn.utils.parametrizations import spectral_norm
+
+    from sb3_prodvi.common.networks import linear_layer
+
+    th.manual_seed(0)
+    fast, plain = spectral_norm(nn.Linear(7, 5)).double(), spectral_norm(nn.Linear(7, 5)).double()
+    plain.load_state_dict(fast.state_dict())
+    x = th.randn(4, 7, dtype=th.float64, requires_grad=True)
+    y_fast, y_plain = linear_layer(x, fast), plain(x)  # train mode: one power step each
+    th.testing.assert_close(y_fast, y_plain)
+    th.testing.assert_close(fast.parametrizations.weight[0]._u, plain.parametrizations.weight[0]._u)
+    g = th.randn_like(y_fast)
+    grads_fast = th.autograd.grad(y_fast, [x, *fast.parameters()], g)
+    grads_plain = th.autograd.grad(y_plain, [x, *plain.parameters()], g)
+    for a, b in zip(grads_fast, grads_plain):
+        th.testing.assert_close(a, b)
+
+
+def test_compile_falls_back_to_eager_with_a_warning_where_unavailable(monkeypatch):
+    import sb3_prodvi.common.algorithm as algorithm
+
+    monkeypatch.setattr(algorithm, "compile_available", lambda: "no compiler on this test machine")
+    with pytest.warns(UserWarning, match="compile=True: no compiler on this test machine"):
+        model = ProDVITD3("MlpPolicy", make_env("Hopper-v5", seed=0), learning_starts=50, buffer_size=500,
+                          batch_size=16, policy_kwargs=dict(SIZES), compile=True, seed=0)
+    model.learn(60)  # trains eagerly
+    assert model.compile is False
