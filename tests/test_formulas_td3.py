@@ -16,6 +16,7 @@ import torch as th
 from _formula_utils import CriticInputs, changed, grad_norm, params, pre_step_copy, train_one_update, warmed_up
 
 from sb3_prodvi import ProDVITD3
+from sb3_prodvi.common.critic import encoder_critic_loss
 
 GAMMA = 0.5  # not the default: dropping gamma, or reading 0.99 from elsewhere, changes the target
 SEED = 1234
@@ -149,9 +150,6 @@ def test_gradient_norms_are_clipped_to_20_per_component_under_a_huge_loss(monkey
     train_one_update(model, SEED)
     data, target_q = inputs.last
     assert target_q.min() > 1e5
-
-    from sb3_prodvi.common.critic import encoder_critic_loss
-
     pre.critic.zero_grad()
     encoder_critic_loss(pre.critic, data, target_q, model.aux_coef).total.backward()
     for name in ("encoder", "value_heads", "decoder"):
