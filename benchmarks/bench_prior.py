@@ -245,31 +245,29 @@ class TreeSampler(threading.Thread):
 def memory_child(env_id: str, n: int, epochs: int, width: int, batch_size: int) -> None:
     """(In the child) distil the shipped prior of ``env_id`` on ``n`` rows; print a json line."""
     from sb3_prodvi.prior.store import load_prior
-    try:
-        from sb3_prodvi.distill.pretrain import pretrain_state_action_modules
-    except ImportError:  # the layout before issue 7 (to measure "before" on an old checkout)
-        from sb3_prodvi.prior.distill import pretrain_state_action_modules
 
     prior = load_prior(env_id)
     started = time.perf_counter()
-    try:
-        from sb3_prodvi.distill import DistillConfig
-    except ImportError:  # before issue 7: keyword arguments
+    try:  # the layout before issue 7, to measure "before" on an old checkout (PYTHONPATH=old tree)
+        from sb3_prodvi.prior.distill import pretrain_state_action_modules
+
         _, _, report = pretrain_state_action_modules(prior, width, width, n_synthetic=n, epochs=epochs,
                                                      batch_size=batch_size, progress=False)
-    else:
-        _, _, report = pretrain_state_action_modules(prior, width, width, DistillConfig(n_synthetic=n, epochs=epochs, batch_size=batch_size),
-                                                     progress=False)
+    except ImportError:
+        from sb3_prodvi.distill import DistillConfig, pretrain_state_action_modules
+
+        config = DistillConfig(n_synthetic=n, epochs=epochs, batch_size=batch_size)
+        _, _, report = pretrain_state_action_modules(prior, width, width, config, progress=False)
     print(json.dumps({"obs_dim": prior.obs_dim, "act_dim": prior.act_dim, "n_used": report.n_used,
                       "in_memory": report.in_memory, "seconds": time.perf_counter() - started,
-                      "final_loss": report.final_loss}))
+                      "final_loss": report.final_loss, "samples_per_s": report.samples_per_second}))
 
 
 def measure_memory(env_ids: list[str], ns: list[int], epochs: int, width: int, batch_size: int) -> str:
     """One child per (env, N); the peak RSS / PSS of its process tree, as a markdown table."""
     load_before = os.getloadavg()
-    lines = ["| env | obs, act | N | rows kept in RAM | peak RSS, tree | peak PSS, tree | processes | seconds |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = ["| env | obs, act | N | targets kept in RAM | peak RSS, tree | peak PSS, tree | processes | seconds "
+             "| pretraining samples/s |", "|---|---|---|---|---|---|---|---|---|"]
     for env_id in env_ids:
         for n in ns:
             proc = subprocess.Popen([sys.executable, __file__, "--memory-child", env_id, str(n), str(epochs),
@@ -287,7 +285,7 @@ def measure_memory(env_ids: list[str], ns: list[int], epochs: int, width: int, b
             lines.append(f"| {env_id} | {info['obs_dim']}, {info['act_dim']} | {n:,} | "
                          f"{'yes' if info['in_memory'] else 'no (regenerated per epoch)'} | "
                          f"{sampler.peak_rss / gib:.2f} GiB | {sampler.peak_pss / gib:.2f} GiB | "
-                         f"{sampler.max_processes} | {info['seconds']:.0f} |")
+                         f"{sampler.max_processes} | {info['seconds']:.0f} | {info.get('samples_per_s', 0):,.0f} |")
             print(lines[-1], flush=True)
     load_after = os.getloadavg()
     head = (f"machine: {platform.machine()}, {os.cpu_count()} CPUs shared with other jobs; load average "

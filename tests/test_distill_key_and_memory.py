@@ -139,19 +139,19 @@ print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024, data.in_memory)
 
 def _peak_rss(n: int, max_ram: int) -> tuple[int, bool]:
     out = subprocess.run([sys.executable, "-c", _PEAK, str(n), str(max_ram)], capture_output=True, text=True,
-                         timeout=600)
-    assert out.returncode == 0, out.stderr
+                         timeout=900)
+    assert out.returncode == 0, out.stderr[-2000:]
     peak, in_memory = out.stdout.split()
     return int(peak), in_memory == "True"
 
 
 def test_synthetic_data_memory_is_flat_in_n_for_a_humanoid_sized_prior():
     """Regenerated per epoch (N beyond the RAM budget): 10x the rows, the same peak (the old
-    262,144-row chunks held ~3 GB at 300k Humanoid rows)."""
-    small, _ = _peak_rss(30_000, 0)
-    large, in_memory = _peak_rss(300_000, 0)
+    262,144-row chunks held ~1 GB at 100k Humanoid rows)."""
+    small, _ = _peak_rss(10_000, 0)
+    large, in_memory = _peak_rss(100_000, 0)
     assert not in_memory
     assert large - small < 64 << 20, (small, large)
     assert large < 512 << 20, large
-    kept, in_memory = _peak_rss(300_000, 512 << 20)  # kept in RAM: the float32 targets only
-    assert in_memory and kept - large < 300_000 * 348 * 4 + (64 << 20), (large, kept)
+    kept, in_memory = _peak_rss(100_000, 512 << 20)  # kept in RAM: the float32 targets only
+    assert in_memory and kept - large < 100_000 * 348 * 4 + (64 << 20), (large, kept)

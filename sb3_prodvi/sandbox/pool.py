@@ -43,7 +43,7 @@ from sb3_prodvi.sandbox.process import (
 __all__ = ["EvalResult", "PriorRejected", "PriorSandbox", "summarise_errors"]
 
 MAX_KEPT_ERRORS = 10
-_CHUNK_BYTES = 32 << 20  # shared memory per worker; ~65k rows for Hopper
+_CHUNK_BYTES = 16 << 20  # shared memory per request slot; Hopper: the 65,536-row cap, Humanoid: 2.9k rows
 _MAX_CHUNK_ROWS = 65_536
 _STOP_AFTER_TIMEOUTS = 2  # a program that hangs twice is not given more chances
 # batch results must equal per-sample ones up to floating-point reassociation
