@@ -1,13 +1,16 @@
 """Checkpoints of a training run in ``out/``, and resuming from them (used by :mod:`.train`).
 
-A checkpoint is three files, each written to a temporary name in ``out/`` and renamed over the
-old one (``os.replace``, atomic on one filesystem): ``evaluations.npz``, ``replay_buffer.pkl``
-(SB3's ``save_replay_buffer``: the LAP priorities are a numpy attribute of the buffer, so they
-are in it) and, last, ``model.zip`` (with the normaliser statistics). The model is the commit
-point: on resume, evaluations after its step are dropped, and a replay buffer that got ahead of
-it by one checkpoint only holds transitions the run really collected. A checkpoint written at
-an evaluation of step N holds N - 1 transitions (SB3 stores step N's after the callbacks run);
-the one at the end of a run holds them all.
+A checkpoint is written after an evaluation, at the start of the next rollout (once the update
+of the evaluated step is done, so the model, the replay buffer and the envs agree on one step
+N, and the buffer holds all N transitions), and at the end of a run. Each file goes to a
+temporary name in ``out/`` and is renamed over the old one (``os.replace``, atomic on one
+filesystem): ``replay_buffer.pkl`` (SB3's ``save_replay_buffer``: the LAP priorities are a numpy
+attribute of the buffer), ``run_state.pkl`` (random streams and the training and evaluation
+envs mid-episode, :mod:`.runstate`) and, last, ``model.zip`` (with ``_last_obs`` and the
+normaliser statistics). The model is the commit point: on resume, evaluations after its step are
+dropped. A run resumed from a checkpoint continues exactly as the uninterrupted run would
+(same updates, same episodes, same evaluations), up to float non-associativity across machines.
+``evaluations.npz`` is renamed in after each evaluation.
 """
 
 from __future__ import annotations
@@ -19,7 +22,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-MODEL, BUFFER, EVALUATIONS = "model.zip", "replay_buffer.pkl", "evaluations.npz"
+MODEL, BUFFER, EVALUATIONS, STATE = "model.zip", "replay_buffer.pkl", "evaluations.npz", "run_state.pkl"
 EVAL_SCRATCH = ".eval_tmp"  # EvalCallback's own (non-atomic) np.savez goes here, then is renamed
 
 
@@ -34,10 +37,57 @@ def atomic_write(path: Path, write: Callable[[Path], Any]) -> None:
             tmp.unlink()
 
 
-def save_checkpoint(model: Any, out: Path) -> None:
-    """Replay buffer, then model, atomically (``evaluations.npz`` is renamed in by :class:`AfterEval`)."""
+def save_checkpoint(model: Any, out: Path, eval_env: Any = None) -> None:
+    """Replay buffer, run state (RNG, envs), then model, each atomically."""
+    import cloudpickle
+
+    from sb3_prodvi.experiments.runstate import capture_rng, capture_vec_env
+
     atomic_write(out / BUFFER, model.save_replay_buffer)
+    state = {"num_timesteps": int(model.num_timesteps), "rng": capture_rng(), "env": capture_vec_env(model.env),
+             "eval_env": None if eval_env is None else capture_vec_env(eval_env)}
+    atomic_write(out / STATE, lambda tmp: tmp.write_bytes(cloudpickle.dumps(state)))
     atomic_write(out / MODEL, model.save)
+
+
+def restore_run_state(out: Path, model: Any, eval_env: Any = None) -> bool:
+    """Put the checkpoint's random streams and env states back (after loading model and buffer).
+
+    False when there is no state for this checkpoint (an older run): the caller reseeds instead.
+    """
+    import pickle
+
+    from sb3_prodvi.experiments.runstate import restore_rng, restore_vec_env
+
+    path = out / STATE
+    if not path.is_file():
+        return False
+    state = pickle.loads(path.read_bytes())
+    if state["num_timesteps"] != model.num_timesteps:  # killed between writing the state and the model
+        return False
+    restored = restore_vec_env(model.env, state["env"])
+    if eval_env is not None:
+        restore_vec_env(eval_env, state["eval_env"])
+    restore_rng(state["rng"])
+    return restored
+
+
+def checkpoint_at_rollout_start(out: Path, eval_env: Any) -> Any:
+    """A callback that writes the checkpoint at the start of the rollout after each evaluation."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class CheckpointAtRolloutStart(BaseCallback):
+        due = False
+
+        def _on_rollout_start(self) -> None:
+            if self.due:
+                save_checkpoint(self.model, out, eval_env)
+                self.due = False
+
+        def _on_step(self) -> bool:
+            return True
+
+    return CheckpointAtRolloutStart()
 
 
 def check_out_dir(out: Path | None, resume: bool) -> None:
@@ -94,9 +144,10 @@ def restore_evaluations(callback: Any, out: Path, upto: int) -> None:
         callback.last_mean_reward = float(np.mean(callback.evaluations_results[-1]))
 
 
-def after_eval_callback(out: Path | None, env_id: str, algo: str) -> Any:
+def after_eval_callback(out: Path | None, env_id: str, algo: str, checkpoint: Any = None) -> Any:
     """The ``callback_after_eval`` of the run's ``EvalCallback``: print the evaluation, log it to
-    ``evaluations.jsonl`` (:mod:`.runlog`) and checkpoint."""
+    ``evaluations.jsonl`` (:mod:`.runlog`) and mark ``checkpoint`` (from
+    :func:`checkpoint_at_rollout_start`) due."""
     import time
 
     from stable_baselines3.common.callbacks import BaseCallback
@@ -117,7 +168,8 @@ def after_eval_callback(out: Path | None, env_id: str, algo: str) -> Any:
             if out is not None:
                 os.replace(Path(parent.log_path).with_suffix(".npz"), out / EVALUATIONS)
                 append_evaluation(out, record)
-                save_checkpoint(self.model, out)
+            if checkpoint is not None:
+                checkpoint.due = True
             return True
 
     return AfterEval()

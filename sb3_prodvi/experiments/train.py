@@ -144,16 +144,20 @@ def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0,
                    monitor_dir=str(monitor) if monitor else None)
     eval_env = make_env(cfg.env_id, seed=cfg.seed + 10_000, normalize=normalize, training=False)
     if resume:
-        model = cls.load(out / ckpt.MODEL, env=env, device=cfg.device, verbose=verbose)
+        # force_reset=False: the run goes on from the saved _last_obs, in the restored env state
+        model = cls.load(out / ckpt.MODEL, env=env, device=cfg.device, verbose=verbose, force_reset=False)
         model.load_replay_buffer(out / ckpt.BUFFER)
-        model.set_random_seed(cfg.seed + start)
+        if not ckpt.restore_run_state(out, model, eval_env):
+            model.set_random_seed(cfg.seed + start)  # no env state saved: a fresh episode, reseeded
+            model._last_obs = None  # type: ignore[attr-defined]
         print(f"resuming the run in {out} at step {model.num_timesteps} "
               f"({model.replay_buffer.size()} transitions in the replay buffer)", flush=True)
     else:
         model = cls("MlpPolicy", env, seed=cfg.seed, device=cfg.device, verbose=verbose, **_model_kwargs(cfg))
     scratch = tempfile.TemporaryDirectory() if out is None else None  # EvalCallback needs a log_path
     log_root = out / ckpt.EVAL_SCRATCH if out is not None else Path(scratch.name)
-    after_eval = ckpt.after_eval_callback(out, cfg.env_id, cfg.algo)
+    checkpoint = ckpt.checkpoint_at_rollout_start(out, eval_env) if out is not None else None
+    after_eval = ckpt.after_eval_callback(out, cfg.env_id, cfg.algo, checkpoint)
     callback = EvalCallback(
         eval_env,
         eval_freq=max(1, min(cfg.eval_freq, cfg.steps)),
@@ -171,9 +175,10 @@ def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0,
     started = time.time()
     try:
         if remaining > 0:
-            model.learn(remaining, callback=callback, progress_bar=progress_bar, reset_num_timesteps=not resume)
-            if out is not None:  # also after an evaluation at the last step: SB3 stores that transition later
-                ckpt.save_checkpoint(model, out)
+            callbacks = [callback] if checkpoint is None else [callback, checkpoint]
+            model.learn(remaining, callback=callbacks, progress_bar=progress_bar, reset_num_timesteps=not resume)
+            if out is not None:  # the last step's update is done: the end state is a clean checkpoint
+                ckpt.save_checkpoint(model, out, eval_env)
         else:
             print(f"the run in {out} is already at step {start} (--steps {cfg.steps}): nothing to train")
     finally:
