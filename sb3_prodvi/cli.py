@@ -86,12 +86,19 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--compile", action="store_true",
                    help="torch.compile the update (prodvi_td3 / prodvi_sac; same math, one-off compile, then "
                         "faster; eager with a warning where compile is unavailable)")
+    p.add_argument("--threads", type=_positive, default=None,
+                   help="torch threads (default: hyperparams.RUNTIME.torch_threads, measured in benchmarks/RESULTS.md)")
     _add_env_source(p)
     p.set_defaults(func=_run_train)
 
 
 def _run_train(args: argparse.Namespace) -> int:
     from sb3_prodvi.experiments.train import train_from_args
+    import torch
+
+    from sb3_prodvi.hyperparams import RUNTIME
+
+    torch.set_num_threads(args.threads or RUNTIME.torch_threads)
 
     return train_from_args(args)
 

@@ -79,6 +79,16 @@ class ProDVIDefaults:
     shrink_alpha: float = 0.5  # theta_init = alpha * theta_pretrained + (1 - alpha) * theta_fresh
 
 
+@dataclass(frozen=True)
+class RuntimeDefaults:
+    """Process settings that the ``prodvi`` command applies (importing the library changes nothing)."""
+
+    # torch threads for `prodvi train` (`--threads`). Measured in benchmarks/RESULTS.md
+    # (bench_backbone, details 6, 8 and 11): on the 2-core shared machine a second thread made the
+    # update and pretraining slower in wall clock, not faster, and a sweep runs one process per core.
+    torch_threads: int = 1
+
+
 NETWORK = NetworkDefaults()
 VALUE = ValueLearningDefaults()
 OPTIM = OptimDefaults()
@@ -86,6 +96,7 @@ TD3 = TD3Defaults()
 LAP = LAPDefaults()
 NORM = NormMethodDefaults()
 PRODVI = ProDVIDefaults()
+RUNTIME = RuntimeDefaults()
 GYM = DomainDefaults(aux_coef=10.0, norm_queue_size=200, action_repeat=1)
 DMC = DomainDefaults(aux_coef=2.0, norm_queue_size=400, action_repeat=2)
 
