@@ -28,7 +28,7 @@ shared machine); wall-clock ratios are reported alongside. The targets apply to 
 
 Usage::
 
-    python benchmarks/bench_backbone.py            # full: widths 450, batch 256 (< 15 min)
+    python benchmarks/bench_backbone.py            # full: widths 450, batch 256 (~25 min with compiling)
     python benchmarks/bench_backbone.py --quick    # smoke check (< 2 min), does not touch RESULTS.md
 
 The full mode writes the ``## bench_backbone`` section of ``benchmarks/RESULTS.md``.
@@ -209,7 +209,8 @@ def speed_rows(cfg: BenchConfig, seed: int, rows: dict, details: dict) -> None:
                               f"{flops * r['compiled'].median_cpu / 1e9:.1f}, today {flops * r['today'].median_cpu / 1e9:.1f} "
                               f"GFLOP/s vs a 450x450 matmul's {peak.median_cpu / 1e9:.1f} GFLOP/s (same run, CPU time)")
         log(f"({6 + 2 * i}) {name} updates/s with 1 vs 2 torch threads")
-        t = alternate_many(cfg.rounds, units, {"1": with_threads(1, sides["eager"]), "2": with_threads(2, sides["eager"])})
+        # short: on a loaded 2-core machine a second thread can be many times slower
+        t = alternate_many(3, max(4, units // 4), {"1": with_threads(1, sides["eager"]), "2": with_threads(2, sides["eager"])})
         details[6 + 2 * i] = f"{name} update threads: 1 thread {spread(t['1'])}; 2 threads {spread(t['2'])} (updates/s)"
         del eager, compiled
 
@@ -227,7 +228,7 @@ def speed_rows(cfg: BenchConfig, seed: int, rows: dict, details: dict) -> None:
     r = alternate_many(cfg.rounds, cfg.batch * cfg.td3_updates, sides)
     rows[10] = ratio_row("pretraining samples/s ÷ bare loop", "samples/s", r["ours"], r["bare"], ">= 0.9")
     rows[11] = ratio_row("pretraining samples/s ÷ today's loop", "samples/s", r["ours"], r["today"], ">= 1.0")
-    t = alternate_many(cfg.rounds, cfg.batch * cfg.td3_updates,
+    t = alternate_many(3, cfg.batch * max(4, cfg.td3_updates // 4),
                        {"1": with_threads(1, pre.ours), "2": with_threads(2, pre.ours)})
     details[10] = f"pretraining ours {spread(r['ours'])}; bare {spread(r['bare'])}; today {spread(r['today'])} (samples/s)"
     details[11] = f"pretraining threads: 1 thread {spread(t['1'])}; 2 threads {spread(t['2'])} (samples/s)"
