@@ -322,6 +322,7 @@ def main(argv: list[str] | None = None) -> int:
         ns = [int(x) for x in args.memory_n.split(",")]
         text = measure_memory(args.memory_envs.split(","), ns, args.memory_epochs, args.memory_width,
                               args.memory_batch)
+        sys.stdout.write("\n" + text)
         section = MEMORY_SECTION
         command = (f"python benchmarks/bench_prior.py --memory --memory-width {args.memory_width} "
                    f"--memory-batch {args.memory_batch}")

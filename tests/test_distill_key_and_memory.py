@@ -119,7 +119,7 @@ def test_chunks_are_sized_by_bytes():
 
 
 _PEAK = """
-import resource, sys
+import sys
 import numpy as np
 from sb3_prodvi.sandbox import PriorSandbox
 from sb3_prodvi.distill.synthetic import SyntheticTransitions
@@ -133,7 +133,9 @@ with PriorSandbox(src, OBS, ACT, n_workers=1, timeout=60) as sb:
         obs, act, target = data.chunk(i)
         del obs, act, target
     assert data.n_used == n
-print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024, data.in_memory)
+# VmHWM, not ru_maxrss: the latter keeps the pre-exec RSS of the forked (large) pytest process
+hwm = next(int(line.split()[1]) * 1024 for line in open("/proc/self/status") if line.startswith("VmHWM:"))
+print(hwm, data.in_memory)
 """
 
 
