@@ -35,7 +35,7 @@ class ProDVISAC(EncoderCriticAlgorithm, SAC):
     :param tau: not used (hard copies replace Polyak averaging; a warning says so when it is given).
     :param n_steps: must be 1 (n-step returns are refused: see ``_refuse_n_step_returns``).
     :param prior: a :class:`~sb3_prodvi.prior.store.Prior` (``load_prior(env_id)``): distil it into the
-        encoder after construction (:func:`~sb3_prodvi.prior.distill.pretrain_from_prior`); not saved,
+        encoder after construction (:func:`~sb3_prodvi.distill.pretrain.pretrain_from_prior`); not saved,
         ``prior_info`` (env id, k, hash, kwargs, report) is. ``prior_kwargs``: its keyword arguments.
     :param compile: ``torch.compile`` the networks of the update (the same math; a one-off compile
         of a few minutes, then faster updates; see ``benchmarks/RESULTS.md``). Falls back to eager

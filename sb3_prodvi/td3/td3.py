@@ -35,7 +35,7 @@ class ProDVITD3(EncoderCriticAlgorithm, TD3):
     :param exploration_noise: std of the Gaussian action noise when ``action_noise`` is None.
     :param target_update_interval: value updates between hard copies of all target networks.
     :param prior: a :class:`~sb3_prodvi.prior.store.Prior` (``load_prior(env_id)``): distil it into the
-        encoder after construction (:func:`~sb3_prodvi.prior.distill.pretrain_from_prior`); not saved,
+        encoder after construction (:func:`~sb3_prodvi.distill.pretrain.pretrain_from_prior`); not saved,
         ``prior_info`` (env id, k, hash, kwargs, report) is. ``prior_kwargs``: its keyword arguments.
     :param compile: ``torch.compile`` the networks of the update (the same math; a one-off compile
         of a few minutes, then faster updates; see ``benchmarks/RESULTS.md``). Falls back to eager
