@@ -85,7 +85,7 @@ class RuntimeDefaults:
 
     # torch threads for `prodvi train` (`--threads`). Measured (benchmarks/RESULTS.md, bench_backbone
     # details 6, 8, 11) on the 2-core machine shared with other processes: 2 threads made the update
-    # 6-27x slower in wall clock (every parallel region waits for the core another process holds;
+    # 5-27x slower in wall clock (every parallel region waits for the core another process holds;
     # the old update as much as the new), while pretraining on a momentarily idle machine ran 1.5x
     # faster in wall clock at 1.3x the CPU. 1 is the robust choice, and a sweep runs a process per core.
     torch_threads: int = 1
