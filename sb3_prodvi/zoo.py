@@ -54,13 +54,14 @@ def sample_prodvi_params(trial: Any, n_actions: int, n_envs: int, additional_arg
     queue size (for the env), and for TD3 the policy delay and both noises; with a prior in the
     YAML, the shrink-and-perturb coefficient too.
     """
+    context = getattr(_trial, "context", {})
     params: dict[str, Any] = {
         "learning_rate": trial.suggest_float("learning_rate", 1e-4, 1e-3, log=True),
         "batch_size": trial.suggest_categorical("batch_size", [128, 256, 512]),
-        "aux_coef": trial.suggest_float("aux_coef", 0.5, 20.0, log=True),
         "target_update_interval": trial.suggest_categorical("target_update_interval", [100, 250, 500, 1000]),
     }
-    context = getattr(_trial, "context", {})
+    if context.get("aux", True):  # 'w/o Aux' has no aux coefficient to tune
+        params["aux_coef"] = trial.suggest_float("aux_coef", 0.5, 20.0, log=True)
     if context.get("algo") == "prodvi_td3":
         params["policy_delay"] = trial.suggest_categorical("policy_delay", [1, 2, 3])
         params["target_policy_noise"] = trial.suggest_float("target_policy_noise", 0.1, 0.4)
@@ -73,11 +74,18 @@ def sample_prodvi_params(trial: Any, n_actions: int, n_envs: int, additional_arg
 
 
 def _convert_trial_params(params: dict[str, Any]) -> dict[str, Any]:
-    """A finished trial's parameters as constructor arguments (rl-zoo3's ``--trial-id`` path)."""
+    """A finished trial's parameters as config keys (rl-zoo3's ``--trial-id`` path). rl-zoo3
+    replaces whole keys with these, so the shrink coefficient and the queue size travel as
+    updates that the manager merges into the YAML's ``prior_kwargs`` and ``make_env``."""
     out = {k: v for k, v in params.items() if k not in ("shrink_alpha", "queue_size")}
     if "shrink_alpha" in params:
-        out["prior_kwargs"] = {"alpha": params["shrink_alpha"]}
+        out[_PRIOR_KWARGS_UPDATE] = {"alpha": params["shrink_alpha"]}
+    if "queue_size" in params:
+        out[_MAKE_ENV_UPDATE] = {"queue_size": params["queue_size"]}
     return out
+
+
+_PRIOR_KWARGS_UPDATE, _MAKE_ENV_UPDATE = "_prior_kwargs_update", "_make_env_update"
 
 
 def _experiment_manager_class() -> type:
@@ -91,6 +99,11 @@ def _experiment_manager_class() -> type:
         def _preprocess_hyperparams(self, hyperparams: dict[str, Any]):
             hyperparams = dict(hyperparams)
             spec = hyperparams.pop("make_env", None)
+            if _MAKE_ENV_UPDATE in hyperparams:
+                spec = {**({} if spec in (None, True) else dict(spec)), **hyperparams.pop(_MAKE_ENV_UPDATE)}
+            if _PRIOR_KWARGS_UPDATE in hyperparams:
+                hyperparams["prior_kwargs"] = {**(hyperparams.get("prior_kwargs") or {}),
+                                               **hyperparams.pop(_PRIOR_KWARGS_UPDATE)}
             if spec is not None:
                 clash = [k for k in _ENV_KEYS if k in hyperparams]
                 if clash:
@@ -123,6 +136,7 @@ def _experiment_manager_class() -> type:
 
         def objective(self, trial: Any) -> float:
             _trial.context = {"algo": self.algo, "prior": self._hyperparams.get("prior"),
+                              "aux": self._hyperparams.get("aux", True),
                               "prior_kwargs": self._hyperparams.get("prior_kwargs") or {}}
             try:
                 return super().objective(trial)
@@ -241,7 +255,13 @@ def main(argv: list[str] | None = None) -> int:
 
             rl_zoo3.enjoy.create_test_env = rl_zoo3.utils.create_test_env
             rl_zoo3.enjoy.get_model_path = rl_zoo3.utils.get_model_path
-            rl_zoo3.enjoy.enjoy()
+            from sb3_prodvi.common.algorithm import EncoderCriticAlgorithm
+
+            EncoderCriticAlgorithm.warn_predict_without_env = False  # enjoy's env is normalised (create_test_env)
+            try:
+                rl_zoo3.enjoy.enjoy()
+            finally:
+                EncoderCriticAlgorithm.warn_predict_without_env = True
         else:
             import runpy
 

@@ -199,3 +199,87 @@ def test_the_replay_buffer_stores_float32_even_for_a_float64_env(cls):
     assert model.replay_buffer.observations.dtype == np.float32
     assert model.replay_buffer.next_observations.dtype == np.float32
     assert th.isfinite(model.replay_buffer.sample(8, env=model._vec_normalize_env).observations).all()
+
+
+# --- found by the review: load() keeps the constructor's rules, dtype-tolerant spaces ------------
+
+
+def _raw_float64_env():
+    import gymnasium as gym
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from sb3_prodvi.common.normalize import NormMethodVecEnv
+
+    return NormMethodVecEnv(DummyVecEnv([lambda: gym.make("Hopper-v5")]))
+
+
+def test_load_keeps_a_wo_aux_model_without_aux(tmp_path):
+    _tiny(ProDVITD3, aux=False).learn(60).save(tmp_path / "m.zip")
+    with pytest.warns(UserWarning, match="aux_coef=10.0 is not used"):
+        loaded = ProDVITD3.load(tmp_path / "m.zip", env="Hopper-v5", aux_coef=10.0)
+    assert loaded.aux is False and loaded.aux_coef == 0.0
+
+
+def test_load_refuses_n_step_and_applies_exploration_noise(tmp_path):
+    _tiny(ProDVITD3).learn(60).save(tmp_path / "m.zip")
+    with pytest.raises(ValueError, match="n-step returns are not supported"):
+        ProDVITD3.load(tmp_path / "m.zip", env="Hopper-v5", replay_buffer_class=NStepReplayBuffer)
+    loaded = ProDVITD3.load(tmp_path / "m.zip", env="Hopper-v5", exploration_noise=0.3)
+    np.testing.assert_allclose(loaded.action_noise._sigma, 0.3)
+
+
+def test_an_nstep_buffer_class_alone_is_refused():
+    with pytest.raises(ValueError, match="n-step returns are not supported"):
+        _tiny(ProDVITD3, replay_buffer_class=NStepReplayBuffer)
+
+
+@pytest.mark.parametrize("cls", ALGOS)
+def test_models_load_across_float32_and_float64_observation_spaces(cls, tmp_path):
+    _tiny(cls, env=_raw_float64_env()).learn(60).save(tmp_path / "f64.zip")
+    on_f32 = cls.load(tmp_path / "f64.zip", env="Hopper-v5")  # float64-trained into today's float32 env
+    assert on_f32.observation_space.dtype == np.float32
+    on_f32.learn(30, reset_num_timesteps=False)
+    _tiny(cls).learn(60).save(tmp_path / "f32.zip")
+    on_f64 = cls.load(tmp_path / "f32.zip", env=_raw_float64_env())
+    on_f64.learn(30, reset_num_timesteps=False)
+    on_f64.set_env(make_env("Hopper-v5"))
+    with pytest.raises(ValueError, match="Observation spaces do not match"):  # a real mismatch still fails
+        cls.load(tmp_path / "f32.zip", env="Walker2d-v5")
+
+
+def test_a_net_arch_list_warns_that_it_sizes_the_actor_only():
+    with pytest.warns(UserWarning, match="sizes the actor only"):
+        model = _tiny(ProDVITD3, policy_kwargs=dict(TINY, net_arch=[24, 24]))
+    assert model.critic.encoder is not None
+
+
+def test_predict_without_an_env_warns_once(tmp_path):
+    _tiny(ProDVISAC).learn(60).save(tmp_path / "m.zip")
+    loaded = ProDVISAC.load(tmp_path / "m.zip")
+    with pytest.warns(UserWarning, match="loaded without an env"):
+        loaded.predict(np.zeros(11, np.float32))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UserWarning)
+        loaded.predict(np.zeros(11, np.float32))
+
+
+@pytest.mark.parametrize("cls", [DeepTD3, DeepSAC])
+def test_deep_agents_build_and_load_env_ids_with_make_env(cls, tmp_path):
+    model = cls("MlpPolicy", "Hopper-v5", learning_starts=50, batch_size=32, seed=0, buffer_size=500)
+    assert find_normmethod(model.env) is None and model.replay_buffer.observations.dtype == np.float32
+    model.learn(60).save(tmp_path / "m.zip")
+    loaded = cls.load(tmp_path / "m.zip", env="Hopper-v5")
+    assert find_normmethod(loaded.env) is None and loaded.observation_space.dtype == np.float32
+
+
+def test_make_env_casts_raw_and_terminal_observations_to_float32():
+    env = make_env("Hopper-v5", normalize=False, seed=0)
+    assert env.reset().dtype == np.float32
+    for _ in range(500):
+        obs, _, done, infos = env.step(np.ones((1, 3), np.float32))
+        assert obs.dtype == np.float32
+        if done[0]:
+            assert infos[0]["terminal_observation"].dtype == np.float32
+            break
+    else:
+        pytest.fail("a Hopper episode under full torque should end within 500 steps")

@@ -107,7 +107,9 @@ def test_save_load_is_exact(cls, tmp_path):
     a2, _ = loaded.predict(dst.normalize_obs(raw), deterministic=True)
     np.testing.assert_array_equal(a1, a2)
     assert (loaded.aux_coef, loaded.target_update_interval) == (model.aux_coef, model.target_update_interval)
-    loaded.learn(20)  # training continues after loading
+    before = loaded._n_updates
+    loaded.learn(20, reset_num_timesteps=False)  # training continues after loading
+    assert loaded._n_updates == before + 20
 
 
 @pytest.mark.parametrize("cls", ALGOS)

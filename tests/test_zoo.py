@@ -204,3 +204,36 @@ def test_prodvi_zoo_subcommand_passes_flags_through(tmp_path):
                  "--eval-freq", "-1", "--seed", "2", "--conf-file", str(conf)]) == 0
     assert (tmp_path / "logs" / "prodvi_td3" / "Hopper-v5_1" / "Hopper-v5.zip").is_file()
     assert main(["zoo", "fly"]) == 2
+
+
+def test_a_tuned_trial_merges_into_the_yaml_prior_kwargs_and_make_env(tmp_path):
+    """rl-zoo3 replaces whole keys with a trial's parameters: alpha and the queue size must merge."""
+    params = zoo._convert_trial_params({"learning_rate": 1e-3, "shrink_alpha": 0.8, "queue_size": 50})
+    zoo.register()
+    import rl_zoo3.train
+
+    manager = rl_zoo3.train.ExperimentManager.__new__(rl_zoo3.train.ExperimentManager)
+    manager.env_name = type("N", (), {"gym_id": "Hopper-v5"})()
+    seen = {}
+    base = rl_zoo3.train.ExperimentManager.__mro__[1]
+    original = base._preprocess_hyperparams
+    base._preprocess_hyperparams = lambda self, h: seen.update(h) or (h, None, [], None)
+    try:
+        manager._preprocess_hyperparams({"make_env": {"normalize": True, "queue_size": 200}, "prior": 1,
+                                         "prior_kwargs": {"n_synthetic": 1000, "epochs": 1}, **params})
+    finally:
+        base._preprocess_hyperparams = original
+    assert seen["prior_kwargs"] == {"n_synthetic": 1000, "epochs": 1, "alpha": 0.8}
+    assert manager.make_env_kwargs == {"normalize": True, "queue_size": 50}
+    assert seen["learning_rate"] == 1e-3 and "_make_env_update" not in seen
+    manager.seed, manager.env_kwargs, manager.eval_env_kwargs, manager.save_path = 0, {}, {}, str(tmp_path)
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    manager.vec_env_class = DummyVecEnv
+    zoo._trial.env_overrides = {"queue_size": 77}  # what a running trial's sampler proposed
+    try:
+        env = manager.create_envs(1, eval_env=True)
+    finally:
+        zoo._trial.env_overrides = {}
+    norm = find_normmethod(env)
+    assert norm.stats.queue_size == 77 and norm.training is False

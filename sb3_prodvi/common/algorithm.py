@@ -13,7 +13,7 @@ import contextlib
 import pathlib
 import warnings
 from collections.abc import Iterator
-from typing import Any, TypeVar
+from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 import torch as th
@@ -25,6 +25,7 @@ from torch import nn
 from sb3_prodvi.common.buffers import LAPReplayBuffer
 from sb3_prodvi.common.critic import CriticLoss, EncoderCritic, encoder_critic_loss
 from sb3_prodvi.common.exploration import UniformWarmupMixin, gaussian_exploration_noise
+from sb3_prodvi.common.loading import FlexibleLoadMixin, make_env_for
 from sb3_prodvi.common.normalize import find_normmethod
 from sb3_prodvi.hyperparams import OPTIM, VALUE, domain_defaults
 
@@ -32,14 +33,11 @@ SelfAlgo = TypeVar("SelfAlgo", bound="EncoderCriticAlgorithm")
 
 
 def validate_env_spaces(env: Any, verbose: int = 0) -> Any:
-    """Make ``env`` if it is an id, then check its spaces: a clear ``ValueError`` before SB3's
-    asserts or torch fail on an unsupported env. Returns the (made) env."""
+    """Check an env's spaces: a clear ``ValueError`` before SB3's asserts or torch fail on an
+    unsupported env (an id is built with ``make_env``, normalised, first). Returns the env."""
     if env is None:
         return None
-    if isinstance(env, str):
-        from stable_baselines3.common.base_class import maybe_make_env
-
-        env = maybe_make_env(env, verbose)
+    env = make_env_for(env, normalize=True)
     from sb3_prodvi.envs import check_supported_spaces
 
     check_supported_spaces(env.observation_space, env.action_space)
@@ -50,9 +48,7 @@ def prepare_normalized_env(env: Any, verbose: int = 0) -> Any:
     """Env for a ProDVI algorithm: an id becomes ``make_env(id)`` (NormMethod-wrapped); any other
     env is checked, with a warning when no NormMethodVecEnv normalises its observations."""
     if isinstance(env, str):
-        from sb3_prodvi.envs import make_env
-
-        return make_env(env)
+        return make_env_for(env, normalize=True)
     env = validate_env_spaces(env, verbose)
     if env is not None and find_normmethod(env) is None:
         warnings.warn(
@@ -111,7 +107,7 @@ def compile_available() -> str | None:
     return None
 
 
-class EncoderCriticAlgorithm(UniformWarmupMixin):
+class EncoderCriticAlgorithm(FlexibleLoadMixin, UniformWarmupMixin):
     """Mixin for SB3 off-policy algorithms whose critic is an :class:`EncoderCritic`."""
 
     critic: EncoderCritic
@@ -252,7 +248,7 @@ class EncoderCriticAlgorithm(UniformWarmupMixin):
 
     def _excluded_save_params(self) -> list[str]:
         # the Prior object (its program text) stays out of the zip; the small prior_info dict is saved
-        return [*super()._excluded_save_params(), "prior"]  # type: ignore[misc]
+        return [*super()._excluded_save_params(), "prior", "_warned_predict_without_env"]  # type: ignore[misc]
 
     def save(self, path: str | pathlib.Path, exclude: Any = None, include: Any = None) -> None:
         """SB3 ``save`` plus the NormMethod statistics of the training env."""
@@ -274,18 +270,44 @@ class EncoderCriticAlgorithm(UniformWarmupMixin):
         ``model.normalizer_statistics`` until ``set_env``; ``predict`` then expects observations
         normalised by them.
         """
-        if isinstance(env, str):
-            from sb3_prodvi.envs import make_env
-
-            env = make_env(env)
-        env = validate_env_spaces(env)  # before SB3's asserts; __init__ then warns about a raw env once
-        model = super().load(path, env=env, **kwargs)  # type: ignore[misc]
+        env = validate_env_spaces(make_env_for(env, normalize=True))  # before SB3's asserts
+        with warnings.catch_warnings():  # said when the model was built; the saved policy_kwargs repeat it
+            warnings.filterwarnings("ignore", message="(activation_fn|net_arch)=.* the actor only")
+            model = super().load(path, env=env, **kwargs)  # type: ignore[misc]
+        model._check_loaded_settings(kwargs)
         model._restore_normalizer()
         return model
+
+    def _check_loaded_settings(self, overrides: dict[str, Any]) -> None:
+        """SB3's ``load`` writes keyword arguments straight into the model: apply the constructor's rules."""
+        if not self.aux and self.aux_coef:
+            warnings.warn(f"aux=False turns the auxiliary loss off ('w/o Aux'): aux_coef={self.aux_coef} is not used.",
+                          UserWarning, stacklevel=3)
+            self.aux_coef = 0.0
+        elif self.aux and not self.aux_coef:  # aux=True given to the load of a 'w/o Aux' model
+            self.aux_coef = domain_defaults(env_id_of(self.env)).aux_coef
+        if overrides.get("tau") is not None:
+            warnings.warn(f"tau={overrides['tau']} is ignored: the targets are hard-copied every "
+                          f"target_update_interval={self.target_update_interval} value updates.", UserWarning, stacklevel=3)
+        self._refuse_n_step_returns(int(overrides.get("n_steps", 1)))
+        if "exploration_noise" in overrides and "action_noise" not in overrides:
+            self.action_noise = gaussian_exploration_noise(self.action_space, overrides["exploration_noise"])  # type: ignore[attr-defined]
 
     def set_env(self, env: Any, force_reset: bool = True) -> None:
         super().set_env(env, force_reset=force_reset)  # type: ignore[misc]
         self._restore_normalizer()
+
+    warn_predict_without_env: ClassVar[bool] = True  # the rl-zoo3 entry point feeds normalised obs
+
+    def predict(self, observation: Any, *args: Any, **kwargs: Any) -> Any:
+        if (self.env is None and self.normalizer_statistics is not None and self.warn_predict_without_env
+                and not getattr(self, "_warned_predict_without_env", False)):
+            warnings.warn(
+                "this model was loaded without an env: predict() expects observations normalised with its saved "
+                "NormMethod statistics. Pass env=make_env(env_id) to load(), or call set_env(...) first.",
+                UserWarning, stacklevel=2)
+            self._warned_predict_without_env = True  # once per model
+        return super().predict(observation, *args, **kwargs)  # type: ignore[misc]
 
     def _restore_normalizer(self) -> None:
         norm = find_normmethod(self.env)

@@ -130,6 +130,7 @@ class EncoderCriticPolicyMixin:
         that cannot reach the encoder-critic (whose layout is the paper's)."""
         if n_critics != 2:
             raise ValueError(f"the encoder-critic has exactly two value heads, got n_critics={n_critics}")
+        a_list_for_both = net_arch is not None and not isinstance(net_arch, dict)  # SB3: actor and critic
         if isinstance(net_arch, dict):
             if set(net_arch) - {"pi"}:
                 raise ValueError(
@@ -140,6 +141,13 @@ class EncoderCriticPolicyMixin:
             net_arch = net_arch.get("pi")
         if net_arch is None:
             net_arch = [hidden_dim, hidden_dim]  # actor: 3 Linear layers of the same width
+        elif a_list_for_both:
+            warnings.warn(
+                f"net_arch={net_arch} sizes the actor only (SB3 would size the critic too); the encoder-critic "
+                "is sized by policy_kwargs hidden_dim and z_dim.",
+                UserWarning,
+                stacklevel=4,
+            )
         if activation_fn is not nn.ReLU:
             warnings.warn(
                 f"activation_fn={activation_fn.__name__} applies to the actor only; the encoder-critic keeps "

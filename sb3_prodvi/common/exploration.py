@@ -29,6 +29,20 @@ def gaussian_exploration_noise(action_space: Any, sigma: float | None) -> Normal
     return NormalActionNoise(mean=np.zeros(dim), sigma=float(sigma) * np.ones(dim))
 
 
+def _caller_stacklevel() -> int:
+    """The ``stacklevel`` of the first frame outside SB3 and this package: the user's ``learn()``."""
+    import inspect
+    import os
+
+    import stable_baselines3
+
+    inside = (os.path.dirname(stable_baselines3.__file__), os.path.dirname(os.path.dirname(__file__)))
+    frame, level = inspect.currentframe(), 0
+    while frame is not None and frame.f_code.co_filename.startswith(inside):
+        frame, level = frame.f_back, level + 1
+    return max(level, 1)
+
+
 class UniformWarmupMixin:
     """Place before SB3's ``OffPolicyAlgorithm`` subclass in the MRO."""
 
@@ -53,6 +67,6 @@ class UniformWarmupMixin:
                 "is a uniform random warm-up action and no gradient update will happen. Lower "
                 "learning_starts (paper: 25000 of 1M steps) or train longer.",
                 UserWarning,
-                stacklevel=3,
+                stacklevel=_caller_stacklevel(),
             )
         return total, callback

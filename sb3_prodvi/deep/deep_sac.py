@@ -9,12 +9,13 @@ from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.sac import SAC
 
 from sb3_prodvi.common.exploration import UniformWarmupMixin
+from sb3_prodvi.common.loading import FlexibleLoadMixin
 from sb3_prodvi.deep._common import checked_env
 from sb3_prodvi.deep.policies import DeepSACPolicy, running_stats_and_sn_vectors
 from sb3_prodvi.hyperparams import OPTIM
 
 
-class DeepSAC(UniformWarmupMixin, SAC):
+class DeepSAC(FlexibleLoadMixin, UniformWarmupMixin, SAC):
     """SAC (Adam, MSE, Polyak targets, automatic entropy tuning, no normaliser, no prioritised
     replay, no auxiliary loss) whose twin value networks have 5 Linear layers, spectral norm on
     layers 2-4, width 450; the squashed-Gaussian actor has SAC's depth at width 450.
@@ -23,6 +24,7 @@ class DeepSAC(UniformWarmupMixin, SAC):
     Other parameters as SB3's ``SAC`` (``tau``, ``ent_coef``, ``train_freq``, ... via ``kwargs``).
     """
 
+    normalizes_observations: ClassVar[bool] = False  # an env id is built with make_env(id, normalize=False)
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": DeepSACPolicy}
     policy: DeepSACPolicy
 

@@ -10,13 +10,14 @@ from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.td3 import TD3
 
 from sb3_prodvi.common.exploration import UniformWarmupMixin
+from sb3_prodvi.common.loading import FlexibleLoadMixin
 from sb3_prodvi.deep._common import checked_env, gaussian_exploration_noise
 from sb3_prodvi.deep.policies import DeepTD3Policy, running_stats_and_sn_vectors
 from sb3_prodvi.hyperparams import OPTIM
 from sb3_prodvi.hyperparams import TD3 as TD3_DEFAULTS
 
 
-class DeepTD3(UniformWarmupMixin, TD3):
+class DeepTD3(FlexibleLoadMixin, UniformWarmupMixin, TD3):
     """TD3 (Adam, MSE, Polyak targets, no normaliser, no prioritised replay, no auxiliary loss)
     whose twin value networks have 5 Linear layers, spectral norm on layers 2-4, width 450.
 
@@ -29,6 +30,7 @@ class DeepTD3(UniformWarmupMixin, TD3):
     Other parameters as SB3's ``TD3`` (``tau``, ``gamma``, ``train_freq``, ... via ``kwargs``).
     """
 
+    normalizes_observations: ClassVar[bool] = False  # an env id is built with make_env(id, normalize=False)
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": DeepTD3Policy}
     policy: DeepTD3Policy
 
