@@ -64,11 +64,12 @@ def linear_layer(x: th.Tensor, layer: nn.Linear) -> th.Tensor:
 
     A spectral-norm layer in train mode advances its power iteration in place, exactly as
     torch's parametrisation does at each forward; in eval mode it uses the stored u, v. Under
-    ``torch.compile`` the parametrisation itself runs (inductor fuses ``W / sigma``).
+    ``torch.compile`` and off the CPU the parametrisation itself runs (the same math).
     """
     if not parametrize.is_parametrized(layer, "weight"):
         return F.linear(x, layer.weight, layer.bias)
-    if th.compiler.is_compiling():
+    if th.compiler.is_compiling() or x.device.type != "cpu":
+        # compiled: inductor fuses W / sigma; on a GPU the fast path's .item() calls would sync the device
         return layer(x)
     sn = layer.parametrizations.weight[0]
     weight = layer.parametrizations.weight.original
