@@ -47,3 +47,36 @@ def test_a_resumed_run_equals_the_uninterrupted_one(tmp_path, algo):
         np.testing.assert_allclose(bufs[0].tree.nodes, bufs[1].tree.nodes, rtol=1e-5)
     results = [json.loads((d / "result.json").read_text()) for d in (full, part)]
     assert results[0]["final_return"] == pytest.approx(results[1]["final_return"], rel=1e-6)
+
+
+def test_env_state_restores_across_a_subclassed_layer():
+    """rl-zoo3 patches TimeLimit into a subclass once imported: a run checkpointed before still resumes."""
+    import gymnasium as gym
+    from gymnasium.wrappers import TimeLimit
+
+    from sb3_prodvi import make_env
+    from sb3_prodvi.experiments.runstate import capture_vec_env, restore_vec_env
+
+    class PatchedTimeLimit(TimeLimit):
+        pass
+
+    def patched(venv):
+        layer = venv.envs[0]
+        while not isinstance(layer.env, TimeLimit):
+            layer = layer.env
+        layer.env.__class__ = PatchedTimeLimit
+        return venv
+
+    a = make_env("Hopper-v5", seed=0, normalize=False)
+    a.reset()
+    for _ in range(5):
+        a.step(np.zeros((1, 3), np.float32))
+    b = patched(make_env("Hopper-v5", seed=1, normalize=False))
+    import cloudpickle
+
+    assert restore_vec_env(b, pickle.loads(cloudpickle.dumps(capture_vec_env(a))))  # as a checkpoint does
+    act = np.full((1, 3), 0.5, np.float32)
+    np.testing.assert_array_equal(a.step(act)[0], b.step(act)[0])
+    with pytest.raises(ValueError, match="different wrapper stack"):
+        restore_vec_env(make_env("Hopper-v5", normalize=False), capture_vec_env(make_env("Hopper-v5")))
+    del gym

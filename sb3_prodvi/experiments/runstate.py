@@ -71,8 +71,14 @@ def capture_vec_env(venv: Any) -> dict[str, Any] | None:
     base = layers[-1]
     if not hasattr(base, "envs"):
         return None
-    return {"vec": [(type(x).__name__, _state(x)) for x in layers],
-            "envs": [[(type(x).__name__, _state(x)) for x in _env_layers(e)] for e in base.envs]}
+    return {"vec": [(_kinds(x), _state(x)) for x in layers],
+            "envs": [[(_kinds(x), _state(x)) for x in _env_layers(e)] for e in base.envs]}
+
+
+def _kinds(obj: Any) -> list[str]:
+    """The class names of ``obj``'s MRO: a layer matches a saved one of a subclass or base class
+    (rl-zoo3, once imported, replaces gymnasium's TimeLimit with its PatchedTimeLimit subclass)."""
+    return [c.__name__ for c in type(obj).__mro__ if c is not object]
 
 
 def restore_vec_env(venv: Any, state: dict[str, Any] | None) -> bool:
@@ -89,9 +95,12 @@ def restore_vec_env(venv: Any, state: dict[str, Any] | None) -> bool:
     return True
 
 
-def _restore_layers(layers: list[Any], saved: list[tuple[str, dict[str, Any]]], what: str) -> None:
-    names = [type(x).__name__ for x in layers]
-    if names != [name for name, _ in saved]:
-        raise ValueError(f"the saved {what} state is of a different wrapper stack: {[n for n, _ in saved]} vs {names}")
+def _restore_layers(layers: list[Any], saved: list[tuple[list[str], dict[str, Any]]], what: str) -> None:
+    def same(layer: Any, kinds: list[str]) -> bool:
+        return type(layer).__name__ in kinds or kinds[0] in _kinds(layer)
+
+    if len(layers) != len(saved) or not all(same(x, kinds) for x, (kinds, _) in zip(layers, saved)):
+        raise ValueError(f"the saved {what} state is of a different wrapper stack: {[k[0] for k, _ in saved]} vs "
+                         f"{[type(x).__name__ for x in layers]}")
     for layer, (_, attrs) in zip(layers, saved):
         layer.__dict__.update(attrs)
