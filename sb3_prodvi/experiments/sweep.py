@@ -200,7 +200,8 @@ def run_sweep(specs: list[RunSpec], *, address: str | None = None, cpus_per_tria
     from sb3_prodvi._extras import require
 
     ray = require("ray", "sweep", "prodvi sweep")
-    todo = [s for s in specs if run_status(s.out) != "done"]
+    # each seed's variants together, so that a sweep cut short leaves paired comparisons
+    todo = sorted((s for s in specs if run_status(s.out) != "done"), key=lambda s: (s.config.env_id, s.config.seed))
     if todo:
         if not ray.is_initialized():
             ray.init(address=address, include_dashboard=False, log_to_driver=False,
