@@ -270,7 +270,7 @@ class EncoderCriticAlgorithm(FlexibleLoadMixin, UniformWarmupMixin):
         ``model.normalizer_statistics`` until ``set_env``; ``predict`` then expects observations
         normalised by them.
         """
-        env = validate_env_spaces(make_env_for(env, normalize=True))  # before SB3's asserts
+        env = validate_env_spaces(env)  # an id becomes make_env(id); checked before SB3's asserts
         with warnings.catch_warnings():  # said when the model was built; the saved policy_kwargs repeat it
             warnings.filterwarnings("ignore", message="(activation_fn|net_arch)=.* the actor only")
             model = super().load(path, env=env, **kwargs)  # type: ignore[misc]

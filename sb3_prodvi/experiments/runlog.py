@@ -27,7 +27,7 @@ RUN_INFO = "run.json"
 _PACKAGES = ("sb3-prodvi", "torch", "stable-baselines3", "sb3-contrib", "gymnasium", "mujoco", "numpy",
              "shimmy", "dm-control", "ray", "rl-zoo3")
 
-__all__ = ["EVALUATIONS_LOG", "RUN_INFO", "append_evaluation", "evaluation_record", "read_evaluations",
+__all__ = ["EVALUATIONS_LOG", "RUN_INFO", "append_evaluation", "evaluation_record", "normalized_return", "read_evaluations",
            "run_metadata", "trim_evaluations", "write_run_info"]
 
 
@@ -73,19 +73,24 @@ def write_run_info(out: Path, resumed_from: int | None = None) -> None:
     _atomic_text(path, json.dumps(info, indent=2))
 
 
+def normalized_return(env_id: str, algo: str, mean: float) -> tuple[float | None, str | None]:
+    """(Deep-TD3- or, for SAC runs, Deep-SAC-normalised ``mean``, that reference), or (None, None)
+    for an env without reference scores (DMC, or an env outside the paper)."""
+    from sb3_prodvi.scores import normalized_score, reference_scores
+
+    try:
+        reference_scores(env_id)
+    except ValueError:
+        return None, None
+    reference = "deep_sac" if algo.endswith("sac") else "deep_td3"
+    return float(normalized_score(env_id, mean, reference=reference)), reference
+
+
 def evaluation_record(step: int, returns: list[float], lengths: list[int], env_id: str, algo: str,
                       wall_time: float) -> dict[str, Any]:
     """One line of ``evaluations.jsonl`` (see the module docstring)."""
-    from sb3_prodvi.scores import normalized_score, reference_scores
-
     mean = float(np.mean(returns))
-    reference, normalized = None, None
-    try:
-        reference_scores(env_id)
-        reference = "deep_sac" if algo.endswith("sac") else "deep_td3"
-        normalized = float(normalized_score(env_id, mean, reference=reference))
-    except ValueError:
-        pass  # no reference scores (DMC, or an env outside the paper)
+    normalized, reference = normalized_return(env_id, algo, mean)
     return {"step": int(step), "returns": [float(r) for r in returns], "lengths": [int(n) for n in lengths],
             "mean": mean, "std": float(np.std(returns)), "normalized": normalized, "reference": reference,
             "wall_time": float(wall_time)}

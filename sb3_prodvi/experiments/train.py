@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from sb3_prodvi.experiments.runlog import write_run_info
+from sb3_prodvi.experiments.runlog import normalized_return, write_run_info
 from sb3_prodvi.hyperparams import EVAL_EPISODES, EVAL_FREQ
 
 ALGOS = ("prodvi_td3", "prodvi_sac", "deep_td3", "deep_sac")
@@ -123,8 +123,6 @@ def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0,
 
     from sb3_prodvi.envs import make_env
     from sb3_prodvi.experiments import checkpoint as ckpt
-    from sb3_prodvi.scores import normalized_score, reference_scores
-
     if cfg.steps < 1:
         raise ValueError(f"--steps must be positive, got {cfg.steps}")
     out = Path(cfg.out) if cfg.out else None
@@ -207,13 +205,9 @@ def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0,
         result["prior"] = {"k": prior_info["k"], "content_hash": prior_info["content_hash"],
                            **{key: report[key] for key in ("n_used", "n_failed", "epochs", "alpha", "final_loss",
                                                            "seconds", "cache_hit", "cache_path")}}
-    try:
-        reference_scores(cfg.env_id)
-        ref = "deep_sac" if cfg.algo.endswith("sac") else "deep_td3"
-        result["normalized_score"] = float(normalized_score(cfg.env_id, mean, reference=ref))
-        result["normalized_by"] = ref
-    except ValueError:
-        pass  # no reference scores for this env (e.g. Pendulum)
+    score, ref = normalized_return(cfg.env_id, cfg.algo, float(mean))
+    if ref is not None:  # no reference scores for DMC or, e.g., Pendulum
+        result["normalized_score"], result["normalized_by"] = score, ref
     if out is not None:
         (out / "result.json").write_text(json.dumps(result, indent=2))
     env.close()
