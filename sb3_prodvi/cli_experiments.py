@@ -172,15 +172,15 @@ def _add_sweep(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--tasks", default=None, help="gym, dmc, or a comma-separated list of env ids (default: gym)")
     p.add_argument("--algo", choices=["td3", "sac"], default=None, help="algorithm family (default: td3)")
     p.add_argument("--variants", default=None, help="comma-separated (default: the main table's four)")
-    p.add_argument("--seeds", default="42,99,123,520,668", help="comma-separated seeds")
+    p.add_argument("--seeds", default=None, help="comma-separated seeds (default: 42,99,123,520,668)")
     p.add_argument("--steps", type=_positive, default=None, help="env steps per run (default: Gym 1M, DMC 500k)")
     p.add_argument("--learning-starts", type=int, default=None, help="uniform random steps (paper: 25000)")
     p.add_argument("--hidden-dim", type=_positive, default=None, help="network width (paper: 450)")
-    p.add_argument("--eval-freq", type=_positive, default=5000, help="env steps between evaluations")
-    p.add_argument("--eval-episodes", type=_positive, default=10, help="episodes per evaluation")
+    p.add_argument("--eval-freq", type=_positive, default=None, help="env steps between evaluations (default: 5000)")
+    p.add_argument("--eval-episodes", type=_positive, default=None, help="episodes per evaluation (default: 10)")
     p.add_argument("--synthetic", type=_positive, default=None, help="synthetic transitions for +prodvi (paper: 7M)")
     p.add_argument("--alpha", type=float, default=None, help="shrink-and-perturb for +prodvi (paper: 0.5)")
-    p.add_argument("--device", default="auto")
+    p.add_argument("--device", default=None, help="torch device of each run (default: auto)")
     p.add_argument("--address", default=None, help="Ray cluster address (default: start Ray locally)")
     p.add_argument("--cpus-per-trial", type=float, default=1.0)
     p.add_argument("--gpus-per-trial", type=float, default=0.0)
@@ -188,21 +188,28 @@ def _add_sweep(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_run_sweep)
 
 
+_SWEEP_DEFAULTS = {"seeds": "42,99,123,520,668", "eval_freq": 5000, "eval_episodes": 10, "device": "auto"}
+
+
 def _run_sweep(args: argparse.Namespace) -> int:
+    """Settings: the command line, else the folder's sweep.json (so ``--out DIR`` alone resumes or
+    shows the status of that sweep), else the preset, else the defaults."""
     from pathlib import Path
 
-    from sb3_prodvi.experiments.sweep import PRESETS, plan, run_sweep, status_table, write_sweep_file
+    from sb3_prodvi.experiments.sweep import PRESETS, plan, read_sweep_file, run_sweep, status_table, write_sweep_file
 
-    preset = PRESETS.get(args.preset or "", {})
-    settings = {"tasks": args.tasks or preset.get("tasks", "gym"), "algo": args.algo or preset.get("algo", "td3"),
-                "variants": args.variants or preset.get("variants", PRESETS["main"]["variants"]),
-                "seeds": args.seeds, "steps": args.steps}
-    overrides = {"learning_starts": args.learning_starts, "hidden_dim": args.hidden_dim, "eval_freq": args.eval_freq,
-                 "eval_episodes": args.eval_episodes, "n_synthetic": args.synthetic, "alpha": args.alpha,
-                 "device": args.device}
-    specs = plan(args.out, **settings, **overrides)
+    saved = read_sweep_file(Path(args.out))
+    given = {"preset": args.preset, "tasks": args.tasks, "algo": args.algo, "variants": args.variants,
+             "seeds": args.seeds, "steps": args.steps, "learning_starts": args.learning_starts,
+             "hidden_dim": args.hidden_dim, "eval_freq": args.eval_freq, "eval_episodes": args.eval_episodes,
+             "n_synthetic": args.synthetic, "alpha": args.alpha, "device": args.device}
+    chosen = {k: v if v is not None else saved.get(k) for k, v in given.items()}
+    preset = PRESETS.get(chosen["preset"] or "", {})
+    fallback = {"tasks": "gym", "algo": "td3", "variants": PRESETS["main"]["variants"], **preset, **_SWEEP_DEFAULTS}
+    chosen = {k: v if v is not None else fallback.get(k) for k, v in chosen.items()}
+    specs = plan(args.out, **{k: v for k, v in chosen.items() if k != "preset"})
     if not args.status:
-        write_sweep_file(Path(args.out), {**settings, **overrides, "preset": args.preset})
+        write_sweep_file(Path(args.out), chosen)
         run_sweep(specs, address=args.address, cpus_per_trial=args.cpus_per_trial, gpus_per_trial=args.gpus_per_trial)
     print(status_table(specs))
     return 0

@@ -68,3 +68,22 @@ def test_ray_sweep_runs_skips_done_and_resumes_partial(tmp_path):
         assert [json.loads(x)["step"] for x in lines] == [150, 300]
     prodvi_result = json.loads((specs[2].out / "result.json").read_text())
     assert prodvi_result["prior"]["k"] == 1
+
+
+def test_out_alone_reuses_the_saved_settings_and_the_command_line_wins(tmp_path, capsys):
+    from sb3_prodvi.cli import main
+
+    saved = {"tasks": "Hopper-v5,Walker2d-v5", "algo": "td3", "variants": "backbone", "seeds": "7", "steps": 20000,
+             "learning_starts": 5000, "hidden_dim": None, "eval_freq": 5000, "eval_episodes": 10,
+             "n_synthetic": None, "alpha": None, "device": "auto", "preset": None}
+    (tmp_path / "sweep.json").write_text(json.dumps(saved))
+    assert main(["sweep", "--out", str(tmp_path), "--status"]) == 0
+    out = capsys.readouterr().out
+    assert "0 done, 0 partial, 2 left of 2 runs" in out
+    assert "Walker2d-v5 backbone seed 7: step 0 of 20000" in out
+    assert main(["sweep", "--out", str(tmp_path), "--status", "--seeds", "7,8", "--steps", "300"]) == 0
+    out = capsys.readouterr().out
+    assert "0 done, 0 partial, 4 left of 4 runs" in out and "seed 8: step 0 of 300" in out
+    (tmp_path / "sweep.json").write_text("{not json")
+    assert main(["sweep", "--out", str(tmp_path), "--status"]) == 2
+    assert "is not a sweep settings file" in capsys.readouterr().err

@@ -29,7 +29,7 @@ from typing import Any
 
 from sb3_prodvi.experiments.train import TrainConfig
 
-__all__ = ["PRESETS", "RunSpec", "TASK_SETS", "parse_variant", "plan", "run_status", "run_sweep", "status_table"]
+__all__ = ["PRESETS", "RunSpec", "TASK_SETS", "parse_variant", "plan", "read_sweep_file", "run_status", "run_sweep", "status_table"]
 
 TASK_SETS = {
     "gym": ("Ant-v5", "HalfCheetah-v5", "Hopper-v5", "Humanoid-v5", "Walker2d-v5"),
@@ -239,6 +239,17 @@ def run_sweep(specs: list[RunSpec], *, address: str | None = None, cpus_per_tria
             raise RuntimeError(f"{len(failed)} of {len(todo)} runs failed (rerun the same command to resume):\n"
                                + "\n".join(failed))
     return {k: sum(run_status(s.out) == k for s in specs) for k in ("done", "partial", "pending")}
+
+
+def read_sweep_file(out: Path) -> dict[str, Any]:
+    """The settings of an earlier ``prodvi sweep --out DIR`` (empty when there is none)."""
+    path = Path(out) / "sweep.json"
+    if not path.is_file():
+        return {}
+    try:
+        return dict(json.loads(path.read_text()))
+    except (ValueError, TypeError) as err:
+        raise ValueError(f"{path} is not a sweep settings file ({err}); move it away or fix it") from err
 
 
 def write_sweep_file(out: Path, args: dict[str, Any]) -> None:
