@@ -118,6 +118,17 @@ def flops_per_update(model, batch: int) -> float:
     return counter.get_total_flops() / 2
 
 
+def matmul_share(model, batch: int, updates: int = 10) -> float:
+    """Fraction of the eager update's op time (torch.profiler, self CPU) spent in matmuls."""
+    from torch.profiler import ProfilerActivity, profile
+
+    with profile(activities=[ProfilerActivity.CPU]) as prof:
+        model.train(gradient_steps=updates, batch_size=batch)
+    events = prof.key_averages()
+    total = sum(e.self_cpu_time_total for e in events)
+    return sum(e.self_cpu_time_total for e in events if e.key in ("aten::mm", "aten::addmm", "aten::bmm")) / total
+
+
 def env_steps_vs_sb3(cfg: BenchConfig, seed: int, sac: bool = False) -> tuple[Rates, Rates, float, float]:
     """ProDVITD3 vs SB3 TD3 (net_arch [w, w, w], default buffer): env steps/s, one update per step.
 
@@ -203,11 +214,15 @@ def speed_rows(cfg: BenchConfig, seed: int, rows: dict, details: dict) -> None:
         rows[6 + 2 * i] = ratio_row(f"{name} updates/s (compile=True) ÷ today's eager loop", "upd/s", r["compiled"],
                                     r["today"], ">= 1.4")
         flops = flops_per_update(eager, cfg.batch)
+        share = matmul_share(eager, cfg.batch)
+        ceiling = r["eager"].median_cpu / share / r["today"].median_cpu
         details[5 + 2 * i] = (f"{name} eager {spread(r['eager'])}; compiled {spread(r['compiled'])} (cold compile "
                               f"{cold:.0f} s); today's loop {spread(r['today'])}. {flops / 1e9:.2f} GFLOP/update: "
                               f"eager {flops * r['eager'].median_cpu / 1e9:.1f}, compiled "
                               f"{flops * r['compiled'].median_cpu / 1e9:.1f}, today {flops * r['today'].median_cpu / 1e9:.1f} "
-                              f"GFLOP/s vs a 450x450 matmul's {peak.median_cpu / 1e9:.1f} GFLOP/s (same run, CPU time)")
+                              f"GFLOP/s vs a 450x450 matmul's {peak.median_cpu / 1e9:.1f} GFLOP/s (same run, CPU time). "
+                              f"Matmul share of the eager update {share:.0%}: with every other op free, "
+                              f"÷ today's loop could reach at most {ceiling:.2f}")
         log(f"({6 + 2 * i}) {name} updates/s with 1 vs 2 torch threads")
         # short: on a loaded 2-core machine a second thread can be many times slower
         t = alternate_many(3, max(4, units // 4), {"1": with_threads(1, sides["eager"]), "2": with_threads(2, sides["eager"])})
@@ -295,8 +310,11 @@ NOTES = """\
   loop, and a critic recording a graph in the actor objective. Ours now: SN layers fold 1/sigma
   into the matmul with a closed-form backward (power iterations unchanged: one per train-mode
   forward, i.e. in the critic step *and* the actor objective, as before), fused AdamW, critic
-  weights frozen in the actor objective. `compile=True`: `nn.Module.compile` on every network
-  (cold compile time in the details). The bare loops of (1)/(2) now use the new math too.
+  weights frozen in the actor objective. `compile=True`: `torch.compile` of the update's steps (the
+  target, the value loss, the actor objective) as whole graphs, random draws kept eager (cold
+  compile time in the details). The bare loops of (1)/(2) now use the new math too.
+  "matmul share": torch.profiler self time of aten::mm/addmm over all ops in the eager update;
+  eager rate ÷ that share is the rate with every other op free, the ceiling of any compile.
   Same numerics: `tests/test_update_numerics.py` (100 updates vs a frozen copy of the old update).
 * Threads (details 6 and 8, 11): the same eager update / pretraining loop alternating 1 and 2
   torch threads; with 2 threads CPU time also counts the second thread, so compare the wall rates.

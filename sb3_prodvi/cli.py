@@ -84,8 +84,8 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--alpha", type=_unit_float, default=None,
                    help="shrink-and-perturb coefficient for --prior (default: the paper's 0.5)")
     p.add_argument("--compile", action="store_true",
-                   help="torch.compile the update (prodvi_td3 / prodvi_sac; same math, one-off compile, then "
-                        "faster; eager with a warning where compile is unavailable)")
+                   help="torch.compile the update steps (prodvi_td3 / prodvi_sac; same math, one-off compile, then a "
+                        "few %% faster on a CPU; eager with a warning where compile is unavailable)")
     p.add_argument("--threads", type=_positive, default=None,
                    help="torch threads (default: hyperparams.RUNTIME.torch_threads, measured in benchmarks/RESULTS.md)")
     _add_env_source(p)

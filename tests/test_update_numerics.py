@@ -212,19 +212,25 @@ def test_compiled_train_matches_the_plain_update_over_100_steps(cls):
     assert err <= 1.0, f"{name} differs from the reference by {err:.2f} x tolerance"
 
 
-def test_spectral_linear_matches_the_parametrisation_in_value_and_gradient():
+@pytest.mark.parametrize("path", ["eager_cpu", "traceable"])
+def test_spectral_linear_matches_the_parametrisation_in_value_and_gradient(path, monkeypatch):
+    """Both SN paths of ``linear_layer``: the eager CPU one (host 1/sigma, closed-form backward) and
+    the one compile and GPUs take (sigma a tensor, autograd)."""
     from torch import nn
     from torch.nn.utils.parametrizations import spectral_norm
 
     from sb3_prodvi.common.networks import linear_layer
 
+    if path == "traceable":
+        monkeypatch.setattr(th.compiler, "is_compiling", lambda: True)
     th.manual_seed(0)
     fast, plain = spectral_norm(nn.Linear(7, 5)).double(), spectral_norm(nn.Linear(7, 5)).double()
     plain.load_state_dict(fast.state_dict())
     x = th.randn(4, 7, dtype=th.float64, requires_grad=True)
     y_fast, y_plain = linear_layer(x, fast), plain(x)  # train mode: one power step each
     th.testing.assert_close(y_fast, y_plain)
-    th.testing.assert_close(fast.parametrizations.weight[0]._u, plain.parametrizations.weight[0]._u)
+    for name in ("_u", "_v"):
+        th.testing.assert_close(getattr(fast.parametrizations.weight[0], name), getattr(plain.parametrizations.weight[0], name))
     g = th.randn_like(y_fast)
     grads_fast = th.autograd.grad(y_fast, [x, *fast.parameters()], g)
     grads_plain = th.autograd.grad(y_plain, [x, *plain.parameters()], g)

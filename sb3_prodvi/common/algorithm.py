@@ -12,7 +12,7 @@ from __future__ import annotations
 import contextlib
 import pathlib
 import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any, ClassVar, TypeVar
 
 import numpy as np
@@ -183,21 +183,24 @@ class EncoderCriticAlgorithm(FlexibleLoadMixin, UniformWarmupMixin):
     def _setup_model(self) -> None:
         super()._setup_model()  # type: ignore[misc]
         if getattr(self, "compile", False):  # also on load(): the flag is saved with the model
-            self._compile_networks()
+            reason = compile_available()
+            if reason is not None:
+                warnings.warn(f"compile=True: {reason}; training eagerly.", UserWarning, stacklevel=3)
+                self.compile = False
 
-    def _compile_networks(self) -> None:
-        """``nn.Module.compile`` (in place: state_dict keys stay) on every network of the update."""
-        reason = compile_available()
-        if reason is not None:
-            warnings.warn(f"compile=True: {reason}; training eagerly.", UserWarning, stacklevel=3)
-            self.compile = False
-            return
-        for critic in (self.critic, self.critic_target):
-            for module in (critic.encoder, *critic.value_heads, critic.decoder):
-                module.compile()
-        for name in ("actor", "actor_target"):
-            if getattr(self, name, None) is not None:
-                getattr(self, name).compile()
+    def _compiled(self, step: Callable) -> Callable:
+        """``step`` (a bound method of the update), or its ``torch.compile`` d version.
+
+        Whole steps are compiled rather than each network, so inductor sees a target or a loss
+        from the inputs to the scalar (graphs built once per model). The random draws stay
+        outside (eager), so a compiled update uses the same random numbers as an eager one.
+        """
+        if not getattr(self, "compile", False):
+            return step
+        cache = self.__dict__.setdefault("_compiled_steps", {})
+        if step.__name__ not in cache:
+            cache[step.__name__] = th.compile(step)
+        return cache[step.__name__]
 
     def _compile_fallback(self) -> contextlib.AbstractContextManager:
         """Where a compiled graph fails to build, dynamo runs that module eagerly (and says so).
@@ -215,7 +218,7 @@ class EncoderCriticAlgorithm(FlexibleLoadMixin, UniformWarmupMixin):
     # --- the value update shared by TD3 and SAC -------------------------------------------------
 
     def _critic_step(self, data: ReplayBufferSamples, target_q: th.Tensor) -> CriticLoss:
-        loss = encoder_critic_loss(self.critic, data, target_q, self.aux_coef)
+        loss = self._compiled(self._critic_loss)(data, target_q)
         self.critic.optimizer.zero_grad()
         loss.total.backward()
         for part in (self.critic.encoder, self.critic.value_heads, self.critic.decoder):
@@ -224,6 +227,9 @@ class EncoderCriticAlgorithm(FlexibleLoadMixin, UniformWarmupMixin):
         if isinstance(self.replay_buffer, LAPReplayBuffer):
             self.replay_buffer.update_priorities_from_td(loss.td_abs)
         return loss._replace(total=loss.total.detach())  # callers keep it for logging only
+
+    def _critic_loss(self, data: ReplayBufferSamples, target_q: th.Tensor) -> CriticLoss:
+        return encoder_critic_loss(self.critic, data, target_q, self.aux_coef)
 
     def _target_pairs(self) -> list[tuple[nn.Module, nn.Module]]:
         return [(self.critic, self.critic_target)]
@@ -248,7 +254,7 @@ class EncoderCriticAlgorithm(FlexibleLoadMixin, UniformWarmupMixin):
 
     def _excluded_save_params(self) -> list[str]:
         # the Prior object (its program text) stays out of the zip; the small prior_info dict is saved
-        return [*super()._excluded_save_params(), "prior", "_warned_predict_without_env"]  # type: ignore[misc]
+        return [*super()._excluded_save_params(), "prior", "_warned_predict_without_env", "_compiled_steps"]  # type: ignore[misc]
 
     def save(self, path: str | pathlib.Path, exclude: Any = None, include: Any = None) -> None:
         """SB3 ``save`` plus the NormMethod statistics of the training env."""

@@ -59,24 +59,43 @@ class _SpectralLinear(th.autograd.Function):
         return grad_x, grad_w, grad_b, None, None
 
 
+def _power_step(sn: nn.Module, weight: th.Tensor) -> None:
+    """torch's ``_SpectralNorm._power_method`` without ``out=`` (traceable): u, then v, in place."""
+    with th.no_grad():
+        for _ in range(sn.n_power_iterations):
+            sn._u.copy_(F.normalize(th.mv(weight, sn._v), dim=0, eps=sn.eps))
+            sn._v.copy_(F.normalize(th.mv(weight.t(), sn._u), dim=0, eps=sn.eps))
+
+
+def _spectral_linear_traceable(x: th.Tensor, weight: th.Tensor, bias: th.Tensor, u: th.Tensor, v: th.Tensor) -> th.Tensor:
+    """``x (W / sigma)^T + b`` with sigma a tensor (no host sync): for compile and for GPUs.
+
+    ``1 / sigma`` scales the matmul's output, not W, so inductor fuses it with the bias and the
+    activation; autograd differentiates sigma = u^T W v as torch's parametrisation does.
+    """
+    sigma = th.vdot(u, th.mv(weight, v))
+    return F.linear(x, weight) / sigma + bias
+
+
 def linear_layer(x: th.Tensor, layer: nn.Linear) -> th.Tensor:
     """``layer(x)`` for a plain or spectral-normalised ``nn.Linear``: the same math, less work.
 
     A spectral-norm layer in train mode advances its power iteration in place, exactly as
-    torch's parametrisation does at each forward; in eval mode it uses the stored u, v. Under
-    ``torch.compile`` and off the CPU the parametrisation itself runs (the same math).
+    torch's parametrisation does at each forward; in eval mode it uses the stored u, v. Eager on
+    the CPU, 1/sigma is a host scalar folded into ``addmm`` with a closed-form backward; under
+    ``torch.compile`` and off the CPU sigma stays a tensor (no ``.item()`` sync, no graph break).
     """
     if not parametrize.is_parametrized(layer, "weight"):
         return F.linear(x, layer.weight, layer.bias)
-    if th.compiler.is_compiling() or x.device.type != "cpu":
-        # compiled: inductor fuses W / sigma; on a GPU the fast path's .item() calls would sync the device
-        return layer(x)
     sn = layer.parametrizations.weight[0]
     weight = layer.parametrizations.weight.original
     if sn.training:
-        sn._power_method(weight, sn.n_power_iterations)  # in place on u, v (no grad), as torch does
+        _power_step(sn, weight)
     # clones: a later forward's in-place power step must not touch what this backward needs
-    return _SpectralLinear.apply(x, weight, layer.bias, sn._u.clone(), sn._v.clone())
+    u, v = sn._u.clone(), sn._v.clone()
+    if th.compiler.is_compiling() or x.device.type != "cpu":
+        return _spectral_linear_traceable(x, weight, layer.bias, u, v)
+    return _SpectralLinear.apply(x, weight, layer.bias, u, v)
 
 
 def run_sequential(net: nn.Sequential, x: th.Tensor) -> th.Tensor:

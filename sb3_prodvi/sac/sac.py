@@ -37,8 +37,9 @@ class ProDVISAC(EncoderCriticAlgorithm, SAC):
     :param prior: a :class:`~sb3_prodvi.prior.store.Prior` (``load_prior(env_id)``): distil it into the
         encoder after construction (:func:`~sb3_prodvi.distill.pretrain.pretrain_from_prior`); not saved,
         ``prior_info`` (env id, k, hash, kwargs, report) is. ``prior_kwargs``: its keyword arguments.
-    :param compile: ``torch.compile`` the networks of the update (the same math; a one-off compile
-        of a few minutes, then faster updates; see ``benchmarks/RESULTS.md``). Falls back to eager
+    :param compile: ``torch.compile`` the update's steps (target, value loss, actor objective) as
+        whole graphs: the same math and random numbers, a one-off compile, then a few % faster on a
+        CPU (the update is matmul-bound there; see ``benchmarks/RESULTS.md``). Falls back to eager
         with a warning where compile is unavailable or a graph fails to build. Saved with the model.
     Other parameters are SB3's ``SAC`` (``ent_coef="auto"``, ``target_entropy="auto"``);
     ``learning_starts`` defaults to 25_000 and ``replay_buffer_class`` to ``LAPReplayBuffer``.
@@ -142,16 +143,13 @@ class ProDVISAC(EncoderCriticAlgorithm, SAC):
             ent_coef = self._entropy_coef_step(log_prob.reshape(-1, 1))
             ent_coefs.append(ent_coef.item())
 
-            with th.no_grad():  # soft clipped double-Q target
+            with th.no_grad():  # soft clipped double-Q target (the sampling stays eager)
                 next_actions, next_log_prob = self.actor.action_log_prob(data.next_observations)
-                next_q = th.min(*self.critic_target(data.next_observations, next_actions))
-                next_q = next_q - ent_coef * next_log_prob.reshape(-1, 1)
-                target_q = data.rewards + (1 - data.dones) * self.gamma * next_q
-
+                target_q = self._compiled(self._target_q)(data, next_actions, next_log_prob, ent_coef)
             critic_losses.append(self._critic_step(data, target_q))  # Huber + aux, clip, LAP priorities
 
             with frozen_parameters(self.critic):  # the critic is read here, not trained
-                min_q_pi = th.min(*self.critic(data.observations, actions_pi))
+                min_q_pi = self._compiled(self._min_q)(data.observations, actions_pi)
             actor_loss = (ent_coef * log_prob.reshape(-1, 1) - min_q_pi).mean()
             self.actor.optimizer.zero_grad()
             # gradients into the actor only: the critic weight gradients of this pass would be
@@ -165,6 +163,15 @@ class ProDVISAC(EncoderCriticAlgorithm, SAC):
         self._log_critic(critic_losses)
         self.logger.record("train/actor_loss", float(np.mean(actor_losses)))
         self.logger.record("train/ent_coef", float(np.mean(ent_coefs)))
+
+    @th.no_grad()
+    def _target_q(self, data: Any, next_actions: th.Tensor, next_log_prob: th.Tensor, ent_coef: th.Tensor) -> th.Tensor:
+        next_q = th.min(*self.critic_target(data.next_observations, next_actions))
+        next_q = next_q - ent_coef * next_log_prob.reshape(-1, 1)
+        return data.rewards + (1 - data.dones) * self.gamma * next_q
+
+    def _min_q(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        return th.min(*self.critic(obs, actions))
 
     def learn(self: SelfProDVISAC, total_timesteps: int, callback: Any = None, log_interval: int = 4,
               tb_log_name: str = "ProDVISAC", reset_num_timesteps: bool = True, progress_bar: bool = False) -> SelfProDVISAC:

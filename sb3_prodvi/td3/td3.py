@@ -37,8 +37,9 @@ class ProDVITD3(EncoderCriticAlgorithm, TD3):
     :param prior: a :class:`~sb3_prodvi.prior.store.Prior` (``load_prior(env_id)``): distil it into the
         encoder after construction (:func:`~sb3_prodvi.distill.pretrain.pretrain_from_prior`); not saved,
         ``prior_info`` (env id, k, hash, kwargs, report) is. ``prior_kwargs``: its keyword arguments.
-    :param compile: ``torch.compile`` the networks of the update (the same math; a one-off compile
-        of a few minutes, then faster updates; see ``benchmarks/RESULTS.md``). Falls back to eager
+    :param compile: ``torch.compile`` the update's steps (target, value loss, actor objective) as
+        whole graphs: the same math and random numbers, a one-off compile, then a few % faster on a
+        CPU (the update is matmul-bound there; see ``benchmarks/RESULTS.md``). Falls back to eager
         with a warning where compile is unavailable or a graph fails to build. Saved with the model.
     Other parameters are SB3's ``TD3``; defaults that differ from SB3 are the paper's:
     ``learning_rate=3e-4``, ``learning_starts=25_000``, ``replay_buffer_class=LAPReplayBuffer``.
@@ -134,17 +135,13 @@ class ProDVITD3(EncoderCriticAlgorithm, TD3):
             self._n_updates += 1
             data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
 
-            with th.no_grad():  # clipped double-Q target with target policy smoothing
-                noise = (th.randn_like(data.actions) * self.target_policy_noise).clamp(-self.target_noise_clip, self.target_noise_clip)
-                next_actions = (self.actor_target(data.next_observations) + noise).clamp(-1, 1)
-                next_q = th.min(*self.critic_target(data.next_observations, next_actions))
-                target_q = data.rewards + (1 - data.dones) * self.gamma * next_q
-
+            noise = (th.randn_like(data.actions) * self.target_policy_noise).clamp(-self.target_noise_clip, self.target_noise_clip)
+            target_q = self._compiled(self._target_q)(data, noise)
             critic_losses.append(self._critic_step(data, target_q))  # Huber + aux, clip, LAP priorities
 
             if self._n_updates % self.policy_delay == 0:
                 with frozen_parameters(self.critic):  # the critic is read here, not trained
-                    actor_loss = -self.critic.mean_q(data.observations, self.actor(data.observations)).mean()
+                    actor_loss = self._compiled(self._actor_objective)(data.observations)
                 self.actor.optimizer.zero_grad()
                 # gradients into the actor only: the critic weight gradients of this pass would be
                 # discarded by the next critic zero_grad anyway (same update, ~10% less work)
@@ -157,6 +154,16 @@ class ProDVITD3(EncoderCriticAlgorithm, TD3):
         self._log_critic(critic_losses)
         if actor_losses:
             self.logger.record("train/actor_loss", float(np.mean(actor_losses)))
+
+    @th.no_grad()
+    def _target_q(self, data: Any, noise: th.Tensor) -> th.Tensor:
+        """Clipped double-Q target with target policy smoothing (``noise`` drawn by the caller)."""
+        next_actions = (self.actor_target(data.next_observations) + noise).clamp(-1, 1)
+        next_q = th.min(*self.critic_target(data.next_observations, next_actions))
+        return data.rewards + (1 - data.dones) * self.gamma * next_q
+
+    def _actor_objective(self, obs: th.Tensor) -> th.Tensor:
+        return -self.critic.mean_q(obs, self.actor(obs)).mean()
 
     def learn(self: SelfProDVITD3, total_timesteps: int, callback: Any = None, log_interval: int = 4,
               tb_log_name: str = "ProDVITD3", reset_num_timesteps: bool = True, progress_bar: bool = False) -> SelfProDVITD3:
