@@ -53,7 +53,7 @@ def test_ray_sweep_runs_skips_done_and_resumes_partial(tmp_path):
     run_training(replace(partial.config, steps=150), progress_bar=False)
     (partial.out / "result.json").unlink()  # as if killed after its checkpoint at step 150
     assert [run_status(s.out) for s in specs] == ["done", "partial", "pending", "pending"]
-    assert "1 done, 1 partial, 2 left of 4 runs" in status_table(specs)
+    assert "1 done, 0 running, 1 partial (to resume), 2 left of 4 runs" in status_table(specs)
     try:
         counts = run_sweep(specs, progress=False)
     finally:
@@ -79,11 +79,32 @@ def test_out_alone_reuses_the_saved_settings_and_the_command_line_wins(tmp_path,
     (tmp_path / "sweep.json").write_text(json.dumps(saved))
     assert main(["sweep", "--out", str(tmp_path), "--status"]) == 0
     out = capsys.readouterr().out
-    assert "0 done, 0 partial, 2 left of 2 runs" in out
+    assert "0 done, 0 running, 0 partial (to resume), 2 left of 2 runs" in out
     assert "Walker2d-v5 backbone seed 7: step 0 of 20000" in out
     assert main(["sweep", "--out", str(tmp_path), "--status", "--seeds", "7,8", "--steps", "300"]) == 0
     out = capsys.readouterr().out
-    assert "0 done, 0 partial, 4 left of 4 runs" in out and "seed 8: step 0 of 300" in out
+    assert "0 done, 0 running, 0 partial (to resume), 4 left of 4 runs" in out and "seed 8: step 0 of 300" in out
     (tmp_path / "sweep.json").write_text("{not json")
     assert main(["sweep", "--out", str(tmp_path), "--status"]) == 2
     assert "is not a sweep settings file" in capsys.readouterr().err
+
+
+def test_the_progress_view_shows_running_runs_by_their_heartbeat(tmp_path):
+    import time
+
+    from sb3_prodvi.experiments.sweep import _heartbeat, is_running
+
+    specs = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1,2", steps=300, **TINY)
+    beat = specs[0].out.with_name("seed1.running")
+    specs[0].out.parent.mkdir(parents=True)
+    with _heartbeat(beat, every=0.05):
+        first = beat.stat().st_mtime
+        time.sleep(0.3)
+        assert beat.stat().st_mtime > first  # touched again while the body runs
+        assert is_running(specs[0].out) and not is_running(specs[1].out)
+        assert "0 done, 1 running, 0 partial (to resume), 1 left of 2 runs" in status_table(specs)
+        assert "running  Hopper-v5 backbone seed 1" in status_table(specs)
+    assert not beat.exists() and not is_running(specs[0].out)
+    beat.write_text("{}")  # left behind by a killed worker: stale after a few missed beats
+    os.utime(beat, (time.time() - 600, time.time() - 600))
+    assert not is_running(specs[0].out)

@@ -23,13 +23,14 @@ import json
 import os
 import re
 import shutil
+import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 from sb3_prodvi.experiments.train import TrainConfig
 
-__all__ = ["PRESETS", "RunSpec", "TASK_SETS", "parse_variant", "plan", "read_sweep_file", "run_status", "run_sweep", "status_table"]
+__all__ = ["PRESETS", "RunSpec", "TASK_SETS", "parse_variant", "is_running", "plan", "read_sweep_file", "run_status", "run_sweep", "status_table"]
 
 TASK_SETS = {
     "gym": ("Ant-v5", "HalfCheetah-v5", "Hopper-v5", "Humanoid-v5", "Walker2d-v5"),
@@ -142,10 +143,13 @@ def _last_step(run_dir: Path) -> int:
 
 
 def status_table(specs: list[RunSpec]) -> str:
-    """The progress view: counts, then one line per run that is not done."""
+    """The progress view: counts (done / running / partial, i.e. a checkpoint to resume / left), then one
+    line per run that is not done with the step of its last evaluation."""
     states = [(s, run_status(s.out)) for s in specs]
-    counts = {k: sum(st == k for _, st in states) for k in ("done", "partial", "pending")}
-    lines = [f"{counts['done']} done, {counts['partial']} partial, {counts['pending']} left of {len(specs)} runs"]
+    states = [(s, "running" if st != "done" and is_running(s.out) else st) for s, st in states]
+    counts = {k: sum(st == k for _, st in states) for k in ("done", "running", "partial", "pending")}
+    lines = [f"{counts['done']} done, {counts['running']} running, {counts['partial']} partial (to resume), "
+             f"{counts['pending']} left of {len(specs)} runs"]
     for s, st in states:
         if st != "done":
             lines.append(f"  {st:8s} {s.config.env_id} {s.variant} seed {s.config.seed}: "
@@ -169,8 +173,48 @@ def _run_one(config: dict[str, Any], threads: int) -> dict[str, Any]:
         shutil.rmtree(out)  # died before its first checkpoint: nothing to keep
     out.parent.mkdir(parents=True, exist_ok=True)
     # beside the run folder, not in it: a fresh run needs an empty --out
-    with open(out.with_name(f"{out.name}.log"), "a") as log, contextlib.redirect_stdout(log):
+    with (open(out.with_name(f"{out.name}.log"), "a") as log, contextlib.redirect_stdout(log),
+          _heartbeat(out.with_name(f"{out.name}.running"))):
         return run_training(cfg, progress_bar=False, resume=status == "partial")
+
+
+HEARTBEAT_SECONDS = 30.0
+
+
+@contextlib.contextmanager
+def _heartbeat(path: Path, every: float = HEARTBEAT_SECONDS):
+    """Touch ``path`` every ``every`` seconds while the body runs, and remove it afterwards.
+
+    ``--status`` calls a run ``running`` while the file is fresh; a killed run stops touching it
+    (a shared filesystem is all a cluster needs: no process ids across hosts).
+    """
+    import threading
+
+    stop = threading.Event()
+
+    def beat() -> None:
+        while True:
+            path.write_text(json.dumps({"host": os.uname().nodename, "pid": os.getpid(), "time": time.time()}))
+            if stop.wait(every):
+                return
+
+    thread = threading.Thread(target=beat, daemon=True, name="sweep-heartbeat")
+    thread.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        thread.join()
+        path.unlink(missing_ok=True)
+
+
+def is_running(run_dir: Path, stale_after: float = 4 * HEARTBEAT_SECONDS) -> bool:
+    """A sweep worker is training this run now (its heartbeat file is fresh)."""
+    beat = Path(run_dir).with_name(f"{Path(run_dir).name}.running")
+    try:
+        return time.time() - beat.stat().st_mtime < stale_after
+    except FileNotFoundError:
+        return False
 
 
 def _distill_one(config: dict[str, Any], threads: int) -> str:
