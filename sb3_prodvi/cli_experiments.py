@@ -184,7 +184,8 @@ def _add_sweep(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--address", default=None, help="Ray cluster address (default: start Ray locally)")
     p.add_argument("--cpus-per-trial", type=float, default=1.0)
     p.add_argument("--gpus-per-trial", type=float, default=0.0)
-    p.add_argument("--status", action="store_true", help="print the progress view (done / running / partial, to resume / left) and exit")
+    p.add_argument("--status", action="store_true",
+                   help="print the progress view (done / running / partial, to resume / left) and exit")
     p.set_defaults(func=_run_sweep)
 
 
