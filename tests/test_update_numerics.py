@@ -28,9 +28,10 @@ RTOL, ATOL = 1e-4, 1e-5  # float32 after 100 AdamW steps
 SIZES = dict(hidden_dim=64, z_dim=64)
 
 
-def _model(cls, **kwargs):
+def _model(cls, policy_kwargs: dict | None = None, **kwargs):
     model = cls("MlpPolicy", make_env("Hopper-v5", seed=0), learning_starts=300, buffer_size=2000, batch_size=64,
-                target_update_interval=40, policy_kwargs=dict(SIZES), seed=0, device="cpu", **kwargs)
+                target_update_interval=40, policy_kwargs={**SIZES, **(policy_kwargs or {})}, seed=0, device="cpu",
+                **kwargs)
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message="learning_starts=")  # on purpose: no update yet
         model.learn(300)  # random steps only: buffer and NormMethod statistics
@@ -170,7 +171,8 @@ def _max_mismatch(a: dict[str, th.Tensor], b: dict[str, th.Tensor]) -> tuple[str
 
 def _train_both(cls, compile_: bool = False, power_iteration_in_actor_pass: bool = True):
     ours = _model(cls, compile=compile_) if compile_ else _model(cls)
-    ref = _model(cls)
+    ref = _model(cls, policy_kwargs=dict(optimizer_kwargs=dict(fused=False)))  # today's per-tensor AdamW loop
+    assert ours.critic.optimizer.defaults["fused"] and not ref.critic.optimizer.defaults["fused"]
     start_ours, start_ref = _state(ours), _state(ref)
     assert all(th.equal(start_ours[k], start_ref[k]) for k in start_ref), "the two models must start equal"
     _seed()
@@ -200,13 +202,26 @@ def test_the_comparison_detects_a_skipped_power_iteration(cls):
 @pytest.mark.skipif(not os.environ.get("PRODVI_COMPILE_TESTS"),
                     reason="compiling takes minutes on 2 cores: set PRODVI_COMPILE_TESTS=1")
 @pytest.mark.parametrize("cls", [ProDVITD3, ProDVISAC], ids=["td3", "sac"])
-def test_compiled_train_matches_the_plain_update_over_100_steps(cls):
+def test_compiled_train_matches_the_plain_update_over_100_steps(cls, monkeypatch):
+    import contextlib
+
     import torch._dynamo
 
-    with warnings.catch_warnings():
+    from sb3_prodvi.common.algorithm import EncoderCriticAlgorithm
+
+    torch._dynamo.reset()
+    torch._dynamo.utils.counters.clear()
+    # no silent fallback: a step that fails to compile, or breaks its graph, fails the test
+    monkeypatch.setattr(EncoderCriticAlgorithm, "_compile_fallback", lambda self: contextlib.nullcontext())
+    with warnings.catch_warnings(), torch._dynamo.config.patch(suppress_errors=False):
         warnings.filterwarnings("error", message="compile=True")  # a fallback to eager would be vacuous
         ours, ref, our_losses, ref_losses = _train_both(cls, compile_=True)
-    assert ours.compile and torch._dynamo.utils.counters["stats"]["unique_graphs"] > 0
+    steps = {ProDVITD3: {"_critic_loss", "_target_q", "_actor_objective"}, ProDVISAC: {"_critic_loss", "_target_q", "_min_q"}}
+    assert ours.compile and set(ours._compiled_steps) == steps[cls]
+    counters = torch._dynamo.utils.counters
+    # one graph per step, built once: no graph breaks, no recompiles over the 100 updates
+    assert counters["stats"]["unique_graphs"] == len(steps[cls]), dict(counters["stats"])
+    assert not counters["graph_break"] and not counters["recompiles"], (dict(counters["graph_break"]), dict(counters["recompiles"]))
     np.testing.assert_allclose(our_losses, ref_losses, rtol=RTOL, atol=ATOL)
     name, err = _max_mismatch(_state(ours), _state(ref))
     assert err <= 1.0, f"{name} differs from the reference by {err:.2f} x tolerance"
@@ -236,6 +251,37 @@ def test_spectral_linear_matches_the_parametrisation_in_value_and_gradient(path,
     grads_plain = th.autograd.grad(y_plain, [x, *plain.parameters()], g)
     for a, b in zip(grads_fast, grads_plain):
         th.testing.assert_close(a, b)
+
+
+def test_spectral_linear_keeps_its_own_u_v_across_forwards_before_one_backward():
+    """Two train-mode forwards (two power steps) then one backward, as a GAN-style loop does: each
+    backward must use the u, v of its own forward (the clones), as torch's parametrisation does."""
+    from torch import nn
+    from torch.nn.utils.parametrizations import spectral_norm
+
+    from sb3_prodvi.common.networks import linear_layer
+
+    th.manual_seed(1)
+    fast, plain = spectral_norm(nn.Linear(6, 4)).double(), spectral_norm(nn.Linear(6, 4)).double()
+    plain.load_state_dict(fast.state_dict())
+    x1, x2 = th.randn(3, 6, dtype=th.float64), th.randn(5, 6, dtype=th.float64)
+    loss_fast = (linear_layer(x1, fast) ** 2).sum() + (linear_layer(x2, fast) ** 3).sum()
+    loss_plain = (plain(x1) ** 2).sum() + (plain(x2) ** 3).sum()
+    for a, b in zip(th.autograd.grad(loss_fast, list(fast.parameters())), th.autograd.grad(loss_plain, list(plain.parameters()))):
+        th.testing.assert_close(a, b)
+
+
+def test_spectral_linear_refuses_a_double_backward_instead_of_dropping_terms():
+    from torch import nn
+    from torch.nn.utils.parametrizations import spectral_norm
+
+    from sb3_prodvi.common.networks import linear_layer
+
+    layer = spectral_norm(nn.Linear(4, 3)).double().eval()
+    x = th.randn(2, 4, dtype=th.float64, requires_grad=True)
+    (g,) = th.autograd.grad((linear_layer(x, layer) ** 2).sum(), x, create_graph=True)
+    with pytest.raises(RuntimeError, match="once_differentiable|differentiate twice"):
+        g.pow(2).sum().backward()
 
 
 def test_compile_falls_back_to_eager_with_a_warning_where_unavailable(monkeypatch):

@@ -34,7 +34,8 @@ class _SpectralLinear(th.autograd.Function):
     """``x (W / sigma)^T + b`` with ``sigma = u^T W v`` (u, v constants, as in torch's SN).
 
     Backward in closed form: ``dW = (G - <G, W / sigma> u v^T) / sigma`` with ``G = g^T x``, one
-    rank-1 update instead of autograd's chain through the division and ``mv``.
+    rank-1 update instead of autograd's chain through the division and ``mv``. First order only
+    (a gradient penalty's double backward raises); the traceable path below has all orders.
     """
 
     @staticmethod
@@ -45,6 +46,7 @@ class _SpectralLinear(th.autograd.Function):
         return th.addmm(bias, x, weight.t(), alpha=ctx.inv_sigma)
 
     @staticmethod
+    @th.autograd.function.once_differentiable  # 1/sigma is a host scalar here: refuse double backward
     def backward(ctx, grad):  # noqa: D102
         x, weight, u, v = ctx.saved_tensors
         inv = ctx.inv_sigma
