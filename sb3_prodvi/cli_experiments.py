@@ -122,14 +122,13 @@ def _run_study(args: argparse.Namespace) -> int:
 
 
 def _budgets(value: str) -> tuple[float, ...]:
-    """``0.25,0.5,1.0`` -> fractions in (0, 1]."""
+    """``250k,500k,1M`` -> env steps; ``0.25,0.5,1`` -> fractions of each run's planned steps."""
+    from sb3_prodvi.experiments.budgets import parse_budgets
+
     try:
-        out = tuple(float(v) for v in value.split(",") if v.strip())
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"budgets must be comma-separated numbers, got {value!r}") from None
-    if not out or any(not 0 < b <= 1 for b in out):
-        raise argparse.ArgumentTypeError(f"budgets must be fractions in (0, 1], got {value!r}")
-    return out
+        return parse_budgets(value)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _add_report(sub: argparse._SubParsersAction) -> None:
@@ -140,8 +139,13 @@ def _add_report(sub: argparse._SubParsersAction) -> None:
                                    "report.json and PNG plots. See sb3_prodvi/experiments/report.py.")
     p.add_argument("dir", metavar="DIR", help="folder holding run folders at any depth")
     p.add_argument("--out", default=None, help="output folder (default: DIR/report)")
-    p.add_argument("--budgets", type=_budgets, default="0.25,0.5,1.0",
-                   help="fractions of each run's steps at which to score")
+    p.add_argument("--budgets", type=_budgets, default=None,
+                   help="where to score: env steps (250k,500k,1M or 20000) and/or fractions <= 1 of each run's "
+                        "planned steps (default: the paper's 250k,500k,1M where a section's runs are planned to "
+                        "reach them, else 0.25,0.5,1.0 of the planned steps)")
+    p.add_argument("--include-short", action="store_true",
+                   help="score a run at a budget it never got to with its last evaluation (marked †) instead of "
+                        "leaving it out")
     p.add_argument("--reps", type=_positive, default=2000, help="bootstrap replications")
     p.add_argument("--seed", type=int, default=0, help="bootstrap seed")
     p.add_argument("--no-plots", action="store_true", help="tables only")
@@ -151,7 +155,8 @@ def _add_report(sub: argparse._SubParsersAction) -> None:
 def _run_report(args: argparse.Namespace) -> int:
     from sb3_prodvi.experiments.report import write_report
 
-    md = write_report(args.dir, args.out, args.budgets, args.reps, args.seed, plots=not args.no_plots)
+    md = write_report(args.dir, args.out, args.budgets, args.reps, args.seed, plots=not args.no_plots,
+                      include_short=args.include_short)
     print(f"report in {md}")
     return 0
 

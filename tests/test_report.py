@@ -58,6 +58,22 @@ def test_two_runs_zero_and_one_give_the_full_unit_interval():
     assert (est.point, est.lo, est.hi) == (0.5, 0.0, 1.0)
 
 
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_skewed_mean_has_the_percentile_interval_of_its_exact_bootstrap_distribution(seed):
+    # one task, runs {0, 0, 3}: a resample's mean is 0, 1, 2 or 3 with probabilities 8/27, 12/27,
+    # 6/27, 1/27. Percentile 95% CI: the 2.5% and 97.5% quantiles, [0, 3] (P(3) = 3.7% > 2.5%);
+    # the basic bootstrap would reflect them about the point 1, [-1, 2]. A 90% CI ends at 2
+    # (P(3) < 5%). Of 10000 reps, about 370 +- 19 are 3: the upper ends need >= 251 (95%) and
+    # <= 499 (90%), 6 sd away. The seeds are fixed (the code seeds numpy), so the test is deterministic.
+    scores, reps = np.array([[0.0], [0.0], [3.0]]), 10_000
+    est = aggregate.interval_estimates({"v": scores}, ("mean",), reps=reps, seed=seed)["v"]["mean"]
+    assert (est.point, est.lo, est.hi) == (1.0, 0.0, 3.0)
+    est90 = aggregate.interval_estimates({"v": scores}, ("mean",), reps=reps, seed=seed, confidence=0.9)["v"]["mean"]
+    assert (est90.lo, est90.hi) == (0.0, 2.0)
+    point, lo, hi = aggregate.curve_estimates(scores[..., None], "mean", reps=reps, seed=seed)
+    assert (point[0], lo[0], hi[0]) == (1.0, 0.0, 3.0)
+
+
 def test_ci_contains_the_point_estimate_and_a_fixed_seed_reproduces_it():
     rng = np.random.default_rng(3)
     scores = rng.normal(size=(5, 4))
@@ -81,6 +97,14 @@ def test_curve_estimates_match_the_pointwise_aggregates():
     point, lo, hi = aggregate.curve_estimates(scores, "iqm", reps=REPS)
     for i in range(4):
         assert point[i] == pytest.approx(aggregate.iqm(scores[..., i]))
+    assert np.all(lo <= point) and np.all(point <= hi)
+
+
+def test_the_iqm_curve_is_the_iqm_at_each_point_not_the_mean():
+    scores = np.array([[0.0, 1.0], [0.0, 2.0], [0.0, 3.0], [100.0, 40.0]])[:, None, :]  # (4 runs, 1 task, 2 points)
+    point, lo, hi = aggregate.curve_estimates(scores, "iqm", reps=REPS)
+    assert list(point) == [0.0, 2.5]  # middle two of 0 0 0 100 and of 1 2 3 40; the means are 25 and 11.5
+    assert list(aggregate.curve_estimates(scores, "mean", reps=REPS)[0]) == [25.0, 11.5]
     assert np.all(lo <= point) and np.all(point <= hi)
 
 
@@ -185,14 +209,15 @@ def test_runs_load_with_their_variant_partial_flag_and_normalisation(results):
     by_path = {r.path: r for r in runs}
     partial = by_path["gym/walker/prodvi/s99"]
     assert not partial.finished and partial.variant == "backbone+prodvi" and partial.last_step == 10_000
-    assert partial.at_budget(1.0) == (10_000, pytest.approx(0.7), True)  # its last evaluation, flagged
-    assert partial.at_budget(0.5)[2] is False  # it did reach 10k: not flagged at half the budget
+    assert partial.at_budget(20_000) == (10_000, pytest.approx(0.7), True)  # its last evaluation: short
+    assert partial.at_budget(10_000)[2] is False  # it did reach 10k
+    assert by_path["gym/walker/prodvi/s42"].at_budget(20_000)[2] is False  # finished: reached its 20k
     ref = REFERENCE_SCORES["Hopper-v5"]
     sac = by_path["sac/hopper/s42"]
-    assert sac.at_budget(1.0)[1] == pytest.approx(0.5)
+    assert sac.at_budget(20_000)[1] == pytest.approx(0.5)
     assert sac.scores[-1] == pytest.approx(ref.random + 0.5 * (ref.deep_sac - ref.random))  # mean of the episodes
     assert by_path["sac/cartpole/s42"].variant == "backbone+prodvi#2"
-    assert by_path["sac/cartpole/s42"].at_budget(0.25)[1] == 100.0  # DMC: raw
+    assert by_path["sac/cartpole/s42"].at_budget(5_000)[1] == 100.0  # DMC: raw
     assert by_path["other/pendulum/s42"].suite == "other"
 
 
@@ -238,7 +263,7 @@ def test_report_aggregates_use_the_common_minimum_of_seeds(report):
     # Hopper seeds 42, 99 (0.2, 0.4) and Walker2d (0.1, 0.9): mean 0.4; IQM of 0.1 .2 .4 .9 = 0.3
     assert bb["runs_per_task"] == 2 and bb["seeds"]["Hopper-v5"] == [42, 99]
     assert bb["mean"]["point"] == pytest.approx(0.4) and bb["iqm"]["point"] == pytest.approx(0.3)
-    assert bb["mean"]["lo"] <= 0.4 <= bb["mean"]["hi"] and not bb["partial"]
+    assert bb["mean"]["lo"] <= 0.4 <= bb["mean"]["hi"] and not bb["short"]
     assert any("common minimum" in n and "backbone" in n for n in gym["notes"])
     # the per-task table keeps every seed: Hopper (0.2 + 0.4 + 0.6) / 3
     hop = full["per_task"]["Hopper-v5"]["backbone"]
@@ -246,10 +271,14 @@ def test_report_aggregates_use_the_common_minimum_of_seeds(report):
     # at 0.5 of 20k the 10k evaluation counts: Hopper 0.1 everywhere
     half = next(t for t in gym["budgets"] if t["budget"] == 0.5)
     assert half["per_task"]["Hopper-v5"]["backbone"]["mean"] == pytest.approx({"point": 0.1, "lo": 0.1, "hi": 0.1})
-    # backbone+prodvi: Hopper 0.3, 0.3 and Walker2d 0.5, 0.7 (partial, its 10k evaluation) -> mean 0.45, flagged
+    # backbone+prodvi at 20k: the partial Walker2d run (last evaluation at 10k) is left out, so the
+    # common minimum is 1: Hopper seed 42 (0.3) and Walker2d seed 42 (0.5)
     pv = full["aggregate"]["backbone+prodvi"]
-    assert pv["mean"]["point"] == pytest.approx(0.45) and pv["partial"]
-    assert not half["aggregate"]["backbone+prodvi"]["partial"]
+    assert pv["mean"]["point"] == pytest.approx(0.4) and pv["runs_per_task"] == 1 and not pv["short"]
+    assert full["per_task"]["Walker2d-v5"]["backbone+prodvi"]["seeds"] == [42]
+    assert half["aggregate"]["backbone+prodvi"]["mean"]["point"] == pytest.approx(0.45)  # it reached 10k
+    assert "budget 20k: `gym/walker/prodvi/s99` (partial, last evaluation at 10k of 20k planned) never got there: " \
+           "left out" in gym["notes"]
 
 
 def test_report_normalises_by_the_family_reference_and_keeps_dmc_raw(report):
@@ -258,7 +287,7 @@ def test_report_normalises_by_the_family_reference_and_keeps_dmc_raw(report):
     assert sac["per_task"]["Hopper-v5"]["backbone"]["mean"]["point"] == pytest.approx(0.5)
     dmc = _section(data, "sac", "dmc")
     assert dmc["score"] == "raw return" and _section(data, "sac", "gym")["score"] == "Deep-SAC-normalised score"
-    quarter = next(t for t in dmc["budgets"] if t["budget"] == 0.25)
+    quarter = next(t for t in dmc["budgets"] if t["label"] == "5k")
     assert quarter["aggregate"]["backbone+prodvi#2"]["mean"]["point"] == pytest.approx(100.0)
     other = next(t for t in _section(data, "td3", "other")["budgets"] if t["budget"] == 0.5)
     assert other["per_task"]["Pendulum-v1"]["backbone"]["mean"]["point"] == pytest.approx(-500.0)
@@ -269,8 +298,11 @@ def test_report_markdown_holds_the_tables(report):
     text = md.read_text()
     assert "## TD3 · Gym (MuJoCo -v5) — Deep-TD3-normalised score" in text
     assert "## SAC · DMC — raw return" in text
-    assert "| backbone | 0.000 [0.000, 0.000] | 0.050 [" in text  # mean at 0.25 (5k: all 0), 0.5 (10k)
-    assert "0.400 [" in text and "0.450 [" in text and " †" in text
+    assert "| env steps | metric | backbone | backbone+prodvi | deep |" in text
+    assert "| 5k | Mean | 0.000 [0.000, 0.000] | 0.450 [" in text  # 0.25 of 20k: all backbone runs at 0
+    assert "| 10k | Mean | 0.050 [0.050, 0.050] |" in text and "|  | tasks × runs | 2 × 2 | 2 × 1 | 1 × 1 |" in text
+    assert "**Per task at 20k**" in text and "] †" not in text  # no run counts at a budget it never got to
+    assert "fractions 0.25, 0.5, 1 of each run's planned steps" in text
     assert "| `gym/walker/prodvi/s99` | `Walker2d-v5` | backbone+prodvi | 99 | 10000 | 20000 |" in text
     assert "common minimum" in text and "## Plots" not in text
 

@@ -129,7 +129,9 @@ def curve_estimates(scores: np.ndarray, metric: str = "iqm", reps: int = 2000, s
 
     :param scores: ``(n_runs, n_tasks, n_points)``.
     :return: ``(point, lo, hi)``, each of length ``n_points``; the same stratified bootstrap as
-        :func:`interval_estimates` (one resample of runs is shared by all points of the curve).
+        :func:`interval_estimates`, pointwise: rliable 1.2 draws the resampled runs independently
+        for every (task, point) cell, so each point's band is its own CI (not a band of whole
+        resampled curves).
     """
     scores = _check_matrix("curve", scores)
     if scores.ndim != 3:

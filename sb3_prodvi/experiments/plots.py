@@ -4,9 +4,10 @@ Per section (family x suite), in ``OUT/plots/``:
 
 * ``<family>_<suite>_curves.png`` — a panel per task: mean over seeds vs env steps with its 95%
   bootstrap band, one line per variant;
-* ``<family>_<suite>_aggregate_iqm.png`` — IQM over runs x tasks vs the fraction of the budget,
+* ``<family>_<suite>_aggregate_iqm.png`` — IQM over runs x tasks vs the fraction of the planned steps,
   with its 95% stratified bootstrap band;
-* ``<family>_<suite>_intervals.png`` — mean and IQM with 95% CIs per variant, a row per budget.
+* ``<family>_<suite>_intervals.png`` — mean and IQM with 95% CIs per variant, a row per budget
+  (titled with its env step, e.g. ``0.25M``).
 
 Only drawing happens here; the statistics are computed by :mod:`.report` / :mod:`.aggregate`.
 """
@@ -79,14 +80,10 @@ def plot_curves(path: Path, title: str, panels: dict[str, dict[str, Any]], varia
     return path
 
 
-def _pct(b: float) -> str:
-    return f"{b:.0%}" if round(b * 100) == b * 100 else f"{b:g}"
-
-
 def plot_intervals(path: Path, title: str, tables: list[dict[str, Any]], variants: list[str], xlabel: str) -> Path:
     """Mean and IQM with 95% CIs: a row of two panels per budget, a bar per variant (rliable's
     interval-plot layout, drawn without seaborn); the point estimate is a black tick, † marks a
-    number that uses a partial run's last evaluation."""
+    number that uses the last evaluation of a run that never got to the budget (``--include-short``)."""
     plt = _pyplot()
     tables = [t for t in tables if t["aggregate"]]
     shown = [v for v in variants if any(v in t["aggregate"] for t in tables)]
@@ -102,10 +99,9 @@ def plot_intervals(path: Path, title: str, tables: list[dict[str, Any]], variant
                 e = agg[v][metric]
                 ax.barh(i, e["hi"] - e["lo"], left=e["lo"], height=0.6, color=colors[v], alpha=0.75)
                 ax.plot([e["point"]], [i], marker="|", markersize=14, mew=2, color="black")
-                if agg[v]["partial"]:
+                if agg[v]["short"]:
                     ax.annotate(" †", (e["hi"], i), va="center")
-            ax.set_title(f"{'IQM' if metric == 'iqm' else 'Mean'} at {_pct(table['budget'])} of the budget",
-                         fontsize=10)
+            ax.set_title(f"{'IQM' if metric == 'iqm' else 'Mean'} at {table['label']}", fontsize=10)
             ax.grid(axis="x", alpha=0.3)
             ax.use_sticky_edges = False  # bars would pin the x limits to their edges
             ax.margins(x=0.08)
@@ -139,7 +135,7 @@ def plot_report(report: dict[str, Any], out: Path) -> list[Path]:
             written.append(plot_curves(folder / f"{name}_aggregate_iqm.png",
                                        f"{head}: IQM over runs × tasks, 95% CI",
                                        {f"{len(sec['tasks'])} tasks": curves["aggregate_iqm"]}, sec["variants"],
-                                       "fraction of the budget", f"IQM {ylabel}"))
+                                       "fraction of the planned steps", f"IQM {ylabel}"))
         if any(t["aggregate"] for t in sec["budgets"]):
             written.append(plot_intervals(folder / f"{name}_intervals.png", f"{head}: 95% stratified bootstrap CIs",
                                           sec["budgets"], sec["variants"], ylabel))

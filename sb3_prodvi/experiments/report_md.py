@@ -1,14 +1,17 @@
 """``report.md``: the numbers of :func:`sb3_prodvi.experiments.report.build_report` as markdown tables.
 
-Per section (family x suite), in the paper's shape: an aggregate table per metric (rows:
-variants, columns: budgets, cells ``point [lo, hi]``), then a per-task table per budget (rows:
-tasks, columns: variants, cells ``mean [lo, hi] (n)``). † marks a number that uses a partial
-run's last evaluation in place of one at the budget.
+Per section (family x suite), in the paper's shape: the budget rule that applied, an aggregate
+table (rows: each budget's env step with its mean, IQM and tasks x runs; columns: variants;
+cells ``point [lo, hi]``), then a per-task table per budget (rows: tasks, columns: variants,
+cells ``mean [lo, hi] (n)``). † marks a number that uses the last evaluation of a run that never
+got to the budget (``--include-short`` only).
 """
 
 from __future__ import annotations
 
 from typing import Any
+
+from sb3_prodvi.experiments.budgets import format_steps
 
 __all__ = ["format_markdown"]
 
@@ -17,51 +20,42 @@ _SUITE = {"gym": "Gym (MuJoCo -v5)", "dmc": "DMC", "other": "other envs"}
 _METRIC = {"mean": "Mean", "iqm": "IQM"}
 
 
-def _steps(n: float) -> str:
-    for div, unit in ((1_000_000, "M"), (1_000, "k")):
-        if n >= div:
-            return f"{n / div:g}{unit}"
-    return f"{n:g}"
-
-
-def _cell(est: dict[str, float], fmt: str, partial: bool) -> str:
-    return f"{est['point']:{fmt}} [{est['lo']:{fmt}}, {est['hi']:{fmt}}]" + (" †" if partial else "")
+def _cell(est: dict[str, float], fmt: str, short: bool) -> str:
+    return f"{est['point']:{fmt}} [{est['lo']:{fmt}}, {est['hi']:{fmt}}]" + (" †" if short else "")
 
 
 def _row(cells: list[str]) -> str:
     return "| " + " | ".join(cells) + " |"
 
 
-def _budget_header(b: float, steps: list[int]) -> str:
-    pct = f"{b:.0%}" if round(b * 100) == b * 100 else f"{b:g}"
-    return pct + (f" ({_steps(b * steps[0])})" if len(steps) == 1 else " of each run's steps")
+def _aggregate_table(sec: dict[str, Any], fmt: str) -> list[str]:
+    """Rows: per budget, the mean, the IQM and the tasks x runs behind them; columns: variants."""
+    lines = ["**Mean and IQM** over runs × tasks, 95% stratified bootstrap CI", "",
+             _row(["env steps", "metric", *sec["variants"]]), _row(["---"] * (len(sec["variants"]) + 2))]
+    for t in sec["budgets"]:
+        aggs = [t["aggregate"].get(v) for v in sec["variants"]]
+        for i, metric in enumerate(("mean", "iqm")):
+            lines.append(_row([t["label"] if i == 0 else "", _METRIC[metric],
+                               *(_cell(a[metric], fmt, a["short"]) if a else "–" for a in aggs)]))
+        lines.append(_row(["", "tasks × runs", *(f"{len(a['tasks'])} × {a['runs_per_task']}" if a else "–"
+                                                for a in aggs)]))
+    return lines + [""]
 
 
 def _section(sec: dict[str, Any]) -> list[str]:
     fmt = ".3f" if sec["suite"] == "gym" else ".1f"
     title = f"{_FAMILY[sec['family']]} · {_SUITE[sec['suite']]} — {sec['score']}"
     lines = [f"## {title}", "", f"Tasks: {', '.join(f'`{t}`' for t in sec['tasks'])}; "
-             f"run budgets: {', '.join(_steps(s) for s in sec['steps'])} steps.", ""]
-    budgets = sec["budgets"]
-    heads = [_budget_header(t["budget"], sec["steps"]) for t in budgets]
-    for metric in ("mean", "iqm"):
-        lines += [f"**{_METRIC[metric]}** over runs × tasks, 95% stratified bootstrap CI", "",
-                  _row(["variant", *heads, "tasks × runs"]), _row(["---"] * (len(heads) + 2))]
-        for v in sec["variants"]:
-            cells, shape = [], "–"
-            for t in budgets:
-                a = t["aggregate"].get(v)
-                cells.append(_cell(a[metric], fmt, a["partial"]) if a else "–")
-                if a:
-                    shape = f"{len(a['tasks'])} × {a['runs_per_task']}"
-            lines.append(_row([v, *cells, shape]))
-        lines.append("")
-    for t, head in zip(budgets, heads):
-        lines += [f"**Per task at {head}**: mean over seeds, 95% bootstrap CI (number of seeds)", "",
+             f"planned steps per run: {', '.join(format_steps(s) for s in sec['steps'])}.", "",
+             f"Budgets: {sec['budget_rule']}.", ""]
+    if sec["budgets"]:
+        lines += _aggregate_table(sec, fmt)
+    for t in sec["budgets"]:
+        lines += [f"**Per task at {t['label']}**: mean over seeds, 95% bootstrap CI (number of seeds)", "",
                   _row(["task", *sec["variants"]]), _row(["---"] * (len(sec["variants"]) + 1))]
         for task in sec["tasks"]:
             row = t["per_task"].get(task, {})
-            lines.append(_row([f"`{task}`", *(f"{_cell(row[v]['mean'], fmt, row[v]['partial'])} ({row[v]['n']})"
+            lines.append(_row([f"`{task}`", *(f"{_cell(row[v]['mean'], fmt, row[v]['short'])} ({row[v]['n']})"
                                               if v in row else "–" for v in sec["variants"])]))
         lines.append("")
     if sec["notes"]:
@@ -73,18 +67,23 @@ def format_markdown(report: dict[str, Any]) -> str:
     """The whole ``report.md``."""
     runs = report["runs"]
     partial = [r for r in runs if not r["finished"]]
+    short = ("counts there with its last evaluation, marked † (`--include-short`)" if report.get("include_short")
+             else "is left out of it (`--include-short` would count its last evaluation, marked †)")
     lines = [
         "# ProDVI report", "",
         f"Recomputed by `prodvi report` from {len(runs)} runs ({len(partial)} partial) under `{report['source']}`.",
         "",
-        f"- Score of a run at a budget (a fraction of its `steps`): its evaluation at the largest step ≤ the budget, "
+        "- Budgets: the paper's 0.25M / 0.5M / 1M env steps, each where a section's runs are planned to reach it, "
+        "else fractions of each run's planned steps (`--budgets` sets them); each section says which applied.",
+        f"- Score of a run at a budget: its evaluation at the largest step ≤ the budget, "
         f"mean over that evaluation's episodes. Gym tasks: Deep-TD3-normalised (TD3 tables) or Deep-SAC-normalised "
         f"(SAC tables), `(x - random) / (deep - random)`; DMC and other envs: raw returns.",
         f"- {report['confidence']:.0%} CIs: {report['method']}, {report['reps']} replications, seed {report['seed']}. "
         f"Mean and IQM (25% trimmed mean) over all runs × tasks of a variant.",
         "- When a variant's tasks have different numbers of runs, the aggregate uses the common minimum "
         "(lowest seeds); the section notes say where.",
-        "- †: includes a partial run (no `result.json`) that stopped before that budget; its last evaluation is used.",
+        "- A run that never got to a budget (a partial run, no `result.json`, whose last evaluation is before it, or "
+        f"a run planned for fewer steps) {short}; the section notes name it.",
         "",
     ]
     for sec in report["sections"]:

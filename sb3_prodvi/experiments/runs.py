@@ -1,0 +1,201 @@
+"""The run folders ``prodvi report`` reads: one :class:`Run` per folder, duplicates dropped.
+
+A run folder (at any depth under the report's ``DIR``) holds ``config.json`` (``env_id``,
+``algo``, ``steps``, ``seed``, ``aux``, ``prior_k``, optionally ``variant``),
+``evaluations.jsonl`` (one ``{"step", "returns", ...}`` per evaluation, :mod:`.runlog`) and,
+once finished, ``result.json``; a run without ``result.json`` is *partial*. A run's score at an
+evaluation is the mean of that evaluation's episode returns. Two folders holding the same run
+(same algo, env, variant and seed: a copied run folder, say) count once: the one with the most
+evaluations is kept (ties: the first path in sorted order), and a note names the other.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sb3_prodvi.experiments import aggregate
+from sb3_prodvi.experiments.budgets import format_steps
+from sb3_prodvi.hyperparams import is_dmc_id
+from sb3_prodvi.scores import REFERENCE_SCORES, normalized_score
+
+__all__ = ["Run", "FAMILIES", "derive_variant", "suite_of", "load_run", "load_runs"]
+
+CONFIG, EVALUATIONS, RESULT = "config.json", "evaluations.jsonl", "result.json"
+FAMILIES = {"prodvi_td3": "td3", "deep_td3": "td3", "prodvi_sac": "sac", "deep_sac": "sac"}
+
+
+def derive_variant(config: dict[str, Any]) -> str:
+    """``config["variant"]`` if set, else deep_* -> ``deep``; otherwise ``backbone`` (aux) or
+    ``noaux``, plus ``+prodvi`` for prior 1, ``+prodvi#k`` for prior k, nothing without a prior.
+
+    A prior run whose config sets distillation settings (``n_synthetic``, ``alpha``, as the
+    sensitivity sweep does) gets them appended in ``prodvi sweep``'s spelling,
+    ``backbone+prodvi[n=1000000,alpha=1]``, so runs of different settings stay apart."""
+    if config.get("variant"):
+        return str(config["variant"])
+    if str(config["algo"]).startswith("deep_"):
+        return "deep"
+    base = "backbone" if config.get("aux") else "noaux"
+    k = config.get("prior_k")
+    if k is None:
+        return base
+    opts = ([f"n={int(config['n_synthetic'])}"] if config.get("n_synthetic") is not None else []) + \
+        ([f"alpha={float(config['alpha']):g}"] if config.get("alpha") is not None else [])
+    return base + ("+prodvi" if int(k) == 1 else f"+prodvi#{int(k)}") + (f"[{','.join(opts)}]" if opts else "")
+
+
+def suite_of(env_id: str) -> str:
+    """``gym`` for the paper's Gym tasks, ``dmc`` for ``dm_control/...``, else ``other``."""
+    return "gym" if env_id in REFERENCE_SCORES else "dmc" if is_dmc_id(env_id) else "other"
+
+
+@dataclass
+class Run:
+    """One run's config and evaluations (``scores``: mean return over each evaluation's episodes)."""
+
+    path: str
+    env_id: str
+    algo: str
+    variant: str
+    seed: int
+    steps: int  # planned (config.json)
+    finished: bool
+    eval_steps: np.ndarray
+    scores: np.ndarray
+
+    @property
+    def family(self) -> str:
+        return FAMILIES[self.algo]
+
+    @property
+    def suite(self) -> str:
+        return suite_of(self.env_id)
+
+    @property
+    def last_step(self) -> int:
+        return int(self.eval_steps[-1])
+
+    @property
+    def reached(self) -> int:
+        """How far the run got: its planned steps once finished, else its last evaluation."""
+        return self.steps if self.finished else self.last_step
+
+    def progress(self) -> str:
+        """How far the run got, in words (for the report's notes)."""
+        if self.finished:
+            return f"finished, planned for {format_steps(self.steps)} steps"
+        return f"partial, last evaluation at {format_steps(self.last_step)} of {format_steps(self.steps)} planned"
+
+    def normalized(self) -> np.ndarray:
+        """Scores in the section's units: Deep-TD3/Deep-SAC-normalised (by family) on Gym, else raw."""
+        if self.suite != "gym":
+            return self.scores.astype(np.float64)
+        return normalized_score(self.env_id, self.scores, reference=f"deep_{self.family}")
+
+    def at_budget(self, step: float) -> tuple[int, float, bool] | None:
+        """``(eval step, score, short)`` at env step ``step``: the evaluation at the largest step
+        <= it; ``short``: the run never got to ``step`` (:attr:`reached`), so that evaluation is
+        its last one, not one at the budget. None: no evaluation at or before ``step``."""
+        hit = aggregate.score_at_budget(self.eval_steps, self.normalized(), step)
+        if hit is None:
+            return None
+        return hit[0], hit[1], self.reached < step
+
+
+def _read_evaluations(path: Path) -> dict[int, float]:
+    """``{step: mean of the episode returns}`` (a repeated step keeps its last line).
+
+    :raises ValueError: a line (other than a half-written last one) is not an evaluation.
+    """
+    by_step: dict[int, float] = {}
+    lines = path.read_text().splitlines() if path.is_file() else []
+    for i, line in enumerate(lines):
+        if not line.strip():
+            continue
+        try:
+            rec = json.loads(line)
+        except json.JSONDecodeError:
+            if i < len(lines) - 1:
+                raise ValueError(f"{path}: line {i + 1} is not JSON") from None
+            continue  # a half-written last line of a killed run: drop it
+        try:
+            returns = rec.get("returns")
+            by_step[int(rec["step"])] = float(np.mean(returns)) if returns else float(rec["mean"])
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+            raise ValueError(f"{path}: line {i + 1} is not an evaluation ({{\"step\", \"returns\"}}): "
+                             f"{type(exc).__name__}: {exc}") from None
+    return by_step
+
+
+def _read_config(path: Path) -> dict[str, Any]:
+    try:
+        config = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path}: not JSON ({exc})") from None
+    if not isinstance(config, dict):
+        raise ValueError(f"{path}: not a JSON object")
+    missing = [k for k in ("env_id", "algo", "steps", "seed") if k not in config]
+    if missing:
+        raise ValueError(f"{path}: missing {', '.join(missing)}")
+    if config["algo"] not in FAMILIES:
+        raise ValueError(f"{path}: unknown algo {config['algo']!r}; known: {', '.join(FAMILIES)}")
+    try:
+        config["steps"], config["seed"] = int(config["steps"]), int(config["seed"])
+        config["variant"] = derive_variant(config)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f"{path}: {type(exc).__name__}: {exc}") from None
+    return config
+
+
+def load_run(folder: Path, root: Path | None = None) -> Run | None:
+    """The run in ``folder``; None when it has no evaluation yet.
+
+    :raises ValueError: naming the file: ``config.json`` is not JSON, lacks a required key or
+        names an unknown ``algo``, or a line of ``evaluations.jsonl`` is not an evaluation.
+    """
+    config = _read_config(folder / CONFIG)
+    by_step = _read_evaluations(folder / EVALUATIONS)
+    if not by_step:
+        return None
+    steps = np.array(sorted(by_step))
+    return Run(path=str(folder.relative_to(root)) if root else str(folder), env_id=str(config["env_id"]),
+               algo=str(config["algo"]), variant=config["variant"], seed=config["seed"], steps=config["steps"],
+               finished=(folder / RESULT).is_file(), eval_steps=steps, scores=np.array([by_step[s] for s in steps]))
+
+
+def _drop_duplicates(runs: list[Run]) -> tuple[list[Run], list[str]]:
+    """One run per (algo, env, variant, seed): the one with the most evaluations, ties to the first path."""
+    same: dict[tuple[str, str, str, int], list[Run]] = {}
+    for r in sorted(runs, key=lambda r: r.path):
+        same.setdefault((r.algo, r.env_id, r.variant, r.seed), []).append(r)
+    kept, notes = [], []
+    for (algo, env_id, variant, seed), group in same.items():
+        best = max(group, key=lambda r: len(r.eval_steps))  # max keeps the first of equals
+        kept.append(best)
+        dropped = [r for r in group if r is not best]
+        if dropped:
+            notes.append(f"{', '.join(f'`{r.path}` ({len(r.eval_steps)} evaluations)' for r in dropped)}: "
+                         f"duplicate of `{best.path}` ({len(best.eval_steps)} evaluations; {algo}, `{env_id}`, "
+                         f"{variant}, seed {seed}): left out")
+    return kept, notes
+
+
+def load_runs(root: str | Path) -> tuple[list[Run], list[str]]:
+    """Every run folder under ``root`` (any depth), duplicates dropped, sorted; and notes on the
+    folders left out (no evaluation yet, duplicates)."""
+    root = Path(root)
+    runs, notes = [], []
+    for cfg in sorted(root.rglob(CONFIG)):
+        run = load_run(cfg.parent, root)
+        if run is None:
+            notes.append(f"`{cfg.parent.relative_to(root)}` has no evaluation yet: left out")
+        else:
+            runs.append(run)
+    runs, duplicates = _drop_duplicates(runs)
+    runs.sort(key=lambda r: (r.family, r.suite, r.env_id, r.variant, r.seed))
+    return runs, notes + duplicates
