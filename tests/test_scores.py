@@ -8,10 +8,20 @@ import pytest
 from sb3_prodvi.scores import REFERENCE_SCORES, normalized_score, reference_scores
 
 
+#: The paper's table "Reference scores" (appendix, label tab:deepTD3), copied by hand:
+#: Environment, Random, Deep-TD3, Deep-SAC (the deep agents measured at 1M environment steps).
+PAPER_TABLE = {
+    "Ant-v5": (-0.6, 3908.0, 5979.0),
+    "Humanoid-v5": (92.2, 2897.0, 4958.0),
+    "HalfCheetah-v5": (-265.0, 13528.0, 14824.0),
+    "Hopper-v5": (25.1, 3009.0, 2926.0),
+    "Walker2d-v5": (5.1, 4831.0, 3640.0),
+}
+
+
 def test_table_matches_paper():
-    assert set(REFERENCE_SCORES) == {"Ant-v5", "HalfCheetah-v5", "Hopper-v5", "Humanoid-v5", "Walker2d-v5"}
-    assert reference_scores("Hopper-v5") == (25.1, 3009.0, 2926.0)
-    assert reference_scores("HalfCheetah-v5").random == -265.0
+    assert {env: tuple(ref) for env, ref in REFERENCE_SCORES.items()} == PAPER_TABLE
+    assert {env: tuple(reference_scores(env)) for env in PAPER_TABLE} == PAPER_TABLE
 
 
 def test_scalar_hand_computed():
