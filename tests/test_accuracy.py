@@ -23,6 +23,17 @@ def test_prediction_errors_by_hand():
     np.testing.assert_allclose(errs["std_mse"], [((1 / 0.5) ** 2 + 0) / 2, (0 + (4 / 1) ** 2) / 2])
 
 
+def test_summaries_are_mean_std_and_the_25_percent_trimmed_mean():
+    # copy baseline on 1-dim obs 0 -> next obs 1..7, 100: per-transition MSE 1 4 9 16 25 36 49 10000.
+    # IQM of 8 values cuts 2 at each end: (9 + 16 + 25 + 36) / 4 = 21.5 (a 10% trim cuts none: 1267.5)
+    nxt = np.array([1.0, 2, 3, 4, 5, 6, 7, 100])[:, None]
+    mse = nxt[:, 0] ** 2
+    (row,) = prior_accuracy("Hopper-v5", ks=(), data=(np.zeros_like(nxt), np.zeros((8, 3)), nxt))
+    assert row.name == "copy baseline" and row.n == 8
+    assert row.mse == pytest.approx((10140 / 8, float(np.std(mse)), 21.5))
+    assert row.mape == pytest.approx((1.0, 0.0, 1.0))  # |0 - x| / |x|
+
+
 def test_transitions_are_real_and_keep_terminal_observations():
     obs, act, nxt = collect_random_transitions("Hopper-v5", 300, seed=0)
     assert obs.shape == nxt.shape == (300, 11) and act.shape == (300, 3)
