@@ -35,3 +35,68 @@ def test_a_run_logs_every_evaluation_and_its_provenance(tmp_path):
     assert info["git_revision"] is None or len(info["git_revision"].split("+")[0]) == 40
     trim_evaluations(out, 150)
     assert [r["step"] for r in read_evaluations(out)] == [150]
+
+
+def test_result_json_reports_the_logged_evaluation_at_the_last_step(tmp_path):
+    out = tmp_path / "run"
+    assert main(["train", "Hopper-v5", "--out", str(out), "--seed", "3", *TINY]) == 0  # evaluations at 150, 300
+    last = read_evaluations(out)[-1]
+    result = json.loads((out / "result.json").read_text())
+    assert last["step"] == result["steps"] == 300
+    assert (result["final_return"], result["final_std"]) == (last["mean"], last["std"])
+
+
+def _normaliser_state(norm) -> tuple:
+    """What an episode seen by a training normaliser changes (accepted or excluded from the statistics)."""
+    s = norm.get_statistics()
+    return (s["first_moment"].tobytes(), s["second_moment"].tobytes(), s["weight"], len(s["queue"]), s["n_accepted"],
+            s["n_excluded"], norm.obs_rms.mean.tobytes(), norm.obs_rms.var.tobytes())
+
+
+def test_evaluations_are_deterministic_on_the_frozen_synced_normaliser(tmp_path, monkeypatch):
+    """Every evaluation (EvalCallback's, and the final one at 300, off the 200-step grid) predicts
+    deterministically and leaves the eval env's normaliser as it was synced from the training env;
+    the final one is logged like the others, and result.json reports it."""
+    from stable_baselines3.common import callbacks, evaluation
+
+    from sb3_prodvi.common.normalize import find_normmethod
+    from sb3_prodvi.experiments.train import TrainConfig, run_training
+
+    real, calls = evaluation.evaluate_policy, []
+
+    def spy(model, env, *args, **kwargs):
+        norm, train_norm = find_normmethod(env), find_normmethod(model.get_env())
+        before = _normaliser_state(norm)
+        synced = np.array_equal(norm.obs_rms.mean, train_norm.obs_rms.mean) and \
+            np.array_equal(norm.obs_rms.var, train_norm.obs_rms.var)
+        predict, flags = model.predict, []
+
+        def recording_predict(*a, deterministic=False, **kw):
+            flags.append(deterministic)
+            return predict(*a, deterministic=deterministic, **kw)
+
+        model.predict = recording_predict
+        try:
+            returned = real(model, env, *args, **kwargs)
+        finally:
+            del model.predict
+        calls.append({"step": model.num_timesteps, "flags": flags, "training": norm.training, "synced": synced,
+                      "frozen": _normaliser_state(norm) == before})
+        return returned
+
+    monkeypatch.setattr(callbacks, "evaluate_policy", spy)
+    monkeypatch.setattr(evaluation, "evaluate_policy", spy)
+    out = tmp_path / "run"
+    cfg = TrainConfig(env_id="Hopper-v5", steps=300, seed=5, learning_starts=100, hidden_dim=16, eval_freq=200,
+                      eval_episodes=2, out=str(out), algo_kwargs={"buffer_size": 1000, "batch_size": 32})
+    result = run_training(cfg, progress_bar=False)
+    assert [c["step"] for c in calls] == [200, 300]
+    for c in calls:
+        assert c["flags"] and all(f is True for f in c["flags"]), c["step"]
+        assert c["training"] is False and c["synced"] and c["frozen"], c
+    records = read_evaluations(out)
+    with np.load(out / "evaluations.npz") as npz:
+        assert [r["step"] for r in records] == list(npz["timesteps"]) == [200, 300]
+        np.testing.assert_allclose(records[-1]["returns"], npz["results"][-1])
+    assert (result["final_return"], result["final_std"]) == (records[-1]["mean"], records[-1]["std"])
+    assert json.loads((out / "result.json").read_text())["final_return"] == records[-1]["mean"]

@@ -10,7 +10,8 @@ envs mid-episode, :mod:`.runstate`) and, last, ``model.zip`` (with ``_last_obs``
 normaliser statistics). The model is the commit point: on resume, evaluations after its step are
 dropped. A run resumed from a checkpoint continues exactly as the uninterrupted run would
 (same updates, same episodes, same evaluations), up to float non-associativity across machines.
-``evaluations.npz`` is renamed in after each evaluation.
+``evaluations.npz`` is renamed in after each evaluation (and rewritten by :func:`log_evaluation`
+when the run's final evaluation is not one ``EvalCallback`` made).
 """
 
 from __future__ import annotations
@@ -142,6 +143,23 @@ def restore_evaluations(callback: Any, out: Path, upto: int) -> None:
     if callback.evaluations_results:
         callback.best_mean_reward = max(float(np.mean(r)) for r in callback.evaluations_results)
         callback.last_mean_reward = float(np.mean(callback.evaluations_results[-1]))
+
+
+def log_evaluation(out: Path, callback: Any, env_id: str, algo: str) -> None:
+    """Log an ``EvalCallback``'s last evaluation (appended to its history by the caller) to
+    ``evaluations.npz`` (rewritten from the history) and ``evaluations.jsonl``."""
+    import time
+
+    from sb3_prodvi.experiments.runlog import append_evaluation, evaluation_record
+
+    def write(tmp: Path) -> None:
+        with tmp.open("wb") as f:  # a file object: np.savez adds no .npz suffix
+            np.savez(f, timesteps=callback.evaluations_timesteps, results=callback.evaluations_results,
+                     ep_lengths=callback.evaluations_length)
+
+    atomic_write(out / EVALUATIONS, write)
+    append_evaluation(out, evaluation_record(callback.evaluations_timesteps[-1], callback.evaluations_results[-1],
+                                             callback.evaluations_length[-1], env_id, algo, time.time()))
 
 
 def after_eval_callback(out: Path | None, env_id: str, algo: str, checkpoint: Any = None) -> Any:

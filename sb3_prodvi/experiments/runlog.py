@@ -3,8 +3,10 @@
 * ``evaluations.jsonl``: one line per evaluation, ``{"step", "returns" (each episode), "lengths",
   "mean", "std", "normalized", "reference", "wall_time"}``; ``normalized`` is the Deep-TD3
   (TD3 runs) or Deep-SAC (SAC runs) normalised score of ``mean`` for the paper's Gym tasks, else
-  ``null``. Rewritten whole at each evaluation (temporary file + rename), so a kill never leaves
-  half a line; a resumed run drops lines after its checkpoint's step.
+  ``null``. The last line is the evaluation at the run's last step (an extra one when that step
+  is not a multiple of the evaluation frequency), the one ``result.json`` reports. Rewritten
+  whole at each evaluation (temporary file + rename), so a kill never leaves half a line; a
+  resumed run drops lines after its checkpoint's step.
 * ``run.json``: Python, package and dependency versions, the git revision of the source when it
   is a git checkout, the machine, the start time.
 """

@@ -2,7 +2,9 @@
 
 Used by ``prodvi train``. Everything a run produces goes to ``out/``: ``config.json``, monitor
 csvs (``monitor/``; a resumed run adds ``monitor/resume-<step>/``), ``best_model.zip``,
-``result.json`` and the checkpoint, written at every evaluation and at the end:
+``result.json`` (its ``final_return`` is the evaluation at the last step: the last logged one
+when it is there, else one more, appended to the logs) and the checkpoint, written at every
+evaluation and at the end:
 ``evaluations.npz`` (SB3's EvalCallback format), ``replay_buffer.pkl`` (with the LAP
 priorities) and ``model.zip`` (with the normaliser statistics). Each checkpoint file is written
 to a temporary name and renamed, the model last, so a kill mid-save loses nothing: the previous
@@ -118,8 +120,6 @@ def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0,
     ``cfg.steps`` steps in total (every other setting must equal the saved ``config.json``).
     """
     from stable_baselines3.common.callbacks import EvalCallback
-    from stable_baselines3.common.evaluation import evaluate_policy
-    from stable_baselines3.common.vec_env import sync_envs_normalization
 
     from sb3_prodvi.envs import make_env
     from sb3_prodvi.experiments import checkpoint as ckpt
@@ -185,8 +185,7 @@ def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0,
         elif log_root.is_dir() and not any(log_root.iterdir()):
             log_root.rmdir()
     seconds = time.time() - started
-    sync_envs_normalization(env, eval_env)
-    mean, std = evaluate_policy(model, eval_env, n_eval_episodes=cfg.eval_episodes, deterministic=True)
+    mean, std = _final_evaluation(model, env, eval_env, callback, cfg, out)
     result: dict[str, Any] = {
         "env_id": cfg.env_id,
         "algo": cfg.algo,
@@ -213,6 +212,31 @@ def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0,
     env.close()
     eval_env.close()
     return result
+
+
+def _final_evaluation(model: Any, env: Any, eval_env: Any, callback: Any, cfg: TrainConfig,
+                      out: Path | None) -> tuple[float, float]:
+    """Mean and std of the return at the run's last step, for ``result.json``: the logged
+    evaluation when the last one is at that step, else a new one (deterministic, on the frozen
+    normaliser synced from the training env, as ``EvalCallback``'s), logged like the others."""
+    from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.vec_env import sync_envs_normalization
+
+    from sb3_prodvi.experiments import checkpoint as ckpt
+
+    step = int(model.num_timesteps)
+    if not (callback.evaluations_timesteps and callback.evaluations_timesteps[-1] == step):
+        sync_envs_normalization(env, eval_env)
+        returns, lengths = evaluate_policy(model, eval_env, n_eval_episodes=cfg.eval_episodes, deterministic=True,
+                                           return_episode_rewards=True)
+        callback.evaluations_timesteps.append(step)
+        callback.evaluations_results.append(list(returns))
+        callback.evaluations_length.append(list(lengths))
+        if out is not None:
+            ckpt.log_evaluation(out, callback, cfg.env_id, cfg.algo)
+    returns = callback.evaluations_results[-1]
+    return float(np.mean(returns)), float(np.std(returns))
+
 
 def train_from_args(args: argparse.Namespace) -> int:
     """``prodvi train``: run, then print the final evaluation return."""
