@@ -191,3 +191,21 @@ def test_the_aggregate_learning_curve_is_the_iqm(tmp_path):
     assert curves["aggregate_iqm"]["backbone"]["x"] == [0.5, 1.0]
     assert curves["aggregate_iqm"]["backbone"]["point"] == [0.0, 2.5]  # the means are 25 and 11.5
     assert curves["per_task"]["Pendulum-v1"]["backbone"]["point"] == [25.0, 11.5]  # per task: the mean
+
+
+def test_a_variant_missing_a_task_at_a_budget_gets_no_aggregate_there(tmp_path):
+    """An aggregate over fewer tasks than the other variants' would not be comparable."""
+    for task in ("Hopper-v5", "Walker2d-v5"):
+        _run(tmp_path, f"a/{task}", task, 20_000, {10_000: [500.0], 20_000: [900.0]})
+    _run(tmp_path, "b/Hopper-v5", "Hopper-v5", 20_000, {10_000: [500.0], 20_000: [900.0]}, algo="prodvi_td3")
+    b_walker = _run(tmp_path, "b/Walker2d-v5", "Walker2d-v5", 20_000, {10_000: [400.0]}, finished=False)
+    for folder in (tmp_path / "b/Hopper-v5", b_walker):  # the second variant: without the aux loss
+        cfg = json.loads((folder / "config.json").read_text())
+        (folder / "config.json").write_text(json.dumps({**cfg, "aux": False}))
+    report = build_report(load_runs(tmp_path)[0], reps=REPS, curves=False)
+    sec, at_10k = _table(report, "gym", "10k")
+    _, at_20k = _table(report, "gym", "20k")
+    assert len(at_10k["aggregate"]) == 2  # both variants cover both tasks at 10k
+    (variant,) = at_20k["aggregate"]  # the partial Walker2d run of the other never got to 20k
+    assert at_20k["aggregate"][variant]["tasks"] == ["Hopper-v5", "Walker2d-v5"]
+    assert any("no run scored on Walker2d-v5 at this budget: no aggregate" in n for n in sec["notes"])

@@ -70,6 +70,7 @@ def _budget_table(groups: dict[str, dict[str, list[Run]]], budget: float, planne
     notes: list[str] = []
     per_task: dict[str, dict[str, Any]] = {}
     agg: dict[str, Any] = {}
+    section_tasks = {task for tasks in groups.values() for task in tasks}
     for variant, tasks in groups.items():
         scored: dict[str, list[tuple[Run, int, float, bool]]] = {}
         for task, runs in tasks.items():
@@ -87,6 +88,10 @@ def _budget_table(groups: dict[str, dict[str, list[Run]]], budget: float, planne
                 "mean": est["mean"].as_dict(), "n": len(hits), "seeds": [h[0].seed for h in hits],
                 "scores": [h[2] for h in hits], "steps": [h[1] for h in hits], "short": any(h[3] for h in hits)}
         if not scored:
+            continue
+        missing = sorted(section_tasks - set(scored))
+        if missing:  # an aggregate over fewer tasks is not comparable with the other variants'
+            notes.append(f"{variant}: no run scored on {', '.join(missing)} at this budget: no aggregate")
             continue
         counts = {t: len(h) for t, h in scored.items()}
         n = min(counts.values())

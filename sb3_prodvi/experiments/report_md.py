@@ -81,7 +81,8 @@ def format_markdown(report: dict[str, Any]) -> str:
         f"- {report['confidence']:.0%} CIs: {report['method']}, {report['reps']} replications, seed {report['seed']}. "
         f"Mean and IQM (25% trimmed mean) over all runs × tasks of a variant.",
         "- When a variant's tasks have different numbers of runs, the aggregate uses the common minimum "
-        "(lowest seeds); the section notes say where.",
+        "(lowest seeds); a variant with no scored run on some task of its section has no aggregate at that "
+        "budget (–); the section notes say where.",
         "- A run that never got to a budget (a partial run, no `result.json`, whose last evaluation is before it, or "
         f"a run planned for fewer steps) {short}; the section notes name it.",
         "",
