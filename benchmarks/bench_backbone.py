@@ -298,12 +298,13 @@ NOTES = """\
 * (3): both run `learn()` with one update per env step after a short random start; SB3 TD3 uses its
   default buffer and a plain Monitor + DummyVecEnv. ProDVITD3 does more work per update (decoder +
   aux loss, spectral norm, LAP, NormMethod, hard target copies): the fair comparison issue 2 asks for.
-  Why the target is out of reach at equal math (torch.profiler, paper widths, one thread): the
-  encoder-critic runs 7 width-450 layers per pass (encoder 2, heads 2 x 2, decoder 1) against 4 in
-  SB3's twin [450]x3 MLPs, and the actor objective goes through the encoder and both heads, so
-  matmul time alone is ~36 vs ~22 ms per update; spectral norm on 6 layers (W / sigma and its
-  backward) adds ~9 ms, ELU ~3 ms, AdamW on 1.6M vs Adam on 1.2M parameters ~1 ms more.
-  Framework overhead is not the cause: see (1), and LAP + NormMethod in (4).
+  Why the target is out of reach at equal math: the encoder-critic runs 7 width-450 layers per
+  pass (encoder 2, heads 2 x 2, decoder 1) against 4 in SB3's twin [450]x3 MLPs, and the actor
+  objective goes through the encoder and both heads: 3.71 vs 2.52 GFLOP per update (the bound in
+  the details). torch.profiler on the eager update (paper widths, one thread, 2026-12-15): matmuls
+  ~29 ms of ~47 ms op time per update, i.e. at ~127 GFLOP/s, the machine's matmul rate; then ELU
+  forward + backward ~2.7 ms, fused AdamW on 1.6M parameters ~1.8 ms, the power iterations' mv
+  ~1.4 ms. Framework overhead is not the cause: see (1), and LAP + NormMethod in (4).
 * (4): the denominator is the bare update of (1) (the stricter choice; ProDVITD3's own in the details).
 * (5)-(8), issue 10: "today's eager loop" is the bare loop of (1)/(2) as the update was before the speed
   work: torch's spectral-norm parametrisation at every forward (`module.net`), the per-tensor AdamW
@@ -314,7 +315,8 @@ NOTES = """\
   target, the value loss, the actor objective) as whole graphs, random draws kept eager (cold
   compile time in the details). The bare loops of (1)/(2) now use the new math too.
   "matmul share": torch.profiler self time of aten::mm/addmm over all ops in the eager update;
-  eager rate ÷ that share is the rate with every other op free, the ceiling of any compile.
+  eager rate ÷ that share is the rate with every other op free, a loose ceiling for any compile
+  (the profiler's per-op overhead inflates the other ops; ELU's exp and AdamW's passes remain).
   Same numerics: `tests/test_update_numerics.py` (100 updates vs a frozen copy of the old update).
 * Threads (details 6 and 8, 11): the same eager update / pretraining loop alternating 1 and 2
   torch threads; with 2 threads CPU time also counts the second thread, so compare the wall rates.
