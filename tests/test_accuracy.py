@@ -74,3 +74,13 @@ def test_study_accuracy_command_writes_table_and_numbers(tmp_path, capsys):
     rows = json.loads(out.with_suffix(".json").read_text())
     assert [r["name"] for r in rows] == ["copy baseline", "prior #1"]
     assert "| Hopper-v5 | prior #1 |" in out.with_suffix(".md").read_text()
+
+
+def test_the_table_shows_mean_std_and_iqm_of_each_metric():
+    from sb3_prodvi.experiments.accuracy import AccuracyRow, format_table
+
+    row = AccuracyRow("Hopper-v5", "prior #1", 10, 1, mse=(1.0, 2.0, 3.0), mape=(7.0, 8.0, 9.0), std_mse=(4.0, 5.0, 6.0))
+    header, rule, line = format_table([row]).splitlines()
+    assert header.count("mean | std | IQM") == 3 and header.index("std units") < header.index("raw") < header.index("MAPE")
+    assert len(rule.split("|")) == len(header.split("|"))
+    assert line == "| Hopper-v5 | prior #1 | 10 | 1 | 4 | 5 | 6 | 1 | 2 | 3 | 7 | 8 | 9 |"

@@ -115,10 +115,12 @@ def prior_accuracy(env_id: str, ks: tuple[int, ...] = (1, 2, 3), n: int = 100_00
 
 
 def format_table(rows: list[AccuracyRow]) -> str:
-    """Markdown: per env and prior, std-unit MSE, raw MSE and MAPE (mean / IQM), failures."""
-    lines = ["| env | predictor | n | failed | MSE (std units) mean | IQM | MSE (raw) mean | IQM | MAPE mean | IQM |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+    """Markdown: per env and prior, std-unit MSE, raw MSE and MAPE (mean / std / IQM over
+    transitions), failures."""
+    metrics = ("MSE (std units)", "MSE (raw)", "MAPE")
+    head = " | ".join(f"{m} mean | std | IQM" for m in metrics)
+    lines = [f"| env | predictor | n | failed | {head} |", "|---|---|---|---|" + "---|" * 3 * len(metrics)]
     for r in rows:
-        lines.append(f"| {r.env_id} | {r.name} | {r.n} | {r.n_failed} | {r.std_mse[0]:.4g} | {r.std_mse[2]:.4g} | "
-                     f"{r.mse[0]:.4g} | {r.mse[2]:.4g} | {r.mape[0]:.4g} | {r.mape[2]:.4g} |")
+        cells = " | ".join(f"{v:.4g}" for metric in (r.std_mse, r.mse, r.mape) for v in metric)
+        lines.append(f"| {r.env_id} | {r.name} | {r.n} | {r.n_failed} | {cells} |")
     return "\n".join(lines)
