@@ -203,11 +203,11 @@ class EncoderCriticAlgorithm(FlexibleLoadMixin, UniformWarmupMixin):
         return cache[step.__name__]
 
     def _compile_fallback(self) -> contextlib.AbstractContextManager:
-        """Where a compiled graph fails to build, dynamo runs that module eagerly (and says so).
+        """Where a compiled graph fails to build, dynamo runs that step eagerly (and says so).
 
-        Each module class shares one code object across instances (online, target, other models in
-        the process) and modes (train / eval, grad / no_grad, frozen): more variants than dynamo's
-        default limit of 8, after which it would silently stay eager.
+        A step's code object is shared by every model of the class in the process, each with its
+        own guards (one graph per model and step): more variants than dynamo's default limit of 8
+        would silently stay eager.
         """
         if not getattr(self, "compile", False):
             return contextlib.nullcontext()
