@@ -19,6 +19,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from sb3_prodvi.experiments.errors import SweepRunsFailed
+
 from sb3_prodvi._cli_args import (  # the shared validators and help formatter
     _device,
     _HelpFormatter,
@@ -243,6 +245,9 @@ def main(argv: list[str] | None = None) -> int:
         # user errors get one clear line, not a traceback
         print(f"prodvi {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except SweepRunsFailed as exc:  # each failed run named; the others finished
+        print(f"prodvi {args.command}: {exc}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -205,13 +205,16 @@ def _run_sweep(args: argparse.Namespace) -> int:
     from sb3_prodvi.experiments.sweep import PRESETS, plan, read_sweep_file, run_sweep, status_table, write_sweep_file
 
     saved = read_sweep_file(Path(args.out))
+    if saved and args.preset is not None and args.preset != saved.get("preset"):
+        was = f"preset {saved['preset']!r}" if saved.get("preset") else "a sweep without a preset"
+        raise ValueError(f"{args.out}/sweep.json holds {was}; --preset {args.preset} needs another --out")
     given = {"preset": args.preset, "tasks": args.tasks, "algo": args.algo, "variants": args.variants,
              "seeds": args.seeds, "steps": args.steps, "learning_starts": args.learning_starts,
              "hidden_dim": args.hidden_dim, "eval_freq": args.eval_freq, "eval_episodes": args.eval_episodes,
              "n_synthetic": args.synthetic, "alpha": args.alpha, "device": args.device}
     chosen = {k: v if v is not None else saved.get(k) for k, v in given.items()}
     preset = PRESETS.get(chosen["preset"] or "", {})
-    fallback = {"tasks": "gym", "algo": "td3", "variants": PRESETS["main"]["variants"], **preset, **_SWEEP_DEFAULTS}
+    fallback = {"tasks": "gym", "algo": "td3", "variants": PRESETS["main"]["variants"], **_SWEEP_DEFAULTS, **preset}
     chosen = {k: v if v is not None else fallback.get(k) for k, v in chosen.items()}
     specs = plan(args.out, **{k: v for k, v in chosen.items() if k != "preset"})
     if not args.status:

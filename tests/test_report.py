@@ -252,6 +252,7 @@ def test_report_plots(results, tmp_path):
     assert curves["per_task"]["Walker2d-v5"]["backbone"]["x"][-1] == 20_000
     assert curves["per_task"]["Hopper-v5"]["backbone"]["point"] == pytest.approx([0, 0.1, 0.1, 0.4])
     assert curves["aggregate_iqm"]["backbone"]["x"] == [0.25, 0.5, 0.75, 1.0]
+    assert "deep" in curves["per_task"]["Hopper-v5"] and "deep" not in curves["aggregate_iqm"]  # one task of two
 
 
 def test_report_aggregates_use_the_common_minimum_of_seeds(report):

@@ -209,3 +209,21 @@ def test_a_variant_missing_a_task_at_a_budget_gets_no_aggregate_there(tmp_path):
     (variant,) = at_20k["aggregate"]  # the partial Walker2d run of the other never got to 20k
     assert at_20k["aggregate"][variant]["tasks"] == ["Hopper-v5", "Walker2d-v5"]
     assert any("no run scored on Walker2d-v5 at this budget: no aggregate" in n for n in sec["notes"])
+
+
+def test_a_finished_run_counts_up_to_its_planned_steps(tmp_path):
+    """Finished at 20k with its last evaluation at 15k: it reached 20k (a partial one did not)."""
+    _run(tmp_path, "done", "Hopper-v5", 20_000, {5_000: [100.0], 15_000: [700.0]})
+    _run(tmp_path, "cut", "Hopper-v5", 20_000, {5_000: [100.0], 15_000: [700.0]}, seed=99, finished=False)
+    sec, full = _table(build_report(load_runs(tmp_path)[0], reps=REPS, curves=False), "gym", "20k")
+    assert full["per_task"]["Hopper-v5"]["backbone"]["seeds"] == [42]
+    assert any("`cut` (partial, last evaluation at 15k of 20k planned) never got there" in n for n in sec["notes"])
+
+
+def test_a_fraction_of_runs_planned_for_different_steps_is_labelled_as_a_fraction():
+    from sb3_prodvi.experiments.budgets import budget_label
+
+    assert budget_label(0.25, [20_000, 40_000]) == "25% of planned steps"
+    assert budget_label(0.29, [20_000, 40_000]) == "29% of planned steps"  # not 0.29: float rounding
+    assert budget_label(0.125, [20_000, 40_000]) == "0.125 of planned steps"
+    assert budget_label(0.25, [20_000, 20_000]) == "5k" and budget_label(250_000, [20_000, 40_000]) == "0.25M"

@@ -108,3 +108,66 @@ def test_the_progress_view_shows_running_runs_by_their_heartbeat(tmp_path):
     beat.write_text("{}")  # left behind by a killed worker: stale after a few missed beats
     os.utime(beat, (time.time() - 600, time.time() - 600))
     assert not is_running(specs[0].out)
+
+
+def test_a_heartbeat_of_a_dead_process_on_this_host_is_not_running(tmp_path):
+    import socket
+    import subprocess
+    import sys
+
+    from sb3_prodvi.experiments.sweep import is_running
+
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    run_dir = tmp_path / "seed1"
+    beat = tmp_path / "seed1.running"
+    beat.write_text(json.dumps({"host": socket.gethostname(), "pid": int(dead.stdout), "time": 0}))
+    assert not is_running(run_dir)  # fresh file, but its worker is gone: a restarted sweep may resume it
+    beat.write_text(json.dumps({"host": socket.gethostname(), "pid": os.getpid(), "time": 0}))
+    assert is_running(run_dir)
+    beat.write_text(json.dumps({"host": "another-node-of-the-cluster", "pid": 1, "time": 0}))
+    assert is_running(run_dir)
+
+
+def test_a_larger_steps_extends_finished_runs_instead_of_skipping_them(tmp_path):
+    from dataclasses import replace
+
+    from sb3_prodvi.experiments.sweep import _run_one
+
+    (spec,) = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=150, **TINY)
+    run_training(spec.config, progress_bar=False)
+    assert run_status(spec.out, 150) == "done"
+    assert run_status(spec.out, 300) == "partial"  # finished at 150 with a checkpoint: resumable to 300
+    result = _run_one({**spec.config.__dict__, "steps": 300}, threads=1)
+    assert result["steps"] == 300 and run_status(spec.out, 300) == "done"
+    assert [json.loads(x)["step"] for x in (spec.out / "evaluations.jsonl").read_text().splitlines()] == [150, 300]
+    for name in ("model.zip", "replay_buffer.pkl"):  # logs only, as committed from another machine
+        (spec.out / name).unlink()
+    assert run_status(spec.out, 600) == "pending"
+    with pytest.raises(RuntimeError, match="finished at fewer steps than 600 and has no checkpoint"):
+        _run_one(replace(spec.config, steps=600).__dict__, threads=1)
+    assert (spec.out / "evaluations.jsonl").is_file()  # its logs are kept
+
+
+def test_a_different_preset_on_a_saved_sweep_is_refused(tmp_path, capsys):
+    from sb3_prodvi.cli import main
+
+    assert main(["sweep", "--out", str(tmp_path), "--preset", "main", "--status"]) == 0
+    (tmp_path / "sweep.json").write_text(json.dumps({"preset": "main", **PRESETS["main"], "seeds": "42"}))
+    capsys.readouterr()
+    assert main(["sweep", "--out", str(tmp_path), "--preset", "sac", "--status"]) == 2
+    assert "holds preset 'main'; --preset sac needs another --out" in capsys.readouterr().err
+    assert main(["sweep", "--out", str(tmp_path), "--status"]) == 0  # the saved preset, its grid
+    assert "Hopper-v5 noaux seed 42" in capsys.readouterr().out
+
+
+def test_failed_sweep_runs_exit_1_with_each_named(tmp_path, capsys, monkeypatch):
+    from sb3_prodvi.cli import main
+    from sb3_prodvi.experiments import sweep
+    from sb3_prodvi.experiments.errors import SweepRunsFailed
+
+    def failing(*_args, **_kwargs):
+        raise SweepRunsFailed("1 of 2 runs failed (rerun the same command to resume):\nruns/x: ValueError: boom")
+
+    monkeypatch.setattr(sweep, "run_sweep", failing)
+    assert main(["sweep", "--out", str(tmp_path), "--tasks", "Hopper-v5", "--seeds", "1", "--steps", "10"]) == 1
+    assert "runs/x: ValueError: boom" in capsys.readouterr().err

@@ -11,6 +11,8 @@ a section of runs too short for any of them (CPU-scale runs of, say, 20k steps) 
 
 from __future__ import annotations
 
+import math
+
 import re
 from collections.abc import Sequence
 
@@ -70,7 +72,7 @@ def budget_label(budget: float, planned: Sequence[int]) -> str:
     numbers of steps has no one step: ``25% of planned steps``."""
     if budget > 1 or len(set(planned)) == 1:
         return format_steps(budget_step(budget, next(iter(planned))))
-    pct = f"{budget:.0%}" if round(budget * 100) == budget * 100 else f"{budget:g}"
+    pct = f"{budget:.0%}" if math.isclose(budget * 100, round(budget * 100)) else f"{budget:g}"
     return f"{pct} of planned steps"
 
 

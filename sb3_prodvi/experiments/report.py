@@ -143,6 +143,7 @@ def _curves(groups: dict[str, dict[str, list[Run]]], reps: int, seed: int) -> di
     agg: dict[str, Any] = {}
     all_runs = [r for tasks in groups.values() for rs in tasks.values() for r in rs]
     fractions = _grid(np.concatenate([r.eval_steps / r.steps for r in all_runs]))
+    section_tasks = {r.env_id for r in all_runs}
     for variant, tasks in groups.items():
         for task, runs in tasks.items():
             grid = _grid(np.concatenate([r.eval_steps for r in all_runs if r.env_id == task]))
@@ -150,6 +151,8 @@ def _curves(groups: dict[str, dict[str, list[Run]]], reps: int, seed: int) -> di
             curve = _curve(stack, grid, "mean", reps, seed)
             if curve:
                 per_task.setdefault(task, {})[variant] = {**curve, "partial": any(not r.finished for r in runs)}
+        if set(tasks) != section_tasks:
+            continue  # as in the tables: an aggregate over fewer tasks is not comparable
         common = _common_runs(tasks)
         stack = np.stack([[_run_curve(r, fractions * r.steps) for r in rs] for rs in common.values()], axis=1)
         curve = _curve(stack, fractions, "iqm", reps, seed)

@@ -23,11 +23,13 @@ import json
 import os
 import re
 import shutil
+import socket
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+from sb3_prodvi.experiments.errors import SweepRunsFailed
 from sb3_prodvi.experiments.train import TrainConfig
 
 __all__ = ["PRESETS", "RunSpec", "TASK_SETS", "parse_variant", "is_running", "plan", "read_sweep_file", "run_status", "run_sweep", "status_table"]
@@ -126,13 +128,22 @@ def plan(out: str | Path, tasks: str, algo: str, variants: str, seeds: str, step
     return specs
 
 
-def run_status(run_dir: Path) -> str:
-    """``done`` (result.json), ``partial`` (a checkpoint to resume) or ``pending``."""
-    if (run_dir / "result.json").is_file():
+def run_status(run_dir: Path, steps: int | None = None) -> str:
+    """``done`` (result.json, for at least ``steps`` when given), ``partial`` (a checkpoint to
+    resume, or a finished run that a larger ``--steps`` extends) or ``pending``."""
+    result = run_dir / "result.json"
+    if result.is_file() and (steps is None or _finished_steps(result) >= steps):
         return "done"
     if (run_dir / "model.zip").is_file() and (run_dir / "replay_buffer.pkl").is_file():
         return "partial"
     return "pending"
+
+
+def _finished_steps(result: Path) -> int:
+    try:
+        return int(json.loads(result.read_text()).get("steps", 0))
+    except (ValueError, TypeError, AttributeError) as err:
+        raise ValueError(f"{result}: not a run result ({err})") from err
 
 
 def _last_step(run_dir: Path) -> int:
@@ -145,7 +156,7 @@ def _last_step(run_dir: Path) -> int:
 def status_table(specs: list[RunSpec]) -> str:
     """The progress view: counts (done / running / partial, i.e. a checkpoint to resume / left), then one
     line per run that is not done with the step of its last evaluation."""
-    states = [(s, run_status(s.out)) for s in specs]
+    states = [(s, run_status(s.out, s.config.steps)) for s in specs]
     states = [(s, "running" if st != "done" and is_running(s.out) else st) for s, st in states]
     counts = {k: sum(st == k for _, st in states) for k in ("done", "running", "partial", "pending")}
     lines = [f"{counts['done']} done, {counts['running']} running, {counts['partial']} partial (to resume), "
@@ -166,15 +177,20 @@ def _run_one(config: dict[str, Any], threads: int) -> dict[str, Any]:
     torch.set_num_threads(threads)
     cfg = TrainConfig(**config)
     out = Path(cfg.out)  # type: ignore[arg-type]
-    status = run_status(out)
+    status = run_status(out, cfg.steps)
     if status == "done":
         return json.loads((out / "result.json").read_text())
+    if is_running(out):
+        raise RuntimeError(f"{out} is being trained by another worker (fresh heartbeat {_beat_file(out)}); "
+                           "not starting it twice")
+    if status == "pending" and (out / "result.json").is_file():  # finished at fewer steps, no checkpoint
+        raise RuntimeError(f"{out} finished at fewer steps than {cfg.steps} and has no checkpoint to extend; "
+                           "use another --out (its logs are kept)")
     if status == "pending" and out.exists():
         shutil.rmtree(out)  # died before its first checkpoint: nothing to keep
     out.parent.mkdir(parents=True, exist_ok=True)
     # beside the run folder, not in it: a fresh run needs an empty --out
-    with (open(out.with_name(f"{out.name}.log"), "a") as log, contextlib.redirect_stdout(log),
-          _heartbeat(out.with_name(f"{out.name}.running"))):
+    with open(out.with_name(f"{out.name}.log"), "a") as log, contextlib.redirect_stdout(log), _heartbeat(_beat_file(out)):
         return run_training(cfg, progress_bar=False, resume=status == "partial")
 
 
@@ -192,12 +208,14 @@ def _heartbeat(path: Path, every: float = HEARTBEAT_SECONDS):
 
     stop = threading.Event()
 
-    def beat() -> None:
-        while True:
-            path.write_text(json.dumps({"host": os.uname().nodename, "pid": os.getpid(), "time": time.time()}))
-            if stop.wait(every):
-                return
+    def touch() -> None:
+        path.write_text(json.dumps({"host": socket.gethostname(), "pid": os.getpid(), "time": time.time()}))
 
+    def beat() -> None:
+        while not stop.wait(every):
+            touch()
+
+    touch()  # before the body starts: the run is "running" from its first moment
     thread = threading.Thread(target=beat, daemon=True, name="sweep-heartbeat")
     thread.start()
     try:
@@ -208,13 +226,29 @@ def _heartbeat(path: Path, every: float = HEARTBEAT_SECONDS):
         path.unlink(missing_ok=True)
 
 
+def _beat_file(run_dir: Path) -> Path:
+    return Path(run_dir).with_name(f"{Path(run_dir).name}.running")
+
+
 def is_running(run_dir: Path, stale_after: float = 4 * HEARTBEAT_SECONDS) -> bool:
-    """A sweep worker is training this run now (its heartbeat file is fresh)."""
-    beat = Path(run_dir).with_name(f"{Path(run_dir).name}.running")
+    """A sweep worker is training this run now: its heartbeat file is fresh and, on this host,
+    its process is alive (a worker killed a moment ago does not block a restarted sweep)."""
+    beat = _beat_file(run_dir)
     try:
-        return time.time() - beat.stat().st_mtime < stale_after
-    except FileNotFoundError:
+        if time.time() - beat.stat().st_mtime >= stale_after:
+            return False
+        info = json.loads(beat.read_text())
+    except (FileNotFoundError, ValueError):
         return False
+    if info.get("host") != socket.gethostname():
+        return True  # another host of the cluster: the fresh file is all we can know
+    try:
+        os.kill(int(info["pid"]), 0)
+    except (ProcessLookupError, KeyError, TypeError, ValueError):
+        return False
+    except PermissionError:
+        return True  # alive, another user's
+    return True
 
 
 def _distill_one(config: dict[str, Any], threads: int) -> str:
@@ -245,7 +279,8 @@ def run_sweep(specs: list[RunSpec], *, address: str | None = None, cpus_per_tria
 
     ray = require("ray", "sweep", "prodvi sweep")
     # each seed's variants together, so that a sweep cut short leaves paired comparisons
-    todo = sorted((s for s in specs if run_status(s.out) != "done"), key=lambda s: (s.config.env_id, s.config.seed))
+    todo = sorted((s for s in specs if run_status(s.out, s.config.steps) != "done"),
+                  key=lambda s: (s.config.env_id, s.config.seed))
     if todo:
         if not ray.is_initialized():
             ray.init(address=address, include_dashboard=False, log_to_driver=False,
@@ -256,7 +291,7 @@ def run_sweep(specs: list[RunSpec], *, address: str | None = None, cpus_per_tria
         train = ray.remote(_run_one).options(**options)
         leaders = {}
         for s in todo:
-            if s.config.prior_k is not None and run_status(s.out) == "pending":
+            if s.config.prior_k is not None and run_status(s.out, s.config.steps) == "pending":
                 leaders.setdefault(_distill_key(s.config), s)
         ray.get([distill.remote(asdict(s.config), threads) for s in leaders.values()])
         pending = {train.remote(asdict(s.config), threads): s for s in todo}
@@ -280,9 +315,9 @@ def run_sweep(specs: list[RunSpec], *, address: str | None = None, cpus_per_tria
         if bar is not None:
             bar.close()
         if failed:
-            raise RuntimeError(f"{len(failed)} of {len(todo)} runs failed (rerun the same command to resume):\n"
+            raise SweepRunsFailed(f"{len(failed)} of {len(todo)} runs failed (rerun the same command to resume):\n"
                                + "\n".join(failed))
-    return {k: sum(run_status(s.out) == k for s in specs) for k in ("done", "partial", "pending")}
+    return {k: sum(run_status(s.out, s.config.steps) == k for s in specs) for k in ("done", "partial", "pending")}
 
 
 def read_sweep_file(out: Path) -> dict[str, Any]:

@@ -133,6 +133,8 @@ def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0,
     if resume:
         ckpt.check_same_config(json.loads((out / "config.json").read_text()), asdict(cfg), RESUMABLE_CHANGES)
         start = ckpt.saved_num_timesteps(out)
+        # a finished run extended to more steps is unfinished until its new end (a kill leaves it partial)
+        (out / "result.json").unlink(missing_ok=True)
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         (out / "config.json").write_text(json.dumps(asdict(cfg), indent=2, default=str))
