@@ -148,6 +148,10 @@ def test_a_duplicate_run_counts_once_and_is_named(tmp_path):
     assert [r.path for r in runs] == ["a/copy"]  # the most evaluations; of the tie, the first path
     assert any("`b/run` (3 evaluations)" in n and "duplicate of `a/copy`" in n for n in notes)
     assert any("`c/behind` (1 evaluations)" in n for n in notes)
+    assert not any("runs planned for" in n for n in notes)  # copies: same planned steps
+    _run(tmp_path, "d/longer", "Hopper-v5", 40_000, {5_000: [1.0]}, finished=False)
+    assert any("runs planned for 40k steps beside 20k: one is kept" in n for n in load_runs(tmp_path)[1])
+    shutil.rmtree(tmp_path / "d")
     md = write_report(tmp_path, reps=REPS, plots=False)
     data = json.loads((md.parent / "report.json").read_text())
     assert data["sections"][0]["budgets"][-1]["per_task"]["Hopper-v5"]["backbone"]["n"] == 1

@@ -179,6 +179,10 @@ def _drop_duplicates(runs: list[Run]) -> tuple[list[Run], list[str]]:
         kept.append(best)
         dropped = [r for r in group if r is not best]
         if dropped:
+            differ = sorted({format_steps(r.steps) for r in dropped if r.steps != best.steps})
+            if differ:  # not a copy: the same run planned for other lengths (e.g. a sweep extended)
+                notes.append(f"{algo}, `{env_id}`, {variant}, seed {seed}: runs planned for "
+                             f"{', '.join(differ)} steps beside {format_steps(best.steps)}: one is kept (below)")
             notes.append(f"{', '.join(f'`{r.path}` ({len(r.eval_steps)} evaluations)' for r in dropped)}: "
                          f"duplicate of `{best.path}` ({len(best.eval_steps)} evaluations; {algo}, `{env_id}`, "
                          f"{variant}, seed {seed}): left out")
