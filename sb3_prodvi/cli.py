@@ -19,8 +19,6 @@ from __future__ import annotations
 import argparse
 import sys
 
-from sb3_prodvi.experiments.errors import SweepRunsFailed
-
 from sb3_prodvi._cli_args import (  # the shared validators and help formatter
     _device,
     _HelpFormatter,
@@ -29,6 +27,7 @@ from sb3_prodvi._cli_args import (  # the shared validators and help formatter
     _positive_float,
     _unit_float,
 )
+from sb3_prodvi.experiments.errors import SweepRunsFailed
 
 
 _PRIOR_PATH_HELP = ("priors root DIR/<env>/<k>/ to search instead of the user priors root and the shipped priors, "

@@ -32,7 +32,8 @@ from typing import Any
 from sb3_prodvi.experiments.errors import SweepRunsFailed
 from sb3_prodvi.experiments.train import TrainConfig
 
-__all__ = ["PRESETS", "RunSpec", "TASK_SETS", "parse_variant", "is_running", "plan", "read_sweep_file", "run_status", "run_sweep", "status_table"]
+__all__ = ["PRESETS", "RunSpec", "TASK_SETS", "is_running", "parse_variant", "plan", "read_sweep_file", "run_status",
+           "run_sweep", "status_table"]
 
 TASK_SETS = {
     "gym": ("Ant-v5", "HalfCheetah-v5", "Hopper-v5", "Humanoid-v5", "Walker2d-v5"),
@@ -100,6 +101,10 @@ class RunSpec:
     def out(self) -> Path:
         return Path(self.config.out)  # type: ignore[arg-type]
 
+    def status(self) -> str:
+        """:func:`run_status` of this run against its planned steps."""
+        return run_status(self.out, self.config.steps)
+
 
 def plan(out: str | Path, tasks: str, algo: str, variants: str, seeds: str, steps: int | None = None,
          **overrides: Any) -> list[RunSpec]:
@@ -156,7 +161,7 @@ def _last_step(run_dir: Path) -> int:
 def status_table(specs: list[RunSpec]) -> str:
     """The progress view: counts (done / running / partial, i.e. a checkpoint to resume / left), then one
     line per run that is not done with the step of its last evaluation."""
-    states = [(s, run_status(s.out, s.config.steps)) for s in specs]
+    states = [(s, s.status()) for s in specs]
     states = [(s, "running" if st != "done" and is_running(s.out) else st) for s, st in states]
     counts = {k: sum(st == k for _, st in states) for k in ("done", "running", "partial", "pending")}
     lines = [f"{counts['done']} done, {counts['running']} running, {counts['partial']} partial (to resume), "
@@ -190,7 +195,8 @@ def _run_one(config: dict[str, Any], threads: int) -> dict[str, Any]:
         shutil.rmtree(out)  # died before its first checkpoint: nothing to keep
     out.parent.mkdir(parents=True, exist_ok=True)
     # beside the run folder, not in it: a fresh run needs an empty --out
-    with open(out.with_name(f"{out.name}.log"), "a") as log, contextlib.redirect_stdout(log), _heartbeat(_beat_file(out)):
+    with (open(out.with_name(f"{out.name}.log"), "a") as log, contextlib.redirect_stdout(log),
+          _heartbeat(_beat_file(out))):
         return run_training(cfg, progress_bar=False, resume=status == "partial")
 
 
@@ -201,8 +207,8 @@ HEARTBEAT_SECONDS = 30.0
 def _heartbeat(path: Path, every: float = HEARTBEAT_SECONDS):
     """Touch ``path`` every ``every`` seconds while the body runs, and remove it afterwards.
 
-    ``--status`` calls a run ``running`` while the file is fresh; a killed run stops touching it
-    (a shared filesystem is all a cluster needs: no process ids across hosts).
+    ``--status`` calls a run ``running`` while the file is fresh (and, on the same host, its
+    process alive); a killed run stops touching it. A shared filesystem is all a cluster needs.
     """
     import threading
 
@@ -279,8 +285,7 @@ def run_sweep(specs: list[RunSpec], *, address: str | None = None, cpus_per_tria
 
     ray = require("ray", "sweep", "prodvi sweep")
     # each seed's variants together, so that a sweep cut short leaves paired comparisons
-    todo = sorted((s for s in specs if run_status(s.out, s.config.steps) != "done"),
-                  key=lambda s: (s.config.env_id, s.config.seed))
+    todo = sorted((s for s in specs if s.status() != "done"), key=lambda s: (s.config.env_id, s.config.seed))
     if todo:
         if not ray.is_initialized():
             ray.init(address=address, include_dashboard=False, log_to_driver=False,
@@ -291,7 +296,7 @@ def run_sweep(specs: list[RunSpec], *, address: str | None = None, cpus_per_tria
         train = ray.remote(_run_one).options(**options)
         leaders = {}
         for s in todo:
-            if s.config.prior_k is not None and run_status(s.out, s.config.steps) == "pending":
+            if s.config.prior_k is not None and s.status() == "pending":
                 leaders.setdefault(_distill_key(s.config), s)
         ray.get([distill.remote(asdict(s.config), threads) for s in leaders.values()])
         pending = {train.remote(asdict(s.config), threads): s for s in todo}
@@ -317,7 +322,7 @@ def run_sweep(specs: list[RunSpec], *, address: str | None = None, cpus_per_tria
         if failed:
             raise SweepRunsFailed(f"{len(failed)} of {len(todo)} runs failed (rerun the same command to resume):\n"
                                + "\n".join(failed))
-    return {k: sum(run_status(s.out, s.config.steps) == k for s in specs) for k in ("done", "partial", "pending")}
+    return {k: sum(s.status() == k for s in specs) for k in ("done", "partial", "pending")}
 
 
 def read_sweep_file(out: Path) -> dict[str, Any]:
