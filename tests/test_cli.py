@@ -104,7 +104,7 @@ def test_resume_needs_a_saved_run(tmp_path, capsys):
     assert main(["train", "Pendulum-v1", "--steps", "10", "--resume"]) == 2
     assert "--resume needs --out" in capsys.readouterr().err
     assert main(["train", "Pendulum-v1", "--steps", "10", "--out", str(tmp_path), "--resume"]) == 2
-    assert "holds no resumable run (missing config.json, model.zip, replay_buffer.pkl)" in capsys.readouterr().err
+    assert "holds no resumable run (missing config.json)" in capsys.readouterr().err
 
 
 def test_checkpoint_write_is_atomic(tmp_path):

@@ -140,8 +140,11 @@ def test_a_larger_steps_extends_finished_runs_instead_of_skipping_them(tmp_path)
     result = _run_one({**spec.config.__dict__, "steps": 300}, threads=1)
     assert result["steps"] == 300 and run_status(spec.out, 300) == "done"
     assert [json.loads(x)["step"] for x in (spec.out / "evaluations.jsonl").read_text().splitlines()] == [150, 300]
-    for name in ("model.zip", "replay_buffer.pkl"):  # logs only, as committed from another machine
-        (spec.out / name).unlink()
+    import shutil
+
+    for name in ("model.zip", "replay_buffer.pkl", "checkpoint", "checkpoints"):  # logs only, as committed elsewhere
+        path = spec.out / name
+        shutil.rmtree(path) if path.is_dir() and not path.is_symlink() else path.unlink()
     assert run_status(spec.out, 600) == "pending"
     with pytest.raises(RuntimeError, match="finished at fewer steps than 600 and has no checkpoint"):
         _run_one(replace(spec.config, steps=600).__dict__, threads=1)

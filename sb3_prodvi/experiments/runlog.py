@@ -24,6 +24,8 @@ from typing import Any
 
 import numpy as np
 
+from sb3_prodvi.experiments.atomic import atomic_text
+
 EVALUATIONS_LOG = "evaluations.jsonl"
 RUN_INFO = "run.json"
 _PACKAGES = ("sb3-prodvi", "torch", "stable-baselines3", "sb3-contrib", "gymnasium", "mujoco", "numpy",
@@ -72,7 +74,7 @@ def write_run_info(out: Path, resumed_from: int | None = None) -> None:
         saved = json.loads(path.read_text())
         saved.setdefault("resumes", []).append({"at_step": resumed_from, **info})
         info = saved
-    _atomic_text(path, json.dumps(info, indent=2))
+    atomic_text(path, json.dumps(info, indent=2))
 
 
 def normalized_return(env_id: str, algo: str, mean: float) -> tuple[float | None, str | None]:
@@ -115,10 +117,4 @@ def trim_evaluations(out: Path, upto: int) -> None:
 
 
 def _write_evaluations(out: Path, records: list[dict[str, Any]]) -> None:
-    _atomic_text(out / EVALUATIONS_LOG, "".join(json.dumps(r) + "\n" for r in records))
-
-
-def _atomic_text(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+    atomic_text(out / EVALUATIONS_LOG, "".join(json.dumps(r) + "\n" for r in records))

@@ -139,7 +139,9 @@ def run_status(run_dir: Path, steps: int | None = None) -> str:
     result = run_dir / "result.json"
     if result.is_file() and (steps is None or _finished_steps(result) >= steps):
         return "done"
-    if (run_dir / "model.zip").is_file() and (run_dir / "replay_buffer.pkl").is_file():
+    from sb3_prodvi.experiments.checkpoint import has_checkpoint
+
+    if has_checkpoint(run_dir):
         return "partial"
     return "pending"
 

@@ -4,11 +4,10 @@ Used by ``prodvi train``. Everything a run produces goes to ``out/``: ``config.j
 csvs (``monitor/``; a resumed run adds ``monitor/resume-<step>/``), ``best_model.zip``,
 ``result.json`` (its ``final_return`` is the evaluation at the last step: the last logged one
 when it is there, else one more, appended to the logs) and the checkpoint, written at every
-evaluation and at the end:
-``evaluations.npz`` (SB3's EvalCallback format), ``replay_buffer.pkl`` (with the LAP
-priorities) and ``model.zip`` (with the normaliser statistics). Each checkpoint file is written
-to a temporary name and renamed, the model last, so a kill mid-save loses nothing: the previous
-checkpoint stays whole. ``resume=True`` continues such a run up to its new ``steps`` total.
+evaluation and at the end as one unit (:mod:`.checkpoint`: a new folder with the model, replay
+buffer, run state and evaluation history, switched to with one rename), so a kill at any moment
+leaves the previous or the new checkpoint whole. ``resume=True`` checks the whole checkpoint
+before anything changes, then continues the run up to its new ``steps`` total.
 """
 
 from __future__ import annotations
@@ -23,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from sb3_prodvi.experiments.atomic import atomic_text
 from sb3_prodvi.experiments.runlog import normalized_return, write_run_info
 from sb3_prodvi.hyperparams import EVAL_EPISODES, EVAL_FREQ
 
@@ -129,25 +129,28 @@ def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0,
     ckpt.check_out_dir(out, resume)
     cls = algorithm_class(cfg.algo)
     normalize = cfg.algo.startswith("prodvi")  # Deep-TD3/SAC are vanilla: no normaliser
-    start = 0
+    start, checkpoint_found = 0, None
     if resume:
+        # everything is checked before anything in out/ changes: a refused resume leaves the run as it was
         ckpt.check_same_config(json.loads((out / "config.json").read_text()), asdict(cfg), RESUMABLE_CHANGES)
-        start = ckpt.saved_num_timesteps(out)
+        checkpoint_found = ckpt.open_checkpoint(out)
+        start = checkpoint_found.step
         # a finished run extended to more steps is unfinished until its new end (a kill leaves it partial)
         (out / "result.json").unlink(missing_ok=True)
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
-        (out / "config.json").write_text(json.dumps(asdict(cfg), indent=2, default=str))
+        atomic_text(out / "config.json", json.dumps(asdict(cfg), indent=2, default=str))
         write_run_info(out, resumed_from=start if resume else None)
     monitor = None if out is None else out / "monitor" / (f"resume-{start}" if resume else "")
     env = make_env(cfg.env_id, seed=cfg.seed + start, normalize=normalize,
                    monitor_dir=str(monitor) if monitor else None)
     eval_env = make_env(cfg.env_id, seed=cfg.seed + 10_000, normalize=normalize, training=False)
-    if resume:
+    if checkpoint_found is not None:
         # force_reset=False: the run goes on from the saved _last_obs, in the restored env state
-        model = cls.load(out / ckpt.MODEL, env=env, device=cfg.device, verbose=verbose, force_reset=False)
-        model.load_replay_buffer(out / ckpt.BUFFER)
-        if not ckpt.restore_run_state(out, model, eval_env):
+        model = cls.load(checkpoint_found.path(ckpt.MODEL), env=env, device=cfg.device, verbose=verbose,
+                         force_reset=False)
+        model.load_replay_buffer(checkpoint_found.path(ckpt.BUFFER))
+        if not ckpt.restore_run_state(checkpoint_found, model, eval_env):
             model.set_random_seed(cfg.seed + start)  # no env state saved: a fresh episode, reseeded
             model._last_obs = None  # type: ignore[attr-defined]
         print(f"resuming the run in {out} at step {model.num_timesteps} "
@@ -164,13 +167,13 @@ def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0,
         n_eval_episodes=cfg.eval_episodes,
         deterministic=True,
         log_path=str(log_root),
-        best_model_save_path=str(out) if out else None,
+        best_model_save_path=str(log_root) if out else None,  # moved into out/ whole, after each evaluation
         callback_after_eval=after_eval,
         verbose=0,
     )
     callback.n_calls = start  # one env, one call per step: evaluations stay at multiples of eval_freq
-    if resume:
-        ckpt.restore_evaluations(callback, out, upto=start)
+    if checkpoint_found is not None:
+        ckpt.restore_evaluations(callback, checkpoint_found)
     remaining = cfg.steps - start
     started = time.time()
     try:
@@ -210,7 +213,7 @@ def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0,
     if ref is not None:  # no reference scores for DMC or, e.g., Pendulum
         result["normalized_score"], result["normalized_by"] = score, ref
     if out is not None:
-        (out / "result.json").write_text(json.dumps(result, indent=2))
+        atomic_text(out / "result.json", json.dumps(result, indent=2))
     env.close()
     eval_env.close()
     return result

@@ -1,0 +1,125 @@
+"""A checkpoint is one unit: a kill at every boundary of its save resumes exactly, and a damaged
+or disagreeing checkpoint is refused with one line before anything in the run folder changes
+(issue: reliability)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from sb3_prodvi.experiments import checkpoint as ckpt
+
+TINY = ["Pendulum-v1", "--learning-starts", "60", "--hidden-dim", "16", "--eval-episodes", "1", "--eval-freq", "60",
+        "--seed", "5", "--steps", "240"]
+
+
+def _train(out, *extra, kill_at=None):
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "MUJOCO_GL": "disable"}
+    env.pop("PRODVI_FAULT_KILL_AT", None)
+    if kill_at:
+        env["PRODVI_FAULT_KILL_AT"] = kill_at
+    return subprocess.run([sys.executable, "-m", "sb3_prodvi.cli", "train", *TINY, "--out", str(out), *extra],
+                          env=env, capture_output=True, text=True, timeout=300)
+
+
+def _outcome(out):
+    """What the run ended with: its evaluations, the final model's weights, the buffer's transitions."""
+    import numpy as np
+
+    from sb3_prodvi import ProDVITD3
+
+    evals = [(r["step"], r["returns"]) for r in map(json.loads, (out / "evaluations.jsonl").read_text().splitlines())]
+    model = ProDVITD3.load(out / "model.zip", device="cpu")
+    model.load_replay_buffer(out / "replay_buffer.pkl")
+    weights = {k: v.numpy().copy() for k, v in model.policy.state_dict().items()}
+    buf = model.replay_buffer
+    return evals, weights, np.asarray(buf.observations[:buf.size()]).copy()
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory):
+    out = tmp_path_factory.mktemp("full") / "run"
+    done = _train(out)
+    assert done.returncode == 0, done.stderr
+    return _outcome(out)
+
+
+@pytest.mark.parametrize("boundary", ckpt.BOUNDARIES)
+def test_a_kill_at_each_boundary_of_the_save_resumes_as_the_uninterrupted_run(tmp_path, boundary, uninterrupted):
+    import numpy as np
+
+    out = tmp_path / "run"
+    killed = _train(out, kill_at=f"{boundary}@2")  # the second save: a checkpoint to fall back on exists
+    assert killed.returncode == -9, killed.stderr
+    resumed = _train(out, "--resume")
+    assert resumed.returncode == 0, resumed.stderr
+    evals, weights, observations = _outcome(out)
+    assert [s for s, _ in evals] == [s for s, _ in uninterrupted[0]] == [60, 120, 180, 240]
+    for (_, a), (_, b) in zip(evals, uninterrupted[0]):
+        np.testing.assert_allclose(a, b, rtol=1e-6)
+    assert weights.keys() == uninterrupted[1].keys()
+    for k in weights:
+        np.testing.assert_allclose(weights[k], uninterrupted[1][k], rtol=1e-5, atol=1e-6, err_msg=k)
+    np.testing.assert_array_equal(observations, uninterrupted[2])
+    assert len(list((out / ckpt.FOLDERS).iterdir())) == 1 and not list(out.glob(".*.tmp"))  # leftovers removed
+
+
+@pytest.fixture
+def finished(tmp_path):
+    out = tmp_path / "run"
+    assert _train(out).returncode == 0
+    return out
+
+
+def _snapshot(out):
+    return {str(p.relative_to(out)): (p.stat().st_mtime_ns, p.stat().st_size) for p in out.rglob("*") if p.is_file()}
+
+
+@pytest.mark.parametrize("name", [ckpt.BUFFER, ckpt.STATE, ckpt.MODEL, ckpt.EVALUATIONS, ckpt.MANIFEST])
+def test_a_damaged_checkpoint_file_is_named_and_nothing_changes(finished, name):
+    path = finished / ckpt.CURRENT / name
+    data = bytearray(path.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    path.write_bytes(bytes(data))
+    before = _snapshot(finished)
+    done = _train(finished, "--steps", "300", "--resume")
+    assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr
+    assert done.stderr.count("\n") == 1 and name in done.stderr and "error:" in done.stderr
+    assert _snapshot(finished) == before  # result.json, config.json, run.json, monitor/: untouched
+
+
+def test_an_evaluation_log_that_disagrees_with_the_checkpoint_is_refused(finished):
+    log = finished / "evaluations.jsonl"
+    log.write_text("".join(log.read_text().splitlines(keepends=True)[1:]))  # the step-60 line lost
+    done = _train(finished, "--steps", "300", "--resume")
+    assert done.returncode == 2 and "evaluations.jsonl: evaluations at steps [120, 180, 240]" in done.stderr
+
+
+def test_a_checkpoint_whose_model_is_of_another_step_is_refused(finished, tmp_path):
+    """A manifest rewritten to match swapped files still names the disagreement (step, not hash)."""
+    other = tmp_path / "other"
+    assert _train(other, "--steps", "120").returncode == 0
+    folder = (finished / ckpt.CURRENT).resolve()
+    (folder / ckpt.MODEL).write_bytes(((other / ckpt.CURRENT).resolve() / ckpt.MODEL).read_bytes())
+    manifest = json.loads((folder / ckpt.MANIFEST).read_text())
+    manifest["files"][ckpt.MODEL] = {"bytes": (folder / ckpt.MODEL).stat().st_size,
+                                     "sha256": ckpt.file_sha256(folder / ckpt.MODEL)}
+    (folder / ckpt.MANIFEST).write_text(json.dumps(manifest))
+    done = _train(finished, "--steps", "300", "--resume")
+    assert done.returncode == 2 and "model.zip: step 120, but manifest.json says 240" in done.stderr
+
+
+def test_an_old_layout_checkpoint_is_refused_with_what_it_is(tmp_path):
+    out = tmp_path / "run"
+    assert _train(out, "--steps", "120").returncode == 0
+    folder = (out / ckpt.CURRENT).resolve()
+    for name in ckpt.LINKED:
+        (out / name).unlink()
+        (out / name).write_bytes((folder / name).read_bytes())
+    (out / ckpt.CURRENT).unlink()
+    done = _train(out, "--resume")
+    assert done.returncode == 2 and "older layout" in done.stderr
