@@ -191,6 +191,9 @@ def _add_sweep(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--gpus-per-trial", type=float, default=0.0)
     p.add_argument("--status", action="store_true",
                    help="print the progress view (done / running / partial, to resume / left) and exit")
+    p.add_argument("--allow-mixed-revisions", action="store_true",
+                   help="run from a source tree with uncommitted changes, or at another revision than the one "
+                        "the sweep (or a partial run of it) started at")
     p.set_defaults(func=_run_sweep)
 
 
@@ -202,7 +205,8 @@ def _run_sweep(args: argparse.Namespace) -> int:
     shows the status of that sweep), else the preset, else the defaults."""
     from pathlib import Path
 
-    from sb3_prodvi.experiments.sweep import PRESETS, plan, read_sweep_file, run_sweep, status_table, write_sweep_file
+    from sb3_prodvi.experiments.sweep import (PRESETS, check_revision, plan, read_sweep_file, run_sweep, status_table,
+                                              write_sweep_file)
 
     saved = read_sweep_file(Path(args.out))
     if saved and args.preset is not None and args.preset != saved.get("preset"):
@@ -218,7 +222,8 @@ def _run_sweep(args: argparse.Namespace) -> int:
     chosen = {k: v if v is not None else fallback.get(k) for k, v in chosen.items()}
     specs = plan(args.out, **{k: v for k, v in chosen.items() if k != "preset"})
     if not args.status:
-        write_sweep_file(Path(args.out), chosen)
+        revision = check_revision(specs, saved, allow_mixed=args.allow_mixed_revisions)
+        write_sweep_file(Path(args.out), chosen, revision)
         run_sweep(specs, address=args.address, cpus_per_trial=args.cpus_per_trial, gpus_per_trial=args.gpus_per_trial)
     print(status_table(specs))
     return 0

@@ -34,7 +34,8 @@ from sb3_prodvi.experiments.budgets import budget_label, budget_step, parse_budg
 from sb3_prodvi.experiments.report_md import format_markdown
 from sb3_prodvi.experiments.runs import Run, derive_variant, load_run, load_runs
 
-__all__ = ["Run", "derive_variant", "load_run", "load_runs", "build_report", "write_report", "VARIANT_ORDER"]
+__all__ = ["Run", "derive_variant", "load_run", "load_runs", "build_report", "revision_summary", "write_report",
+           "VARIANT_ORDER"]
 
 SUITES = ("gym", "dmc", "other")
 #: Table row order; other variants follow in name order, then ``deep``.
@@ -198,9 +199,22 @@ def build_report(runs: list[Run], budgets: Sequence[float] | None = None, reps: 
         "reps": reps, "seed": seed, "confidence": 0.95,
         "method": "stratified percentile bootstrap over runs within each task (rliable)",
         "runs": [{"path": r.path, "env_id": r.env_id, "algo": r.algo, "variant": r.variant, "seed": r.seed,
-                  "steps": r.steps, "finished": r.finished, "last_step": r.last_step} for r in runs],
+                  "steps": r.steps, "finished": r.finished, "last_step": r.last_step, "revisions": list(r.revisions)}
+                 for r in runs],
+        "revisions": revision_summary(runs),
         "sections": sections,
     }
+
+
+def revision_summary(runs: list[Run]) -> dict[str, Any]:
+    """``{"counts": {revision: runs that ran under it}, "mixed": bool}``: mixed when the runs ran
+    under more than one revision, under uncommitted changes (``+dirty``) or an unknown one."""
+    counts: dict[str, int] = {}
+    for r in runs:
+        for rev in r.revisions or ("unknown",):
+            counts[rev] = counts.get(rev, 0) + 1
+    mixed = len(counts) > 1 or any(rev.endswith("+dirty") or rev == "unknown" for rev in counts)
+    return {"counts": dict(sorted(counts.items())), "mixed": mixed}
 
 
 def write_report(root: str | Path, out: str | Path | None = None, budgets: Sequence[float] | None = None,

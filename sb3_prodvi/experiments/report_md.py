@@ -87,6 +87,13 @@ def format_markdown(report: dict[str, Any]) -> str:
         f"a run planned for fewer steps) {short}; the section notes name it.",
         "",
     ]
+    revs = report.get("revisions")
+    if revs:
+        what = (f"**Mixed revisions**: these runs ran under {len(revs['counts'])} code revisions or with uncommitted "
+                "changes, so they are not one experiment of one code." if revs["mixed"]
+                else "All runs ran under one committed code revision.")
+        lines += ["## Code revisions", "", what, "", _row(["revision", "runs"]), _row(["---"] * 2),
+                  *(_row([f"`{rev}`", str(n)]) for rev, n in revs["counts"].items()), ""]
     for sec in report["sections"]:
         lines += _section(sec)
     if partial:

@@ -32,11 +32,11 @@ _PACKAGES = ("sb3-prodvi", "torch", "stable-baselines3", "sb3-contrib", "gymnasi
              "shimmy", "dm-control", "ray", "rl-zoo3")
 
 __all__ = ["EVALUATIONS_LOG", "RUN_INFO", "append_evaluation", "evaluation_record", "normalized_return", "read_evaluations",
-           "run_metadata", "trim_evaluations", "write_run_info"]
+           "run_metadata", "run_revisions", "source_revision", "trim_evaluations", "write_run_info"]
 
 
-def _git_revision() -> str | None:
-    src = Path(__file__).resolve().parents[2]
+def _git_revision(src: Path) -> str | None:
+    """``<sha>`` of the checkout at ``src``, ``<sha>+dirty`` with uncommitted changes, None outside git."""
     try:
         rev = subprocess.run(["git", "-C", str(src), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10)
         dirty = subprocess.run(["git", "-C", str(src), "status", "--porcelain", "--untracked-files=no"],
@@ -46,6 +46,32 @@ def _git_revision() -> str | None:
     if rev.returncode != 0:
         return None
     return rev.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
+
+
+def source_revision(src: str | Path | None = None) -> str:
+    """The code this process runs: the git revision of the source (``+dirty`` with uncommitted
+    changes to tracked files), or ``sb3-prodvi <version>`` for an install that is not a git
+    checkout. ``src``: another source folder (default: this package's)."""
+    rev = _git_revision(Path(src) if src is not None else Path(__file__).resolve().parents[2])
+    if rev is not None:
+        return rev
+    try:
+        return f"sb3-prodvi {metadata.version('sb3-prodvi')}"
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
+def run_revisions(out: Path) -> list[str]:
+    """The revisions a run folder's ``run.json`` records: its start's, then each resume's."""
+    path = out / RUN_INFO
+    if not path.is_file():
+        return []
+    try:
+        info = json.loads(path.read_text())
+        revs = [info.get("git_revision")] + [r.get("git_revision") for r in info.get("resumes", [])]
+    except (ValueError, AttributeError, TypeError) as err:
+        raise ValueError(f"{path}: not a run info file ({err})") from None
+    return [r or "unknown" for r in revs]
 
 
 def run_metadata() -> dict[str, Any]:
@@ -59,7 +85,7 @@ def run_metadata() -> dict[str, Any]:
     return {
         "python": platform.python_version(),
         "versions": versions,
-        "git_revision": _git_revision(),
+        "git_revision": source_revision(),
         "machine": {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
                     "cpus": os.cpu_count()},
         "started": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),

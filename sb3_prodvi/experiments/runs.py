@@ -67,6 +67,7 @@ class Run:
     finished: bool
     eval_steps: np.ndarray
     scores: np.ndarray
+    revisions: tuple[str, ...] = ()  # the code revisions it ran under (run.json: start, then each resume)
 
     @property
     def family(self) -> str:
@@ -162,10 +163,13 @@ def load_run(folder: Path, root: Path | None = None) -> Run | None:
     by_step = _read_evaluations(folder / EVALUATIONS)
     if not by_step:
         return None
+    from sb3_prodvi.experiments.runlog import run_revisions
+
     steps = np.array(sorted(by_step))
     return Run(path=str(folder.relative_to(root)) if root else str(folder), env_id=str(config["env_id"]),
                algo=str(config["algo"]), variant=config["variant"], seed=config["seed"], steps=config["steps"],
-               finished=(folder / RESULT).is_file(), eval_steps=steps, scores=np.array([by_step[s] for s in steps]))
+               finished=(folder / RESULT).is_file(), eval_steps=steps, scores=np.array([by_step[s] for s in steps]),
+               revisions=tuple(dict.fromkeys(run_revisions(folder))))
 
 
 def _drop_duplicates(runs: list[Run]) -> tuple[list[Run], list[str]]:

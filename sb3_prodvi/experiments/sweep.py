@@ -32,7 +32,7 @@ from typing import Any
 from sb3_prodvi.experiments.errors import SweepRunsFailed
 from sb3_prodvi.experiments.train import TrainConfig
 
-__all__ = ["PRESETS", "RunSpec", "TASK_SETS", "is_running", "parse_variant", "plan", "read_sweep_file", "run_status",
+__all__ = ["PRESETS", "RunSpec", "TASK_SETS", "check_revision", "is_running", "parse_variant", "plan", "read_sweep_file", "run_status",
            "run_sweep", "status_table"]
 
 TASK_SETS = {
@@ -175,8 +175,9 @@ def status_table(specs: list[RunSpec]) -> str:
     return "\n".join(lines)
 
 
-def _run_one(config: dict[str, Any], threads: int) -> dict[str, Any]:
-    """One run in a Ray worker (or in this process): resume a checkpoint, else start afresh."""
+def _run_one(config: dict[str, Any], threads: int, distilled: str | None = None) -> dict[str, Any]:
+    """One run in a Ray worker (or in this process): resume a checkpoint, else start afresh.
+    ``distilled``: the cache path of its prior's distillation (Ray passes it once that task is done)."""
     import torch
 
     from sb3_prodvi.experiments.train import run_training
@@ -296,12 +297,18 @@ def run_sweep(specs: list[RunSpec], *, address: str | None = None, cpus_per_tria
         options = {"num_cpus": cpus_per_trial, "num_gpus": gpus_per_trial}
         distill = ray.remote(_distill_one).options(**options)
         train = ray.remote(_run_one).options(**options)
-        leaders = {}
+        # a prior run waits for its distillation only (a Ray argument), so the backbone runs train meanwhile;
+        # submitted seed by seed, each distillation just before the runs that need it
+        distilled: dict[tuple, Any] = {}
+        pending = {}
         for s in todo:
-            if s.config.prior_k is not None and s.status() == "pending":
-                leaders.setdefault(_distill_key(s.config), s)
-        ray.get([distill.remote(asdict(s.config), threads) for s in leaders.values()])
-        pending = {train.remote(asdict(s.config), threads): s for s in todo}
+            ref = None
+            if s.config.prior_k is not None:
+                key = _distill_key(s.config)
+                if key not in distilled and s.status() == "pending":
+                    distilled[key] = distill.remote(asdict(s.config), threads)
+                ref = distilled.get(key)
+            pending[train.remote(asdict(s.config), threads, ref)] = s
         bar = None
         if progress:
             from tqdm.auto import tqdm
@@ -327,6 +334,34 @@ def run_sweep(specs: list[RunSpec], *, address: str | None = None, cpus_per_tria
     return {k: sum(s.status() == k for s in specs) for k in ("done", "partial", "pending")}
 
 
+def check_revision(specs: list[RunSpec], saved: dict[str, Any], allow_mixed: bool = False,
+                   current: str | None = None) -> str:
+    """The code revision to run the sweep's runs under (:func:`.runlog.source_revision`).
+
+    Refused unless ``allow_mixed``: a source tree with uncommitted changes, a revision other than
+    the one ``sweep.json`` was started at (``saved["revision"]``), or one a partial run has run under.
+    ``current``: the revision of this source (default :func:`.runlog.source_revision`).
+    """
+    from sb3_prodvi.experiments.runlog import run_revisions, source_revision
+
+    current = current or source_revision()
+    if allow_mixed:
+        return current
+    hint = "or pass --allow-mixed-revisions"
+    if current.endswith("+dirty"):
+        raise ValueError(f"the source tree has uncommitted changes ({current}); a sweep runs from one committed "
+                         f"revision: commit them, run from a clean worktree (git worktree add DIR REV), {hint}")
+    if saved.get("revision") and saved["revision"] != current:
+        raise ValueError(f"this sweep was started at revision {saved['revision']}, this source is {current}: resume "
+                         f"it from a worktree at that revision (git worktree add DIR {saved['revision']}), {hint}")
+    for s in specs:
+        other = [rev for rev in run_revisions(s.out) if rev != current] if s.status() == "partial" else []
+        if other:
+            raise ValueError(f"{s.out} ran under revision {other[0]}, this source is {current}: resume it at "
+                             f"that revision, {hint}")
+    return current
+
+
 def read_sweep_file(out: Path) -> dict[str, Any]:
     """The settings of an earlier ``prodvi sweep --out DIR`` (empty when there is none)."""
     path = Path(out) / "sweep.json"
@@ -338,7 +373,16 @@ def read_sweep_file(out: Path) -> dict[str, Any]:
         raise ValueError(f"{path} is not a sweep settings file ({err}); move it away or fix it") from err
 
 
-def write_sweep_file(out: Path, args: dict[str, Any]) -> None:
-    """``DIR/sweep.json``: the command's settings, so the exact sweep can be rerun or resumed."""
+def write_sweep_file(out: Path, args: dict[str, Any], revision: str | None = None) -> None:
+    """``DIR/sweep.json``: the command's settings, so the exact sweep can be rerun or resumed, and
+    ``revision``, the code it runs under (the first one stays; later different ones, allowed by
+    ``--allow-mixed-revisions``, are listed under ``"revisions"``)."""
+    from sb3_prodvi.experiments.atomic import atomic_text
+
     out.mkdir(parents=True, exist_ok=True)
-    (out / "sweep.json").write_text(json.dumps(args, indent=2, default=str))
+    saved = read_sweep_file(out)
+    record = dict(args)
+    if revision is not None:
+        record["revision"] = saved.get("revision") or revision
+        record["revisions"] = list(dict.fromkeys([*saved.get("revisions", [record["revision"]]), revision]))
+    atomic_text(out / "sweep.json", json.dumps(record, indent=2, default=str))
