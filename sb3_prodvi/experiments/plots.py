@@ -3,7 +3,8 @@
 Per section (family x suite), in ``OUT/plots/``:
 
 * ``<family>_<suite>_curves.png`` — a panel per task: mean over seeds vs env steps with its 95%
-  bootstrap band, one line per variant;
+  bootstrap band, one line per variant, and the paper's cells of that task and variant as
+  diamonds with their CIs (:mod:`sb3_prodvi.paper_results`);
 * ``<family>_<suite>_aggregate_iqm.png`` — IQM over runs x tasks vs the fraction of the planned steps,
   with its 95% stratified bootstrap band;
 * ``<family>_<suite>_intervals.png`` — mean and IQM with 95% CIs per variant, a row per budget
@@ -53,9 +54,11 @@ def _legend(fig, variants: list[str], colors: dict[str, Any], partial: set[str])
 
 
 def plot_curves(path: Path, title: str, panels: dict[str, dict[str, Any]], variants: list[str],
-                xlabel: str, ylabel: str) -> Path:
+                xlabel: str, ylabel: str, points: dict[str, dict[str, list[dict[str, float]]]] | None = None) -> Path:
     """One panel per key of ``panels`` (``{panel: {variant: {"x", "point", "lo", "hi", "partial"}}}``);
-    a partial variant's curve stops at its partial runs' last evaluation."""
+    a partial variant's curve stops at its partial runs' last evaluation. ``points``: the paper's
+    cells per panel and variant (``{"x", "point", "lo", "hi"}``), drawn as diamonds with CI bars
+    in the variant's colour."""
     plt = _pyplot()
     n = max(len(panels), 1)
     cols = min(n, 4)
@@ -66,6 +69,10 @@ def plot_curves(path: Path, title: str, panels: dict[str, dict[str, Any]], varia
     colors = _colors(variants)
     for ax, (name, curves) in zip(axes.flat, panels.items()):
         _draw(ax, curves, colors)
+        for v, pts in (points or {}).get(name, {}).items():
+            if v in colors:
+                ax.errorbar([p["x"] for p in pts], [p["point"] for p in pts], fmt="D", ms=5, capsize=3,
+                            color=colors[v], yerr=[[p["point"] - p["lo"] for p in pts], [p["hi"] - p["point"] for p in pts]])
         ax.set_title(name, fontsize=10)
         ax.set_xlabel(xlabel)
         ax.set_ylabel(ylabel)
@@ -129,8 +136,10 @@ def plot_report(report: dict[str, Any], out: Path) -> list[Path]:
         ylabel = sec["score"]
         curves = sec.get("curves") or {}
         if curves.get("per_task"):
-            written.append(plot_curves(folder / f"{name}_curves.png", f"{head}: mean over seeds, 95% bootstrap CI",
-                                       curves["per_task"], sec["variants"], "env steps", ylabel))
+            paper = curves.get("paper") or None
+            written.append(plot_curves(folder / f"{name}_curves.png", f"{head}: mean over seeds, 95% bootstrap CI"
+                                       + ("; ◆ the paper (5 seeds, 95% CI)" if paper else ""),
+                                       curves["per_task"], sec["variants"], "env steps", ylabel, points=paper))
         if curves.get("aggregate_iqm"):
             written.append(plot_curves(folder / f"{name}_aggregate_iqm.png",
                                        f"{head}: IQM over runs × tasks, 95% CI",

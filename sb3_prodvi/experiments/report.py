@@ -87,7 +87,8 @@ def _budget_table(groups: dict[str, dict[str, list[Run]]], budget: float, planne
             est = aggregate.interval_estimates({"x": np.array([[h[2]] for h in hits])}, ("mean",), reps, seed)["x"]
             per_task.setdefault(task, {})[variant] = {
                 "mean": est["mean"].as_dict(), "n": len(hits), "seeds": [h[0].seed for h in hits],
-                "scores": [h[2] for h in hits], "steps": [h[1] for h in hits], "short": any(h[3] for h in hits)}
+                "scores": [h[2] for h in hits], "steps": [h[1] for h in hits], "short": any(h[3] for h in hits),
+                **_beside_paper(hits, task, variant, budget, reps, seed)}
         if not scored:
             continue
         missing = sorted(section_tasks - set(scored))
@@ -108,6 +109,47 @@ def _budget_table(groups: dict[str, dict[str, list[Run]]], budget: float, planne
     table = {"budget": budget, "absolute": budget > 1, "label": budget_label(budget, planned),
              "aggregate": agg, "per_task": per_task}
     return table, notes
+
+
+def _beside_paper(hits: list[tuple[Run, int, float, bool]], task: str, variant: str, budget: float, reps: int,
+                  seed: int) -> dict[str, Any]:
+    """``{"paper": ..., "raw": ..., "overlap": ...}`` where the paper has this (task, variant, budget):
+    the paper's raw-return cell, ours in the same units (mean raw return over seeds, 95% bootstrap
+    CI), and whether the two intervals overlap. Empty elsewhere (fractional budgets included)."""
+    from sb3_prodvi.paper_results import PAPER_SOURCE, paper_cell
+
+    cell = paper_cell(hits[0][0].family, task, variant, budget) if budget > 1 else None
+    if cell is None:
+        return {}
+    raw = np.array([[aggregate.score_at_budget(r.eval_steps, r.scores, step)[1]] for r, step, _, _ in hits])
+    ours = aggregate.interval_estimates({"x": raw}, ("mean",), reps, seed)["x"]["mean"]
+    return {"paper": {"mean": cell.mean, "lo": cell.lo, "hi": cell.hi, "table": cell.table, "source": PAPER_SOURCE},
+            "raw": ours.as_dict(), "overlap": bool(ours.lo <= cell.hi and cell.lo <= ours.hi)}
+
+
+def _paper_points(groups: dict[str, dict[str, list[Run]]], planned: list[int]) -> dict[str, Any]:
+    """The paper's cells for the per-task curve panels, in the section's units: ``{task: {variant:
+    [{"x", "point", "lo", "hi"}]}}`` at the paper's budgets up to the longest planned run, and
+    at its first budget (0.25M) always, so a shorter sweep shows where the paper is next."""
+    from sb3_prodvi.paper_results import PAPER_BUDGETS, paper_cell
+    from sb3_prodvi.scores import normalized_score
+
+    out: dict[str, Any] = {}
+    for variant, tasks in groups.items():
+        for task, runs in tasks.items():
+            family, suite = runs[0].family, runs[0].suite
+            points = []
+            for b in PAPER_BUDGETS:
+                cell = paper_cell(family, task, variant, b)
+                if cell is None or (b > max(planned) and b != PAPER_BUDGETS[0]):
+                    continue
+                vals = [cell.mean, cell.lo, cell.hi]
+                if suite == "gym":
+                    vals = [float(normalized_score(task, x, reference=f"deep_{family}")) for x in vals]
+                points.append({"x": b, "point": vals[0], "lo": vals[1], "hi": vals[2]})
+            if points:
+                out.setdefault(task, {})[variant] = points
+    return out
 
 
 def _common_runs(tasks: dict[str, list[Run]]) -> dict[str, list[Run]]:
@@ -193,7 +235,8 @@ def build_report(runs: list[Run], budgets: Sequence[float] | None = None, reps: 
             sections.append({"family": family, "suite": suite, "score": score_label(family, suite),
                              "variants": list(groups), "tasks": sorted({r.env_id for r in chosen}),
                              "steps": planned, "budget_rule": rule, "budgets": tables, "notes": notes,
-                             "curves": _curves(groups, reps, seed) if curves else None})
+                             "curves": {**_curves(groups, reps, seed), "paper": _paper_points(groups, planned)}
+                             if curves else None})
     return {
         "budgets": None if requested is None else list(requested), "include_short": include_short,
         "reps": reps, "seed": seed, "confidence": 0.95,

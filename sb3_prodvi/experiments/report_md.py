@@ -42,6 +42,22 @@ def _aggregate_table(sec: dict[str, Any], fmt: str) -> list[str]:
     return lines + [""]
 
 
+def _beside_paper(sec: dict[str, Any], t: dict[str, Any]) -> list[str]:
+    """Ours beside the paper where the paper has the (task, variant, budget): raw returns."""
+    pairs = [(task, v, cell) for task in sec["tasks"] for v, cell in t["per_task"].get(task, {}).items()
+             if "paper" in cell]
+    if not pairs:
+        return []
+    lines = [f"**Beside the paper at {t['label']}**: raw episode return, mean over seeds with 95% bootstrap CI "
+             f"(the paper: 5 seeds, {pairs[0][2]['paper']['source']})", "",
+             _row(["task", "variant", "ours", "seeds", "paper", "intervals overlap"]), _row(["---"] * 6)]
+    for task, v, cell in pairs:
+        p = cell["paper"]
+        lines.append(_row([f"`{task}`", v, _cell(cell["raw"], ".0f", cell["short"]), str(cell["n"]),
+                           f"{p['mean']:.0f} [{p['lo']:.0f}, {p['hi']:.0f}]", "yes" if cell["overlap"] else "**no**"]))
+    return lines + [""]
+
+
 def _section(sec: dict[str, Any]) -> list[str]:
     fmt = ".3f" if sec["suite"] == "gym" else ".1f"
     title = f"{_FAMILY[sec['family']]} · {_SUITE[sec['suite']]} — {sec['score']}"
@@ -58,6 +74,7 @@ def _section(sec: dict[str, Any]) -> list[str]:
             lines.append(_row([f"`{task}`", *(f"{_cell(row[v]['mean'], fmt, row[v]['short'])} ({row[v]['n']})"
                                               if v in row else "–" for v in sec["variants"])]))
         lines.append("")
+        lines += _beside_paper(sec, t)
     if sec["notes"]:
         lines += ["Notes:", "", *(f"- {n}" for n in sec["notes"]), ""]
     return lines
