@@ -6,6 +6,9 @@
   float64 observations to float32, so a model saved before that cast, or on a hand-built float64
   env, still loads into today's env and the other way round. The model then takes the env's
   space (the replay buffer stores float32 either way).
+* A file is refused with one line when its saved policy is not this class's (a plain SB3 TD3
+  zip given to ``ProDVITD3.load``, a ProDVI zip to ``DeepTD3.load``, ...): SB3 would load it
+  silently and ``learn()`` fail deep inside. A missing file is named as the caller wrote it.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ from gymnasium import spaces
 
 from sb3_prodvi.common.buffers import float32_space
 
-__all__ = ["FlexibleLoadMixin", "same_but_float_dtype"]
+__all__ = ["FlexibleLoadMixin", "check_saved_policy", "model_file", "same_but_float_dtype"]
 
 
 def same_but_float_dtype(a: spaces.Space, b: spaces.Space) -> bool:
@@ -31,21 +34,75 @@ def same_but_float_dtype(a: spaces.Space, b: spaces.Space) -> bool:
     return fa.dtype == fb.dtype == np.float32 and np.array_equal(fa.low, fb.low) and np.array_equal(fa.high, fb.high)
 
 
-def _saved_observation_space(path: Any, custom_objects: dict[str, Any] | None) -> spaces.Space | None:
-    from stable_baselines3.common.save_util import json_to_data
+def model_file(path: Any) -> Any:
+    """The file SB3's ``load`` opens for ``path``: ``path``, else ``path.zip`` (SB3's rule).
 
+    :raises FileNotFoundError: naming ``path`` as given (SB3 names its own ``path.zip.zip`` guess).
+    A file object is returned as is.
+    """
     if not isinstance(path, (str, pathlib.Path)):
-        return None  # a file object: leave it to SB3
-    path = pathlib.Path(path)
-    if not path.exists() and path.with_suffix(".zip").exists():
-        path = path.with_suffix(".zip")
+        return path
+    given = pathlib.Path(path)
+    for candidate in (given, pathlib.Path(f"{given}.zip")):
+        if candidate.is_file():
+            return candidate
+    if given.is_dir():
+        raise FileNotFoundError(f"{path} is a folder, not a saved model (.zip)")
+    raise FileNotFoundError(f"{path}: no such model file" + ("" if given.suffix == ".zip" else f" (nor {path}.zip)"))
+
+
+def _saved_data(path: Any) -> dict[str, Any] | None:
+    """The JSON ``data`` of a saved model (values still serialised); None for a file object or a
+    file SB3's own load will report."""
+    if not isinstance(path, pathlib.Path):
+        return None
     try:
         with zipfile.ZipFile(path) as archive:
-            data = json.loads(archive.read("data").decode())
-    except (OSError, KeyError, zipfile.BadZipFile, json.JSONDecodeError):
-        return None  # SB3's own load reports it
-    space = json_to_data(json.dumps({"observation_space": data.get("observation_space")}), custom_objects)
-    return space.get("observation_space")
+            return dict(json.loads(archive.read("data").decode()))
+    except (OSError, KeyError, ValueError, TypeError, zipfile.BadZipFile):
+        return None
+
+
+def _saved_value(data: dict[str, Any] | None, key: str, custom_objects: dict[str, Any] | None) -> Any:
+    from stable_baselines3.common.save_util import json_to_data
+
+    if not data or key not in data:
+        return None
+    return json_to_data(json.dumps({key: data[key]}), custom_objects).get(key)
+
+
+# what a saved policy class says the file is: (package, algorithm); the nearest base in its MRO wins
+_ALGORITHM_OF_POLICY = {
+    "sb3_prodvi.td3.policies.ProDVITD3Policy": ("sb3_prodvi", "ProDVITD3"),
+    "sb3_prodvi.sac.policies.ProDVISACPolicy": ("sb3_prodvi", "ProDVISAC"),
+    "sb3_prodvi.deep.policies.DeepTD3Policy": ("sb3_prodvi", "DeepTD3"),
+    "sb3_prodvi.deep.policies.DeepSACPolicy": ("sb3_prodvi", "DeepSAC"),
+    "stable_baselines3.td3.policies.TD3Policy": ("stable_baselines3", "TD3"),
+    "stable_baselines3.sac.policies.SACPolicy": ("stable_baselines3", "SAC"),
+    "stable_baselines3.dqn.policies.DQNPolicy": ("stable_baselines3", "DQN"),
+    "stable_baselines3.common.policies.ActorCriticPolicy": ("stable_baselines3", "PPO"),
+}
+
+
+def check_saved_policy(cls: type, path: Any, data: dict[str, Any] | None,
+                       custom_objects: dict[str, Any] | None) -> None:
+    """Refuse a file whose saved policy class is not ``cls``'s (``cls.policy_aliases["MlpPolicy"]``
+    or a subclass of it), saying what the file holds and how to load it.
+
+    A ``policy_class`` given in ``custom_objects`` replaces the saved one, as in SB3's load.
+    """
+    expected = getattr(cls, "policy_aliases", {}).get("MlpPolicy")
+    saved = (custom_objects or {}).get("policy_class") or _saved_value(data, "policy_class", custom_objects)
+    if expected is None or not isinstance(saved, type) or issubclass(saved, expected):
+        return  # nothing to compare (SB3 reports an unreadable file itself)
+    owner = next((_ALGORITHM_OF_POLICY[f"{c.__module__}.{c.__qualname__}"] for c in saved.__mro__
+                  if f"{c.__module__}.{c.__qualname__}" in _ALGORITHM_OF_POLICY), None)
+    if owner is None:
+        raise ValueError(f"{path} holds a model with policy {saved.__module__}.{saved.__qualname__}, not a "
+                         f"{cls.__name__} one (policy {expected.__name__})")
+    package, algo = owner
+    raise ValueError(f"{path} holds a {package} {algo} model (policy {saved.__name__}), not a {cls.__name__} one: "
+                     f"load it with {package}.{algo}.load")
 
 
 def make_env_for(env: Any, normalize: bool) -> Any:
@@ -65,9 +122,14 @@ class FlexibleLoadMixin:
 
     @classmethod
     def load(cls, path: Any, env: Any = None, custom_objects: dict[str, Any] | None = None, **kwargs: Any):
+        """SB3 ``load`` after checking the file holds this class's model (see the module docstring);
+        ``env`` may be an id (built with ``make_env``)."""
+        path = model_file(path)
+        data = _saved_data(path)
+        check_saved_policy(cls, path, data, custom_objects)
         env = make_env_for(env, cls.normalizes_observations)
         if env is not None:
-            saved = _saved_observation_space(path, custom_objects)
+            saved = _saved_value(data, "observation_space", custom_objects)
             if saved is not None and saved != env.observation_space and same_but_float_dtype(saved, env.observation_space):
                 custom_objects = {**(custom_objects or {}), "observation_space": env.observation_space}
         return super().load(path, env=env, custom_objects=custom_objects, **kwargs)  # type: ignore[misc]
