@@ -231,3 +231,15 @@ def test_a_fraction_of_runs_planned_for_different_steps_is_labelled_as_a_fractio
     assert budget_label(0.29, [20_000, 40_000]) == "29% of planned steps"  # not 0.29: float rounding
     assert budget_label(0.125, [20_000, 40_000]) == "0.125 of planned steps"
     assert budget_label(0.25, [20_000, 20_000]) == "5k" and budget_label(250_000, [20_000, 40_000]) == "0.25M"
+
+
+def test_a_result_json_that_disagrees_with_its_log_is_named(tmp_path, capsys):
+    folder = _run(tmp_path, "r", "Hopper-v5", 200, {100: [10.0], 200: [20.0, 30.0]})
+    (folder / "result.json").write_text(json.dumps({"steps": 200, "final_return": 25.0}))
+    load_runs(tmp_path)  # the log's evaluation at step 200: mean 25
+    (folder / "result.json").write_text(json.dumps({"steps": 200, "final_return": 25.5}))
+    with pytest.raises(ValueError, match=r"result.json: final_return 25.5 at step 200 disagrees with "
+                                         r"evaluations.jsonl \(25.0\)"):
+        load_runs(tmp_path)
+    assert main(["report", str(tmp_path), "--no-plots"]) == 2
+    assert "result.json: final_return 25.5" in capsys.readouterr().err

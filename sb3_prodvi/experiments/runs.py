@@ -153,16 +153,38 @@ def _read_config(path: Path) -> dict[str, Any]:
     return config
 
 
+def _check_result(path: Path, by_step: dict[int, float]) -> None:
+    """``result.json``'s ``final_return`` is its log's evaluation at the run's last step, to the digit.
+
+    :raises ValueError: naming the file, when it reports a number its log does not hold.
+    """
+    if not path.is_file():
+        return
+    try:
+        result = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path}: not JSON ({exc})") from None
+    if not isinstance(result, dict) or "final_return" not in result:
+        return  # a bare "finished" marker
+    step = int(result.get("steps", max(by_step)))
+    logged = by_step.get(step)
+    if logged is None or not np.isclose(float(result["final_return"]), logged, rtol=1e-9, atol=1e-9):
+        raise ValueError(f"{path}: final_return {result['final_return']} at step {step} disagrees with "
+                         f"{EVALUATIONS} ({'no evaluation at that step' if logged is None else logged})")
+
+
 def load_run(folder: Path, root: Path | None = None) -> Run | None:
     """The run in ``folder``; None when it has no evaluation yet.
 
     :raises ValueError: naming the file: ``config.json`` is not JSON, lacks a required key or
-        names an unknown ``algo``, or a line of ``evaluations.jsonl`` is not an evaluation.
+        names an unknown ``algo``, a line of ``evaluations.jsonl`` is not an evaluation, or
+        ``result.json`` reports a final return its log does not hold.
     """
     config = _read_config(folder / CONFIG)
     by_step = _read_evaluations(folder / EVALUATIONS)
     if not by_step:
         return None
+    _check_result(folder / RESULT, by_step)
     from sb3_prodvi.experiments.runlog import run_revisions
 
     steps = np.array(sorted(by_step))
