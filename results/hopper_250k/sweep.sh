@@ -1,0 +1,54 @@
+#!/usr/bin/env bash
+# The evidence sweep of issue 15: Hopper-v5, backbone vs backbone+prodvi (prior #1, the paper's 7M x 5
+# epochs, alpha 0.5), seeds 42,99,123,520,668, learning_starts 25k, evaluation every 5k over 10 episodes,
+# width 450, run from a git worktree pinned at one revision (checkpoints stay there, outside the repo).
+#
+#   results/hopper_250k/sweep.sh start    # make the worktree if missing, put the committed logs back, run (background)
+#   results/hopper_250k/sweep.sh sync     # copy the runs' logs (no checkpoints) into results/hopper_250k/runs
+#   results/hopper_250k/sweep.sh status   # the sweep's progress view
+#
+# STEPS=100000 (stage 1, the default) or STEPS=250000 (stage 2: extends the finished runs from their checkpoints).
+set -euo pipefail
+REV=c50e310f9f4c2ecd3725a7268e8e72f45d44e7d1  # the revision every run of this sweep runs under
+HERE="$(cd "$(dirname "$0")" && pwd)"
+REPO="$(git -C "$HERE" rev-parse --show-toplevel)"
+WT="${PRODVI_WORKTREE:-$(dirname "$REPO")/hopper_wt}"
+SWEEP="$WT/sweeps/hopper_250k"
+run() {
+  cd "$WT"
+  PYTHONPATH="$WT" PRODVI_CACHE="$WT/.cache" MUJOCO_GL=disable OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 \
+    nice -n 10 python -m sb3_prodvi.cli sweep --out "$SWEEP" "$@"
+}
+copy_logs() {  # FROM TO keep|overwrite: sweep.json and the runs' logs, never checkpoints
+  python - "$@" <<'PY'
+import shutil, sys
+from pathlib import Path
+src, dst, mode = Path(sys.argv[1]), Path(sys.argv[2]), sys.argv[3]
+logs = {"config.json", "evaluations.jsonl", "result.json", "run.json"}
+for f in [src / "sweep.json", *sorted((src / "runs").rglob("*"))]:
+    rel = f.relative_to(src)
+    if not f.is_file() or "checkpoints" in rel.parts or not (
+            f.name in logs | {"sweep.json"} or f.name.endswith((".monitor.csv", ".log")) and not f.is_symlink()):
+        continue
+    if mode == "keep" and (dst / rel).exists():
+        continue
+    (dst / rel).parent.mkdir(parents=True, exist_ok=True)
+    shutil.copy2(f, dst / rel)
+PY
+}
+case "${1:-status}" in
+  start)
+    [ -d "$WT" ] || git -C "$REPO" worktree add "$WT" "$REV"
+    [ "$(git -C "$WT" rev-parse HEAD)" = "$REV" ] || { echo "$WT is not at $REV" >&2; exit 2; }
+    mkdir -p "$SWEEP"
+    # logs of runs this machine does not have yet (a new machine: finished runs count as done, partial ones restart)
+    [ -d "$HERE/runs" ] && copy_logs "$HERE" "$SWEEP" keep
+    run --tasks Hopper-v5 --algo td3 --variants backbone,backbone+prodvi --seeds 42,99,123,520,668 \
+      --steps "${STEPS:-100000}" --learning-starts 25000 --eval-freq 5000 --eval-episodes 10 \
+      > "$WT/sweep_driver.log" 2>&1 &
+    echo "sweep started in the background: $WT/sweep_driver.log" ;;
+  sync)
+    copy_logs "$SWEEP" "$HERE" overwrite ;;
+  status) run --status ;;
+  *) echo "usage: $0 start|sync|status" >&2; exit 2 ;;
+esac
