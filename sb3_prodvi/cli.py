@@ -75,6 +75,9 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
                         "unless --resume (default: save nothing)")
     p.add_argument("--resume", action="store_true",
                    help="continue the run in --out from its last checkpoint up to --steps in total")
+    p.add_argument("--restart", action="store_true",
+                   help="start the run in --out again from step 0: only for a run that stopped before its "
+                        "first checkpoint (its logs are removed; a checkpointed run is refused)")
     p.add_argument("--device", type=_device, default="auto", help="torch device: auto, cpu, cuda[:N] or mps")
     p.add_argument("--prior", type=_positive, default=None, metavar="K",
                    help="distil prior #K of the env into the encoder first (ProDVI); default: none")

@@ -123,3 +123,20 @@ def test_an_old_layout_checkpoint_is_refused_with_what_it_is(tmp_path):
     (out / ckpt.CURRENT).unlink()
     done = _train(out, "--resume")
     assert done.returncode == 2 and "older layout" in done.stderr
+
+
+def test_a_run_killed_before_its_first_checkpoint_restarts_with_restart(tmp_path, uninterrupted):
+    out = tmp_path / "run"
+    assert _train(out, kill_at="start@1").returncode == -9  # evaluated at step 60, killed before checkpointing it
+    assert (out / "evaluations.jsonl").is_file() and not (out / ckpt.CURRENT).exists()
+    before = _snapshot(out)
+    refused = _train(out, "--resume")
+    assert refused.returncode == 2 and "no checkpoint yet" in refused.stderr and "--restart" in refused.stderr
+    assert _snapshot(out) == before
+    both = _train(out, "--resume", "--restart")
+    assert both.returncode == 2 and "pass one" in both.stderr
+    restarted = _train(out, "--restart")
+    assert restarted.returncode == 0, restarted.stderr
+    assert _outcome(out)[0] == uninterrupted[0]  # the same run as one never killed
+    again = _train(out, "--restart")  # now it has a checkpoint: refused, nothing lost
+    assert again.returncode == 2 and "holds a checkpoint; --resume continues it" in again.stderr

@@ -92,7 +92,7 @@ def test_td3_exploration_noise_default_and_off():
 
 @pytest.mark.parametrize("algo", ALGOS)
 def test_bad_env_is_a_clear_error(algo):
-    with pytest.raises(ValueError, match="ProDVI supports flat Box observations and Box actions"):
+    with pytest.raises(ValueError, match=f"{algo.__name__} supports flat Box observations and Box actions"):
         algo("MlpPolicy", "CartPole-v1")
 
 

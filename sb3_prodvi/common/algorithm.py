@@ -277,6 +277,7 @@ class EncoderCriticAlgorithm(FlexibleLoadMixin, UniformWarmupMixin):
         normalised by them.
         """
         env = validate_env_spaces(env)  # an id becomes make_env(id); checked before SB3's asserts
+        refuse_memory_optimized_buffer(bool(kwargs.get("optimize_memory_usage", False)))  # before the buffer is built
         with warnings.catch_warnings():  # said when the model was built; the saved policy_kwargs repeat it
             warnings.filterwarnings("ignore", message="(activation_fn|net_arch)=.* the actor only")
             model = super().load(path, env=env, **kwargs)  # type: ignore[misc]
@@ -333,6 +334,22 @@ def encoder_critic_constructor_defaults(
     )
 
 
+def refuse_memory_optimized_buffer(optimize_memory_usage: bool) -> None:
+    """SB3's ``optimize_memory_usage=True`` is refused with a clear error (``False`` is accepted).
+
+    The memory-optimised buffer keeps one observation array and reads a transition's next
+    observation from the following slot, which the next episode's first observation overwrites at
+    every episode end: the auxiliary decoder's target (and, at a time limit, the bootstrap) would
+    be the wrong observation. ``LAPReplayBuffer`` has no such mode either.
+    """
+    if optimize_memory_usage:
+        raise ValueError(
+            "ProDVI supports optimize_memory_usage=False only: the memory-optimised replay buffer overwrites "
+            "each episode's last next observation with the next episode's first one, the auxiliary decoder's "
+            "target; LAPReplayBuffer stores observations and next observations as float32 instead."
+        )
+
+
 __all__ = [
     "EncoderCriticAlgorithm",
     "copy_into_target",
@@ -341,5 +358,6 @@ __all__ = [
     "env_id_of",
     "frozen_parameters",
     "prepare_normalized_env",
+    "refuse_memory_optimized_buffer",
     "validate_env_spaces",
 ]

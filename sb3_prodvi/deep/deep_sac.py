@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import Any, ClassVar, TypeVar
 
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
@@ -13,6 +13,9 @@ from sb3_prodvi.common.loading import FlexibleLoadMixin
 from sb3_prodvi.deep._common import checked_env
 from sb3_prodvi.deep.policies import DeepSACPolicy, running_stats_and_sn_vectors
 from sb3_prodvi.hyperparams import OPTIM
+
+
+SelfDeepSAC = TypeVar("SelfDeepSAC", bound="DeepSAC")
 
 
 class DeepSAC(FlexibleLoadMixin, UniformWarmupMixin, SAC):
@@ -43,7 +46,7 @@ class DeepSAC(FlexibleLoadMixin, UniformWarmupMixin, SAC):
     ):
         super().__init__(
             policy,
-            checked_env(env, verbose),  # type: ignore[arg-type]
+            checked_env(env, verbose, "DeepSAC"),  # type: ignore[arg-type]
             learning_rate=learning_rate,
             buffer_size=buffer_size,
             learning_starts=learning_starts,
@@ -59,3 +62,9 @@ class DeepSAC(FlexibleLoadMixin, UniformWarmupMixin, SAC):
         # Also hard-copy the spectral-norm vectors into the target (see running_stats_and_sn_vectors).
         self.batch_norm_stats = running_stats_and_sn_vectors(self.critic)
         self.batch_norm_stats_target = running_stats_and_sn_vectors(self.critic_target)
+
+    def learn(self: SelfDeepSAC, total_timesteps: int, callback: Any = None, log_interval: int = 4,
+              tb_log_name: str = "DeepSAC", reset_num_timesteps: bool = True, progress_bar: bool = False) -> SelfDeepSAC:
+        """SB3's ``learn``; tensorboard runs are named ``DeepSAC_<n>`` (SB3's ``SAC`` would write ``SAC_<n>``)."""
+        return super().learn(total_timesteps=total_timesteps, callback=callback, log_interval=log_interval,
+                             tb_log_name=tb_log_name, reset_num_timesteps=reset_num_timesteps, progress_bar=progress_bar)

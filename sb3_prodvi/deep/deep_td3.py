@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import Any, ClassVar, TypeVar
 
 from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.policies import BasePolicy
@@ -15,6 +15,9 @@ from sb3_prodvi.deep._common import checked_env, gaussian_exploration_noise
 from sb3_prodvi.deep.policies import DeepTD3Policy, running_stats_and_sn_vectors
 from sb3_prodvi.hyperparams import OPTIM
 from sb3_prodvi.hyperparams import TD3 as TD3_DEFAULTS
+
+
+SelfDeepTD3 = TypeVar("SelfDeepTD3", bound="DeepTD3")
 
 
 class DeepTD3(FlexibleLoadMixin, UniformWarmupMixin, TD3):
@@ -54,7 +57,7 @@ class DeepTD3(FlexibleLoadMixin, UniformWarmupMixin, TD3):
     ):
         super().__init__(
             policy,
-            checked_env(env, verbose),  # type: ignore[arg-type]
+            checked_env(env, verbose, "DeepTD3"),  # type: ignore[arg-type]
             learning_rate=learning_rate,
             buffer_size=buffer_size,
             learning_starts=learning_starts,
@@ -79,3 +82,9 @@ class DeepTD3(FlexibleLoadMixin, UniformWarmupMixin, TD3):
         # Also hard-copy the spectral-norm vectors into the targets (see running_stats_and_sn_vectors).
         self.critic_batch_norm_stats = running_stats_and_sn_vectors(self.critic)
         self.critic_batch_norm_stats_target = running_stats_and_sn_vectors(self.critic_target)
+
+    def learn(self: SelfDeepTD3, total_timesteps: int, callback: Any = None, log_interval: int = 4,
+              tb_log_name: str = "DeepTD3", reset_num_timesteps: bool = True, progress_bar: bool = False) -> SelfDeepTD3:
+        """SB3's ``learn``; tensorboard runs are named ``DeepTD3_<n>`` (SB3's ``TD3`` would write ``TD3_<n>``)."""
+        return super().learn(total_timesteps=total_timesteps, callback=callback, log_interval=log_interval,
+                             tb_log_name=tb_log_name, reset_num_timesteps=reset_num_timesteps, progress_bar=progress_bar)

@@ -87,7 +87,7 @@ def save_checkpoint(model: Any, out: Path, eval_env: Any = None) -> Path:
     root.mkdir(exist_ok=True)
     folder = root / f"step-{step:09d}-{secrets.token_hex(4)}"
     folder.mkdir()
-    state = {"num_timesteps": step, "rng": capture_rng(), "env": capture_vec_env(model.env),
+    state = {"num_timesteps": step, "rng": capture_rng(model), "env": capture_vec_env(model.env),
              "eval_env": None if eval_env is None else capture_vec_env(eval_env)}
     writers: dict[str, Callable[[Path], Any]] = {
         BUFFER: model.save_replay_buffer,
@@ -228,7 +228,7 @@ def restore_run_state(checkpoint: Checkpoint, model: Any, eval_env: Any = None) 
     restored = restore_vec_env(model.env, state["env"])
     if eval_env is not None and state["eval_env"] is not None:
         restore_vec_env(eval_env, state["eval_env"])
-    restore_rng(state["rng"])
+    restore_rng(state["rng"], model)  # the global streams and the model's own (common/streams.py)
     return restored
 
 
@@ -263,6 +263,22 @@ def check_out_dir(out: Path | None, resume: bool) -> None:
         raise ValueError("--resume needs --out, the folder of the run to continue")
     if not (out / "config.json").is_file():
         raise ValueError(f"--resume: {out} holds no resumable run (missing config.json)")
+
+
+def clear_unstarted_run(out: Path | None) -> None:
+    """Empty ``out`` for ``--restart``: a run that stopped before its first checkpoint (its config,
+    logs and monitor csvs go; nothing of them could be resumed). A checkpointed run is refused."""
+    if out is None:
+        raise ValueError("--restart needs --out, the folder of the run to start again")
+    if not out.is_dir():
+        return
+    if os.path.lexists(out / CURRENT) or (out / MODEL).exists():
+        raise ValueError(f"--restart: {out} holds a checkpoint; --resume continues it (to discard it, "
+                         "delete the folder yourself)")
+    if any(out.iterdir()) and not (out / "config.json").is_file():
+        raise ValueError(f"--restart: {out} holds no run (no config.json): not emptying it")
+    for path in out.iterdir():
+        shutil.rmtree(path) if path.is_dir() and not path.is_symlink() else path.unlink()
 
 
 def check_same_config(saved: dict[str, Any], given: dict[str, Any], allowed: tuple[str, ...]) -> None:

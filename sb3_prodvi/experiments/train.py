@@ -267,6 +267,12 @@ def train_from_args(args: argparse.Namespace) -> int:
         raise ValueError("--compile applies to prodvi_td3 / prodvi_sac only")
     from sb3_prodvi.sandbox import PriorRejected
 
+    if getattr(args, "restart", False):
+        if getattr(args, "resume", False):
+            raise ValueError("--restart starts the run again from step 0, --resume continues it: pass one")
+        from sb3_prodvi.experiments.checkpoint import clear_unstarted_run
+
+        clear_unstarted_run(Path(cfg.out) if cfg.out else None)
     try:
         result = run_training(cfg, progress_bar=True, resume=getattr(args, "resume", False))
     except PriorRejected as exc:

@@ -11,12 +11,14 @@ from typing import Any, ClassVar, TypeVar
 import numpy as np
 import torch as th
 from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.sac import SAC
 
 from sb3_prodvi.common.algorithm import (
     EncoderCriticAlgorithm, encoder_critic_constructor_defaults, frozen_parameters, prepare_normalized_env,
+    refuse_memory_optimized_buffer,
 )
 from sb3_prodvi.hyperparams import OPTIM, VALUE
 from sb3_prodvi.distill import apply_prior
@@ -34,6 +36,12 @@ class ProDVISAC(EncoderCriticAlgorithm, SAC):
         SB3's SAC (Polyak steps every N updates), this counts updates between hard copies.
     :param tau: not used (hard copies replace Polyak averaging; a warning says so when it is given).
     :param n_steps: must be 1 (n-step returns are refused: see ``_refuse_n_step_returns``).
+    :param optimize_memory_usage: must be ``False`` (see
+        :func:`~sb3_prodvi.common.algorithm.refuse_memory_optimized_buffer`).
+    :param action_noise: added to the policy's sampled actions after warm-up, as in SB3's SAC
+        (default ``None``: SAC explores through its stochastic policy).
+    :param use_sde: gSDE exploration in the actor, as in SB3's SAC (the critic does not depend on it);
+        ``sde_sample_freq`` and ``use_sde_at_warmup`` as in SB3. Not used in the paper.
     :param prior: a :class:`~sb3_prodvi.prior.store.Prior` (``load_prior(env_id)``): distil it into the
         encoder after construction (:func:`~sb3_prodvi.distill.pretrain.pretrain_from_prior`); not saved,
         ``prior_info`` (env id, k, hash, kwargs, report) is. ``prior_kwargs``: its keyword arguments.
@@ -59,10 +67,15 @@ class ProDVISAC(EncoderCriticAlgorithm, SAC):
         gamma: float = VALUE.gamma,
         train_freq: int | tuple[int, str] = 1,
         gradient_steps: int = 1,
+        action_noise: ActionNoise | None = None,
         replay_buffer_class: type[ReplayBuffer] | None = None,
         replay_buffer_kwargs: dict[str, Any] | None = None,
+        optimize_memory_usage: bool = False,
         ent_coef: str | float = "auto",
         target_entropy: str | float = "auto",
+        use_sde: bool = False,
+        sde_sample_freq: int = -1,
+        use_sde_at_warmup: bool = False,
         aux: bool = True,
         aux_coef: float | None = None,
         target_update_interval: int = VALUE.target_update_interval,
@@ -79,6 +92,7 @@ class ProDVISAC(EncoderCriticAlgorithm, SAC):
         device: th.device | str = "auto",
         _init_setup_model: bool = True,
     ):
+        refuse_memory_optimized_buffer(optimize_memory_usage)
         replay_buffer_class, learning_starts, learning_rate = encoder_critic_constructor_defaults(
             replay_buffer_class, learning_starts, learning_rate
         )
@@ -92,10 +106,14 @@ class ProDVISAC(EncoderCriticAlgorithm, SAC):
             gamma=gamma,
             train_freq=train_freq,
             gradient_steps=gradient_steps,
+            action_noise=action_noise,
             replay_buffer_class=replay_buffer_class,
             replay_buffer_kwargs=replay_buffer_kwargs,
             ent_coef=ent_coef,
             target_entropy=target_entropy,
+            use_sde=use_sde,
+            sde_sample_freq=sde_sample_freq,
+            use_sde_at_warmup=use_sde_at_warmup,
             stats_window_size=stats_window_size,
             tensorboard_log=tensorboard_log,
             policy_kwargs=dict(policy_kwargs or {}),  # SB3 writes into it: never the caller's dict
@@ -104,7 +122,7 @@ class ProDVISAC(EncoderCriticAlgorithm, SAC):
             device=device,
             _init_setup_model=False,
         )
-        # SAC explores through its stochastic policy: no extra action noise
+        # SAC explores through its stochastic policy: no extra action noise unless action_noise is given
         self._init_encoder_critic(aux, aux_coef, 0.0, target_update_interval, tau, n_steps)
         self.prior, self.prior_kwargs, self.prior_info = prior, dict(prior_kwargs or {}), None
         self._init_compile(compile)
@@ -138,6 +156,8 @@ class ProDVISAC(EncoderCriticAlgorithm, SAC):
         for _ in range(gradient_steps):
             self._n_updates += 1
             data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+            if self.use_sde:  # a fresh gSDE noise matrix per gradient step, as SB3's SAC
+                self.actor.reset_noise()
 
             actions_pi, log_prob = self.actor.action_log_prob(data.observations)
             ent_coef = self._entropy_coef_step(log_prob.reshape(-1, 1))

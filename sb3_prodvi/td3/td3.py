@@ -19,6 +19,7 @@ from stable_baselines3.td3 import TD3
 
 from sb3_prodvi.common.algorithm import (
     EncoderCriticAlgorithm, encoder_critic_constructor_defaults, frozen_parameters, prepare_normalized_env,
+    refuse_memory_optimized_buffer,
 )
 from sb3_prodvi.hyperparams import OPTIM, TD3 as TD3_DEFAULTS, VALUE
 from sb3_prodvi.distill import apply_prior
@@ -46,6 +47,8 @@ class ProDVITD3(EncoderCriticAlgorithm, TD3):
     :param tau: not used: the targets are hard-copied every ``target_update_interval`` updates
         (a warning says so when it is given).
     :param n_steps: must be 1 (n-step returns are refused: see ``_refuse_n_step_returns``).
+    :param optimize_memory_usage: must be ``False`` (see
+        :func:`~sb3_prodvi.common.algorithm.refuse_memory_optimized_buffer`).
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MlpPolicy}
@@ -65,6 +68,7 @@ class ProDVITD3(EncoderCriticAlgorithm, TD3):
         action_noise: ActionNoise | None = None,
         replay_buffer_class: type[ReplayBuffer] | None = None,
         replay_buffer_kwargs: dict[str, Any] | None = None,
+        optimize_memory_usage: bool = False,
         policy_delay: int = TD3_DEFAULTS.policy_delay,
         target_policy_noise: float = TD3_DEFAULTS.target_policy_noise,
         target_noise_clip: float = TD3_DEFAULTS.target_noise_clip,
@@ -85,6 +89,7 @@ class ProDVITD3(EncoderCriticAlgorithm, TD3):
         device: th.device | str = "auto",
         _init_setup_model: bool = True,
     ):
+        refuse_memory_optimized_buffer(optimize_memory_usage)
         replay_buffer_class, learning_starts, learning_rate = encoder_critic_constructor_defaults(
             replay_buffer_class, learning_starts, learning_rate
         )
