@@ -29,7 +29,8 @@ def _run_zoo(args: argparse.Namespace) -> int:
 def _add_study(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("study", formatter_class=_HelpFormatter, help="the paper's prior studies (accuracy, probe)",
                        description="accuracy: each stored prior's one-step prediction against the real env on "
-                                   "random-action transitions, next to the copy baseline (next obs = obs). "
+                                   "random-action transitions, next to the copy baseline (next obs = obs) and a "
+                                   "least-squares linear model fitted on other real transitions. "
                                    "probe: the distilled encoder+decoder (last decoder layer reset) vs the same "
                                    "net from scratch, trained to predict the next observation on a Deep-TD3 "
                                    "agent's replay data (see sb3_prodvi/experiments/probe.py).")
@@ -102,22 +103,25 @@ def _run_probe(args: argparse.Namespace) -> int:
 
 def _run_study(args: argparse.Namespace) -> int:
     import json
+    import shlex
     from pathlib import Path
 
-    from sb3_prodvi.experiments.accuracy import format_table, prior_accuracy
+    from sb3_prodvi.experiments.accuracy import format_table, prior_accuracy, study_outputs
 
     if args.study == "probe":
         return _run_probe(args)
     ks = tuple(args.k or [1, 2, 3])
     rows = [r for env in args.envs for r in prior_accuracy(env, ks, args.n, args.seed, args.prior_path)]
-    table = format_table(rows)
-    print(table)
+    print(format_table(rows))
     if args.out:
         out = Path(args.out)
         out.parent.mkdir(parents=True, exist_ok=True)
-        out.with_suffix(".md").write_text(f"Prior accuracy on {args.n} random-action transitions per env "
-                                          f"(seed {args.seed}); see sb3_prodvi/experiments/accuracy.py.\n\n{table}\n")
-        out.with_suffix(".json").write_text(json.dumps([r.summary() for r in rows], indent=2))
+        words = ["prodvi", "study", "accuracy", *args.envs, "--k", *map(str, ks), "--n", str(args.n),
+                 "--seed", str(args.seed), *(["--prior-path", args.prior_path] if args.prior_path else []),
+                 "--out", args.out]
+        md, data = study_outputs(rows, args.n, args.seed, shlex.join(words))
+        out.with_suffix(".md").write_text(md)
+        out.with_suffix(".json").write_text(json.dumps(data, indent=2))
     return 0
 
 

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from sb3_prodvi.cli import main
-from sb3_prodvi.experiments.accuracy import collect_random_transitions, prediction_errors, prior_accuracy
+from sb3_prodvi.experiments.accuracy import (collect_random_transitions, fit_linear, fit_seed, format_headline,
+                                             linear_predict, prediction_errors, prior_accuracy)
 from sb3_prodvi.prior.describe import describe
 from sb3_prodvi.prior.store import save_prior
 
@@ -61,8 +62,8 @@ def test_a_copy_program_scores_exactly_the_copy_baseline(tmp_path):
 
 
 def test_the_shipped_prior_beats_the_copy_baseline_on_hopper():
-    baseline, prior1 = prior_accuracy("Hopper-v5", ks=(1,), n=500, seed=0)
-    assert prior1.std_mse[0] < baseline.std_mse[0]
+    baseline, linear, prior1 = prior_accuracy("Hopper-v5", ks=(1,), n=500, seed=0)
+    assert prior1.std_mse[0] < baseline.std_mse[0] and linear.name == "linear baseline"
 
 
 def test_study_accuracy_command_writes_table_and_numbers(tmp_path, capsys):
@@ -71,9 +72,12 @@ def test_study_accuracy_command_writes_table_and_numbers(tmp_path, capsys):
     assert main(["study", "accuracy", "Hopper-v5", "--k", "1", "--n", "100", "--prior-path", str(tmp_path / "priors"),
                  "--out", str(out)]) == 0
     assert "copy baseline" in capsys.readouterr().out
-    rows = json.loads(out.with_suffix(".json").read_text())
-    assert [r["name"] for r in rows] == ["copy baseline", "prior #1"]
-    assert "| Hopper-v5 | prior #1 |" in out.with_suffix(".md").read_text()
+    saved = json.loads(out.with_suffix(".json").read_text())
+    assert [r["name"] for r in saved["rows"]] == ["copy baseline", "linear baseline", "prior #1"]
+    assert saved["command"].startswith("prodvi study accuracy Hopper-v5 --k 1 --n 100 --seed 0")
+    assert saved["versions"]["mujoco"] and saved["transitions_sha256"]["Hopper-v5"] == saved["rows"][0]["data_sha256"]
+    md = out.with_suffix(".md").read_text()
+    assert "| Hopper-v5 | prior #1 |" in md and "| env | copy baseline | linear baseline | prior #1 |" in md
 
 
 def test_the_table_shows_mean_std_and_iqm_of_each_metric():
@@ -84,3 +88,57 @@ def test_the_table_shows_mean_std_and_iqm_of_each_metric():
     assert header.count("mean | std | IQM") == 3 and header.index("std units") < header.index("raw") < header.index("MAPE")
     assert len(rule.split("|")) == len(header.split("|"))
     assert line == "| Hopper-v5 | prior #1 | 10 | 1 | 4 | 5 | 6 | 1 | 2 | 3 | 7 | 8 | 9 |"
+
+
+def test_two_runs_with_the_same_seed_give_the_same_digits():
+    # HalfCheetah-v5 is the env whose committed numbers once failed to reproduce (a MuJoCo update);
+    # 1003 steps cross its 1000-step time limit and a reset. Prior #2 exercises the sandbox too.
+    a = prior_accuracy("HalfCheetah-v5", ks=(2,), n=1003, seed=0)
+    b = prior_accuracy("HalfCheetah-v5", ks=(2,), n=1003, seed=0)
+    assert [r.summary() for r in a] == [r.summary() for r in b]  # exact equality, every field
+    assert [r.name for r in a] == ["copy baseline", "linear baseline", "prior #2"]
+    assert a[0].data_sha256 and a[1].fit_sha256 not in ("", a[0].data_sha256)
+    c = prior_accuracy("HalfCheetah-v5", ks=(), n=1003, seed=1)
+    assert c[0].data_sha256 != a[0].data_sha256 and c[0].std_mse != a[0].std_mse
+
+
+def test_linear_baseline_fits_an_exact_linear_map_to_zero_error():
+    rng = np.random.default_rng(0)
+    w = rng.normal(size=(4 + 2 + 1, 4))
+    make = lambda m: (o := rng.normal(size=(m, 4)), u := rng.uniform(-1, 1, (m, 2)),
+                      np.concatenate([o, u, np.ones((m, 1))], 1) @ w)
+    fit, held_out = make(50), make(30)
+    np.testing.assert_allclose(fit_linear(*fit), w, atol=1e-10)
+    rows = prior_accuracy("Hopper-v5", ks=(), data=held_out, fit_data=fit)
+    assert [r.name for r in rows] == ["copy baseline", "linear baseline"]
+    assert rows[1].std_mse[0] < 1e-20 < rows[0].std_mse[0]
+    # by hand: 1-dim obs, next = 2 obs - act + 3 fitted from 3 points
+    w1 = fit_linear(np.array([[0.0], [1], [2]]), np.array([[0.0], [1], [0]]), np.array([[3.0], [4], [7]]))
+    np.testing.assert_allclose(w1, [[2], [-1], [3]], atol=1e-12)
+    np.testing.assert_allclose(linear_predict(w1, np.array([[5.0]]), np.array([[1.0]])), [[12.0]])
+
+
+def test_the_linear_fit_set_is_other_real_transitions():
+    n = 400
+    obs, act, nxt = collect_random_transitions("Hopper-v5", n, seed=0)
+    fobs, fact, fnxt = collect_random_transitions("Hopper-v5", n, seed=fit_seed(0))
+    rows = lambda *xs: {np.concatenate(r).tobytes() for r in zip(*xs)}
+    assert not rows(obs, act) & rows(fobs, fact)  # disjoint: no (obs, action) is in both
+    # what prior_accuracy reports is the fit on that disjoint set
+    (copy, linear) = prior_accuracy("Hopper-v5", ks=(), n=n, seed=0)
+    w = fit_linear(fobs, fact, fnxt)
+    expect = prior_accuracy("Hopper-v5", ks=(), data=(obs, act, nxt), fit_data=(fobs, fact, fnxt))[1]
+    assert linear.summary() == expect.summary()
+    errs = prediction_errors(linear_predict(w, obs, act), nxt, nxt.std(axis=0))
+    assert linear.std_mse[0] == pytest.approx(float(np.mean(errs["std_mse"])))
+    assert linear.std_mse[0] < copy.std_mse[0]
+
+
+def test_the_headline_puts_the_predictors_side_by_side():
+    from sb3_prodvi.experiments.accuracy import AccuracyRow
+
+    rows = [AccuracyRow("E", name, 10, 0, (0.0,) * 3, (0.0,) * 3, (v, 0.0, 0.0))
+            for name, v in (("copy baseline", 1.0), ("linear baseline", 0.2), ("prior #1", 0.1), ("prior #2", 0.5))]
+    header, _, line = format_headline(rows).splitlines()
+    assert header == "| env | copy baseline | linear baseline | prior #1 | prior #2 | priors worse than linear |"
+    assert line == "| E | 1 | 0.2 | 0.1 | 0.5 | 1 of 2 |"
