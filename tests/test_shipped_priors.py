@@ -73,3 +73,21 @@ def test_sandbox_check(prior):
     report = check_prior(prior, n=2000)
     assert report.ok, report.format()
     assert report.gate.ok and report.batched is True and report.n_failed == 0, report.format()
+
+
+def test_blind_notes_say_which_priors_existed(prior):
+    """#2/#3 notes do not claim their author read no other prior (the history cannot show it, and
+    Walker2d #3 reuses its author's Hopper #3): they list the priors already in the repository."""
+    meta = prior.meta
+    if meta["k"] == 1:
+        return
+    assert "did not read the other shipped priors" not in meta["provenance"]
+    assert "Other priors: when this program was first committed" in meta["provenance"]
+    seen = meta["priors_in_repository"]
+    shipped = {f"{p.parent.name}/{p.name}" for p in FOLDERS}
+    me = f"{prior.path.parent.name}/{prior.path.name}"
+    for entry in [seen["when_first_committed"], *seen.get("when_revised", [])]:
+        assert len(entry["commit"]) == 40 and me not in entry["priors"]
+        assert set(entry["priors"]) <= shipped
+        assert {f"{d}/1" for d in ("Ant-v5", "HalfCheetah-v5", "Hopper-v5", "Humanoid-v5", "Walker2d-v5", "dog",
+                                   "humanoid")} <= set(entry["priors"])  # the checked #1s came a day earlier
