@@ -160,3 +160,43 @@ def test_statistics_round_trip_and_sync_to_eval_env():
 def test_rejects_unsupported_observation_space():
     with pytest.raises(ValueError, match="flat Box"):
         NormMethodVecEnv(DummyVecEnv([lambda: gym.make("CartPole-v1")]).__class__([lambda: gym.make("FrozenLake-v1")]))
+
+
+class LogFinishedEpisodes(RecordEpisodes):
+    """Appends each *finished* episode (terminated or truncated) to a log shared by all envs, in
+    the order episodes end; an episode cut short by a reset of the VecEnv is never logged."""
+
+    def __init__(self, env, log: list):
+        super().__init__(env)
+        self.log = log
+
+    def reset(self, **kwargs):
+        if self.episodes and self.episodes[-1].get("done"):
+            self.log.append(self.episodes[-1])
+        return super().reset(**kwargs)
+
+    def step(self, action):
+        out = super().step(action)
+        self.episodes[-1]["done"] = bool(out[2] or out[3])
+        return out
+
+
+def test_episodes_of_several_envs_and_an_interrupting_reset_match_the_reference():
+    """Per-env accumulators, folded in the order episodes end; ``reset()`` drops running episodes."""
+    log: list = []
+    recs = [LogFinishedEpisodes(gym.make("Hopper-v5"), log) for _ in range(3)]
+    venv = NormMethodVecEnv(DummyVecEnv([lambda r=r: r for r in recs]), queue_size=20)
+    venv.seed(5)
+    venv.action_space.seed(5)
+    venv.reset()
+    for step in range(900):
+        if step == 450:
+            venv.reset()  # interrupts the three running episodes: none of them may be folded in
+        venv.step(np.stack([venv.action_space.sample() for _ in recs]))
+    for rec in recs:  # the episodes still running now are not finished either
+        rec.episodes[-1]["done"] = False
+    assert len(log) > 30 and venv.stats.n_accepted + venv.stats.n_excluded == len(log)
+    mu, var, n_acc, n_exc = reference_statistics(log, 20)
+    np.testing.assert_allclose(venv.obs_rms.mean, mu, rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(venv.obs_rms.var, var, rtol=1e-5, atol=1e-9)
+    assert (venv.stats.n_accepted, venv.stats.n_excluded) == (n_acc, n_exc)
