@@ -1,9 +1,13 @@
 """The built wheel ships the priors and prompt templates (issue 7, item 2).
 
 Builds a wheel from a copy of the checkout, installs it (``--no-deps``) into a fresh venv that
-borrows torch & co. from the system site-packages, and runs the package from a temporary cwd,
-so the checkout (and the system's editable install, which the venv can also see) cannot be
-what answers: every test asserts the imported files are the venv's.
+borrows torch & co. from the environment running the tests, and runs the package from a temporary
+cwd, so the checkout (and the running environment's editable install) cannot be what answers:
+every test asserts the imported files are the venv's.
+
+The venv borrows through a ``.pth`` file listing the running interpreter's site-packages folders
+(whatever it is: a venv, conda, the system), not ``--system-site-packages``: from inside a venv
+that flag borrows the *base* interpreter's packages, where torch may well be missing.
 """
 
 from __future__ import annotations
@@ -36,6 +40,32 @@ def _run(cmd: list[str], cwd: Path, env: dict[str, str], timeout: float = 300) -
     return proc.stdout
 
 
+def _running_site_packages() -> list[str]:
+    """The site-packages folders on this interpreter's ``sys.path`` (venv, conda or system)."""
+    return [p for p in sys.path if Path(p).name in ("site-packages", "dist-packages") and Path(p).is_dir()]
+
+
+def _borrowing_venv(venv_dir: Path, env: dict[str, str]) -> Path:
+    """A new venv (no pip of its own) that sees this environment's packages after its own; its python.
+
+    The ``.pth`` holds plain folders: their own ``.pth`` files (an editable install of sb3-prodvi
+    among them) are not run, so only a package installed into the venv can answer as sb3_prodvi.
+    """
+    _run([sys.executable, "-m", "venv", "--without-pip", str(venv_dir)], cwd=venv_dir.parent, env=env)
+    python = venv_dir / ("Scripts" if os.name == "nt" else "bin") / "python"
+    purelib = Path(_run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                        cwd=venv_dir.parent, env=env).strip())
+    (purelib / "_borrowed_site_packages.pth").write_text("\n".join(_running_site_packages()) + "\n", encoding="utf-8")
+    return python
+
+
+def _no_build_isolation() -> list[str]:
+    """Build with this environment's setuptools when it has one (no index needed), else let pip fetch it."""
+    import importlib.util
+
+    return ["--no-build-isolation"] if importlib.util.find_spec("setuptools") is not None else []
+
+
 def _copy_sources(src: Path) -> None:
     """Copy what the build needs from the checkout to ``src`` (not its caches or egg-info)."""
     src.mkdir()
@@ -55,14 +85,13 @@ def venv(tmp_path_factory):
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME", "PYTHONSTARTUP")}
     env.update(MUJOCO_GL="disable", PIP_DISABLE_PIP_VERSION_CHECK="1", PYTHONNOUSERSITE="1",
                PRODVI_PRIORS=str(base / "user_priors"), PRODVI_CACHE=str(base / "cache"))
-    _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-w", str(base / "dist"),
+    _run([sys.executable, "-m", "pip", "wheel", "--no-deps", *_no_build_isolation(), "-w", str(base / "dist"),
           str(src)], cwd=base, env=env)
     wheels = list((base / "dist").glob("sb3_prodvi-*.whl"))
     assert len(wheels) == 1, wheels
     venv_dir = base / "venv"
-    _run([sys.executable, "-m", "venv", "--system-site-packages", "--without-pip", str(venv_dir)], cwd=base, env=env)
-    bindir = venv_dir / ("Scripts" if os.name == "nt" else "bin")
-    python = bindir / "python"
+    python = _borrowing_venv(venv_dir, env)
+    bindir = python.parent
     _run([str(python), "-m", "pip", "install", "--no-deps", "--no-index", "--force-reinstall", str(wheels[0])],
          cwd=base, env=env)
     cwd = base / "cwd"  # neither the checkout nor the source copy
@@ -83,6 +112,15 @@ def test_wheel_holds_the_package_data(venv):
                      if p.is_file() and "__pycache__" not in p.parts)
     installed = [p for p in priors.rglob("*") if p.is_file() and "__pycache__" not in p.parts]  # pip compiles *.py
     assert sorted(str(p.relative_to(priors)) for p in installed) == shipped
+
+
+def test_the_venv_borrows_the_running_environments_packages(venv):
+    """torch and numpy come from the environment running the tests, wherever that is."""
+    python, _, cwd, env, _ = venv
+    out = _run([str(python), "-c", "import numpy, torch; print(torch.__file__); print(numpy.__file__)"], cwd=cwd, env=env)
+    borrowed = [Path(p) for p in _running_site_packages()]
+    for module_file in (Path(line) for line in out.splitlines()):
+        assert any(site in module_file.parents for site in borrowed), (module_file, borrowed)
 
 
 def test_load_prior_and_prompts_from_the_wheel(venv):
@@ -114,10 +152,8 @@ def test_editable_install_reads_the_top_level_folders(tmp_path):
     _copy_sources(src)
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME", "PYTHONSTARTUP")}
     env.update(PIP_DISABLE_PIP_VERSION_CHECK="1", PYTHONNOUSERSITE="1", PRODVI_PRIORS=str(tmp_path / "user"))
-    _run([sys.executable, "-m", "venv", "--system-site-packages", "--without-pip", str(tmp_path / "venv")],
-         cwd=tmp_path, env=env)
-    python = tmp_path / "venv" / ("Scripts" if os.name == "nt" else "bin") / "python"
-    _run([str(python), "-m", "pip", "install", "--no-deps", "--no-index", "--no-build-isolation", "-e", str(src)],
+    python = _borrowing_venv(tmp_path / "venv", env)
+    _run([str(python), "-m", "pip", "install", "--no-deps", "--no-index", *_no_build_isolation(), "-e", str(src)],
          cwd=tmp_path, env=env)
     out = _run([str(python), "-c", "import sb3_prodvi; from sb3_prodvi import load_prior; "
                 "from sb3_prodvi.prior.prompts import prompts_dir; "
