@@ -26,14 +26,17 @@ Reproducibility: for a seed the study is bit-for-bit the same from run to run an
 process, on the same versions and CPU. It is not across MuJoCo versions: 4.0.1 and 4.1.0 give the
 same float32 observations on short episodes (random Hopper, Walker2d, Humanoid fall within tens of
 steps) but not on long ones (HalfCheetah, Ant, DMC run to the time limit and the difference grows).
-Nor, in the last digits, across CPUs: numpy's SIMD kernels (sin, cos, tanh, ...) round differently
-per instruction set. So each row records a sha256 of its transitions, and :func:`study_outputs`
-writes the versions and CPU features beside the numbers.
+Nor, in the last digits, across CPUs and thread counts: numpy's SIMD kernels (sin, cos, tanh, ...)
+round differently per instruction set, and OpenBLAS's least squares with the number of BLAS
+threads (the linear fit; ``OPENBLAS_NUM_THREADS``). So each row records a sha256 of its
+transitions, and :func:`study_outputs` writes the versions, CPU features and BLAS thread settings
+beside the numbers.
 """
 
 from __future__ import annotations
 
 import hashlib
+import os
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -45,6 +48,7 @@ __all__ = ["AccuracyRow", "collect_random_transitions", "fit_linear", "fit_seed"
 
 _MAPE_FLOOR = 1e-3
 _FIT_SEED_OFFSET = 1_000_003  # far from the seeds one would pass for evaluation sets
+_THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 def collect_random_transitions(env_id: str, n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -223,6 +227,7 @@ def _provenance() -> dict[str, Any]:
         info["machine"]["numpy_simd"] = [f for f in __cpu_dispatch__ if __cpu_features__.get(f)]
     except ImportError:
         pass
+    info["machine"]["blas_threads_env"] = {k: os.environ[k] for k in _THREAD_VARS if k in os.environ}
     return info
 
 
