@@ -7,7 +7,6 @@ without an import circle.
 from __future__ import annotations
 
 import argparse
-import re
 
 
 class _HelpFormatter(argparse.HelpFormatter):
@@ -48,6 +47,16 @@ def _positive_float(value: str) -> float:
     return number
 
 
+def _non_negative_float(value: str) -> float:
+    try:
+        number = float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {value!r}") from None
+    if not number >= 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    return number
+
+
 def _unit_float(value: str) -> float:
     try:
         number = float(value)
@@ -60,19 +69,40 @@ def _unit_float(value: str) -> float:
 
 def _device(value: str) -> str:
     """``auto``, ``cpu``, ``cuda``, ``cuda:N`` or ``mps``, and available on this machine."""
-    if not re.fullmatch(r"auto|cpu|cuda(:\d+)?|mps", value):
-        raise argparse.ArgumentTypeError(f"expected auto, cpu, cuda, cuda:N or mps, got {value!r}")
-    if value.startswith("cuda"):
-        import torch
+    from sb3_prodvi.experiments.validate import device_problem  # the one device check (train, sweep)
 
-        if not torch.cuda.is_available():
-            raise argparse.ArgumentTypeError(f"{value}: CUDA is not available on this machine")
-        index = int(value.partition(":")[2] or 0)
-        if index >= torch.cuda.device_count():
-            raise argparse.ArgumentTypeError(f"{value}: only {torch.cuda.device_count()} CUDA device(s)")
-    elif value == "mps":
-        import torch
+    problem = device_problem(value)
+    if problem:
+        raise argparse.ArgumentTypeError(problem)
+    return value
 
-        if not torch.backends.mps.is_available():
-            raise argparse.ArgumentTypeError("mps is not available on this machine")
+
+def _device_syntax(value: str) -> str:
+    """A device name only (a cluster's workers may have devices this machine lacks)."""
+    from sb3_prodvi.experiments.validate import device_problem
+
+    problem = device_problem(value, here=False)
+    if problem:
+        raise argparse.ArgumentTypeError(problem)
+    return value
+
+
+def _seed(value: str) -> int:
+    """An integer seed in [0, 2**32)."""
+    from sb3_prodvi.experiments.validate import MAX_SEED
+
+    number = _non_negative(value)
+    if number > MAX_SEED:
+        raise argparse.ArgumentTypeError(f"must be at most {MAX_SEED}, got {number}")
+    return number
+
+
+def _seed_list(value: str) -> str:
+    """Comma-separated seeds, each as :func:`_seed` (kept as the text: sweep.json records it)."""
+    from sb3_prodvi.experiments.validate import parse_seeds
+
+    try:
+        parse_seeds(value, flag="")
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc).lstrip()) from None
     return value

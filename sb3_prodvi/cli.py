@@ -25,6 +25,7 @@ from sb3_prodvi._cli_args import (  # the shared validators and help formatter
     _non_negative,
     _positive,
     _positive_float,
+    _seed,
     _unit_float,
 )
 from sb3_prodvi.experiments.errors import SweepRunsFailed
@@ -61,7 +62,7 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--algo", default="prodvi_td3", choices=ALGOS, help="algorithm")
     p.add_argument("--steps", type=_positive, default=1_000_000,
                    help="environment steps in total (with --resume: the total to reach)")
-    p.add_argument("--seed", type=int, default=42, help="random seed")
+    p.add_argument("--seed", type=_seed, default=42, help="random seed, an integer in [0, 2**32)")
     p.add_argument("--learning-starts", type=_non_negative, default=None,
                    help="uniform random steps before the first update (default: the paper's 25000)")
     p.add_argument("--hidden-dim", type=_positive, default=None,
@@ -126,8 +127,11 @@ def _add_describe(sub: argparse._SubParsersAction) -> None:
 def _run_describe(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from sb3_prodvi.experiments.validate import check_out_path
     from sb3_prodvi.prior.describe import describe_env
 
+    if args.out is not None:
+        check_out_path(args.out)  # before the description is built
     notes = [args.text or "", Path(args.notes).read_text(encoding="utf-8") if args.notes else ""]
     text = describe_env(args.env, extra_text="\n\n".join(n.strip() for n in notes if n.strip()) or None)
     if args.out is None:

@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import argparse
 
-from sb3_prodvi._cli_args import _HelpFormatter, _positive
+from sb3_prodvi._cli_args import (_device_syntax, _HelpFormatter, _non_negative, _non_negative_float, _positive,
+                                  _positive_float, _seed_list, _unit_float)
 
 
 def _add_zoo(sub: argparse._SubParsersAction) -> None:
@@ -158,7 +159,10 @@ def _add_report(sub: argparse._SubParsersAction) -> None:
 
 def _run_report(args: argparse.Namespace) -> int:
     from sb3_prodvi.experiments.report import write_report
+    from sb3_prodvi.experiments.validate import check_out_path
 
+    if args.out is not None:
+        check_out_path(args.out)  # before the runs are read
     md = write_report(args.dir, args.out, args.budgets, args.reps, args.seed, plots=not args.no_plots,
                       include_short=args.include_short)
     print(f"report in {md}")
@@ -181,18 +185,21 @@ def _add_sweep(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--tasks", default=None, help="gym, dmc, or a comma-separated list of env ids (default: gym)")
     p.add_argument("--algo", choices=["td3", "sac"], default=None, help="algorithm family (default: td3)")
     p.add_argument("--variants", default=None, help="comma-separated (default: the main table's four)")
-    p.add_argument("--seeds", default=None, help="comma-separated seeds (default: 42,99,123,520,668)")
+    p.add_argument("--seeds", type=_seed_list, default=None,
+                   help="comma-separated seeds, integers in [0, 2**32) (default: 42,99,123,520,668)")
     p.add_argument("--steps", type=_positive, default=None, help="env steps per run (default: Gym 1M, DMC 500k)")
-    p.add_argument("--learning-starts", type=int, default=None, help="uniform random steps (paper: 25000)")
+    p.add_argument("--learning-starts", type=_non_negative, default=None, help="uniform random steps (paper: 25000)")
     p.add_argument("--hidden-dim", type=_positive, default=None, help="network width (paper: 450)")
     p.add_argument("--eval-freq", type=_positive, default=None, help="env steps between evaluations (default: 5000)")
     p.add_argument("--eval-episodes", type=_positive, default=None, help="episodes per evaluation (default: 10)")
     p.add_argument("--synthetic", type=_positive, default=None, help="synthetic transitions for +prodvi (paper: 7M)")
-    p.add_argument("--alpha", type=float, default=None, help="shrink-and-perturb for +prodvi (paper: 0.5)")
-    p.add_argument("--device", default=None, help="torch device of each run (default: auto)")
+    p.add_argument("--alpha", type=_unit_float, default=None, help="shrink-and-perturb for +prodvi, in [0, 1] (paper: 0.5)")
+    p.add_argument("--device", type=_device_syntax, default=None,
+                   help="torch device of each run: auto, cpu, cuda[:N] or mps; without --address it must exist here "
+                        "(default: auto)")
     p.add_argument("--address", default=None, help="Ray cluster address (default: start Ray locally)")
-    p.add_argument("--cpus-per-trial", type=float, default=1.0)
-    p.add_argument("--gpus-per-trial", type=float, default=0.0)
+    p.add_argument("--cpus-per-trial", type=_positive_float, default=1.0, help="CPUs Ray reserves for each run")
+    p.add_argument("--gpus-per-trial", type=_non_negative_float, default=0.0, help="GPUs Ray reserves for each run")
     p.add_argument("--status", action="store_true",
                    help="print the progress view (done / running / partial, to resume / left) and exit")
     p.add_argument("--allow-mixed-revisions", action="store_true",
@@ -209,9 +216,11 @@ def _run_sweep(args: argparse.Namespace) -> int:
     shows the status of that sweep), else the preset, else the defaults."""
     from pathlib import Path
 
-    from sb3_prodvi.experiments.sweep import (PRESETS, check_revision, plan, read_sweep_file, run_sweep, status_table,
-                                              write_sweep_file)
+    from sb3_prodvi.experiments.sweep import (PRESETS, check_revision, check_trial_resources, plan, read_sweep_file,
+                                              run_sweep, status_table, write_sweep_file)
+    from sb3_prodvi.experiments.validate import check_out_path
 
+    check_out_path(args.out, "--out", "sweep folder")  # before sweep.json is read or written
     saved = read_sweep_file(Path(args.out))
     if saved and args.preset is not None and args.preset != saved.get("preset"):
         was = f"preset {saved['preset']!r}" if saved.get("preset") else "a sweep without a preset"
@@ -224,8 +233,10 @@ def _run_sweep(args: argparse.Namespace) -> int:
     preset = PRESETS.get(chosen["preset"] or "", {})
     fallback = {"tasks": "gym", "algo": "td3", "variants": PRESETS["main"]["variants"], **_SWEEP_DEFAULTS, **preset}
     chosen = {k: v if v is not None else fallback.get(k) for k, v in chosen.items()}
-    specs = plan(args.out, **{k: v for k, v in chosen.items() if k != "preset"})
+    # every run checked as `prodvi train` checks it, before Ray starts or sweep.json is written
+    specs = plan(args.out, check_device=args.address is None, **{k: v for k, v in chosen.items() if k != "preset"})
     if not args.status:
+        check_trial_resources(args.address, args.cpus_per_trial, args.gpus_per_trial, specs)
         revision = check_revision(specs, saved, allow_mixed=args.allow_mixed_revisions)
         write_sweep_file(Path(args.out), chosen, revision)
         run_sweep(specs, address=args.address, cpus_per_trial=args.cpus_per_trial, gpus_per_trial=args.gpus_per_trial)

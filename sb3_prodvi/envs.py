@@ -35,7 +35,7 @@ from sb3_prodvi.common.buffers import float32_space
 from sb3_prodvi.dmc import ActionRepeat, _check_dmc_id, _require_dmc, dmc_observation_layout, make_dmc_env
 from sb3_prodvi.hyperparams import NORM, domain_defaults, is_dmc_id
 
-__all__ = ["PAPER_GYM_TASKS", "check_supported_spaces", "dmc_observation_layout", "float32_observations", "make_env"]
+__all__ = ["PAPER_GYM_TASKS", "check_env_id", "check_supported_spaces", "dmc_observation_layout", "float32_observations", "make_env"]
 
 SUPPORTED = "ProDVI supports flat Box observations and Box actions"
 
@@ -97,6 +97,16 @@ def _check_gym_id(env_id: str) -> None:
         f"spaces (the paper's: {', '.join(PAPER_GYM_TASKS)}) and DeepMind Control ids such as "
         "'dm_control/dog-run-v0' (pip install 'sb3-prodvi[dmc]')."
     )
+
+
+def check_env_id(env_id: str) -> None:
+    """Refuse an id :func:`make_env` cannot build (unregistered, or DMC without the extra), with the
+    closest registered ids; nothing is built."""
+    if isinstance(env_id, str) and is_dmc_id(env_id):
+        _require_dmc()  # shimmy registers the dm_control/ ids on import
+        _check_dmc_id(env_id)
+    else:
+        _check_gym_id(env_id)
 
 
 def _env_factory(env_id: str, action_repeat: int, env_kwargs: dict[str, Any]) -> Callable[[], gym.Env]:
@@ -181,11 +191,7 @@ def make_env(
     repeat = defaults.action_repeat if action_repeat is None else int(action_repeat)
     if repeat < 1:
         raise ValueError(f"action_repeat must be >= 1, got {action_repeat}")
-    if is_dmc_id(env_id):
-        _require_dmc()  # shimmy registers the dm_control/ ids on import
-        _check_dmc_id(env_id)
-    else:
-        _check_gym_id(env_id)
+    check_env_id(env_id)
 
     venv = make_vec_env(
         _env_factory(env_id, repeat, dict(env_kwargs or {})),

@@ -179,7 +179,10 @@ def _create_test_env(original):
 
 def _remember_model_path(original):
     def get_model_path(*args: Any, **kwargs: Any):
-        result = original(*args, **kwargs)
+        try:
+            result = original(*args, **kwargs)
+        except AssertionError as exc:  # rl-zoo3 asserts the experiment folder exists: a user error, one line
+            raise FileNotFoundError(str(exc)) from None
         _loaded.model_path = result[1]  # (name_prefix, model_path, log_path)
         return result
 
@@ -230,6 +233,22 @@ def _default_conf(args: list[str]) -> list[str]:
     return [*extra, *args, "--conf-file", str(data_dir("zoo_configs") / f"{algo}.yml")]
 
 
+def _check_folder(args: list[str]) -> None:
+    """``enjoy`` / ``record-video``: refuse a missing ``-f/--folder`` (rl-zoo3's default
+    ``rl-trained-agents``) in one line, before rl-zoo3 asserts on it."""
+    import os
+
+    folder = "rl-trained-agents"
+    for i, a in enumerate(args):
+        if a in ("-f", "--folder") and i + 1 < len(args):
+            folder = args[i + 1]
+        elif a.startswith("--folder="):
+            folder = a.split("=", 1)[1]
+    if not os.path.isdir(folder):
+        raise FileNotFoundError(f"-f {folder}: no such folder of trained agents (rl-zoo3's --folder, holding "
+                                "<algo>/<env>_<id>/)")
+
+
 def main(argv: list[str] | None = None) -> int:
     """``train|enjoy|record-video`` followed by rl-zoo3's own flags."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -238,6 +257,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"usage: prodvi zoo {{{','.join(commands)}}} [rl-zoo3 flags ...]\n\n{__doc__}", file=sys.stderr)
         return 2
     command, rest = argv[0], argv[1:]
+    if command != "train" and not {"-h", "--help"} & set(rest):
+        _check_folder(rest)
     register()
     if command == "train":
         rest = _default_conf(rest)

@@ -208,8 +208,8 @@ def open_checkpoint(out: Path) -> Checkpoint:
 
     try:
         logged = tuple(r["step"] for r in read_evaluations(out) if r["step"] <= step)
-    except (ValueError, KeyError, TypeError) as err:
-        raise CheckpointError(f"{out / EVALUATIONS_LOG}: not an evaluation log ({err})") from None
+    except ValueError as err:  # names the file and line
+        raise CheckpointError(str(err)) from None
     if logged != timesteps:
         raise CheckpointError(f"{out / EVALUATIONS_LOG}: evaluations at steps {list(logged)} up to step {step}, "
                               f"but the checkpoint's history has {list(timesteps)}")

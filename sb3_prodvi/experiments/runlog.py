@@ -127,10 +127,27 @@ def evaluation_record(step: int, returns: list[float], lengths: list[int], env_i
 
 
 def read_evaluations(out: Path) -> list[dict[str, Any]]:
-    path = out / EVALUATIONS_LOG
+    """The records of ``out/evaluations.jsonl`` (none when it is missing).
+
+    :raises ValueError: naming the file and line that is not an evaluation record.
+    """
+    path = Path(out) / EVALUATIONS_LOG
     if not path.is_file():
         return []
-    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    records = []
+    for number, line in enumerate(path.read_text().splitlines(), 1):
+        if not line.strip():
+            continue
+        try:
+            record = json.loads(line)
+        except ValueError as err:
+            raise ValueError(f"{path}: line {number} is not JSON ({err})") from None
+        step = record.get("step") if isinstance(record, dict) else None
+        if isinstance(step, bool) or not isinstance(step, int):
+            raise ValueError(f"{path}: line {number} is not an evaluation record (a JSON object with an "
+                             "integer 'step')")
+        records.append(record)
+    return records
 
 
 def append_evaluation(out: Path, record: dict[str, Any]) -> None:

@@ -32,8 +32,8 @@ from typing import Any
 from sb3_prodvi.experiments.errors import SweepRunsFailed
 from sb3_prodvi.experiments.train import TrainConfig
 
-__all__ = ["PRESETS", "RunSpec", "TASK_SETS", "check_revision", "is_running", "parse_variant", "plan", "read_sweep_file", "run_status",
-           "run_sweep", "status_table"]
+__all__ = ["PRESETS", "RunSpec", "TASK_SETS", "check_revision", "check_trial_resources", "is_running", "parse_variant",
+           "plan", "read_sweep_file", "run_status", "run_sweep", "status_table"]
 
 TASK_SETS = {
     "gym": ("Ant-v5", "HalfCheetah-v5", "Hopper-v5", "Humanoid-v5", "Walker2d-v5"),
@@ -70,12 +70,20 @@ def parse_variant(name: str, family: str) -> dict[str, Any]:
         fields["prior_k"] = int(m["k"] or 1)
         for opt in filter(None, (o.strip() for o in (m["opts"] or "").split(","))):
             key, _, value = opt.partition("=")
-            if key == "n":
-                fields["n_synthetic"] = int(float(value))
-            elif key == "alpha":
-                fields["alpha"] = float(value)
-            else:
+            if key not in ("n", "alpha"):
                 raise ValueError(f"variant {name!r}: unknown option {key!r} (n, alpha)")
+            try:
+                number = float(value)
+            except ValueError:
+                raise ValueError(f"variant {name!r}: {key}={value!r} is not a number") from None
+            if key == "n":
+                if number != int(number) or number < 1:
+                    raise ValueError(f"variant {name!r}: n={value} must be a positive whole number")
+                fields["n_synthetic"] = int(number)
+            else:
+                if not 0.0 <= number <= 1.0:
+                    raise ValueError(f"variant {name!r}: alpha={value} must be in [0, 1] (shrink-and-perturb)")
+                fields["alpha"] = number
     return fields
 
 
@@ -107,13 +115,18 @@ class RunSpec:
 
 
 def plan(out: str | Path, tasks: str, algo: str, variants: str, seeds: str, steps: int | None = None,
-         **overrides: Any) -> list[RunSpec]:
+         check_device: bool = True, **overrides: Any) -> list[RunSpec]:
     """Every (task, variant, seed) run of a sweep; ``steps`` None uses the paper's (Gym 1M, DMC 500k).
 
     ``overrides`` are further :class:`TrainConfig` fields for every run (``learning_starts``,
     ``hidden_dim``, ``eval_freq``, ``eval_episodes``, ``device``, ``n_synthetic``, ``alpha``, ...).
+    Each run is checked as ``prodvi train`` checks it (:func:`.validate.validate_config`; the
+    device is available here unless ``check_device`` is False, for a cluster), nothing written.
     """
-    seed_list = [int(s) for s in str(seeds).split(",") if s.strip()]
+    from sb3_prodvi.experiments.validate import check_out_path, parse_seeds, validate_config
+
+    check_out_path(out, "--out", "sweep folder")
+    seed_list = parse_seeds(seeds)
     names = [v.strip() for v in re.split(r",(?![^\[]*\])", variants) if v.strip()]  # commas inside [...] stay
     if not seed_list or not names or not _tasks(tasks):
         raise ValueError("a sweep needs at least one task, one variant and one seed")
@@ -130,7 +143,25 @@ def plan(out: str | Path, tasks: str, algo: str, variants: str, seeds: str, step
             for seed in seed_list:
                 run_dir = Path(out) / "runs" / fields["algo"] / _slug(task) / _slug(name) / f"seed{seed}"
                 specs.append(RunSpec(name, TrainConfig(env_id=task, steps=budget, seed=seed, out=str(run_dir), **fields)))
+                validate_config(specs[-1].config, check_device=check_device, check_env=seed == seed_list[0])
     return specs
+
+
+def check_trial_resources(address: str | None, cpus_per_trial: float, gpus_per_trial: float,
+                          specs: list[RunSpec] = ()) -> None:
+    """Refuse trial resources Ray would reject or never schedule, before Ray starts: a local Ray
+    has ``os.cpu_count()`` CPUs, and a trial that reserves no GPU sees none (Ray hides them)."""
+    if not cpus_per_trial > 0:
+        raise ValueError(f"--cpus-per-trial {cpus_per_trial}: must be positive")
+    if not gpus_per_trial >= 0:
+        raise ValueError(f"--gpus-per-trial {gpus_per_trial}: must be >= 0")
+    if address is None and cpus_per_trial > (os.cpu_count() or 1):
+        raise ValueError(f"--cpus-per-trial {cpus_per_trial:g}: this machine has {os.cpu_count()} CPUs, so a local "
+                         "Ray would never start a run")
+    gpu_runs = [s for s in specs if str(s.config.device).startswith("cuda")]
+    if gpu_runs and gpus_per_trial == 0:
+        raise ValueError(f"--device {gpu_runs[0].config.device} needs --gpus-per-trial > 0 (Ray hides the GPUs from "
+                         "a run that reserves none)")
 
 
 def run_status(run_dir: Path, steps: int | None = None) -> str:

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from sb3_prodvi.experiments.atomic import atomic_text
-from sb3_prodvi.experiments.runlog import normalized_return, write_run_info
+from sb3_prodvi.experiments.runlog import normalized_return, run_revisions, write_run_info
 from sb3_prodvi.hyperparams import EVAL_EPISODES, EVAL_FREQ
 
 ALGOS = ("prodvi_td3", "prodvi_sac", "deep_td3", "deep_sac")
@@ -60,6 +60,21 @@ class TrainConfig:
     n_synthetic: int | None = None  # None: paper default (7M)
     alpha: float | None = None  # shrink-and-perturb; None: paper default (0.5)
     algo_kwargs: dict[str, Any] = field(default_factory=dict)
+
+
+def read_config(out: Path) -> dict[str, Any]:
+    """The saved ``out/config.json`` of a run (a dict of :class:`TrainConfig` fields).
+
+    :raises ValueError: naming the file when it is not a JSON object.
+    """
+    path = Path(out) / "config.json"
+    try:
+        saved = json.loads(path.read_text())
+    except (OSError, ValueError) as err:
+        raise ValueError(f"{path}: not a run config ({type(err).__name__}: {err})") from None
+    if not isinstance(saved, dict):
+        raise ValueError(f"{path}: not a run config (a JSON object of TrainConfig fields), got {type(saved).__name__}")
+    return saved
 
 
 def _model_kwargs(cfg: TrainConfig) -> dict[str, Any]:
@@ -123,8 +138,9 @@ def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0,
 
     from sb3_prodvi.envs import make_env
     from sb3_prodvi.experiments import checkpoint as ckpt
-    if cfg.steps < 1:
-        raise ValueError(f"--steps must be positive, got {cfg.steps}")
+    from sb3_prodvi.experiments.validate import validate_config
+
+    validate_config(cfg)  # every setting, before anything is built or written
     out = Path(cfg.out) if cfg.out else None
     ckpt.check_out_dir(out, resume)
     cls = algorithm_class(cfg.algo)
@@ -132,7 +148,8 @@ def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0,
     start, checkpoint_found = 0, None
     if resume:
         # everything is checked before anything in out/ changes: a refused resume leaves the run as it was
-        ckpt.check_same_config(json.loads((out / "config.json").read_text()), asdict(cfg), RESUMABLE_CHANGES)
+        ckpt.check_same_config(read_config(out), asdict(cfg), RESUMABLE_CHANGES)
+        run_revisions(out)  # run.json, appended to below, readable (else one line naming it)
         checkpoint_found = ckpt.open_checkpoint(out)
         start = checkpoint_found.step
         # a finished run extended to more steps is unfinished until its new end (a kill leaves it partial)
@@ -265,7 +282,10 @@ def train_from_args(args: argparse.Namespace) -> int:
     )
     if cfg.algo_kwargs and not cfg.algo.startswith("prodvi"):
         raise ValueError("--compile applies to prodvi_td3 / prodvi_sac only")
+    from sb3_prodvi.experiments.validate import validate_config
     from sb3_prodvi.sandbox import PriorRejected
+
+    validate_config(cfg)  # before --restart empties anything (run_training checks again: the API's entry)
 
     if getattr(args, "restart", False):
         if getattr(args, "resume", False):
