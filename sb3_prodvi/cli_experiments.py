@@ -239,7 +239,11 @@ def _run_sweep(args: argparse.Namespace) -> int:
         check_trial_resources(args.address, args.cpus_per_trial, args.gpus_per_trial, specs)
         revision = check_revision(specs, saved, allow_mixed=args.allow_mixed_revisions)
         write_sweep_file(Path(args.out), chosen, revision)
-        run_sweep(specs, address=args.address, cpus_per_trial=args.cpus_per_trial, gpus_per_trial=args.gpus_per_trial)
+        counts = run_sweep(specs, address=args.address, cpus_per_trial=args.cpus_per_trial,
+                           gpus_per_trial=args.gpus_per_trial)
+        if counts["running"]:  # not a failure: the other driver finishes them
+            print(f"{counts['running']} run(s) are being trained by another driver on {args.out}; rerun this "
+                  "command (or --status) once it is done")
     print(status_table(specs))
     return 0
 

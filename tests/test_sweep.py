@@ -58,7 +58,7 @@ def test_ray_sweep_runs_skips_done_and_resumes_partial(tmp_path):
         counts = run_sweep(specs, progress=False)
     finally:
         ray.shutdown()
-    assert counts == {"done": 4, "partial": 0, "pending": 0}
+    assert counts == {"done": 4, "running": 0, "partial": 0, "pending": 0}
     assert os.path.getmtime(done.out / "result.json") == done_mtime  # skipped
     assert "resuming the run" in partial.out.with_name(partial.out.name + ".log").read_text()
     for s in specs:

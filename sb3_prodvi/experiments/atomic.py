@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import secrets
 from pathlib import Path
 from typing import Any, Callable
 
@@ -23,8 +24,11 @@ def fsync_file(path: Path) -> None:
 
 
 def atomic_write(path: Path, write: Callable[[Path], Any]) -> None:
-    """``write(tmp)``, fsync, then rename ``tmp`` to ``path``; ``tmp`` ends in ``.tmp`` so SB3 adds no suffix."""
-    tmp = path.with_name(f".{path.name}.tmp")
+    """``write(tmp)``, fsync, then rename ``tmp`` to ``path``; ``tmp`` ends in ``.tmp`` so SB3 adds no suffix.
+
+    ``tmp`` is this writer's own (pid and a random token): two processes writing one file (two
+    sweep drivers writing ``sweep.json``) never rename or remove each other's temp file."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}-{secrets.token_hex(4)}.tmp")
     try:
         write(tmp)
         fsync_file(tmp)

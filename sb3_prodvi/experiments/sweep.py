@@ -6,7 +6,9 @@ of :mod:`.train`: evaluations every ``eval_freq`` steps, checkpoints, ``evaluati
 ``result.json`` is skipped, one with a checkpoint is resumed (``--resume``), any other starts
 afresh. Priors are distilled first, once per (prior, seed, settings), as Ray tasks of their own,
 so the runs that share a pretrained encoder (``noaux+prodvi`` and ``backbone+prodvi``) find it
-in the pretraining cache instead of racing to build it.
+in the pretraining cache instead of racing to build it. Two drivers on one folder share the
+work: a worker holds its run's lock (:mod:`.runlock`) from the look at its state to the end of its
+training, and a driver leaves a run another one holds to it, reporting it as running.
 
 Variants (``--variants``, comma-separated):
 
@@ -23,13 +25,14 @@ import json
 import os
 import re
 import shutil
-import socket
-import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 from sb3_prodvi.experiments.errors import SweepRunsFailed
+from sb3_prodvi.experiments.runlock import HEARTBEAT_SECONDS, is_running, run_lock  # noqa: F401 - re-exported
+from sb3_prodvi.experiments.runlock import beat_file as _beat_file
+from sb3_prodvi.experiments.runlock import heartbeat as _heartbeat
 from sb3_prodvi.experiments.train import TrainConfig
 
 __all__ = ["PRESETS", "RunSpec", "TASK_SETS", "check_revision", "check_trial_resources", "is_running", "parse_variant",
@@ -206,9 +209,16 @@ def status_table(specs: list[RunSpec]) -> str:
     return "\n".join(lines)
 
 
+#: what a worker returns for a run another driver's worker holds (its lock, or a live heartbeat)
+HELD_ELSEWHERE = "held_elsewhere"
+
+
 def _run_one(config: dict[str, Any], threads: int, distilled: str | None = None) -> dict[str, Any]:
     """One run in a Ray worker (or in this process): resume a checkpoint, else start afresh.
-    ``distilled``: the cache path of its prior's distillation (Ray passes it once that task is done)."""
+    ``distilled``: the cache path of its prior's distillation (Ray passes it once that task is done).
+
+    The run's lock (:func:`.runlock.run_lock`) is held from the look at its state to the end of its
+    training; a run another worker holds is left to it: ``{HELD_ELSEWHERE: True, "out": ...}``."""
     import torch
 
     from sb3_prodvi.experiments.train import run_training
@@ -216,79 +226,22 @@ def _run_one(config: dict[str, Any], threads: int, distilled: str | None = None)
     torch.set_num_threads(threads)
     cfg = TrainConfig(**config)
     out = Path(cfg.out)  # type: ignore[arg-type]
-    status = run_status(out, cfg.steps)
-    if status == "done":
-        return json.loads((out / "result.json").read_text())
-    if is_running(out):
-        raise RuntimeError(f"{out} is being trained by another worker (fresh heartbeat {_beat_file(out)}); "
-                           "not starting it twice")
-    if status == "pending" and (out / "result.json").is_file():  # finished at fewer steps, no checkpoint
-        raise RuntimeError(f"{out} finished at fewer steps than {cfg.steps} and has no checkpoint to extend; "
-                           "use another --out (its logs are kept)")
-    if status == "pending" and out.exists():
-        shutil.rmtree(out)  # died before its first checkpoint: nothing to keep
-    out.parent.mkdir(parents=True, exist_ok=True)
-    # beside the run folder, not in it: a fresh run needs an empty --out
-    with (open(out.with_name(f"{out.name}.log"), "a") as log, contextlib.redirect_stdout(log),
-          _heartbeat(_beat_file(out))):
-        return run_training(cfg, progress_bar=False, resume=status == "partial")
-
-
-HEARTBEAT_SECONDS = 30.0
-
-
-@contextlib.contextmanager
-def _heartbeat(path: Path, every: float = HEARTBEAT_SECONDS):
-    """Touch ``path`` every ``every`` seconds while the body runs, and remove it afterwards.
-
-    ``--status`` calls a run ``running`` while the file is fresh (and, on the same host, its
-    process alive); a killed run stops touching it. A shared filesystem is all a cluster needs.
-    """
-    import threading
-
-    stop = threading.Event()
-
-    def touch() -> None:
-        path.write_text(json.dumps({"host": socket.gethostname(), "pid": os.getpid(), "time": time.time()}))
-
-    def beat() -> None:
-        while not stop.wait(every):
-            touch()
-
-    touch()  # before the body starts: the run is "running" from its first moment
-    thread = threading.Thread(target=beat, daemon=True, name="sweep-heartbeat")
-    thread.start()
-    try:
-        yield
-    finally:
-        stop.set()
-        thread.join()
-        path.unlink(missing_ok=True)
-
-
-def _beat_file(run_dir: Path) -> Path:
-    return Path(run_dir).with_name(f"{Path(run_dir).name}.running")
-
-
-def is_running(run_dir: Path, stale_after: float = 4 * HEARTBEAT_SECONDS) -> bool:
-    """A sweep worker is training this run now: its heartbeat file is fresh and, on this host,
-    its process is alive (a worker killed a moment ago does not block a restarted sweep)."""
-    beat = _beat_file(run_dir)
-    try:
-        if time.time() - beat.stat().st_mtime >= stale_after:
-            return False
-        info = json.loads(beat.read_text())
-    except (FileNotFoundError, ValueError):
-        return False
-    if info.get("host") != socket.gethostname():
-        return True  # another host of the cluster: the fresh file is all we can know
-    try:
-        os.kill(int(info["pid"]), 0)
-    except (ProcessLookupError, KeyError, TypeError, ValueError):
-        return False
-    except PermissionError:
-        return True  # alive, another user's
-    return True
+    with run_lock(out) as held:
+        # a live heartbeat without the lock: a worker on a filesystem where flock does not reach
+        if not held or (run_status(out, cfg.steps) != "done" and is_running(out)):
+            return {HELD_ELSEWHERE: True, "out": str(out)}
+        status = run_status(out, cfg.steps)  # under the lock: no other worker changes it now
+        if status == "done":
+            return json.loads((out / "result.json").read_text())
+        if status == "pending" and (out / "result.json").is_file():  # finished at fewer steps, no checkpoint
+            raise RuntimeError(f"{out} finished at fewer steps than {cfg.steps} and has no checkpoint to extend; "
+                               "use another --out (its logs are kept)")
+        if status == "pending" and out.exists():
+            shutil.rmtree(out)  # died before its first checkpoint: nothing to keep
+        # beside the run folder, not in it: a fresh run needs an empty --out
+        with (open(out.with_name(f"{out.name}.log"), "a") as log, contextlib.redirect_stdout(log),
+              _heartbeat(_beat_file(out))):
+            return run_training(cfg, progress_bar=False, resume=status == "partial")
 
 
 def _distill_one(config: dict[str, Any], threads: int) -> str:
@@ -314,55 +267,85 @@ def _distill_key(cfg: TrainConfig) -> tuple:
 
 def run_sweep(specs: list[RunSpec], *, address: str | None = None, cpus_per_trial: float = 1.0,
               gpus_per_trial: float = 0.0, progress: bool = True) -> dict[str, int]:
-    """Run every spec that is not done on Ray; returns the final counts of :func:`status_table`."""
+    """Run every spec that is not done on Ray; returns the final counts: ``done``, ``running``
+    (trained by another driver on the same folder now: left to it, not a failure), ``partial``,
+    ``pending``.
+
+    Ray is started locally (or, with ``address``, connected to) only when there is a run to do,
+    and shut down on every way out when this call started it; a Ray the caller initialised stays.
+    :raises SweepRunsFailed: naming each failed run, once the others are done.
+    """
     from sb3_prodvi._extras import require
 
     ray = require("ray", "sweep", "prodvi sweep")
+    check_trial_resources(address, cpus_per_trial, gpus_per_trial, specs)
     # each seed's variants together, so that a sweep cut short leaves paired comparisons
     todo = sorted((s for s in specs if s.status() != "done"), key=lambda s: (s.config.env_id, s.config.seed))
+    # a run another driver trains now is left to it (its lock would turn this driver's worker away anyway)
+    elsewhere = {s.out for s in todo if is_running(s.out)}
+    todo = [s for s in todo if s.out not in elsewhere]
+    failed: list[str] = []
     if todo:
-        if not ray.is_initialized():
-            ray.init(address=address, include_dashboard=False, log_to_driver=False,
+        started = not ray.is_initialized()
+        if started:  # "local": a new instance of our own, never one found on this machine
+            ray.init(address=address or "local", include_dashboard=False, log_to_driver=False,
                      **({} if address else {"num_cpus": os.cpu_count()}))
-        threads = max(1, int(cpus_per_trial))
-        options = {"num_cpus": cpus_per_trial, "num_gpus": gpus_per_trial}
-        distill = ray.remote(_distill_one).options(**options)
-        train = ray.remote(_run_one).options(**options)
-        # a prior run waits for its distillation only (a Ray argument), so the backbone runs train meanwhile;
-        # submitted seed by seed, each distillation just before the runs that need it
-        distilled: dict[tuple, Any] = {}
-        pending = {}
-        for s in todo:
-            ref = None
-            if s.config.prior_k is not None:
-                key = _distill_key(s.config)
-                if key not in distilled and s.status() == "pending":
-                    distilled[key] = distill.remote(asdict(s.config), threads)
-                ref = distilled.get(key)
-            pending[train.remote(asdict(s.config), threads, ref)] = s
-        bar = None
-        if progress:
-            from tqdm.auto import tqdm
+        try:
+            failed, held = _run_on_ray(ray, todo, len(specs), cpus_per_trial, gpus_per_trial, progress)
+        finally:
+            if started:
+                ray.shutdown()
+        elsewhere |= held
+    if failed:
+        raise SweepRunsFailed(f"{len(failed)} of {len(todo)} runs failed (rerun the same command to resume):\n"
+                              + "\n".join(failed))
+    counts = dict.fromkeys(("done", "running", "partial", "pending"), 0)
+    for s in specs:
+        state = s.status()
+        counts["running" if state != "done" and s.out in elsewhere else state] += 1
+    return counts
 
-            bar = tqdm(total=len(specs), initial=len(specs) - len(todo), desc="sweep runs", unit="run")
-        failed = []
-        while pending:
-            ready, _ = ray.wait(list(pending), num_returns=1)
-            spec = pending.pop(ready[0])
-            try:
-                ray.get(ready[0])
-            except Exception as exc:  # one failed run does not stop the others; each is named at the end
-                failed.append(f"{spec.out}: {type(exc).__name__}: {str(exc).strip().splitlines()[-1]}")
-            if bar is not None:
-                bar.update(1)
-                bar.set_postfix_str(f"{len(pending)} running or left; last: {spec.config.env_id} {spec.variant} "
-                                    f"seed {spec.config.seed}")
+
+def _run_on_ray(ray: Any, todo: list[RunSpec], total: int, cpus_per_trial: float, gpus_per_trial: float,
+                progress: bool) -> tuple[list[str], set[Path]]:
+    """Submit ``todo`` and wait for all; returns (each failed run named, the runs another driver held)."""
+    threads = max(1, int(cpus_per_trial))
+    options = {"num_cpus": cpus_per_trial, "num_gpus": gpus_per_trial}
+    distill = ray.remote(_distill_one).options(**options)
+    train = ray.remote(_run_one).options(**options)
+    # a prior run waits for its distillation only (a Ray argument), so the backbone runs train meanwhile;
+    # submitted seed by seed, each distillation just before the runs that need it
+    distilled: dict[tuple, Any] = {}
+    pending = {}
+    for s in todo:
+        ref = None
+        if s.config.prior_k is not None:
+            key = _distill_key(s.config)
+            if key not in distilled and s.status() == "pending":
+                distilled[key] = distill.remote(asdict(s.config), threads)
+            ref = distilled.get(key)
+        pending[train.remote(asdict(s.config), threads, ref)] = s
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=total, initial=total - len(todo), desc="sweep runs", unit="run")
+    failed, held = [], set()
+    while pending:
+        ready, _ = ray.wait(list(pending), num_returns=1)
+        spec = pending.pop(ready[0])
+        try:
+            if ray.get(ready[0]).get(HELD_ELSEWHERE):
+                held.add(spec.out)
+        except Exception as exc:  # one failed run does not stop the others; each is named at the end
+            failed.append(f"{spec.out}: {type(exc).__name__}: {str(exc).strip().splitlines()[-1]}")
         if bar is not None:
-            bar.close()
-        if failed:
-            raise SweepRunsFailed(f"{len(failed)} of {len(todo)} runs failed (rerun the same command to resume):\n"
-                               + "\n".join(failed))
-    return {k: sum(s.status() == k for s in specs) for k in ("done", "partial", "pending")}
+            bar.update(1)
+            bar.set_postfix_str(f"{len(pending)} running or left; last: {spec.config.env_id} {spec.variant} "
+                                f"seed {spec.config.seed}")
+    if bar is not None:
+        bar.close()
+    return failed, held
 
 
 def check_revision(specs: list[RunSpec], saved: dict[str, Any], allow_mixed: bool = False,
