@@ -16,7 +16,9 @@ WT="${PRODVI_WORKTREE:-$(dirname "$REPO")/hopper_wt}"
 SWEEP="$WT/sweeps/hopper_250k"
 run() {
   cd "$WT"
-  PYTHONPATH="$WT" PRODVI_CACHE="$WT/.cache" MUJOCO_GL=disable OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 \
+  # RAY_memory_monitor_refresh_ms=0: Ray's memory monitor kills its own workers when the machine is short of
+  # memory, whoever uses it (here: other work beside the sweep, 11 kills in one session); the kernel picks instead
+  RAY_memory_monitor_refresh_ms=0 PYTHONPATH="$WT" PRODVI_CACHE="$WT/.cache" MUJOCO_GL=disable OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 \
     nice -n 10 python -m sb3_prodvi.cli sweep --out "$SWEEP" "$@"
 }
 copy_logs() {  # FROM TO keep|overwrite: sweep.json and the runs' logs, never checkpoints
