@@ -60,8 +60,10 @@ class CriticInputs:
 
 
 def train_one_update(model, seed: int) -> None:
-    """One value update with torch seeded just before it (the target noise / policy samples)."""
+    """One value update with torch (SAC's policy samples) and the model's own target-noise stream
+    (TD3, ``model.random_streams.target_noise``) seeded just before it."""
     th.manual_seed(seed)
+    model.random_streams.target_noise.manual_seed(seed)
     model.train(1, batch_size=model.batch_size)
 
 

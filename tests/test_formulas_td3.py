@@ -5,7 +5,8 @@ networks. The test observes what the value update was given (``CriticInputs``) a
 left behind (weights, gradients, priorities, the logged actor loss); it replaces nothing.
 
 Target (SPEC section 2): y = r + (1 - done) * gamma * min_i Q'_i(s', clip(pi'(s') + clip(eps, -c, c), -1, 1)),
-eps ~ N(0, sigma^2) drawn by ``th.randn_like`` (reproduced by seeding torch before the step).
+eps ~ N(0, sigma^2) drawn from the model's own target-noise stream (reproduced by seeding it before
+the step: ``train_one_update``).
 """
 
 from __future__ import annotations
@@ -22,11 +23,15 @@ GAMMA = 0.5  # not the default: dropping gamma, or reading 0.99 from elsewhere, 
 SEED = 1234
 
 
+def noise_draw(actions: th.Tensor) -> th.Tensor:
+    """The standard-normal draw of ``train()``'s target noise: its stream seeded with SEED."""
+    return th.randn(actions.shape, generator=th.Generator().manual_seed(SEED), dtype=actions.dtype)
+
+
 def reference_target(pre, data, sigma: float, clip: float, gamma: float = GAMMA) -> th.Tensor:
     """The clipped double-Q target from the pre-step target networks, same noise draw."""
-    th.manual_seed(SEED)
     with th.no_grad():
-        noise = (th.randn_like(data.actions) * sigma).clamp(-clip, clip)
+        noise = (noise_draw(data.actions) * sigma).clamp(-clip, clip)
         next_actions = (pre.actor_target(data.next_observations) + noise).clamp(-1.0, 1.0)
         q1, q2 = pre.critic_target(data.next_observations, next_actions)
         return data.rewards + (1.0 - data.dones) * gamma * th.min(q1, q2)
@@ -52,8 +57,7 @@ def test_td3_target_uses_target_networks_clipped_noise_gamma_and_the_done_mask(h
         assert (pre.actor(nxt) - pre.actor_target(nxt)).abs().max() > 1e-3  # online actor != target
         a = pre.actor_target(nxt)
         assert (th.min(*pre.critic(nxt, a)) - th.min(*pre.critic_target(nxt, a))).abs().max() > 1e-3
-    th.manual_seed(SEED)
-    assert (th.randn_like(data.actions) * 0.2).abs().max() > 0.5  # the noise clip is active
+    assert (noise_draw(data.actions) * 0.2).abs().max() > 0.5  # the noise clip is active
     assert data.dones.sum() >= 1 and (1 - data.dones).sum() >= 1
 
 

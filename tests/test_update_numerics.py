@@ -4,7 +4,8 @@ The reference below is a frozen copy of ProDVITD3/ProDVISAC ``train()`` as it wa
 speed work: every network runs through its plain ``nn.Sequential`` (``module.net``), i.e. torch's
 own spectral-norm parametrisation (power iteration + ``W / sigma`` at every train-mode forward,
 also in the actor objective). Two models built from the same seed train 100 updates from the
-same RNG state, one with ``model.train`` and one with the reference; parameters, SN vectors,
+same random streams (each model's own replay and target-noise streams, from the same seed; torch's
+global generator for SAC's sampling), one with ``model.train`` and one with the reference; parameters, SN vectors,
 targets and per-update losses must agree. A deliberately different reference (no power
 iteration in the actor objective) must *not* agree: the check can fail.
 """
@@ -72,8 +73,9 @@ def reference_td3(model, n: int, power_iteration_in_actor_pass: bool = True) -> 
     for step in range(1, n + 1):
         data = model.replay_buffer.sample(model.batch_size, env=model.get_vec_normalize_env())
         with th.no_grad():
-            noise = (th.randn_like(data.actions) * model.target_policy_noise).clamp(-model.target_noise_clip,
-                                                                                     model.target_noise_clip)
+            # the model's own target-noise stream, as train() draws it (common/streams.py)
+            noise = th.randn(data.actions.shape, generator=model.random_streams.target_noise, dtype=data.actions.dtype)
+            noise = (noise * model.target_policy_noise).clamp(-model.target_noise_clip, model.target_noise_clip)
             next_actions = (model.actor_target(data.next_observations) + noise).clamp(-1, 1)
             tq1, tq2, _ = _q(model.critic_target, data.next_observations, next_actions)
             target_q = data.rewards + (1 - data.dones) * model.gamma * th.min(tq1, tq2)
@@ -130,8 +132,8 @@ REFERENCES = {ProDVITD3: reference_td3, ProDVISAC: reference_sac}
 # --- running and comparing -------------------------------------------------------------------
 
 def _seed(seed: int = 123) -> None:
-    th.manual_seed(seed)
-    np.random.seed(seed)  # LAP draws its sample with numpy
+    th.manual_seed(seed)  # SAC's action sampling; replay batches and TD3's target noise use each model's streams
+    np.random.seed(seed)
 
 
 def _logged_losses(model) -> list[float]:

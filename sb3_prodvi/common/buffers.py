@@ -9,6 +9,10 @@ With ``n_envs > 1`` every (position, env) slot is its own leaf: leaf = pos * n_e
 The tree is a plain numpy array attribute, so priorities survive ``save_replay_buffer`` /
 ``load_replay_buffer`` (SB3 pickles the buffer object). Observations are stored as float32
 whatever the space's float dtype (:func:`float32_space`; MuJoCo's float64 only doubles memory).
+
+Both buffers here sample from their own ``rng`` (a numpy ``Generator``: the model's ``replay``
+stream, :mod:`sb3_prodvi.common.streams`) instead of numpy's process-wide generator; a buffer used
+on its own (``rng`` None) falls back to the global one, as SB3's do.
 """
 
 from __future__ import annotations
@@ -75,7 +79,36 @@ def float32_space(space: spaces.Space) -> spaces.Space:
         return spaces.Box(space.low.astype(np.float32), space.high.astype(np.float32), dtype=np.float32)
 
 
-class LAPReplayBuffer(ReplayBuffer):
+class UniformReplayBuffer(ReplayBuffer):
+    """SB3's ``ReplayBuffer`` (uniform sampling, ``optimize_memory_usage`` too) drawing its
+    batches from ``rng``, the owning model's ``replay`` stream (global numpy while ``None``)."""
+
+    rng: np.random.Generator | None = None  # set by the model (RandomStreamsMixin); pickled with the buffer
+
+    def sample(self, batch_size: int, env: VecNormalize | None = None) -> ReplayBufferSamples:
+        if self.optimize_memory_usage and self.full:  # never the slot at pos (its next obs is overwritten)
+            batch_inds = (self._integers(1, self.buffer_size, batch_size) + self.pos) % self.buffer_size
+        else:
+            batch_inds = self._integers(0, self.buffer_size if self.full else self.pos, batch_size)
+        return self._get_samples_at(batch_inds, self._integers(0, self.n_envs, batch_size), env)
+
+    def _integers(self, low: int, high: int, size: int) -> np.ndarray:
+        return np.random.randint(low, high, size=size) if self.rng is None else self.rng.integers(low, high, size=size)
+
+    def _get_samples_at(self, batch_inds: np.ndarray, env_inds: np.ndarray, env: VecNormalize | None) -> ReplayBufferSamples:
+        next_obs = (self.observations[(batch_inds + 1) % self.buffer_size, env_inds, :] if self.optimize_memory_usage
+                    else self.next_observations[batch_inds, env_inds, :])
+        data = (
+            self._normalize_obs(self.observations[batch_inds, env_inds, :], env),
+            self.actions[batch_inds, env_inds, :],
+            self._normalize_obs(next_obs, env),
+            (self.dones[batch_inds, env_inds] * (1 - self.timeouts[batch_inds, env_inds])).reshape(-1, 1),
+            self._normalize_reward(self.rewards[batch_inds, env_inds].reshape(-1, 1), env),
+        )
+        return ReplayBufferSamples(*tuple(map(self.to_torch, data)))
+
+
+class LAPReplayBuffer(UniformReplayBuffer):
     """Replay buffer with LAP prioritised sampling.
 
     Call :meth:`update_priorities` after each value update with the priorities of the last
@@ -131,20 +164,11 @@ class LAPReplayBuffer(ReplayBuffer):
         if self.size() == 0:
             raise ValueError("cannot sample from an empty replay buffer")
         total = self.tree.total
-        mass = np.random.uniform(0.0, total, size=batch_size)  # i.i.d. proportional draws, as in LAP
+        rng = np.random if self.rng is None else self.rng
+        mass = rng.uniform(0.0, total, size=batch_size)  # i.i.d. proportional draws, as in LAP
         leaves = self.tree.find(np.minimum(mass, np.nextafter(total, 0.0)))
         self.last_sampled_leaves = leaves
         return self._get_samples_at(leaves // self.n_envs, leaves % self.n_envs, env)
-
-    def _get_samples_at(self, batch_inds: np.ndarray, env_inds: np.ndarray, env: VecNormalize | None) -> ReplayBufferSamples:
-        data = (
-            self._normalize_obs(self.observations[batch_inds, env_inds, :], env),
-            self.actions[batch_inds, env_inds, :],
-            self._normalize_obs(self.next_observations[batch_inds, env_inds, :], env),
-            (self.dones[batch_inds, env_inds] * (1 - self.timeouts[batch_inds, env_inds])).reshape(-1, 1),
-            self._normalize_reward(self.rewards[batch_inds, env_inds].reshape(-1, 1), env),
-        )
-        return ReplayBufferSamples(*tuple(map(self.to_torch, data)))
 
     def update_priorities(self, priority: th.Tensor | np.ndarray) -> None:
         """Set the priorities of the last sampled batch (one value per sampled transition)."""

@@ -8,6 +8,9 @@
   (:func:`gaussian_exploration_noise`), clipped to the bounds by SB3.
 * A run whose ``learning_starts`` reaches its total steps makes no gradient update at all:
   :class:`UniformWarmupMixin` warns when ``learn()`` starts such a run.
+* The noise draws from the model's own ``exploration`` stream, the warm-up actions from the
+  action space's generator (:mod:`sb3_prodvi.common.streams`, which :class:`UniformWarmupMixin`
+  brings in), not from numpy's process-wide generator.
 """
 
 from __future__ import annotations
@@ -18,15 +21,29 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.noise import ActionNoise, NormalActionNoise
 
-__all__ = ["UniformWarmupMixin", "gaussian_exploration_noise"]
+from sb3_prodvi.common.streams import RandomStreamsMixin
+
+__all__ = ["GaussianActionNoise", "UniformWarmupMixin", "gaussian_exploration_noise"]
 
 
-def gaussian_exploration_noise(action_space: Any, sigma: float | None) -> NormalActionNoise | None:
+class GaussianActionNoise(NormalActionNoise):
+    """SB3's ``NormalActionNoise`` drawing from ``rng``, the owning model's ``exploration``
+    stream (numpy's global generator while ``None``, as SB3's)."""
+
+    rng: np.random.Generator | None = None  # set by the model (RandomStreamsMixin)
+
+    def __call__(self) -> np.ndarray:
+        if self.rng is None:
+            return super().__call__()
+        return self.rng.normal(self._mu, self._sigma).astype(self._dtype)
+
+
+def gaussian_exploration_noise(action_space: Any, sigma: float | None) -> GaussianActionNoise | None:
     """``N(0, sigma^2)`` per action dimension on SB3's [-1, 1] action scale, or ``None``."""
     if not sigma or action_space is None:
         return None
     dim = int(np.prod(action_space.shape))
-    return NormalActionNoise(mean=np.zeros(dim), sigma=float(sigma) * np.ones(dim))
+    return GaussianActionNoise(mean=np.zeros(dim), sigma=float(sigma) * np.ones(dim))
 
 
 def _caller_stacklevel() -> int:
@@ -43,8 +60,9 @@ def _caller_stacklevel() -> int:
     return max(level, 1)
 
 
-class UniformWarmupMixin:
-    """Place before SB3's ``OffPolicyAlgorithm`` subclass in the MRO."""
+class UniformWarmupMixin(RandomStreamsMixin):
+    """Place before SB3's ``OffPolicyAlgorithm`` subclass in the MRO; brings the model's own
+    random streams (:class:`~sb3_prodvi.common.streams.RandomStreamsMixin`) with it."""
 
     num_timesteps: int
     learning_starts: int

@@ -25,6 +25,9 @@ class DeepSAC(FlexibleLoadMixin, UniformWarmupMixin, SAC):
 
     Defaults: learning rate 3e-4, batch 256, 25k pure uniform random steps (as Deep-TD3).
     Other parameters as SB3's ``SAC`` (``tau``, ``ent_coef``, ``train_freq``, ... via ``kwargs``).
+
+    Random streams: replay batches from the model's own stream; the action sampling from torch's
+    global generator (``torch.distributions`` takes none; see :mod:`sb3_prodvi.common.streams`).
     """
 
     normalizes_observations: ClassVar[bool] = False  # an env id is built with make_env(id, normalize=False)

@@ -11,6 +11,7 @@ from stable_baselines3.td3 import TD3
 
 from sb3_prodvi.common.exploration import UniformWarmupMixin
 from sb3_prodvi.common.loading import FlexibleLoadMixin
+from sb3_prodvi.common.streams import torch_generator_as_global
 from sb3_prodvi.deep._common import checked_env, gaussian_exploration_noise
 from sb3_prodvi.deep.policies import DeepTD3Policy, running_stats_and_sn_vectors
 from sb3_prodvi.hyperparams import OPTIM
@@ -82,6 +83,12 @@ class DeepTD3(FlexibleLoadMixin, UniformWarmupMixin, TD3):
         # Also hard-copy the spectral-norm vectors into the targets (see running_stats_and_sn_vectors).
         self.critic_batch_norm_stats = running_stats_and_sn_vectors(self.critic)
         self.critic_batch_norm_stats_target = running_stats_and_sn_vectors(self.critic_target)
+
+    def train(self, gradient_steps: int, batch_size: int = OPTIM.batch_size) -> None:
+        """SB3's ``TD3.train``, its target-policy noise drawn from the model's ``target_noise`` stream."""
+        # SB3 draws it with Tensor.normal_ from torch's global generator and takes no generator
+        with torch_generator_as_global(self.random_streams.target_noise):
+            super().train(gradient_steps, batch_size)
 
     def learn(self: SelfDeepTD3, total_timesteps: int, callback: Any = None, log_interval: int = 4,
               tb_log_name: str = "DeepTD3", reset_num_timesteps: bool = True, progress_bar: bool = False) -> SelfDeepTD3:

@@ -4,8 +4,11 @@ A checkpoint (see :mod:`.checkpoint`) holds the model (with ``_last_obs``, the n
 statistics, the action space and its RNG) and the replay buffer (with LAP priorities). For a
 resumed run to continue *exactly* as the uninterrupted one would, it also needs:
 
-* the global random streams: torch (CPU and CUDA), numpy's global generator (LAP sampling,
-  Gaussian exploration noise) and Python's ``random``;
+* the model's own random streams (replay sampling, exploration noise, TD3 target noise:
+  :class:`~sb3_prodvi.common.streams.RandomStreams`; the model zip holds them too, the run state
+  is put back last so a checkpoint's streams are the run's whatever ``load`` did);
+* the global random streams: torch (CPU and CUDA; SAC's action sampling draws from it), numpy's
+  global generator and Python's ``random``;
 * the training and evaluation envs mid-episode: every wrapper layer's attributes (the MuJoCo
   ``MjData``, ``TimeLimit``'s step count, the env's ``np_random``, ``Monitor``'s episode counters,
   NormMethod's running episode, DMControl's physics and task RNG). They are captured
@@ -31,19 +34,25 @@ __all__ = ["capture_rng", "capture_vec_env", "restore_rng", "restore_vec_env"]
 _SKIP = frozenset({"env", "venv", "envs", "results_writer", "class_attributes"})
 
 
-def capture_rng() -> dict[str, Any]:
+def capture_rng(model: Any = None) -> dict[str, Any]:
+    """The global random streams' states and, given a model, its own ``random_streams``."""
     state: dict[str, Any] = {"torch": th.get_rng_state(), "numpy": np.random.get_state(), "python": random.getstate()}
     if th.cuda.is_available():
         state["cuda"] = th.cuda.get_rng_state_all()
+    if getattr(model, "random_streams", None) is not None:
+        state["model"] = model.random_streams.state()
     return state
 
 
-def restore_rng(state: dict[str, Any]) -> None:
+def restore_rng(state: dict[str, Any], model: Any = None) -> None:
+    """Put :func:`capture_rng`'s states back (the model's streams into ``model``, when both have them)."""
     th.set_rng_state(state["torch"])
     np.random.set_state(state["numpy"])
     random.setstate(state["python"])
     if "cuda" in state and th.cuda.is_available():
         th.cuda.set_rng_state_all(state["cuda"])
+    if "model" in state and getattr(model, "random_streams", None) is not None:
+        model.random_streams.set_state(state["model"])
 
 
 def _env_layers(env: Any) -> list[Any]:

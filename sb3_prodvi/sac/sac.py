@@ -51,6 +51,10 @@ class ProDVISAC(EncoderCriticAlgorithm, SAC):
         with a warning where compile is unavailable or a graph fails to build. Saved with the model.
     Other parameters are SB3's ``SAC`` (``ent_coef="auto"``, ``target_entropy="auto"``);
     ``learning_starts`` defaults to 25_000 and ``replay_buffer_class`` to ``LAPReplayBuffer``.
+
+    Random streams: the replay batches come from the model's own ``replay`` stream, but the
+    action sampling (rollouts and updates, ``torch.distributions``) from torch's global generator,
+    which a stray ``torch`` draw or another model in the process moves (:mod:`sb3_prodvi.common.streams`).
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MlpPolicy}

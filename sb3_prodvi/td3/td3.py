@@ -140,7 +140,10 @@ class ProDVITD3(EncoderCriticAlgorithm, TD3):
             self._n_updates += 1
             data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
 
-            noise = (th.randn_like(data.actions) * self.target_policy_noise).clamp(-self.target_noise_clip, self.target_noise_clip)
+            # the model's own target-noise stream, not torch's global one (common/streams.py)
+            noise = th.randn(data.actions.shape, generator=self.random_streams.target_noise, device=data.actions.device,
+                             dtype=data.actions.dtype)
+            noise = (noise * self.target_policy_noise).clamp(-self.target_noise_clip, self.target_noise_clip)
             target_q = self._compiled(self._target_q)(data, noise)
             critic_losses.append(self._critic_step(data, target_q))  # Huber + aux, clip, LAP priorities
 
