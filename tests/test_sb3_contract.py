@@ -75,7 +75,9 @@ def test_every_sb3_keyword_accepted_with_its_sb3_default(cls, name, default):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         model = tiny(cls, **{name: default})
-    unexpected = [str(w.message) for w in caught if not ALLOWED_WARNINGS.search(str(w.message))]
+    # ResourceWarnings come from the garbage collector (files other tests left open), not from this call
+    unexpected = [str(w.message) for w in caught
+                  if not issubclass(w.category, ResourceWarning) and not ALLOWED_WARNINGS.search(str(w.message))]
     assert not unexpected, unexpected
     if name in PLAIN_ATTRIBUTES:
         assert getattr(model, name) == default, f"{name}={default!r} not honoured"
