@@ -24,9 +24,9 @@ import numpy as np
 
 from sb3_prodvi.experiments.atomic import atomic_text
 from sb3_prodvi.experiments.runlog import normalized_return, run_revisions, write_run_info
+from sb3_prodvi.experiments.validate import ALGOS  # the one list; validate imports nothing from here
 from sb3_prodvi.hyperparams import EVAL_EPISODES, EVAL_FREQ
 
-ALGOS = ("prodvi_td3", "prodvi_sac", "deep_td3", "deep_sac")
 # settings a resumed run may change; every other TrainConfig field must equal the saved one
 RESUMABLE_CHANGES = ("steps", "device", "out")
 

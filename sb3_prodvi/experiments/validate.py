@@ -21,6 +21,9 @@ MAX_SEED = 2**32 - 1
 #: a hard cap on ``--hidden-dim`` (the paper's is 450); below it, :func:`network_bytes` vs the memory
 MAX_HIDDEN_DIM = 65536
 # parameters of the four agents' networks (with targets) per hidden_dim**2, measured: ProDVI-TD3 16.1,
+#: the ``--algo`` names of ``prodvi train`` / the sweep's runs (:func:`.train.algorithm_class` maps them)
+ALGOS = ("prodvi_td3", "prodvi_sac", "deep_td3", "deep_sac")
+
 # ProDVI-SAC 15.1, Deep-TD3 14.1, Deep-SAC 13.1; x4 bytes x2.5 for the gradients and Adam's two moments
 _PARAMS_PER_H2, _BYTES_PER_PARAM = 16, 4 * 2.5
 
@@ -110,8 +113,6 @@ def validate_config(cfg: Any, check_device: bool = True, check_env: bool = True)
     evaluation frequency and episodes, device (and, with ``check_device``, that this machine has it),
     prior settings (``alpha`` in [0, 1], SPEC's shrink-and-perturb coefficient) and ``out``.
     """
-    from sb3_prodvi.experiments.train import ALGOS
-
     if cfg.algo not in ALGOS:
         raise ValueError(f"--algo {cfg.algo!r}: choose one of {', '.join(ALGOS)}")
     if check_env:
