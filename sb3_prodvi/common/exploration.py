@@ -21,21 +21,9 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.noise import ActionNoise, NormalActionNoise
 
-from sb3_prodvi.common.streams import RandomStreamsMixin
+from sb3_prodvi.common.streams import GaussianActionNoise, RandomStreamsMixin
 
 __all__ = ["GaussianActionNoise", "UniformWarmupMixin", "gaussian_exploration_noise"]
-
-
-class GaussianActionNoise(NormalActionNoise):
-    """SB3's ``NormalActionNoise`` drawing from ``rng``, the owning model's ``exploration``
-    stream (numpy's global generator while ``None``, as SB3's)."""
-
-    rng: np.random.Generator | None = None  # set by the model (RandomStreamsMixin)
-
-    def __call__(self) -> np.ndarray:
-        if self.rng is None:
-            return super().__call__()
-        return self.rng.normal(self._mu, self._sigma).astype(self._dtype)
 
 
 def gaussian_exploration_noise(action_space: Any, sigma: float | None) -> GaussianActionNoise | None:

@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 import torch as th
 from stable_baselines3.common.buffers import ReplayBuffer
-from stable_baselines3.common.noise import VectorizedActionNoise
+from stable_baselines3.common.noise import NormalActionNoise, VectorizedActionNoise
 
 __all__ = ["RandomStreams", "RandomStreamsMixin", "torch_generator_as_global"]
 
@@ -126,6 +126,18 @@ def torch_generator_as_global(generator: th.Generator) -> Iterator[None]:
         default.set_state(outside)
 
 
+class GaussianActionNoise(NormalActionNoise):
+    """SB3's ``NormalActionNoise`` drawing from ``rng``, the owning model's ``exploration``
+    stream (numpy's global generator while ``None``, as SB3's)."""
+
+    rng: np.random.Generator | None = None  # set by the model (RandomStreamsMixin)
+
+    def __call__(self) -> np.ndarray:
+        if self.rng is None:
+            return super().__call__()
+        return self.rng.normal(self._mu, self._sigma).astype(self._dtype)
+
+
 class RandomStreamsMixin:
     """Place before SB3's off-policy algorithm in the MRO: the model owns :class:`RandomStreams`.
 
@@ -187,7 +199,6 @@ class RandomStreamsMixin:
 
     def _attach_random_streams(self) -> None:
         from sb3_prodvi.common.buffers import UniformReplayBuffer
-        from sb3_prodvi.common.exploration import GaussianActionNoise
 
         streams = self.__dict__.get("random_streams")
         if streams is None:
