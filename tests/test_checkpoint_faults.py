@@ -99,18 +99,65 @@ def test_an_evaluation_log_that_disagrees_with_the_checkpoint_is_refused(finishe
     assert done.returncode == 2 and "evaluations.jsonl: evaluations at steps [120, 180, 240]" in done.stderr
 
 
-def test_a_checkpoint_whose_model_is_of_another_step_is_refused(finished, tmp_path):
-    """A manifest rewritten to match swapped files still names the disagreement (step, not hash)."""
-    other = tmp_path / "other"
+@pytest.fixture(scope="module")
+def shorter(tmp_path_factory):
+    other = tmp_path_factory.mktemp("other") / "run"
     assert _train(other, "--steps", "120").returncode == 0
+    return other
+
+
+@pytest.mark.parametrize("name, says", [(ckpt.MODEL, "step 120"), (ckpt.STATE, "step 120"),
+                                        (ckpt.BUFFER, "transitions 120")])
+def test_a_checkpoint_file_of_another_step_is_refused(finished, shorter, name, says):
+    """A manifest rewritten to match swapped files still names the disagreement (step, not hash)."""
     folder = (finished / ckpt.CURRENT).resolve()
-    (folder / ckpt.MODEL).write_bytes(((other / ckpt.CURRENT).resolve() / ckpt.MODEL).read_bytes())
+    (folder / name).write_bytes(((shorter / ckpt.CURRENT).resolve() / name).read_bytes())
     manifest = json.loads((folder / ckpt.MANIFEST).read_text())
-    manifest["files"][ckpt.MODEL] = {"bytes": (folder / ckpt.MODEL).stat().st_size,
-                                     "sha256": ckpt.file_sha256(folder / ckpt.MODEL)}
+    manifest["files"][name] = {"bytes": (folder / name).stat().st_size, "sha256": ckpt.file_sha256(folder / name)}
     (folder / ckpt.MANIFEST).write_text(json.dumps(manifest))
     done = _train(finished, "--steps", "300", "--resume")
-    assert done.returncode == 2 and "model.zip: step 120, but manifest.json says 240" in done.stderr
+    assert done.returncode == 2 and f"{name}: {says}, but manifest.json says 240" in done.stderr
+
+
+def test_a_finished_run_off_the_evaluation_grid_extends(tmp_path):
+    """The end-of-run checkpoint holds the final evaluation (step 250, not a multiple of 60)."""
+    out = tmp_path / "run"
+    assert _train(out, "--steps", "250").returncode == 0
+    done = _train(out, "--steps", "300", "--resume")
+    assert done.returncode == 0, done.stderr
+    steps = [json.loads(x)["step"] for x in (out / "evaluations.jsonl").read_text().splitlines()]
+    assert steps == [60, 120, 180, 240, 250, 300]
+
+
+def test_a_checkpoint_without_its_link_is_named_never_deleted(finished):
+    import shutil
+
+    from sb3_prodvi.experiments.sweep import run_status
+
+    folder = (finished / ckpt.CURRENT).resolve()
+    (finished / ckpt.CURRENT).unlink()  # what a copy that skips links leaves
+    (finished / "result.json").unlink()
+    assert run_status(finished, 240) == "partial"  # a sweep resumes (and is refused), never rmtree's it
+    done = _train(finished, "--steps", "300", "--resume")
+    assert done.returncode == 2 and f"missing, but {folder} holds a checkpoint" in done.stderr
+    again = _train(finished, "--restart")
+    assert again.returncode == 2 and "holds a checkpoint" in again.stderr and (folder / ckpt.MANIFEST).is_file()
+
+    # copied with its links followed: a real folder where the link was
+    shutil.copytree(folder, finished / ckpt.CURRENT)
+    done = _train(finished, "--steps", "300", "--resume")
+    assert done.returncode == 2 and "a folder, not the link" in done.stderr
+
+
+def test_a_checkpoint_of_another_run_is_refused(finished, shorter, tmp_path):
+    import shutil
+
+    alien = tmp_path / "alien"
+    shutil.copytree(finished, alien, symlinks=True)
+    config = json.loads((alien / "config.json").read_text())
+    (alien / "config.json").write_text(json.dumps({**config, "seed": 6}))
+    done = _train(alien, "--seed", "6", "--resume")
+    assert done.returncode == 2 and "a checkpoint of another run" in done.stderr
 
 
 def test_an_old_layout_checkpoint_is_refused_with_what_it_is(tmp_path):
@@ -121,6 +168,9 @@ def test_an_old_layout_checkpoint_is_refused_with_what_it_is(tmp_path):
         (out / name).unlink()
         (out / name).write_bytes((folder / name).read_bytes())
     (out / ckpt.CURRENT).unlink()
+    import shutil
+
+    shutil.rmtree(out / ckpt.FOLDERS)  # the old layout: the files in out/ itself, no folder, no manifest
     done = _train(out, "--resume")
     assert done.returncode == 2 and "older layout" in done.stderr
 

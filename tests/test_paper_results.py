@@ -96,3 +96,23 @@ def test_a_shorter_sweep_shows_the_papers_first_budget_on_its_curves(tmp_path):
     assert [p["x"] for p in sec["curves"]["paper"]["Hopper-v5"]["backbone"]] == [250_000]
     assert all("paper" not in c for t in sec["budgets"] for c in t["per_task"].get("Hopper-v5", {}).values())
     assert np.isfinite(sec["curves"]["paper"]["Hopper-v5"]["backbone"][0]["lo"])
+
+
+def test_touching_intervals_overlap_and_the_sac_family_gets_the_sac_table(tmp_path):
+    """One seed: our CI is the point itself; at the paper's upper end exactly, the intervals touch."""
+    _run(tmp_path, "sac/s1", "Hopper-v5", 250_000, {250_000: [2641.0]}, algo="prodvi_sac")  # SAC backbone [1466, 2641]
+    _run(tmp_path, "td3/s1", "Hopper-v5", 250_000, {250_000: [2641.0]})  # TD3 backbone [1060, 2040]
+    runs, _ = load_runs(tmp_path)
+    by_family = {s["family"]: s for s in build_report(runs, reps=REPS)["sections"]}
+    sac = by_family["sac"]["budgets"][0]["per_task"]["Hopper-v5"]["backbone"]
+    td3 = by_family["td3"]["budgets"][0]["per_task"]["Hopper-v5"]["backbone"]
+    assert sac["paper"]["mean"] == 1952 and sac["paper"]["table"] == "sac_gym" and sac["overlap"] is True
+    assert td3["paper"]["mean"] == 1550 and td3["overlap"] is False
+
+
+def test_include_short_runs_are_not_compared_with_the_paper(tmp_path):
+    _run(tmp_path, "b/s1", "Hopper-v5", 250_000, {150_000: [900.0]}, finished=False)
+    runs, _ = load_runs(tmp_path)
+    (sec,) = build_report(runs, budgets=[250_000], reps=REPS, include_short=True)["sections"]
+    cell = sec["budgets"][0]["per_task"]["Hopper-v5"]["backbone"]
+    assert cell["short"] and "paper" not in cell

@@ -237,6 +237,8 @@ def test_a_result_json_that_disagrees_with_its_log_is_named(tmp_path, capsys):
     folder = _run(tmp_path, "r", "Hopper-v5", 200, {100: [10.0], 200: [20.0, 30.0]})
     (folder / "result.json").write_text(json.dumps({"steps": 200, "final_return": 25.0}))
     load_runs(tmp_path)  # the log's evaluation at step 200: mean 25
+    (folder / "result.json").write_text(json.dumps({"steps": 100, "final_return": 10.0}))
+    load_runs(tmp_path)  # checked at the result's own step (an extended run logs later ones)
     (folder / "result.json").write_text(json.dumps({"steps": 200, "final_return": 25.5}))
     with pytest.raises(ValueError, match=r"result.json: final_return 25.5 at step 200 disagrees with "
                                          r"evaluations.jsonl \(25.0\)"):

@@ -69,8 +69,23 @@ def file_sha256(path: Path) -> str:
 
 
 def has_checkpoint(out: Path) -> bool:
-    """``out`` holds a checkpoint to resume (not checked: see :func:`open_checkpoint`)."""
-    return (Path(out) / CURRENT / MANIFEST).is_file()
+    """``out`` holds a checkpoint to resume (not checked: see :func:`open_checkpoint`), or a
+    checkpoint folder without its link (then resuming says so; it is never deleted as unstarted)."""
+    return (Path(out) / CURRENT / MANIFEST).is_file() or bool(_orphan_checkpoints(Path(out)))
+
+
+def _orphan_checkpoints(out: Path) -> list[Path]:
+    """Checkpoint folders with a manifest, whatever the link says (newest step last)."""
+    return sorted(p.parent for p in (out / FOLDERS).glob(f"step-*/{MANIFEST}")) if (out / FOLDERS).is_dir() else []
+
+
+def _identity(out: Path) -> dict[str, Any]:
+    """What ties a checkpoint to its run: ``config.json``'s env, algorithm and seed."""
+    try:
+        config = json.loads((out / "config.json").read_text())
+    except (OSError, ValueError):
+        return {}
+    return {k: config.get(k) for k in ("env_id", "algo", "seed")} if isinstance(config, dict) else {}
 
 
 def save_checkpoint(model: Any, out: Path, eval_env: Any = None) -> Path:
@@ -102,11 +117,12 @@ def save_checkpoint(model: Any, out: Path, eval_env: Any = None) -> Path:
         fsync_file(folder / name)
         files[name] = {"bytes": (folder / name).stat().st_size, "sha256": file_sha256(folder / name)}
         _boundary(f"wrote:{name}")
-    manifest = {"step": step, "buffer_size": int(model.replay_buffer.size()), "files": files}
+    manifest = {"step": step, "buffer_size": int(model.replay_buffer.size()), "run": _identity(out), "files": files}
     (folder / MANIFEST).write_text(json.dumps(manifest, indent=2))
     fsync_file(folder / MANIFEST)
     fsync_dir(folder)
     _boundary(f"wrote:{MANIFEST}")
+    fsync_dir(root)  # the new folder's entry is on disk before the link names it
     link = out / f".{CURRENT}.tmp"
     if os.path.lexists(link):
         link.unlink()
@@ -165,6 +181,13 @@ def open_checkpoint(out: Path) -> Checkpoint:
 
     out = Path(out)
     link = out / CURRENT
+    if os.path.lexists(link) and not link.is_symlink():
+        raise CheckpointError(f"{link}: a folder, not the link to checkpoints/<step>/ (the run folder was copied "
+                              "with its links followed?): copy it again keeping links (cp -a, rsync -l)")
+    if not os.path.lexists(link) and _orphan_checkpoints(out):
+        newest = _orphan_checkpoints(out)[-1]
+        raise CheckpointError(f"{link}: missing, but {newest} holds a checkpoint (the link was lost in a copy?): "
+                              f"restore it with ln -s {FOLDERS}/{newest.name} {link}")
     if not os.path.lexists(link):
         if (out / MODEL).is_file() and not (out / MODEL).is_symlink():
             raise CheckpointError(f"{out / MODEL}: a checkpoint of an older layout (files renamed one by one, no "
@@ -183,6 +206,11 @@ def open_checkpoint(out: Path) -> Checkpoint:
             raise CheckpointError(f"{path}: missing from the checkpoint")
         if path.stat().st_size != files[name]["bytes"] or file_sha256(path) != files[name]["sha256"]:
             raise CheckpointError(f"{path}: damaged (its size or sha256 differs from {MANIFEST})")
+
+    saved_run, this_run = manifest.get("run") or {}, _identity(out)
+    if saved_run and this_run and saved_run != this_run:
+        raise CheckpointError(f"{folder / MANIFEST}: a checkpoint of another run ({saved_run}), not of this "
+                              f"folder's config.json ({this_run})")
 
     def agree(name: str, what: str, got: Any, want: Any) -> None:
         if got != want:
@@ -272,7 +300,7 @@ def clear_unstarted_run(out: Path | None) -> None:
         raise ValueError("--restart needs --out, the folder of the run to start again")
     if not out.is_dir():
         return
-    if os.path.lexists(out / CURRENT) or (out / MODEL).exists():
+    if os.path.lexists(out / CURRENT) or (out / MODEL).exists() or _orphan_checkpoints(out):
         raise ValueError(f"--restart: {out} holds a checkpoint; --resume continues it (to discard it, "
                          "delete the folder yourself)")
     if any(out.iterdir()) and not (out / "config.json").is_file():

@@ -118,13 +118,14 @@ def _beside_paper(hits: list[tuple[Run, int, float, bool]], task: str, variant: 
     CI), and whether the two intervals overlap. Empty elsewhere (fractional budgets included)."""
     from sb3_prodvi.paper_results import PAPER_SOURCE, paper_cell
 
-    cell = paper_cell(hits[0][0].family, task, variant, budget) if budget > 1 else None
+    hits = [h for h in hits if not h[3]]  # a run that never got to the budget is no match for the paper's cell
+    cell = paper_cell(hits[0][0].family, task, variant, budget) if budget > 1 and hits else None
     if cell is None:
         return {}
     raw = np.array([[aggregate.score_at_budget(r.eval_steps, r.scores, step)[1]] for r, step, _, _ in hits])
     ours = aggregate.interval_estimates({"x": raw}, ("mean",), reps, seed)["x"]["mean"]
     return {"paper": {"mean": cell.mean, "lo": cell.lo, "hi": cell.hi, "table": cell.table, "source": PAPER_SOURCE},
-            "raw": ours.as_dict(), "overlap": bool(ours.lo <= cell.hi and cell.lo <= ours.hi)}
+            "raw": ours.as_dict(), "n_compared": len(hits), "overlap": bool(ours.lo <= cell.hi and cell.lo <= ours.hi)}
 
 
 def _paper_points(groups: dict[str, dict[str, list[Run]]], planned: list[int]) -> dict[str, Any]:

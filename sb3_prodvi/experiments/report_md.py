@@ -53,7 +53,7 @@ def _beside_paper(sec: dict[str, Any], t: dict[str, Any]) -> list[str]:
              _row(["task", "variant", "ours", "seeds", "paper", "intervals overlap"]), _row(["---"] * 6)]
     for task, v, cell in pairs:
         p = cell["paper"]
-        lines.append(_row([f"`{task}`", v, _cell(cell["raw"], ".0f", cell["short"]), str(cell["n"]),
+        lines.append(_row([f"`{task}`", v, _cell(cell["raw"], ".0f", False), str(cell["n_compared"]),
                            f"{p['mean']:.0f} [{p['lo']:.0f}, {p['hi']:.0f}]", "yes" if cell["overlap"] else "**no**"]))
     return lines + [""]
 
@@ -109,7 +109,7 @@ def format_markdown(report: dict[str, Any]) -> str:
         what = (f"**Mixed revisions**: these runs ran under {len(revs['counts'])} code revisions or with uncommitted "
                 "changes, so they are not one experiment of one code." if revs["mixed"]
                 else "All runs ran under one committed code revision.")
-        lines += ["## Code revisions", "", what, "", _row(["revision", "runs"]), _row(["---"] * 2),
+        lines += ["## Code revisions", "", what, "", _row(["revision", "runs (a resumed run counts under each revision it ran)"]), _row(["---"] * 2),
                   *(_row([f"`{rev}`", str(n)]) for rev, n in revs["counts"].items()), ""]
     for sec in report["sections"]:
         lines += _section(sec)

@@ -197,8 +197,6 @@ def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0,
         if remaining > 0:
             callbacks = [callback] if checkpoint is None else [callback, checkpoint]
             model.learn(remaining, callback=callbacks, progress_bar=progress_bar, reset_num_timesteps=not resume)
-            if out is not None:  # the last step's update is done: the end state is a clean checkpoint
-                ckpt.save_checkpoint(model, out, eval_env)
         else:
             print(f"the run in {out} is already at step {start} (--steps {cfg.steps}): nothing to train")
     finally:
@@ -208,6 +206,8 @@ def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0,
             log_root.rmdir()
     seconds = time.time() - started
     mean, std = _final_evaluation(model, env, eval_env, callback, cfg, out)
+    if out is not None and remaining > 0:  # after the final evaluation, so its history holds that one too
+        ckpt.save_checkpoint(model, out, eval_env)
     result: dict[str, Any] = {
         "env_id": cfg.env_id,
         "algo": cfg.algo,
