@@ -165,7 +165,7 @@ def full_lap_buffer(size: int, seed: int) -> LAPReplayBuffer:
     buf.rewards[:] = rng.standard_normal(buf.rewards.shape)
     buf.dones[:] = rng.random(buf.dones.shape) < 0.01
     buf.full, buf.pos = True, 0
-    priorities = rng.uniform(LAP.min_priority, 5.0, size) ** LAP.alpha  # what LAP priorities look like
+    priorities = rng.uniform(LAP.min_priority, 5.0, size) ** LAP.priority_exponent  # what LAP priorities look like
     buf.tree.set(np.arange(size), priorities)
     buf.max_priority = float(priorities.max())
     return buf

@@ -47,9 +47,9 @@ def _add_study(sub: argparse._SubParsersAction) -> None:
 
 
 def _add_probe_options(g: argparse._ArgumentGroup) -> None:
-    from sb3_prodvi.hyperparams import SEEDS
+    from sb3_prodvi.hyperparams import PROTOCOL
 
-    g.add_argument("--seeds", type=int, nargs="+", default=list(SEEDS),
+    g.add_argument("--seeds", type=int, nargs="+", default=list(PROTOCOL.seeds),
                    help="probe seeds (distillation, inits, minibatches)")
     g.add_argument("--n-synthetic", type=_positive, default=200_000, help="synthetic transitions of the distillation")
     g.add_argument("--updates", type=_positive, default=2000, help="gradient updates per predictor")

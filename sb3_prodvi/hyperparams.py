@@ -1,33 +1,56 @@
-"""The paper's default hyperparameters, in one place.
+"""The paper's settings, one frozen dataclass per component.
 
-Every default used by the algorithms, the normaliser, the buffer and the prior pipeline
-is read from here (paper: Table "Default hyperparameters of AnonMethod and NormMethod"
-and Table "Default hyperparameters of ProDVI"; SPEC.md section 2). Nothing else in the
-package should carry one of these numbers as a literal.
+Each component takes its settings object explicitly (``LAPReplayBuffer(..., lap=LAP)``,
+``EncoderCriticAlgorithm(value_update=VALUE)``...) and reads no module global; the CLI, the
+sweep, the zoo YAMLs and the studies build these objects instead of restating numbers. Sources:
+paper Table "Default hyperparameters of AnonMethod and NormMethod" (AnonMethod table), Table
+"Default hyperparameters of ProDVI" (ProDVI table), SPEC.md section 2. A default lives here once.
+
+To change a default: edit the field here. To change it for one run: ``dataclasses.replace``, e.g.
+``ProDVITD3(..., lap=dataclasses.replace(LAP, priority_exponent=0.6))``.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 
+def _require(ok: bool, message: str) -> None:
+    if not ok:
+        raise ValueError(message)
+
+
 @dataclass(frozen=True)
-class NetworkDefaults:
+class NetworkSettings:
+    """Widths (AnonMethod table: 450 for every hidden layer and for z_sa)."""
+
     hidden_dim: int = 450  # every hidden layer: encoder, value heads, decoder, actor
     z_dim: int = 450  # state-action embedding z_sa
 
 
 @dataclass(frozen=True)
-class ValueLearningDefaults:
+class ValueUpdateSettings:
+    """The encoder-critic's value step (AnonMethod table; SPEC 2)."""
+
     gamma: float = 0.99
     n_step: int = 1
     huber_delta: float = 1.0  # Huber (smooth L1) on both value heads; pairs with LAP min priority 1
-    grad_clip_norm: float = 20.0  # encoder, value heads, decoder
+    grad_clip_norm: float = 20.0  # encoder, value heads, decoder; each clipped to this L2 norm
     target_update_interval: int = 250  # hard copy of every target network, in value updates
+
+    def __post_init__(self) -> None:
+        _require(0.0 <= self.gamma <= 1.0, f"gamma must be in [0, 1], got {self.gamma}")
+        _require(self.huber_delta > 0, f"huber_delta must be > 0, got {self.huber_delta}")
+        _require(self.grad_clip_norm > 0, f"grad_clip_norm must be > 0, got {self.grad_clip_norm}")
+        _require(self.target_update_interval >= 1,
+                 f"target_update_interval must be >= 1, got {self.target_update_interval}")
 
 
 @dataclass(frozen=True)
-class OptimDefaults:
+class OptimSettings:
+    """Optimiser and data collection (AnonMethod table)."""
+
     learning_rate: float = 3e-4
     weight_decay: float = 1e-4  # AdamW, all networks
     batch_size: int = 256
@@ -37,50 +60,125 @@ class OptimDefaults:
 
 
 @dataclass(frozen=True)
-class TD3Defaults:
+class TD3Settings:
+    """TD3's own (Fujimoto et al. 2018; AnonMethod table)."""
+
     policy_delay: int = 2
     target_policy_noise: float = 0.2
     target_noise_clip: float = 0.5
 
 
 @dataclass(frozen=True)
-class LAPDefaults:
-    alpha: float = 0.4  # priority exponent
+class LAPSettings:
+    """Loss-adjusted prioritised replay (AnonMethod table: alpha 0.4, min priority 1)."""
+
+    priority_exponent: float = 0.4  # the paper's alpha of LAP: p_i = max(|delta_i|, min_priority)^exponent
     min_priority: float = 1.0
+
+    def __post_init__(self) -> None:
+        _require(self.priority_exponent >= 0, f"priority_exponent must be >= 0, got {self.priority_exponent}")
+        _require(self.min_priority > 0, f"min_priority must be > 0, got {self.min_priority}")
 
 
 @dataclass(frozen=True)
-class DomainDefaults:
-    """What differs between Gymnasium MuJoCo and DMControl."""
+class NormMethodSettings:
+    """NormMethod, the episode-aware observation normaliser (paper section NormMethod; SPEC 2)."""
+
+    clip_obs: float = 10.0  # normalised observations are clipped to +-clip_obs (also the synthetic data's clip)
+    min_episodes_for_exclusion: int = 10  # the low-return rule applies once the queue holds this many
+    iqr_factor: float = 1.5  # Tukey's lower fence: exclude returns below Q1 - 1.5 * IQR
+    epsilon: float = 1e-8
+
+    def __post_init__(self) -> None:
+        _require(self.clip_obs > 0 and math.isfinite(self.clip_obs), f"clip_obs must be finite and > 0, got {self.clip_obs}")
+        _require(self.min_episodes_for_exclusion >= 1,
+                 f"min_episodes_for_exclusion must be >= 1, got {self.min_episodes_for_exclusion}")
+        _require(self.iqr_factor >= 0, f"iqr_factor must be >= 0, got {self.iqr_factor}")
+        _require(self.epsilon > 0, f"epsilon must be > 0, got {self.epsilon}")
+
+
+@dataclass(frozen=True)
+class DomainSettings:
+    """What differs between Gymnasium MuJoCo and DMControl (AnonMethod table, two columns)."""
 
     aux_coef: float
     norm_queue_size: int  # NormMethod episode history |Q|; EMA beta = 1 - 1/|Q|
     action_repeat: int
+    default_budget: int  # env steps of a paper run
 
 
 @dataclass(frozen=True)
-class NormMethodDefaults:
-    clip_obs: float = 10.0
-    min_episodes_for_exclusion: int = 10  # the low-return rule only applies once the queue has this many
-    iqr_factor: float = 1.5  # Tukey's lower fence: exclude returns below Q1 - 1.5 * IQR
-    epsilon: float = 1e-8
-
-
-@dataclass(frozen=True)
-class ProDVIDefaults:
-    """Prior distillation (paper Table "Default hyperparameters of ProDVI")."""
+class ProDVISettings:
+    """Prior distillation (ProDVI table). ``obs_clip`` is NormMethod's ``clip_obs``, not a second number:
+    synthetic observations live in the space the normaliser produces."""
 
     n_synthetic: int = 7_000_000
-    obs_clip: float = 10.0  # synthetic o ~ N(0, I) clipped to +-O, targets clipped to +-O
     epochs: int = 5
     batch_size: int = 256
     learning_rate: float = 3e-4
     weight_decay: float = 1e-4
-    shrink_alpha: float = 0.5  # theta_init = alpha * theta_pretrained + (1 - alpha) * theta_fresh
+    shrink_alpha: float = 0.5  # theta_init = shrink_alpha * theta_pretrained + (1 - shrink_alpha) * theta_fresh
+
+    @property
+    def obs_clip(self) -> float:
+        return NORM.clip_obs
 
 
 @dataclass(frozen=True)
-class RuntimeDefaults:
+class SandboxSettings:
+    """Running an untrusted prior program (SPEC 4: isolation; ProDVI table: failure tolerance).
+
+    The four isolation switches are on for every real use; a test turns one off to reach the
+    OS-level limit behind it (documented seam, never a production setting).
+    """
+
+    sandbox_timeout_s: float = 60.0  # wall clock of one worker request (one chunk of rows)
+    memory_mb: int = 2048  # RLIMIT_DATA of each worker
+    max_failure_rate: float = 0.01  # a batch with more failed rows than this rejects the prior
+    check_n: int = 10_000  # random transitions of `prodvi check` and of a repair round's check
+    probe_size: int = 32  # rows of the first call that decides batched vs per-sample mode
+    static_gate: bool = True
+    in_process_guards: bool = True
+    privilege_drop: bool = True
+    landlock: bool = True
+
+    def __post_init__(self) -> None:
+        _require(self.sandbox_timeout_s > 0, f"sandbox_timeout_s must be > 0, got {self.sandbox_timeout_s}")
+        _require(self.memory_mb >= 64, f"memory_mb must be >= 64, got {self.memory_mb}")
+        _require(0.0 <= self.max_failure_rate < 1.0, f"max_failure_rate must be in [0, 1), got {self.max_failure_rate}")
+        _require(self.check_n >= 1 and self.probe_size >= 1, "check_n and probe_size must be >= 1")
+
+
+@dataclass(frozen=True)
+class LLMClientSettings:
+    """The OpenAI-compatible client of `prodvi generate` and `generate_prior` (same from Python and the CLI)."""
+
+    llm_timeout_s: float = 600.0  # one chat-completions request; a reasoning model may think for minutes
+    max_retries: int = 4  # on timeouts, connection errors, 429 and 5xx
+    backoff_s: float = 2.0  # first wait; doubles per retry
+    max_backoff_s: float = 60.0
+    temperature: float = 1.0
+    api_key_env: str = "OPENAI_API_KEY"
+
+    def __post_init__(self) -> None:
+        _require(self.llm_timeout_s > 0, f"llm_timeout_s must be > 0, got {self.llm_timeout_s}")
+        _require(self.max_retries >= 0, f"max_retries must be >= 0, got {self.max_retries}")
+        _require(self.backoff_s >= 0 and self.max_backoff_s >= self.backoff_s,
+                 f"need 0 <= backoff_s <= max_backoff_s, got {self.backoff_s}, {self.max_backoff_s}")
+
+
+@dataclass(frozen=True)
+class RunProtocolSettings:
+    """The paper's evaluation protocol (SPEC 5) and the report's statistics."""
+
+    eval_freq: int = 5_000  # env steps between evaluations
+    eval_episodes: int = 10
+    seeds: tuple[int, ...] = (42, 99, 123, 520, 668)
+    bootstrap_reps: int = 2000  # stratified bootstrap resamples for the report's 95% CIs
+
+
+@dataclass(frozen=True)
+class RuntimeSettings:
     """Process settings that the ``prodvi`` command applies (importing the library changes nothing)."""
 
     # torch threads for `prodvi train` (`--threads`). Measured (benchmarks/RESULTS.md, bench_backbone
@@ -91,20 +189,19 @@ class RuntimeDefaults:
     torch_threads: int = 1
 
 
-NETWORK = NetworkDefaults()
-VALUE = ValueLearningDefaults()
-OPTIM = OptimDefaults()
-TD3 = TD3Defaults()
-LAP = LAPDefaults()
-NORM = NormMethodDefaults()
-PRODVI = ProDVIDefaults()
-RUNTIME = RuntimeDefaults()
-GYM = DomainDefaults(aux_coef=10.0, norm_queue_size=200, action_repeat=1)
-DMC = DomainDefaults(aux_coef=2.0, norm_queue_size=400, action_repeat=2)
-
-EVAL_FREQ = 5_000  # env steps between evaluations
-EVAL_EPISODES = 10
-SEEDS = (42, 99, 123, 520, 668)
+NETWORK = NetworkSettings()
+VALUE = ValueUpdateSettings()
+OPTIM = OptimSettings()
+TD3 = TD3Settings()
+LAP = LAPSettings()
+NORM = NormMethodSettings()
+PRODVI = ProDVISettings()
+SANDBOX = SandboxSettings()
+LLM = LLMClientSettings()
+PROTOCOL = RunProtocolSettings()
+RUNTIME = RuntimeSettings()
+GYM = DomainSettings(aux_coef=10.0, norm_queue_size=200, action_repeat=1, default_budget=1_000_000)
+DMC = DomainSettings(aux_coef=2.0, norm_queue_size=400, action_repeat=2, default_budget=500_000)
 
 
 def is_dmc_id(env_id: str | None) -> bool:
@@ -112,6 +209,6 @@ def is_dmc_id(env_id: str | None) -> bool:
     return bool(env_id) and str(env_id).startswith("dm_control/")
 
 
-def domain_defaults(env_id: str | None) -> DomainDefaults:
-    """The Gym or DMControl defaults for an environment id (Gym for anything not DMC)."""
+def domain_defaults(env_id: str | None) -> DomainSettings:
+    """The Gym or DMControl settings for an environment id (Gym for anything not DMC)."""
     return DMC if is_dmc_id(env_id) else GYM

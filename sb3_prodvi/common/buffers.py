@@ -29,7 +29,7 @@ from stable_baselines3.common.vec_env import VecNormalize
 from sb3_prodvi.hyperparams import LAP
 
 
-def lap_priority(td_abs: th.Tensor, alpha: float = LAP.alpha, min_priority: float = LAP.min_priority) -> th.Tensor:
+def lap_priority(td_abs: th.Tensor, alpha: float = LAP.priority_exponent, min_priority: float = LAP.min_priority) -> th.Tensor:
     """LAP priority from per-sample absolute TD errors (already max-reduced over the twin heads)."""
     return td_abs.clamp(min=min_priority).pow(alpha)
 
@@ -127,7 +127,7 @@ class LAPReplayBuffer(UniformReplayBuffer):
         n_envs: int = 1,
         optimize_memory_usage: bool = False,
         handle_timeout_termination: bool = True,
-        alpha: float = LAP.alpha,
+        alpha: float = LAP.priority_exponent,
         min_priority: float = LAP.min_priority,
     ):
         if optimize_memory_usage:

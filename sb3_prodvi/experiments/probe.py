@@ -36,7 +36,7 @@ import torch as th
 import torch.nn.functional as F
 from torch import nn
 
-from sb3_prodvi.hyperparams import NETWORK, PRODVI, SEEDS
+from sb3_prodvi.hyperparams import NETWORK, PRODVI, PROTOCOL
 
 __all__ = ["ProbeConfig", "ProbeResult", "replay_transitions", "normalise_transitions", "collect_replay",
            "distilled_modules", "probe_networks", "train_predictor", "bootstrap_ci", "probe_study", "format_table"]
@@ -108,7 +108,7 @@ def normalise_transitions(obs: np.ndarray, act: np.ndarray, next_obs: np.ndarray
     return norm(obs), np.asarray(act, np.float32), norm(next_obs), {"mean": mean.tolist(), "std": std.tolist()}
 
 
-def collect_replay(env_id: str, steps: int, seed: int = SEEDS[0], learning_starts: int | None = None,
+def collect_replay(env_id: str, steps: int, seed: int = PROTOCOL.seeds[0], learning_starts: int | None = None,
                    save_path: str | None = None, progress: bool = False, train_freq: int = 1) -> Any:
     """Train a Deep-TD3 agent on ``make_env(env_id, normalize=False)`` for ``steps`` env steps
     and return its replay buffer (saved as an SB3 pickle at ``save_path`` if given).
@@ -278,7 +278,7 @@ def _aggregate(runs: list[dict[str, Any]], points: list[int]) -> dict[str, Any]:
     return out
 
 
-def probe_study(env_id: str, k: int = 1, seeds: tuple[int, ...] = SEEDS, config: ProbeConfig = ProbeConfig(),
+def probe_study(env_id: str, k: int = 1, seeds: tuple[int, ...] = PROTOCOL.seeds, config: ProbeConfig = ProbeConfig(),
                 replay_steps: int = 20_000, learning_starts: int | None = None, replay_path: str | None = None,
                 save_replay: str | None = None, agent_seed: int | None = None, agent_train_freq: int = 1,
                 prior_root: str | None = None,

@@ -25,7 +25,7 @@ import numpy as np
 from sb3_prodvi.experiments.atomic import atomic_text
 from sb3_prodvi.experiments.runlog import normalized_return, run_revisions, write_run_info
 from sb3_prodvi.experiments.validate import ALGOS  # the one list; validate imports nothing from here
-from sb3_prodvi.hyperparams import EVAL_EPISODES, EVAL_FREQ
+from sb3_prodvi.hyperparams import PROTOCOL
 
 # settings a resumed run may change; every other TrainConfig field must equal the saved one
 RESUMABLE_CHANGES = ("steps", "device", "out")
@@ -51,8 +51,8 @@ class TrainConfig:
     aux: bool = True
     learning_starts: int | None = None  # None: paper default (25k)
     hidden_dim: int | None = None  # None: paper default (450)
-    eval_freq: int = EVAL_FREQ
-    eval_episodes: int = EVAL_EPISODES
+    eval_freq: int = PROTOCOL.eval_freq
+    eval_episodes: int = PROTOCOL.eval_episodes
     device: str = "auto"
     out: str | None = None
     prior_k: int | None = None  # distil stored prior #k of env_id (ProDVI); None: no prior
@@ -270,7 +270,7 @@ def train_from_args(args: argparse.Namespace) -> int:
         aux=not args.no_aux,
         learning_starts=args.learning_starts,
         hidden_dim=args.hidden_dim,
-        eval_freq=args.eval_freq or EVAL_FREQ,
+        eval_freq=args.eval_freq or PROTOCOL.eval_freq,
         eval_episodes=args.eval_episodes,
         device=args.device,
         out=args.out,
