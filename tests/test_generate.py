@@ -340,15 +340,18 @@ def test_cli_generate_repair(tmp_path, capsys):
 
 
 def test_a_program_that_hangs_is_timed_out_and_repaired(tmp_path):
+    import dataclasses
     import functools
 
+    from sb3_prodvi.hyperparams import SANDBOX
     from sb3_prodvi.prior.repair import sandbox_check
 
     hangs = "def do_simulation(observation, action):\n    while True:\n        pass\n"
     script = [(200, ANALYSIS, "stop"), (200, _fenced(hangs), "stop"), (200, _fenced(PENDULUM), "stop")]
     start = time.monotonic()
     with FakeChatServer(script) as server:
-        (prior,) = _generate(server, tmp_path, repair=1, check=functools.partial(sandbox_check, timeout=1.0))
+        (prior,) = _generate(server, tmp_path, repair=1, check=functools.partial(
+            sandbox_check, settings=dataclasses.replace(SANDBOX, sandbox_timeout_s=1.0)))
     assert time.monotonic() - start < 30.0
     repair_text = server.requests[2]["body"]["messages"][2]["content"]
     assert "no answer within the 1 s wall-clock limit" in repair_text and "while True" in repair_text

@@ -2,13 +2,15 @@
 
 No mocks. Every hostile program must be contained with a clear report while this (calling)
 process survives. Where a containment depends on an OS feature, the assertion follows
-``PriorSandbox.protections`` (what is actually active on the machine). The ``_skip_*``
-switches bypass the outer layers so that the inner, OS-level ones are what is tested.
+``PriorSandbox.protections`` (what is actually active on the machine). The isolation switches
+of ``SandboxSettings`` (the documented test seam) turn the outer layers off so that the inner,
+OS-level ones are what is tested.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import os
@@ -19,13 +21,20 @@ import uuid
 import numpy as np
 import pytest
 
+from sb3_prodvi.hyperparams import SANDBOX
 from sb3_prodvi.sandbox.process import WORKER_ENV
 from sb3_prodvi.sandbox import (
     PriorRejected, PriorSandbox, check_from_args, check_prior, static_check,
 )
 
 OBS, ACT = 11, 3
-UNGUARDED = dict(_skip_static_check=True, _skip_in_process_guards=True)
+UNGUARDED = dict(static_gate=False, in_process_guards=False)
+
+
+def sandbox_settings(**changes):
+    """The shipped sandbox settings with ``changes`` (10 s wall clock unless given)."""
+    changes.setdefault("sandbox_timeout_s", 10.0)
+    return dataclasses.replace(SANDBOX, **changes)
 
 VECTORISED = """
 import numpy as np
@@ -55,10 +64,10 @@ def per_sample_reference(obs, act):
     return out
 
 
-def run(source, n=64, **kwargs):
-    """Open a sandbox, evaluate n random rows without the failure-rate check."""
-    kwargs.setdefault("timeout", 10.0)
-    with PriorSandbox(source, OBS, ACT, **kwargs) as sb:
+def run(source, n=64, n_workers=None, **changes):
+    """Open a sandbox with the settings ``changes``, evaluate n random rows without the
+    failure-rate check."""
+    with PriorSandbox(source, OBS, ACT, settings=sandbox_settings(**changes), n_workers=n_workers) as sb:
         obs, act = sb.random_inputs(n, seed=1)
         return sb, sb.evaluate(obs, act, check=False)
 
@@ -116,7 +125,7 @@ def test_static_gate_reports_every_reason_and_entry_point():
 
 # --- good programs -----------------------------------------------------------------------------
 def test_vectorised_program_is_batched_and_equals_per_sample():
-    with PriorSandbox(VECTORISED, OBS, ACT, timeout=10) as sb:
+    with PriorSandbox(VECTORISED, OBS, ACT, settings=sandbox_settings()) as sb:
         assert sb.batched is True
         obs, act = sb.random_inputs(3000, seed=3)
         batch = sb.evaluate(obs, act)
@@ -135,7 +144,7 @@ def test_vectorised_program_is_batched_and_equals_per_sample():
 
 
 def test_per_sample_program_runs_on_the_pool():
-    with PriorSandbox(PER_SAMPLE, OBS, ACT, timeout=10, n_workers=2) as sb:
+    with PriorSandbox(PER_SAMPLE, OBS, ACT, settings=sandbox_settings(), n_workers=2) as sb:
         assert sb.batched is False
         obs, act = sb.random_inputs(2000, seed=4)
         res = sb.evaluate(obs, act)
@@ -147,7 +156,7 @@ def test_per_sample_program_runs_on_the_pool():
 def test_failure_rate_rejection_counts_each_sample():
     src = PER_SAMPLE.replace("    x =", "    if float(observation[0]) > 1.5:\n"
                              "        raise ValueError('too far')\n    x =")
-    with PriorSandbox(src, OBS, ACT, timeout=10, n_workers=1) as sb:
+    with PriorSandbox(src, OBS, ACT, settings=sandbox_settings(), n_workers=1) as sb:
         obs, act = sb.random_inputs(1000, seed=5)
         with pytest.raises(PriorRejected) as info:
             sb.evaluate(obs, act)  # about 6.7% of the rows fail, limit 1%
@@ -156,7 +165,8 @@ def test_failure_rate_rejection_counts_each_sample():
         assert res.n_failed == int((obs[:, 0] > 1.5).sum())
         assert np.isnan(res.next_obs[~res.ok]).all()
         assert "ValueError: too far" in info.value.report
-        sb.max_failure_rate = 0.2
+    tolerant = sandbox_settings(max_failure_rate=0.2)
+    with PriorSandbox(src, OBS, ACT, settings=tolerant, n_workers=1) as sb:
         assert sb.evaluate(obs, act).n_failed == res.n_failed
 
 
@@ -199,7 +209,7 @@ def test_garbage_on_the_protocol_fds_kills_only_the_worker():
 def test_infinite_loop_is_killed_by_the_parent_clock():
     src = "def do_simulation(observation, action):\n    while True:\n        pass\n"
     start = time.monotonic()
-    exc = rejected(src, timeout=1.0)
+    exc = rejected(src, sandbox_timeout_s=1.0)
     assert time.monotonic() - start < 10
     assert "wall-clock" in exc.report and "killed" in exc.report
 
@@ -208,13 +218,13 @@ def test_infinite_loop_at_import_time_is_killed():
     src = "x = 0\nwhile True:\n    x += 1\ndef do_simulation(observation, action):\n    return observation\n"
     start = time.monotonic()
     with pytest.raises(PriorRejected, match="could not be loaded"):
-        PriorSandbox(src, OBS, ACT, timeout=1.0).__enter__()
+        PriorSandbox(src, OBS, ACT, settings=sandbox_settings(sandbox_timeout_s=1.0)).__enter__()
     assert time.monotonic() - start < 5
 
 
 def test_a_hang_on_one_input_costs_only_its_chunk():
     src = PER_SAMPLE.replace("    x =", "    while float(observation[0]) == 7.0:\n        pass\n    x =")
-    with PriorSandbox(src, OBS, ACT, timeout=1.0, n_workers=2) as sb:
+    with PriorSandbox(src, OBS, ACT, settings=sandbox_settings(sandbox_timeout_s=1.0), n_workers=2) as sb:
         obs, act = sb.random_inputs(400, seed=6)
         obs[123, 0] = 7.0
         res = sb.evaluate(obs, act, check=False)
@@ -252,7 +262,7 @@ def test_fork_bomb_is_stopped_by_nproc(protections):
            "    while True:\n        if os.fork() == 0:\n            os._exit(0)\n")
     if not (protections["rlimit_nproc_zero"] and (os.geteuid() != 0 or protections["uid_dropped"])):
         pytest.skip("RLIMIT_NPROC not enforceable here")
-    exc = rejected(src, timeout=5.0, probe_size=4, **UNGUARDED)
+    exc = rejected(src, sandbox_timeout_s=5.0, probe_size=4, **UNGUARDED)
     assert "BlockingIOError" in exc.report or "Resource temporarily unavailable" in exc.report
 
 
@@ -279,7 +289,7 @@ def test_subclass_chain_to_os_system_is_contained(tmp_path):
     # restricted builtins cannot stop a pure attribute chain: os.system is reached, and the
     # OS stops it (no fork under NPROC 0, no /bin/sh under Landlock, no write as nobody)
     try:
-        sb, res = run(src, n=4, probe_size=4, _skip_static_check=True)
+        sb, res = run(src, n=4, probe_size=4, static_gate=False)
         assert not (res.ok & (res.next_obs[:, 0] == 0)).any()  # os.system never succeeded
     except PriorRejected:
         pass
@@ -290,7 +300,7 @@ def test_import_tricks_fail_inside_the_worker():
     for snippet in ("__import__('os')", "getattr(__builtins__, 'open')", "open('/etc/hostname')",
                     "__import__('numpy.ctypeslib')"):
         src = f"def do_simulation(observation, action):\n    {snippet}\n    return observation\n"
-        exc = rejected(src, _skip_static_check=True, probe_size=2)
+        exc = rejected(src, static_gate=False, probe_size=2)
         assert "ImportError" in exc.report or "NameError" in exc.report, exc.report
 
 
@@ -361,7 +371,7 @@ def test_socket_is_blocked(listener):
 def test_network_namespace_alone_cuts_the_network(listener):
     """Landlock and the uid drop off, so that the namespace is what stops the connect."""
     src = _connect_program(listener.getsockname()[1])
-    kwargs = dict(UNGUARDED, _skip_landlock=True, _skip_privilege_drop=True, probe_size=2)
+    kwargs = dict(UNGUARDED, landlock=False, privilege_drop=False, probe_size=2)
     try:
         sb, res = run(src, **kwargs)
     except PriorRejected as exc:

@@ -21,6 +21,7 @@ import importlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from sb3_prodvi.hyperparams import SANDBOX, SandboxSettings
 from sb3_prodvi.prior import prompts
 from sb3_prodvi.prior.extract import ExtractionError, extract_program, strip_think
 
@@ -61,7 +62,7 @@ def _compact(text: str) -> str:
 
 
 def sandbox_check(source: str, obs_dim: int, act_dim: int, action_low, action_high, *,
-                  n: int = 10_000, seed: int = 0, timeout: float = 60.0) -> Verdict:
+                  n: int | None = None, seed: int = 0, settings: SandboxSettings = SANDBOX) -> Verdict:
     """The sandbox's verdict on ``source`` — what ``prodvi check`` runs, on ``n`` random inputs
     with a wall-clock limit of ``timeout`` seconds per call into the worker.
 
@@ -71,7 +72,7 @@ def sandbox_check(source: str, obs_dim: int, act_dim: int, action_low, action_hi
     """
     sandbox = importlib.import_module("sb3_prodvi.sandbox")
     report = sandbox.check_prior(source, obs_dim=int(obs_dim), act_dim=int(act_dim), action_low=action_low,
-                                 action_high=action_high, n=n, seed=seed, timeout=timeout)
+                                 action_high=action_high, n=n, seed=seed, settings=settings)
     if report.ok:
         summary = (f"passed: {report.n_failed} of {report.n} inputs failed, "
                    f"{'batched' if report.batched else 'per-sample'}")

@@ -13,6 +13,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from sb3_prodvi.hyperparams import SANDBOX, SandboxSettings
 from sb3_prodvi.prior.store import load_prior
 from sb3_prodvi.sandbox.gate import GateResult, static_check
 from sb3_prodvi.sandbox.pool import PriorRejected, PriorSandbox, summarise_errors
@@ -29,7 +30,7 @@ class CheckReport:
     n: int = 0
     seed: int = 0
     n_failed: int = 0
-    max_failure_rate: float = 0.01
+    max_failure_rate: float = SANDBOX.max_failure_rate
     batched: bool | None = None
     samples_per_s: float = 0.0
     errors: list[str] = field(default_factory=list)
@@ -127,21 +128,23 @@ def load_bare_program(path: Path) -> SimpleNamespace:
 
 
 def check_prior(prior_or_source, *, obs_dim: int | None = None, act_dim: int | None = None,
-                action_low=None, action_high=None, n: int = 10_000, seed: int = 0,
-                timeout: float = 60.0, max_failure_rate: float = 0.01) -> CheckReport:
+                action_low=None, action_high=None, n: int | None = None, seed: int = 0,
+                settings: SandboxSettings = SANDBOX) -> CheckReport:
     """Static gate, then ``n`` random inputs through the sandbox; never raises on a bad prior.
 
     ``prior_or_source`` is a loaded ``Prior``, a path to a program with ``meta.json`` beside
-    it, or source text (then ``obs_dim``/``act_dim`` are required).
+    it, or source text (then ``obs_dim``/``act_dim`` are required). ``settings`` gives the
+    sandbox's wall clock, limits and failure tolerance; ``n`` defaults to ``settings.check_n``.
     """
+    n = settings.check_n if n is None else int(n)
+    max_failure_rate = settings.max_failure_rate
     label, source, od, ad, low, high = _as_prior(prior_or_source, obs_dim, act_dim,
                                                  action_low, action_high)
     report = CheckReport(label, int(od), int(ad), static_check(source), seed=seed,
                          max_failure_rate=max_failure_rate)
     if not report.gate.ok:
         return report
-    sandbox = PriorSandbox(source, od, ad, timeout=timeout, max_failure_rate=max_failure_rate,
-                           action_low=low, action_high=high)
+    sandbox = PriorSandbox(source, od, ad, settings=settings, action_low=low, action_high=high)
     try:
         with sandbox:
             report.protections = sandbox.protections

@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sb3_prodvi.hyperparams import SANDBOX, SandboxSettings
 from sb3_prodvi.sandbox.gate import GateResult, static_check
 from sb3_prodvi.sandbox.inputs import sample_inputs  # the one definition of the input distribution
 from sb3_prodvi.sandbox.process import (
@@ -85,39 +86,34 @@ def _default_workers() -> int:
 class PriorSandbox:
     """Evaluates ``do_simulation(observation, action)`` of an untrusted program in workers.
 
-    ``timeout`` is the wall-clock limit per worker request (one chunk of rows); ``memory_mb``
-    the RLIMIT_DATA of each worker; ``n_workers`` the size of the worker pool (default: the
-    CPUs; a batch is cut into chunks of ``capacity`` rows in batched mode, finer per sample).
-    ``evaluate`` raises :class:`PriorRejected` when more than ``max_failure_rate`` of a batch
-    fails. ``action_low``/``action_high`` bound the probe's random actions (default ±1).
-    The ``_skip_*`` switches exist only so that tests can reach the OS-level limits.
+    ``settings`` (:class:`~sb3_prodvi.hyperparams.SandboxSettings`) gives the wall clock per
+    worker request (``sandbox_timeout_s``, one chunk of rows), each worker's ``memory_mb``, the
+    ``max_failure_rate`` above which ``evaluate`` raises :class:`PriorRejected`, the probe's
+    ``probe_size`` and the isolation switches (tests turn one off with ``dataclasses.replace``
+    to reach the OS-level limit behind it). ``n_workers`` is the size of the worker pool
+    (default: the CPUs; a batch is cut into chunks of ``capacity`` rows in batched mode, finer
+    per sample). ``action_low``/``action_high`` bound the probe's random actions (default ±1).
     Not thread-safe: use one sandbox per thread.
     """
 
-    def __init__(self, source: str, obs_dim: int, act_dim: int, *, timeout: float = 60.0,
-                 n_workers: int | None = None, max_failure_rate: float = 0.01,
-                 memory_mb: int = 2048, action_low: np.ndarray | None = None,
-                 action_high: np.ndarray | None = None, probe_size: int = 32,
-                 _skip_static_check: bool = False, _skip_in_process_guards: bool = False,
-                 _skip_privilege_drop: bool = False, _skip_landlock: bool = False) -> None:
+    def __init__(self, source: str, obs_dim: int, act_dim: int, *,
+                 settings: SandboxSettings = SANDBOX, action_low: np.ndarray | None = None,
+                 action_high: np.ndarray | None = None, n_workers: int | None = None) -> None:
         if obs_dim < 1 or act_dim < 1:
             raise ValueError(f"obs_dim and act_dim must be positive, got {obs_dim}, {act_dim}")
+        if not isinstance(settings, SandboxSettings):
+            raise TypeError(f"settings must be a SandboxSettings, got {type(settings).__name__}")
         self.source, self.obs_dim, self.act_dim = source, int(obs_dim), int(act_dim)
-        self.timeout, self.max_failure_rate, self.memory_mb = timeout, max_failure_rate, memory_mb
+        self.settings = settings
         self.n_workers = n_workers
-        self.gate = GateResult(True, ["static gate skipped (test only)"]) if _skip_static_check \
-            else static_check(source)
+        self.gate = static_check(source) if settings.static_gate \
+            else GateResult(True, ["static gate off (SandboxSettings.static_gate=False, test only)"])
         if not self.gate.ok:
             raise PriorRejected("the prior program failed the static gate", self.gate.format())
         low = -np.ones(act_dim) if action_low is None else np.asarray(action_low, np.float64)
         high = np.ones(act_dim) if action_high is None else np.asarray(action_high, np.float64)
         self.action_low, self.action_high = np.broadcast_to(low, act_dim), np.broadcast_to(high, act_dim)
-        self.probe_size = probe_size
         self.capacity = int(max(1, min(_MAX_CHUNK_ROWS, _CHUNK_BYTES // ((2 * obs_dim + act_dim) * 8 + 1))))
-        self._guards = not _skip_in_process_guards
-        self._drop = not _skip_privilege_drop
-        self._landlock = not _skip_landlock
-        self._static_gate_active = not _skip_static_check
         self.batched: bool | None = None
         self.protections: dict = {}
         self.probe_errors: list[str] = []
@@ -149,7 +145,7 @@ class PriorSandbox:
         self._scratch = tempfile.mkdtemp(prefix="prodvi-sandbox-")
         # a sandbox dropped without close() still stops its workers and removes the dir
         self._finalizer = weakref.finalize(self, _release, self._workers_box, self._scratch)
-        if os.geteuid() == 0 and self._drop:
+        if os.geteuid() == 0 and self.settings.privilege_drop:
             os.chown(self._scratch, *nobody_ids())  # the worker's cwd, after the uid drop
         self._workers.append(None)
         self._worker(0)
@@ -163,14 +159,15 @@ class PriorSandbox:
     def _worn_out(self, w: WorkerProcess) -> bool:
         """True when the worker's RLIMIT_CPU could be hit by the requests it may still get:
         it is then drained and replaced, rather than killed mid-request by SIGXCPU."""
-        return w.cpu_seconds_used() + (SLOTS + 0.5) * self.timeout > w.cfg.cpu_seconds
+        return w.cpu_seconds_used() + (SLOTS + 0.5) * self.settings.sandbox_timeout_s > w.cfg.cpu_seconds
 
     def _config(self) -> WorkerConfig:
         return WorkerConfig(
             source=self.source, obs_dim=self.obs_dim, act_dim=self.act_dim,
-            capacity=self.capacity, timeout=self.timeout, memory_mb=self.memory_mb,
-            scratch_dir=self._scratch, guards=self._guards, drop_privileges=self._drop,
-            landlock=self._landlock,
+            capacity=self.capacity, timeout=self.settings.sandbox_timeout_s,
+            memory_mb=self.settings.memory_mb, scratch_dir=self._scratch,
+            guards=self.settings.in_process_guards, drop_privileges=self.settings.privilege_drop,
+            landlock=self.settings.landlock,
         )
 
     def _worker(self, i: int) -> WorkerProcess:
@@ -192,8 +189,9 @@ class PriorSandbox:
             self._workers[i] = w
             if not self.protections:
                 self.protections = describe_protections(
-                    worker_report, timeout=self.timeout, shm_sealed=w.shm_sealed,
-                    restricted_builtins=self._guards, static_gate=self._static_gate_active)
+                    worker_report, timeout=self.settings.sandbox_timeout_s, shm_sealed=w.shm_sealed,
+                    restricted_builtins=self.settings.in_process_guards,
+                    static_gate=self.settings.static_gate)
         return w
 
     # --- probing -----------------------------------------------------------------------------
@@ -205,7 +203,7 @@ class PriorSandbox:
         """Decide ``batched``: one call on a whole batch must equal per-sample calls."""
         self.start()
         if obs is None or act is None:
-            obs, act = self.random_inputs(min(self.probe_size, self.capacity), seed=12345)
+            obs, act = self.random_inputs(min(self.settings.probe_size, self.capacity), seed=12345)
         # one worker is enough for a probe; the pool starts only if per-sample mode is needed
         single = self.evaluate(obs, act, mode="sample", check=False, _pool=1)
         self.probe_errors = list(single.errors)
@@ -260,10 +258,11 @@ class PriorSandbox:
             self._drop_busy_workers()
             raise
         result.seconds = time.perf_counter() - start
-        if check and result.failure_rate > self.max_failure_rate:
+        limit = self.settings.max_failure_rate
+        if check and result.failure_rate > limit:
             raise PriorRejected(
                 f"the prior failed on {result.failure_rate:.2%} of inputs "
-                f"(limit {self.max_failure_rate:.2%})", self._failure_report(result), result)
+                f"(limit {limit:.2%})", self._failure_report(result), result)
         return result
 
     def _drop_busy_workers(self) -> None:
