@@ -10,11 +10,18 @@ import importlib
 
 __version__ = "0.1.0"
 
+from sb3_prodvi.registry import ALGORITHMS, AlgorithmSpec  # stdlib + hyperparams only: cheap
+
+
+def _algorithm_module(spec: AlgorithmSpec) -> str:
+    """Where an algorithm's class lives: the backbone by family, the Deep reference agents together."""
+    return f"sb3_prodvi.{spec.family}" if spec.is_prodvi else "sb3_prodvi.deep"
+
+
+# The one map from a public name to its module (the package's face); its algorithm names come
+# from the registry.
 _PUBLIC = {
-    "ProDVITD3": "sb3_prodvi.td3",
-    "ProDVISAC": "sb3_prodvi.sac",
-    "DeepTD3": "sb3_prodvi.deep",
-    "DeepSAC": "sb3_prodvi.deep",
+    **{spec.public_name: _algorithm_module(spec) for spec in ALGORITHMS},
     "make_env": "sb3_prodvi.envs",
     "NormMethodVecEnv": "sb3_prodvi.common.normalize",
     "LAPReplayBuffer": "sb3_prodvi.common.buffers",

@@ -45,17 +45,10 @@ from gymnasium import spaces
 
 from sb3_prodvi._extras import require
 from sb3_prodvi.hyperparams import DMC
+from sb3_prodvi.registry import task_ids
 
-#: The paper's seven DMControl tasks (dog and humanoid domains).
-PAPER_DMC_TASKS: tuple[str, ...] = (
-    "dm_control/dog-stand-v0",
-    "dm_control/dog-walk-v0",
-    "dm_control/dog-trot-v0",
-    "dm_control/dog-run-v0",
-    "dm_control/humanoid-stand-v0",
-    "dm_control/humanoid-walk-v0",
-    "dm_control/humanoid-run-v0",
-)
+#: The paper's DMControl tasks (dog and humanoid domains), from the registry.
+PAPER_DMC_TASKS: tuple[str, ...] = task_ids("dmc")
 
 
 def _require_dmc() -> None:

@@ -11,30 +11,19 @@ DMControl scores are reported as raw episode returns (every task's maximum is 10
 from __future__ import annotations
 
 import difflib
-from typing import NamedTuple, overload
+from typing import overload
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from sb3_prodvi.hyperparams import is_dmc_id
+from sb3_prodvi.registry import TASKS, ReferenceScores
+
+__all__ = ["REFERENCES", "REFERENCE_SCORES", "ReferenceScores", "normalized_score", "reference_scores"]
 
 
-class ReferenceScores(NamedTuple):
-    """Average returns of a uniform-random policy and of the deep reference agents."""
-
-    random: float
-    deep_td3: float
-    deep_sac: float
-
-
-#: The paper's reference scores; Deep-TD3 / Deep-SAC measured at 1M environment steps.
-REFERENCE_SCORES: dict[str, ReferenceScores] = {
-    "Ant-v5": ReferenceScores(random=-0.6, deep_td3=3908.0, deep_sac=5979.0),
-    "HalfCheetah-v5": ReferenceScores(random=-265.0, deep_td3=13528.0, deep_sac=14824.0),
-    "Hopper-v5": ReferenceScores(random=25.1, deep_td3=3009.0, deep_sac=2926.0),
-    "Humanoid-v5": ReferenceScores(random=92.2, deep_td3=2897.0, deep_sac=4958.0),
-    "Walker2d-v5": ReferenceScores(random=5.1, deep_td3=4831.0, deep_sac=3640.0),
-}
+#: The paper's reference scores of each Gym task of the registry (Deep-TD3 / Deep-SAC at 1M steps).
+REFERENCE_SCORES: dict[str, ReferenceScores] = {t.env_id: t.scores for t in TASKS if t.scores is not None}
 
 REFERENCES: tuple[str, ...] = ("deep_td3", "deep_sac")
 

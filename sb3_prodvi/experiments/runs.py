@@ -21,12 +21,14 @@ import numpy as np
 from sb3_prodvi.experiments import aggregate
 from sb3_prodvi.experiments.budgets import format_steps
 from sb3_prodvi.hyperparams import is_dmc_id
-from sb3_prodvi.scores import REFERENCE_SCORES, normalized_score
+from sb3_prodvi.registry import ALGORITHMS, task
+from sb3_prodvi.scores import normalized_score
 
 __all__ = ["Run", "FAMILIES", "derive_variant", "suite_of", "load_run", "load_runs"]
 
 CONFIG, EVALUATIONS, RESULT = "config.json", "evaluations.jsonl", "result.json"
-FAMILIES = {"prodvi_td3": "td3", "deep_td3": "td3", "prodvi_sac": "sac", "deep_sac": "sac"}
+#: ``--algo`` name -> family (td3 | sac), from the registry
+FAMILIES = {spec.name: spec.family for spec in ALGORITHMS}
 
 
 def derive_variant(config: dict[str, Any]) -> str:
@@ -50,8 +52,10 @@ def derive_variant(config: dict[str, Any]) -> str:
 
 
 def suite_of(env_id: str) -> str:
-    """``gym`` for the paper's Gym tasks, ``dmc`` for ``dm_control/...``, else ``other``."""
-    return "gym" if env_id in REFERENCE_SCORES else "dmc" if is_dmc_id(env_id) else "other"
+    """The registry's suite of a task (``gym`` | ``dmc``); for a task outside it ``dmc`` for a
+    ``dm_control/...`` id (raw returns), else ``other``."""
+    spec = task(env_id)
+    return spec.suite if spec is not None else "dmc" if is_dmc_id(env_id) else "other"
 
 
 @dataclass

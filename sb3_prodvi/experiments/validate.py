@@ -13,17 +13,18 @@ import re
 from pathlib import Path
 from typing import Any
 
-__all__ = ["MAX_HIDDEN_DIM", "MAX_SEED", "check_out_path", "device_problem", "network_bytes", "parse_seeds",
+from sb3_prodvi.registry import algorithm_names
+
+__all__ = ["ALGOS", "MAX_HIDDEN_DIM", "MAX_SEED", "check_out_path", "device_problem", "network_bytes", "parse_seeds",
            "validate_config"]
 
 #: seeds go to numpy's legacy ``np.random.seed`` (SB3's ``set_random_seed``), which takes [0, 2**32)
 MAX_SEED = 2**32 - 1
 #: a hard cap on ``--hidden-dim`` (the paper's is 450); below it, :func:`network_bytes` vs the memory
 MAX_HIDDEN_DIM = 65536
+#: the ``--algo`` names of ``prodvi train`` / the sweep's runs, from the registry
+ALGOS = algorithm_names()
 # parameters of the four agents' networks (with targets) per hidden_dim**2, measured: ProDVI-TD3 16.1,
-#: the ``--algo`` names of ``prodvi train`` / the sweep's runs (:func:`.train.algorithm_class` maps them)
-ALGOS = ("prodvi_td3", "prodvi_sac", "deep_td3", "deep_sac")
-
 # ProDVI-SAC 15.1, Deep-TD3 14.1, Deep-SAC 13.1; x4 bytes x2.5 for the gradients and Adam's two moments
 _PARAMS_PER_H2, _BYTES_PER_PARAM = 16, 4 * 2.5
 

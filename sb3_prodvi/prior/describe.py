@@ -26,6 +26,7 @@ import textwrap
 
 import numpy as np
 
+from sb3_prodvi import registry
 from sb3_prodvi.prior import _dmc_describe
 from sb3_prodvi.prior import _mj_format as fmt
 from sb3_prodvi.prior._class_text import EnvDescription, compose_docstring, finish_description, render_class
@@ -33,7 +34,7 @@ from sb3_prodvi.prior._class_text import EnvDescription, compose_docstring, fini
 __all__ = ["EnvDescription", "compose_docstring", "describe", "describe_env", "gym_mujoco_base",
            "register_env_source", "render_class"]
 
-GYM_MUJOCO_ENVS = ("Ant", "HalfCheetah", "Hopper", "Humanoid", "Walker2d")
+GYM_MUJOCO_ENVS = tuple(env_id.removesuffix("-v5") for env_id in registry.task_ids(describer="gym_mujoco"))
 
 # facts of the v5 observation that the docstring tables do not state
 _GYM_NOTES = {
