@@ -130,8 +130,8 @@ def test_vectorised_program_is_batched_and_equals_per_sample():
         obs, act = sb.random_inputs(3000, seed=3)
         batch = sb.evaluate(obs, act)
         single = sb.evaluate(obs, act, mode="sample")
-        pids = [w.proc.pid for w in sb._workers if w is not None]
-        scratch = sb._scratch
+        pids, scratch = sb.worker_pids, sb.scratch_dir
+        assert pids and os.path.isdir(scratch)
         with pytest.raises(ValueError, match="expected obs"):
             sb.evaluate(obs[:, :5], act)
     assert batch.mode == "batch" and single.mode == "sample"
@@ -148,7 +148,7 @@ def test_per_sample_program_runs_on_the_pool():
         assert sb.batched is False
         obs, act = sb.random_inputs(2000, seed=4)
         res = sb.evaluate(obs, act)
-        assert sum(w is not None for w in sb._workers) == 2
+        assert len(sb.worker_pids) == 2
     assert res.mode == "sample" and res.ok.all()
     np.testing.assert_allclose(res.next_obs, per_sample_reference(obs, act), rtol=1e-12)
 

@@ -3,12 +3,16 @@
 * :mod:`~sb3_prodvi.sandbox.gate` — the static check before anything runs;
 * :mod:`~sb3_prodvi.sandbox.worker` / :mod:`~sb3_prodvi.sandbox.process` — the isolated
   worker process and its parent side (limits, clock, protocol);
-* :mod:`~sb3_prodvi.sandbox.pool` — :class:`PriorSandbox`, the pool of workers that evaluates
+* :mod:`~sb3_prodvi.sandbox.pool` — :class:`WorkerPool`, :func:`run_chunks` (a batch cut into
+  chunks, one worker request each) and :class:`PriorSandbox`, the facade that evaluates
   ``do_simulation`` on batches;
+* :mod:`~sb3_prodvi.sandbox.results` — :class:`EvalResult`, :class:`PriorRejected`, error summaries;
 * :mod:`~sb3_prodvi.sandbox.inputs` — the prior's input distribution;
 * :mod:`~sb3_prodvi.sandbox.check` — ``prodvi check``: the report on a prior.
 
-Imports only :mod:`sb3_prodvi.prior` (stage 1), numpy and the standard library.
+Every limit and isolation switch comes from one :class:`~sb3_prodvi.hyperparams.SandboxSettings`
+(``SANDBOX`` by default). Imports only :mod:`sb3_prodvi.prior` (stage 1),
+:mod:`sb3_prodvi.hyperparams`, numpy and the standard library.
 """
 
 from sb3_prodvi.sandbox.check import CheckReport, check_from_args, check_prior, load_bare_program
