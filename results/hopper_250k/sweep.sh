@@ -4,7 +4,8 @@
 # width 450, run from a git worktree pinned at one revision (checkpoints stay there, outside the repo).
 #
 #   results/hopper_250k/sweep.sh start    # make the worktree if missing, put the committed logs back, run (background)
-#   results/hopper_250k/sweep.sh sync     # copy the runs' logs (no checkpoints) into results/hopper_250k/runs
+#   results/hopper_250k/sweep.sh sync     # copy the runs' logs (no checkpoints) into results/hopper_250k/runs,
+#                                         # and the pretrained encoders (2.5 MB each) into results/hopper_250k/pretraining_cache
 #   results/hopper_250k/sweep.sh status   # the sweep's progress view
 #
 # STEPS=100000 (stage 1, the default) or STEPS=250000 (stage 2: extends the finished runs from their checkpoints).
@@ -45,12 +46,17 @@ case "${1:-status}" in
     mkdir -p "$SWEEP"
     # logs of runs this machine does not have yet (a new machine: finished runs count as done, partial ones restart)
     [ -d "$HERE/runs" ] && copy_logs "$HERE" "$SWEEP" keep
+    # distillations already done (a 7M x 5 pretraining is 25 min idle, hours under load): keyed by what ran
+    mkdir -p "$WT/.cache"
+    [ -d "$HERE/pretraining_cache" ] && cp -n "$HERE/pretraining_cache/"*.pt "$WT/.cache/" 2>/dev/null || true
     run --tasks Hopper-v5 --algo td3 --variants backbone,backbone+prodvi --seeds 42,99,123,520,668 \
       --steps "${STEPS:-100000}" --learning-starts 25000 --eval-freq 5000 --eval-episodes 10 \
       > "$WT/sweep_driver.log" 2>&1 &
     echo "sweep started in the background: $WT/sweep_driver.log" ;;
   sync)
-    copy_logs "$SWEEP" "$HERE" overwrite ;;
+    copy_logs "$SWEEP" "$HERE" overwrite
+    mkdir -p "$HERE/pretraining_cache"
+    for f in "$WT/.cache/"*.pt; do [ -e "$f" ] && cp -n "$f" "$HERE/pretraining_cache/"; done; true ;;
   status) run --status ;;
   *) echo "usage: $0 start|sync|status" >&2; exit 2 ;;
 esac
