@@ -145,20 +145,29 @@ def _run_describe(args: argparse.Namespace) -> int:
 
 
 def _add_generate(sub: argparse._SubParsersAction) -> None:
+    from sb3_prodvi.hyperparams import LLM, SANDBOX  # the same client settings as generate_prior's
+
+    backoff = sum(min(LLM.max_backoff_s, LLM.backoff_s * 2**a) for a in range(LLM.max_retries))
+    give_up = (LLM.max_retries + 1) * LLM.llm_timeout_s + backoff
     p = sub.add_parser(
         "generate", formatter_class=_HelpFormatter, help="generate a prior with an OpenAI-compatible LLM",
         description="Ask an OpenAI-compatible LLM for a dynamics analysis, then a do_simulation program, and "
                     "store each prior (with its full transcript) as <out>/<env>/<k>/. Each of the two stages "
                     "is one request, retried on timeouts, connection errors, 429 and 5xx: with the defaults a "
-                    "stage gives up after at most 3 x 120 s plus 6 s of backoff (about 6 minutes).")
+                    f"stage gives up after at most {LLM.max_retries + 1} x {LLM.llm_timeout_s:g} s plus "
+                    f"{backoff:g} s of backoff (about {round(give_up / 60)} minutes).")
     p.add_argument("env", help="environment id, e.g. Hopper-v5 or dm_control/dog-run-v0")
     p.add_argument("--base-url", default=None, help="endpoint (default: $OPENAI_BASE_URL or api.openai.com)")
     p.add_argument("--model", required=True, help="model name at the endpoint")
-    p.add_argument("--temperature", type=float, default=1.0, help="sampling temperature")
+    p.add_argument("--temperature", type=float, default=LLM.temperature, help="sampling temperature")
     p.add_argument("--samples", type=_positive, default=1, help="independent priors to generate (K)")
-    p.add_argument("--api-key-env", default="OPENAI_API_KEY", help="environment variable holding the key")
-    p.add_argument("--timeout", type=_positive_float, default=120.0, help="seconds per request")
-    p.add_argument("--max-retries", type=_non_negative, default=2, help="retries per request after the first try")
+    p.add_argument("--api-key-env", default=LLM.api_key_env, help="environment variable holding the key")
+    p.add_argument("--llm-timeout", type=_positive_float, default=LLM.llm_timeout_s, metavar="SECONDS",
+                   help="seconds per LLM request")
+    p.add_argument("--max-retries", type=_non_negative, default=LLM.max_retries,
+                   help="retries per LLM request after the first try")
+    p.add_argument("--sandbox-timeout", type=_positive_float, default=SANDBOX.sandbox_timeout_s, metavar="SECONDS",
+                   help="with --repair: wall clock of one sandbox request while checking a program")
     p.add_argument("--out", default=None, metavar="DIR",
                    help="priors root to write to (default: the user priors root, $PRODVI_PRIORS or "
                         "~/.local/share/sb3-prodvi/priors, where train --prior and check look first)")
@@ -173,12 +182,19 @@ def _add_generate(sub: argparse._SubParsersAction) -> None:
 
 
 def _run_generate(args: argparse.Namespace) -> int:
-    from sb3_prodvi.prior.generate import generate_from_args
+    import functools
 
-    return generate_from_args(args)
+    from sb3_prodvi.prior.generate import generate_from_args
+    from sb3_prodvi.sandbox import sandbox_check, sandbox_settings_from_args
+
+    # the face hands stage 1 the sandbox's check (prior/ never imports the sandbox)
+    check = functools.partial(sandbox_check, settings=sandbox_settings_from_args(args))
+    return generate_from_args(args, check=check)
 
 
 def _add_check(sub: argparse._SubParsersAction) -> None:
+    from sb3_prodvi.hyperparams import SANDBOX
+
     p = sub.add_parser("check", formatter_class=_HelpFormatter, help="run a prior in the sandbox and print a report",
                        description="Run a stored prior on random inputs in the sandbox and print what it does: "
                                    "failures, throughput, per-dimension outputs and the verdict (exit code 0 if "
@@ -186,8 +202,10 @@ def _add_check(sub: argparse._SubParsersAction) -> None:
     p.add_argument("prior", help="env id (a stored prior) or a prior folder / prior.py path")
     p.add_argument("--k", type=_positive, default=1, help="which prior of that env")
     p.add_argument("--prior-path", default=None, metavar="DIR", help=_PRIOR_PATH_HELP)
-    p.add_argument("--n", type=_positive, default=10_000, help="random inputs")
+    p.add_argument("--n", type=_positive, default=SANDBOX.check_n, help="random inputs")
     p.add_argument("--seed", type=int, default=0, help="seed of the random inputs")
+    p.add_argument("--sandbox-timeout", type=_positive_float, default=SANDBOX.sandbox_timeout_s, metavar="SECONDS",
+                   help="wall clock of one sandbox request (a chunk of inputs); the worker is killed after it")
     p.set_defaults(func=_run_check)
 
 
@@ -218,8 +236,9 @@ def _add_seal(sub: argparse._SubParsersAction) -> None:
 
 def _run_seal(args: argparse.Namespace) -> int:
     from sb3_prodvi.prior.store import seal_from_args
+    from sb3_prodvi.sandbox import sandbox_check
 
-    return seal_from_args(args)
+    return seal_from_args(args, check=sandbox_check)  # the face passes the sandbox's check
 
 
 def build_parser() -> argparse.ArgumentParser:

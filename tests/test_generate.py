@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import threading
 import time
@@ -9,9 +10,11 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
 import pytest
 
+from sb3_prodvi.hyperparams import LLM, SANDBOX
 from sb3_prodvi.prior.extract import ExtractionError, extract_program, fenced_blocks, strip_think
 from sb3_prodvi.prior.generate import AuthError, GenerationError, generate_prior
 from sb3_prodvi.prior.store import load_prior
+from sb3_prodvi.sandbox import sandbox_check
 
 ANALYSIS = """Step 1: Torques from actions
 Source variables: action[0], action[1], action[2]
@@ -90,11 +93,14 @@ def _api_key(monkeypatch):
     monkeypatch.setenv("PRODVI_TEST_KEY", "sk-test")
 
 
-def _generate(server, tmp_path, **kw):
-    opts = dict(model="fake-model", base_url=server.base_url, api_key_env="PRODVI_TEST_KEY",
-                root=tmp_path, timeout=5.0, max_retries=2, backoff=0.01, progress=False)
-    opts.update(kw)
-    return generate_prior("Pendulum-v1", **opts)
+def _generate(server, tmp_path, *, check=sandbox_check, **client):
+    """``generate_prior`` against ``server``: a fast client (``client`` changes its settings)
+    and, for ``repair``, the sandbox's check, as ``prodvi generate`` passes it."""
+    llm = dataclasses.replace(LLM, api_key_env="PRODVI_TEST_KEY", llm_timeout_s=5.0, max_retries=2, backoff_s=0.01)
+    opts = dict(root=tmp_path, samples=1, repair=0)
+    opts.update((k, client.pop(k)) for k in list(client) if k in ("root", "samples", "repair"))
+    return generate_prior("Pendulum-v1", model="fake-model", base_url=server.base_url, progress=False,
+                          llm=dataclasses.replace(llm, **client), check=check, **opts)
 
 
 def test_happy_path_saves_transcript_and_loads(tmp_path):
@@ -160,7 +166,7 @@ def test_hanging_server_times_out(tmp_path):
     start = time.monotonic()
     with FakeChatServer([("hang", 3.0)]) as server:
         with pytest.raises(GenerationError, match="Timeout"):
-            _generate(server, tmp_path, timeout=0.5, max_retries=1)
+            _generate(server, tmp_path, llm_timeout_s=0.5, max_retries=1)
         assert len(server.requests) == 2
     assert time.monotonic() - start < 8.0
 
@@ -168,7 +174,8 @@ def test_hanging_server_times_out(tmp_path):
 def test_missing_api_key_is_clear(tmp_path, monkeypatch):
     monkeypatch.delenv("PRODVI_TEST_KEY")
     with pytest.raises(ValueError, match="PRODVI_TEST_KEY is not set"):
-        generate_prior("Pendulum-v1", model="m", api_key_env="PRODVI_TEST_KEY", root=tmp_path)
+        generate_prior("Pendulum-v1", model="m", llm=dataclasses.replace(LLM, api_key_env="PRODVI_TEST_KEY"),
+                       root=tmp_path)
 
 
 # ----------------------------------------------------------------------------- extraction
@@ -237,7 +244,7 @@ def test_cli_generate_end_to_end(tmp_path, capsys):
 
     with FakeChatServer([(200, ANALYSIS, "stop"), (200, PROGRAM, "stop")]) as server:
         rc = main(["generate", "Pendulum-v1", "--model", "fake-model", "--base-url", server.base_url,
-                   "--api-key-env", "PRODVI_TEST_KEY", "--out", str(tmp_path), "--timeout", "5"])
+                   "--api-key-env", "PRODVI_TEST_KEY", "--out", str(tmp_path), "--llm-timeout", "5"])
     assert rc == 0 and "saved" in capsys.readouterr().out
     assert load_prior(tmp_path / "Pendulum-v1" / "1").source == PROGRAM
 
@@ -333,18 +340,14 @@ def test_cli_generate_repair(tmp_path, capsys):
     script = [(200, ANALYSIS, "stop"), (200, _fenced(NAN), "stop")]
     with FakeChatServer(script) as server:
         rc = main(["generate", "Pendulum-v1", "--model", "fake-model", "--base-url", server.base_url,
-                   "--api-key-env", "PRODVI_TEST_KEY", "--out", str(tmp_path), "--timeout", "5", "--repair", "1"])
+                   "--api-key-env", "PRODVI_TEST_KEY", "--out", str(tmp_path), "--llm-timeout", "5", "--repair", "1"])
     out = capsys.readouterr().out
     assert rc == 1 and "still rejected after 1 repair round(s)" in out and len(server.requests) == 3
     assert len(out.strip().splitlines()) == 1
 
 
 def test_a_program_that_hangs_is_timed_out_and_repaired(tmp_path):
-    import dataclasses
     import functools
-
-    from sb3_prodvi.hyperparams import SANDBOX
-    from sb3_prodvi.prior.repair import sandbox_check
 
     hangs = "def do_simulation(observation, action):\n    while True:\n        pass\n"
     script = [(200, ANALYSIS, "stop"), (200, _fenced(hangs), "stop"), (200, _fenced(PENDULUM), "stop")]

@@ -122,12 +122,19 @@ PENDULUM = ("import numpy as np\n\ndef do_simulation(observation, action):\n"
             "    return np.asarray(observation) + 0.0 * np.asarray(action)[..., :1]\n")
 
 
+def _sandbox_check():
+    """The check ``prodvi seal`` passes: the sandbox's (the store never reaches for it itself)."""
+    from sb3_prodvi.sandbox import sandbox_check
+
+    return sandbox_check
+
+
 def test_seal_computes_dims_bounds_and_hash_from_the_env(tmp_path):
     from sb3_prodvi.prior.describe import describe_env
     from sb3_prodvi.prior.store import seal_prior
 
     (tmp_path / "prior.py").write_text(PENDULUM)
-    prior = seal_prior(tmp_path, "Pendulum-v1")
+    prior = seal_prior(tmp_path, "Pendulum-v1", check=_sandbox_check())
     assert (prior.env_id, prior.obs_dim, prior.act_dim, prior.k) == ("Pendulum-v1", 3, 1, 1)
     np.testing.assert_array_equal(prior.action_low, [-2.0])
     np.testing.assert_array_equal(prior.action_high, [2.0])
@@ -145,7 +152,7 @@ def test_an_edited_prior_is_rechecked_and_resealed_with_its_history(tmp_path):
     (first.path / "prior.py").write_text(PENDULUM.replace("0.0 *", "0.5 *"))
     with pytest.raises(ValueError, match="content hash mismatch"):
         load_prior(first.path)
-    again = seal_prior(first.path, provenance="test-model's program, action term edited by hand")  # env from meta
+    again = seal_prior(first.path, check=_sandbox_check(), provenance="test-model's program, action term edited by hand")  # env from meta
     assert again.meta["model"] == "test-model" and again.meta["created"] == first.meta["created"]
     assert again.meta["provenance"] == "test-model's program, action term edited by hand"
     assert [r["previous_content_hash"] for r in again.meta["reseals"]] == [first.content_hash]
@@ -157,17 +164,17 @@ def test_seal_refuses_a_failing_program_and_writes_nothing(tmp_path):
     from sb3_prodvi.prior.store import SealRefused, seal_prior
 
     (tmp_path / "prior.py").write_text(PENDULUM)
-    sealed = seal_prior(tmp_path, "Pendulum-v1")
+    sealed = seal_prior(tmp_path, "Pendulum-v1", check=_sandbox_check())
     meta_before = (tmp_path / "meta.json").read_text()
     (tmp_path / "prior.py").write_text(PENDULUM.replace("return ", "return 1e400 * "))  # inf everywhere
     with pytest.raises(SealRefused, match="fails the sandbox check, not sealed: .*non-finite") as info:
-        seal_prior(tmp_path)
+        seal_prior(tmp_path, check=_sandbox_check())
     assert "verdict: REJECTED" in info.value.verdict.report
     assert (tmp_path / "meta.json").read_text() == meta_before and sealed.content_hash in meta_before
     with pytest.raises(ValueError, match="say which environment"):
         (tmp_path / "other").mkdir()
         (tmp_path / "other" / "prior.py").write_text(PENDULUM)
-        seal_prior(tmp_path / "other")
+        seal_prior(tmp_path / "other", check=_sandbox_check())
 
 
 def test_a_prior_folder_given_as_root_is_that_prior(tmp_path):

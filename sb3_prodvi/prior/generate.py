@@ -9,14 +9,17 @@ response, finish reason, model, usage, timestamp, retry errors — is appended t
 ``transcript.jsonl`` as it happens, so a failed attempt keeps its transcript: its folder is
 renamed ``failed-<k>-<timestamp>/`` with an ``error.txt`` and the number ``k`` stays free.
 
-Retries are ours (the SDK client is built with ``max_retries=0``): timeouts, connection
-errors, 429 and 5xx are retried up to ``max_retries`` times with exponential backoff
-(``backoff * 2**attempt``, capped at ``max_backoff``); 401/403 and other 4xx fail at once.
+The client's settings are one :class:`~sb3_prodvi.hyperparams.LLMClientSettings` (``LLM`` by
+default; ``prodvi generate`` builds the same object from its flags, so Python and CLI users get
+one retry policy). Retries are ours (the SDK client is built with ``max_retries=0``): timeouts,
+connection errors, 429 and 5xx are retried up to ``max_retries`` times with exponential backoff
+(``backoff_s * 2**attempt``, capped at ``max_backoff_s``); 401/403 and other 4xx fail at once.
 A response cut off by the token limit (``finish_reason == "length"``) is a failure.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as _dt
 import os
 import shutil
@@ -25,6 +28,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from sb3_prodvi._extras import require
+from sb3_prodvi.hyperparams import LLM, LLMClientSettings
 from sb3_prodvi.prior import prompts
 from sb3_prodvi.prior.describe import EnvDescription, describe
 from sb3_prodvi.prior.extract import ExtractionError, extract_program, strip_think
@@ -58,24 +62,25 @@ def _now() -> str:
 
 
 class ChatClient:
-    """A chat-completions client with explicit timeout and a visible, bounded retry loop."""
+    """A chat-completions client with explicit timeout and a visible, bounded retry loop.
 
-    def __init__(self, *, model: str, base_url: str | None = None, api_key_env: str = "OPENAI_API_KEY",
-                 timeout: float = 600.0, max_retries: int = 4, backoff: float = 2.0, max_backoff: float = 60.0):
+    ``llm`` gives the per-request timeout, the retries and their backoff, and the environment
+    variable that holds the API key.
+    """
+
+    def __init__(self, *, model: str, base_url: str | None = None, llm: LLMClientSettings = LLM):
         openai = require("openai", "llm", "generating priors with an LLM")
         if not model:
             raise ValueError("a model name is required (--model)")
-        if timeout <= 0 or max_retries < 0 or backoff < 0:
-            raise ValueError(f"need timeout > 0, max_retries >= 0, backoff >= 0; got {timeout}, {max_retries}, {backoff}")
-        api_key = os.environ.get(api_key_env)
+        if not isinstance(llm, LLMClientSettings):
+            raise TypeError(f"llm must be an LLMClientSettings, got {type(llm).__name__}")
+        api_key = os.environ.get(llm.api_key_env)
         if not api_key:
-            raise ValueError(f"environment variable {api_key_env} is not set: put the API key there "
+            raise ValueError(f"environment variable {llm.api_key_env} is not set: put the API key there "
                              "(any non-empty value for endpoints that need none) or pass --api-key-env")
         self._openai = openai
-        self.model, self.max_retries = model, int(max_retries)
-        self.backoff, self.max_backoff, self.timeout = float(backoff), float(max_backoff), float(timeout)
-        self.base_url = base_url
-        self._client = openai.OpenAI(api_key=api_key, base_url=base_url, timeout=self.timeout, max_retries=0)
+        self.model, self.base_url, self.llm = model, base_url, llm
+        self._client = openai.OpenAI(api_key=api_key, base_url=base_url, timeout=llm.llm_timeout_s, max_retries=0)
 
     def _retryable(self, exc: Exception) -> bool:
         o = self._openai
@@ -89,20 +94,22 @@ class ChatClient:
 
     def _delay(self, exc: Exception, attempt: int) -> float:
         """Exponential backoff, stretched to a server's Retry-After (both capped at max_backoff)."""
-        delay = self.backoff * 2**attempt
+        delay = self.llm.backoff_s * 2**attempt
         response = getattr(exc, "response", None)
         try:
             delay = max(delay, float(response.headers.get("retry-after"))) if response is not None else delay
         except (TypeError, ValueError):  # header absent or an HTTP date: keep the exponential delay
             pass
-        return min(self.max_backoff, delay)
+        return min(self.llm.max_backoff_s, delay)
 
-    def chat(self, messages: list[dict], *, temperature: float, errors: list[str]) -> ChatReply:
+    def chat(self, messages: list[dict], *, errors: list[str]) -> ChatReply:
         """One chat completion; failed attempts are described in ``errors`` (appended to)."""
-        for attempt in range(self.max_retries + 1):
+        max_retries = self.llm.max_retries
+        for attempt in range(max_retries + 1):
             try:
                 resp = self._client.chat.completions.create(
-                    model=self.model, messages=messages, temperature=temperature, timeout=self.timeout)
+                    model=self.model, messages=messages, temperature=self.llm.temperature,
+                    timeout=self.llm.llm_timeout_s)
             except Exception as exc:  # noqa: BLE001 - classified right below
                 if not isinstance(exc, self._openai.OpenAIError):
                     raise
@@ -110,9 +117,9 @@ class ChatClient:
                 retry = self._retryable(exc)
                 if not retry:
                     raise GenerationError(f"request failed and is not retried: {type(exc).__name__}: {exc}") from exc
-                if attempt == self.max_retries:
+                if attempt == max_retries:
                     raise GenerationError(
-                        f"request failed after {attempt + 1} attempts (1 + max_retries={self.max_retries}); "
+                        f"request failed after {attempt + 1} attempts (1 + max_retries={max_retries}); "
                         f"last error: {type(exc).__name__}: {exc}") from exc
                 time.sleep(self._delay(exc, attempt))
                 continue
@@ -127,14 +134,14 @@ class ChatClient:
         raise AssertionError("unreachable")
 
 
-def _request(client: ChatClient, folder: Path, stage: str, prompt: str | list[dict], temperature: float) -> str:
+def _request(client: ChatClient, folder: Path, stage: str, prompt: str | list[dict]) -> str:
     """Send one stage's prompt (or whole conversation), record it in the transcript, return the raw reply."""
     messages = [{"role": "user", "content": prompt}] if isinstance(prompt, str) else list(prompt)
     record = {"stage": stage, "messages": messages, "requested_model": client.model,
-              "temperature": temperature, "timestamp": _now()}
+              "temperature": client.llm.temperature, "timestamp": _now()}
     errors: list[str] = []
     try:
-        reply = client.chat(messages, temperature=temperature, errors=errors)
+        reply = client.chat(messages, errors=errors)
     except GenerationError as exc:
         append_transcript(folder, {**record, "response": None, "finish_reason": None, "model": None,
                                    "usage": None, "errors": errors, "error": str(exc)})
@@ -160,13 +167,13 @@ def _keep_attempts(folder: Path, outcome: RepairOutcome) -> None:
 
 
 def _checked_program(client: ChatClient, folder: Path, desc: EnvDescription, code_prompt: str, code_raw: str, *,
-                     repair: int, temperature: float, check: Check | None, on_stage=None) -> tuple[str, int, str]:
+                     repair: int, check: Check, on_stage=None) -> tuple[str, int, str]:
     """The program of ``code_raw`` once the check accepts it, repaired in up to ``repair`` rounds:
     ``(program, rounds used, check summary)``; raises :class:`GenerationError` if never accepted."""
     def send(stage: str, messages: list[dict]) -> str:
         if on_stage:
             on_stage(stage)
-        return _request(client, folder, stage, messages, temperature)
+        return _request(client, folder, stage, messages)
 
     outcome = repair_conversation(send, code_prompt, code_raw, obs_dim=desc.obs_dim, act_dim=desc.act_dim,
                                   action_low=desc.action_low, action_high=desc.action_high,
@@ -180,7 +187,7 @@ def _checked_program(client: ChatClient, folder: Path, desc: EnvDescription, cod
 
 
 def _one_prior(client: ChatClient, desc: EnvDescription, class_source: str, *, k: int, root: Path,
-               temperature: float, sampling: dict, on_stage=None, repair: int = 0,
+               sampling: dict, on_stage=None, repair: int = 0,
                check: Check | None = None) -> Prior:
     folder = root / folder_name(desc.env_id) / str(k)
     if folder.exists():
@@ -189,15 +196,15 @@ def _one_prior(client: ChatClient, desc: EnvDescription, class_source: str, *, k
     try:
         if on_stage:
             on_stage("analysis")
-        analysis_raw = _request(client, folder, "analysis", prompts.analysis_prompt(desc, class_source), temperature)
+        analysis_raw = _request(client, folder, "analysis", prompts.analysis_prompt(desc, class_source))
         analysis = strip_think(analysis_raw)
         if on_stage:
             on_stage("code")
         code_prompt = prompts.code_prompt(desc, analysis, class_source)
-        code_raw = _request(client, folder, "code", code_prompt, temperature)
+        code_raw = _request(client, folder, "code", code_prompt)
         if repair > 0:
             program, rounds, summary = _checked_program(client, folder, desc, code_prompt, code_raw, repair=repair,
-                                                        temperature=temperature, check=check, on_stage=on_stage)
+                                                        check=check, on_stage=on_stage)
             sampling = {**sampling, "repair_rounds": rounds, "check": summary}
         else:
             try:
@@ -221,20 +228,21 @@ def _one_prior(client: ChatClient, desc: EnvDescription, class_source: str, *, k
         raise
 
 
-def generate_prior(env_id: str, *, model: str, base_url: str | None = None, temperature: float = 1.0,
-                   samples: int = 1, api_key_env: str = "OPENAI_API_KEY", timeout: float = 600.0,
-                   max_retries: int = 4, root: str | Path | None = None, description: str | None = None,
-                   extra_text: str | None = None, backoff: float = 2.0, progress: bool = True,
-                   repair: int = 0, check: Check | None = None) -> list[Prior]:
+def generate_prior(env_id: str, *, model: str, base_url: str | None = None, samples: int = 1,
+                   llm: LLMClientSettings = LLM, root: str | Path | None = None, description: str | None = None,
+                   extra_text: str | None = None, progress: bool = True, repair: int = 0,
+                   check: Check | None = None) -> list[Prior]:
     """Generate ``samples`` independent priors for ``env_id`` and store them under ``root``.
 
+    ``llm`` is the client's settings (timeout, retries, backoff, temperature, API-key variable);
+    ``meta.json``'s ``sampling`` records them.
     ``description`` replaces the built class text shown to the model (dims and action bounds
     still come from the environment); ``extra_text`` is added to the built description.
     ``root=None`` means the user priors root (:func:`~sb3_prodvi.prior.store.default_root`:
     ``$PRODVI_PRIORS``, else the platform user-data dir), where ``load_prior`` looks first.
-    ``repair=N`` checks each program in the sandbox (``check``, default
-    :func:`~sb3_prodvi.prior.repair.sandbox_check`) and sends a rejected one back to the model
-    for up to N repair rounds; ``meta.json``'s ``sampling.repair_rounds`` says how many it took.
+    ``repair=N`` checks each program with ``check`` (required then; ``prodvi generate`` passes
+    :func:`sb3_prodvi.sandbox.sandbox_check`) and sends a rejected one back to the model for up
+    to N repair rounds; ``meta.json``'s ``sampling.repair_rounds`` says how many it took.
     With ``repair=0`` the program is saved unchecked (run ``prodvi check`` on it).
     Raises :class:`GenerationError` if any sample fails (``.priors`` lists those that succeeded;
     their folders stay on disk) and :class:`AuthError` at once on 401/403.
@@ -243,10 +251,11 @@ def generate_prior(env_id: str, *, model: str, base_url: str | None = None, temp
         raise ValueError(f"samples must be >= 1, got {samples!r}")
     if int(repair) < 0:
         raise ValueError(f"repair must be >= 0, got {repair!r}")
+    if int(repair) > 0 and check is None:
+        raise ValueError("repair > 0 needs a check: pass check=sb3_prodvi.sandbox.sandbox_check")
     desc = describe(env_id, extra_text)
     class_source = description if description and description.strip() else desc.source
-    client = ChatClient(model=model, base_url=base_url, api_key_env=api_key_env, timeout=timeout,
-                        max_retries=max_retries, backoff=backoff)
+    client = ChatClient(model=model, base_url=base_url, llm=llm)
     root = Path(root) if root is not None else default_root()
     from tqdm import tqdm
     done: list[Prior] = []
@@ -254,12 +263,11 @@ def generate_prior(env_id: str, *, model: str, base_url: str | None = None, temp
     bar = tqdm(range(int(samples)), desc=f"priors for {env_id}", unit="prior", disable=not progress)
     for i in bar:
         k = next_k(env_id, root)
-        sampling = {"temperature": float(temperature), "samples": int(samples), "sample_index": i + 1,
-                    "base_url": base_url, "timeout": float(timeout), "max_retries": int(max_retries),
-                    "repair": int(repair),
+        sampling = {**dataclasses.asdict(llm), "samples": int(samples), "sample_index": i + 1,
+                    "base_url": base_url, "repair": int(repair),
                     "description": "user-supplied" if class_source is not desc.source else "built"}
         try:
-            done.append(_one_prior(client, desc, class_source, k=k, root=root, temperature=temperature,
+            done.append(_one_prior(client, desc, class_source, k=k, root=root,
                                    sampling=sampling, on_stage=lambda s, k=k: bar.set_postfix(k=k, stage=s),
                                    repair=int(repair), check=check))
         except AuthError as exc:
@@ -272,17 +280,26 @@ def generate_prior(env_id: str, *, model: str, base_url: str | None = None, temp
     return done
 
 
-def generate_from_args(args) -> int:
-    """``prodvi generate``: generate priors from parsed CLI arguments; 0 on success, 1 on failure."""
+def llm_settings_from_args(args) -> LLMClientSettings:
+    """``LLM`` with the CLI's ``--llm-timeout``, ``--max-retries``, ``--temperature`` and
+    ``--api-key-env`` (each absent or None: the settings' own value)."""
+    flags = {"llm_timeout_s": "llm_timeout", "max_retries": "max_retries", "temperature": "temperature",
+             "api_key_env": "api_key_env"}
+    changes = {field: getattr(args, flag) for field, flag in flags.items() if getattr(args, flag, None) is not None}
+    return dataclasses.replace(LLM, **changes)
+
+
+def generate_from_args(args, check: Check | None = None) -> int:
+    """``prodvi generate``: generate priors from parsed CLI arguments; 0 on success, 1 on failure.
+    ``check`` judges programs when ``args.repair`` > 0 (the CLI passes the sandbox's)."""
     description = None
     if getattr(args, "description_file", None):
         description = Path(args.description_file).read_text(encoding="utf-8")
     try:
         priors = generate_prior(
-            args.env, model=args.model, base_url=args.base_url, temperature=args.temperature,
-            samples=args.samples, api_key_env=args.api_key_env, timeout=args.timeout,
-            max_retries=args.max_retries, root=args.out, description=description,
-            extra_text=getattr(args, "text", None), repair=getattr(args, "repair", 0))
+            args.env, model=args.model, base_url=args.base_url, samples=args.samples,
+            llm=llm_settings_from_args(args), root=args.out, description=description,
+            extra_text=getattr(args, "text", None), repair=getattr(args, "repair", 0), check=check)
     except GenerationError as exc:
         for prior in exc.priors:
             print(f"saved {prior.path}")

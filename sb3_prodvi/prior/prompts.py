@@ -8,7 +8,8 @@ The templates are plain text files in the repository's top-level ``prompts/`` fo
   one complete ``do_simulation``;
 * ``repair.txt`` — sent in the same conversation when a program is rejected: the check report
   and the program, asking for a corrected one (``prodvi generate --repair N``);
-* ``xml_config.txt``, ``dmc_parser.txt`` — the paper's optional description helpers.
+* ``xml_config.txt``, ``dmc_parser.txt`` — the paper's optional description helpers, shipped as
+  its text; the pipeline does not send them (``fill("xml_config", ...)`` fills one by hand).
 
 Placeholders are ``string.Template`` names (``$class_source``), so the braces of Python code
 in the templates or in the substituted text need no escaping; substitution is strict (a
@@ -88,14 +89,3 @@ def repair_prompt(report: str, program: str | None, round_: int, rounds: int) ->
                "# (no program could be extracted from your reply: see the report above)").strip("\n")
     return fill("repair", report=report, program=program, round=str(round_), rounds=str(rounds),
                 fence=fence_for(report), program_fence=fence_for(program))
-
-
-def xml_config_prompt(desc: EnvDescription, xml: str) -> str:
-    """The optional prompt asking an LLM to turn an MJCF file into ``__init__`` variables."""
-    doc = "\n".join(("    " + line) if line else "" for line in desc.docstring.rstrip("\n").splitlines())
-    return fill("xml_config", env_id=desc.env_id, class_name=desc.class_name, docstring=doc, xml=xml)
-
-
-def dmc_parser_prompt(domain: str) -> str:
-    """The optional prompt asking an LLM for a DMC observation/action labelling program."""
-    return fill("dmc_parser", domain=domain)

@@ -2,8 +2,9 @@
 
 After the code stage the extracted program is *checked*: a reply without a usable program
 (no code block, a syntax error, a forbidden import) fails extraction; a program that extracts
-is run through the sandbox check (:func:`sandbox_check`: static gate, shape ``(obs_dim,)``,
-finite outputs, at most 1% failures, the wall-clock limit). A rejected program is sent back to
+is run through the ``check`` the caller passes in (``prodvi generate`` passes the sandbox's,
+:func:`sb3_prodvi.sandbox.sandbox_check`: static gate, shape ``(obs_dim,)``, finite outputs,
+the failure tolerance and wall clock of ``SandboxSettings``). A rejected program is sent back to
 the model *in the same conversation* — the code prompt, the model's reply, then the repair
 prompt (``prompts/repair.txt``) holding the check report and the program — for up to ``rounds``
 rounds. :func:`repair_conversation` runs that loop over any ``send(stage, messages)`` callable,
@@ -11,21 +12,16 @@ so the HTTP client, the transcript and the failed-folder convention stay in
 :mod:`~sb3_prodvi.prior.generate`.
 
 Stage 1 (``prior/``) imports nothing from stage 2 (``sandbox/``, which imports ``prior/``):
-the default check resolves :func:`sb3_prodvi.sandbox.check_prior` when it is called, and every
-function here takes a ``check`` callable instead, with :func:`sandbox_check`'s signature.
+every function here takes its ``check`` from the caller (the :data:`Check` signature).
 """
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from sb3_prodvi.hyperparams import SANDBOX, SandboxSettings
 from sb3_prodvi.prior import prompts
 from sb3_prodvi.prior.extract import ExtractionError, extract_program, strip_think
-
-MAX_REPORT_DIMS = 24  # per-dimension rows of the check report shown to the model
 
 
 @dataclass(frozen=True)
@@ -40,57 +36,14 @@ class Verdict:
 Check = Callable[..., Verdict]  # check(source, obs_dim, act_dim, action_low, action_high) -> Verdict
 
 
-def _compact(text: str) -> str:
-    """The check report without the isolation line, the per-dimension table cut to a few rows."""
-    out, in_table, rows = [], False, 0
-    for line in text.splitlines():
-        if line.startswith("isolation:"):
-            continue
-        if line.startswith("per-dimension outputs"):
-            in_table, rows = True, -1  # the header row follows
-        elif in_table and not line.startswith("  "):
-            in_table = False
-        if in_table:
-            rows += 1
-            if rows > MAX_REPORT_DIMS:
-                continue
-        elif rows > MAX_REPORT_DIMS:
-            out.append(f"  ... ({rows - MAX_REPORT_DIMS} more dimensions)")
-            rows = 0
-        out.append(line)
-    return "\n".join(out)
-
-
-def sandbox_check(source: str, obs_dim: int, act_dim: int, action_low, action_high, *,
-                  n: int | None = None, seed: int = 0, settings: SandboxSettings = SANDBOX) -> Verdict:
-    """The sandbox's verdict on ``source`` — what ``prodvi check`` runs, on ``n`` random inputs
-    with a wall-clock limit of ``timeout`` seconds per call into the worker.
-
-    :func:`sb3_prodvi.sandbox.check_prior` is resolved here, at call time (see the module
-    docstring). The report drops the isolation line and shows at most
-    ``MAX_REPORT_DIMS`` rows of per-dimension outputs.
-    """
-    sandbox = importlib.import_module("sb3_prodvi.sandbox")
-    report = sandbox.check_prior(source, obs_dim=int(obs_dim), act_dim=int(act_dim), action_low=action_low,
-                                 action_high=action_high, n=n, seed=seed, settings=settings)
-    if report.ok:
-        summary = (f"passed: {report.n_failed} of {report.n} inputs failed, "
-                   f"{'batched' if report.batched else 'per-sample'}")
-    elif not report.gate.ok:
-        summary = "static gate: " + "; ".join(report.gate.reasons)
-    else:
-        summary = " ".join(line.strip() for line in (report.rejection or "rejected").splitlines() if line.strip())
-    return Verdict(bool(report.ok), _compact(report.format()).rstrip("\n"), summary[:400])
-
-
-def review(reply: str, obs_dim: int, act_dim: int, action_low, action_high,
-           check: Check | None = None) -> tuple[str | None, Verdict]:
-    """Extract the program from a raw ``reply`` and check it: ``(program or None, verdict)``."""
+def review(reply: str, obs_dim: int, act_dim: int, action_low, action_high, *,
+           check: Check) -> tuple[str | None, Verdict]:
+    """Extract the program from a raw ``reply`` and ``check`` it: ``(program or None, verdict)``."""
     try:
         program = extract_program(reply)
     except ExtractionError as exc:
         return None, Verdict(False, f"extraction: REJECTED\n  - {exc}", f"extraction: {exc}")
-    return program, (check or sandbox_check)(program, obs_dim, act_dim, action_low, action_high)
+    return program, check(program, obs_dim, act_dim, action_low, action_high)
 
 
 @dataclass
@@ -117,10 +70,11 @@ class RepairOutcome:
 
 def repair_conversation(send: Callable[[str, list[dict]], str], code_prompt: str, code_reply: str, *,
                         obs_dim: int, act_dim: int, action_low, action_high, rounds: int,
-                        check: Check | None = None) -> RepairOutcome:
+                        check: Check) -> RepairOutcome:
     """Check the code stage's reply and, while it is rejected, ask for a repair (up to ``rounds``).
 
-    ``send(stage, messages)`` sends the whole conversation (stages ``repair-1``, ``repair-2``,
+    ``check(source, obs_dim, act_dim, action_low, action_high) -> Verdict`` judges each program
+    (e.g. :func:`sb3_prodvi.sandbox.sandbox_check`). ``send(stage, messages)`` sends the whole conversation (stages ``repair-1``, ``repair-2``,
     ...) and returns the raw reply text; it records the request and raises on a failed one.
     The conversation is the code prompt, the reply (without ``<think>`` sections), the repair
     prompt, the next reply, and so on.

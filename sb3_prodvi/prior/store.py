@@ -26,7 +26,7 @@ numbered after every prior on that search path, so a new prior never hides a shi
 explicit ``root=`` (``--prior-path DIR`` / ``--out DIR`` on the command line) is the only root
 searched or written; when that root is itself a prior folder (it holds ``meta.json``), it is
 the prior. Nothing here executes a prior: running one is the sandbox's job (:func:`seal_prior`
-asks a ``check`` callable, by default the sandbox check, before it seals).
+asks the ``check`` callable its caller passes, ``prodvi seal`` the sandbox's, before it seals).
 
 A hand-written prior. Put a ``prior.py`` (and optionally the ``description.py`` of
 ``prodvi describe ENV --out DIR`` and an ``analysis.md``) in a folder, then
@@ -45,11 +45,12 @@ import re
 import sys
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, Callable
 
 import numpy as np
 
-FILES = ("description.py", "analysis.md", "prior.py", "transcript.jsonl", "meta.json")
-
+# check(source, obs_dim, act_dim, action_low, action_high) -> Verdict (``prior.repair.Check``)
+Check = Callable[..., Any]
 
 def user_root() -> Path:
     """The user priors root: ``$PRODVI_PRIORS`` if set, else ``<user data dir>/sb3-prodvi/priors``.
@@ -305,16 +306,16 @@ class SealRefused(ValueError):
 HAND_WRITTEN_MODEL = "none (hand-written)"
 
 
-def seal_prior(folder: str | Path, env_id: str | None = None, *, model: str | None = None,
-               provenance: str | None = None, check=None) -> Prior:
+def seal_prior(folder: str | Path, env_id: str | None = None, *, check: Check, model: str | None = None,
+               provenance: str | None = None) -> Prior:
     """Seal the hand-written or edited prior in ``folder`` and return it loaded.
 
     ``folder`` holds a ``prior.py``; ``env_id`` (default: the one in an existing ``meta.json``)
     gives obs/act dims and action bounds, computed from the env (:func:`~sb3_prodvi.prior.describe.describe`;
     import a package that registers the id first). A missing ``description.py`` is written from
     the built description, a missing ``analysis.md`` says there was none. The program must pass
-    ``check(source, obs_dim, act_dim, action_low, action_high) -> Verdict`` (default
-    :func:`~sb3_prodvi.prior.repair.sandbox_check`, what ``prodvi check`` runs), else
+    ``check(source, obs_dim, act_dim, action_low, action_high) -> Verdict`` (``prodvi seal``
+    passes :func:`sb3_prodvi.sandbox.sandbox_check`, what ``prodvi check`` runs), else
     :class:`SealRefused` and nothing is written. ``meta.json`` is written or updated: ``model``
     (default: kept, or ``"none (hand-written)"``), ``provenance`` (default: kept, or "hand-written"),
     the content hash, ``sealed`` and the check's summary; re-sealing changed files appends the
@@ -322,7 +323,6 @@ def seal_prior(folder: str | Path, env_id: str | None = None, *, model: str | No
     """
     from sb3_prodvi import __version__
     from sb3_prodvi.prior.describe import describe
-    from sb3_prodvi.prior.repair import sandbox_check
 
     folder = Path(folder).expanduser()
     if not (folder / "prior.py").is_file():
@@ -333,7 +333,7 @@ def seal_prior(folder: str | Path, env_id: str | None = None, *, model: str | No
         raise ValueError(f"{folder} has no meta.json yet: say which environment the prior is for (--env ENV)")
     desc = describe(env_id)
     source = (folder / "prior.py").read_text(encoding="utf-8")
-    verdict = (check or sandbox_check)(source, desc.obs_dim, desc.act_dim, desc.action_low, desc.action_high)
+    verdict = check(source, desc.obs_dim, desc.act_dim, desc.action_low, desc.action_high)
     if not verdict.ok:
         raise SealRefused(f"{folder / 'prior.py'} fails the sandbox check, not sealed: {verdict.summary}", verdict)
     if not (folder / "description.py").is_file():
@@ -360,11 +360,11 @@ def seal_prior(folder: str | Path, env_id: str | None = None, *, model: str | No
     return load_prior(folder)
 
 
-def seal_from_args(args) -> int:
-    """``prodvi seal DIR [--env ENV]``: check and seal; 0 when sealed (the check report is printed
-    before a refusal, which is a one-line ``ValueError``)."""
+def seal_from_args(args, check: Check) -> int:
+    """``prodvi seal DIR [--env ENV]``: ``check`` and seal; 0 when sealed (the check report is
+    printed before a refusal, which is a one-line ``ValueError``)."""
     try:
-        prior = seal_prior(args.folder, args.env, model=args.model, provenance=args.provenance)
+        prior = seal_prior(args.folder, args.env, check=check, model=args.model, provenance=args.provenance)
     except SealRefused as exc:
         print(exc.verdict.report)
         raise

@@ -8,19 +8,23 @@
   ``do_simulation`` on batches;
 * :mod:`~sb3_prodvi.sandbox.results` — :class:`EvalResult`, :class:`PriorRejected`, error summaries;
 * :mod:`~sb3_prodvi.sandbox.inputs` — the prior's input distribution;
-* :mod:`~sb3_prodvi.sandbox.check` — ``prodvi check``: the report on a prior.
+* :mod:`~sb3_prodvi.sandbox.check` — ``prodvi check``: the report on a prior, and
+  :func:`sandbox_check`, the check the faces pass to the repair loop and to ``seal_prior``.
 
 Every limit and isolation switch comes from one :class:`~sb3_prodvi.hyperparams.SandboxSettings`
 (``SANDBOX`` by default). Imports only :mod:`sb3_prodvi.prior` (stage 1),
 :mod:`sb3_prodvi.hyperparams`, numpy and the standard library.
 """
 
-from sb3_prodvi.sandbox.check import CheckReport, check_from_args, check_prior, load_bare_program
+from sb3_prodvi.sandbox.check import (
+    CheckReport, check_from_args, check_prior, load_bare_program, sandbox_check, sandbox_settings_from_args,
+)
 from sb3_prodvi.sandbox.gate import GateResult, static_check
 from sb3_prodvi.sandbox.inputs import sample_inputs
 from sb3_prodvi.sandbox.pool import EvalResult, PriorRejected, PriorSandbox, summarise_errors
 
 __all__ = [
     "CheckReport", "EvalResult", "GateResult", "PriorRejected", "PriorSandbox", "check_from_args",
-    "check_prior", "load_bare_program", "sample_inputs", "static_check", "summarise_errors",
+    "check_prior", "load_bare_program", "sample_inputs", "sandbox_check", "sandbox_settings_from_args",
+    "static_check", "summarise_errors",
 ]

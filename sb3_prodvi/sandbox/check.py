@@ -1,10 +1,14 @@
 """``prodvi check PRIOR``: run a prior in the sandbox on random inputs and report (issue 3.6).
 
 Builds on :mod:`sb3_prodvi.sandbox.pool`; the CLI calls :func:`check_from_args`.
+:func:`sandbox_check` is the same check as a :data:`~sb3_prodvi.prior.repair.Check` (a
+:class:`~sb3_prodvi.prior.repair.Verdict`), which the faces hand to the repair loop and to
+``seal_prior``: stage 1 never reaches for stage 2 itself.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 from dataclasses import dataclass, field
@@ -13,10 +17,13 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from sb3_prodvi.hyperparams import SANDBOX, SandboxSettings
+from sb3_prodvi.hyperparams import PRODVI, SANDBOX, SandboxSettings
+from sb3_prodvi.prior.repair import Verdict
 from sb3_prodvi.prior.store import load_prior
 from sb3_prodvi.sandbox.gate import GateResult, static_check
 from sb3_prodvi.sandbox.pool import PriorRejected, PriorSandbox, summarise_errors
+
+MAX_REPORT_DIMS = 24  # per-dimension rows of the check report shown to the model
 
 
 @dataclass
@@ -60,7 +67,7 @@ class CheckReport:
                     False: "per-sample (worker pool)", None: "unknown"}[self.batched]
             lines += [
                 f"execution: {mode}",
-                f"inputs: {self.n} random (o ~ N(0, I) clipped to +-10, a ~ U(low, high)), "
+                f"inputs: {self.n} random (o ~ N(0, I) clipped to +-{PRODVI.obs_clip:g}, a ~ U(low, high)), "
                 f"seed {self.seed}",
                 f"failures: {self.n_failed} / {self.n} ({self.failure_rate:.2%}; limit "
                 f"{self.max_failure_rate:.2%})",
@@ -167,6 +174,53 @@ def check_prior(prior_or_source, *, obs_dim: int | None = None, act_dim: int | N
     return report
 
 
+def _compact_report(text: str) -> str:
+    """The check report without the isolation line, the per-dimension table cut to a few rows."""
+    out, in_table, rows = [], False, 0
+    for line in text.splitlines():
+        if line.startswith("isolation:"):
+            continue
+        if line.startswith("per-dimension outputs"):
+            in_table, rows = True, -1  # the header row follows
+        elif in_table and not line.startswith("  "):
+            in_table = False
+        if in_table:
+            rows += 1
+            if rows > MAX_REPORT_DIMS:
+                continue
+        elif rows > MAX_REPORT_DIMS:
+            out.append(f"  ... ({rows - MAX_REPORT_DIMS} more dimensions)")
+            rows = 0
+        out.append(line)
+    return "\n".join(out)
+
+
+def sandbox_check(source: str, obs_dim: int, act_dim: int, action_low, action_high, *,
+                  n: int | None = None, seed: int = 0, settings: SandboxSettings = SANDBOX) -> Verdict:
+    """The sandbox's verdict on ``source`` — what ``prodvi check`` runs (:func:`check_prior` on
+    ``n`` random inputs, default ``settings.check_n``, under ``settings``' wall clock and limits).
+
+    The report drops the isolation line and shows at most ``MAX_REPORT_DIMS`` rows of
+    per-dimension outputs (it is shown to the model in a repair round).
+    """
+    report = check_prior(source, obs_dim=int(obs_dim), act_dim=int(act_dim), action_low=action_low,
+                         action_high=action_high, n=n, seed=seed, settings=settings)
+    if report.ok:
+        summary = (f"passed: {report.n_failed} of {report.n} inputs failed, "
+                   f"{'batched' if report.batched else 'per-sample'}")
+    elif not report.gate.ok:
+        summary = "static gate: " + "; ".join(report.gate.reasons)
+    else:
+        summary = " ".join(line.strip() for line in (report.rejection or "rejected").splitlines() if line.strip())
+    return Verdict(bool(report.ok), _compact_report(report.format()).rstrip("\n"), summary[:400])
+
+
+def sandbox_settings_from_args(args) -> SandboxSettings:
+    """``SANDBOX`` with the CLI's ``--sandbox-timeout`` (absent or None: the settings' own)."""
+    timeout = getattr(args, "sandbox_timeout", None)
+    return SANDBOX if timeout is None else dataclasses.replace(SANDBOX, sandbox_timeout_s=float(timeout))
+
+
 def check_from_args(args) -> int:
     """``prodvi check``: resolve ``args.prior`` (env id, prior folder or program path), print
     the report; exit code 0 if the prior passes, 1 if it is rejected."""
@@ -177,6 +231,6 @@ def check_from_args(args) -> int:
         if not (target.suffix == ".py" and target.is_file()):
             raise
         prior = load_bare_program(target)  # a lone program with a meta.json beside it
-    report = check_prior(prior, n=args.n, seed=args.seed)
+    report = check_prior(prior, n=args.n, seed=args.seed, settings=sandbox_settings_from_args(args))
     print(report.format(), end="")
     return 0 if report.ok else 1

@@ -324,7 +324,7 @@ class PriorSandbox:
         return self._pool.scratch_dir
 
     def random_inputs(self, n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-        """o ~ N(0, I) clipped to ±10 and a ~ U(low, high), as in distillation (SPEC §3.6)."""
+        """o ~ N(0, I) clipped to ±``PRODVI.obs_clip`` and a ~ U(low, high), as in distillation (SPEC §3.6)."""
         return sample_inputs(np.random.default_rng(seed), n, self.obs_dim, self.action_low, self.action_high)
 
     def probe(self, obs: np.ndarray | None = None, act: np.ndarray | None = None) -> bool:
