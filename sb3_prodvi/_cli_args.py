@@ -20,6 +20,17 @@ class _HelpFormatter(argparse.HelpFormatter):
         return text
 
 
+class _Renamed(argparse.Action):
+    """A flag that was renamed: one line naming its new name (``--alpha`` is now ``--shrink-alpha``)."""
+
+    def __init__(self, option_strings, dest, new: str, **kwargs):
+        super().__init__(option_strings, dest, nargs="?", **kwargs)
+        self.new = new
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        parser.error(f"{option_string} is now {self.new} (one name, one meaning)")
+
+
 def _int_at_least(low: int):
     def parse(value: str) -> int:
         try:

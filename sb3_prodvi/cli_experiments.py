@@ -9,7 +9,8 @@ from __future__ import annotations
 import argparse
 
 from sb3_prodvi._cli_args import (_device_syntax, _HelpFormatter, _non_negative, _non_negative_float, _positive,
-                                  _positive_float, _seed_list, _unit_float)
+                                  _positive_float, _Renamed, _seed_list, _unit_float)
+from sb3_prodvi.hyperparams import PROTOCOL
 
 
 def _add_zoo(sub: argparse._SubParsersAction) -> None:
@@ -47,7 +48,7 @@ def _add_study(sub: argparse._SubParsersAction) -> None:
 
 
 def _add_probe_options(g: argparse._ArgumentGroup) -> None:
-    from sb3_prodvi.hyperparams import PROTOCOL
+    from sb3_prodvi.hyperparams import NETWORK
 
     g.add_argument("--seeds", type=int, nargs="+", default=list(PROTOCOL.seeds),
                    help="probe seeds (distillation, inits, minibatches)")
@@ -60,7 +61,7 @@ def _add_probe_options(g: argparse._ArgumentGroup) -> None:
     g.add_argument("--agent-seed", type=int, default=None, help="the Deep-TD3 seed (default: first of --seeds)")
     g.add_argument("--replay", default=None, help="load this SB3 replay buffer pickle instead of training an agent")
     g.add_argument("--save-replay", default=None, help="save the Deep-TD3 replay buffer here")
-    g.add_argument("--hidden-dim", type=_positive, default=450, help="encoder/decoder width (and z dim)")
+    g.add_argument("--hidden-dim", type=_positive, default=NETWORK.hidden_dim, help="encoder/decoder width (and z dim)")
     g.add_argument("--cache-dir", default=None, help="pretraining cache (default: $PRODVI_CACHE or ~/.cache)")
     g.add_argument("--no-cache", action="store_true", help="distil afresh, write nothing to the cache")
 
@@ -151,7 +152,7 @@ def _add_report(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--include-short", action="store_true",
                    help="score a run at a budget it never got to with its last evaluation (marked †) instead of "
                         "leaving it out")
-    p.add_argument("--reps", type=_positive, default=2000, help="bootstrap replications")
+    p.add_argument("--reps", type=_positive, default=PROTOCOL.bootstrap_reps, help="bootstrap replications")
     p.add_argument("--seed", type=int, default=0, help="bootstrap seed")
     p.add_argument("--no-plots", action="store_true", help="tables only")
     p.set_defaults(func=_run_report)
@@ -170,7 +171,9 @@ def _run_report(args: argparse.Namespace) -> int:
 
 
 def _add_sweep(sub: argparse._SubParsersAction) -> None:
-    from sb3_prodvi.experiments.sweep import PRESETS
+    from sb3_prodvi.experiments.sweep_plan import PRESETS
+    from sb3_prodvi.hyperparams import DMC, GYM, NETWORK, OPTIM, PRODVI
+    from sb3_prodvi.registry import FAMILIES
 
     presets = ", ".join(f"{k} ({v['variants']} on {v['tasks']}, {v['algo']})" for k, v in PRESETS.items())
     p = sub.add_parser(
@@ -178,22 +181,29 @@ def _add_sweep(sub: argparse._SubParsersAction) -> None:
         description="Run every (task, variant, seed) of a sweep as one `prodvi train --out DIR/runs/...` on Ray: "
                     "local by default, an existing cluster with --address. Rerunning the same command resumes: "
                     "finished runs are skipped, checkpointed ones resumed. Variants: noaux, backbone, deep, "
-                    "each of the first two optionally +prodvi, +prodvi#K (prior K), +prodvi[n=N,alpha=A]. "
+                    "each of the first two optionally +prodvi, +prodvi#K (prior K), +prodvi[n=N,shrink_alpha=A]. "
                     f"Presets: {presets}.")
     p.add_argument("--out", required=True, help="sweep folder (runs in OUT/runs/, settings in OUT/sweep.json)")
     p.add_argument("--preset", choices=sorted(PRESETS), default=None, help="the paper's tasks/algo/variants")
     p.add_argument("--tasks", default=None, help="gym, dmc, or a comma-separated list of env ids (default: gym)")
-    p.add_argument("--algo", choices=["td3", "sac"], default=None, help="algorithm family (default: td3)")
+    p.add_argument("--algo", choices=FAMILIES, default=None, help="algorithm family (default: td3)")
     p.add_argument("--variants", default=None, help="comma-separated (default: the main table's four)")
     p.add_argument("--seeds", type=_seed_list, default=None,
-                   help="comma-separated seeds, integers in [0, 2**32) (default: 42,99,123,520,668)")
-    p.add_argument("--steps", type=_positive, default=None, help="env steps per run (default: Gym 1M, DMC 500k)")
-    p.add_argument("--learning-starts", type=_non_negative, default=None, help="uniform random steps (paper: 25000)")
-    p.add_argument("--hidden-dim", type=_positive, default=None, help="network width (paper: 450)")
-    p.add_argument("--eval-freq", type=_positive, default=None, help="env steps between evaluations (default: 5000)")
-    p.add_argument("--eval-episodes", type=_positive, default=None, help="episodes per evaluation (default: 10)")
-    p.add_argument("--synthetic", type=_positive, default=None, help="synthetic transitions for +prodvi (paper: 7M)")
-    p.add_argument("--alpha", type=_unit_float, default=None, help="shrink-and-perturb for +prodvi, in [0, 1] (paper: 0.5)")
+                   help=f"comma-separated seeds, integers in [0, 2**32) (default: {_SWEEP_DEFAULTS['seeds']})")
+    p.add_argument("--steps", type=_positive, default=None,
+                   help=f"env steps per run (default: each task's budget, Gym {GYM.default_budget}, DMC {DMC.default_budget})")
+    p.add_argument("--learning-starts", type=_non_negative, default=None,
+                   help=f"uniform random steps (paper: {OPTIM.learning_starts})")
+    p.add_argument("--hidden-dim", type=_positive, default=None, help=f"network width (paper: {NETWORK.hidden_dim})")
+    p.add_argument("--eval-freq", type=_positive, default=None,
+                   help=f"env steps between evaluations (default: {_SWEEP_DEFAULTS['eval_freq']})")
+    p.add_argument("--eval-episodes", type=_positive, default=None,
+                   help=f"episodes per evaluation (default: {_SWEEP_DEFAULTS['eval_episodes']})")
+    p.add_argument("--synthetic", type=_positive, default=None,
+                   help=f"synthetic transitions for +prodvi (paper: {PRODVI.n_synthetic})")
+    p.add_argument("--shrink-alpha", type=_unit_float, default=None, metavar="A",
+                   help=f"shrink-and-perturb for +prodvi, in [0, 1] (paper: {PRODVI.shrink_alpha})")
+    p.add_argument("--alpha", action=_Renamed, new="--shrink-alpha", help=argparse.SUPPRESS)
     p.add_argument("--device", type=_device_syntax, default=None,
                    help="torch device of each run: auto, cpu, cuda[:N] or mps; without --address it must exist here "
                         "(default: auto)")
@@ -208,7 +218,8 @@ def _add_sweep(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_run_sweep)
 
 
-_SWEEP_DEFAULTS = {"seeds": "42,99,123,520,668", "eval_freq": 5000, "eval_episodes": 10, "device": "auto"}
+_SWEEP_DEFAULTS = {"seeds": ",".join(map(str, PROTOCOL.seeds)), "eval_freq": PROTOCOL.eval_freq,
+                   "eval_episodes": PROTOCOL.eval_episodes, "device": "auto"}
 
 
 def _run_sweep(args: argparse.Namespace) -> int:
@@ -218,17 +229,18 @@ def _run_sweep(args: argparse.Namespace) -> int:
 
     from sb3_prodvi.experiments.sweep import (PRESETS, check_revision, check_trial_resources, plan, read_sweep_file,
                                               run_sweep, status_table, write_sweep_file)
+    from sb3_prodvi.experiments.train import upgrade_config
     from sb3_prodvi.experiments.validate import check_out_path
 
     check_out_path(args.out, "--out", "sweep folder")  # before sweep.json is read or written
-    saved = read_sweep_file(Path(args.out))
+    saved = upgrade_config(read_sweep_file(Path(args.out)))  # an older revision's sweep.json says alpha
     if saved and args.preset is not None and args.preset != saved.get("preset"):
         was = f"preset {saved['preset']!r}" if saved.get("preset") else "a sweep without a preset"
         raise ValueError(f"{args.out}/sweep.json holds {was}; --preset {args.preset} needs another --out")
     given = {"preset": args.preset, "tasks": args.tasks, "algo": args.algo, "variants": args.variants,
              "seeds": args.seeds, "steps": args.steps, "learning_starts": args.learning_starts,
              "hidden_dim": args.hidden_dim, "eval_freq": args.eval_freq, "eval_episodes": args.eval_episodes,
-             "n_synthetic": args.synthetic, "alpha": args.alpha, "device": args.device}
+             "n_synthetic": args.synthetic, "shrink_alpha": args.shrink_alpha, "device": args.device}
     chosen = {k: v if v is not None else saved.get(k) for k, v in given.items()}
     preset = PRESETS.get(chosen["preset"] or "", {})
     fallback = {"tasks": "gym", "algo": "td3", "variants": PRESETS["main"]["variants"], **_SWEEP_DEFAULTS, **preset}

@@ -52,8 +52,8 @@ def test_train_refuses_bad_settings_before_anything_starts(capsys, tmp_path, a_f
 
 def test_train_api_validates_the_config_before_out_is_made(tmp_path):
     out = tmp_path / "run"
-    for bad in ({"seed": -1}, {"hidden_dim": 10**8}, {"learning_starts": -5}, {"alpha": 5.0, "prior_k": 1},
-                {"eval_episodes": 0}, {"algo": "ppo"}, {"env_id": "Nope-v1"}):
+    for bad in ({"seed": -1}, {"hidden_dim": 10**8}, {"learning_starts": -5}, {"shrink_alpha": 5.0, "prior_k": 1},
+                {"sandbox_timeout_s": 0.0}, {"eval_episodes": 0}, {"algo": "ppo"}, {"env_id": "Nope-v1"}):
         cfg = TrainConfig(**{"env_id": "Pendulum-v1", "steps": 200, "hidden_dim": 16, "out": str(out), **bad})
         with pytest.raises(ValueError):
             run_training(cfg, progress_bar=False)
@@ -75,7 +75,8 @@ def test_zoo_enjoy_with_a_missing_folder(capsys, tmp_path):
 
 
 @pytest.mark.parametrize("extra, needle", [
-    (["--alpha", "5"], "--alpha"),
+    (["--shrink-alpha", "5"], "--shrink-alpha"),
+    (["--alpha", "0.5"], "--alpha is now --shrink-alpha"),
     (["--learning-starts", "-5"], "--learning-starts"),
     (["--seeds", "abc"], "'abc' is not an integer seed"),
     (["--seeds", "1,-3"], "seed -3 is outside"),
@@ -84,7 +85,7 @@ def test_zoo_enjoy_with_a_missing_folder(capsys, tmp_path):
     (["--gpus-per-trial", "-1"], "--gpus-per-trial"),
     (["--hidden-dim", "100000000"], "--hidden-dim 100000000"),
     (["--tasks", "Nope-v1"], "Unknown environment id 'Nope-v1'"),
-    (["--variants", "backbone+prodvi[alpha=5]"], "alpha=5 must be in [0, 1]"),
+    (["--variants", "backbone+prodvi[shrink_alpha=5]"], "shrink_alpha=5 must be in [0, 1]"),
     (["--variants", "backbone+prodvi[n=abc]"], "n='abc' is not a number"),
 ])
 def test_sweep_refuses_before_ray_or_sweep_json(capsys, tmp_path, extra, needle):
@@ -114,8 +115,11 @@ def test_sweep_json_with_a_bad_setting_is_refused_by_the_same_check(capsys, tmp_
              "alpha": None, "device": "auto", "preset": None}
     (tmp_path / "sweep.json").write_text(json.dumps(saved))
     refused(capsys, ["sweep", "--out", str(tmp_path), "--status"], "--learning-starts -5")
-    with pytest.raises(ValueError, match=r"--alpha 5"):
-        plan(tmp_path, tasks="Pendulum-v1", algo="td3", variants="backbone+prodvi", seeds="1", alpha=5)
+    with pytest.raises(ValueError, match=r"--shrink-alpha 5"):
+        plan(tmp_path, tasks="Pendulum-v1", algo="td3", variants="backbone+prodvi", seeds="1", shrink_alpha=5)
+    saved.update(learning_starts=100, alpha=5)  # an older revision's sweep.json: alpha is shrink_alpha
+    (tmp_path / "sweep.json").write_text(json.dumps(saved))
+    refused(capsys, ["sweep", "--out", str(tmp_path), "--status"], "--shrink-alpha 5")
 
 
 def test_damaged_config_and_evaluations_name_the_file(capsys, tmp_path):

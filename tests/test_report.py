@@ -136,10 +136,13 @@ def test_score_at_budget_takes_the_largest_step_at_or_below_it():
     ({"algo": "prodvi_sac", "aux": True, "prior_k": 1}, "backbone+prodvi"),
     ({"algo": "prodvi_td3", "aux": True, "prior_k": 3}, "backbone+prodvi#3"),
     ({"algo": "prodvi_td3", "aux": True, "prior_k": 1, "variant": "backbone+prodvi#2"}, "backbone+prodvi#2"),
-    ({"algo": "prodvi_td3", "aux": True, "prior_k": 1, "n_synthetic": 1_000_000, "alpha": 1.0},
-     "backbone+prodvi[n=1000000,alpha=1]"),
+    ({"algo": "prodvi_td3", "aux": True, "prior_k": 1, "n_synthetic": 1_000_000, "shrink_alpha": 1.0},
+     "backbone+prodvi[n=1000000,shrink_alpha=1]"),
+    ({"algo": "prodvi_td3", "aux": False, "prior_k": 2, "n_synthetic": None, "shrink_alpha": 0.2},
+     "noaux+prodvi#2[shrink_alpha=0.2]"),
+    # a config of an older revision says alpha: the same setting, the same variant
     ({"algo": "prodvi_td3", "aux": False, "prior_k": 2, "n_synthetic": None, "alpha": 0.2},
-     "noaux+prodvi#2[alpha=0.2]"),
+     "noaux+prodvi#2[shrink_alpha=0.2]"),
     ({"algo": "prodvi_td3", "aux": True, "prior_k": None, "n_synthetic": 5}, "backbone"),  # no prior: no settings
 ])
 def test_variant_from_config(config, variant):

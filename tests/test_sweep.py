@@ -17,8 +17,11 @@ def test_variants_map_to_run_settings():
     assert parse_variant("noaux", "td3") == {"algo": "prodvi_td3", "aux": False, "prior_k": None}
     assert parse_variant("backbone+prodvi", "sac") == {"algo": "prodvi_sac", "aux": True, "prior_k": 1}
     assert parse_variant("noaux+prodvi#3", "td3")["prior_k"] == 3
-    assert parse_variant("backbone+prodvi[n=3000000,alpha=0.8]", "td3") == {
-        "algo": "prodvi_td3", "aux": True, "prior_k": 1, "n_synthetic": 3_000_000, "alpha": 0.8}
+    assert parse_variant("backbone+prodvi[n=3000000,shrink_alpha=0.8]", "td3") == {
+        "algo": "prodvi_td3", "aux": True, "prior_k": 1, "n_synthetic": 3_000_000, "shrink_alpha": 0.8}
+    # older revisions' spelling (in their sweep.json): the same setting, so the same runs
+    assert parse_variant("backbone+prodvi[n=3000000,alpha=0.8]", "td3") == parse_variant(
+        "backbone+prodvi[n=3000000,shrink_alpha=0.8]", "td3")
     assert parse_variant("deep", "sac")["algo"] == "deep_sac"
     for bad in ("backbone+prior", "deep+prodvi", "backbone+prodvi[beta=1]"):
         with pytest.raises(ValueError):
@@ -33,12 +36,13 @@ def test_the_main_preset_is_the_papers_grid(tmp_path):
     outs = {s.out for s in specs}
     assert len(outs) == len(specs)  # one folder per run
     sens = plan(tmp_path, **PRESETS["sensitivity"], seeds="42")
-    assert {(s.config.n_synthetic, s.config.alpha) for s in sens} >= {(1_000_000, 1.0), (7_000_000, 0.2)}
+    assert {(s.config.n_synthetic, s.config.shrink_alpha) for s in sens} >= {(1_000_000, 1.0), (7_000_000, 0.2)}
 
 
 def test_without_a_prior_distillation_settings_are_dropped(tmp_path):
-    (spec,) = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=10, n_synthetic=5, alpha=0.2)
-    assert spec.config.prior_k is None and spec.config.n_synthetic is None and spec.config.alpha is None
+    (spec,) = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=10, n_synthetic=5,
+                   shrink_alpha=0.2)
+    assert spec.config.prior_k is None and spec.config.n_synthetic is None and spec.config.shrink_alpha is None
 
 
 def test_ray_sweep_runs_skips_done_and_resumes_partial(tmp_path):
@@ -92,12 +96,12 @@ def test_out_alone_reuses_the_saved_settings_and_the_command_line_wins(tmp_path,
 def test_the_progress_view_shows_running_runs_by_their_heartbeat(tmp_path):
     import time
 
-    from sb3_prodvi.experiments.sweep import _heartbeat, is_running
+    from sb3_prodvi.experiments.runlock import heartbeat, is_running
 
     specs = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1,2", steps=300, **TINY)
     beat = specs[0].out.with_name("seed1.running")
     specs[0].out.parent.mkdir(parents=True)
-    with _heartbeat(beat, every=0.05):
+    with heartbeat(beat, every=0.05):
         first = beat.stat().st_mtime
         time.sleep(0.3)
         assert beat.stat().st_mtime > first  # touched again while the body runs
@@ -131,13 +135,13 @@ def test_a_heartbeat_of_a_dead_process_on_this_host_is_not_running(tmp_path):
 def test_a_larger_steps_extends_finished_runs_instead_of_skipping_them(tmp_path):
     from dataclasses import replace
 
-    from sb3_prodvi.experiments.sweep import _run_one
+    from sb3_prodvi.experiments.sweep import run_one
 
     (spec,) = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=150, **TINY)
     run_training(spec.config, progress_bar=False)
     assert run_status(spec.out, 150) == "done"
     assert run_status(spec.out, 300) == "partial"  # finished at 150 with a checkpoint: resumable to 300
-    result = _run_one({**spec.config.__dict__, "steps": 300}, threads=1)
+    result = run_one({**spec.config.__dict__, "steps": 300}, threads=1)
     assert result["steps"] == 300 and run_status(spec.out, 300) == "done"
     assert [json.loads(x)["step"] for x in (spec.out / "evaluations.jsonl").read_text().splitlines()] == [150, 300]
     import shutil
@@ -147,7 +151,7 @@ def test_a_larger_steps_extends_finished_runs_instead_of_skipping_them(tmp_path)
         shutil.rmtree(path) if path.is_dir() and not path.is_symlink() else path.unlink()
     assert run_status(spec.out, 600) == "pending"
     with pytest.raises(RuntimeError, match="finished at fewer steps than 600 and has no checkpoint"):
-        _run_one(replace(spec.config, steps=600).__dict__, threads=1)
+        run_one(replace(spec.config, steps=600).__dict__, threads=1)
     assert (spec.out / "evaluations.jsonl").is_file()  # its logs are kept
 
 

@@ -23,6 +23,7 @@ from typing import NamedTuple
 
 import numpy as np
 from sb3_prodvi._extras import require
+from sb3_prodvi.hyperparams import PROTOCOL
 
 __all__ = ["Estimate", "METRICS", "iqm", "mean", "interval_estimates", "curve_estimates",
            "score_at_budget", "scores_on_grid"]
@@ -98,7 +99,7 @@ def _check_matrix(key: str, scores: np.ndarray) -> np.ndarray:
 
 
 def interval_estimates(score_dict: Mapping[str, np.ndarray], metrics: Sequence[str] = METRICS,
-                       reps: int = 2000, seed: int = 0, confidence: float = 0.95
+                       reps: int = PROTOCOL.bootstrap_reps, seed: int = 0, confidence: float = 0.95
                        ) -> dict[str, dict[str, Estimate]]:
     """Aggregate mean / IQM with stratified bootstrap CIs for each key's ``(n_runs, n_tasks)`` matrix.
 
@@ -123,7 +124,7 @@ def interval_estimates(score_dict: Mapping[str, np.ndarray], metrics: Sequence[s
     return out
 
 
-def curve_estimates(scores: np.ndarray, metric: str = "iqm", reps: int = 2000, seed: int = 0,
+def curve_estimates(scores: np.ndarray, metric: str = "iqm", reps: int = PROTOCOL.bootstrap_reps, seed: int = 0,
                     confidence: float = 0.95) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A learning curve with a CI band: ``metric`` over runs x tasks at each point.
 

@@ -16,11 +16,13 @@ import math
 import re
 from collections.abc import Sequence
 
+from sb3_prodvi import paper_results
+
 __all__ = ["PAPER_BUDGETS", "FALLBACK_FRACTIONS", "parse_budgets", "format_steps", "budget_step", "budget_label",
            "section_budgets"]
 
-#: The paper's budgets in env steps.
-PAPER_BUDGETS: tuple[float, ...] = (250_000.0, 500_000.0, 1_000_000.0)
+#: The paper's budgets in env steps (those of its tables, :data:`sb3_prodvi.paper_results.PAPER_BUDGETS`).
+PAPER_BUDGETS: tuple[float, ...] = tuple(float(b) for b in paper_results.PAPER_BUDGETS)
 #: Fractions of each run's planned steps, when none of :data:`PAPER_BUDGETS` applies.
 FALLBACK_FRACTIONS: tuple[float, ...] = (0.25, 0.5, 1.0)
 _NUMBER = re.compile(r"^\s*(?P<x>[0-9]*\.?[0-9]+(?:e[+-]?[0-9]+)?)\s*(?P<unit>[kKmM]?)\s*$")

@@ -315,7 +315,7 @@ def check_same_config(saved: dict[str, Any], given: dict[str, Any], allowed: tup
              if key not in allowed and json.loads(json.dumps(value, default=str)) != saved.get(key)]
     if diffs:
         raise ValueError("--resume continues the run as it was configured; pass the same settings "
-                         "(only --steps and --device may change): " + "; ".join(diffs))
+                         "(only --steps, --device and --sandbox-timeout may change): " + "; ".join(diffs))
 
 
 def restore_evaluations(callback: Any, checkpoint: Checkpoint) -> None:

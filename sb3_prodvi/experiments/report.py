@@ -33,6 +33,7 @@ from sb3_prodvi.experiments import aggregate
 from sb3_prodvi.experiments.budgets import budget_label, budget_step, parse_budgets, section_budgets
 from sb3_prodvi.experiments.report_md import format_markdown
 from sb3_prodvi.experiments.runs import Run, derive_variant, load_run, load_runs
+from sb3_prodvi.hyperparams import PROTOCOL
 
 __all__ = ["Run", "derive_variant", "load_run", "load_runs", "build_report", "revision_summary", "write_report",
            "VARIANT_ORDER"]
@@ -205,8 +206,8 @@ def _curves(groups: dict[str, dict[str, list[Run]]], reps: int, seed: int) -> di
     return {"per_task": per_task, "aggregate_iqm": agg}
 
 
-def build_report(runs: list[Run], budgets: Sequence[float] | None = None, reps: int = 2000, seed: int = 0,
-                 curves: bool = True, include_short: bool = False) -> dict[str, Any]:
+def build_report(runs: list[Run], budgets: Sequence[float] | None = None, reps: int = PROTOCOL.bootstrap_reps,
+                 seed: int = 0, curves: bool = True, include_short: bool = False) -> dict[str, Any]:
     """Everything ``report.json`` holds: the runs, and per (family, suite) section the budget
     rule that applied, the budget tables (aggregate and per task) and the learning curves.
 
@@ -262,7 +263,8 @@ def revision_summary(runs: list[Run]) -> dict[str, Any]:
 
 
 def write_report(root: str | Path, out: str | Path | None = None, budgets: Sequence[float] | None = None,
-                 reps: int = 2000, seed: int = 0, plots: bool = True, include_short: bool = False) -> Path:
+                 reps: int = PROTOCOL.bootstrap_reps, seed: int = 0, plots: bool = True,
+                 include_short: bool = False) -> Path:
     """Load the runs under ``root``, write ``report.md``, ``report.json`` and the PNGs to ``out``
     (default ``root/report``); returns the path of ``report.md``. ``budgets``, ``include_short``:
     see :func:`build_report`.

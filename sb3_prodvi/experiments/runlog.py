@@ -106,13 +106,14 @@ def write_run_info(out: Path, resumed_from: int | None = None) -> None:
 def normalized_return(env_id: str, algo: str, mean: float) -> tuple[float | None, str | None]:
     """(Deep-TD3- or, for SAC runs, Deep-SAC-normalised ``mean``, that reference), or (None, None)
     for an env without reference scores (DMC, or an env outside the paper)."""
+    from sb3_prodvi import registry
     from sb3_prodvi.scores import normalized_score, reference_scores
 
     try:
         reference_scores(env_id)
     except ValueError:
         return None, None
-    reference = "deep_sac" if algo.endswith("sac") else "deep_td3"
+    reference = f"deep_{registry.algorithm(algo).family}"
     return float(normalized_score(env_id, mean, reference=reference)), reference
 
 

@@ -35,9 +35,10 @@ def derive_variant(config: dict[str, Any]) -> str:
     """``config["variant"]`` if set, else deep_* -> ``deep``; otherwise ``backbone`` (aux) or
     ``noaux``, plus ``+prodvi`` for prior 1, ``+prodvi#k`` for prior k, nothing without a prior.
 
-    A prior run whose config sets distillation settings (``n_synthetic``, ``alpha``, as the
+    A prior run whose config sets distillation settings (``n_synthetic``, ``shrink_alpha``, as the
     sensitivity sweep does) gets them appended in ``prodvi sweep``'s spelling,
-    ``backbone+prodvi[n=1000000,alpha=1]``, so runs of different settings stay apart."""
+    ``backbone+prodvi[n=1000000,shrink_alpha=1]``, so runs of different settings stay apart (a
+    config of an older revision says ``alpha``: the same setting)."""
     if config.get("variant"):
         return str(config["variant"])
     if str(config["algo"]).startswith("deep_"):
@@ -46,8 +47,9 @@ def derive_variant(config: dict[str, Any]) -> str:
     k = config.get("prior_k")
     if k is None:
         return base
+    shrink_alpha = config.get("shrink_alpha", config.get("alpha"))
     opts = ([f"n={int(config['n_synthetic'])}"] if config.get("n_synthetic") is not None else []) + \
-        ([f"alpha={float(config['alpha']):g}"] if config.get("alpha") is not None else [])
+        ([f"shrink_alpha={float(shrink_alpha):g}"] if shrink_alpha is not None else [])
     return base + ("+prodvi" if int(k) == 1 else f"+prodvi#{int(k)}") + (f"[{','.join(opts)}]" if opts else "")
 
 

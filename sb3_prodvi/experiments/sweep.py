@@ -10,12 +10,7 @@ in the pretraining cache instead of racing to build it. Two drivers on one folde
 work: a worker holds its run's lock (:mod:`.runlock`) from the look at its state to the end of its
 training, and a driver leaves a run another one holds to it, reporting it as running.
 
-Variants (``--variants``, comma-separated):
-
-* ``noaux`` / ``backbone``: the backbone without / with the auxiliary decoder loss;
-* ``+prodvi``: with prior #1; ``+prodvi#K``: prior #K (robustness); ``+prodvi[n=N,alpha=A]``
-  (or ``#K[...]``): distillation settings (sensitivity);
-* ``deep``: the Deep-TD3 / Deep-SAC reference agent.
+Variant names, presets and the plan of runs: :mod:`.sweep_plan` (re-exported here).
 """
 
 from __future__ import annotations
@@ -23,131 +18,19 @@ from __future__ import annotations
 import contextlib
 import json
 import os
-import re
 import shutil
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
 from sb3_prodvi.experiments.errors import SweepRunsFailed
-from sb3_prodvi.experiments.runlock import HEARTBEAT_SECONDS, is_running, run_lock  # noqa: F401 - re-exported
-from sb3_prodvi.experiments.runlock import beat_file as _beat_file
-from sb3_prodvi.experiments.runlock import heartbeat as _heartbeat
-from sb3_prodvi.experiments.train import TrainConfig
+from sb3_prodvi.experiments.runlock import beat_file, heartbeat, is_running, run_lock
+from sb3_prodvi.experiments.sweep_plan import PRESETS, TASK_SETS, RunSpec, parse_variant, plan, run_status
+from sb3_prodvi.experiments.train import TrainConfig, upgrade_config
 
-__all__ = ["PRESETS", "RunSpec", "TASK_SETS", "check_revision", "check_trial_resources", "is_running", "parse_variant",
-           "plan", "read_sweep_file", "run_status", "run_sweep", "status_table"]
-
-TASK_SETS = {
-    "gym": ("Ant-v5", "HalfCheetah-v5", "Hopper-v5", "Humanoid-v5", "Walker2d-v5"),
-    "dmc": tuple(f"dm_control/dog-{t}-v0" for t in ("run", "stand", "trot", "walk"))
-    + tuple(f"dm_control/humanoid-{t}-v0" for t in ("run", "stand", "walk")),
-}
-_MAIN = "noaux,noaux+prodvi,backbone,backbone+prodvi"
-_SENSITIVITY = ",".join([f"backbone+prodvi[n={n}000000,alpha=1]" for n in (1, 3, 5, 7, 10)]
-                        + [f"backbone+prodvi[n=7000000,alpha={a}]" for a in ("0.8", "0.5", "0.2")])
-#: the paper's experiments: tasks, algorithm family, variants (seeds 42,99,123,520,668; paper budgets)
-PRESETS: dict[str, dict[str, str]] = {
-    "main": {"tasks": "gym,dmc", "algo": "td3", "variants": _MAIN},
-    "sac": {"tasks": "gym,dmc", "algo": "sac", "variants": _MAIN},
-    "robustness": {"tasks": "gym,dmc", "algo": "td3", "variants": "backbone+prodvi#2,backbone+prodvi#3"},
-    "sensitivity": {"tasks": "gym", "algo": "td3", "variants": _SENSITIVITY},
-}
-_VARIANT = re.compile(r"^(?P<base>noaux|backbone|deep)(?P<prodvi>\+prodvi(?:#(?P<k>\d+))?(?:\[(?P<opts>[^\]]*)\])?)?$")
-
-
-def parse_variant(name: str, family: str) -> dict[str, Any]:
-    """TrainConfig fields of a variant name (see the module docstring) for ``family`` td3 | sac."""
-    if family not in ("td3", "sac"):
-        raise ValueError(f"--algo must be td3 or sac, got {family!r}")
-    m = _VARIANT.match(name.strip())
-    if m is None:
-        raise ValueError(f"unknown variant {name!r}: use noaux, backbone or deep, optionally +prodvi, "
-                         "+prodvi#K, +prodvi[n=N,alpha=A]")
-    if m["base"] == "deep":
-        if m["prodvi"]:
-            raise ValueError(f"variant {name!r}: the Deep reference agents take no prior")
-        return {"algo": f"deep_{family}", "aux": True, "prior_k": None}
-    fields: dict[str, Any] = {"algo": f"prodvi_{family}", "aux": m["base"] == "backbone", "prior_k": None}
-    if m["prodvi"]:
-        fields["prior_k"] = int(m["k"] or 1)
-        for opt in filter(None, (o.strip() for o in (m["opts"] or "").split(","))):
-            key, _, value = opt.partition("=")
-            if key not in ("n", "alpha"):
-                raise ValueError(f"variant {name!r}: unknown option {key!r} (n, alpha)")
-            try:
-                number = float(value)
-            except ValueError:
-                raise ValueError(f"variant {name!r}: {key}={value!r} is not a number") from None
-            if key == "n":
-                if number != int(number) or number < 1:
-                    raise ValueError(f"variant {name!r}: n={value} must be a positive whole number")
-                fields["n_synthetic"] = int(number)
-            else:
-                if not 0.0 <= number <= 1.0:
-                    raise ValueError(f"variant {name!r}: alpha={value} must be in [0, 1] (shrink-and-perturb)")
-                fields["alpha"] = number
-    return fields
-
-
-def _tasks(spec: str) -> list[str]:
-    tasks: list[str] = []
-    for part in filter(None, (p.strip() for p in spec.split(","))):
-        tasks.extend(TASK_SETS.get(part, (part,)))
-    return list(dict.fromkeys(tasks))
-
-
-def _slug(text: str) -> str:
-    return re.sub(r"[^A-Za-z0-9_.+#=-]+", "_", text)
-
-
-@dataclass
-class RunSpec:
-    """One run of a sweep: its variant name and the full :class:`TrainConfig` (``out`` is its folder)."""
-
-    variant: str
-    config: TrainConfig
-
-    @property
-    def out(self) -> Path:
-        return Path(self.config.out)  # type: ignore[arg-type]
-
-    def status(self) -> str:
-        """:func:`run_status` of this run against its planned steps."""
-        return run_status(self.out, self.config.steps)
-
-
-def plan(out: str | Path, tasks: str, algo: str, variants: str, seeds: str, steps: int | None = None,
-         check_device: bool = True, **overrides: Any) -> list[RunSpec]:
-    """Every (task, variant, seed) run of a sweep; ``steps`` None uses the paper's (Gym 1M, DMC 500k).
-
-    ``overrides`` are further :class:`TrainConfig` fields for every run (``learning_starts``,
-    ``hidden_dim``, ``eval_freq``, ``eval_episodes``, ``device``, ``n_synthetic``, ``alpha``, ...).
-    Each run is checked as ``prodvi train`` checks it (:func:`.validate.validate_config`; the
-    device is available here unless ``check_device`` is False, for a cluster), nothing written.
-    """
-    from sb3_prodvi.experiments.validate import check_out_path, parse_seeds, validate_config
-
-    check_out_path(out, "--out", "sweep folder")
-    seed_list = parse_seeds(seeds)
-    names = [v.strip() for v in re.split(r",(?![^\[]*\])", variants) if v.strip()]  # commas inside [...] stay
-    if not seed_list or not names or not _tasks(tasks):
-        raise ValueError("a sweep needs at least one task, one variant and one seed")
-    unknown = set(overrides) - set(TrainConfig.__dataclass_fields__)
-    if unknown:
-        raise ValueError(f"unknown run settings {sorted(unknown)}")
-    specs = []
-    for task in _tasks(tasks):
-        budget = steps or (500_000 if task.startswith("dm_control/") else 1_000_000)
-        for name in names:
-            fields = {**overrides, **parse_variant(name, algo)}
-            if fields["prior_k"] is None:
-                fields.update(n_synthetic=None, alpha=None)  # distillation settings only apply with a prior
-            for seed in seed_list:
-                run_dir = Path(out) / "runs" / fields["algo"] / _slug(task) / _slug(name) / f"seed{seed}"
-                specs.append(RunSpec(name, TrainConfig(env_id=task, steps=budget, seed=seed, out=str(run_dir), **fields)))
-                validate_config(specs[-1].config, check_device=check_device, check_env=seed == seed_list[0])
-    return specs
+__all__ = ["HELD_ELSEWHERE", "PRESETS", "RunSpec", "TASK_SETS", "check_revision", "check_trial_resources", "is_running",
+           "parse_variant", "plan", "read_sweep_file", "run_one", "run_status", "run_sweep", "status_table",
+           "write_sweep_file"]
 
 
 def check_trial_resources(address: str | None, cpus_per_trial: float, gpus_per_trial: float,
@@ -165,26 +48,6 @@ def check_trial_resources(address: str | None, cpus_per_trial: float, gpus_per_t
     if gpu_runs and gpus_per_trial == 0:
         raise ValueError(f"--device {gpu_runs[0].config.device} needs --gpus-per-trial > 0 (Ray hides the GPUs from "
                          "a run that reserves none)")
-
-
-def run_status(run_dir: Path, steps: int | None = None) -> str:
-    """``done`` (result.json, for at least ``steps`` when given), ``partial`` (a checkpoint to
-    resume, or a finished run that a larger ``--steps`` extends) or ``pending``."""
-    result = run_dir / "result.json"
-    if result.is_file() and (steps is None or _finished_steps(result) >= steps):
-        return "done"
-    from sb3_prodvi.experiments.checkpoint import has_checkpoint
-
-    if has_checkpoint(run_dir):
-        return "partial"
-    return "pending"
-
-
-def _finished_steps(result: Path) -> int:
-    try:
-        return int(json.loads(result.read_text()).get("steps", 0))
-    except (ValueError, TypeError, AttributeError) as err:
-        raise ValueError(f"{result}: not a run result ({err})") from err
 
 
 def _last_step(run_dir: Path) -> int:
@@ -213,8 +76,9 @@ def status_table(specs: list[RunSpec]) -> str:
 HELD_ELSEWHERE = "held_elsewhere"
 
 
-def _run_one(config: dict[str, Any], threads: int, distilled: str | None = None) -> dict[str, Any]:
-    """One run in a Ray worker (or in this process): resume a checkpoint, else start afresh.
+def run_one(config: dict[str, Any], threads: int, distilled: str | None = None) -> dict[str, Any]:
+    """One run of a sweep, as a Ray worker runs it (or in this process): resume a checkpoint, else start afresh.
+    ``config``: the run's :class:`TrainConfig` fields (``asdict``; older revisions' names are read too).
     ``distilled``: the cache path of its prior's distillation (Ray passes it once that task is done).
 
     The run's lock (:func:`.runlock.run_lock`) is held from the look at its state to the end of its
@@ -224,7 +88,7 @@ def _run_one(config: dict[str, Any], threads: int, distilled: str | None = None)
     from sb3_prodvi.experiments.train import run_training
 
     torch.set_num_threads(threads)
-    cfg = TrainConfig(**config)
+    cfg = TrainConfig(**upgrade_config(config))
     out = Path(cfg.out)  # type: ignore[arg-type]
     with run_lock(out) as held:
         # a live heartbeat without the lock: a worker on a filesystem where flock does not reach
@@ -240,7 +104,7 @@ def _run_one(config: dict[str, Any], threads: int, distilled: str | None = None)
             shutil.rmtree(out)  # died before its first checkpoint: nothing to keep
         # beside the run folder, not in it: a fresh run needs an empty --out
         with (open(out.with_name(f"{out.name}.log"), "a") as log, contextlib.redirect_stdout(log),
-              _heartbeat(_beat_file(out))):
+              heartbeat(beat_file(out))):
             return run_training(cfg, progress_bar=False, resume=status == "partial")
 
 
@@ -249,20 +113,21 @@ def _distill_one(config: dict[str, Any], threads: int) -> str:
     import torch
 
     from sb3_prodvi.envs import make_env
-    from sb3_prodvi.experiments.train import _model_kwargs, algorithm_class
+    from sb3_prodvi.experiments.train import algorithm_class, model_kwargs
 
     torch.set_num_threads(threads)
-    cfg = TrainConfig(**config)
+    cfg = TrainConfig(**upgrade_config(config))
     env = make_env(cfg.env_id, seed=cfg.seed)
     try:
-        model = algorithm_class(cfg.algo)("MlpPolicy", env, seed=cfg.seed, device=cfg.device, **_model_kwargs(cfg))
+        model = algorithm_class(cfg.algo)("MlpPolicy", env, seed=cfg.seed, device=cfg.device, **model_kwargs(cfg))
         return str(model.prior_info["report"].get("cache_path"))
     finally:
         env.close()
 
 
 def _distill_key(cfg: TrainConfig) -> tuple:
-    return (cfg.env_id, cfg.prior_k, cfg.prior_path, cfg.seed, cfg.n_synthetic, cfg.alpha, cfg.hidden_dim, cfg.device)
+    return (cfg.env_id, cfg.prior_k, cfg.prior_path, cfg.seed, cfg.n_synthetic, cfg.shrink_alpha, cfg.hidden_dim,
+            cfg.device)
 
 
 def run_sweep(specs: list[RunSpec], *, address: str | None = None, cpus_per_trial: float = 1.0,
@@ -312,7 +177,7 @@ def _run_on_ray(ray: Any, todo: list[RunSpec], total: int, cpus_per_trial: float
     threads = max(1, int(cpus_per_trial))
     options = {"num_cpus": cpus_per_trial, "num_gpus": gpus_per_trial}
     distill = ray.remote(_distill_one).options(**options)
-    train = ray.remote(_run_one).options(**options)
+    train = ray.remote(run_one).options(**options)
     # a prior run waits for its distillation only (a Ray argument), so the backbone runs train meanwhile;
     # submitted seed by seed, each distillation just before the runs that need it
     distilled: dict[tuple, Any] = {}

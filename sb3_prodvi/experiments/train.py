@@ -13,6 +13,7 @@ before anything changes, then continues the run up to its new ``steps`` total.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import tempfile
 import time
@@ -22,48 +23,66 @@ from typing import Any
 
 import numpy as np
 
+from sb3_prodvi import registry
 from sb3_prodvi.experiments.atomic import atomic_text
 from sb3_prodvi.experiments.runlog import normalized_return, run_revisions, write_run_info
-from sb3_prodvi.experiments.validate import ALGOS  # the one list; validate imports nothing from here
-from sb3_prodvi.hyperparams import PROTOCOL
+from sb3_prodvi.hyperparams import PROTOCOL, SANDBOX
 
-# settings a resumed run may change; every other TrainConfig field must equal the saved one
-RESUMABLE_CHANGES = ("steps", "device", "out")
+# settings a resumed run may change (none of them changes what is trained); every other
+# TrainConfig field must equal the saved one
+RESUMABLE_CHANGES = ("steps", "device", "out", "sandbox_timeout_s")
+#: TrainConfig fields renamed since older revisions (their config.json / sweep.json): old -> new
+RENAMED_FIELDS = {"alpha": "shrink_alpha"}
 
 
 def algorithm_class(name: str) -> type:
-    """The algorithm class for a ``--algo`` name."""
-    if name not in ALGOS:
-        raise ValueError(f"unknown algorithm {name!r}; choose one of {', '.join(ALGOS)}")
+    """The algorithm class for a ``--algo`` name (the registry's public class name at the package root)."""
     import sb3_prodvi
 
-    return getattr(sb3_prodvi, {"prodvi_td3": "ProDVITD3", "prodvi_sac": "ProDVISAC", "deep_td3": "DeepTD3", "deep_sac": "DeepSAC"}[name])
+    return getattr(sb3_prodvi, registry.algorithm(name).public_name)
 
 
 @dataclass
 class TrainConfig:
-    """What defines a run; the rest are the paper's defaults from :mod:`sb3_prodvi.hyperparams`."""
+    """What defines a run; None and the defaults are the paper's (:mod:`sb3_prodvi.hyperparams`)."""
 
     env_id: str
     algo: str = "prodvi_td3"
-    steps: int = 1_000_000
-    seed: int = 42
+    steps: int | None = None  # None: the task's default budget (registry: Gym 1M, DMC 500k)
+    seed: int = PROTOCOL.seeds[0]
     aux: bool = True
-    learning_starts: int | None = None  # None: paper default (25k)
-    hidden_dim: int | None = None  # None: paper default (450)
+    learning_starts: int | None = None  # None: OPTIM.learning_starts
+    hidden_dim: int | None = None  # None: NETWORK.hidden_dim
     eval_freq: int = PROTOCOL.eval_freq
     eval_episodes: int = PROTOCOL.eval_episodes
     device: str = "auto"
     out: str | None = None
     prior_k: int | None = None  # distil stored prior #k of env_id (ProDVI); None: no prior
     prior_path: str | None = None  # priors root for prior_k; None: user root, then shipped priors
-    n_synthetic: int | None = None  # None: paper default (7M)
-    alpha: float | None = None  # shrink-and-perturb; None: paper default (0.5)
+    n_synthetic: int | None = None  # None: PRODVI.n_synthetic
+    shrink_alpha: float | None = None  # shrink-and-perturb coefficient; None: PRODVI.shrink_alpha
+    sandbox_timeout_s: float = SANDBOX.sandbox_timeout_s  # wall clock of one sandbox request (changes no weights)
     algo_kwargs: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.steps is None:
+            self.steps = registry.default_budget(self.env_id)
+
+
+def upgrade_config(saved: dict[str, Any]) -> dict[str, Any]:
+    """A saved run config (``config.json``, or ``sweep.json``'s settings) of an older revision in
+    today's field names (:data:`RENAMED_FIELDS`); a new name already there wins."""
+    upgraded = dict(saved)
+    for old, new in RENAMED_FIELDS.items():
+        if old in upgraded:
+            value = upgraded.pop(old)
+            upgraded.setdefault(new, value)
+    return upgraded
 
 
 def read_config(out: Path) -> dict[str, Any]:
-    """The saved ``out/config.json`` of a run (a dict of :class:`TrainConfig` fields).
+    """The saved ``out/config.json`` of a run (a dict of :class:`TrainConfig` fields, older
+    revisions' names upgraded by :func:`upgrade_config`).
 
     :raises ValueError: naming the file when it is not a JSON object.
     """
@@ -74,20 +93,22 @@ def read_config(out: Path) -> dict[str, Any]:
         raise ValueError(f"{path}: not a run config ({type(err).__name__}: {err})") from None
     if not isinstance(saved, dict):
         raise ValueError(f"{path}: not a run config (a JSON object of TrainConfig fields), got {type(saved).__name__}")
-    return saved
+    return upgrade_config(saved)
 
 
-def _model_kwargs(cfg: TrainConfig) -> dict[str, Any]:
+def model_kwargs(cfg: TrainConfig) -> dict[str, Any]:
+    """The algorithm's constructor keywords of a run (besides policy, env, seed, device, verbose)."""
+    is_prodvi = registry.algorithm(cfg.algo).is_prodvi
     kwargs: dict[str, Any] = dict(cfg.algo_kwargs)
     if cfg.learning_starts is not None:
         kwargs["learning_starts"] = cfg.learning_starts
     if cfg.hidden_dim is not None:
         policy_kwargs = dict(kwargs.get("policy_kwargs", {}))
         policy_kwargs["hidden_dim"] = cfg.hidden_dim
-        if cfg.algo.startswith("prodvi"):
+        if is_prodvi:
             policy_kwargs["z_dim"] = cfg.hidden_dim
         kwargs["policy_kwargs"] = policy_kwargs
-    if cfg.algo.startswith("prodvi"):
+    if is_prodvi:
         kwargs["aux"] = cfg.aux
     elif not cfg.aux:
         raise ValueError("--no-aux applies to prodvi_td3 / prodvi_sac only")
@@ -96,7 +117,7 @@ def _model_kwargs(cfg: TrainConfig) -> dict[str, Any]:
 
 
 def _prior_kwargs(cfg: TrainConfig) -> dict[str, Any]:
-    """``prior=`` / ``prior_kwargs=`` for the algorithm from ``--prior K --synthetic N --alpha A``.
+    """``prior=`` / ``prior_kwargs=`` for the algorithm from ``--prior K --synthetic N --shrink-alpha A``.
 
     ``--prior-path`` names a priors root (``DIR/<env>/<k>/``, with ``--prior K``) or one prior
     folder (``DIR/meta.json``; then ``--prior`` may be left out, and must be that prior's k if given).
@@ -110,18 +131,18 @@ def _prior_kwargs(cfg: TrainConfig) -> dict[str, Any]:
                              "drop --prior or pass the priors root instead")
         cfg = replace(cfg, prior_k=folder_k)
     if cfg.prior_k is None:
-        if cfg.n_synthetic is not None or cfg.alpha is not None or cfg.prior_path is not None:
-            raise ValueError("--synthetic, --alpha and --prior-path apply only with --prior K (then --prior-path "
-                             "DIR is a priors root holding DIR/<env>/<k>/) or with --prior-path DIR pointing at "
-                             "one prior folder (DIR/meta.json)")
+        if cfg.n_synthetic is not None or cfg.shrink_alpha is not None or cfg.prior_path is not None:
+            raise ValueError("--synthetic, --shrink-alpha and --prior-path apply only with --prior K (then "
+                             "--prior-path DIR is a priors root holding DIR/<env>/<k>/) or with --prior-path DIR "
+                             "pointing at one prior folder (DIR/meta.json)")
         return {}
-    if not cfg.algo.startswith("prodvi"):
+    if not registry.algorithm(cfg.algo).is_prodvi:
         raise ValueError("--prior applies to prodvi_td3 / prodvi_sac only")
-    prior_kwargs: dict[str, Any] = {}
+    prior_kwargs: dict[str, Any] = {"sandbox": replace(SANDBOX, sandbox_timeout_s=cfg.sandbox_timeout_s)}
     if cfg.n_synthetic is not None:
         prior_kwargs["n_synthetic"] = cfg.n_synthetic
-    if cfg.alpha is not None:
-        prior_kwargs["alpha"] = cfg.alpha
+    if cfg.shrink_alpha is not None:
+        prior_kwargs["shrink_alpha"] = cfg.shrink_alpha
     return {"prior": load_prior(cfg.env_id, cfg.prior_k, root=cfg.prior_path), "prior_kwargs": prior_kwargs}
 
 
@@ -133,81 +154,136 @@ def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0,
     A non-empty ``cfg.out`` is refused unless ``resume``; ``resume`` loads the model, replay
     buffer, normaliser statistics and evaluation history saved there and trains on to
     ``cfg.steps`` steps in total (every other setting must equal the saved ``config.json``).
+    The envs are closed on every way out.
     """
-    from stable_baselines3.common.callbacks import EvalCallback
-
-    from sb3_prodvi.envs import make_env
     from sb3_prodvi.experiments import checkpoint as ckpt
     from sb3_prodvi.experiments.validate import validate_config
 
     validate_config(cfg)  # every setting, before anything is built or written
     out = Path(cfg.out) if cfg.out else None
     ckpt.check_out_dir(out, resume)
-    cls = algorithm_class(cfg.algo)
-    normalize = cfg.algo.startswith("prodvi")  # Deep-TD3/SAC are vanilla: no normaliser
-    start, checkpoint_found = 0, None
-    if resume:
-        # everything is checked before anything in out/ changes: a refused resume leaves the run as it was
-        ckpt.check_same_config(read_config(out), asdict(cfg), RESUMABLE_CHANGES)
-        run_revisions(out)  # run.json, appended to below, readable (else one line naming it)
-        checkpoint_found = ckpt.open_checkpoint(out)
-        start = checkpoint_found.step
-        # a finished run extended to more steps is unfinished until its new end (a kill leaves it partial)
-        (out / "result.json").unlink(missing_ok=True)
+    found = _open_checkpoint_to_resume(cfg, out) if resume else None
+    start = found.step if found is not None else 0
+    _record_start(cfg, out, start, resume)
+    with contextlib.ExitStack() as closing:
+        env, eval_env = _make_envs(cfg, out, start, resume, closing)
+        model = _restore_model(cfg, env, eval_env, found, out, verbose) if found is not None else \
+            algorithm_class(cfg.algo)("MlpPolicy", env, seed=cfg.seed, device=cfg.device, verbose=verbose,
+                                      **model_kwargs(cfg))
+        evaluation, checkpoint = _callbacks(cfg, out, eval_env, start, found, closing)
+        seconds = _learn(model, cfg, out, start, resume, evaluation, checkpoint, progress_bar)
+        mean, std = _final_evaluation(model, env, eval_env, evaluation, cfg, out)
+        if out is not None and cfg.steps > start:  # after the final evaluation, so its history holds that one too
+            ckpt.save_checkpoint(model, out, eval_env)
+        result = _result(cfg, model, mean, std, seconds, start, resume)
     if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-        atomic_text(out / "config.json", json.dumps(asdict(cfg), indent=2, default=str))
-        write_run_info(out, resumed_from=start if resume else None)
+        atomic_text(out / "result.json", json.dumps(result, indent=2))
+    return result
+
+
+def _open_checkpoint_to_resume(cfg: TrainConfig, out: Path) -> Any:
+    """Everything checked before anything in ``out/`` changes: a refused resume leaves the run as it was."""
+    from sb3_prodvi.experiments import checkpoint as ckpt
+
+    ckpt.check_same_config(read_config(out), asdict(cfg), RESUMABLE_CHANGES)
+    run_revisions(out)  # run.json, appended to below, readable (else one line naming it)
+    found = ckpt.open_checkpoint(out)
+    # a finished run extended to more steps is unfinished until its new end (a kill leaves it partial)
+    (out / "result.json").unlink(missing_ok=True)
+    return found
+
+
+def _record_start(cfg: TrainConfig, out: Path | None, start: int, resume: bool) -> None:
+    """``config.json`` and ``run.json`` (this start or resume, with its code revision)."""
+    if out is None:
+        return
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_text(out / "config.json", json.dumps(asdict(cfg), indent=2, default=str))
+    write_run_info(out, resumed_from=start if resume else None)
+
+
+def _make_envs(cfg: TrainConfig, out: Path | None, start: int, resume: bool,
+               closing: contextlib.ExitStack) -> tuple[Any, Any]:
+    """The training env (monitored in ``out/monitor/``, reseeded at a resume) and the frozen eval env."""
+    from sb3_prodvi.envs import make_env
+
+    normalize = registry.algorithm(cfg.algo).is_prodvi  # Deep-TD3/SAC are vanilla: no normaliser
     monitor = None if out is None else out / "monitor" / (f"resume-{start}" if resume else "")
     env = make_env(cfg.env_id, seed=cfg.seed + start, normalize=normalize,
                    monitor_dir=str(monitor) if monitor else None)
+    closing.callback(env.close)
     eval_env = make_env(cfg.env_id, seed=cfg.seed + 10_000, normalize=normalize, training=False)
-    if checkpoint_found is not None:
-        # force_reset=False: the run goes on from the saved _last_obs, in the restored env state
-        model = cls.load(checkpoint_found.path(ckpt.MODEL), env=env, device=cfg.device, verbose=verbose,
-                         force_reset=False)
-        model.load_replay_buffer(checkpoint_found.path(ckpt.BUFFER))
-        if not ckpt.restore_run_state(checkpoint_found, model, eval_env):
-            model.set_random_seed(cfg.seed + start)  # no env state saved: a fresh episode, reseeded
-            model._last_obs = None  # type: ignore[attr-defined]
-        print(f"resuming the run in {out} at step {model.num_timesteps} "
-              f"({model.replay_buffer.size()} transitions in the replay buffer)", flush=True)
-    else:
-        model = cls("MlpPolicy", env, seed=cfg.seed, device=cfg.device, verbose=verbose, **_model_kwargs(cfg))
-    scratch = tempfile.TemporaryDirectory() if out is None else None  # EvalCallback needs a log_path
-    log_root = out / ckpt.EVAL_SCRATCH if out is not None else Path(scratch.name)
+    closing.callback(eval_env.close)
+    return env, eval_env
+
+
+def _restore_model(cfg: TrainConfig, env: Any, eval_env: Any, found: Any, out: Path, verbose: int) -> Any:
+    """The checkpoint's model, replay buffer and run state (env state, random streams)."""
+    from sb3_prodvi.experiments import checkpoint as ckpt
+
+    # force_reset=False: the run goes on from the saved _last_obs, in the restored env state
+    model = algorithm_class(cfg.algo).load(found.path(ckpt.MODEL), env=env, device=cfg.device, verbose=verbose,
+                                           force_reset=False)
+    model.load_replay_buffer(found.path(ckpt.BUFFER))
+    if not ckpt.restore_run_state(found, model, eval_env):
+        model.set_random_seed(cfg.seed + found.step)  # no env state saved: a fresh episode, reseeded
+        model._last_obs = None  # type: ignore[attr-defined]
+    print(f"resuming the run in {out} at step {model.num_timesteps} "
+          f"({model.replay_buffer.size()} transitions in the replay buffer)", flush=True)
+    return model
+
+
+def _callbacks(cfg: TrainConfig, out: Path | None, eval_env: Any, start: int, found: Any,
+               closing: contextlib.ExitStack) -> tuple[Any, Any]:
+    """SB3's ``EvalCallback`` (on the evaluation grid, its history restored at a resume) and,
+    with ``out``, the checkpoint writer."""
+    from stable_baselines3.common.callbacks import EvalCallback
+
+    from sb3_prodvi.experiments import checkpoint as ckpt
+
+    # EvalCallback needs a log_path: out/<scratch>, moved into out/ after each evaluation, or a temporary one
+    log_root = out / ckpt.EVAL_SCRATCH if out is not None else Path(closing.enter_context(tempfile.TemporaryDirectory()))
     checkpoint = ckpt.checkpoint_at_rollout_start(out, eval_env) if out is not None else None
-    after_eval = ckpt.after_eval_callback(out, cfg.env_id, cfg.algo, checkpoint)
-    callback = EvalCallback(
+    evaluation = EvalCallback(
         eval_env,
         eval_freq=max(1, min(cfg.eval_freq, cfg.steps)),
         n_eval_episodes=cfg.eval_episodes,
         deterministic=True,
         log_path=str(log_root),
         best_model_save_path=str(log_root) if out else None,  # moved into out/ whole, after each evaluation
-        callback_after_eval=after_eval,
+        callback_after_eval=ckpt.after_eval_callback(out, cfg.env_id, cfg.algo, checkpoint),
         verbose=0,
     )
-    callback.n_calls = start  # one env, one call per step: evaluations stay at multiples of eval_freq
-    if checkpoint_found is not None:
-        ckpt.restore_evaluations(callback, checkpoint_found)
-    remaining = cfg.steps - start
+    evaluation.n_calls = start  # one env, one call per step: evaluations stay at multiples of eval_freq
+    if found is not None:
+        ckpt.restore_evaluations(evaluation, found)
+    return evaluation, checkpoint
+
+
+def _learn(model: Any, cfg: TrainConfig, out: Path | None, start: int, resume: bool, evaluation: Any,
+           checkpoint: Any, progress_bar: bool) -> float:
+    """Train from ``start`` to ``cfg.steps``; the seconds it took."""
+    from sb3_prodvi.experiments import checkpoint as ckpt
+
     started = time.time()
     try:
-        if remaining > 0:
-            callbacks = [callback] if checkpoint is None else [callback, checkpoint]
-            model.learn(remaining, callback=callbacks, progress_bar=progress_bar, reset_num_timesteps=not resume)
+        if cfg.steps > start:
+            callbacks = [evaluation] if checkpoint is None else [evaluation, checkpoint]
+            model.learn(cfg.steps - start, callback=callbacks, progress_bar=progress_bar,
+                        reset_num_timesteps=not resume)
         else:
             print(f"the run in {out} is already at step {start} (--steps {cfg.steps}): nothing to train")
     finally:
-        if scratch is not None:
-            scratch.cleanup()
-        elif log_root.is_dir() and not any(log_root.iterdir()):
-            log_root.rmdir()
-    seconds = time.time() - started
-    mean, std = _final_evaluation(model, env, eval_env, callback, cfg, out)
-    if out is not None and remaining > 0:  # after the final evaluation, so its history holds that one too
-        ckpt.save_checkpoint(model, out, eval_env)
+        scratch = out / ckpt.EVAL_SCRATCH if out is not None else None
+        if scratch is not None and scratch.is_dir() and not any(scratch.iterdir()):
+            scratch.rmdir()
+    return time.time() - started
+
+
+def _result(cfg: TrainConfig, model: Any, mean: float, std: float, seconds: float, start: int,
+            resume: bool) -> dict[str, Any]:
+    """What ``result.json`` holds: the final evaluation, the speed, the prior's distillation."""
+    trained = max(cfg.steps - start, 0)
     result: dict[str, Any] = {
         "env_id": cfg.env_id,
         "algo": cfg.algo,
@@ -216,23 +292,21 @@ def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0,
         "final_return": float(mean),
         "final_std": float(std),
         "seconds": seconds,
-        "steps_per_second": max(remaining, 0) / max(seconds, 1e-9),
+        "steps_per_second": trained / max(seconds, 1e-9),
     }
     if resume:
         result["resumed_from"] = start
     prior_info = getattr(model, "prior_info", None)
     if prior_info:
-        report = prior_info["report"]
+        report = dict(prior_info["report"])
+        if "alpha" in report:  # a model saved by an older revision (its report says alpha)
+            report.setdefault("shrink_alpha", report.pop("alpha"))
         result["prior"] = {"k": prior_info["k"], "content_hash": prior_info["content_hash"],
-                           **{key: report[key] for key in ("n_used", "n_failed", "epochs", "alpha", "final_loss",
-                                                           "seconds", "cache_hit", "cache_path")}}
+                           **{key: report[key] for key in ("n_used", "n_failed", "epochs", "shrink_alpha",
+                                                           "final_loss", "seconds", "cache_hit", "cache_path")}}
     score, ref = normalized_return(cfg.env_id, cfg.algo, float(mean))
     if ref is not None:  # no reference scores for DMC or, e.g., Pendulum
         result["normalized_score"], result["normalized_by"] = score, ref
-    if out is not None:
-        atomic_text(out / "result.json", json.dumps(result, indent=2))
-    env.close()
-    eval_env.close()
     return result
 
 
@@ -270,17 +344,18 @@ def train_from_args(args: argparse.Namespace) -> int:
         aux=not args.no_aux,
         learning_starts=args.learning_starts,
         hidden_dim=args.hidden_dim,
-        eval_freq=args.eval_freq or PROTOCOL.eval_freq,
+        eval_freq=args.eval_freq,
         eval_episodes=args.eval_episodes,
         device=args.device,
         out=args.out,
         prior_k=getattr(args, "prior", None),
         prior_path=getattr(args, "prior_path", None),
         n_synthetic=getattr(args, "synthetic", None),
-        alpha=getattr(args, "alpha", None),
+        shrink_alpha=getattr(args, "shrink_alpha", None),
+        sandbox_timeout_s=getattr(args, "sandbox_timeout", SANDBOX.sandbox_timeout_s),
         algo_kwargs={"compile": True} if getattr(args, "compile", False) else {},
     )
-    if cfg.algo_kwargs and not cfg.algo.startswith("prodvi"):
+    if cfg.algo_kwargs and not registry.algorithm(cfg.algo).is_prodvi:
         raise ValueError("--compile applies to prodvi_td3 / prodvi_sac only")
     from sb3_prodvi.experiments.validate import validate_config
     from sb3_prodvi.sandbox import PriorRejected
@@ -301,7 +376,7 @@ def train_from_args(args: argparse.Namespace) -> int:
     if "prior" in result:
         p = result["prior"]
         print(f"prior #{p['k']}: {p['n_used']} synthetic transitions ({p['n_failed']} failed), "
-              f"pretraining loss {p['final_loss']:.4f}, alpha {p['alpha']}"
+              f"pretraining loss {p['final_loss']:.4f}, shrink_alpha {p['shrink_alpha']}"
               + (" (from the cache)" if p["cache_hit"] else f", {p['seconds']:.1f} s"))
     line = (
         f"{cfg.algo} on {cfg.env_id}, seed {cfg.seed}, {result['steps']} steps "

@@ -13,7 +13,7 @@ import re
 from pathlib import Path
 from typing import Any
 
-from sb3_prodvi.registry import algorithm_names
+from sb3_prodvi.registry import algorithm, algorithm_names
 
 __all__ = ["ALGOS", "MAX_HIDDEN_DIM", "MAX_SEED", "check_out_path", "device_problem", "network_bytes", "parse_seeds",
            "validate_config"]
@@ -106,13 +106,18 @@ def _int_in(value: Any, flag: str, low: int, high: int | None = None, optional: 
         raise ValueError(f"{flag} {value}: must be {bound}")
 
 
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
 def validate_config(cfg: Any, check_device: bool = True, check_env: bool = True) -> None:
     """Refuse a :class:`~.train.TrainConfig` that cannot run, with one line naming the flag.
 
     Checked: algorithm, env id (registered, nothing built), steps, seed, learning starts, width
     (:data:`MAX_HIDDEN_DIM`, and :func:`network_bytes` against this machine's memory on a CPU),
     evaluation frequency and episodes, device (and, with ``check_device``, that this machine has it),
-    prior settings (``alpha`` in [0, 1], SPEC's shrink-and-perturb coefficient) and ``out``.
+    prior settings (``shrink_alpha`` in [0, 1], SPEC's shrink-and-perturb coefficient), the
+    sandbox's wall clock and ``out``.
     """
     if cfg.algo not in ALGOS:
         raise ValueError(f"--algo {cfg.algo!r}: choose one of {', '.join(ALGOS)}")
@@ -128,10 +133,11 @@ def validate_config(cfg: Any, check_device: bool = True, check_env: bool = True)
     _int_in(cfg.eval_episodes, "--eval-episodes", 1, optional=False)
     _int_in(cfg.prior_k, "--prior", 1)
     _int_in(cfg.n_synthetic, "--synthetic", 1)
-    if cfg.alpha is not None and (isinstance(cfg.alpha, bool) or not isinstance(cfg.alpha, (int, float))
-                                  or not 0.0 <= cfg.alpha <= 1.0):
-        raise ValueError(f"--alpha {cfg.alpha}: the shrink-and-perturb coefficient must be in [0, 1]")
-    if not cfg.aux and not cfg.algo.startswith("prodvi"):
+    if cfg.shrink_alpha is not None and (not _is_number(cfg.shrink_alpha) or not 0.0 <= cfg.shrink_alpha <= 1.0):
+        raise ValueError(f"--shrink-alpha {cfg.shrink_alpha}: the shrink-and-perturb coefficient must be in [0, 1]")
+    if not _is_number(cfg.sandbox_timeout_s) or not cfg.sandbox_timeout_s > 0:
+        raise ValueError(f"--sandbox-timeout {cfg.sandbox_timeout_s}: seconds per sandbox request, must be > 0")
+    if not cfg.aux and not algorithm(cfg.algo).is_prodvi:
         raise ValueError("--no-aux applies to prodvi_td3 / prodvi_sac only")
     problem = device_problem(cfg.device, here=check_device)
     if problem:
