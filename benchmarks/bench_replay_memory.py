@@ -57,7 +57,7 @@ def buffer_nbytes(env_id: str, n: int) -> tuple[int, int]:
 
     from sb3_prodvi import make_env
     from sb3_prodvi.common.buffers import LAPReplayBuffer
-    from sb3_prodvi.envs import _Float32Observation
+    from sb3_prodvi.common.spaces import _Float32Observation
 
     ours_env = make_env(env_id, normalize=False)
     layer = ours_env.envs[0]

@@ -24,65 +24,18 @@ from collections.abc import Callable
 from typing import Any
 
 import gymnasium as gym
-import numpy as np
-from gymnasium import spaces
 from stable_baselines3.common.env_util import make_vec_env
-from stable_baselines3.common.preprocessing import is_image_space
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
 # sb3_prodvi.dmc imports dm_control / shimmy only when a DMC env is built.
-from sb3_prodvi.common.buffers import float32_space
+from sb3_prodvi.common.spaces import check_supported_spaces, float32_observations
 from sb3_prodvi.dmc import ActionRepeat, _check_dmc_id, _require_dmc, dmc_observation_layout, make_dmc_env
 from sb3_prodvi.hyperparams import NORM, domain_defaults, is_dmc_id
 
 __all__ = ["PAPER_GYM_TASKS", "check_env_id", "check_supported_spaces", "dmc_observation_layout", "float32_observations", "make_env"]
 
-SUPPORTED = "ProDVI supports flat Box observations and Box actions"
-
 #: The paper's Gymnasium MuJoCo tasks.
 PAPER_GYM_TASKS: tuple[str, ...] = ("Ant-v5", "HalfCheetah-v5", "Hopper-v5", "Humanoid-v5", "Walker2d-v5")
-
-
-def check_supported_spaces(observation_space: spaces.Space, action_space: spaces.Space) -> None:
-    """Raise a ``ValueError`` unless the spaces are what ProDVI handles.
-
-    Supported: a one-dimensional (flat) ``Box`` observation space that is not an image, and a
-    ``Box`` action space with finite bounds (actions are tanh-squashed and rescaled).
-
-    :raises ValueError: naming the offending space and what is supported.
-    """
-    if isinstance(observation_space, (spaces.Dict, spaces.Tuple)):
-        raise ValueError(
-            f"{SUPPORTED}; got a {type(observation_space).__name__} observation space {observation_space}. "
-            "Flatten it first (gymnasium.wrappers.FlattenObservation); make_env does this for DMControl ids."
-        )
-    if not isinstance(observation_space, spaces.Box):
-        raise ValueError(
-            f"{SUPPORTED}; got a {type(observation_space).__name__} observation space {observation_space} "
-            "(discrete observations are not supported)."
-        )
-    if is_image_space(observation_space, check_channels=False) or (
-        len(observation_space.shape) == 3 and observation_space.dtype == np.uint8
-    ):
-        raise ValueError(
-            f"{SUPPORTED}; got an image observation space {observation_space} (shape "
-            f"{observation_space.shape}, dtype {observation_space.dtype}). Use a state-based task."
-        )
-    if len(observation_space.shape) != 1:
-        raise ValueError(
-            f"{SUPPORTED}; got a Box observation space of shape {observation_space.shape}. "
-            "Wrap the env in gymnasium.wrappers.FlattenObservation."
-        )
-    if not isinstance(action_space, spaces.Box):
-        raise ValueError(
-            f"{SUPPORTED}; got a {type(action_space).__name__} action space {action_space} "
-            "(discrete actions are not supported)."
-        )
-    bounded = np.all(np.isfinite(action_space.low)) and np.all(np.isfinite(action_space.high))
-    if len(action_space.shape) != 1 or not bounded:
-        raise ValueError(
-            f"{SUPPORTED}; the action Box must be one-dimensional with finite bounds, got {action_space}."
-        )
 
 
 def _check_gym_id(env_id: str) -> None:
@@ -114,25 +67,6 @@ def _env_factory(env_id: str, action_repeat: int, env_kwargs: dict[str, Any]) ->
     if is_dmc_id(env_id):
         return _DMCFactory(env_id, action_repeat, env_kwargs)
     return _GymFactory(env_id, action_repeat, env_kwargs)
-
-
-def float32_observations(env: gym.Env) -> gym.Env:
-    """Cast a floating-point Box observation space (MuJoCo's float64) to float32.
-
-    SB3's replay buffer stores observations in the space's dtype: float64 doubles its memory
-    (Humanoid-v5, 1M transitions, obs + next_obs: 5.6 GB instead of 2.8 GB) and buys nothing,
-    since the networks compute in float32 anyway.
-    """
-    return env if float32_space(env.observation_space) is env.observation_space else _Float32Observation(env)
-
-
-class _Float32Observation(gym.ObservationWrapper):
-    def __init__(self, env: gym.Env):
-        super().__init__(env)
-        self.observation_space = float32_space(env.observation_space)
-
-    def observation(self, observation: np.ndarray) -> np.ndarray:
-        return np.asarray(observation, dtype=np.float32)
 
 
 class _GymFactory:
@@ -211,4 +145,4 @@ def make_env(
     from sb3_prodvi.common.normalize import NormMethodVecEnv
 
     size = defaults.norm_queue_size if queue_size is None else int(queue_size)
-    return NormMethodVecEnv(venv, queue_size=size, clip_obs=NORM.clip_obs, training=training)
+    return NormMethodVecEnv(venv, queue_size=size, settings=NORM, training=training)

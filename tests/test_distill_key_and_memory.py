@@ -12,7 +12,8 @@ import pytest
 import torch as th
 
 from sb3_prodvi import ProDVITD3, load_prior, make_env, pretrain_from_prior
-from sb3_prodvi.distill import DistillConfig, chunk_rows_for
+from sb3_prodvi.distill import DistillConfig, block_rows_for
+from sb3_prodvi.hyperparams import SANDBOX
 from tests.conftest import TINY
 
 N = 3000
@@ -82,6 +83,29 @@ def test_a_changed_description_misses_the_cache(cache):
     assert not distil(other).cache_hit and first.cache_path
 
 
+def test_the_key_leaves_out_what_does_not_change_the_weights(cache):
+    """shrink_alpha is applied after the cache, the sandbox's settings (wall clock, workers) change
+    whether a prior runs, not what it computes: neither is in the key."""
+    first = distil(load_prior("Hopper-v5"), alpha=0.5)
+    slower = dataclasses.replace(SANDBOX, sandbox_timeout_s=SANDBOX.sandbox_timeout_s * 2, memory_mb=1024)
+    second = distil(load_prior("Hopper-v5"), alpha=0.9, sandbox=slower, n_workers=1)
+    assert not first.cache_hit and second.cache_hit and second.cache_path == first.cache_path
+    assert (first.shrink_alpha, second.shrink_alpha) == (0.5, 0.9)
+
+
+def test_the_key_of_the_default_settings_is_what_it_was():
+    """Cache entries written before issue 16 stay valid: the fields of the format-2 key, with the
+    DistillConfig field names they had (``chunk_bytes``) and the empty ``sandbox`` entry."""
+    from sb3_prodvi.distill.cache import pretraining_fields
+
+    fields = pretraining_fields("src", "", 11, 3, 450, 450, DistillConfig(), (-np.ones(3), np.ones(3)),
+                                (-np.ones(3), np.ones(3)))
+    assert fields["format"] == 2 and fields["sandbox"] == {}
+    assert sorted(fields["config"]) == ["batch_size", "chunk_bytes", "epochs", "learning_rate", "max_ram_bytes",
+                                        "n_synthetic", "obs_clip", "seed", "weight_decay"]
+    assert fields["config"]["obs_clip"] == 10.0 and fields["config"]["chunk_bytes"] == 64 << 20
+
+
 def test_the_key_covers_the_torch_version(cache, monkeypatch):
     first = distil(load_prior("Hopper-v5"))
     monkeypatch.setattr(th, "__version__", "0.0.0-other")
@@ -95,7 +119,7 @@ def test_a_hand_call_sets_prior_info_and_it_is_saved(cache, tmp_path):
     report = pretrain_from_prior(model, prior, n_synthetic=N, epochs=1, alpha=0.8, seed=3, progress=False)
     info = model.prior_info
     assert info["env_id"] == "Hopper-v5" and info["k"] == 1 and info["content_hash"] == prior.content_hash
-    assert info["kwargs"]["alpha"] == 0.8 and info["kwargs"]["seed"] == 3 and info["kwargs"]["n_synthetic"] == N
+    assert info["kwargs"]["shrink_alpha"] == 0.8 and info["kwargs"]["seed"] == 3 and info["kwargs"]["n_synthetic"] == N
     assert info["report"]["n_used"] == report.n_used == N
     model.save(tmp_path / "m.zip")
     loaded = ProDVITD3.load(tmp_path / "m.zip", env=make_env("Hopper-v5"))
@@ -111,26 +135,28 @@ def test_distill_config_validates_and_is_what_the_key_holds():
     assert dataclasses.asdict(config)["seed"] == 2 and dataclasses.replace(config, seed=3) != config
 
 
-def test_chunks_are_sized_by_bytes():
-    assert chunk_rows_for(11, 3) == 262_144  # Hopper: capped, as before
-    humanoid = chunk_rows_for(348, 17)
+def test_blocks_are_sized_by_bytes():
+    assert block_rows_for(11, 3) == 262_144  # Hopper: capped, as before
+    humanoid = block_rows_for(348, 17)
     assert 5_000 < humanoid < 20_000 and humanoid * (2 * 348 + 17) * 8 <= 64 << 20
-    assert chunk_rows_for(348, 17, chunk_bytes=1) == 1
+    assert block_rows_for(348, 17, block_bytes=1) == 1
 
 
 _PEAK = """
 import sys
 import numpy as np
+import dataclasses
+from sb3_prodvi.hyperparams import SANDBOX
 from sb3_prodvi.sandbox import PriorSandbox
 from sb3_prodvi.distill.synthetic import SyntheticTransitions
 n, max_ram = int(sys.argv[1]), int(sys.argv[2])
 OBS, ACT = 348, 17  # Humanoid-v5's sizes
 src = "import numpy as np\\ndef do_simulation(observation, action):\\n    return 0.5 * np.tanh(np.asarray(observation, dtype=np.float64))\\n"
-with PriorSandbox(src, OBS, ACT, n_workers=1, timeout=60) as sb:
+with PriorSandbox(src, OBS, ACT, n_workers=1, settings=dataclasses.replace(SANDBOX, sandbox_timeout_s=60)) as sb:
     data = SyntheticTransitions(sb, n, 0, -np.ones(ACT), np.ones(ACT), max_ram_bytes=max_ram)
     data.fit_statistics()
-    for i in range(data.n_chunks):
-        obs, act, target = data.chunk(i)
+    for i in range(data.n_blocks):
+        obs, act, target = data.block(i)
         del obs, act, target
     assert data.n_used == n
 # VmHWM, not ru_maxrss: the latter keeps the pre-exec RSS of the forked (large) pytest process
@@ -149,7 +175,7 @@ def _peak_rss(n: int, max_ram: int) -> tuple[int, bool]:
 
 def test_synthetic_data_memory_is_flat_in_n_for_a_humanoid_sized_prior():
     """Regenerated per epoch (N beyond the RAM budget): 10x the rows, the same peak (the old
-    262,144-row chunks held ~1 GB at 100k Humanoid rows)."""
+    262,144-row blocks held ~1 GB at 100k Humanoid rows)."""
     small, _ = _peak_rss(10_000, 0)
     large, in_memory = _peak_rss(100_000, 0)
     assert not in_memory

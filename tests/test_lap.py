@@ -8,6 +8,7 @@ import torch as th
 from gymnasium import spaces
 
 from sb3_prodvi.common.buffers import LAPReplayBuffer, SumTree, lap_priority
+from sb3_prodvi.hyperparams import LAP
 
 OBS, ACT = spaces.Box(-np.inf, np.inf, (3,), np.float32), spaces.Box(-1, 1, (2,), np.float32)
 
@@ -22,8 +23,41 @@ def fill(buf: LAPReplayBuffer, n: int) -> None:
 def test_lap_priority_formula():
     td = th.tensor([0.0, 0.5, 1.0, 2.0, 10.0])
     expected = np.maximum(td.numpy(), 1.0) ** 0.4
-    np.testing.assert_allclose(lap_priority(td).numpy(), expected, rtol=1e-6)
-    np.testing.assert_allclose(lap_priority(td, alpha=1.0, min_priority=0.0).numpy(), td.numpy())
+    np.testing.assert_allclose(lap_priority(td, 0.4, 1.0).numpy(), expected, rtol=1e-6)
+    np.testing.assert_allclose(lap_priority(td, priority_exponent=1.0, min_priority=0.0).numpy(), td.numpy())
+
+
+def test_the_buffer_takes_the_priority_exponent_of_the_lap_settings():
+    """Newcomer item (a): ``LAP.priority_exponent`` (hyperparams.py) is the buffer's default, and the
+    buffer's priorities follow its own exponent."""
+    assert (LAP.priority_exponent, LAP.min_priority) == (0.4, 1.0)  # the paper's
+    assert LAPReplayBuffer(10, OBS, ACT, device="cpu").priority_exponent == LAP.priority_exponent
+    for exponent in (0.4, 0.6, 1.0):
+        buf = LAPReplayBuffer(10, OBS, ACT, device="cpu", priority_exponent=exponent)
+        fill(buf, 4)
+        buf.sample(4)
+        buf.update_priorities_from_td(th.full((4,), 9.0))  # every sampled slot: 9 ** exponent
+        assert buf.max_priority == pytest.approx(9.0 ** exponent)
+        filled = buf.priorities()[:4, 0]
+        assert np.isclose(filled, 9.0 ** exponent).any() and np.all(np.isin(filled.round(6), [1.0, round(9.0 ** exponent, 6)]))
+
+
+def test_a_buffer_pickled_with_alpha_loads_with_it_as_its_exponent(tmp_path):
+    """A buffer saved before issue 16 carries ``alpha``: it loads, and its exponent is that value."""
+    import pickle
+
+    buf = LAPReplayBuffer(10, OBS, ACT, device="cpu", priority_exponent=0.7)
+    state = buf.__dict__.copy()
+    state["alpha"] = state.pop("priority_exponent")
+    old = LAPReplayBuffer.__new__(LAPReplayBuffer)
+    old.__dict__.update(state)  # the object as the old class pickled it
+    data = pickle.dumps(old)
+    loaded = pickle.loads(data)
+    assert loaded.priority_exponent == 0.7 and not hasattr(loaded, "alpha")
+    fill(loaded, 2)
+    loaded.sample(2)
+    loaded.update_priorities_from_td(th.tensor([4.0, 4.0]))
+    assert loaded.max_priority == pytest.approx(4.0 ** 0.7)
 
 
 def test_sum_tree_find_and_total():

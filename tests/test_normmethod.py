@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import dataclasses
+import pickle
+
 import gymnasium as gym
 import numpy as np
 import pytest
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize, sync_envs_normalization
 
 from sb3_prodvi.common.normalize import NormMethodVecEnv, is_abnormally_low, sync_normalization
+from sb3_prodvi.hyperparams import NORM
 
 
 class RecordEpisodes(gym.Wrapper):
@@ -91,8 +95,12 @@ def test_abnormally_low_returns_are_excluded():
 
 def test_exclusion_rule():
     queue = np.arange(20, dtype=float)  # Q1 = 4.75, Q3 = 14.25, fence = 4.75 - 14.25 = -9.5
-    assert is_abnormally_low(-9.6, queue) and not is_abnormally_low(-9.4, queue)
-    assert not is_abnormally_low(-1e9, queue[:9])  # too few episodes to judge
+    assert is_abnormally_low(-9.6, queue, NORM) and not is_abnormally_low(-9.4, queue, NORM)
+    assert not is_abnormally_low(-1e9, queue[:9], NORM)  # too few episodes to judge
+    # the rule reads the settings it is given: a wider fence, an earlier start
+    wide = dataclasses.replace(NORM, iqr_factor=2.0)  # fence 4.75 - 2 * 9.5 = -14.25
+    assert not is_abnormally_low(-9.6, queue, wide) and is_abnormally_low(-14.3, queue, wide)
+    assert is_abnormally_low(-1e9, queue[:9], dataclasses.replace(NORM, min_episodes_for_exclusion=5))
 
 
 def test_normalisation_formula_and_clip():
@@ -101,6 +109,49 @@ def test_normalisation_formula_and_clip():
     expected = np.clip((raw - venv.obs_rms.mean) / np.sqrt(venv.obs_rms.var + venv.epsilon), -10, 10)
     np.testing.assert_allclose(venv.normalize_obs(raw), expected, rtol=1e-5)
     assert np.abs(venv.normalize_obs(raw)).max() == pytest.approx(10.0)
+
+
+def test_the_clip_and_the_exclusion_rule_come_from_the_settings_given():
+    narrow = dataclasses.replace(NORM, clip_obs=5.0)
+    venv = NormMethodVecEnv(DummyVecEnv([lambda: gym.make("Hopper-v5")]), queue_size=200, settings=narrow)
+    assert venv.settings == narrow and venv.clip_obs == 5.0 and venv.stats.settings == narrow
+    venv.seed(0)
+    venv.reset()
+    for _ in range(300):
+        venv.step(np.array([venv.action_space.sample()]))
+    raw = np.random.default_rng(0).normal(size=(7, 11)) * 50
+    assert np.abs(venv.normalize_obs(raw)).max() == pytest.approx(5.0)
+    with pytest.raises(TypeError, match="NormMethodSettings"):
+        NormMethodVecEnv(DummyVecEnv([lambda: gym.make("Hopper-v5")]), settings={"clip_obs": 5.0})
+
+
+def test_statistics_restore_the_settings_they_were_saved_with():
+    """Saved statistics carry their settings: an env built with other ones normalises as the saved
+    one did; statistics saved before they carried them (clip_obs and epsilon only) restore the
+    exclusion rule that code ran (1.5 IQR, 10 episodes)."""
+    saved_with = dataclasses.replace(NORM, clip_obs=3.0, iqr_factor=2.5, min_episodes_for_exclusion=4)
+    venv, _ = run("Hopper-v5", 600, 200)
+    state = venv.get_statistics()
+    state["settings"] = dataclasses.asdict(saved_with)
+    other = NormMethodVecEnv(DummyVecEnv([lambda: gym.make("Hopper-v5")]), training=False)
+    other.set_statistics(state)
+    assert other.settings == saved_with and other.clip_obs == 3.0
+    assert np.abs(other.normalize_obs(np.full((1, 11), 1e6))).max() == pytest.approx(3.0)
+    old = {k: v for k, v in state.items() if k != "settings"} | {"clip_obs": 7.0}
+    other.set_statistics(old)
+    assert other.settings == dataclasses.replace(NORM, clip_obs=7.0, iqr_factor=1.5, min_episodes_for_exclusion=10)
+    assert other.clip_obs == 7.0
+
+
+def test_a_pickled_env_of_older_code_keeps_its_clip():
+    venv = NormMethodVecEnv(DummyVecEnv([lambda: gym.make("Hopper-v5")]), settings=dataclasses.replace(NORM, clip_obs=6.0))
+    venv.seed(0)
+    venv.reset()
+    del venv.stats.settings  # as pickled before the statistics recorded their settings
+    state = venv.__getstate__()
+    restored = NormMethodVecEnv.__new__(NormMethodVecEnv)
+    restored.__setstate__(pickle.loads(pickle.dumps(state)))
+    assert restored.settings.clip_obs == 6.0 and restored.settings.iqr_factor == 1.5
 
 
 def test_frozen_statistics_do_not_move_and_obs_are_still_normalised():

@@ -13,7 +13,7 @@ from gymnasium import spaces
 from stable_baselines3.common.buffers import ReplayBuffer
 
 from sb3_prodvi.cli import main
-from sb3_prodvi.distill.pretrain import _fresh_modules
+from sb3_prodvi.distill.pretrain import fresh_modules
 from sb3_prodvi.experiments.probe import (ProbeConfig, bootstrap_ci, distilled_modules, normalise_transitions,
                                           probe_networks, replay_transitions, train_predictor)
 from sb3_prodvi.prior.store import load_prior
@@ -89,7 +89,7 @@ def test_distilled_modules_come_from_the_cache_the_second_time(distilled):
     enc2, dec2, report2 = distilled_modules(prior, bounds, TINY, seed=7, cache_dir=cache)
     assert report2["cache_hit"] and report2["cache_path"] == report["cache_path"]
     assert _equal(_state(enc2), _state(encoder)) and _equal(_state(dec2), _state(decoder))
-    init_enc, _ = _fresh_modules(11, 3, 16, 16, 7)
+    init_enc, _ = fresh_modules(11, 3, 16, 16, 7)
     assert _differ_everywhere(_state(encoder), _state(init_enc))  # it was trained
 
 
@@ -118,7 +118,7 @@ def test_scratch_is_a_fresh_init_of_the_same_shapes(distilled):
     s = _state(scratch)
     assert {k: v.shape for k, v in s.items()} == {k: v.shape for k, v in distilled_state.items()}
     assert _differ_everywhere(s, distilled_state)
-    init_enc, init_dec = _fresh_modules(11, 3, 16, 16, 7)  # not the distillation's own starting point
+    init_enc, init_dec = fresh_modules(11, 3, 16, 16, 7)  # not the distillation's own starting point
     assert _differ_everywhere(_state(scratch.encoder), _state(init_enc))
     assert _equal(s, _state(scratch_again)) and _differ_everywhere(s, _state(scratch_other))
 
@@ -129,7 +129,7 @@ def test_training_reduces_the_loss_and_both_arms_see_the_same_batches():
     a = rng.uniform(-1, 1, size=(2000, 3)).astype(np.float32)
     t = (0.9 * o + 0.1 * np.tile(a, (1, 4))[:, :11]).astype(np.float32)
     cfg = ProbeConfig(updates=150, checkpoints=(50,), hidden_dim=32, z_dim=32)
-    enc, dec = _fresh_modules(11, 3, 32, 32, 0)
+    enc, dec = fresh_modules(11, 3, 32, 32, 0)
     net1, net2 = probe_networks(enc, dec, seed=3)
     twin, _ = probe_networks(enc, dec, seed=3)
     curve1 = train_predictor(net1, (o[:1800], a[:1800], t[:1800]), (o[1800:], a[1800:], t[1800:]), cfg, seed=5)

@@ -25,31 +25,21 @@ from torch import nn
 from sb3_prodvi.common.buffers import LAPReplayBuffer
 from sb3_prodvi.common.critic import CriticLoss, EncoderCritic, encoder_critic_loss
 from sb3_prodvi.common.exploration import UniformWarmupMixin, gaussian_exploration_noise
-from sb3_prodvi.common.loading import FlexibleLoadMixin, make_env_for
+from sb3_prodvi.common.loading import EnvFactory, FlexibleLoadMixin, make_env_for
 from sb3_prodvi.common.normalize import find_normmethod
+from sb3_prodvi.common.spaces import validate_env_spaces
 from sb3_prodvi.hyperparams import OPTIM, VALUE, domain_defaults
 
 SelfAlgo = TypeVar("SelfAlgo", bound="EncoderCriticAlgorithm")
 
 
-def validate_env_spaces(env: Any, verbose: int = 0) -> Any:
-    """Check an env's spaces: a clear ``ValueError`` before SB3's asserts or torch fail on an
-    unsupported env (an id is built with ``make_env``, normalised, first). Returns the env."""
-    if env is None:
-        return None
-    env = make_env_for(env, normalize=True)
-    from sb3_prodvi.envs import check_supported_spaces
-
-    check_supported_spaces(env.observation_space, env.action_space)
-    return env
-
-
-def prepare_normalized_env(env: Any, verbose: int = 0) -> Any:
-    """Env for a ProDVI algorithm: an id becomes ``make_env(id)`` (NormMethod-wrapped); any other
-    env is checked, with a warning when no NormMethodVecEnv normalises its observations."""
+def prepare_normalized_env(env: Any, env_factory: EnvFactory | None) -> Any:
+    """Env for a ProDVI algorithm: an id becomes ``env_factory(id, normalize=True)`` (the
+    algorithm's ``make_env``: NormMethod-wrapped); any other env is checked, with a warning when
+    no NormMethodVecEnv normalises its observations."""
     if isinstance(env, str):
-        return make_env_for(env, normalize=True)
-    env = validate_env_spaces(env, verbose)
+        return make_env_for(env, True, env_factory)
+    env = validate_env_spaces(env)
     if env is not None and find_normmethod(env) is None:
         warnings.warn(
             "ProDVI expects observations normalised by NormMethodVecEnv (the aux targets and the "
@@ -115,6 +105,8 @@ class EncoderCriticAlgorithm(FlexibleLoadMixin, UniformWarmupMixin):
     replay_buffer: Any
     env: VecEnv | None
     _n_updates: int
+    # zips saved before these settings were saved with the model trained with the paper's values
+    settings_of_older_zips: ClassVar[dict[str, Any]] = {"huber_delta": 1.0, "grad_clip_norm": 20.0}
 
     def _init_encoder_critic(
         self,
@@ -124,10 +116,14 @@ class EncoderCriticAlgorithm(FlexibleLoadMixin, UniformWarmupMixin):
         target_update_interval: int,
         tau: float | None = None,
         n_steps: int = 1,
+        huber_delta: float = VALUE.huber_delta,
+        grad_clip_norm: float = VALUE.grad_clip_norm,
     ) -> None:
         """Called from ``__init__`` after SB3's constructor has wrapped the env (``env`` may be
         ``None``: ``load(path)`` for prediction only). Refuses or warns about every argument
         that would otherwise be silently ignored."""
+        if not huber_delta > 0 or not grad_clip_norm > 0:
+            raise ValueError(f"huber_delta and grad_clip_norm must be > 0, got {huber_delta}, {grad_clip_norm}")
         if aux_coef is not None and aux_coef < 0:
             raise ValueError(f"aux_coef must be >= 0, got {aux_coef}")
         if not aux and aux_coef:
@@ -160,6 +156,8 @@ class EncoderCriticAlgorithm(FlexibleLoadMixin, UniformWarmupMixin):
         self.aux_coef = float(aux_coef) if aux else 0.0
         self.target_update_interval = int(target_update_interval)
         self.exploration_noise = float(exploration_noise)
+        self.huber_delta = float(huber_delta)  # of the value heads' Huber loss; saved with the model
+        self.grad_clip_norm = float(grad_clip_norm)  # L2 clip of encoder, value heads, decoder; saved
         self.normalizer_statistics: dict[str, Any] | None = None
         if self.action_noise is None:  # type: ignore[has-type]
             # no action space yet when load() builds the model without an env; the saved noise follows
@@ -222,14 +220,14 @@ class EncoderCriticAlgorithm(FlexibleLoadMixin, UniformWarmupMixin):
         self.critic.optimizer.zero_grad()
         loss.total.backward()
         for part in (self.critic.encoder, self.critic.value_heads, self.critic.decoder):
-            th.nn.utils.clip_grad_norm_(part.parameters(), VALUE.grad_clip_norm)
+            th.nn.utils.clip_grad_norm_(part.parameters(), self.grad_clip_norm)
         self.critic.optimizer.step()
         if isinstance(self.replay_buffer, LAPReplayBuffer):
             self.replay_buffer.update_priorities_from_td(loss.td_abs)
         return loss._replace(total=loss.total.detach())  # callers keep it for logging only
 
     def _critic_loss(self, data: ReplayBufferSamples, target_q: th.Tensor) -> CriticLoss:
-        return encoder_critic_loss(self.critic, data, target_q, self.aux_coef)
+        return encoder_critic_loss(self.critic, data, target_q, self.aux_coef, self.huber_delta)
 
     def _target_pairs(self) -> list[tuple[nn.Module, nn.Module]]:
         return [(self.critic, self.critic_target)]
@@ -274,9 +272,11 @@ class EncoderCriticAlgorithm(FlexibleLoadMixin, UniformWarmupMixin):
         ``env`` may be an id: it is built with ``make_env`` (NormMethod-wrapped), as the
         constructor does. Without an env (prediction only) the statistics stay in
         ``model.normalizer_statistics`` until ``set_env``; ``predict`` then expects observations
-        normalised by them.
+        normalised by them. The NormMethod settings the model was saved with (its clip, ...) come
+        with the statistics.
         """
-        env = validate_env_spaces(env)  # an id becomes make_env(id); checked before SB3's asserts
+        # an id becomes make_env(id); checked before SB3's asserts
+        env = validate_env_spaces(make_env_for(env, True, cls.env_factory))
         refuse_memory_optimized_buffer(bool(kwargs.get("optimize_memory_usage", False)))  # before the buffer is built
         with warnings.catch_warnings():  # said when the model was built; the saved policy_kwargs repeat it
             warnings.filterwarnings("ignore", message="(activation_fn|net_arch)=.* the actor only")
@@ -359,5 +359,4 @@ __all__ = [
     "frozen_parameters",
     "prepare_normalized_env",
     "refuse_memory_optimized_buffer",
-    "validate_env_spaces",
 ]

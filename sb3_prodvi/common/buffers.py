@@ -1,9 +1,10 @@
 """LAP prioritised replay (Fujimoto et al., 2020) as a subclass of SB3's ``ReplayBuffer``.
 
-Priority of a transition = max(|delta_1|, |delta_2|) clamped at ``min_priority`` then ``^alpha``
-(:func:`lap_priority`); new transitions get the running maximum priority, which is never reset
-(as in MR.Q); sampling is proportional to priority. A sum tree makes sampling and priority
-updates O(batch * log(capacity)) so a 1M buffer costs no more than a small one.
+Priority of a transition = max(|delta_1|, |delta_2|) clamped at ``min_priority`` then
+``^priority_exponent`` (:func:`lap_priority`; the paper's alpha of LAP); new transitions get the
+running maximum priority, which is never reset (as in MR.Q); sampling is proportional to
+priority. A sum tree makes sampling and priority updates O(batch * log(capacity)) so a 1M buffer
+costs no more than a small one.
 
 With ``n_envs > 1`` every (position, env) slot is its own leaf: leaf = pos * n_envs + env.
 The tree is a plain numpy array attribute, so priorities survive ``save_replay_buffer`` /
@@ -26,12 +27,14 @@ from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.type_aliases import ReplayBufferSamples
 from stable_baselines3.common.vec_env import VecNormalize
 
+from sb3_prodvi.common.spaces import float32_space
 from sb3_prodvi.hyperparams import LAP
 
 
-def lap_priority(td_abs: th.Tensor, alpha: float = LAP.priority_exponent, min_priority: float = LAP.min_priority) -> th.Tensor:
-    """LAP priority from per-sample absolute TD errors (already max-reduced over the twin heads)."""
-    return td_abs.clamp(min=min_priority).pow(alpha)
+def lap_priority(td_abs: th.Tensor, priority_exponent: float, min_priority: float) -> th.Tensor:
+    """LAP priority ``max(|td|, min_priority) ** priority_exponent`` from per-sample absolute TD
+    errors (already max-reduced over the twin heads)."""
+    return td_abs.clamp(min=min_priority).pow(priority_exponent)
 
 
 class SumTree:
@@ -71,14 +74,6 @@ class SumTree:
         return node - self.n_leaves
 
 
-def float32_space(space: spaces.Space) -> spaces.Space:
-    """A floating-point ``Box`` as float32 (bounds cast, huge ones to +-inf); any other space as is."""
-    if not (isinstance(space, spaces.Box) and np.issubdtype(space.dtype, np.floating)) or space.dtype == np.float32:
-        return space
-    with np.errstate(over="ignore"):
-        return spaces.Box(space.low.astype(np.float32), space.high.astype(np.float32), dtype=np.float32)
-
-
 class UniformReplayBuffer(ReplayBuffer):
     """SB3's ``ReplayBuffer`` (uniform sampling, ``optimize_memory_usage`` too) drawing its
     batches from ``rng``, the owning model's ``replay`` stream (global numpy while ``None``)."""
@@ -114,8 +109,11 @@ class LAPReplayBuffer(UniformReplayBuffer):
     Call :meth:`update_priorities` after each value update with the priorities of the last
     sampled batch (see :func:`lap_priority`). Otherwise a drop-in ``ReplayBuffer``.
 
-    :param alpha: priority exponent (paper: 0.4); only used by :meth:`update_priorities_from_td`.
-    :param min_priority: lower clamp on |TD| (paper: 1).
+    :param priority_exponent: the exponent of :func:`lap_priority` (``LAP.priority_exponent``, the
+        paper's alpha 0.4); only used by :meth:`update_priorities_from_td`.
+    :param min_priority: lower clamp on |TD| (``LAP.min_priority``, paper: 1).
+
+    A buffer pickled before issue 16 carries ``alpha``: it loads with that value as its exponent.
     """
 
     def __init__(
@@ -127,9 +125,11 @@ class LAPReplayBuffer(UniformReplayBuffer):
         n_envs: int = 1,
         optimize_memory_usage: bool = False,
         handle_timeout_termination: bool = True,
-        alpha: float = LAP.priority_exponent,
+        priority_exponent: float = LAP.priority_exponent,
         min_priority: float = LAP.min_priority,
     ):
+        if priority_exponent < 0 or min_priority <= 0:
+            raise ValueError(f"need priority_exponent >= 0 and min_priority > 0, got {priority_exponent}, {min_priority}")
         if optimize_memory_usage:
             raise ValueError("LAPReplayBuffer does not support optimize_memory_usage=True")
         super().__init__(
@@ -141,7 +141,7 @@ class LAPReplayBuffer(UniformReplayBuffer):
             optimize_memory_usage=False,
             handle_timeout_termination=handle_timeout_termination,
         )
-        self.alpha = alpha
+        self.priority_exponent = float(priority_exponent)
         self.min_priority = min_priority
         self.tree = SumTree(self.buffer_size * self.n_envs)
         self.max_priority = 1.0
@@ -183,8 +183,13 @@ class LAPReplayBuffer(UniformReplayBuffer):
         self.max_priority = max(self.max_priority, float(priority.max()))
 
     def update_priorities_from_td(self, td_abs: th.Tensor) -> None:
-        """Priorities from |TD| (already max-reduced over heads) with this buffer's alpha / min_priority."""
-        self.update_priorities(lap_priority(td_abs, self.alpha, self.min_priority))
+        """Priorities from |TD| (already max-reduced over heads) with this buffer's exponent and min priority."""
+        self.update_priorities(lap_priority(td_abs, self.priority_exponent, self.min_priority))
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        if "alpha" in state:  # pickled before issue 16, when the exponent was named alpha
+            state["priority_exponent"] = state.pop("alpha")
+        self.__dict__.update(state)
 
     def priorities(self) -> np.ndarray:
         """Current priorities, shape (buffer_size, n_envs); zero for slots not yet filled."""

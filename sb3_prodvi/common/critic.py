@@ -80,11 +80,14 @@ class CriticLoss(NamedTuple):
     td_abs: th.Tensor  # (batch,) max over the two heads, for LAP
 
 
-def encoder_critic_loss(critic: EncoderCritic, data: ReplayBufferSamples, target_q: th.Tensor, aux_coef: float) -> CriticLoss:
-    """Huber value loss on both heads + ``aux_coef`` * MSE of the decoded next normalised obs."""
+def encoder_critic_loss(critic: EncoderCritic, data: ReplayBufferSamples, target_q: th.Tensor, aux_coef: float,
+                        huber_delta: float = VALUE.huber_delta) -> CriticLoss:
+    """Huber (``huber_delta``) value loss on both heads + ``aux_coef`` * MSE of the decoded next normalised obs.
+
+    The algorithms pass their own ``huber_delta`` (saved with the model); the default is the paper's."""
     z = critic.embed(data.observations, data.actions)
     q1, q2 = critic.q_from_embedding(z)
-    value_loss = F.huber_loss(q1, target_q, delta=VALUE.huber_delta) + F.huber_loss(q2, target_q, delta=VALUE.huber_delta)
+    value_loss = F.huber_loss(q1, target_q, delta=huber_delta) + F.huber_loss(q2, target_q, delta=huber_delta)
     if aux_coef > 0:
         aux_loss = F.mse_loss(critic.decoder(z), data.next_observations)
     else:

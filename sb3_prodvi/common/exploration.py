@@ -56,6 +56,12 @@ class UniformWarmupMixin(RandomStreamsMixin):
     learning_starts: int
     use_sde: bool
     use_sde_at_warmup: bool
+    _n_updates: int
+
+    @property
+    def n_updates(self) -> int:
+        """Gradient updates made so far (none during the warm-up), as logged under ``train/n_updates``."""
+        return int(self._n_updates)
 
     def _sample_action(
         self, learning_starts: int, action_noise: ActionNoise | None = None, n_envs: int = 1

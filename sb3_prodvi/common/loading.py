@@ -1,6 +1,7 @@
 """``load()`` / ``set_env()`` as a user of the constructor expects them, for ProDVI and Deep agents.
 
-* An env id is built with ``make_env`` (NormMethod-normalised for ProDVI, raw for the Deep
+* An env id is built with the class's ``env_factory`` (``sb3_prodvi.make_env``, set by the
+  algorithm classes above ``common/``: NormMethod-normalised for ProDVI, raw for the Deep
   agents), as the constructors do, instead of SB3's plain ``gym.make``.
 * Observation spaces that differ only in their float dtype match: ``make_env`` casts MuJoCo's
   float64 observations to float32, so a model saved before that cast, or on a hand-built float64
@@ -9,6 +10,9 @@
 * A file is refused with one line when its saved policy is not this class's (a plain SB3 TD3
   zip given to ``ProDVITD3.load``, a ProDVI zip to ``DeepTD3.load``, ...): SB3 would load it
   silently and ``learn()`` fail deep inside. A missing file is named as the caller wrote it.
+* A setting saved with the model since some version (``settings_of_older_zips``: name -> the
+  value older code trained with) is set to that value when an older zip lacks it, rather than
+  to today's default.
 """
 
 from __future__ import annotations
@@ -16,14 +20,18 @@ from __future__ import annotations
 import json
 import pathlib
 import zipfile
+from collections.abc import Callable
 from typing import Any, ClassVar
 
 import numpy as np
 from gymnasium import spaces
 
-from sb3_prodvi.common.buffers import float32_space
+from sb3_prodvi.common.spaces import float32_space
 
-__all__ = ["FlexibleLoadMixin", "check_saved_policy", "model_file", "same_but_float_dtype"]
+__all__ = ["EnvFactory", "FlexibleLoadMixin", "check_saved_policy", "make_env_for", "model_file", "same_but_float_dtype"]
+
+#: ``factory(env_id, normalize=...)`` -> VecEnv: how an algorithm builds an env given by id.
+EnvFactory = Callable[..., Any]
 
 
 def same_but_float_dtype(a: spaces.Space, b: spaces.Space) -> bool:
@@ -105,19 +113,21 @@ def check_saved_policy(cls: type, path: Any, data: dict[str, Any] | None,
                      f"load it with {package}.{algo}.load")
 
 
-def make_env_for(env: Any, normalize: bool) -> Any:
-    """``make_env(env)`` for an id; anything else as is."""
-    if isinstance(env, str):
-        from sb3_prodvi.envs import make_env
-
-        return make_env(env, normalize=normalize)
-    return env
+def make_env_for(env: Any, normalize: bool, env_factory: EnvFactory | None) -> Any:
+    """``env_factory(env, normalize=normalize)`` for an id; anything else as is."""
+    if not isinstance(env, str):
+        return env
+    if env_factory is None:
+        raise ValueError(f"env={env!r} is an id, but no env_factory builds ids here: pass an env object")
+    return env_factory(env, normalize=normalize)
 
 
 class FlexibleLoadMixin:
     """Place before SB3's algorithm class in the MRO (see the module docstring)."""
 
     normalizes_observations: ClassVar[bool] = True  # what make_env builds for an env id
+    env_factory: ClassVar[EnvFactory | None] = None  # set by the algorithm class (staticmethod(make_env))
+    settings_of_older_zips: ClassVar[dict[str, Any]] = {}
     observation_space: spaces.Space
 
     @classmethod
@@ -127,15 +137,19 @@ class FlexibleLoadMixin:
         path = model_file(path)
         data = _saved_data(path)
         check_saved_policy(cls, path, data, custom_objects)
-        env = make_env_for(env, cls.normalizes_observations)
+        env = make_env_for(env, cls.normalizes_observations, cls.env_factory)
         if env is not None:
             saved = _saved_value(data, "observation_space", custom_objects)
             if saved is not None and saved != env.observation_space and same_but_float_dtype(saved, env.observation_space):
                 custom_objects = {**(custom_objects or {}), "observation_space": env.observation_space}
-        return super().load(path, env=env, custom_objects=custom_objects, **kwargs)  # type: ignore[misc]
+        model = super().load(path, env=env, custom_objects=custom_objects, **kwargs)  # type: ignore[misc]
+        for name, value in cls.settings_of_older_zips.items():
+            if data is not None and name not in data and name not in kwargs:
+                setattr(model, name, value)
+        return model
 
     def set_env(self, env: Any, force_reset: bool = True) -> None:
-        env = make_env_for(env, self.normalizes_observations)
+        env = make_env_for(env, self.normalizes_observations, self.env_factory)
         if same_but_float_dtype(self.observation_space, env.observation_space):
             self.observation_space = env.observation_space
         super().set_env(env, force_reset=force_reset)  # type: ignore[misc]

@@ -6,8 +6,8 @@ The rule (paper appendix "NormMethod", SPEC section 2; AnonMethod's code is not 
   ``R_e`` (observations are the reset observation, every later one and the terminal one).
 * The last ``|Q|`` episodes' ``(m_e, v_e, R_e)`` are kept in a queue.
 * An episode is folded into the statistics unless its return is *abnormally low*: once the
-  queue holds at least ``NORM.min_episodes_for_exclusion`` episodes, ``R_e`` below Tukey's lower
-  fence ``Q1 - 1.5 * IQR`` of the queued returns is left out. The episode still enters the
+  queue holds at least ``min_episodes_for_exclusion`` episodes (10), ``R_e`` below Tukey's lower
+  fence ``Q1 - iqr_factor * IQR`` (1.5) of the queued returns is left out. The episode still enters the
   queue, so a lasting drop in returns stops being an outlier after a while.
 * Folding is an exponential moving average with ``beta = 1 - 1/|Q|`` of the first and second
   moments, bias-corrected like Adam (so the first accepted episode gives its own statistics,
@@ -15,7 +15,12 @@ The rule (paper appendix "NormMethod", SPEC section 2; AnonMethod's code is not 
   ``M1 <- beta M1 + (1-beta) m_e``, ``M2 <- beta M2 + (1-beta)(v_e + m_e^2)``,
   ``W <- beta W + (1-beta)``. The variance is that of the EMA-weighted mixture of episodes,
   so it includes the spread *between* episodes.
-* ``obs -> clip((obs - mu) / sqrt(sigma^2 + eps), -10, 10)``.
+* ``obs -> clip((obs - mu) / sqrt(sigma^2 + eps), -clip_obs, clip_obs)`` (10).
+
+The numbers in brackets are the paper's, the fields of
+:class:`~sb3_prodvi.hyperparams.NormMethodSettings` (``NORM``), which every piece here takes
+explicitly. The saved statistics record the settings they ran with, so a model saved with other
+settings (or before they were saved) normalises as it did when it was saved.
 
 The wrapper subclasses SB3's ``VecNormalize`` (``norm_reward=False``) and keeps its statistics
 in ``obs_rms``, so SB3's off-policy plumbing (raw observations in the replay buffer, batches
@@ -25,6 +30,7 @@ normalised at sample time through ``normalize_obs``) and ``sync_envs_normalizati
 
 from __future__ import annotations
 
+import dataclasses
 from collections import deque
 from typing import Any
 
@@ -33,23 +39,32 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecNormalize
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
-from sb3_prodvi.hyperparams import GYM, NORM
+from sb3_prodvi.hyperparams import GYM, NORM, NormMethodSettings
+
+# what statistics saved before they recorded their settings (issue 16) were produced with
+SETTINGS_OF_OLDER_STATISTICS = NormMethodSettings(clip_obs=10.0, min_episodes_for_exclusion=10, iqr_factor=1.5,
+                                                  epsilon=1e-8)
 
 
-def is_abnormally_low(episode_return: float, queued_returns: np.ndarray) -> bool:
-    """NormMethod's exclusion rule: below Tukey's lower fence of the queued returns."""
-    if len(queued_returns) < NORM.min_episodes_for_exclusion:
+def is_abnormally_low(episode_return: float, queued_returns: np.ndarray, settings: NormMethodSettings) -> bool:
+    """NormMethod's exclusion rule: below Tukey's lower fence (``settings.iqr_factor``) of the
+    queued returns, once they number ``settings.min_episodes_for_exclusion``."""
+    if len(queued_returns) < settings.min_episodes_for_exclusion:
         return False
     q1, q3 = np.percentile(queued_returns, [25.0, 75.0])
-    return bool(episode_return < q1 - NORM.iqr_factor * (q3 - q1))
+    return bool(episode_return < q1 - settings.iqr_factor * (q3 - q1))
 
 
 class EpisodeEMAStatistics:
-    """Bias-corrected EMA of per-episode observation moments, plus the queue of recent episodes."""
+    """Bias-corrected EMA of per-episode observation moments, plus the queue of recent episodes.
 
-    def __init__(self, shape: tuple[int, ...], queue_size: int):
+    :param settings: the exclusion rule's ``iqr_factor`` and ``min_episodes_for_exclusion``.
+    """
+
+    def __init__(self, shape: tuple[int, ...], queue_size: int, settings: NormMethodSettings = NORM):
         if queue_size < 1:
             raise ValueError(f"queue_size must be >= 1, got {queue_size}")
+        self.settings = settings
         self.queue_size = queue_size
         self.beta = 1.0 - 1.0 / queue_size
         self.first_moment = np.zeros(shape, dtype=np.float64)
@@ -72,7 +87,7 @@ class EpisodeEMAStatistics:
     def add_episode(self, ep_mean: np.ndarray, ep_var: np.ndarray, ep_return: float) -> bool:
         """Queue one finished episode; fold it into the EMA unless abnormally low. Returns accepted."""
         returns = np.array([r for _, _, r in self.queue], dtype=np.float64)
-        accepted = not is_abnormally_low(ep_return, returns)
+        accepted = not is_abnormally_low(ep_return, returns, self.settings)
         self.queue.append((ep_mean.copy(), ep_var.copy(), float(ep_return)))
         if accepted:
             b = self.beta
@@ -90,7 +105,10 @@ class NormMethodVecEnv(VecNormalize):
 
     :param venv: the vectorised environment (flat ``Box`` observations only).
     :param queue_size: episode history ``|Q|`` (Gym 200, DMControl 400); EMA ``beta = 1 - 1/|Q|``.
-    :param clip_obs: normalised observations are clipped to ``[-clip_obs, clip_obs]``.
+    :param settings: :class:`~sb3_prodvi.hyperparams.NormMethodSettings`: normalised observations
+        are clipped to ``[-clip_obs, clip_obs]``, ``epsilon`` in the std, the exclusion rule's
+        ``iqr_factor`` and ``min_episodes_for_exclusion``. ``settings`` says what this env runs
+        with; restored statistics (:meth:`set_statistics`) bring their own.
     :param training: update statistics from the episodes seen; ``False`` freezes them
         (evaluation envs, whose statistics are synced from the training env).
     """
@@ -99,24 +117,32 @@ class NormMethodVecEnv(VecNormalize):
         self,
         venv: VecEnv,
         queue_size: int = GYM.norm_queue_size,
-        clip_obs: float = NORM.clip_obs,
+        settings: NormMethodSettings = NORM,
         training: bool = True,
-        epsilon: float = NORM.epsilon,
     ):
+        if not isinstance(settings, NormMethodSettings):
+            raise TypeError(f"settings must be a NormMethodSettings (hyperparams.NORM), got {type(settings).__name__}")
         space = venv.observation_space
         if not isinstance(space, spaces.Box) or len(space.shape) != 1:
             raise ValueError(
                 f"NormMethodVecEnv supports flat Box observation spaces, got {space}. "
                 "Flatten dict observations first (make_env does this for DMControl)."
             )
-        super().__init__(venv, training=training, norm_obs=True, norm_reward=False, clip_obs=clip_obs, epsilon=epsilon)
-        self.stats = EpisodeEMAStatistics(space.shape, queue_size)
+        super().__init__(venv, training=training, norm_obs=True, norm_reward=False, clip_obs=settings.clip_obs,
+                         epsilon=settings.epsilon)
+        self.stats = EpisodeEMAStatistics(space.shape, queue_size, settings)
         self._reset_episode_accumulators()
         self._raw_terminal: list[tuple[np.ndarray, np.ndarray]] = []  # (normalised, raw) of this step
 
     @property
     def queue_size(self) -> int:
         return self.stats.queue_size
+
+    @property
+    def settings(self) -> NormMethodSettings:
+        """The NormMethod settings this normaliser runs with (those of restored statistics after
+        :meth:`set_statistics`)."""
+        return self.stats.settings
 
     def _reset_episode_accumulators(self) -> None:
         dim = self.observation_space.shape[0]
@@ -204,29 +230,40 @@ class NormMethodVecEnv(VecNormalize):
             "n_excluded": s.n_excluded,
             "clip_obs": self.clip_obs,
             "epsilon": self.epsilon,
+            "settings": dataclasses.asdict(s.settings),
         }
 
     def set_statistics(self, state: dict[str, Any]) -> None:
-        """Restore statistics produced by :meth:`get_statistics` (e.g. from a saved model)."""
+        """Restore statistics produced by :meth:`get_statistics` (e.g. from a saved model), with the
+        settings they were produced with (statistics saved before they recorded them: their
+        ``clip_obs`` and ``epsilon`` and :data:`SETTINGS_OF_OLDER_STATISTICS`' exclusion rule)."""
         if tuple(np.shape(state["first_moment"])) != self.observation_space.shape:
             raise ValueError(
                 f"normaliser statistics are for observations of shape {np.shape(state['first_moment'])}, "
                 f"this env has {self.observation_space.shape}"
             )
-        s = EpisodeEMAStatistics(self.observation_space.shape, int(state["queue_size"]))
+        saved = state.get("settings") or {**dataclasses.asdict(SETTINGS_OF_OLDER_STATISTICS),
+                                          "clip_obs": state["clip_obs"], "epsilon": state["epsilon"]}
+        s = EpisodeEMAStatistics(self.observation_space.shape, int(state["queue_size"]), NormMethodSettings(**saved))
         s.first_moment = np.array(state["first_moment"], dtype=np.float64)
         s.second_moment = np.array(state["second_moment"], dtype=np.float64)
         s.weight = float(state["weight"])
         s.queue.extend((np.array(m), np.array(v), float(r)) for m, v, r in state["queue"])
         s.n_accepted, s.n_excluded = int(state["n_accepted"]), int(state["n_excluded"])
         self.stats = s
-        self.clip_obs, self.epsilon = float(state["clip_obs"]), float(state["epsilon"])
+        self.clip_obs, self.epsilon = s.settings.clip_obs, s.settings.epsilon
         self._publish_statistics()
 
     def _publish_statistics(self) -> None:
         """Copy the EMA statistics into ``obs_rms``: what ``normalize_obs`` and SB3's sync read."""
         self.obs_rms.mean, self.obs_rms.var = self.stats.mean, self.stats.var
         self.obs_rms.count = float(self.stats.n_accepted)
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        super().__setstate__(state)
+        if not hasattr(self.stats, "settings"):  # pickled before the statistics recorded their settings
+            self.stats.settings = dataclasses.replace(SETTINGS_OF_OLDER_STATISTICS, clip_obs=float(self.clip_obs),
+                                                      epsilon=float(self.epsilon))
 
     def set_venv(self, venv: VecEnv) -> None:
         super().set_venv(venv)

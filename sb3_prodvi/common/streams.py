@@ -132,6 +132,11 @@ class GaussianActionNoise(NormalActionNoise):
 
     rng: np.random.Generator | None = None  # set by the model (RandomStreamsMixin)
 
+    @property
+    def sigma(self) -> np.ndarray:
+        """The per-dimension standard deviation (a copy)."""
+        return np.array(self._sigma)
+
     def __call__(self) -> np.ndarray:
         if self.rng is None:
             return super().__call__()

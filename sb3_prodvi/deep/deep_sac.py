@@ -12,6 +12,7 @@ from sb3_prodvi.common.exploration import UniformWarmupMixin
 from sb3_prodvi.common.loading import FlexibleLoadMixin
 from sb3_prodvi.deep._common import checked_env
 from sb3_prodvi.deep.policies import DeepSACPolicy, running_stats_and_sn_vectors
+from sb3_prodvi.envs import make_env
 from sb3_prodvi.hyperparams import OPTIM
 
 
@@ -31,6 +32,7 @@ class DeepSAC(FlexibleLoadMixin, UniformWarmupMixin, SAC):
     """
 
     normalizes_observations: ClassVar[bool] = False  # an env id is built with make_env(id, normalize=False)
+    env_factory = staticmethod(make_env)
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": DeepSACPolicy}
     policy: DeepSACPolicy
 
@@ -49,7 +51,7 @@ class DeepSAC(FlexibleLoadMixin, UniformWarmupMixin, SAC):
     ):
         super().__init__(
             policy,
-            checked_env(env, verbose, "DeepSAC"),  # type: ignore[arg-type]
+            checked_env(env, "DeepSAC"),  # type: ignore[arg-type]
             learning_rate=learning_rate,
             buffer_size=buffer_size,
             learning_starts=learning_starts,

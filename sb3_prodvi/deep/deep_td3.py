@@ -14,6 +14,7 @@ from sb3_prodvi.common.loading import FlexibleLoadMixin
 from sb3_prodvi.common.streams import torch_generator_as_global
 from sb3_prodvi.deep._common import checked_env, gaussian_exploration_noise
 from sb3_prodvi.deep.policies import DeepTD3Policy, running_stats_and_sn_vectors
+from sb3_prodvi.envs import make_env
 from sb3_prodvi.hyperparams import OPTIM
 from sb3_prodvi.hyperparams import TD3 as TD3_DEFAULTS
 
@@ -35,6 +36,7 @@ class DeepTD3(FlexibleLoadMixin, UniformWarmupMixin, TD3):
     """
 
     normalizes_observations: ClassVar[bool] = False  # an env id is built with make_env(id, normalize=False)
+    env_factory = staticmethod(make_env)
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": DeepTD3Policy}
     policy: DeepTD3Policy
 
@@ -58,7 +60,7 @@ class DeepTD3(FlexibleLoadMixin, UniformWarmupMixin, TD3):
     ):
         super().__init__(
             policy,
-            checked_env(env, verbose, "DeepTD3"),  # type: ignore[arg-type]
+            checked_env(env, "DeepTD3"),  # type: ignore[arg-type]
             learning_rate=learning_rate,
             buffer_size=buffer_size,
             learning_starts=learning_starts,

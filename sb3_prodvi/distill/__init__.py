@@ -1,9 +1,11 @@
 """Stage 3 of the prior pipeline: a prior program → pretrained encoder weights (SPEC §3.6–3.9).
 
-* :mod:`~sb3_prodvi.distill.synthetic` — the synthetic transitions, made chunk by chunk
+* :mod:`~sb3_prodvi.distill.synthetic` — the synthetic transitions, made block by block
   through the sandbox in bounded memory (numpy only);
 * :mod:`~sb3_prodvi.distill.pretrain` — encoder+decoder pretraining, :func:`shrink_and_perturb`,
-  :func:`pretrain_from_prior` and :func:`apply_prior` (what ``prior=`` runs);
+  :func:`pretrained_modules` (cache or train), :func:`distil_prior` (into a model, from a
+  :class:`DistillConfig`), :func:`pretrain_from_prior` (the same by keywords) and
+  :func:`apply_prior` (what ``prior=`` runs);
 * :mod:`~sb3_prodvi.distill.config` — :class:`DistillConfig`, the settings of one distillation;
 * :mod:`~sb3_prodvi.distill.cache` — pretrained weights on disk, keyed by what actually ran.
 
@@ -17,9 +19,10 @@ import importlib
 _NAMES = {
     **dict.fromkeys(("cache_key", "default_cache_dir", "pretraining_fields"), "cache"),
     "DistillConfig": "config",
-    **dict.fromkeys(("PretrainReport", "apply_prior", "pretrain_from_prior", "pretrain_state_action_modules",
-                     "shrink_and_perturb", "synthetic_loss"), "pretrain"),
-    **dict.fromkeys(("SyntheticTransitions", "TargetStatistics", "chunk_rows_for", "scale_actions",
+    **dict.fromkeys(("PretrainReport", "apply_prior", "distil_prior", "fresh_modules", "pretrain_from_prior",
+                     "pretrain_state_action_modules", "pretrained_modules", "shrink_and_perturb", "synthetic_loss"),
+                    "pretrain"),
+    **dict.fromkeys(("SyntheticTransitions", "TargetStatistics", "block_rows_for", "scale_actions",
                      "synthetic_inputs"),
                     "synthetic"),
 }

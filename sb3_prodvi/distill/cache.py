@@ -1,10 +1,13 @@
 """On-disk cache of pretrained encoder+decoder weights (SPEC §3.9), used by :mod:`~sb3_prodvi.distill.pretrain`.
 
-Entries are keyed by the sha256 of what determines the result, taken from what actually runs
-(:func:`pretraining_fields`): the program text given to the sandbox, the description, the
-dims, the action bounds sampled and those the encoder is fed, the network shapes, the
-:class:`~sb3_prodvi.distill.config.DistillConfig`, the sandbox settings and the torch, numpy
-and package versions — not the hash a prior's ``meta.json`` claims. Writes are atomic
+Entries are keyed by the sha256 of what determines the pretrained weights, taken from what
+actually runs (:func:`pretraining_fields`): the program text given to the sandbox, the
+description, the dims, the action bounds sampled and those the encoder is fed, the network
+shapes, the :class:`~sb3_prodvi.distill.config.DistillConfig` and the torch, numpy and package
+versions — not the hash a prior's ``meta.json`` claims. Nothing that leaves the weights as they
+are is in the key: not the shrink coefficient (applied after the cache), not the sandbox's
+settings (its wall clock, memory, failure limit or worker count change whether a prior runs, not
+what it computes). Writes are atomic
 (temporary file + rename); an unreadable or mismatching entry is ignored and rebuilt.
 """
 
@@ -52,8 +55,7 @@ def _floats(x) -> list[float]:
 
 
 def pretraining_fields(source: str, description: str, obs_dim: int, act_dim: int, hidden_dim: int,
-                       z_dim: int, config: DistillConfig, sample_bounds: tuple, encoder_bounds: tuple,
-                       sandbox_kwargs: dict[str, Any] | None = None) -> dict[str, Any]:
+                       z_dim: int, config: DistillConfig, sample_bounds: tuple, encoder_bounds: tuple) -> dict[str, Any]:
     """The json-able fields a pretraining result is keyed by (see the module docstring).
 
     ``source`` is the program text the sandbox runs, ``sample_bounds`` the ``(low, high)`` the
@@ -66,7 +68,9 @@ def pretraining_fields(source: str, description: str, obs_dim: int, act_dim: int
         "obs_dim": int(obs_dim), "act_dim": int(act_dim), "hidden_dim": int(hidden_dim), "z_dim": int(z_dim),
         "sample_action_low": _floats(sample_bounds[0]), "sample_action_high": _floats(sample_bounds[1]),
         "encoder_action_low": _floats(encoder_bounds[0]), "encoder_action_high": _floats(encoder_bounds[1]),
-        "config": asdict(config), "sandbox": {k: repr(v) for k, v in sorted((sandbox_kwargs or {}).items())},
+        # "sandbox": format-2 keys held the sandbox's keyword arguments, empty unless the caller
+        # gave some; kept empty so that the keys of the default settings (and their entries) stay
+        "config": asdict(config), "sandbox": {},
         "torch": str(th.__version__), "numpy": str(np.__version__), "version": str(__version__),
     }
 

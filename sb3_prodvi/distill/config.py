@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sb3_prodvi.distill.synthetic import CHUNK_BYTES, MAX_RAM_BYTES
+from sb3_prodvi.distill.synthetic import BLOCK_BYTES, MAX_RAM_BYTES
 from sb3_prodvi.hyperparams import PRODVI
 
 __all__ = ["DistillConfig"]
@@ -26,7 +26,9 @@ class DistillConfig:
     :param weight_decay: AdamW weight decay.
     :param seed: seeds the synthetic inputs, the pretrained network's initialisation and the shuffling.
     :param obs_clip: synthetic observations and normalised targets are clipped to ``±obs_clip``.
-    :param chunk_bytes: float64 bytes of one chunk of synthetic data (sets the rows per chunk).
+    :param chunk_bytes: float64 bytes of one *block* of synthetic data (sets the rows per block,
+        :func:`~sb3_prodvi.distill.synthetic.block_rows_for`). The field keeps its old name: it is
+        part of the pretraining cache key, so existing cache entries stay valid.
     :param max_ram_bytes: the float32 targets are kept between epochs when they fit in this;
         otherwise every epoch regenerates them through the sandbox.
     :raises ValueError: a count that is not a positive integer (seed: non-negative), or a rate
@@ -40,7 +42,7 @@ class DistillConfig:
     weight_decay: float = PRODVI.weight_decay
     seed: int = 0
     obs_clip: float = PRODVI.obs_clip
-    chunk_bytes: int = CHUNK_BYTES
+    chunk_bytes: int = BLOCK_BYTES
     max_ram_bytes: int = MAX_RAM_BYTES
 
     def __post_init__(self) -> None:

@@ -7,27 +7,28 @@ mean and std of ``ô`` over the whole dataset.
 
 Memory is bounded whatever N and the observation size:
 
-* The dataset is a sequence of chunks whose size is set in bytes: as many rows as make
-  ``chunk_bytes`` (default 64 MiB) of float64 inputs and outputs, at most ``MAX_CHUNK_ROWS``
-  (Hopper: 262,144 rows; Humanoid, 348 dims: 11,766). A chunk's inputs are a pure function of
-  ``(seed, chunk index)``. Each chunk is released before the next one is built, a chunk where
+* The dataset is a sequence of blocks (not the sandbox's "chunks": a block is handed to
+  ``sandbox.evaluate``, which cuts it into 16 MiB requests) whose size is set in bytes: as many rows as make
+  ``block_bytes`` (default 64 MiB) of float64 inputs and outputs, at most ``MAX_BLOCK_ROWS``
+  (Hopper: 262,144 rows; Humanoid, 348 dims: 11,766). A block's inputs are a pure function of
+  ``(seed, block index)``. Each block is released before the next one is built, a block where
   every row succeeded is not copied, and normalisation works in place.
-* Pass 1 streams every chunk through the prior once and merges float64 statistics chunk by
-  chunk (Chan et al.'s parallel variance).
+* Pass 1 streams every block through the prior once and merges float64 statistics block by
+  block (Chan et al.'s parallel variance).
 * When the float32 targets of the whole dataset fit in ``max_ram_bytes`` (default 512 MiB;
   Hopper's 7M rows are 0.31 GB) pass 1 keeps only those (raw targets relative to the first
-  chunk's mean, so precision follows their spread, not their offset), normalised once at the
-  end in place; the inputs are regenerated from their seed when a chunk is read, which costs
-  far less than training on it. Otherwise each training epoch regenerates a chunk and re-runs
+  block's mean, so precision follows their spread, not their offset), normalised once at the
+  end in place; the inputs are regenerated from their seed when a block is read, which costs
+  far less than training on it. Otherwise each training epoch regenerates a block and re-runs
   the prior on it (the sandbox evaluates ~1M rows/s batched, far faster than the pretraining
   consumes them). A prior that is not a pure function (e.g. draws random numbers) then gives
   slightly different targets per epoch.
 
-Peak memory is therefore the process baseline + the sandbox workers + a few chunks +
+Peak memory is therefore the process baseline + the sandbox workers + a few blocks +
 at most ``max_ram_bytes``, the same at 7M rows as at 1M (``benchmarks/bench_prior.py --memory``).
 
 Rows where the prior failed (``ok == False``) are dropped and counted; the sandbox itself
-raises :class:`~sb3_prodvi.sandbox.PriorRejected` when a chunk's failure rate is above
+raises :class:`~sb3_prodvi.sandbox.PriorRejected` when a block's failure rate is above
 its limit. This module imports numpy only (no torch).
 """
 
@@ -42,23 +43,23 @@ import numpy as np
 from sb3_prodvi.hyperparams import PRODVI
 from sb3_prodvi.sandbox.inputs import sample_inputs
 
-CHUNK_BYTES = 64 << 20  # float64 inputs + outputs of one chunk
-MAX_CHUNK_ROWS = 262_144
+BLOCK_BYTES = 64 << 20  # float64 inputs + outputs of one block
+MAX_BLOCK_ROWS = 262_144
 MAX_RAM_BYTES = 512 << 20  # float32 targets kept between epochs
 STD_FLOOR = 1e-6  # a target dimension with a smaller std is constant: divide by 1 instead
 
-__all__ = ["CHUNK_BYTES", "MAX_CHUNK_ROWS", "MAX_RAM_BYTES", "STD_FLOOR", "SyntheticTransitions",
-           "TargetStatistics", "chunk_rows_for", "sample_inputs", "scale_actions", "synthetic_inputs"]
+__all__ = ["BLOCK_BYTES", "MAX_BLOCK_ROWS", "MAX_RAM_BYTES", "STD_FLOOR", "SyntheticTransitions",
+           "TargetStatistics", "block_rows_for", "sample_inputs", "scale_actions", "synthetic_inputs"]
 
 
-def chunk_rows_for(obs_dim: int, act_dim: int, chunk_bytes: int = CHUNK_BYTES) -> int:
-    """Rows of a chunk: its float64 inputs and outputs fill ``chunk_bytes`` (at most ``MAX_CHUNK_ROWS``)."""
-    return int(max(1, min(MAX_CHUNK_ROWS, int(chunk_bytes) // ((2 * int(obs_dim) + int(act_dim)) * 8))))
+def block_rows_for(obs_dim: int, act_dim: int, block_bytes: int = BLOCK_BYTES) -> int:
+    """Rows of a block: its float64 inputs and outputs fill ``block_bytes`` (at most ``MAX_BLOCK_ROWS``)."""
+    return int(max(1, min(MAX_BLOCK_ROWS, int(block_bytes) // ((2 * int(obs_dim) + int(act_dim)) * 8))))
 
 
 def synthetic_inputs(seed: int, index: int, n_rows: int, obs_dim: int, action_low: np.ndarray,
                      action_high: np.ndarray, obs_clip: float = PRODVI.obs_clip) -> tuple[np.ndarray, np.ndarray]:
-    """Inputs of chunk ``index``: :func:`sample_inputs`, a pure function of ``(seed, index)``."""
+    """Inputs of block ``index``: :func:`sample_inputs`, a pure function of ``(seed, index)``."""
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), int(index)]))
     return sample_inputs(rng, n_rows, obs_dim, action_low, action_high, obs_clip)
 
@@ -95,7 +96,7 @@ class TargetStatistics:
 
 
 class _ChanAccumulator:
-    """Streaming float64 mean / sum of squared deviations, merged chunk by chunk."""
+    """Streaming float64 mean / sum of squared deviations, merged block by block."""
 
     def __init__(self, dim: int) -> None:
         self.n, self.mean, self.m2 = 0, np.zeros(dim), np.zeros(dim)
@@ -122,66 +123,66 @@ class _ChanAccumulator:
 
 
 class SyntheticTransitions:
-    """The synthetic dataset as deterministic chunks evaluated by an open sandbox.
+    """The synthetic dataset as deterministic blocks evaluated by an open sandbox.
 
     ``sandbox`` is an entered :class:`~sb3_prodvi.sandbox.PriorSandbox` (kept open while the
-    dataset is used when it regenerates chunks). Call :meth:`fit_statistics` once (pass 1),
-    then :meth:`chunk` returns ``(obs, act, target)`` float32 arrays of one chunk, failed rows
-    dropped, targets normalised and clipped. ``chunk_rows`` overrides the rows per chunk
-    (default: :func:`chunk_rows_for` of ``chunk_bytes``); ``max_ram_bytes`` bounds the float32
+    dataset is used when it regenerates blocks). Call :meth:`fit_statistics` once (pass 1),
+    then :meth:`block` returns ``(obs, act, target)`` float32 arrays of one block, failed rows
+    dropped, targets normalised and clipped. ``block_rows`` overrides the rows per block
+    (default: :func:`block_rows_for` of ``block_bytes``); ``max_ram_bytes`` bounds the float32
     targets kept between epochs (larger datasets are regenerated every epoch).
     """
 
     def __init__(self, sandbox: Any, n: int, seed: int, action_low: np.ndarray, action_high: np.ndarray,
-                 *, obs_clip: float = PRODVI.obs_clip, chunk_bytes: int = CHUNK_BYTES,
-                 chunk_rows: int | None = None, max_ram_bytes: int = MAX_RAM_BYTES) -> None:
+                 *, obs_clip: float = PRODVI.obs_clip, block_bytes: int = BLOCK_BYTES,
+                 block_rows: int | None = None, max_ram_bytes: int = MAX_RAM_BYTES) -> None:
         if int(n) < 1:
             raise ValueError(f"the number of synthetic transitions must be positive, got {n}")
         if int(seed) < 0:
             raise ValueError(f"seed must be a non-negative integer, got {seed}")
         self.sandbox, self.n, self.seed = sandbox, int(n), int(seed)
         self.obs_dim, self.act_dim = int(sandbox.obs_dim), int(sandbox.act_dim)
-        if chunk_rows is None:
-            chunk_rows = chunk_rows_for(self.obs_dim, self.act_dim, chunk_bytes)
-        if int(chunk_rows) < 1:
-            raise ValueError(f"chunk_rows must be positive, got {chunk_rows}")
+        if block_rows is None:
+            block_rows = block_rows_for(self.obs_dim, self.act_dim, block_bytes)
+        if int(block_rows) < 1:
+            raise ValueError(f"block_rows must be positive, got {block_rows}")
         self.action_low = np.broadcast_to(np.asarray(action_low, np.float64), self.act_dim).copy()
         self.action_high = np.broadcast_to(np.asarray(action_high, np.float64), self.act_dim).copy()
         if not (np.all(np.isfinite(self.action_low)) and np.all(np.isfinite(self.action_high))
                 and np.all(self.action_low <= self.action_high)):
             raise ValueError(f"action bounds must be finite with low <= high, got {self.action_low} "
                              f"and {self.action_high}")
-        self.obs_clip, self.chunk_rows = float(obs_clip), int(chunk_rows)
+        self.obs_clip, self.block_rows = float(obs_clip), int(block_rows)
         self.in_memory = self.n * self.obs_dim * 4 <= max_ram_bytes  # the float32 targets
         self.statistics: TargetStatistics | None = None
-        self.rows_used: list[int] = []  # rows kept per chunk (pass 1)
+        self.rows_used: list[int] = []  # rows kept per block (pass 1)
         self.n_failed = 0
         self.errors: list[str] = []
         self.modes: set[str] = set()
-        self._targets: list[np.ndarray] = []  # in memory: float32 targets per chunk
-        self._ok: dict[int, np.ndarray] = {}  # in memory: the ok mask of chunks with failures
+        self._targets: list[np.ndarray] = []  # in memory: float32 targets per block
+        self._ok: dict[int, np.ndarray] = {}  # in memory: the ok mask of blocks with failures
 
     @property
-    def n_chunks(self) -> int:
-        return math.ceil(self.n / self.chunk_rows)
+    def n_blocks(self) -> int:
+        return math.ceil(self.n / self.block_rows)
 
     @property
     def n_used(self) -> int:
         return int(sum(self.rows_used))
 
-    def chunk_size(self, index: int) -> int:
-        """Rows generated for chunk ``index`` (before dropping failures)."""
-        if not 0 <= index < self.n_chunks:
-            raise IndexError(f"chunk {index} out of range 0..{self.n_chunks - 1}")
-        return min(self.chunk_rows, self.n - index * self.chunk_rows)
+    def block_size(self, index: int) -> int:
+        """Rows generated for block ``index`` (before dropping failures)."""
+        if not 0 <= index < self.n_blocks:
+            raise IndexError(f"block {index} out of range 0..{self.n_blocks - 1}")
+        return min(self.block_rows, self.n - index * self.block_rows)
 
     def inputs(self, index: int) -> tuple[np.ndarray, np.ndarray]:
-        """The (obs, act) float64 inputs of chunk ``index``: the same on every call."""
-        return synthetic_inputs(self.seed, index, self.chunk_size(index), self.obs_dim,
+        """The (obs, act) float64 inputs of block ``index``: the same on every call."""
+        return synthetic_inputs(self.seed, index, self.block_size(index), self.obs_dim,
                                 self.action_low, self.action_high, self.obs_clip)
 
     def _evaluate(self, index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Inputs, raw outputs ``ô`` and ok mask of chunk ``index``, all rows (no copy)."""
+        """Inputs, raw outputs ``ô`` and ok mask of block ``index``, all rows (no copy)."""
         obs, act = self.inputs(index)
         result = self.sandbox.evaluate(obs, act)  # raises PriorRejected above the failure limit
         self.modes.add(result.mode)
@@ -189,22 +190,22 @@ class SyntheticTransitions:
             self.errors.extend(result.errors[: 10 - len(self.errors)])
         return obs, act, result.next_obs, result.ok
 
-    def raw_chunk(self, index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Inputs and the prior's raw outputs ``ô`` of chunk ``index``, failed rows dropped."""
+    def raw_block(self, index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Inputs and the prior's raw outputs ``ô`` of block ``index``, failed rows dropped."""
         obs, act, next_obs, ok = self._evaluate(index)
         if ok.all():  # the usual case: no copies
             return obs, act, next_obs
         return obs[ok], act[ok], next_obs[ok]
 
     def fit_statistics(self, progress: Callable[[int], Any] | None = None) -> TargetStatistics:
-        """Pass 1: run every chunk through the prior once and compute the target statistics.
+        """Pass 1: run every block through the prior once and compute the target statistics.
 
-        ``progress(rows)`` is called after each chunk. Keeps the float32 targets when ``in_memory``.
+        ``progress(rows)`` is called after each block. Keeps the float32 targets when ``in_memory``.
         """
         acc = _ChanAccumulator(self.obs_dim)
         offset: np.ndarray | None = None
         self.rows_used, self.n_failed, self._targets, self._ok = [], 0, [], {}
-        for index in range(self.n_chunks):
+        for index in range(self.n_blocks):
             obs, act, next_obs, ok = self._evaluate(index)
             del obs, act  # regenerated from (seed, index) when read
             if not ok.all():
@@ -213,16 +214,16 @@ class SyntheticTransitions:
                     self._ok[index] = ok
             acc.add(next_obs)
             self.rows_used.append(len(next_obs))
-            self.n_failed += self.chunk_size(index) - len(next_obs)
+            self.n_failed += self.block_size(index) - len(next_obs)
             if self.in_memory:
-                # float32 relative to the first chunk's mean: precision follows the spread, not the offset
+                # float32 relative to the first block's mean: precision follows the spread, not the offset
                 offset = next_obs.mean(axis=0) if offset is None or not np.isfinite(offset).all() else offset
                 target = np.empty(next_obs.shape, np.float32)
                 np.subtract(next_obs, offset, out=target, casting="same_kind")
                 self._targets.append(target)
-            del next_obs, ok  # before the next chunk is built
+            del next_obs, ok  # before the next block is built
             if progress is not None:
-                progress(self.chunk_size(index))
+                progress(self.block_size(index))
         if acc.n == 0:
             raise ValueError("the prior failed on every synthetic input: nothing to pretrain on")
         self.statistics = acc.statistics()
@@ -232,15 +233,19 @@ class SyntheticTransitions:
             target[...] = self.statistics.normalise(raw, self.obs_clip, in_place=True)
         return self.statistics
 
-    def chunk(self, index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(obs, act, target)`` float32 of chunk ``index``; targets normalised and clipped."""
+    def block(self, index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(obs, act, target)`` float32 of block ``index``; targets normalised and clipped."""
         if self.statistics is None:
-            raise RuntimeError("call fit_statistics() before reading chunks")
+            raise RuntimeError("call fit_statistics() before reading blocks")
         if self.in_memory:
             obs, act = self.inputs(index)
             if index in self._ok:
                 obs, act = obs[self._ok[index]], act[self._ok[index]]
             return obs.astype(np.float32), act.astype(np.float32), self._targets[index]
-        obs, act, next_obs = self.raw_chunk(index)  # regenerated from (seed, index)
+        obs, act, next_obs = self.raw_block(index)  # regenerated from (seed, index)
         return (obs.astype(np.float32), act.astype(np.float32),
                 self.statistics.normalise(next_obs, self.obs_clip, in_place=True))
+
+    # the names before blocks were called blocks (issue 16); tests/test_formulas_distill.py reads them
+    n_chunks = n_blocks
+    chunk = block

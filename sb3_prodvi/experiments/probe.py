@@ -9,8 +9,8 @@ Choices, where the paper is silent:
 * **Data**: one Deep-TD3 agent (``make_env(env, normalize=False)``, ``replay_steps`` env steps,
   seeded by ``agent_seed``) serves every probe seed, or a saved SB3 replay buffer. Inputs and
   targets are normalised with one mean/std, computed over every stored observation of the
-  buffer (``std`` below 1e-8 counts as 1), and clipped to ±10; actions stay as SB3 stores them
-  ([-1, 1]). A random ``holdout_fraction`` of the transitions is held out.
+  buffer (``std`` below 1e-8 counts as 1), and clipped to ±``clip`` (NormMethod's, 10); actions
+  stay as SB3 stores them ([-1, 1]). A random ``holdout_fraction`` of the transitions is held out.
 * **Networks**: the distilled pair comes from :func:`distilled_modules`, which shares the
   pretraining cache of :func:`~sb3_prodvi.distill.pretrain.pretrain_from_prior` (same key), seeded
   by the probe seed. The scratch pair is a fresh init under a seed derived from the probe seed
@@ -144,28 +144,18 @@ def load_replay(path: str) -> Any:
 def distilled_modules(prior: Any, action_bounds: tuple[np.ndarray, np.ndarray], config: ProbeConfig, seed: int,
                       cache_dir: str | None = None, use_cache: bool = True, progress: bool = False
                       ) -> tuple[nn.Module, nn.Module, dict[str, Any]]:
-    """The pre-shrink encoder + decoder distilled from ``prior`` (cached as ``pretrain_from_prior``
-    caches them: a model of these widths on an env with ``action_bounds`` shares the entry).
-    Returns ``(encoder, decoder, report dict)``; ``report["cache_hit"]`` says whether it was loaded."""
-    from pathlib import Path
-
-    from sb3_prodvi.distill.cache import cache_key, default_cache_dir, load_cached, pretraining_fields, save_cached
+    """The pre-shrink encoder + decoder distilled from ``prior`` by
+    :func:`~sb3_prodvi.distill.pretrain.pretrained_modules`, the cache-or-train step of
+    ``pretrain_from_prior`` (a model of these widths on an env with ``action_bounds`` shares the
+    entry). Returns ``(encoder, decoder, report dict)``; ``report["cache_hit"]`` says whether it was loaded."""
     from sb3_prodvi.distill.config import DistillConfig
-    from sb3_prodvi.distill.pretrain import _fresh_modules, pretrain_state_action_modules
+    from sb3_prodvi.distill.pretrain import pretrained_modules
 
-    dc = DistillConfig(n_synthetic=config.n_synthetic, epochs=config.distill_epochs, seed=seed)
-    obs_dim, act_dim = prior.obs_dim, prior.act_dim
-    fields = pretraining_fields(prior.source, getattr(prior, "description", ""), obs_dim, act_dim, config.hidden_dim,
-                                config.z_dim, dc, (prior.action_low, prior.action_high), action_bounds, None)
-    path = (Path(cache_dir).expanduser() if cache_dir else default_cache_dir()) / f"{cache_key(fields)}.pt"
-    encoder, decoder = _fresh_modules(obs_dim, act_dim, config.hidden_dim, config.z_dim, seed)
-    cached = load_cached(path, fields, encoder, decoder) if use_cache else None
-    if cached is not None:
-        return encoder, decoder, {**cached, "cache_hit": True, "cache_path": str(path)}
-    encoder, decoder, report = pretrain_state_action_modules(prior, config.hidden_dim, config.z_dim, dc,
-                                                              progress=progress, encoder_action_bounds=action_bounds)
-    saved = use_cache and save_cached(path, fields, encoder, decoder, asdict(report))
-    return encoder, decoder, {**asdict(report), "cache_hit": False, "cache_path": str(path) if saved else None}
+    distill = DistillConfig(n_synthetic=config.n_synthetic, epochs=config.distill_epochs, seed=seed)
+    encoder, decoder, report = pretrained_modules(prior, config.hidden_dim, config.z_dim, distill,
+                                                  encoder_action_bounds=action_bounds, cache_dir=cache_dir,
+                                                  use_cache=use_cache, progress=progress)
+    return encoder, decoder, asdict(report)
 
 
 class Predictor(nn.Module):
@@ -188,12 +178,12 @@ def probe_networks(encoder: nn.Module, decoder: nn.Module, seed: int) -> tuple[P
 
     Scratch: a fresh init of the same architecture (seed derived from ``seed``). Prior arm: copies
     of the distilled encoder and decoder whose last decoder layer is the scratch one's."""
-    from sb3_prodvi.distill.pretrain import _fresh_modules
+    from sb3_prodvi.distill.pretrain import fresh_modules
 
     obs_act = encoder.net[0].in_features
     obs_dim = decoder.net[-1].out_features
     hidden, z = decoder.net[0].out_features, decoder.net[0].in_features
-    s_enc, s_dec = _fresh_modules(obs_dim, obs_act - obs_dim, hidden, z, _scratch_seed(seed))
+    s_enc, s_dec = fresh_modules(obs_dim, obs_act - obs_dim, hidden, z, _scratch_seed(seed))
     p_enc, p_dec = copy.deepcopy(encoder).cpu(), copy.deepcopy(decoder).cpu()
     p_dec.net[-1].load_state_dict(s_dec.net[-1].state_dict())
     return Predictor(p_enc, p_dec), Predictor(s_enc, s_dec)

@@ -20,8 +20,8 @@ from sb3_prodvi.common.algorithm import (
     EncoderCriticAlgorithm, encoder_critic_constructor_defaults, frozen_parameters, prepare_normalized_env,
     refuse_memory_optimized_buffer,
 )
+from sb3_prodvi.envs import make_env
 from sb3_prodvi.hyperparams import OPTIM, VALUE
-from sb3_prodvi.distill import apply_prior
 from sb3_prodvi.sac.policies import MlpPolicy, ProDVISACPolicy
 
 SelfProDVISAC = TypeVar("SelfProDVISAC", bound="ProDVISAC")
@@ -42,9 +42,13 @@ class ProDVISAC(EncoderCriticAlgorithm, SAC):
         (default ``None``: SAC explores through its stochastic policy).
     :param use_sde: gSDE exploration in the actor, as in SB3's SAC (the critic does not depend on it);
         ``sde_sample_freq`` and ``use_sde_at_warmup`` as in SB3. Not used in the paper.
+    :param huber_delta: the Huber loss's delta on both value heads (``VALUE.huber_delta``, paper 1).
+    :param grad_clip_norm: L2 norm each of encoder, value heads and decoder is clipped to
+        (``VALUE.grad_clip_norm``, paper 20). Both are saved with the model.
     :param prior: a :class:`~sb3_prodvi.prior.store.Prior` (``load_prior(env_id)``): distil it into the
-        encoder after construction (:func:`~sb3_prodvi.distill.pretrain.pretrain_from_prior`); not saved,
-        ``prior_info`` (env id, k, hash, kwargs, report) is. ``prior_kwargs``: its keyword arguments.
+        encoder after construction (:func:`~sb3_prodvi.distill.pretrain.apply_prior`); not saved,
+        ``prior_info`` (env id, k, hash, settings, report) is. ``prior_kwargs``: the distillation's
+        settings by name (``DistillConfig`` fields, ``shrink_alpha``, ``sandbox``, ``cache_dir``, ...).
     :param compile: ``torch.compile`` the update's steps (target, value loss, actor objective) as
         whole graphs: the same math and random numbers, a one-off compile, then a few % faster on a
         CPU (the update is matmul-bound there; see ``benchmarks/RESULTS.md``). Falls back to eager
@@ -58,6 +62,7 @@ class ProDVISAC(EncoderCriticAlgorithm, SAC):
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MlpPolicy}
+    env_factory = staticmethod(make_env)
     policy: ProDVISACPolicy
 
     def __init__(
@@ -85,6 +90,8 @@ class ProDVISAC(EncoderCriticAlgorithm, SAC):
         target_update_interval: int = VALUE.target_update_interval,
         tau: float | None = None,
         n_steps: int = VALUE.n_step,
+        huber_delta: float = VALUE.huber_delta,
+        grad_clip_norm: float = VALUE.grad_clip_norm,
         prior: Any = None,
         prior_kwargs: dict[str, Any] | None = None,
         compile: bool = False,  # noqa: A002 - the documented argument name
@@ -102,7 +109,7 @@ class ProDVISAC(EncoderCriticAlgorithm, SAC):
         )
         super().__init__(
             policy,
-            prepare_normalized_env(env, verbose),
+            prepare_normalized_env(env, make_env),
             learning_rate=learning_rate,
             buffer_size=buffer_size,
             learning_starts=learning_starts,
@@ -127,13 +134,18 @@ class ProDVISAC(EncoderCriticAlgorithm, SAC):
             _init_setup_model=False,
         )
         # SAC explores through its stochastic policy: no extra action noise unless action_noise is given
-        self._init_encoder_critic(aux, aux_coef, 0.0, target_update_interval, tau, n_steps)
+        self._init_encoder_critic(aux, aux_coef, 0.0, target_update_interval, tau, n_steps,
+                                  huber_delta, grad_clip_norm)
         self.prior, self.prior_kwargs, self.prior_info = prior, dict(prior_kwargs or {}), None
         self._init_compile(compile)
         if _init_setup_model:
             self._setup_model()
-            # distil the prior into the fresh encoder (not on load(): the saved weights follow)
-            self.prior_info = apply_prior(self, prior, self.prior_kwargs)
+            if prior is not None or self.prior_kwargs:
+                # distil the prior into the fresh encoder (not on load(): the saved weights follow);
+                # the stage is imported only here, so importing the algorithm loads none of it
+                from sb3_prodvi.distill.pretrain import apply_prior
+
+                self.prior_info = apply_prior(self, prior, self.prior_kwargs)
 
     def _entropy_coef_step(self, log_prob: th.Tensor) -> th.Tensor:
         """Automatic entropy tuning (as SB3's SAC); returns the coefficient to use this update."""

@@ -1,0 +1,91 @@
+"""Issue 16's newcomer test, literally: a default changed by one edit of ``hyperparams.py`` reaches
+the component that uses it (and an old saved model keeps what it was saved with).
+
+Each test copies the package, makes the one edit a newcomer would make to the copy's
+``hyperparams.py`` and runs real code against the copy in a fresh interpreter (real MuJoCo envs,
+real training steps). A component that ignored the setting, or kept a second copy of the number,
+turns these red.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import sb3_prodvi
+
+PACKAGE = Path(sb3_prodvi.__file__).parent
+
+
+def package_with(tmp_path: Path, old: str, new: str) -> Path:
+    """A copy of the package whose ``hyperparams.py`` has ``old`` replaced by ``new`` (once)."""
+    root = tmp_path / "edited"
+    shutil.copytree(PACKAGE, root / "sb3_prodvi", ignore=shutil.ignore_patterns("__pycache__"))
+    settings = root / "sb3_prodvi" / "hyperparams.py"
+    text = settings.read_text(encoding="utf-8")
+    assert text.count(old) == 1, f"{old!r} is not one line of hyperparams.py any more: update this test"
+    settings.write_text(text.replace(old, new), encoding="utf-8")
+    return root
+
+
+def run_with(root: Path, code: str, *args: str) -> str:
+    """Run ``code`` in a fresh interpreter that imports the package from ``root``; its stdout."""
+    prelude = f"import sb3_prodvi; assert sb3_prodvi.__file__.startswith({str(root)!r}), sb3_prodvi.__file__\n"
+    env = {**os.environ, "PYTHONPATH": str(root), "OMP_NUM_THREADS": "1"}
+    out = subprocess.run([sys.executable, "-c", prelude + textwrap.dedent(code), *args], capture_output=True,
+                         text=True, timeout=600, cwd=root, env=env)
+    assert out.returncode == 0, out.stderr[-3000:]
+    return out.stdout
+
+
+def test_a_the_lap_priority_exponent_is_one_edit(tmp_path):
+    """(a) ``LAPSettings.priority_exponent`` 0.4 -> 0.6: the buffer a ProDVI model builds, and the
+    priorities its value updates write, use 0.6."""
+    root = package_with(tmp_path, "priority_exponent: float = 0.4", "priority_exponent: float = 0.6")
+    run_with(root, """
+        import torch as th
+        from sb3_prodvi import ProDVITD3, make_env
+        model = ProDVITD3("MlpPolicy", make_env("Pendulum-v1", seed=0), learning_starts=64, batch_size=32,
+                          buffer_size=500, seed=0, policy_kwargs=dict(hidden_dim=16, z_dim=16))
+        model.learn(80)
+        buffer = model.replay_buffer
+        assert model.n_updates > 0 and buffer.priority_exponent == 0.6, buffer.priority_exponent
+        buffer.sample(8)
+        buffer.update_priorities_from_td(th.full((8,), 1e6))  # far above any TD error of the run
+        assert abs(buffer.max_priority / 1e6 ** 0.6 - 1) < 1e-5, buffer.max_priority  # float32 td
+    """)
+
+
+def test_c_normmethod_clip_10_to_5_is_one_edit_and_old_models_keep_10(tmp_path):
+    """(c) ``NormMethodSettings.clip_obs`` 10 -> 5: new envs clip at 5 and the synthetic data too
+    (its clip is NormMethod's, not a second number); a model saved with 10 says and uses 10."""
+    from sb3_prodvi import ProDVITD3, make_env
+
+    old_model = ProDVITD3("MlpPolicy", make_env("Hopper-v5", seed=0), learning_starts=50, batch_size=32,
+                          buffer_size=500, seed=0, policy_kwargs=dict(hidden_dim=16, z_dim=16))
+    old_model.learn(120)
+    old_model.save(tmp_path / "saved_with_10.zip")
+
+    root = package_with(tmp_path, "clip_obs: float = 10.0", "clip_obs: float = 5.0")
+    run_with(root, """
+        import sys
+        import numpy as np
+        from sb3_prodvi import ProDVITD3, make_env
+        from sb3_prodvi.distill import DistillConfig
+        from sb3_prodvi.experiments.probe import ProbeConfig
+        from sb3_prodvi.hyperparams import PRODVI
+        huge = np.full((1, 11), 1e6)
+
+        env = make_env("Hopper-v5", seed=0)
+        assert env.settings.clip_obs == 5.0 and np.abs(env.normalize_obs(huge)).max() == 5.0
+        assert PRODVI.obs_clip == DistillConfig().obs_clip == ProbeConfig().clip == 5.0
+
+        old = ProDVITD3.load(sys.argv[1], env="Hopper-v5")
+        norm = old.get_vec_normalize_env()
+        assert norm.settings.clip_obs == 10.0 and np.abs(norm.normalize_obs(huge)).max() == 10.0
+        assert norm.settings.iqr_factor == 1.5 and norm.settings.min_episodes_for_exclusion == 10
+    """, str(tmp_path / "saved_with_10.zip"))
