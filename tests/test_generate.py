@@ -359,3 +359,44 @@ def test_a_program_that_hangs_is_timed_out_and_repaired(tmp_path):
     repair_text = server.requests[2]["body"]["messages"][2]["content"]
     assert "no answer within the 1 s wall-clock limit" in repair_text and "while True" in repair_text
     assert prior.meta["sampling"]["repair_rounds"] == 1
+
+
+# ----------------------------------------------------------------------------- one client policy (newcomer e)
+
+
+def test_the_cli_and_the_python_api_build_the_same_client_settings(tmp_path, monkeypatch, capsys):
+    """``prodvi generate`` and ``generate_prior`` with their defaults use ``LLM``: same timeout,
+    retries, backoff, temperature and key variable, as recorded in meta.json and sent."""
+    from sb3_prodvi.cli import build_parser, main
+    from sb3_prodvi.prior.generate import llm_settings_from_args
+
+    monkeypatch.setenv(LLM.api_key_env, "sk-test")
+    assert llm_settings_from_args(build_parser().parse_args(["generate", "Pendulum-v1", "--model", "m"])) == LLM
+    script = [(200, ANALYSIS, "stop"), (200, PROGRAM, "stop")]
+    with FakeChatServer(script) as server:
+        (from_python,) = generate_prior("Pendulum-v1", model="fake-model", base_url=server.base_url,
+                                        root=tmp_path / "python", progress=False)
+        assert main(["generate", "Pendulum-v1", "--model", "fake-model", "--base-url", server.base_url,
+                     "--out", str(tmp_path / "cli")]) == 0
+    from_cli = load_prior("Pendulum-v1", root=tmp_path / "cli")
+    assert from_cli.meta["sampling"] == from_python.meta["sampling"]
+    assert {k: from_cli.meta["sampling"][k] for k in dataclasses.asdict(LLM)} == dataclasses.asdict(LLM)
+    assert {r["body"]["temperature"] for r in server.requests} == {LLM.temperature}
+    assert {r["auth"] for r in server.requests} == {"Bearer sk-test"}  # both read LLM.api_key_env
+
+
+def test_the_cli_and_the_python_api_retry_alike(tmp_path, monkeypatch):
+    """One retry policy: ``--max-retries 1`` and ``LLM`` with ``max_retries=1`` both send 2 requests."""
+    from sb3_prodvi.cli import main
+
+    monkeypatch.setenv("PRODVI_TEST_KEY", "sk-test")
+    llm = dataclasses.replace(LLM, max_retries=1, api_key_env="PRODVI_TEST_KEY", backoff_s=0.01)
+    with FakeChatServer([(500, "boom", None)]) as server:
+        with pytest.raises(GenerationError, match=r"after 2 attempts \(1 \+ max_retries=1\)"):
+            generate_prior("Pendulum-v1", model="m", base_url=server.base_url, llm=llm, root=tmp_path / "py",
+                           progress=False)
+        python_requests = len(server.requests)
+        assert main(["generate", "Pendulum-v1", "--model", "m", "--base-url", server.base_url, "--max-retries", "1",
+                     "--api-key-env", "PRODVI_TEST_KEY", "--out", str(tmp_path / "cli")]) == 1
+    assert python_requests == 2 and len(server.requests) - python_requests == 2
+    assert main(["generate", "Pendulum-v1", "--model", "m", "--timeout", "5"]) == 2  # renamed: --llm-timeout
