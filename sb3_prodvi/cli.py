@@ -25,6 +25,7 @@ from sb3_prodvi._cli_args import (  # the shared validators and help formatter
     _non_negative,
     _positive,
     _positive_float,
+    _Renamed,
     _seed,
     _unit_float,
 )
@@ -164,6 +165,7 @@ def _add_generate(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--api-key-env", default=LLM.api_key_env, help="environment variable holding the key")
     p.add_argument("--llm-timeout", type=_positive_float, default=LLM.llm_timeout_s, metavar="SECONDS",
                    help="seconds per LLM request")
+    p.add_argument("--timeout", action=_Renamed, new="--llm-timeout", help=argparse.SUPPRESS)
     p.add_argument("--max-retries", type=_non_negative, default=LLM.max_retries,
                    help="retries per LLM request after the first try")
     p.add_argument("--sandbox-timeout", type=_positive_float, default=SANDBOX.sandbox_timeout_s, metavar="SECONDS",
