@@ -3,8 +3,8 @@
 rl-zoo3 has no plugin mechanism, so :func:`register` adds what it needs before calling rl-zoo3's
 own ``train`` / ``enjoy`` / ``record_video``, and every other flag passes through unchanged:
 
-* the algorithms ``prodvi_td3``, ``prodvi_sac``, ``deep_td3``, ``deep_sac`` in ``rl_zoo3.ALGOS``,
-  and Optuna samplers for ``prodvi_td3`` / ``prodvi_sac`` that propose only arguments these
+* the registry's algorithms (``prodvi_td3``, ``prodvi_sac``, ``deep_td3``, ``deep_sac``) in
+  ``rl_zoo3.ALGOS``, and Optuna samplers for the ProDVI ones that propose only arguments these
   algorithms take (:func:`sample_prodvi_params`);
 * an ``ExperimentManager`` subclass that understands two YAML keys of ours:
 
@@ -19,6 +19,9 @@ own ``train`` / ``enjoy`` / ``record_video``, and every other flag passes throug
   ``config.yml`` and restore the normaliser statistics saved inside the loaded model's zip.
 
 ``train`` reads ``zoo_configs/<algo>.yml`` shipped with the package unless ``--conf-file`` is given.
+As in rl-zoo3's own files, an entry holds only what differs from the algorithm's defaults for that
+task (the defaults are the paper's, :mod:`sb3_prodvi.hyperparams`); an entry without
+``n_timesteps`` runs the task's default budget (:func:`sb3_prodvi.registry.default_budget`).
 """
 
 from __future__ import annotations
@@ -27,17 +30,14 @@ import sys
 import threading
 from typing import Any
 
+from sb3_prodvi import registry
 from sb3_prodvi._extras import require
 
 __all__ = ["ALGORITHMS", "main", "register", "sample_prodvi_params"]
 
-#: rl-zoo3 name -> (module, class)
-ALGORITHMS = {
-    "prodvi_td3": ("sb3_prodvi.td3", "ProDVITD3"),
-    "prodvi_sac": ("sb3_prodvi.sac", "ProDVISAC"),
-    "deep_td3": ("sb3_prodvi.deep", "DeepTD3"),
-    "deep_sac": ("sb3_prodvi.deep", "DeepSAC"),
-}
+#: the rl-zoo3 names of our algorithms (the registry's), each with its zoo_configs/<name>.yml
+ALGORITHMS: tuple[str, ...] = registry.algorithm_names()
+DEFAULT_ALGO = "prodvi_td3"  # without --algo, as rl-zoo3 itself defaults to one
 # rl-zoo3 keys that build envs its own way: refused next to `make_env`
 _ENV_KEYS = ("normalize", "env_wrapper", "vec_env_wrapper", "frame_stack")
 
@@ -62,13 +62,13 @@ def sample_prodvi_params(trial: Any, n_actions: int, n_envs: int, additional_arg
     }
     if context.get("aux", True):  # 'w/o Aux' has no aux coefficient to tune
         params["aux_coef"] = trial.suggest_float("aux_coef", 0.5, 20.0, log=True)
-    if context.get("algo") == "prodvi_td3":
+    if context.get("algo") in {spec.name for spec in registry.ALGORITHMS if spec.family == "td3"}:
         params["policy_delay"] = trial.suggest_categorical("policy_delay", [1, 2, 3])
         params["target_policy_noise"] = trial.suggest_float("target_policy_noise", 0.1, 0.4)
         params["exploration_noise"] = trial.suggest_float("exploration_noise", 0.05, 0.3)
     if context.get("prior") is not None:
         params["prior_kwargs"] = {**context.get("prior_kwargs", {}),
-                                  "alpha": trial.suggest_categorical("shrink_alpha", [0.2, 0.5, 0.8, 1.0])}
+                                  "shrink_alpha": trial.suggest_categorical("shrink_alpha", [0.2, 0.5, 0.8, 1.0])}
     _trial.env_overrides = {"queue_size": trial.suggest_categorical("queue_size", [50, 200, 400])}
     return params
 
@@ -79,7 +79,7 @@ def _convert_trial_params(params: dict[str, Any]) -> dict[str, Any]:
     updates that the manager merges into the YAML's ``prior_kwargs`` and ``make_env``."""
     out = {k: v for k, v in params.items() if k not in ("shrink_alpha", "queue_size")}
     if "shrink_alpha" in params:
-        out[_PRIOR_KWARGS_UPDATE] = {"alpha": params["shrink_alpha"]}
+        out[_PRIOR_KWARGS_UPDATE] = {"shrink_alpha": params["shrink_alpha"]}
     if "queue_size" in params:
         out[_MAKE_ENV_UPDATE] = {"queue_size": params["queue_size"]}
     return out
@@ -95,6 +95,12 @@ def _experiment_manager_class() -> type:
         """rl-zoo3's manager plus the ``make_env`` and ``prior`` YAML keys (see the module docstring)."""
 
         make_env_kwargs: dict[str, Any] | None = None
+
+        def read_hyperparameters(self):
+            hyperparams, saved = super().read_hyperparameters()
+            if "n_timesteps" not in hyperparams:  # rl-zoo3 needs one: the task's budget from the registry
+                hyperparams["n_timesteps"] = saved["n_timesteps"] = registry.default_budget(self.env_name.gym_id)
+            return hyperparams, saved
 
         def _preprocess_hyperparams(self, hyperparams: dict[str, Any]):
             hyperparams = dict(hyperparams)
@@ -191,9 +197,8 @@ def _remember_model_path(original):
 
 def register() -> None:
     """Add the four algorithms, their samplers and the env handling to rl-zoo3 (idempotent)."""
-    import importlib
-
     require("rl_zoo3", "zoo", "the rl-zoo3 entry point")
+    import sb3_prodvi
     import rl_zoo3
     import rl_zoo3.hyperparams_opt as opt
     import rl_zoo3.train
@@ -203,11 +208,11 @@ def register() -> None:
         import shimmy  # noqa: F401
     except ImportError:
         pass
-    for name, (module, cls) in ALGORITHMS.items():
-        rl_zoo3.ALGOS[name] = getattr(importlib.import_module(module), cls)
-    for name in ("prodvi_td3", "prodvi_sac"):
-        opt.HYPERPARAMS_SAMPLER[name] = sample_prodvi_params
-        opt.HYPERPARAMS_CONVERTER[name] = _convert_trial_params
+    for spec in registry.ALGORITHMS:
+        rl_zoo3.ALGOS[spec.name] = getattr(sb3_prodvi, spec.public_name)
+        if spec.is_prodvi:
+            opt.HYPERPARAMS_SAMPLER[spec.name] = sample_prodvi_params
+            opt.HYPERPARAMS_CONVERTER[spec.name] = _convert_trial_params
     if getattr(utils.create_test_env, "__module__", "") != __name__:
         test_env = _create_test_env(utils.create_test_env)
         utils.create_test_env = rl_zoo3.create_test_env = test_env
@@ -219,7 +224,7 @@ def _default_conf(args: list[str]) -> list[str]:
     """``--conf-file`` pointing at the shipped ``zoo_configs/<algo>.yml`` unless one is given."""
     if any(a in ("-conf", "--conf-file") or a.startswith("--conf-file=") for a in args):
         return args
-    algo = "prodvi_td3"
+    algo = DEFAULT_ALGO
     for i, a in enumerate(args):
         if a == "--algo" and i + 1 < len(args):
             algo = args[i + 1]
@@ -263,7 +268,7 @@ def main(argv: list[str] | None = None) -> int:
     if command == "train":
         rest = _default_conf(rest)
     elif not any(a == "--algo" or a.startswith("--algo=") for a in rest):
-        rest = ["--algo", "prodvi_td3", *rest]
+        rest = ["--algo", DEFAULT_ALGO, *rest]
     old_argv = sys.argv
     sys.argv = [f"prodvi zoo {command}", *rest]
     try:

@@ -14,59 +14,80 @@ import yaml
 
 pytest.importorskip("rl_zoo3")
 
-from sb3_prodvi import zoo  # noqa: E402
+from sb3_prodvi import registry, zoo  # noqa: E402
 from sb3_prodvi._data import data_dir  # noqa: E402
 from sb3_prodvi.common.normalize import find_normmethod  # noqa: E402
 
-GYM = ["Ant-v5", "HalfCheetah-v5", "Hopper-v5", "Humanoid-v5", "Walker2d-v5"]
-DMC = [f"dm_control/dog-{t}-v0" for t in ("run", "stand", "trot", "walk")] + [
-    f"dm_control/humanoid-{t}-v0" for t in ("run", "stand", "walk")
-]
 TINY = {"learning_starts": 100, "buffer_size": 2000, "policy_kwargs": "dict(hidden_dim=16, z_dim=16)"}
+SHARED = ("policy", "make_env", "n_timesteps")  # what an entry states besides what differs from the defaults
 
 
 def _configs():
     return {algo: yaml.safe_load((data_dir("zoo_configs") / f"{algo}.yml").read_text()) for algo in zoo.ALGORITHMS}
 
 
-def test_every_config_has_the_paper_tasks_with_numbers_not_strings():
-    for algo, config in _configs().items():
-        assert set(GYM + DMC) <= set(config), algo
+def _manager(algo: str, env_id: str, tmp_path):
+    """rl-zoo3's own manager (ours, once registered) reading the shipped config, as `prodvi zoo train` does."""
+    import argparse
+
+    import rl_zoo3.train
+
+    zoo.register()
+    return rl_zoo3.train.ExperimentManager(argparse.Namespace(), algo, env_id, str(tmp_path / "logs"), verbose=0,
+                                           config=str(data_dir("zoo_configs") / f"{algo}.yml"))
+
+
+def test_every_config_has_every_registry_task_with_only_what_differs(tmp_path, capsys):
+    """rl-zoo3's convention: an entry lists what differs from the algorithm's defaults; the budget
+    of a task comes from the registry."""
+    import inspect
+
+    import sb3_prodvi
+
+    for spec in registry.ALGORITHMS:
+        config = _configs()[spec.name]
+        assert set(registry.task_ids()) <= set(config), spec.name
+        defaults = {name: p.default for name, p in inspect.signature(getattr(sb3_prodvi, spec.public_name)).parameters.items()}
         for env_id, entry in config.items():
-            assert entry["n_timesteps"] == (500_000 if env_id.startswith("dm_control/") else 1_000_000)
-            assert isinstance(entry["learning_rate"], float) and entry["learning_rate"] == 3e-4
-            assert entry["learning_starts"] == 25_000
-            if algo.startswith("prodvi"):
-                dmc = env_id.startswith("dm_control/")
-                assert entry["aux_coef"] == (2.0 if dmc else 10.0)
-                assert entry["make_env"] == {"normalize": True, "queue_size": 400 if dmc else 200}
+            assert entry["make_env"]["normalize"] is spec.is_prodvi, (spec.name, env_id)
+            for key in set(entry) - set(SHARED):
+                assert key in defaults and entry[key] != defaults[key], (spec.name, env_id, key)
+        for env_id in registry.task_ids():
+            hyperparams, saved = _manager(spec.name, env_id, tmp_path).read_hyperparameters()
+            assert hyperparams["n_timesteps"] == saved["n_timesteps"] == registry.task(env_id).default_budget
+    capsys.readouterr()
 
 
-def test_every_config_entry_builds_its_model():
-    """Each entry's keys go to the constructor (as rl-zoo3 passes them), so a misspelt key fails here."""
+def test_every_config_entry_builds_the_papers_model():
+    """Each entry's keys go to the constructor (as rl-zoo3 passes them), so a misspelt key fails
+    here, and what an entry leaves out is the paper's value (the domain's for aux and the queue)."""
     zoo.register()
     import rl_zoo3
     from rl_zoo3.exp_manager import ExperimentManager
 
     from sb3_prodvi.envs import make_env
+    from sb3_prodvi.hyperparams import NETWORK, OPTIM, VALUE, domain_defaults
 
     envs = {}
     for algo, config in _configs().items():
-        for env_id in GYM + DMC:
+        for env_id in registry.task_ids():
             entry = dict(config[env_id])
             env_spec = entry.pop("make_env")
-            entry.pop("n_timesteps")
-            entry["policy_kwargs"] = eval(entry["policy_kwargs"]) if "policy_kwargs" in entry else {}
-            entry["policy_kwargs"].update(hidden_dim=8, z_dim=8) if algo.startswith("prodvi") else entry["policy_kwargs"].update(net_arch=[8, 8])
-            entry["buffer_size"] = 10
+            entry.pop("n_timesteps", None)
             entry = ExperimentManager._preprocess_schedules(entry)
             key = (env_id, tuple(sorted(env_spec.items())))
             if key not in envs:
                 envs[key] = make_env(env_id, **env_spec)
-            model = rl_zoo3.ALGOS[algo](env=envs[key], **entry)
-            if algo.startswith("prodvi"):
-                assert find_normmethod(model.env).stats.queue_size == env_spec["queue_size"]
-                assert model.aux_coef == config[env_id]["aux_coef"]
+            model = rl_zoo3.ALGOS[algo](env=envs[key], buffer_size=10, **entry)  # a small buffer: memory
+            assert (model.learning_starts, model.batch_size, model.gamma) == \
+                (OPTIM.learning_starts, OPTIM.batch_size, VALUE.gamma), (algo, env_id)
+            assert model.lr_schedule(1.0) == OPTIM.learning_rate
+            if registry.algorithm(algo).is_prodvi:
+                domain = domain_defaults(env_id)
+                assert find_normmethod(model.env).stats.queue_size == domain.norm_queue_size
+                assert model.aux_coef == domain.aux_coef
+                assert model.policy.hidden_dim == model.policy.z_dim == NETWORK.hidden_dim
+            del model
     for env in envs.values():
         env.close()
 
@@ -172,7 +193,7 @@ def test_the_sampler_proposes_only_arguments_the_algorithms_take():
             "policy_delay": 2, "target_policy_noise": 0.2, "exploration_noise": 0.1, "shrink_alpha": 0.5,
             "queue_size": 200}), 3, 1, {})
         assert set(params) <= set(inspect.signature(cls.__init__).parameters), algo
-        assert params["prior_kwargs"] == {"n_synthetic": 10, "alpha": 0.5}
+        assert params["prior_kwargs"] == {"n_synthetic": 10, "shrink_alpha": 0.5}
         assert zoo._trial.env_overrides == {"queue_size": 200}
     zoo._trial.context, zoo._trial.env_overrides = {}, {}
 
@@ -207,7 +228,7 @@ def test_prodvi_zoo_subcommand_passes_flags_through(tmp_path):
 
 
 def test_a_tuned_trial_merges_into_the_yaml_prior_kwargs_and_make_env(tmp_path):
-    """rl-zoo3 replaces whole keys with a trial's parameters: alpha and the queue size must merge."""
+    """rl-zoo3 replaces whole keys with a trial's parameters: shrink_alpha and the queue size must merge."""
     params = zoo._convert_trial_params({"learning_rate": 1e-3, "shrink_alpha": 0.8, "queue_size": 50})
     zoo.register()
     import rl_zoo3.train
@@ -223,7 +244,7 @@ def test_a_tuned_trial_merges_into_the_yaml_prior_kwargs_and_make_env(tmp_path):
                                          "prior_kwargs": {"n_synthetic": 1000, "epochs": 1}, **params})
     finally:
         base._preprocess_hyperparams = original
-    assert seen["prior_kwargs"] == {"n_synthetic": 1000, "epochs": 1, "alpha": 0.8}
+    assert seen["prior_kwargs"] == {"n_synthetic": 1000, "epochs": 1, "shrink_alpha": 0.8}
     assert manager.make_env_kwargs == {"normalize": True, "queue_size": 50}
     assert seen["learning_rate"] == 1e-3 and "_make_env_update" not in seen
     manager.seed, manager.env_kwargs, manager.eval_env_kwargs, manager.save_path = 0, {}, {}, str(tmp_path)

@@ -1,173 +1,38 @@
 # Deep-SAC, the reference agent of the SAC table: vanilla SAC (Adam, MSE, Polyak targets, automatic
 # entropy) with 5-layer spectral-normalised value nets of width 450.
+#
+# rl-zoo3's convention: an entry holds only what differs from DeepSAC's defaults (the paper's,
+# sb3_prodvi/hyperparams.py); without n_timesteps, the task's default budget (sb3_prodvi/registry.py).
 # `make_env: {normalize: false}`: float32 observations, DMC flattening and action repeat, no normaliser.
 
+# every entry: the policy and the envs of sb3_prodvi.make_env; also the entry of any other Box env
+default: &deep
+  policy: MlpPolicy
+  make_env:
+    normalize: false
+
+# the paper's tasks (sb3_prodvi/registry.py): nothing differs from the defaults
 Ant-v5:
-  n_timesteps: 1000000
-  policy: MlpPolicy
-  make_env:
-    normalize: false
-  learning_rate: 3.0e-4
-  buffer_size: 1000000
-  learning_starts: 25000
-  batch_size: 256
-  gamma: 0.99
-  ent_coef: auto
-  tau: 0.005
-
+  <<: *deep
 HalfCheetah-v5:
-  n_timesteps: 1000000
-  policy: MlpPolicy
-  make_env:
-    normalize: false
-  learning_rate: 3.0e-4
-  buffer_size: 1000000
-  learning_starts: 25000
-  batch_size: 256
-  gamma: 0.99
-  ent_coef: auto
-  tau: 0.005
-
+  <<: *deep
 Hopper-v5:
-  n_timesteps: 1000000
-  policy: MlpPolicy
-  make_env:
-    normalize: false
-  learning_rate: 3.0e-4
-  buffer_size: 1000000
-  learning_starts: 25000
-  batch_size: 256
-  gamma: 0.99
-  ent_coef: auto
-  tau: 0.005
-
+  <<: *deep
 Humanoid-v5:
-  n_timesteps: 1000000
-  policy: MlpPolicy
-  make_env:
-    normalize: false
-  learning_rate: 3.0e-4
-  buffer_size: 1000000
-  learning_starts: 25000
-  batch_size: 256
-  gamma: 0.99
-  ent_coef: auto
-  tau: 0.005
-
+  <<: *deep
 Walker2d-v5:
-  n_timesteps: 1000000
-  policy: MlpPolicy
-  make_env:
-    normalize: false
-  learning_rate: 3.0e-4
-  buffer_size: 1000000
-  learning_starts: 25000
-  batch_size: 256
-  gamma: 0.99
-  ent_coef: auto
-  tau: 0.005
-
-dm_control/dog-run-v0:
-  n_timesteps: 500000
-  policy: MlpPolicy
-  make_env:
-    normalize: false
-  learning_rate: 3.0e-4
-  buffer_size: 1000000
-  learning_starts: 25000
-  batch_size: 256
-  gamma: 0.99
-  ent_coef: auto
-  tau: 0.005
-
+  <<: *deep
 dm_control/dog-stand-v0:
-  n_timesteps: 500000
-  policy: MlpPolicy
-  make_env:
-    normalize: false
-  learning_rate: 3.0e-4
-  buffer_size: 1000000
-  learning_starts: 25000
-  batch_size: 256
-  gamma: 0.99
-  ent_coef: auto
-  tau: 0.005
-
-dm_control/dog-trot-v0:
-  n_timesteps: 500000
-  policy: MlpPolicy
-  make_env:
-    normalize: false
-  learning_rate: 3.0e-4
-  buffer_size: 1000000
-  learning_starts: 25000
-  batch_size: 256
-  gamma: 0.99
-  ent_coef: auto
-  tau: 0.005
-
+  <<: *deep
 dm_control/dog-walk-v0:
-  n_timesteps: 500000
-  policy: MlpPolicy
-  make_env:
-    normalize: false
-  learning_rate: 3.0e-4
-  buffer_size: 1000000
-  learning_starts: 25000
-  batch_size: 256
-  gamma: 0.99
-  ent_coef: auto
-  tau: 0.005
-
-dm_control/humanoid-run-v0:
-  n_timesteps: 500000
-  policy: MlpPolicy
-  make_env:
-    normalize: false
-  learning_rate: 3.0e-4
-  buffer_size: 1000000
-  learning_starts: 25000
-  batch_size: 256
-  gamma: 0.99
-  ent_coef: auto
-  tau: 0.005
-
+  <<: *deep
+dm_control/dog-trot-v0:
+  <<: *deep
+dm_control/dog-run-v0:
+  <<: *deep
 dm_control/humanoid-stand-v0:
-  n_timesteps: 500000
-  policy: MlpPolicy
-  make_env:
-    normalize: false
-  learning_rate: 3.0e-4
-  buffer_size: 1000000
-  learning_starts: 25000
-  batch_size: 256
-  gamma: 0.99
-  ent_coef: auto
-  tau: 0.005
-
+  <<: *deep
 dm_control/humanoid-walk-v0:
-  n_timesteps: 500000
-  policy: MlpPolicy
-  make_env:
-    normalize: false
-  learning_rate: 3.0e-4
-  buffer_size: 1000000
-  learning_starts: 25000
-  batch_size: 256
-  gamma: 0.99
-  ent_coef: auto
-  tau: 0.005
-
-# any other Box env (e.g. your own): the Gym settings
-default:
-  n_timesteps: 1000000
-  policy: MlpPolicy
-  make_env:
-    normalize: false
-  learning_rate: 3.0e-4
-  buffer_size: 1000000
-  learning_starts: 25000
-  batch_size: 256
-  gamma: 0.99
-  ent_coef: auto
-  tau: 0.005
+  <<: *deep
+dm_control/humanoid-run-v0:
+  <<: *deep
