@@ -86,7 +86,7 @@ def test_smoke_learn_and_save_load(algo, tmp_path):
 def test_td3_exploration_noise_default_and_off():
     model = DeepTD3("MlpPolicy", "Pendulum-v1", policy_kwargs=TINY)
     assert model.action_noise is not None
-    assert np.allclose(model.action_noise._sigma, 0.1)
+    assert np.allclose(model.action_noise.sigma, 0.1)
     assert DeepTD3("MlpPolicy", "Pendulum-v1", policy_kwargs=TINY, exploration_noise=0).action_noise is None
 
 

@@ -166,12 +166,20 @@ def test_action_repeat_stops_at_episode_end():
     assert infos[0]["episode"]["l"] == 67
 
 
-def test_env_factories_pickle_for_subproc_vec_env():
-    """SubprocVecEnv ships the per-env builders to worker processes: they must pickle."""
-    import pickle
+@pytest.mark.parametrize("env_id", ["Pendulum-v1", "dm_control/cartpole-swingup-v0"])
+def test_make_env_runs_in_subprocesses(env_id):
+    """SubprocVecEnv ships the per-env builders to worker processes (they must pickle): real
+    subprocesses, with the same float32 observations and action repeat as in-process envs."""
+    from stable_baselines3.common.vec_env import SubprocVecEnv
 
-    from sb3_prodvi.envs import _env_factory
-
-    for env_id in ("Pendulum-v1", "dm_control/dog-run-v0"):
-        factory = pickle.loads(pickle.dumps(_env_factory(env_id, 2, {})))
-        assert factory.env_id == env_id and factory.action_repeat == 2
+    pytest.importorskip("shimmy") if env_id.startswith("dm_control/") else None
+    sub = make_env(env_id, n_envs=2, seed=0, normalize=False, action_repeat=2, vec_env_cls=SubprocVecEnv)
+    local = make_env(env_id, n_envs=2, seed=0, normalize=False, action_repeat=2)
+    try:
+        first, same = sub.reset(), local.reset()
+        assert first.dtype == np.float32 and np.array_equal(first, same)
+        action = np.zeros((2, *sub.action_space.shape), np.float32)
+        assert np.array_equal(sub.step(action)[0], local.step(action)[0])
+    finally:
+        sub.close()
+        local.close()

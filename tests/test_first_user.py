@@ -106,11 +106,11 @@ def test_learning_starts_at_or_past_the_run_warns_no_update(cls):
                 learning_starts=100, batch_size=32, policy_kwargs=dict(TINY) if cls in ALGOS else None, seed=0)
     with pytest.warns(UserWarning, match="no gradient update"):
         model.learn(100)
-    assert model._n_updates == 0
+    assert model.n_updates == 0
     with warnings.catch_warnings():
         warnings.simplefilter("error", UserWarning)
         model.learn(50, reset_num_timesteps=False)  # 150 > 100: updates happen, no warning
-    assert model._n_updates > 0
+    assert model.n_updates > 0
 
 
 @pytest.mark.parametrize("cls", ALGOS)
@@ -198,7 +198,7 @@ def test_the_replay_buffer_stores_float32_even_for_a_float64_env(cls):
     assert isinstance(model.replay_buffer, LAPReplayBuffer)
     assert model.replay_buffer.observations.dtype == np.float32
     assert model.replay_buffer.next_observations.dtype == np.float32
-    assert th.isfinite(model.replay_buffer.sample(8, env=model._vec_normalize_env).observations).all()
+    assert th.isfinite(model.replay_buffer.sample(8, env=model.get_vec_normalize_env()).observations).all()
 
 
 # --- found by the review: load() keeps the constructor's rules, dtype-tolerant spaces ------------
@@ -225,7 +225,7 @@ def test_load_refuses_n_step_and_applies_exploration_noise(tmp_path):
     with pytest.raises(ValueError, match="n-step returns are not supported"):
         ProDVITD3.load(tmp_path / "m.zip", env="Hopper-v5", replay_buffer_class=NStepReplayBuffer)
     loaded = ProDVITD3.load(tmp_path / "m.zip", env="Hopper-v5", exploration_noise=0.3)
-    np.testing.assert_allclose(loaded.action_noise._sigma, 0.3)
+    np.testing.assert_allclose(loaded.action_noise.sigma, 0.3)
 
 
 def test_an_nstep_buffer_class_alone_is_refused():

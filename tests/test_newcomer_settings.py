@@ -89,3 +89,23 @@ def test_c_normmethod_clip_10_to_5_is_one_edit_and_old_models_keep_10(tmp_path):
         assert norm.settings.clip_obs == 10.0 and np.abs(norm.normalize_obs(huge)).max() == 10.0
         assert norm.settings.iqr_factor == 1.5 and norm.settings.min_episodes_for_exclusion == 10
     """, str(tmp_path / "saved_with_10.zip"))
+
+
+def test_the_huber_delta_is_one_edit_and_zips_saved_before_it_was_saved_keep_the_papers(tmp_path):
+    """``ValueUpdateSettings.huber_delta`` 1 -> 2: a new model trains with 2; a zip written before the
+    model saved it (no ``huber_delta`` in its data) loads with the 1 it was trained with."""
+    from tests.test_td3 import _rewrite_saved_data
+    from sb3_prodvi import ProDVITD3, make_env
+
+    model = ProDVITD3("MlpPolicy", make_env("Pendulum-v1", seed=0), learning_starts=50, buffer_size=500, seed=0,
+                      policy_kwargs=dict(hidden_dim=16, z_dim=16))
+    model.save(tmp_path / "older.zip")
+    _rewrite_saved_data(tmp_path / "older.zip", lambda data: data.pop("huber_delta"))
+
+    root = package_with(tmp_path, "huber_delta: float = 1.0", "huber_delta: float = 2.0")
+    run_with(root, """
+        import sys
+        from sb3_prodvi import ProDVITD3
+        assert ProDVITD3("MlpPolicy", "Pendulum-v1", buffer_size=100).huber_delta == 2.0
+        assert ProDVITD3.load(sys.argv[1], env="Pendulum-v1").huber_delta == 1.0
+    """, str(tmp_path / "older.zip"))

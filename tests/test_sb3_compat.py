@@ -64,7 +64,7 @@ def test_two_envs(cls):
     model = tiny(cls, env)
     model.learn(400)
     assert model.replay_buffer.n_envs == 2 and model.replay_buffer.pos == 200
-    assert model._n_updates > 0 and find_normmethod(env).stats.n_accepted >= 2
+    assert model.n_updates > 0 and find_normmethod(env).stats.n_accepted >= 2
 
 
 @pytest.mark.parametrize("cls", [ProDVITD3, ProDVISAC])
@@ -72,7 +72,7 @@ def test_smoke_learn_hopper(cls):
     env = make_env("Hopper-v5", seed=0)
     model = tiny(cls, env)
     model.learn(300)
-    assert model._n_updates == 200
+    assert model.n_updates == 200
     assert np.isfinite(model.logger.name_to_value["train/critic_loss"])
     action, _ = model.predict(env.reset(), deterministic=True)
     assert action.shape == (1, 3) and np.all(np.abs(action) <= 1)

@@ -34,7 +34,7 @@ def test_paper_defaults():
     assert (model.learning_starts, model.batch_size, model.gamma) == (25_000, 256, 0.99)
     assert (model.policy_delay, model.target_policy_noise, model.target_noise_clip) == (2, 0.2, 0.5)
     assert model.target_update_interval == 250 and model.aux_coef == 10.0
-    np.testing.assert_allclose(model.action_noise._sigma, 0.1)
+    np.testing.assert_allclose(model.action_noise.sigma, 0.1)
     assert type(model.replay_buffer).__name__ == "LAPReplayBuffer"
     assert ProDVITD3("MlpPolicy", make_env("Hopper-v5"), buffer_size=100, aux=False).aux_coef == 0.0
     sac = ProDVISAC("MlpPolicy", make_env("Hopper-v5"), buffer_size=100)
@@ -44,7 +44,9 @@ def test_paper_defaults():
 @pytest.mark.parametrize("cls", ALGOS)
 def test_hard_target_sync_every_interval(cls):
     model = small_model(cls, target_update_interval=5)
-    model._n_updates = 0
+    if model.n_updates % 5:  # up to the next copy: the count runs on from learn()
+        model.train(gradient_steps=5 - model.n_updates % 5, batch_size=32)
+    assert model.n_updates % 5 == 0 and params_equal(model.critic, model.critic_target)
     model.train(gradient_steps=4, batch_size=32)
     assert not params_equal(model.critic, model.critic_target)
     model.train(gradient_steps=1, batch_size=32)  # the 5th update copies
@@ -58,7 +60,7 @@ def test_hard_target_sync_every_interval(cls):
 @pytest.mark.parametrize("cls", ALGOS)
 def test_aux_loss_enters_the_critic_loss(cls):
     model = small_model(cls)
-    data = model.replay_buffer.sample(64, env=model._vec_normalize_env)
+    data = model.replay_buffer.sample(64, env=model.get_vec_normalize_env())
     model.critic.set_training_mode(False)
     target = th.zeros(64, 1)
     with_aux = encoder_critic_loss(model.critic, data, target, aux_coef=10.0)
@@ -107,9 +109,9 @@ def test_save_load_is_exact(cls, tmp_path):
     a2, _ = loaded.predict(dst.normalize_obs(raw), deterministic=True)
     np.testing.assert_array_equal(a1, a2)
     assert (loaded.aux_coef, loaded.target_update_interval) == (model.aux_coef, model.target_update_interval)
-    before = loaded._n_updates
+    before = loaded.n_updates
     loaded.learn(20, reset_num_timesteps=False)  # training continues after loading
-    assert loaded._n_updates == before + 20
+    assert loaded.n_updates == before + 20
 
 
 @pytest.mark.parametrize("cls", ALGOS)
@@ -168,7 +170,7 @@ def test_bad_arguments_raise_value_error():
 @pytest.mark.parametrize("cls", ALGOS)
 def test_env_id_gets_normmethod_and_raw_env_warns(cls):
     model = cls("MlpPolicy", "Pendulum-v1", buffer_size=100, policy_kwargs=dict(TINY))
-    assert find_normmethod(model.env) is not None and model._vec_normalize_env is find_normmethod(model.env)
+    assert find_normmethod(model.env) is not None and model.get_vec_normalize_env() is find_normmethod(model.env)
     with pytest.warns(UserWarning, match="NormMethodVecEnv"):
         cls("MlpPolicy", DummyVecEnv([lambda: gym.make("Pendulum-v1")]), buffer_size=100, policy_kwargs=dict(TINY))
 
@@ -221,3 +223,59 @@ def test_partial_optimizer_kwargs_keep_the_paper_weight_decay():
     model = ProDVITD3("MlpPolicy", make_env("Pendulum-v1"), buffer_size=100,
                       policy_kwargs=dict(TINY, optimizer_kwargs={"eps": 1e-5}))
     assert model.critic.optimizer.defaults["weight_decay"] == 1e-4 and model.critic.optimizer.defaults["eps"] == 1e-5
+
+
+def _trained_critic(cls, **kwargs) -> list[th.Tensor]:
+    model = small_model(cls, steps=110, **kwargs)
+    return [p.detach().clone() for p in model.critic.parameters()]
+
+
+@pytest.mark.parametrize("cls", ALGOS)
+def test_the_value_update_uses_the_models_huber_delta_and_grad_clip_norm(cls):
+    """Each setting the constructor takes reaches the update: the same seed with another value
+    trains other critic weights (a setting read from hyperparams inside the update would not)."""
+    paper = _trained_critic(cls)
+    for other in (dict(huber_delta=1e-3), dict(grad_clip_norm=1e-4)):
+        assert any(not th.equal(a, b) for a, b in zip(paper, _trained_critic(cls, **other))), other
+    with pytest.raises(ValueError, match="huber_delta and grad_clip_norm must be > 0"):
+        small_model(cls, steps=0, huber_delta=0.0)
+
+
+def _rewrite_saved_data(path, edit) -> None:
+    """Rewrite the ``data`` entry of a saved zip (as an older version of the package wrote it)."""
+    import zipfile
+
+    from stable_baselines3.common.save_util import data_to_json, json_to_data
+
+    with zipfile.ZipFile(path) as archive:
+        files = {name: archive.read(name) for name in archive.namelist()}
+    data = json_to_data(files["data"].decode())
+    edit(data)
+    files["data"] = data_to_json(data).encode()
+    with zipfile.ZipFile(path, "w") as archive:
+        for name, content in files.items():
+            archive.writestr(name, content)
+
+
+def test_settings_are_saved_and_a_zip_of_older_code_loads_with_what_it_ran(tmp_path):
+    model = small_model(ProDVITD3, huber_delta=3.0, grad_clip_norm=7.0)
+    model.save(tmp_path / "new.zip")
+    loaded = ProDVITD3.load(tmp_path / "new.zip", env="Pendulum-v1")
+    assert (loaded.huber_delta, loaded.grad_clip_norm) == (3.0, 7.0)
+    assert loaded.get_vec_normalize_env().settings == model.get_vec_normalize_env().settings
+
+    def as_before_issue_16(data):
+        del data["huber_delta"], data["grad_clip_norm"]
+        stats = data["normalizer_statistics"]
+        del stats["settings"]
+        stats["clip_obs"] = 7.0
+        data["prior_info"] = {"env_id": "Pendulum-v1", "k": 1, "kwargs": {"alpha": 0.5, "n_synthetic": 10},
+                              "report": {"alpha": 0.5, "n_used": 10}}
+
+    _rewrite_saved_data(tmp_path / "new.zip", as_before_issue_16)
+    old = ProDVITD3.load(tmp_path / "new.zip", env="Pendulum-v1")
+    assert (old.huber_delta, old.grad_clip_norm) == (1.0, 20.0)  # what the code of then trained with
+    norm = old.get_vec_normalize_env()
+    assert norm.clip_obs == 7.0 and (norm.settings.clip_obs, norm.settings.iqr_factor) == (7.0, 1.5)
+    assert old.prior_info["kwargs"]["alpha"] == 0.5  # loads as saved
+    old.learn(20, reset_num_timesteps=False)

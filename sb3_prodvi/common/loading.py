@@ -79,17 +79,24 @@ def _saved_value(data: dict[str, Any] | None, key: str, custom_objects: dict[str
     return json_to_data(json.dumps({key: data[key]}), custom_objects).get(key)
 
 
-# what a saved policy class says the file is: (package, algorithm); the nearest base in its MRO wins
-_ALGORITHM_OF_POLICY = {
-    "sb3_prodvi.td3.policies.ProDVITD3Policy": ("sb3_prodvi", "ProDVITD3"),
-    "sb3_prodvi.sac.policies.ProDVISACPolicy": ("sb3_prodvi", "ProDVISAC"),
-    "sb3_prodvi.deep.policies.DeepTD3Policy": ("sb3_prodvi", "DeepTD3"),
-    "sb3_prodvi.deep.policies.DeepSACPolicy": ("sb3_prodvi", "DeepSAC"),
+# what a saved SB3 policy class says the file is: (package, algorithm); the nearest base in its MRO
+# wins. This package's policies say it themselves (``algorithm_name``, set on each policy class).
+_SB3_ALGORITHM_OF_POLICY = {
     "stable_baselines3.td3.policies.TD3Policy": ("stable_baselines3", "TD3"),
     "stable_baselines3.sac.policies.SACPolicy": ("stable_baselines3", "SAC"),
     "stable_baselines3.dqn.policies.DQNPolicy": ("stable_baselines3", "DQN"),
     "stable_baselines3.common.policies.ActorCriticPolicy": ("stable_baselines3", "PPO"),
 }
+
+
+def _algorithm_of_policy(policy_class: type) -> tuple[str, str] | None:
+    for c in policy_class.__mro__:
+        if "algorithm_name" in vars(c):
+            return "sb3_prodvi", vars(c)["algorithm_name"]
+        owner = _SB3_ALGORITHM_OF_POLICY.get(f"{c.__module__}.{c.__qualname__}")
+        if owner is not None:
+            return owner
+    return None
 
 
 def check_saved_policy(cls: type, path: Any, data: dict[str, Any] | None,
@@ -103,8 +110,7 @@ def check_saved_policy(cls: type, path: Any, data: dict[str, Any] | None,
     saved = (custom_objects or {}).get("policy_class") or _saved_value(data, "policy_class", custom_objects)
     if expected is None or not isinstance(saved, type) or issubclass(saved, expected):
         return  # nothing to compare (SB3 reports an unreadable file itself)
-    owner = next((_ALGORITHM_OF_POLICY[f"{c.__module__}.{c.__qualname__}"] for c in saved.__mro__
-                  if f"{c.__module__}.{c.__qualname__}" in _ALGORITHM_OF_POLICY), None)
+    owner = _algorithm_of_policy(saved)
     if owner is None:
         raise ValueError(f"{path} holds a model with policy {saved.__module__}.{saved.__qualname__}, not a "
                          f"{cls.__name__} one (policy {expected.__name__})")

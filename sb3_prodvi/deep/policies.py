@@ -150,6 +150,8 @@ class DeepTD3Policy(_DeepPolicyMixin, TD3Policy):
     Other arguments as SB3's ``TD3Policy``.
     """
 
+    algorithm_name = "DeepTD3"  # what a saved file of this policy holds (load() names it when refusing)
+
 
 class DeepSACPolicy(_DeepPolicyMixin, SACPolicy):
     """SAC policy with the Deep-SAC networks: actor ``[450, 450]``, value nets ``[450] * 4`` with SN.
@@ -157,3 +159,5 @@ class DeepSACPolicy(_DeepPolicyMixin, SACPolicy):
     :param hidden_dim: uniform width of every hidden layer (alternative to ``net_arch``).
     Other arguments as SB3's ``SACPolicy``.
     """
+
+    algorithm_name = "DeepSAC"  # what a saved file of this policy holds (load() names it when refusing)

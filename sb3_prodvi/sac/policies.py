@@ -27,6 +27,8 @@ class ProDVISACPolicy(EncoderCriticPolicyMixin, SACPolicy):
     Other keyword arguments go to SB3's ``SACPolicy``; the optimiser defaults to AdamW (wd 1e-4).
     """
 
+    algorithm_name = "ProDVISAC"  # what a saved file of this policy holds (load() names it when refusing)
+
     critic: EncoderCritic
     critic_target: EncoderCritic
 

@@ -28,6 +28,8 @@ class ProDVITD3Policy(EncoderCriticPolicyMixin, TD3Policy):
     Other parameters as in SB3's ``TD3Policy``; the optimiser defaults to AdamW (wd 1e-4).
     """
 
+    algorithm_name = "ProDVITD3"  # what a saved file of this policy holds (load() names it when refusing)
+
     critic: EncoderCritic
     critic_target: EncoderCritic
 
