@@ -49,16 +49,16 @@ def matmul_peak(rounds: int, n: int = 450, reps: int = 40) -> Rates:
 class _InMemory:
     """The part of ``SyntheticTransitions`` that ``_train`` reads, over random arrays."""
 
-    def __init__(self, n: int, obs_dim: int, act_dim: int, chunk: int, seed: int = 0):
+    def __init__(self, n: int, obs_dim: int, act_dim: int, block: int, seed: int = 0):
         rng = np.random.default_rng(seed)
         self.obs = rng.standard_normal((n, obs_dim), dtype=np.float32)
         self.act = rng.uniform(-1, 1, (n, act_dim)).astype(np.float32)
         self.target = rng.standard_normal((n, obs_dim), dtype=np.float32)
-        self.n_used, self.chunk_rows = n, chunk
-        self.n_chunks = -(-n // chunk)
+        self.n_used, self.block_rows = n, block
+        self.n_blocks = -(-n // block)
 
-    def chunk(self, i: int):
-        s = slice(i * self.chunk_rows, (i + 1) * self.chunk_rows)
+    def block(self, i: int):
+        s = slice(i * self.block_rows, (i + 1) * self.block_rows)
         return self.obs[s], self.act[s], self.target[s]
 
 
@@ -68,7 +68,7 @@ class PretrainSides:
     def __init__(self, obs_dim: int, act_dim: int, hidden: int, batch: int = PRODVI.batch_size, n: int = 20_480):
         self.batch, self.hidden = batch, hidden
         self.dims = obs_dim, act_dim
-        self.data = _InMemory(n, obs_dim, act_dim, chunk=n)
+        self.data = _InMemory(n, obs_dim, act_dim, block=n)
         self.obs, self.act, self.target = (th.as_tensor(x) for x in (self.data.obs, self.data.act, self.data.target))
         self.bare = self._modules(fused=True)
         self.today = self._modules(fused=False)
@@ -85,7 +85,7 @@ class PretrainSides:
         from sb3_prodvi.distill.pretrain import _train
 
         self.data.n_used = n_samples  # one epoch over the first n_samples rows
-        self.data.chunk_rows, self.data.n_chunks = n_samples, 1
+        self.data.block_rows, self.data.n_blocks = n_samples, 1
         enc, dec = self.ours_modules
         _train(enc, dec, self.data, epochs=1, batch_size=self.batch, lr=PRODVI.learning_rate,
                weight_decay=PRODVI.weight_decay, seed=0, device=th.device("cpu"),

@@ -263,7 +263,7 @@ def run(cfg: BenchConfig, seed: int = 0) -> tuple[list[Row], list[str]]:
     details[1] = f"ProDVITD3 {spread(ours)}; bare TD3 {spread(ref)} (updates/s)"
 
     log("(4) LAP sample + priority update on a full buffer")
-    lap = lap_seconds_per_call(cfg, td3_model._vec_normalize_env, seed)
+    lap = lap_seconds_per_call(cfg, td3_model.get_vec_normalize_env(), seed)
     lap_s, update_s = 1.0 / lap.median_cpu, 1.0 / ref.median_cpu
     rows[4] = Row(f"LAP sample+update ({cfg.lap_buffer:,} full) ÷ one bare update", f"{lap_s * 1e3:.3f} ms",
                   f"{update_s * 1e3:.2f} ms", lap_s / update_s, "<= 0.05", wall_ratio=ref.median_wall / lap.median_wall)

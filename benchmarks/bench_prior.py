@@ -142,7 +142,7 @@ def measure(rows: int, sample_rows: int, repeats: int) -> str:
         inproc_s = best_rate(sample_rows, in_process_per_sample, max(1, repeats // 2))
         sandbox_s = best_rate(sample_rows, lambda: pool.evaluate(
             obs[:sample_rows], act[:sample_rows], mode="sample"), max(1, repeats // 2))
-        n_pool = sum(w is not None for w in pool._workers)
+        n_pool = len(pool.worker_pids)
         batched, protections = pool.batched, pool.protections
 
     inproc_b = max(best["inproc"], best["inproc_tuned"])  # the stricter baseline
