@@ -93,6 +93,16 @@ def test_the_key_leaves_out_what_does_not_change_the_weights(cache):
     assert (first.shrink_alpha, second.shrink_alpha) == (0.5, 0.9)
 
 
+def test_an_entry_written_before_issue_16_is_still_a_hit(cache):
+    """Its report names the shrink coefficient ``alpha``: it loads, as ``shrink_alpha``."""
+    first = distil(load_prior("Hopper-v5"))
+    entry = th.load(first.cache_path, weights_only=True)
+    entry["report"]["alpha"] = entry["report"].pop("shrink_alpha")
+    th.save(entry, first.cache_path)
+    again = distil(load_prior("Hopper-v5"), alpha=0.3)
+    assert again.cache_hit and again.shrink_alpha == 0.3 and again.final_loss == first.final_loss
+
+
 def test_the_key_of_the_default_settings_is_what_it_was():
     """Cache entries written before issue 16 stay valid: the fields of the format-2 key, with the
     DistillConfig field names they had (``chunk_bytes``) and the empty ``sandbox`` entry."""

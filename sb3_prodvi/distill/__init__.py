@@ -19,7 +19,8 @@ import importlib
 _NAMES = {
     **dict.fromkeys(("cache_key", "default_cache_dir", "pretraining_fields"), "cache"),
     "DistillConfig": "config",
-    **dict.fromkeys(("PretrainReport", "apply_prior", "distil_prior", "fresh_modules", "pretrain_from_prior",
+    "PretrainReport": "report",
+    **dict.fromkeys(("apply_prior", "distil_prior", "fresh_modules", "pretrain_from_prior",
                      "pretrain_state_action_modules", "pretrained_modules", "shrink_and_perturb", "synthetic_loss"),
                     "pretrain"),
     **dict.fromkeys(("SyntheticTransitions", "TargetStatistics", "block_rows_for", "scale_actions",

@@ -38,7 +38,7 @@ import hashlib
 import os
 import time
 import warnings
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict
 from dataclasses import fields as dataclass_fields
 from pathlib import Path
 from typing import Any
@@ -51,6 +51,7 @@ from torch import nn
 from sb3_prodvi.common.networks import ObservationDecoder, StateActionEncoder
 from sb3_prodvi.distill.cache import cache_key, default_cache_dir, load_cached, pretraining_fields, save_cached
 from sb3_prodvi.distill.config import DistillConfig
+from sb3_prodvi.distill.report import PretrainReport
 from sb3_prodvi.distill.synthetic import MAX_RAM_BYTES, SyntheticTransitions, scale_actions
 from sb3_prodvi.hyperparams import PRODVI, SANDBOX, SandboxSettings
 from sb3_prodvi.sandbox import PriorSandbox
@@ -60,39 +61,6 @@ __all__ = ["DistillConfig", "PretrainReport", "apply_prior", "cache_key", "defau
            "shrink_and_perturb", "synthetic_loss"]
 
 _POWER_ITERATIONS = 20  # refresh of the SN u/v estimates after shrink-and-perturb
-
-
-@dataclass
-class PretrainReport:
-    """What :func:`pretrain_from_prior` did; :meth:`summary` is the json-able part."""
-
-    n_requested: int
-    n_used: int
-    n_failed: int
-    epochs: int
-    final_loss: float  # mean MSE over the last epoch
-    seconds: float
-    cache_hit: bool
-    cache_path: str | None
-    shrink_alpha: float  # 1.0 for the pre-shrink modules (pretrain_state_action_modules, the cache)
-    seed: int
-    target_mean: list[float] = field(default_factory=list)
-    target_std: list[float] = field(default_factory=list)
-    n_constant_dims: int = 0
-    in_memory: bool = True
-    sandbox_mode: str = ""
-    errors: list[str] = field(default_factory=list)
-
-    @property
-    def samples_per_second(self) -> float:
-        """Pretraining throughput (samples x epochs per second); 0 on a cache hit."""
-        return 0.0 if self.cache_hit else self.n_used * self.epochs / max(self.seconds, 1e-9)
-
-    def summary(self) -> dict[str, Any]:
-        data = asdict(self)
-        data["target_mean_range"] = [min(self.target_mean, default=0.0), max(self.target_mean, default=0.0)]
-        data["target_std_range"] = [min(self.target_std, default=0.0), max(self.target_std, default=0.0)]
-        return data
 
 
 # --- shrink-and-perturb (the one implementation) ----------------------------------------------
@@ -245,13 +213,6 @@ def pretrain_state_action_modules(
     return encoder, decoder, report
 
 
-def _report_of_cache_entry(entry: dict[str, Any], path: Path) -> PretrainReport:
-    entry = dict(entry)
-    if "alpha" in entry:  # written before issue 16, when the report's shrink coefficient was named alpha
-        entry["shrink_alpha"] = entry.pop("alpha")
-    return PretrainReport(**{**entry, "cache_hit": True, "cache_path": str(path)})
-
-
 def pretrained_modules(
     prior: Any, hidden_dim: int, z_dim: int, config: DistillConfig, *,
     encoder_action_bounds: tuple[np.ndarray, np.ndarray], sandbox: SandboxSettings = SANDBOX,
@@ -274,7 +235,7 @@ def pretrained_modules(
     encoder.to(device), decoder.to(device)
     cached = load_cached(path, fields, encoder, decoder) if use_cache else None
     if cached is not None:
-        return encoder, decoder, _report_of_cache_entry(cached, path)
+        return encoder, decoder, PretrainReport.from_cache_entry(cached, path)
     encoder, decoder, report = pretrain_state_action_modules(
         prior, hidden_dim, z_dim, config, device=device, progress=progress, sandbox=sandbox, n_workers=n_workers,
         encoder_action_bounds=encoder_action_bounds)
