@@ -52,7 +52,8 @@ def _use_env_source(args: argparse.Namespace) -> None:
 
 
 def _add_train(sub: argparse._SubParsersAction) -> None:
-    from sb3_prodvi.experiments.train import ALGOS  # numpy + hyperparams only: cheap
+    from sb3_prodvi.hyperparams import NETWORK, OPTIM, PRODVI, PROTOCOL, SANDBOX
+    from sb3_prodvi.registry import algorithm_names
 
     p = sub.add_parser(
         "train", formatter_class=_HelpFormatter, help="train an agent and print its final evaluation return",
@@ -60,18 +61,18 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
                     "is printed), save the model, replay buffer and evaluations to --out at every evaluation, "
                     "then print the final evaluation return. --resume continues a run saved in --out.")
     p.add_argument("env", help="environment id, e.g. Hopper-v5 or dm_control/dog-run-v0")
-    p.add_argument("--algo", default="prodvi_td3", choices=ALGOS, help="algorithm")
-    p.add_argument("--steps", type=_positive, default=1_000_000,
-                   help="environment steps in total (with --resume: the total to reach)")
-    p.add_argument("--seed", type=_seed, default=42, help="random seed, an integer in [0, 2**32)")
+    p.add_argument("--algo", default="prodvi_td3", choices=algorithm_names(), help="algorithm")
+    p.add_argument("--steps", type=_positive, default=None,
+                   help="environment steps in total (with --resume: the total to reach; default: the task's "
+                        "paper budget, Gym 1M, DMC 500k)")
+    p.add_argument("--seed", type=_seed, default=PROTOCOL.seeds[0], help="random seed, an integer in [0, 2**32)")
     p.add_argument("--learning-starts", type=_non_negative, default=None,
-                   help="uniform random steps before the first update (default: the paper's 25000)")
+                   help=f"uniform random steps before the first update (default: the paper's {OPTIM.learning_starts})")
     p.add_argument("--hidden-dim", type=_positive, default=None,
-                   help="width of every network (default: the paper's 450)")
+                   help=f"width of every network (default: the paper's {NETWORK.hidden_dim})")
     p.add_argument("--no-aux", action="store_true", help="the 'w/o Aux' variant")
-    p.add_argument("--eval-episodes", type=_positive, default=10, help="episodes per evaluation")
-    p.add_argument("--eval-freq", type=_positive, default=None,
-                   help="env steps between evaluations (default: the paper's 5000)")
+    p.add_argument("--eval-episodes", type=_positive, default=PROTOCOL.eval_episodes, help="episodes per evaluation")
+    p.add_argument("--eval-freq", type=_positive, default=PROTOCOL.eval_freq, help="env steps between evaluations")
     p.add_argument("--out", default=None,
                    help="folder for the model, replay buffer, logs and evaluations; must be new or empty "
                         "unless --resume (default: save nothing)")
@@ -86,9 +87,13 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--prior-path", default=None, metavar="DIR",
                    help=_PRIOR_PATH_HELP + " (a root needs --prior K, a prior folder does not)")
     p.add_argument("--synthetic", type=_positive, default=None, metavar="N",
-                   help="synthetic transitions for --prior (default: the paper's 7000000)")
-    p.add_argument("--alpha", type=_unit_float, default=None,
-                   help="shrink-and-perturb coefficient for --prior (default: the paper's 0.5)")
+                   help=f"synthetic transitions for --prior (default: the paper's {PRODVI.n_synthetic})")
+    p.add_argument("--shrink-alpha", type=_unit_float, default=None, metavar="A",
+                   help=f"shrink-and-perturb coefficient for --prior (default: the paper's {PRODVI.shrink_alpha})")
+    p.add_argument("--alpha", action=_Renamed, new="--shrink-alpha", help=argparse.SUPPRESS)
+    p.add_argument("--sandbox-timeout", type=_positive_float, default=SANDBOX.sandbox_timeout_s, metavar="SECONDS",
+                   help="wall clock of one sandbox request of the prior's program (changes no weights: a resumed "
+                        "run may change it)")
     p.add_argument("--compile", action="store_true",
                    help="torch.compile the update steps (prodvi_td3 / prodvi_sac; same math, one-off compile, then a "
                         "few %% faster on a CPU; eager with a warning where compile is unavailable)")

@@ -190,19 +190,18 @@ def _add_sweep(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--variants", default=None, help="comma-separated (default: the main table's four)")
     p.add_argument("--seeds", type=_seed_list, default=None,
                    help=f"comma-separated seeds, integers in [0, 2**32) (default: {_SWEEP_DEFAULTS['seeds']})")
-    p.add_argument("--steps", type=_positive, default=None,
-                   help=f"env steps per run (default: each task's budget, Gym {GYM.default_budget}, DMC {DMC.default_budget})")
-    p.add_argument("--learning-starts", type=_non_negative, default=None,
-                   help=f"uniform random steps (paper: {OPTIM.learning_starts})")
-    p.add_argument("--hidden-dim", type=_positive, default=None, help=f"network width (paper: {NETWORK.hidden_dim})")
-    p.add_argument("--eval-freq", type=_positive, default=None,
-                   help=f"env steps between evaluations (default: {_SWEEP_DEFAULTS['eval_freq']})")
-    p.add_argument("--eval-episodes", type=_positive, default=None,
-                   help=f"episodes per evaluation (default: {_SWEEP_DEFAULTS['eval_episodes']})")
-    p.add_argument("--synthetic", type=_positive, default=None,
-                   help=f"synthetic transitions for +prodvi (paper: {PRODVI.n_synthetic})")
-    p.add_argument("--shrink-alpha", type=_unit_float, default=None, metavar="A",
-                   help=f"shrink-and-perturb for +prodvi, in [0, 1] (paper: {PRODVI.shrink_alpha})")
+    # run settings of every run (None: sweep.json's, else the paper's, formatted from hyperparams / the registry)
+    for flag, parse, text in (
+        ("--steps", _positive, f"env steps per run (default: each task's budget, Gym {GYM.default_budget}, "
+                               f"DMC {DMC.default_budget})"),
+        ("--learning-starts", _non_negative, f"uniform random steps (paper: {OPTIM.learning_starts})"),
+        ("--hidden-dim", _positive, f"network width (paper: {NETWORK.hidden_dim})"),
+        ("--eval-freq", _positive, f"env steps between evaluations (default: {_SWEEP_DEFAULTS['eval_freq']})"),
+        ("--eval-episodes", _positive, f"episodes per evaluation (default: {_SWEEP_DEFAULTS['eval_episodes']})"),
+        ("--synthetic", _positive, f"synthetic transitions for +prodvi (paper: {PRODVI.n_synthetic})"),
+        ("--shrink-alpha", _unit_float, f"shrink-and-perturb for +prodvi, in [0, 1] (paper: {PRODVI.shrink_alpha})"),
+    ):
+        p.add_argument(flag, type=parse, default=None, help=text)
     p.add_argument("--alpha", action=_Renamed, new="--shrink-alpha", help=argparse.SUPPRESS)
     p.add_argument("--device", type=_device_syntax, default=None,
                    help="torch device of each run: auto, cpu, cuda[:N] or mps; without --address it must exist here "

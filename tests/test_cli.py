@@ -17,6 +17,7 @@ from test_generate import ANALYSIS, PROGRAM, FakeChatServer
 from sb3_prodvi import ProDVITD3, __version__, make_env
 from sb3_prodvi.cli import build_parser, main
 from sb3_prodvi.common.normalize import find_normmethod
+from sb3_prodvi.hyperparams import LLM, OPTIM, PROTOCOL, SANDBOX
 from sb3_prodvi.prior.store import available_ks, load_prior, shipped_root
 
 TINY = ["--learning-starts", "100", "--hidden-dim", "32", "--eval-episodes", "1", "--eval-freq", "100", "--seed", "3"]
@@ -141,10 +142,13 @@ def test_train_reports_normalised_score_for_paper_tasks(capsys):
     (["train", "Pendulum-v1", "--steps", "0"], "argument --steps: must be positive"),
     (["train", "Pendulum-v1", "--device", "gpu"], "argument --device: expected auto, cpu, cuda, cuda:N or mps"),
     (["train", "Pendulum-v1", "--algo", "dqn"], "argument --algo: invalid choice: 'dqn'"),
-    (["train", "Pendulum-v1", "--alpha", "2"], "argument --alpha: must be in [0, 1]"),
+    (["train", "Pendulum-v1", "--shrink-alpha", "2"], "argument --shrink-alpha: must be in [0, 1]"),
+    (["train", "Pendulum-v1", "--alpha", "0.5"], "--alpha is now --shrink-alpha"),
+    (["train", "Pendulum-v1", "--sandbox-timeout", "0"], "argument --sandbox-timeout: must be positive"),
     (["check", "Hopper-v5", "--n", "0"], "argument --n: must be positive, got 0"),
     (["check", "Hopper-v5", "--k", "0"], "argument --k: must be positive"),
-    (["generate", "Hopper-v5", "--model", "m", "--timeout", "0"], "argument --timeout: must be positive"),
+    (["generate", "Hopper-v5", "--model", "m", "--llm-timeout", "0"], "argument --llm-timeout: must be positive"),
+    (["generate", "Hopper-v5", "--model", "m", "--timeout", "60"], "--timeout is now --llm-timeout"),
 ])
 def test_bad_arguments_are_refused_before_anything_runs(args, where, capsys):
     assert main(args) == 2
@@ -175,18 +179,19 @@ def test_help_shows_defaults_and_version(capsys):
     assert capsys.readouterr().out.strip() == f"prodvi {__version__}"
     assert main(["train", "--help"]) == 0
     text = " ".join(capsys.readouterr().out.split())
-    assert "(default: 1000000)" in text and "(default: prodvi_td3)" in text and "--resume" in text
-    assert "the paper's 25000" in text and "evaluate every --eval-freq steps" in text
+    assert "(default: prodvi_td3)" in text and "--resume" in text and "the task's paper budget" in text
+    assert f"the paper's {OPTIM.learning_starts}" in text and "evaluate every --eval-freq steps" in text
+    assert f"(default: {PROTOCOL.eval_freq})" in text and f"(default: {SANDBOX.sandbox_timeout_s})" in text
     assert main(["--help"]) == 0
     assert "user priors root" in capsys.readouterr().out
     assert main(["generate", "--help"]) == 0
     text = " ".join(capsys.readouterr().out.split())
-    assert "(default: 120.0)" in text and "(default: 2)" in text and "about 6 minutes" in text
+    assert f"(default: {LLM.llm_timeout_s})" in text and f"(default: {LLM.max_retries})" in text
 
 
 def test_generate_defaults_to_the_user_root_that_train_and_check_search(tmp_path, monkeypatch, capsys):
     args = build_parser().parse_args(["generate", "Hopper-v5", "--model", "m"])
-    assert (args.timeout, args.max_retries, args.out) == (120.0, 2, None)
+    assert (args.llm_timeout, args.max_retries, args.out) == (LLM.llm_timeout_s, LLM.max_retries, None)
     monkeypatch.setenv("PRODVI_PRIORS", str(tmp_path / "user"))
     monkeypatch.setenv("PRODVI_TEST_KEY", "sk-test")
     with FakeChatServer([(200, ANALYSIS, "stop"), (200, PROGRAM, "stop")]) as server:
@@ -197,7 +202,8 @@ def test_generate_defaults_to_the_user_root_that_train_and_check_search(tmp_path
     assert f"saved {folder}" in capsys.readouterr().out
     prior = load_prior("Hopper-v5", k=k)
     assert prior.path == folder and prior.source == PROGRAM
-    assert (prior.meta["sampling"]["timeout"], prior.meta["sampling"]["max_retries"]) == (120.0, 2)
+    assert (prior.meta["sampling"]["llm_timeout_s"], prior.meta["sampling"]["max_retries"]) == (LLM.llm_timeout_s,
+                                                                                              LLM.max_retries)
     assert load_prior("Hopper-v5", k=1).path == shipped_root() / "Hopper-v5" / "1"
     assert main(["check", "Hopper-v5", "--k", str(k), "--n", "200"]) == 0
     assert capsys.readouterr().out.startswith(f"prior: {folder}")

@@ -245,3 +245,28 @@ def test_the_report_lists_revisions_and_flags_a_mixed_sweep(tmp_path):
     (specs[1].out / RUN_INFO).write_text(json.dumps({**info, "resumes": [{"git_revision": "aaa"}]}))
     md = write_report(tmp_path, plots=False, reps=50).read_text()
     assert "All runs ran under one committed code revision." in md and "| `aaa` | 2 |" in md
+
+
+def test_a_run_of_an_older_revision_resumes_and_reads_as_before(tmp_path):
+    """Its config.json says alpha (now shrink_alpha) and has no sandbox_timeout_s: resume, the
+    sweep's worker and the report read it as the same settings."""
+    from dataclasses import replace
+
+    from sb3_prodvi.experiments.runs import load_run
+    from sb3_prodvi.experiments.sweep import run_one
+
+    (spec,) = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=150, **TINY)
+    run_training(spec.config, progress_bar=False)
+    config = json.loads((spec.out / "config.json").read_text())
+    config["alpha"] = config.pop("shrink_alpha")
+    del config["sandbox_timeout_s"]
+    (spec.out / "config.json").write_text(json.dumps(config))
+    assert load_run(spec.out).variant == "backbone"
+    result = run_one({**config, "steps": 300}, threads=1)  # the worker upgrades the old names too
+    assert result["steps"] == 300 and result["resumed_from"] == 150
+    assert "alpha" not in json.loads((spec.out / "config.json").read_text())  # rewritten in today's names
+    with pytest.raises(ValueError, match="shrink_alpha: saved None, given 0.5"):
+        run_training(replace(spec.config, steps=450, shrink_alpha=0.5), progress_bar=False, resume=True)
+    # the sandbox's clock changes no weights: a resumed run may change it
+    result = run_training(replace(spec.config, steps=450, sandbox_timeout_s=5.0), progress_bar=False, resume=True)
+    assert result["steps"] == 450
