@@ -31,11 +31,12 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 from sb3_prodvi.common.spaces import check_supported_spaces, float32_observations
 from sb3_prodvi.dmc import ActionRepeat, _check_dmc_id, _require_dmc, dmc_observation_layout, make_dmc_env
 from sb3_prodvi.hyperparams import NORM, domain_defaults, is_dmc_id
+from sb3_prodvi.registry import task_ids
 
 __all__ = ["PAPER_GYM_TASKS", "check_env_id", "check_supported_spaces", "dmc_observation_layout", "float32_observations", "make_env"]
 
 #: The paper's Gymnasium MuJoCo tasks.
-PAPER_GYM_TASKS: tuple[str, ...] = ("Ant-v5", "HalfCheetah-v5", "Hopper-v5", "Humanoid-v5", "Walker2d-v5")
+PAPER_GYM_TASKS: tuple[str, ...] = task_ids("gym")
 
 
 def _check_gym_id(env_id: str) -> None:
