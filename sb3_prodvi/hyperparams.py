@@ -1,13 +1,17 @@
 """The paper's settings, one frozen dataclass per component.
 
-Each component takes its settings object explicitly (``LAPReplayBuffer(..., lap=LAP)``,
-``EncoderCriticAlgorithm(value_update=VALUE)``...) and reads no module global; the CLI, the
-sweep, the zoo YAMLs and the studies build these objects instead of restating numbers. Sources:
+Each component takes its settings explicitly and reads no module global: the algorithms'
+keyword arguments (``huber_delta=``, ``grad_clip_norm=``...) and the buffer's
+(``priority_exponent=``) default to these fields and are saved with the model;
+``NormMethodVecEnv(settings=NORM)``, ``PriorSandbox(settings=SANDBOX)``,
+``generate_prior(llm=LLM)`` and ``distil_prior(config=DistillConfig(...))`` take whole objects.
+The CLI, the sweep, the zoo YAMLs and the studies build from these instead of restating numbers. Sources:
 paper Table "Default hyperparameters of AnonMethod and NormMethod" (AnonMethod table), Table
 "Default hyperparameters of ProDVI" (ProDVI table), SPEC.md section 2. A default lives here once.
 
 To change a default: edit the field here. To change it for one run: ``dataclasses.replace``, e.g.
-``ProDVITD3(..., lap=dataclasses.replace(LAP, priority_exponent=0.6))``.
+``PriorSandbox(..., settings=dataclasses.replace(SANDBOX, sandbox_timeout_s=5))`` or
+``ProDVITD3(..., replay_buffer_kwargs=dict(priority_exponent=0.6))``.
 """
 
 from __future__ import annotations
