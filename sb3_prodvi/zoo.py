@@ -26,14 +26,16 @@ task (the defaults are the paper's, :mod:`sb3_prodvi.hyperparams`); an entry wit
 
 from __future__ import annotations
 
+import contextlib
 import sys
 import threading
+from collections.abc import Iterator
 from typing import Any
 
 from sb3_prodvi import registry
 from sb3_prodvi._extras import require
 
-__all__ = ["ALGORITHMS", "main", "register", "sample_prodvi_params"]
+__all__ = ["ALGORITHMS", "convert_trial_params", "main", "register", "sample_prodvi_params", "trial_context"]
 
 #: the rl-zoo3 names of our algorithms (the registry's), each with its zoo_configs/<name>.yml
 ALGORITHMS: tuple[str, ...] = registry.algorithm_names()
@@ -44,6 +46,20 @@ _ENV_KEYS = ("normalize", "env_wrapper", "vec_env_wrapper", "frame_stack")
 # Optuna runs trials in threads (n_jobs): what a trial's sampler proposes for the env (queue size)
 # and what it must know of the YAML (prior) travel through this thread's state, not arguments
 _trial = threading.local()
+
+
+@contextlib.contextmanager
+def trial_context(algo: str, *, prior: Any = None, prior_kwargs: dict[str, Any] | None = None,
+                  aux: bool = True) -> Iterator[Any]:
+    """What :func:`sample_prodvi_params` knows of the trial's YAML entry, for the length of one trial
+    (the manager's ``objective`` enters it; tests enter it to call the sampler directly). The yielded
+    object's ``env_overrides`` is what the sampler proposed for the env (the NormMethod queue size)."""
+    _trial.context = {"algo": algo, "prior": prior, "aux": aux, "prior_kwargs": dict(prior_kwargs or {})}
+    _trial.env_overrides = {}
+    try:
+        yield _trial
+    finally:
+        _trial.context, _trial.env_overrides = {}, {}
 _loaded = threading.local()  # the model zip enjoy/record-video chose, for its normaliser statistics
 
 
@@ -73,7 +89,7 @@ def sample_prodvi_params(trial: Any, n_actions: int, n_envs: int, additional_arg
     return params
 
 
-def _convert_trial_params(params: dict[str, Any]) -> dict[str, Any]:
+def convert_trial_params(params: dict[str, Any]) -> dict[str, Any]:
     """A finished trial's parameters as config keys (rl-zoo3's ``--trial-id`` path). rl-zoo3
     replaces whole keys with these, so the shrink coefficient and the queue size travel as
     updates that the manager merges into the YAML's ``prior_kwargs`` and ``make_env``."""
@@ -141,13 +157,9 @@ def _experiment_manager_class() -> type:
             )
 
         def objective(self, trial: Any) -> float:
-            _trial.context = {"algo": self.algo, "prior": self._hyperparams.get("prior"),
-                              "aux": self._hyperparams.get("aux", True),
-                              "prior_kwargs": self._hyperparams.get("prior_kwargs") or {}}
-            try:
+            with trial_context(self.algo, prior=self._hyperparams.get("prior"), aux=self._hyperparams.get("aux", True),
+                               prior_kwargs=self._hyperparams.get("prior_kwargs")):
                 return super().objective(trial)
-            finally:
-                _trial.context, _trial.env_overrides = {}, {}
 
     return ProDVIExperimentManager
 
@@ -212,7 +224,7 @@ def register() -> None:
         rl_zoo3.ALGOS[spec.name] = getattr(sb3_prodvi, spec.public_name)
         if spec.is_prodvi:
             opt.HYPERPARAMS_SAMPLER[spec.name] = sample_prodvi_params
-            opt.HYPERPARAMS_CONVERTER[spec.name] = _convert_trial_params
+            opt.HYPERPARAMS_CONVERTER[spec.name] = convert_trial_params
     if getattr(utils.create_test_env, "__module__", "") != __name__:
         test_env = _create_test_env(utils.create_test_env)
         utils.create_test_env = rl_zoo3.create_test_env = test_env

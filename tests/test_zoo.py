@@ -187,15 +187,15 @@ def test_the_sampler_proposes_only_arguments_the_algorithms_take():
     from sb3_prodvi import ProDVISAC, ProDVITD3
 
     for algo, cls in (("prodvi_td3", ProDVITD3), ("prodvi_sac", ProDVISAC)):
-        zoo._trial.context = {"algo": algo, "prior": object(), "prior_kwargs": {"n_synthetic": 10}}
-        params = zoo.sample_prodvi_params(optuna.trial.FixedTrial({
-            "learning_rate": 3e-4, "batch_size": 256, "aux_coef": 10.0, "target_update_interval": 250,
-            "policy_delay": 2, "target_policy_noise": 0.2, "exploration_noise": 0.1, "shrink_alpha": 0.5,
-            "queue_size": 200}), 3, 1, {})
+        with zoo.trial_context(algo, prior=object(), prior_kwargs={"n_synthetic": 10}) as state:
+            params = zoo.sample_prodvi_params(optuna.trial.FixedTrial({
+                "learning_rate": 3e-4, "batch_size": 256, "aux_coef": 10.0, "target_update_interval": 250,
+                "policy_delay": 2, "target_policy_noise": 0.2, "exploration_noise": 0.1, "shrink_alpha": 0.5,
+                "queue_size": 200}), 3, 1, {})
+            assert state.env_overrides == {"queue_size": 200}
         assert set(params) <= set(inspect.signature(cls.__init__).parameters), algo
         assert params["prior_kwargs"] == {"n_synthetic": 10, "shrink_alpha": 0.5}
-        assert zoo._trial.env_overrides == {"queue_size": 200}
-    zoo._trial.context, zoo._trial.env_overrides = {}, {}
+        assert ("policy_delay" in params) == (algo == "prodvi_td3")
 
 
 def test_record_video(tmp_path):
@@ -227,34 +227,38 @@ def test_prodvi_zoo_subcommand_passes_flags_through(tmp_path):
     assert main(["zoo", "fly"]) == 2
 
 
-def test_a_tuned_trial_merges_into_the_yaml_prior_kwargs_and_make_env(tmp_path):
-    """rl-zoo3 replaces whole keys with a trial's parameters: shrink_alpha and the queue size must merge."""
-    params = zoo._convert_trial_params({"learning_rate": 1e-3, "shrink_alpha": 0.8, "queue_size": 50})
-    zoo.register()
-    import rl_zoo3.train
+def test_a_tuned_trial_merges_into_the_yaml_prior_kwargs_and_make_env(tmp_path, monkeypatch):
+    """rl-zoo3's ``--trial-id`` path replaces whole keys with a stored trial's parameters: the shrink
+    coefficient and the NormMethod queue size must merge into the YAML's prior_kwargs and make_env."""
+    import optuna
+    import rl_zoo3.exp_manager
+    from stable_baselines3.common.callbacks import EvalCallback
 
-    manager = rl_zoo3.train.ExperimentManager.__new__(rl_zoo3.train.ExperimentManager)
-    manager.env_name = type("N", (), {"gym_id": "Hopper-v5"})()
-    seen = {}
-    base = rl_zoo3.train.ExperimentManager.__mro__[1]
-    original = base._preprocess_hyperparams
-    base._preprocess_hyperparams = lambda self, h: seen.update(h) or (h, None, [], None)
-    try:
-        manager._preprocess_hyperparams({"make_env": {"normalize": True, "queue_size": 200}, "prior": 1,
-                                         "prior_kwargs": {"n_synthetic": 1000, "epochs": 1}, **params})
-    finally:
-        base._preprocess_hyperparams = original
-    assert seen["prior_kwargs"] == {"n_synthetic": 1000, "epochs": 1, "shrink_alpha": 0.8}
-    assert manager.make_env_kwargs == {"normalize": True, "queue_size": 50}
-    assert seen["learning_rate"] == 1e-3 and "_make_env_update" not in seen
-    manager.seed, manager.env_kwargs, manager.eval_env_kwargs, manager.save_path = 0, {}, {}, str(tmp_path)
-    from stable_baselines3.common.vec_env import DummyVecEnv
+    from sb3_prodvi import ProDVITD3
 
-    manager.vec_env_class = DummyVecEnv
-    zoo._trial.env_overrides = {"queue_size": 77}  # what a running trial's sampler proposed
-    try:
-        env = manager.create_envs(1, eval_env=True)
-    finally:
-        zoo._trial.env_overrides = {}
-    norm = find_normmethod(env)
-    assert norm.stats.queue_size == 77 and norm.training is False
+    queues = []
+
+    class Recording(EvalCallback):
+        def _on_step(self) -> bool:  # SB3's extension point
+            queues.append((find_normmethod(self.training_env).stats.queue_size, find_normmethod(self.eval_env).stats.queue_size))
+            return super()._on_step()
+
+    monkeypatch.setattr(rl_zoo3.exp_manager, "EvalCallback", Recording)
+    storage = f"sqlite:///{tmp_path / 'study.db'}"
+    study = optuna.create_study(storage=storage, study_name="tuned", direction="maximize")
+    space = {"learning_rate": optuna.distributions.FloatDistribution(1e-4, 1e-3, log=True),
+             "shrink_alpha": optuna.distributions.CategoricalDistribution([0.2, 0.5, 0.8, 1.0]),
+             "queue_size": optuna.distributions.CategoricalDistribution([50, 200, 400])}
+    for lr in (3e-4, 1e-3):  # trials 0 and 1: rl-zoo3 loads a stored trial only for a non-zero id
+        study.add_trial(optuna.trial.create_trial(params={"learning_rate": lr, "shrink_alpha": 0.8, "queue_size": 50},
+                                                  distributions=space, value=0.0))
+    conf = _write_conf(tmp_path, prior=1, prior_kwargs={"n_synthetic": 1000, "epochs": 1, "use_cache": False},
+                       make_env={"normalize": True, "queue_size": 200})
+    run = _train(tmp_path, conf, "--storage", storage, "--study-name", "tuned", "--trial-id", "1")
+    model = ProDVITD3.load(run / "Hopper-v5.zip")
+    assert model.lr_schedule(1.0) == pytest.approx(1e-3)  # trial 1, not trial 0 nor the YAML
+    settings = model.prior_info["kwargs"]
+    assert (settings["shrink_alpha"], settings["n_synthetic"], settings["epochs"]) == (0.8, 1000, 1)
+    assert queues and set(queues) == {(50, 50)}  # the trial's queue size, in both envs, over the YAML's 200
+
+
