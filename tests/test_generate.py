@@ -400,3 +400,10 @@ def test_the_cli_and_the_python_api_retry_alike(tmp_path, monkeypatch):
                      "--api-key-env", "PRODVI_TEST_KEY", "--out", str(tmp_path / "cli")]) == 1
     assert python_requests == 2 and len(server.requests) - python_requests == 2
     assert main(["generate", "Pendulum-v1", "--model", "m", "--timeout", "5"]) == 2  # renamed: --llm-timeout
+
+
+@pytest.mark.parametrize("old, new", [("timeout", "llm_timeout_s"), ("max_retries", "max_retries"),
+                                      ("backoff", "backoff_s"), ("temperature", "temperature")])
+def test_the_keywords_that_became_llm_settings_are_named_in_the_error(old, new):
+    with pytest.raises(TypeError, match=rf"generate_prior: '{old}' is now llm=dataclasses.replace\(LLM, {new}=\.\.\.\)"):
+        generate_prior("Hopper-v5", model="m", **{old: 1})

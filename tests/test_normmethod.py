@@ -251,3 +251,14 @@ def test_episodes_of_several_envs_and_an_interrupting_reset_match_the_reference(
     np.testing.assert_allclose(venv.obs_rms.mean, mu, rtol=1e-6, atol=1e-9)
     np.testing.assert_allclose(venv.obs_rms.var, var, rtol=1e-5, atol=1e-9)
     assert (venv.stats.n_accepted, venv.stats.n_excluded) == (n_acc, n_exc)
+
+
+def test_the_keywords_that_became_settings_fields_are_named_in_the_error():
+    venv = DummyVecEnv([lambda: gym.make("Pendulum-v1")])
+    with pytest.raises(TypeError, match=r"'clip_obs' is now a field of settings: settings=dataclasses.replace\(NORM"):
+        NormMethodVecEnv(venv, clip_obs=5.0)
+    with pytest.raises(TypeError, match="'epsilon' is now a field of settings"):
+        NormMethodVecEnv(venv, epsilon=1e-6)
+    with pytest.raises(TypeError, match="'bogus' is not an argument"):
+        NormMethodVecEnv(venv, bogus=1)
+    assert NormMethodVecEnv(venv, settings=dataclasses.replace(NORM, clip_obs=5.0)).clip_obs == 5.0

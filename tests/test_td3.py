@@ -279,3 +279,19 @@ def test_settings_are_saved_and_a_zip_of_older_code_loads_with_what_it_ran(tmp_p
     assert norm.clip_obs == 7.0 and (norm.settings.clip_obs, norm.settings.iqr_factor) == (7.0, 1.5)
     assert old.prior_info["kwargs"]["alpha"] == 0.5  # loads as saved
     old.learn(20, reset_num_timesteps=False)
+
+
+def test_a_zip_saved_with_laps_old_alpha_loads_with_it_as_the_exponent(tmp_path):
+    """Before the rename, ``replay_buffer_kwargs=dict(alpha=...)`` set LAP's exponent; SB3 saved it with the model."""
+    from sb3_prodvi.common.buffers import LAPReplayBuffer
+
+    model = ProDVITD3("MlpPolicy", make_env("Pendulum-v1"), learning_starts=10, buffer_size=100,
+                      replay_buffer_kwargs=dict(priority_exponent=0.6), policy_kwargs=dict(hidden_dim=16, z_dim=16))
+    model.save(tmp_path / "old")
+    _rewrite_saved_data(tmp_path / "old.zip", lambda data: data.update(replay_buffer_kwargs={"alpha": 0.6}))
+    loaded = ProDVITD3.load(tmp_path / "old.zip", env=make_env("Pendulum-v1"))
+    assert isinstance(loaded.replay_buffer, LAPReplayBuffer) and loaded.replay_buffer.priority_exponent == 0.6
+    assert loaded.replay_buffer_kwargs == {"priority_exponent": 0.6}
+    with pytest.raises(TypeError, match="'alpha' is now 'priority_exponent'"):
+        ProDVITD3("MlpPolicy", make_env("Pendulum-v1"), buffer_size=100, replay_buffer_kwargs=dict(alpha=0.6),
+                  policy_kwargs=dict(hidden_dim=16, z_dim=16))

@@ -127,7 +127,12 @@ class LAPReplayBuffer(UniformReplayBuffer):
         handle_timeout_termination: bool = True,
         priority_exponent: float = LAP.priority_exponent,
         min_priority: float = LAP.min_priority,
+        **renamed: Any,
     ):
+        if renamed:  # a bare TypeError would not say what the argument is called now
+            name = next(iter(renamed))
+            hint = " is now 'priority_exponent'" if name == "alpha" else " is not an argument"
+            raise TypeError(f"LAPReplayBuffer: '{name}'{hint}")
         if priority_exponent < 0 or min_priority <= 0:
             raise ValueError(f"need priority_exponent >= 0 and min_priority > 0, got {priority_exponent}, {min_priority}")
         if optimize_memory_usage:

@@ -10,6 +10,7 @@
 * A file is refused with one line when its saved policy is not this class's (a plain SB3 TD3
   zip given to ``ProDVITD3.load``, a ProDVI zip to ``DeepTD3.load``, ...): SB3 would load it
   silently and ``learn()`` fail deep inside. A missing file is named as the caller wrote it.
+* ``replay_buffer_kwargs`` saved with LAP's old name ``alpha`` load as ``priority_exponent``.
 * A setting saved with the model since some version (``settings_of_older_zips``: name -> the
   value older code trained with) is set to that value when an older zip lacks it, rather than
   to today's default.
@@ -148,6 +149,10 @@ class FlexibleLoadMixin:
             saved = _saved_value(data, "observation_space", custom_objects)
             if saved is not None and saved != env.observation_space and same_but_float_dtype(saved, env.observation_space):
                 custom_objects = {**(custom_objects or {}), "observation_space": env.observation_space}
+        buffer_kwargs = _saved_value(data, "replay_buffer_kwargs", custom_objects)
+        if isinstance(buffer_kwargs, dict) and "alpha" in buffer_kwargs:  # saved before LAP's alpha was renamed
+            buffer_kwargs = {("priority_exponent" if k == "alpha" else k): v for k, v in buffer_kwargs.items()}
+            custom_objects = {**(custom_objects or {}), "replay_buffer_kwargs": buffer_kwargs}
         model = super().load(path, env=env, custom_objects=custom_objects, **kwargs)  # type: ignore[misc]
         for name, value in cls.settings_of_older_zips.items():
             if data is not None and name not in data and name not in kwargs:

@@ -119,7 +119,12 @@ class NormMethodVecEnv(VecNormalize):
         queue_size: int = GYM.norm_queue_size,
         settings: NormMethodSettings = NORM,
         training: bool = True,
+        **renamed: Any,
     ):
+        for name in renamed:  # the settings object replaced these keywords; a bare TypeError would not say so
+            where = (f"is now a field of settings: settings=dataclasses.replace(NORM, {name}=...)"
+                     if name in NormMethodSettings.__dataclass_fields__ else "is not an argument")
+            raise TypeError(f"NormMethodVecEnv: '{name}' {where}")
         if not isinstance(settings, NormMethodSettings):
             raise TypeError(f"settings must be a NormMethodSettings (hyperparams.NORM), got {type(settings).__name__}")
         space = venv.observation_space

@@ -26,6 +26,7 @@ import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from sb3_prodvi._extras import require
 from sb3_prodvi.hyperparams import LLM, LLMClientSettings
@@ -61,6 +62,18 @@ def _now() -> str:
     return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="milliseconds")
 
 
+# keywords that became fields of LLMClientSettings; a bare TypeError would not say where they went
+_LLM_FIELDS = {"timeout": "llm_timeout_s", "max_retries": "max_retries", "backoff": "backoff_s",
+               "max_backoff": "max_backoff_s", "temperature": "temperature", "api_key_env": "api_key_env"}
+
+
+def _refuse_renamed(owner: str, renamed: dict[str, Any]) -> None:
+    for name in renamed:
+        if name in _LLM_FIELDS:
+            raise TypeError(f"{owner}: '{name}' is now llm=dataclasses.replace(LLM, {_LLM_FIELDS[name]}=...)")
+        raise TypeError(f"{owner}() got an unexpected keyword argument '{name}'")
+
+
 class ChatClient:
     """A chat-completions client with explicit timeout and a visible, bounded retry loop.
 
@@ -68,7 +81,8 @@ class ChatClient:
     variable that holds the API key.
     """
 
-    def __init__(self, *, model: str, base_url: str | None = None, llm: LLMClientSettings = LLM):
+    def __init__(self, *, model: str, base_url: str | None = None, llm: LLMClientSettings = LLM, **renamed: Any):
+        _refuse_renamed("ChatClient", renamed)
         openai = require("openai", "llm", "generating priors with an LLM")
         if not model:
             raise ValueError("a model name is required (--model)")
@@ -231,7 +245,7 @@ def _one_prior(client: ChatClient, desc: EnvDescription, class_source: str, *, k
 def generate_prior(env_id: str, *, model: str, base_url: str | None = None, samples: int = 1,
                    llm: LLMClientSettings = LLM, root: str | Path | None = None, description: str | None = None,
                    extra_text: str | None = None, progress: bool = True, repair: int = 0,
-                   check: Check | None = None) -> list[Prior]:
+                   check: Check | None = None, **renamed: Any) -> list[Prior]:
     """Generate ``samples`` independent priors for ``env_id`` and store them under ``root``.
 
     ``llm`` is the client's settings (timeout, retries, backoff, temperature, API-key variable);
@@ -247,6 +261,7 @@ def generate_prior(env_id: str, *, model: str, base_url: str | None = None, samp
     Raises :class:`GenerationError` if any sample fails (``.priors`` lists those that succeeded;
     their folders stay on disk) and :class:`AuthError` at once on 401/403.
     """
+    _refuse_renamed("generate_prior", renamed)
     if int(samples) < 1:
         raise ValueError(f"samples must be >= 1, got {samples!r}")
     if int(repair) < 0:
