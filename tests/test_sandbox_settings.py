@@ -1,6 +1,9 @@
-"""The sandbox's per-call wall clock is one field, ``SandboxSettings.sandbox_timeout_s``
-(hyperparams.py): a prior slower than it is stopped, a longer clock lets the same prior through,
-and ``check_prior`` and ``prodvi check`` default to it. Real worker processes, no mocks."""
+"""The sandbox's limits are fields of ``SandboxSettings`` (hyperparams.py) that reach the worker:
+the per-call wall clock ``sandbox_timeout_s`` (a prior slower than it is stopped, a longer clock
+lets the same prior through; ``check_prior`` and ``prodvi check`` default to it), each worker's
+``memory_mb`` (a prior holding more than it is refused, a larger limit lets the same prior
+through) and the probe's ``probe_size`` (the rows of the first whole-batch call a program gets).
+Real worker processes, no mocks."""
 
 from __future__ import annotations
 
@@ -8,9 +11,11 @@ import dataclasses
 import inspect
 import json
 
+import pytest
+
 from sb3_prodvi.cli import build_parser, main
 from sb3_prodvi.hyperparams import SANDBOX
-from sb3_prodvi.sandbox import check_prior
+from sb3_prodvi.sandbox import PriorSandbox, check_prior
 
 OBS, ACT = 3, 1
 # about a second of pure Python per call, whatever the batch: slower than a 0.2 s clock
@@ -45,3 +50,40 @@ def test_check_and_its_cli_default_to_the_sandbox_settings(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "wall clock 0.2s (parent kills)" in out and "no answer within the 0.2 s wall-clock" in out
     assert "verdict: REJECTED" in out
+
+
+# holds 640 MB (80M float64) while it computes: more than a 400 MB limit, well inside 1024 MB
+HOLDS_640_MB = ("import numpy as np\n\ndef do_simulation(observation, action):\n"
+                "    held = np.ones(80_000_000)\n"
+                "    return np.asarray(observation, dtype=np.float64) + 0.0 * held[-1]\n")
+
+
+def test_a_prior_holding_more_than_memory_mb_is_refused_and_a_larger_limit_lets_it_through():
+    small = check_prior(HOLDS_640_MB, obs_dim=OBS, act_dim=ACT, n=1,
+                        settings=dataclasses.replace(ONE_ROW_PROBE, memory_mb=400))
+    assert not small.ok and "MemoryError" in small.format(), small.format()
+    # not the default (2048): a limit fixed in the worker, whatever the settings, fails one side
+    large = check_prior(HOLDS_640_MB, obs_dim=OBS, act_dim=ACT, n=1,
+                        settings=dataclasses.replace(ONE_ROW_PROBE, memory_mb=1024))
+    assert large.ok and large.n_failed == 0, large.format()
+
+
+# reports, per sample, the most rows any whole-batch call of this worker got (module state lives
+# as long as the worker); whole-batch calls answer the identity
+REPORTS_BATCH_ROWS = ("import numpy as np\n\nSEEN = [0]\n\ndef do_simulation(observation, action):\n"
+                      "    o = np.array(observation, dtype=np.float64)\n"
+                      "    if o.ndim == 2:\n"
+                      "        SEEN[0] = max(SEEN[0], o.shape[0])\n"
+                      "        return o\n"
+                      "    o[0] = SEEN[0]\n"
+                      "    return o\n")
+
+
+@pytest.mark.parametrize("probe_size", [5, 48])  # neither is the default (32)
+def test_the_probes_whole_batch_call_gets_probe_size_rows(probe_size):
+    settings = dataclasses.replace(SANDBOX, probe_size=probe_size, sandbox_timeout_s=30.0)
+    with PriorSandbox(REPORTS_BATCH_ROWS, OBS, ACT, settings=settings, n_workers=1) as sb:
+        assert sb.batched is False  # the per-sample answers differ from the batch's
+        obs, act = sb.random_inputs(1, seed=3)
+        res = sb.evaluate(obs, act, mode="sample", check=False)
+    assert res.ok.all() and res.next_obs[0, 0] == probe_size, res.errors

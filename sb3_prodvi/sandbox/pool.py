@@ -317,10 +317,20 @@ class PriorSandbox:
 
     @property
     def worker_pids(self) -> list[int]:
+        """Process ids of the running workers (empty before the first starts and after ``close``).
+
+        The documented seam through which tests watch the pool from outside (how many workers
+        run, that none is left after ``close``); read-only, not for steering the pool.
+        """
         return [w.proc.pid for w in self._pool.workers if w is not None]
 
     @property
     def scratch_dir(self) -> str | None:
+        """The workers' temporary working directory (None before the pool starts and after ``close``).
+
+        The documented seam through which tests watch the isolation from outside (it exists while
+        the sandbox is open and is removed on ``close``); read-only.
+        """
         return self._pool.scratch_dir
 
     def random_inputs(self, n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
