@@ -30,7 +30,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 # sb3_prodvi.dmc imports dm_control / shimmy only when a DMC env is built.
 from sb3_prodvi.common.spaces import check_supported_spaces, float32_observations
 from sb3_prodvi.dmc import ActionRepeat, _check_dmc_id, _require_dmc, dmc_observation_layout, make_dmc_env
-from sb3_prodvi.hyperparams import NORM, domain_defaults, is_dmc_id
+from sb3_prodvi.hyperparams import NORM, NormMethodSettings, domain_defaults, is_dmc_id
 from sb3_prodvi.registry import task_ids
 
 __all__ = ["PAPER_GYM_TASKS", "check_env_id", "check_supported_spaces", "dmc_observation_layout", "float32_observations", "make_env"]
@@ -95,6 +95,7 @@ def make_env(
     normalize: bool = True,
     training: bool = True,
     queue_size: int | None = None,
+    norm_settings: NormMethodSettings = NORM,
     env_kwargs: dict | None = None,
     vec_env_cls: type[DummyVecEnv | SubprocVecEnv] | None = None,
     monitor_dir: str | None = None,
@@ -112,6 +113,8 @@ def make_env(
         (sync them from the training env, e.g. with ``sync_normalization``).
     :param queue_size: NormMethod episode queue ``|Q|``; ``None`` uses the domain default
         (Gym 200, DMC 400).
+    :param norm_settings: NormMethod's settings (clip, exclusion rule); a model built on this env
+        distils its prior at the same clip.
     :param env_kwargs: keyword arguments for ``gymnasium.make``.
     :param vec_env_cls: ``DummyVecEnv`` (default) or ``SubprocVecEnv``.
     :param monitor_dir: folder for the ``Monitor`` csv files (one per sub-env), none if ``None``.
@@ -146,4 +149,4 @@ def make_env(
     from sb3_prodvi.common.normalize import NormMethodVecEnv
 
     size = defaults.norm_queue_size if queue_size is None else int(queue_size)
-    return NormMethodVecEnv(venv, queue_size=size, settings=NORM, training=training)
+    return NormMethodVecEnv(venv, queue_size=size, settings=norm_settings, training=training)

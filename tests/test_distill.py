@@ -275,12 +275,14 @@ def test_cli_train_with_the_shipped_prior(tmp_path, capsys, cache):
     from sb3_prodvi.cli import main
 
     rc = main(["train", "Hopper-v5", "--prior", "1", "--synthetic", str(N), "--shrink-alpha", "0.5", "--steps", "200",
-               "--learning-starts", "100", "--hidden-dim", "16", "--eval-episodes", "1", "--out", str(tmp_path / "run")])
+               "--learning-starts", "100", "--hidden-dim", "16", "--eval-episodes", "1", "--sandbox-timeout", "45",
+               "--out", str(tmp_path / "run")])
     assert rc == 0
     printed = capsys.readouterr().out
     assert "final evaluation return" in printed and f"prior #1: {N} synthetic transitions" in printed
     model = ProDVITD3.load(tmp_path / "run" / "model.zip", env=make_env("Hopper-v5"))
     assert model.prior_info["kwargs"]["n_synthetic"] == N and model.prior_info["kwargs"]["shrink_alpha"] == 0.5
+    assert model.prior_info["kwargs"]["sandbox"]["sandbox_timeout_s"] == 45.0  # the flag reached the sandbox's settings
     assert main(["train", "Hopper-v5", "--synthetic", "100", "--steps", "10"]) == 2
     assert "only with --prior" in capsys.readouterr().err
     assert main(["train", "Hopper-v5", "--algo", "deep_td3", "--prior", "1", "--steps", "10"]) == 2
@@ -294,3 +296,18 @@ def test_synthetic_data_module_does_not_import_torch():
 
     code = "import sys, sb3_prodvi.distill.synthetic, sb3_prodvi.sandbox; assert 'torch' not in sys.modules"
     subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, timeout=120)
+
+
+def test_the_synthetic_clip_is_the_models_normmethod_clip(cache):
+    """The synthetic data lives in the space the model's normaliser produces: a NormMethod env clipping at
+    +-3 distils at +-3 (and into its own cache entry), without a second number to keep in step."""
+    from sb3_prodvi.hyperparams import NORM
+
+    clip3 = ProDVITD3("MlpPolicy", make_env("Hopper-v5", norm_settings=dataclasses.replace(NORM, clip_obs=3.0)), seed=5,
+                      learning_starts=50, policy_kwargs=dict(TINY), prior=load_prior("Hopper-v5"),
+                      prior_kwargs=dict(n_synthetic=500, epochs=1))
+    default = tiny_td3(prior=load_prior("Hopper-v5"), prior_kwargs=dict(n_synthetic=500, epochs=1))
+    assert clip3.prior_info["kwargs"]["obs_clip"] == 3.0 and default.prior_info["kwargs"]["obs_clip"] == NORM.clip_obs
+    assert clip3.prior_info["report"]["cache_path"] != default.prior_info["report"]["cache_path"]
+    explicit = tiny_td3(prior=load_prior("Hopper-v5"), prior_kwargs=dict(n_synthetic=500, epochs=1, obs_clip=2.0))
+    assert explicit.prior_info["kwargs"]["obs_clip"] == 2.0

@@ -48,6 +48,7 @@ import torch as th
 import torch.nn.functional as F
 from torch import nn
 
+from sb3_prodvi.common.normalize import find_normmethod
 from sb3_prodvi.common.networks import ObservationDecoder, StateActionEncoder
 from sb3_prodvi.distill.cache import cache_key, default_cache_dir, load_cached, pretraining_fields, save_cached
 from sb3_prodvi.distill.config import DistillConfig
@@ -360,7 +361,8 @@ def apply_prior(model: Any, prior: Any, prior_kwargs: dict[str, Any] | None) -> 
 
     ``prior_kwargs`` names :class:`DistillConfig` fields (``n_synthetic``, ``epochs``, ``seed``,
     ...) and :func:`distil_prior`'s options (``shrink_alpha``, ``sandbox``, ``n_workers``,
-    ``cache_dir``, ``use_cache``, ``progress``). ``seed`` defaults to the model's seed (else 0).
+    ``cache_dir``, ``use_cache``, ``progress``). ``seed`` defaults to the model's seed (else 0),
+    ``obs_clip`` to the clip of the model's NormMethod env (else ``PRODVI.obs_clip``, NormMethod's default).
     Returns the ``prior_info`` dict saved with the model (see :func:`distil_prior`), or None
     without a prior.
     """
@@ -380,6 +382,9 @@ def apply_prior(model: Any, prior: Any, prior_kwargs: dict[str, Any] | None) -> 
         raise ValueError(f"unknown prior_kwargs {unknown}; accepted: {', '.join(sorted(allowed))}")
     if kwargs.get("seed") is None:
         kwargs["seed"] = int(model.seed) if model.seed is not None and model.seed >= 0 else 0
+    norm = find_normmethod(model.env) if getattr(model, "env", None) is not None else None
+    if "obs_clip" not in kwargs and norm is not None:  # synthetic data in the space this model's normaliser makes
+        kwargs["obs_clip"] = float(norm.clip_obs)
     options = {name: kwargs.pop(name) for name in _RUN_OPTIONS if name in kwargs}
     distil_prior(model, prior, DistillConfig(**kwargs), **options)
     return model.prior_info
