@@ -10,7 +10,7 @@ import argparse
 
 from sb3_prodvi._cli_args import (_device_syntax, _HelpFormatter, _non_negative, _non_negative_float, _positive,
                                   _positive_float, _Renamed, _seed_list, _unit_float)
-from sb3_prodvi.hyperparams import PROTOCOL
+from sb3_prodvi.hyperparams import PROTOCOL, STUDY
 
 
 def _add_zoo(sub: argparse._SubParsersAction) -> None:
@@ -39,7 +39,7 @@ def _add_study(sub: argparse._SubParsersAction) -> None:
     p.add_argument("study", choices=["accuracy", "probe"])
     p.add_argument("envs", nargs="+", metavar="ENV", help="env ids (a DMC task uses its domain's priors)")
     p.add_argument("--k", type=int, nargs="+", default=None, help="which stored priors (accuracy: 1 2 3, probe: 1)")
-    p.add_argument("--n", type=_positive, default=100_000, help="accuracy: random-action transitions per env")
+    p.add_argument("--n", type=_positive, default=STUDY.accuracy_n, help="accuracy: random-action transitions per env")
     p.add_argument("--seed", type=int, default=0, help="accuracy: the transitions' seed")
     p.add_argument("--prior-path", default=None, help="priors root (default: user root, then shipped)")
     p.add_argument("--out", default=None, help="also write the table (.md) and the numbers (.json) here")
@@ -52,10 +52,10 @@ def _add_probe_options(g: argparse._ArgumentGroup) -> None:
 
     g.add_argument("--seeds", type=int, nargs="+", default=list(PROTOCOL.seeds),
                    help="probe seeds (distillation, inits, minibatches)")
-    g.add_argument("--n-synthetic", type=_positive, default=200_000, help="synthetic transitions of the distillation")
-    g.add_argument("--updates", type=_positive, default=2000, help="gradient updates per predictor")
+    g.add_argument("--n-synthetic", type=_positive, default=STUDY.probe_n_synthetic, help="synthetic transitions of the distillation")
+    g.add_argument("--updates", type=_positive, default=STUDY.probe_updates, help="gradient updates per predictor")
     g.add_argument("--checkpoints", type=int, nargs="*", default=[], help="also record the losses at these updates")
-    g.add_argument("--replay-steps", type=_positive, default=20_000, help="env steps of the Deep-TD3 agent")
+    g.add_argument("--replay-steps", type=_positive, default=STUDY.probe_replay_steps, help="env steps of the Deep-TD3 agent")
     g.add_argument("--learning-starts", type=int, default=None, help="its uniform random steps (default: steps/4)")
     g.add_argument("--agent-train-freq", type=_positive, default=1, help="env steps per Deep-TD3 update")
     g.add_argument("--agent-seed", type=int, default=None, help="the Deep-TD3 seed (default: first of --seeds)")

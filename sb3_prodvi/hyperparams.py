@@ -182,6 +182,17 @@ class RunProtocolSettings:
 
 
 @dataclass(frozen=True)
+class StudySettings:
+    """Default sizes of the two studies (`prodvi study accuracy|probe`): CPU-sized, not the paper's."""
+
+    accuracy_n: int = 100_000  # random-action transitions per env of the accuracy study
+    probe_updates: int = 2000  # gradient updates per predictor (paper: 0.25M and 0.5M)
+    probe_n_synthetic: int = 200_000  # synthetic transitions of the probe's distillation
+    probe_replay_steps: int = 20_000  # env steps of the Deep-TD3 agent whose replay data the probe fits
+    probe_bootstrap_reps: int = 10_000  # percentile bootstrap of the probe's per-seed differences
+
+
+@dataclass(frozen=True)
 class RuntimeSettings:
     """Process settings that the ``prodvi`` command applies (importing the library changes nothing)."""
 
@@ -203,6 +214,7 @@ PRODVI = ProDVISettings()
 SANDBOX = SandboxSettings()
 LLM = LLMClientSettings()
 PROTOCOL = RunProtocolSettings()
+STUDY = StudySettings()
 RUNTIME = RuntimeSettings()
 GYM = DomainSettings(aux_coef=10.0, norm_queue_size=200, action_repeat=1, default_budget=1_000_000)
 DMC = DomainSettings(aux_coef=2.0, norm_queue_size=400, action_repeat=2, default_budget=500_000)

@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from sb3_prodvi.hyperparams import is_dmc_id
-from sb3_prodvi.registry import TASKS, ReferenceScores
+from sb3_prodvi.registry import ALGORITHMS, TASKS, ReferenceScores
 
 __all__ = ["REFERENCES", "REFERENCE_SCORES", "ReferenceScores", "normalized_score", "reference_scores"]
 
@@ -25,7 +25,8 @@ __all__ = ["REFERENCES", "REFERENCE_SCORES", "ReferenceScores", "normalized_scor
 #: The paper's reference scores of each Gym task of the registry (Deep-TD3 / Deep-SAC at 1M steps).
 REFERENCE_SCORES: dict[str, ReferenceScores] = {t.env_id: t.scores for t in TASKS if t.scores is not None}
 
-REFERENCES: tuple[str, ...] = ("deep_td3", "deep_sac")
+#: the reference agents a score is normalised by: the registry's non-ProDVI algorithms (a ReferenceScores field each)
+REFERENCES: tuple[str, ...] = tuple(spec.name for spec in ALGORITHMS if not spec.is_prodvi)
 
 
 def reference_scores(env_id: str) -> ReferenceScores:

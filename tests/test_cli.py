@@ -3,6 +3,7 @@ before anything runs, help and version, ``generate`` defaults, ``--prior-path``.
 
 from __future__ import annotations
 
+import inspect
 import json
 import os
 import shutil
@@ -218,3 +219,15 @@ def test_prior_path_is_the_root_searched(tmp_path, capsys):
     assert f"no prior #1 for 'Hopper-v5' under {mine}; available: 7" in capsys.readouterr().err
     assert main(["train", "Hopper-v5", "--prior", "1", "--prior-path", str(tmp_path / "none"), "--steps", "10"]) == 2
     assert f"no priors for 'Hopper-v5' under {tmp_path / 'none' / 'Hopper-v5'}" in capsys.readouterr().err
+
+
+def test_the_studies_defaults_are_the_study_settings():
+    from sb3_prodvi.experiments.accuracy import prior_accuracy
+    from sb3_prodvi.experiments.probe import ProbeConfig
+    from sb3_prodvi.hyperparams import STUDY
+
+    args = build_parser().parse_args(["study", "probe", "Hopper-v5"])
+    assert (args.n, args.n_synthetic, args.updates, args.replay_steps) == (
+        STUDY.accuracy_n, STUDY.probe_n_synthetic, STUDY.probe_updates, STUDY.probe_replay_steps)
+    assert (ProbeConfig().updates, ProbeConfig().n_synthetic) == (STUDY.probe_updates, STUDY.probe_n_synthetic)
+    assert inspect.signature(prior_accuracy).parameters["n"].default == STUDY.accuracy_n

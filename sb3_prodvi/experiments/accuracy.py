@@ -43,6 +43,8 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
+from sb3_prodvi.hyperparams import STUDY
+
 __all__ = ["AccuracyRow", "collect_random_transitions", "fit_linear", "fit_seed", "format_table", "linear_predict",
            "prediction_errors", "prior_accuracy", "study_outputs", "transitions_sha256"]
 
@@ -150,7 +152,7 @@ def _rows(env_id: str, name: str, pred: np.ndarray, ok: np.ndarray, nxt: np.ndar
 Transitions = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
-def prior_accuracy(env_id: str, ks: tuple[int, ...] = (1, 2, 3), n: int = 100_000, seed: int = 0,
+def prior_accuracy(env_id: str, ks: tuple[int, ...] = (1, 2, 3), n: int = STUDY.accuracy_n, seed: int = 0,
                    root: str | None = None, data: Transitions | None = None, fit_data: Transitions | None = None
                    ) -> list[AccuracyRow]:
     """The copy baseline, the linear baseline and each stored prior ``#k`` of ``env_id`` on the

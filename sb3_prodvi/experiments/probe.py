@@ -36,7 +36,7 @@ import torch as th
 import torch.nn.functional as F
 from torch import nn
 
-from sb3_prodvi.hyperparams import NETWORK, PRODVI, PROTOCOL
+from sb3_prodvi.hyperparams import NETWORK, PRODVI, PROTOCOL, STUDY
 
 __all__ = ["ProbeConfig", "ProbeResult", "replay_transitions", "normalise_transitions", "collect_replay",
            "distilled_modules", "probe_networks", "train_predictor", "bootstrap_ci", "probe_study", "format_table"]
@@ -56,9 +56,9 @@ class ProbeConfig:
     :param eval_batches: minibatches of the ``train`` metric. :param holdout_fraction: held-out share.
     """
 
-    updates: int = 2000
+    updates: int = STUDY.probe_updates
     checkpoints: tuple[int, ...] = ()
-    n_synthetic: int = 200_000
+    n_synthetic: int = STUDY.probe_n_synthetic
     distill_epochs: int = PRODVI.epochs
     hidden_dim: int = NETWORK.hidden_dim
     z_dim: int = NETWORK.z_dim
@@ -227,7 +227,7 @@ def train_predictor(net: Predictor, train: tuple[np.ndarray, ...], heldout: tupl
     return curve
 
 
-def bootstrap_ci(x: np.ndarray, reps: int = 10_000, confidence: float = 0.95, seed: int = 0) -> tuple[float, float, float]:
+def bootstrap_ci(x: np.ndarray, reps: int = STUDY.probe_bootstrap_reps, confidence: float = 0.95, seed: int = 0) -> tuple[float, float, float]:
     """``(mean, lo, hi)``: the mean of ``x`` and its percentile bootstrap CI (resampling entries)."""
     x = np.asarray(x, np.float64)
     rng = np.random.default_rng(seed)
@@ -269,7 +269,7 @@ def _aggregate(runs: list[dict[str, Any]], points: list[int]) -> dict[str, Any]:
 
 
 def probe_study(env_id: str, k: int = 1, seeds: tuple[int, ...] = PROTOCOL.seeds, config: ProbeConfig = ProbeConfig(),
-                replay_steps: int = 20_000, learning_starts: int | None = None, replay_path: str | None = None,
+                replay_steps: int = STUDY.probe_replay_steps, learning_starts: int | None = None, replay_path: str | None = None,
                 save_replay: str | None = None, agent_seed: int | None = None, agent_train_freq: int = 1,
                 prior_root: str | None = None,
                 cache_dir: str | None = None, use_cache: bool = True, progress: bool = False,
