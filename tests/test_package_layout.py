@@ -1,6 +1,10 @@
 """The package's import structure (ARCHITECTURE.md, "Rules worth keeping"), counting every edge:
 ``import`` lines anywhere (inside functions too), ``importlib.import_module("sb3_prodvi...")`` /
-``__import__`` strings, and string constants outside docstrings that name a package module.
+``__import__`` strings (relative ones, ``import_module("..sandbox", __package__)``, resolved
+against the module's package; ``"sb3_prodvi" + ".sandbox"`` read as the constant it is), string
+constants outside docstrings that name a package module, and public names of the root face
+(``sb3_prodvi.pretrain_from_prior``, ``getattr(sb3_prodvi, name)``: an edge to the module the
+root's ``_PUBLIC`` table maps the name to; a name that is not a constant, to every one of them).
 
 The checker is a small set of pure functions over a package folder, so a test can run it on a
 synthetic package (``tmp_path``) and see it report what it must report.
@@ -9,6 +13,7 @@ synthetic package (``tmp_path``) and see it report what it must report.
 from __future__ import annotations
 
 import ast
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -58,19 +63,130 @@ def _named_module(text: str, modules: dict[str, Path]) -> str | None:
     return None
 
 
-def edges_of(name: str, path: Path, modules: dict[str, Path]) -> dict[str, dict[str, str]]:
-    """Edges out of module ``name``: ``{"import": {target: how}, "string": {target: how}, "third": {lib: how}}``.
+def face_of(package_dir: Path) -> dict[str, str]:
+    """The root's public table (public name -> module), as the root builds it: its ``_PUBLIC``,
+    algorithm names included (the root reads them from its registry at import time). Read in a
+    fresh interpreter, so a synthetic ``pkg`` never meets this one's modules."""
+    code = ("import json, sys; sys.path.insert(0, sys.argv[1]); import importlib; "
+            "face = getattr(importlib.import_module(sys.argv[2]), '_PUBLIC', {}); "
+            "print(json.dumps({str(k): str(v) for k, v in dict(face).items()}))")
+    out = subprocess.run([sys.executable, "-c", code, str(package_dir.parent), package_dir.name],
+                         capture_output=True, text=True, check=True)
+    return json.loads(out.stdout)
+
+
+def _text(node: ast.AST, known: dict[str, str]) -> tuple[str, bool] | None:
+    """The string an expression builds from constants, and whether it is complete (False: only
+    a prefix, as of ``f"pkg.{x}"`` or ``"pkg." + x``). ``known`` gives names with a known value
+    (``__name__``, ``__package__``). None when it does not start with a constant."""
+    if isinstance(node, ast.Constant):
+        return (node.value, True) if isinstance(node.value, str) else None
+    if isinstance(node, ast.Name):
+        return (known[node.id], True) if node.id in known else None
+    if isinstance(node, ast.JoinedStr):
+        text = ""
+        for part in node.values:
+            plain = not isinstance(part, ast.FormattedValue) or (part.conversion == -1 and part.format_spec is None)
+            piece = _text(part.value if isinstance(part, ast.FormattedValue) else part, known) if plain else None
+            if piece is None:
+                return (text, False) if text else None
+            text += piece[0]
+            if not piece[1]:
+                return text, False
+        return text, True
+    if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Add):
+        left = _text(node.left, known)
+        if left is None or not left[1]:
+            return left
+        right = _text(node.right, known)
+        return (left[0], False) if right is None else (left[0] + right[0], right[1])
+    if (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr == "join"
+            and len(node.args) == 1 and isinstance(node.args[0], (ast.List, ast.Tuple))):
+        sep = _text(node.func.value, known)
+        parts = [_text(e, known) for e in node.args[0].elts]
+        if sep and sep[1] and all(p and p[1] for p in parts):
+            return sep[0].join(p[0] for p in parts), True
+    return None
+
+
+def _resolve(text: str, level: int, package: str) -> str:
+    """``importlib``'s resolution of a relative name ``level`` packages up from ``package``."""
+    base = package.rsplit(".", level - 1)[0] if level > 1 else package
+    return f"{base}.{text}" if text else base
+
+
+def _argument(node: ast.Call, position: int, keyword: str) -> ast.AST | None:
+    if len(node.args) > position:
+        return node.args[position]
+    return next((k.value for k in node.keywords if k.arg == keyword), None)
+
+
+def edges_of(name: str, path: Path, modules: dict[str, Path],
+             face: dict[str, str] | None = None) -> dict[str, dict[str, str]]:
+    """Edges out of module ``name``: ``{"import": ..., "string": ..., "face": ..., "third": ...}``,
+    each ``{target: how}``.
 
     ``import`` are import statements anywhere in the file; ``string`` are import calls with a
-    constant (or f-string-prefix) module name and non-docstring constants naming a module;
-    ``third`` are top-level names of other libraries imported (statements and import calls).
+    constant (or f-string / ``+``-prefix) module name, relative ones (``import_module("..x",
+    __package__)``) resolved against the module's package, and non-docstring constants naming a
+    module; ``face`` are public names reached through the root package (``face``: name ->
+    module): ``pkg.Name`` on the root, ``getattr(pkg, "Name")``, ``from pkg import Name``, and
+    ``getattr(pkg, <not a constant>)`` as every module of the face; ``third`` are top-level
+    names of other libraries imported (statements and import calls).
     """
+    face = face or {}
     tree = ast.parse(path.read_text(encoding="utf-8"))
     is_package = path.name == "__init__.py"
+    package = name if is_package else name.rpartition(".")[0]  # the module's __package__
     root = next(iter(modules)).split(".")[0]
-    found: dict[str, dict[str, str]] = {"import": {}, "string": {}, "third": {}}
+    known = {"__name__": name, "__package__": package}
+    found: dict[str, dict[str, str]] = {"import": {}, "string": {}, "face": {}, "third": {}}
     docstrings = _docstrings(tree)
-    for node in ast.walk(tree):
+    covered: set[int] = set()  # parts of an expression already read as a whole
+    import_calls = {call: call for call in IMPORT_CALLS}  # name in this file -> the import call
+    roots = set()  # names bound to the root package in this file
+    nodes = list(ast.walk(tree))
+    for node in nodes:
+        if isinstance(node, ast.Import):
+            roots |= {a.asname or root for a in node.names
+                      if a.name.split(".")[0] == root and (a.asname is None or a.name == root)}
+        elif isinstance(node, ast.ImportFrom) and node.module in ("importlib", None):
+            import_calls.update({a.asname or a.name: a.name for a in node.names if a.name in IMPORT_CALLS})
+
+    def import_call_target(node: ast.Call) -> tuple[str, bool] | None:
+        """The module an import call names (or a prefix of it), relative names resolved."""
+        call = import_calls[_call_name(node)]
+        arg = _argument(node, 0, "name")
+        text = _text(arg, known) if arg is not None else None
+        if text is None:
+            return None
+        covered.update(id(n) for n in ast.walk(arg))
+        if call == "import_module" and text[0].startswith("."):
+            anchor = _argument(node, 1, "package")
+            if anchor is not None:
+                covered.update(id(n) for n in ast.walk(anchor))
+            anchor = _text(anchor, known) if anchor is not None else None
+            level = len(text[0]) - len(text[0].lstrip("."))
+            # package missing or not a constant: most likely the module's own
+            base = anchor[0] if anchor and anchor[1] else package
+            return _resolve(text[0][level:], level, base), text[1]
+        if call == "__import__":
+            level = _argument(node, 4, "level")
+            if isinstance(level, ast.Constant) and isinstance(level.value, int) and level.value > 0:
+                return _resolve(text[0], level.value, package), text[1]
+        return text
+
+    for node in nodes:  # `p = importlib.import_module("pkg")` binds the root too
+        if (isinstance(node, ast.Assign) and isinstance(node.value, ast.Call)
+                and _call_name(node.value) in import_calls and import_call_target(node.value) == (root, True)):
+            roots |= {t.id for t in node.targets if isinstance(t, ast.Name)}
+
+    def via_face(names, how: str) -> None:
+        for public in names:
+            if public in face:
+                found["face"].setdefault(face[public], how)
+
+    for node in nodes:
         where = f"{path.name}:{getattr(node, 'lineno', 0)}"
         if isinstance(node, ast.Import):
             targets = [alias.name for alias in node.names]
@@ -81,20 +197,40 @@ def edges_of(name: str, path: Path, modules: dict[str, Path]) -> dict[str, dict[
                 base = ".".join([*anchor, *([base] if base else [])])
             # `from pkg import mod` imports the submodule; `from mod import name` the module
             targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in modules else base for a in node.names]
-        elif isinstance(node, ast.Call) and node.args and _call_name(node) in IMPORT_CALLS:
-            arg = node.args[0]
-            text = arg.value if isinstance(arg, ast.Constant) and isinstance(arg.value, str) else (
-                arg.values[0].value if isinstance(arg, ast.JoinedStr) and arg.values
-                and isinstance(arg.values[0], ast.Constant) else None)
-            if text is not None:
-                target = _named_module(text, modules)
-                if target:
-                    found["string"].setdefault(target, where)
+            if base == root:  # `from pkg import Name`: the face's __getattr__ (`*`: all of __all__)
+                via_face(face if any(a.name == "*" for a in node.names) else [a.name for a in node.names],
+                         f"{where}, from {root} import")
+        elif isinstance(node, ast.Call) and _call_name(node) in import_calls:
+            target = import_call_target(node)
+            if target is not None:
+                text, _ = target
+                module = _named_module(text, modules)
+                if module:
+                    found["string"].setdefault(module, where)
                 elif text.split(".")[0] != root:
                     found["third"].setdefault(text.split(".")[0], where)
             continue
-        elif isinstance(node, ast.Constant) and isinstance(node.value, str) and id(node) not in docstrings:
-            target = _named_module(node.value.strip(), modules) if node.value.startswith(f"{root}.") else None
+        elif (isinstance(node, ast.Call) and getattr(node.func, "id", None) in ("getattr", "hasattr")
+              and len(node.args) >= 2 and isinstance(node.args[0], ast.Name) and node.args[0].id in roots):
+            attr = _text(node.args[1], known)
+            covered.update(id(n) for n in ast.walk(node.args[1]))
+            if attr and attr[1]:
+                via_face([attr[0]], f"{where}, {node.func.id}({node.args[0].id}, {attr[0]!r})")
+            else:  # any public name: conservatively, every module of the face
+                via_face(face, f"{where}, {node.func.id}({node.args[0].id}, <any name>)")
+            continue
+        elif isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id in roots:
+            if node.attr == "__getattr__":
+                via_face(face, f"{where}, {node.value.id}.__getattr__")
+            via_face([node.attr], f"{where}, {node.value.id}.{node.attr}")
+            continue
+        elif (isinstance(node, (ast.Constant, ast.BinOp, ast.JoinedStr, ast.Call)) and id(node) not in docstrings
+              and id(node) not in covered):
+            text = _text(node, known)
+            if text is None or not text[0].startswith(f"{root}."):
+                continue  # (its parts are still read on their own)
+            covered.update(id(n) for n in ast.walk(node))  # read as a whole: not its parts again
+            target = _named_module(text[0].strip(), modules)
             if target:
                 found["string"].setdefault(target, where)
             continue
@@ -105,7 +241,7 @@ def edges_of(name: str, path: Path, modules: dict[str, Path]) -> dict[str, dict[
                 found["import"].setdefault(t, where)
             elif t.split(".")[0] != root:
                 found["third"].setdefault(t.split(".")[0], where)
-    for kind in ("import", "string"):
+    for kind in ("import", "string", "face"):
         found[kind].pop(name, None)
     return found
 
@@ -116,15 +252,16 @@ def _call_name(node: ast.Call) -> str:
 
 
 def package_edges(package_dir: Path) -> dict[str, dict[str, dict[str, str]]]:
-    modules = modules_of(package_dir)
-    return {name: edges_of(name, path, modules) for name, path in modules.items()}
+    modules, face = modules_of(package_dir), face_of(package_dir)
+    return {name: edges_of(name, path, modules, face) for name, path in modules.items()}
 
 
 def graph_of(edges: dict[str, dict[str, dict[str, str]]]) -> dict[str, set[str]]:
-    """Module -> every package module it reaches by an import or a string. The root face's lazy
-    table is resolved only when a public name is used, never by ``import pkg`` (which modules do
-    for ``__version__``), so its strings are not edges of the import graph."""
-    return {m: {*e["import"], *(e["string"] if part_of(m) != FACE else ())} for m, e in edges.items()}
+    """Module -> every package module it reaches by an import, a string or a public name of the
+    root face. The root's lazy table is resolved only when a public name is used, never by
+    ``import pkg`` (which modules do for ``__version__``), so its strings are not edges of the
+    import graph: the use of a name is (``face`` edges, of the module that uses it)."""
+    return {m: {*e["import"], *e["face"], *(e["string"] if part_of(m) != FACE else ())} for m, e in edges.items()}
 
 
 def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
@@ -172,7 +309,7 @@ def rule_violations(edges) -> dict[str, list[str]]:
     """Every rule of ARCHITECTURE.md that the import edges can break, with the offending edges."""
     bad: dict[str, list[str]] = {k: [] for k in ("stages", "common", "torch", "protocol libs", "registry")}
     for m, e in edges.items():
-        part, reached = part_of(m), {**e["import"], **e["string"]}
+        part, reached = part_of(m), {**e["face"], **e["import"], **e["string"]}
         for t, how in reached.items():
             if part in STAGES and part_of(t) in STAGES and STAGES.index(part_of(t)) > STAGES.index(part):
                 bad["stages"].append(f"{m} -> {t} ({how})")
@@ -241,6 +378,93 @@ def test_the_checker_sees_string_imports_and_lazy_imports_between_parts(tmp_path
     # with the repair check passed in by the caller, the hidden edge is gone
     (pkg / "prior" / "repair.py").write_text("def check(sandbox_check):\n    return sandbox_check\n")
     assert not package_edges(pkg)["pkg.prior.repair"]["string"]
+
+
+def test_the_checker_resolves_relative_import_strings_and_concatenations(tmp_path):
+    pkg = _write_package(tmp_path, {
+        "__init__.py": "",
+        "prior/__init__.py": "",
+        "prior/store.py": ("import importlib\n\n\ndef check():\n"
+                           "    return importlib.import_module('..sandbox', __package__).check\n"),
+        "prior/named.py": ("from importlib import import_module as load\n\n\ndef pool():\n"
+                           "    return load('..sandbox.pool', package='pkg.prior')\n"),
+        "prior/dunder.py": "def pool():\n    return __import__('sandbox.pool', globals(), None, ['x'], 2)\n",
+        "prior/joined.py": ("import importlib\n\nWHERE = 'pkg' + '.distill' + '.pretrain'\n\n\ndef sandbox():\n"
+                            "    return importlib.import_module('pkg' + '.sandbox')\n"),
+        "prior/inside.py": "import importlib\n\n\ndef describe():\n    return importlib.import_module('.describe', __package__)\n",
+        "prior/describe.py": "",
+        "sandbox/__init__.py": "",
+        "sandbox/pool.py": "",
+        "distill/__init__.py": "",
+        "distill/pretrain.py": "",
+    })
+    edges = package_edges(pkg)
+    assert edges["pkg.prior.store"]["string"] == {"pkg.sandbox": "store.py:5"}
+    assert edges["pkg.prior.named"]["string"] == {"pkg.sandbox.pool": "named.py:5"}
+    assert edges["pkg.prior.dunder"]["string"] == {"pkg.sandbox.pool": "dunder.py:2"}
+    assert edges["pkg.prior.joined"]["string"] == {"pkg.distill.pretrain": "joined.py:3", "pkg.sandbox": "joined.py:7"}
+    assert edges["pkg.prior.inside"]["string"] == {"pkg.prior.describe": "inside.py:5"}  # same part: allowed
+    assert sorted(rule_violations(edges)["stages"]) == [
+        "pkg.prior.dunder -> pkg.sandbox.pool (dunder.py:2)",
+        "pkg.prior.joined -> pkg.distill.pretrain (joined.py:3)",
+        "pkg.prior.joined -> pkg.sandbox (joined.py:7)",
+        "pkg.prior.named -> pkg.sandbox.pool (named.py:5)",
+        "pkg.prior.store -> pkg.sandbox (store.py:5)",
+    ]
+
+
+def test_the_checker_counts_public_names_reached_through_the_root_face(tmp_path):
+    pkg = _write_package(tmp_path, {
+        # like the real root: a lazy table whose algorithm names come from the registry
+        "__init__.py": ("import importlib\nfrom pkg.registry import ALGORITHMS\n__version__ = '0'\n"
+                        "_PUBLIC = {**{name: f'pkg.{family}' for name, family in ALGORITHMS},\n"
+                        "           'pretrain_from_prior': 'pkg.distill', 'load_prior': 'pkg.prior.store'}\n\n\n"
+                        "def __getattr__(name):\n"
+                        "    return getattr(importlib.import_module(_PUBLIC[name]), name)\n"),
+        "registry.py": "ALGORITHMS = (('ProDVITD3', 'td3'),)\n",
+        "td3/__init__.py": "from pkg.common import spaces\nProDVITD3 = object\n",
+        "distill/__init__.py": "from pkg.prior import store\n\n\ndef pretrain_from_prior():\n    pass\n",
+        "prior/__init__.py": "",
+        "prior/store.py": ("def load_prior():\n    pass\n\n\ndef distil():\n    import pkg\n"
+                           "    return pkg.pretrain_from_prior\n"),
+        "prior/version.py": "import pkg\n\nVERSION = pkg.__version__\n",  # not a public name: no edge
+        "prior/relative.py": "def distil():\n    from .. import pretrain_from_prior\n    return pretrain_from_prior\n",
+        "common/__init__.py": "",
+        "common/spaces.py": ("import pkg as root\n\n\ndef algorithm(name):\n"
+                             "    return getattr(root, name)\n"),
+        "common/named.py": "import importlib\n\n\ndef algo():\n    return getattr(importlib.import_module('pkg'), 'x')\n",
+        "common/bound.py": ("import importlib\n\nROOT = importlib.import_module('pkg')\n\n\n"
+                            "def algo():\n    return getattr(ROOT, 'ProDVITD3')\n"),
+        "experiments/__init__.py": "",
+        "experiments/train.py": ("from pkg import registry\n\n\ndef algorithm_class(i):\n    import pkg\n\n"
+                                 "    return getattr(pkg, registry.ALGORITHMS[i][0])\n"),
+    })
+    assert face_of(pkg) == {"ProDVITD3": "pkg.td3", "pretrain_from_prior": "pkg.distill",
+                            "load_prior": "pkg.prior.store"}
+    edges = package_edges(pkg)
+    assert edges["pkg.prior.store"]["face"] == {"pkg.distill": "store.py:7, pkg.pretrain_from_prior"}
+    assert edges["pkg.prior.relative"]["face"] == {"pkg.distill": "relative.py:2, from pkg import"}
+    assert edges["pkg.prior.version"]["face"] == {}
+    # a name that is not a constant may be any public name: every module of the face
+    assert set(edges["pkg.common.spaces"]["face"]) == {"pkg.td3", "pkg.distill", "pkg.prior.store"}
+    assert edges["pkg.common.bound"]["face"] == {"pkg.td3": "bound.py:7, getattr(ROOT, 'ProDVITD3')"}
+    assert set(edges["pkg.experiments.train"]["face"]) == {"pkg.td3", "pkg.distill", "pkg.prior.store"}
+    bad = rule_violations(edges)
+    assert sorted(bad["stages"]) == ["pkg.prior.relative -> pkg.distill (relative.py:2, from pkg import)",
+                                     "pkg.prior.store -> pkg.distill (store.py:7, pkg.pretrain_from_prior)"]
+    assert sorted(bad["common"]) == [
+        "pkg.common.bound -> pkg.td3 (bound.py:7, getattr(ROOT, 'ProDVITD3'))",
+        "pkg.common.spaces -> pkg.distill (spaces.py:5, getattr(root, <any name>))",
+        "pkg.common.spaces -> pkg.prior.store (spaces.py:5, getattr(root, <any name>))",
+        "pkg.common.spaces -> pkg.td3 (spaces.py:5, getattr(root, <any name>))",
+    ]  # common.named asks for a name the face does not have: no edge
+    assert not any("experiments" in v for vs in bad.values() for v in vs)  # a top layer may use every name
+    found = cycles(graph_of(edges))  # the face's names close circles as imports do
+    assert ["pkg.distill", "pkg.prior.store"] in found
+    assert ["pkg.common.spaces", "pkg.td3"] in found
+    # the first-stage module asks its caller for the distiller instead: the edge is gone
+    (pkg / "prior" / "store.py").write_text("def load_prior():\n    pass\n\n\ndef distil(pretrain):\n    return pretrain\n")
+    assert package_edges(pkg)["pkg.prior.store"]["face"] == {}
 
 
 # --- the package itself --------------------------------------------------------------------------
