@@ -504,6 +504,18 @@ def test_the_registry_imports_only_hyperparams_and_the_standard_library(edges):
     assert rule_violations(edges)["registry"] == []
 
 
+def test_the_top_layers_use_of_the_root_face_is_seen_and_allowed(edges):
+    from sb3_prodvi.registry import ALGORITHMS
+
+    face = face_of(PACKAGE)  # the algorithm names the root builds from the registry are in it
+    classes = {face[spec.public_name] for spec in ALGORITHMS}
+    assert classes == {"sb3_prodvi.td3", "sb3_prodvi.sac", "sb3_prodvi.deep"}
+    for user in ("sb3_prodvi.experiments.train", "sb3_prodvi.zoo"):  # getattr(sb3_prodvi, spec.public_name)
+        assert classes <= set(edges[user]["face"]), edges[user]["face"]
+    assert not any(user in v for vs in rule_violations(edges).values() for v in vs
+                   for user in ("experiments.train", "sb3_prodvi.zoo"))
+
+
 def test_no_module_uses_a_bottom_of_file_reexport():
     offenders = [str(p) for p in PACKAGE.rglob("*.py") if "noqa: E402" in p.read_text(encoding="utf-8")]
     assert offenders == []
