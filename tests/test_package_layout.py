@@ -391,7 +391,8 @@ def test_the_checker_resolves_relative_import_strings_and_concatenations(tmp_pat
         "prior/dunder.py": "def pool():\n    return __import__('sandbox.pool', globals(), None, ['x'], 2)\n",
         "prior/joined.py": ("import importlib\n\nWHERE = 'pkg' + '.distill' + '.pretrain'\n\n\ndef sandbox():\n"
                             "    return importlib.import_module('pkg' + '.sandbox')\n"),
-        "prior/inside.py": "import importlib\n\n\ndef describe():\n    return importlib.import_module('.describe', __package__)\n",
+        "prior/inside.py": ("import importlib\n\n\ndef describe():\n"
+                            "    return importlib.import_module('.describe', __package__)\n"),
         "prior/describe.py": "",
         "sandbox/__init__.py": "",
         "sandbox/pool.py": "",
@@ -432,7 +433,8 @@ def test_the_checker_counts_public_names_reached_through_the_root_face(tmp_path)
         "common/__init__.py": "",
         "common/spaces.py": ("import pkg as root\n\n\ndef algorithm(name):\n"
                              "    return getattr(root, name)\n"),
-        "common/named.py": "import importlib\n\n\ndef algo():\n    return getattr(importlib.import_module('pkg'), 'x')\n",
+        "common/named.py": ("import importlib\n\n\ndef algo():\n"
+                            "    return getattr(importlib.import_module('pkg'), 'x')\n"),
         "common/bound.py": ("import importlib\n\nROOT = importlib.import_module('pkg')\n\n\n"
                             "def algo():\n    return getattr(ROOT, 'ProDVITD3')\n"),
         "experiments/__init__.py": "",
@@ -463,7 +465,8 @@ def test_the_checker_counts_public_names_reached_through_the_root_face(tmp_path)
     assert ["pkg.distill", "pkg.prior.store"] in found
     assert ["pkg.common.spaces", "pkg.td3"] in found
     # the first-stage module asks its caller for the distiller instead: the edge is gone
-    (pkg / "prior" / "store.py").write_text("def load_prior():\n    pass\n\n\ndef distil(pretrain):\n    return pretrain\n")
+    (pkg / "prior" / "store.py").write_text("def load_prior():\n    pass\n\n\n"
+                                            "def distil(pretrain):\n    return pretrain\n")
     assert package_edges(pkg)["pkg.prior.store"]["face"] == {}
 
 
