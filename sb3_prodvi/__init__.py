@@ -27,7 +27,10 @@ _PUBLIC = {
     "LAPReplayBuffer": "sb3_prodvi.common.buffers",
     "load_prior": "sb3_prodvi.prior.store",
     "pretrain_from_prior": "sb3_prodvi.distill",
+    "distil_prior": "sb3_prodvi.distill",
+    "DistillConfig": "sb3_prodvi.distill",
     "normalized_score": "sb3_prodvi.scores",
+    "MissingExtraError": "sb3_prodvi._extras",  # raised when an optional dependency (an extra) is missing
 }
 
 __all__ = [*_PUBLIC, "__version__"]

@@ -10,7 +10,7 @@ import pytest
 pytest.importorskip("shimmy")
 suite = pytest.importorskip("dm_control.suite")
 
-from sb3_prodvi._extras import MissingExtraError  # noqa: E402
+from sb3_prodvi import MissingExtraError  # noqa: E402
 from sb3_prodvi.common.normalize import NormMethodVecEnv  # noqa: E402
 from sb3_prodvi.dmc import PAPER_DMC_TASKS, dmc_observation_layout, make_dmc_env  # noqa: E402
 from sb3_prodvi.common.algorithm import env_id_of  # noqa: E402
