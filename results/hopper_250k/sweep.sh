@@ -7,6 +7,9 @@
 #   results/hopper_250k/sweep.sh sync     # copy the runs' logs (no checkpoints) into results/hopper_250k/runs,
 #                                         # and the pretrained encoders (2.5 MB each) into results/hopper_250k/pretraining_cache
 #   results/hopper_250k/sweep.sh status   # the sweep's progress view
+#   results/hopper_250k/sweep.sh pack     # each run's current checkpoint (one step folder, its link, the logs) as
+#                                         # results/hopper_250k/carry/<algo>/<task>/<variant>/seed<k>.tar.zst, never committed;
+#                                         # 'start' unpacks them into a new machine's worktree before the sweep resumes
 #
 # STEPS=100000 (stage 1, the default) or STEPS=250000 (stage 2: extends the finished runs from their checkpoints).
 set -euo pipefail
@@ -49,6 +52,18 @@ case "${1:-status}" in
     # distillations already done (a 7M x 5 pretraining is 25 min idle, hours under load): keyed by what ran
     mkdir -p "$WT/.cache"
     [ -d "$HERE/pretraining_cache" ] && cp -n "$HERE/pretraining_cache/"*.pt "$WT/.cache/" 2>/dev/null || true
+    # checkpoints carried from an earlier machine (sweep.sh pack): only into a run that has none here
+    if [ -d "$HERE/carry" ]; then
+      (cd "$HERE/carry" && find . -name 'seed*.tar.zst' | sort) | while read -r t; do
+        rel="${t#./}"; rel="${rel%.tar.zst}"
+        if [ ! -L "$SWEEP/runs/$rel/checkpoint" ]; then
+          mkdir -p "$SWEEP/runs/$(dirname "$rel")"
+          rm -rf "$SWEEP/runs/$rel"
+          zstd -dc "$HERE/carry/$t" | tar -x -C "$SWEEP/runs/$(dirname "$rel")"
+          echo "unpacked the carried checkpoint of $rel: $(readlink "$SWEEP/runs/$rel/checkpoint")"
+        fi
+      done
+    fi
     run --tasks Hopper-v5 --algo td3 --variants backbone,backbone+prodvi --seeds 42,99,123,520,668 \
       --steps "${STEPS:-100000}" --learning-starts 25000 --eval-freq 5000 --eval-episodes 10 \
       > "$WT/sweep_driver.log" 2>&1 &
@@ -58,5 +73,16 @@ case "${1:-status}" in
     mkdir -p "$HERE/pretraining_cache"
     for f in "$WT/.cache/"*.pt; do [ -e "$f" ] && cp -n "$f" "$HERE/pretraining_cache/"; done; true ;;
   status) run --status ;;
-  *) echo "usage: $0 start|sync|status" >&2; exit 2 ;;
+  pack)
+    (cd "$SWEEP/runs" && find . -name checkpoint -type l | sort) | while read -r link; do
+      run_dir="$(dirname "${link#./}")"; parent="$(dirname "$run_dir")"; name="$(basename "$run_dir")"
+      step="$(readlink "$SWEEP/runs/$run_dir/checkpoint")"
+      out="$HERE/carry/$run_dir.tar.zst"; mkdir -p "$(dirname "$out")"
+      # the current step folder and the links to it, and the logs; not older folders, best_model.zip or heartbeats
+      (cd "$SWEEP/runs/$parent" && { find "$name" -path "$name/checkpoints/*" -prune -o -path "$name/.eval_tmp" -prune \
+         -o ! -name '*.running' ! -name best_model.zip -print; find "$name/$step"; } \
+         | tar -c --no-recursion -T - | nice zstd -q -3 -f -o "$out.tmp") && mv "$out.tmp" "$out"
+      echo "$out: $(du -h "$out" | cut -f1) ($step)"
+    done ;;
+  *) echo "usage: $0 start|sync|status|pack" >&2; exit 2 ;;
 esac
