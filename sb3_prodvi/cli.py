@@ -53,7 +53,7 @@ def _use_env_source(args: argparse.Namespace) -> None:
 
 def _add_train(sub: argparse._SubParsersAction) -> None:
     from sb3_prodvi.hyperparams import NETWORK, OPTIM, PRODVI, PROTOCOL, SANDBOX
-    from sb3_prodvi.registry import algorithm_names
+    from sb3_prodvi.registry import DEFAULT_ALGORITHM, algorithm_names
 
     p = sub.add_parser(
         "train", formatter_class=_HelpFormatter, help="train an agent and print its final evaluation return",
@@ -61,7 +61,7 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
                     "is printed), save the model, replay buffer and evaluations to --out at every evaluation, "
                     "then print the final evaluation return. --resume continues a run saved in --out.")
     p.add_argument("env", help="environment id, e.g. Hopper-v5 or dm_control/dog-run-v0")
-    p.add_argument("--algo", default="prodvi_td3", choices=algorithm_names(), help="algorithm")
+    p.add_argument("--algo", default=DEFAULT_ALGORITHM, choices=algorithm_names(), help="algorithm")
     p.add_argument("--steps", type=_positive, default=None,
                    help="environment steps in total (with --resume: the total to reach; default: the task's "
                         "paper budget, Gym 1M, DMC 500k)")

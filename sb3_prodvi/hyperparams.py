@@ -228,3 +228,14 @@ def is_dmc_id(env_id: str | None) -> bool:
 def domain_defaults(env_id: str | None) -> DomainSettings:
     """The Gym or DMControl settings for an environment id (Gym for anything not DMC)."""
     return DMC if is_dmc_id(env_id) else GYM
+
+
+def refuse_renamed_keywords(owner: str, given: dict, moved: dict[str, str], unknown: str = "is not an argument") -> None:
+    """Raise a one-line TypeError for the first keyword in ``given`` (a ``**kwargs`` catch-all).
+
+    ``moved`` maps a keyword that a settings object or a new name replaced to the text that says
+    where it went (``"is now 'priority_exponent'"``); any other keyword gets ``unknown``. A bare
+    TypeError from Python would not say what the argument is called now.
+    """
+    for name in given:
+        raise TypeError(f"{owner}: '{name}' {moved.get(name, unknown)}")

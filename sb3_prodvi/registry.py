@@ -26,7 +26,7 @@ from typing import NamedTuple
 from sb3_prodvi.hyperparams import DMC, GYM, domain_defaults
 
 __all__ = ["ALGORITHMS", "FAMILIES", "SUITES", "TASKS", "AlgorithmSpec", "ReferenceScores", "TaskSpec", "algorithm",
-           "algorithm_names", "default_budget", "dmc_task", "gym_task", "task", "task_ids"]
+           "DEFAULT_ALGORITHM", "algorithm_names", "default_budget", "dmc_task", "gym_task", "task", "task_ids"]
 
 SUITES = ("gym", "dmc")
 FAMILIES = ("td3", "sac")
@@ -110,6 +110,9 @@ ALGORITHMS: tuple[AlgorithmSpec, ...] = (
     AlgorithmSpec("deep_td3", "td3", "DeepTD3"),
     AlgorithmSpec("deep_sac", "sac", "DeepSAC"),
 )
+
+#: The algorithm a command runs when none is named (``prodvi train``, ``TrainConfig``, ``prodvi zoo``).
+DEFAULT_ALGORITHM = ALGORITHMS[0].name
 
 
 def task_ids(suite: str | None = None, describer: str | None = None) -> tuple[str, ...]:

@@ -39,7 +39,7 @@ __all__ = ["ALGORITHMS", "convert_trial_params", "main", "register", "sample_pro
 
 #: the rl-zoo3 names of our algorithms (the registry's), each with its zoo_configs/<name>.yml
 ALGORITHMS: tuple[str, ...] = registry.algorithm_names()
-DEFAULT_ALGO = "prodvi_td3"  # without --algo, as rl-zoo3 itself defaults to one
+DEFAULT_ALGO = registry.DEFAULT_ALGORITHM  # without --algo, as rl-zoo3 itself defaults to one
 # rl-zoo3 keys that build envs its own way: refused next to `make_env`
 _ENV_KEYS = ("normalize", "env_wrapper", "vec_env_wrapper", "frame_stack")
 

@@ -23,7 +23,7 @@ def warmed_up(cls, env_id: str, *, seed: int = 0, n_random: int = 400, n_updates
     model = cls("MlpPolicy", make_env(env_id, seed=seed), learning_starts=n_random,
                 policy_kwargs=dict(SMALL), seed=seed, **kwargs)
     model.learn(n_random + n_updates)  # SB3 updates once per step after learning_starts
-    assert model._n_updates == n_updates
+    assert model.n_updates == n_updates
     return model
 
 

@@ -117,7 +117,7 @@ def test_actor_is_updated_on_even_value_updates_only(hopper):
         actor, critic = params(model.actor), params(model.critic)
         model.train(1, batch_size=model.batch_size)
         assert changed(critic, model.critic)
-        seen.append((model._n_updates, changed(actor, model.actor)))
+        seen.append((model.n_updates, changed(actor, model.actor)))
     assert seen == [(4, True), (5, False), (6, True), (7, False)]
 
 

@@ -28,7 +28,7 @@ from stable_baselines3.common.type_aliases import ReplayBufferSamples
 from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_prodvi.common.spaces import float32_space
-from sb3_prodvi.hyperparams import LAP
+from sb3_prodvi.hyperparams import LAP, refuse_renamed_keywords
 
 
 def lap_priority(td_abs: th.Tensor, priority_exponent: float, min_priority: float) -> th.Tensor:
@@ -129,10 +129,7 @@ class LAPReplayBuffer(UniformReplayBuffer):
         min_priority: float = LAP.min_priority,
         **renamed: Any,
     ):
-        if renamed:  # a bare TypeError would not say what the argument is called now
-            name = next(iter(renamed))
-            hint = " is now 'priority_exponent'" if name == "alpha" else " is not an argument"
-            raise TypeError(f"LAPReplayBuffer: '{name}'{hint}")
+        refuse_renamed_keywords("LAPReplayBuffer", renamed, {"alpha": "is now 'priority_exponent'"})
         if priority_exponent < 0 or min_priority <= 0:
             raise ValueError(f"need priority_exponent >= 0 and min_priority > 0, got {priority_exponent}, {min_priority}")
         if optimize_memory_usage:

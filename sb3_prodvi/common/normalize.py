@@ -39,7 +39,7 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecNormalize
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
-from sb3_prodvi.hyperparams import GYM, NORM, NormMethodSettings
+from sb3_prodvi.hyperparams import GYM, NORM, NormMethodSettings, refuse_renamed_keywords
 
 # what statistics saved before they recorded their settings (issue 16) were produced with
 SETTINGS_OF_OLDER_STATISTICS = NormMethodSettings(clip_obs=10.0, min_episodes_for_exclusion=10, iqr_factor=1.5,
@@ -121,10 +121,10 @@ class NormMethodVecEnv(VecNormalize):
         training: bool = True,
         **renamed: Any,
     ):
-        for name in renamed:  # the settings object replaced these keywords; a bare TypeError would not say so
-            where = (f"is now a field of settings: settings=dataclasses.replace(NORM, {name}=...)"
-                     if name in NormMethodSettings.__dataclass_fields__ else "is not an argument")
-            raise TypeError(f"NormMethodVecEnv: '{name}' {where}")
+        # the settings object replaced these keywords
+        refuse_renamed_keywords("NormMethodVecEnv", renamed, {
+            name: f"is now a field of settings: settings=dataclasses.replace(NORM, {name}=...)"
+            for name in NormMethodSettings.__dataclass_fields__})
         if not isinstance(settings, NormMethodSettings):
             raise TypeError(f"settings must be a NormMethodSettings (hyperparams.NORM), got {type(settings).__name__}")
         space = venv.observation_space

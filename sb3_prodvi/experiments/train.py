@@ -47,7 +47,7 @@ class TrainConfig:
     """What defines a run; None and the defaults are the paper's (:mod:`sb3_prodvi.hyperparams`)."""
 
     env_id: str
-    algo: str = "prodvi_td3"
+    algo: str = registry.DEFAULT_ALGORITHM
     steps: int | None = None  # None: the task's default budget (registry: Gym 1M, DMC 500k)
     seed: int = PROTOCOL.seeds[0]
     aux: bool = True

@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from sb3_prodvi._extras import require
-from sb3_prodvi.hyperparams import LLM, LLMClientSettings
+from sb3_prodvi.hyperparams import LLM, LLMClientSettings, refuse_renamed_keywords
 from sb3_prodvi.prior import prompts
 from sb3_prodvi.prior.describe import EnvDescription, describe
 from sb3_prodvi.prior.extract import ExtractionError, extract_program, strip_think
@@ -68,10 +68,8 @@ _LLM_FIELDS = {"timeout": "llm_timeout_s", "max_retries": "max_retries", "backof
 
 
 def _refuse_renamed(owner: str, renamed: dict[str, Any]) -> None:
-    for name in renamed:
-        if name in _LLM_FIELDS:
-            raise TypeError(f"{owner}: '{name}' is now llm=dataclasses.replace(LLM, {_LLM_FIELDS[name]}=...)")
-        raise TypeError(f"{owner}() got an unexpected keyword argument '{name}'")
+    refuse_renamed_keywords(owner, renamed, {old: f"is now llm=dataclasses.replace(LLM, {new}=...)"
+                                             for old, new in _LLM_FIELDS.items()})
 
 
 class ChatClient:
