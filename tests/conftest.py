@@ -20,4 +20,13 @@ def _one_torch_thread():
     yield
 
 
+@pytest.fixture(scope="session")
+def protections() -> dict:
+    """The sandbox's isolation measures active on this machine (from a harmless program)."""
+    from sb3_prodvi.sandbox import PriorSandbox
+
+    with PriorSandbox("def do_simulation(o, a):\n    return o\n", 11, 3) as sb:
+        return dict(sb.protections)
+
+
 TINY = dict(hidden_dim=32, z_dim=32)  # copy before use: SB3 adds keys to policy_kwargs

@@ -19,7 +19,7 @@ import warnings
 from typing import Any
 
 import numpy as np
-from stable_baselines3.common.noise import ActionNoise, NormalActionNoise
+from stable_baselines3.common.noise import ActionNoise
 
 from sb3_prodvi.common.streams import GaussianActionNoise, RandomStreamsMixin
 

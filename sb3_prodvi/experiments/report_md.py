@@ -92,9 +92,9 @@ def format_markdown(report: dict[str, Any]) -> str:
         "",
         "- Budgets: the paper's 0.25M / 0.5M / 1M env steps, each where a section's runs are planned to reach it, "
         "else fractions of each run's planned steps (`--budgets` sets them); each section says which applied.",
-        f"- Score of a run at a budget: its evaluation at the largest step ≤ the budget, "
-        f"mean over that evaluation's episodes. Gym tasks: Deep-TD3-normalised (TD3 tables) or Deep-SAC-normalised "
-        f"(SAC tables), `(x - random) / (deep - random)`; DMC and other envs: raw returns.",
+        "- Score of a run at a budget: its evaluation at the largest step ≤ the budget, "
+        "mean over that evaluation's episodes. Gym tasks: Deep-TD3-normalised (TD3 tables) or Deep-SAC-normalised "
+        "(SAC tables), `(x - random) / (deep - random)`; DMC and other envs: raw returns.",
         f"- {report['confidence']:.0%} CIs: {report['method']}, {report['reps']} replications, seed {report['seed']}. "
         f"Mean and IQM (25% trimmed mean) over all runs × tasks of a variant.",
         "- When a variant's tasks have different numbers of runs, the aggregate uses the common minimum "
