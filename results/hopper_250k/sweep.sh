@@ -11,6 +11,10 @@
 #                                         # results/hopper_250k/carry/<algo>/<task>/<variant>/seed<k>.tar.zst, never committed;
 #                                         # 'start' unpacks them into a new machine's worktree before the sweep resumes
 #
+# start refuses to run when the packages that decide the numbers (versions.json: those every run recorded in its
+# run.json) differ from the installed ones, and prints the pip command that installs the sweep's; a new machine's
+# 'pip install -e .[all]' may resolve newer ones (2026-12-23: mujoco 4.2.0 and dm-control 1.0.54 for 4.1.0 and 1.0.53).
+#
 # STEPS=100000 (stage 1, the default) or STEPS=250000 (stage 2: extends the finished runs from their checkpoints).
 set -euo pipefail
 REV=c50e310f9f4c2ecd3725a7268e8e72f45d44e7d1  # the revision every run of this sweep runs under
@@ -42,8 +46,26 @@ for f in [src / "sweep.json", *sorted((src / "runs").rglob("*"))]:
     shutil.copy2(f, dst / rel)
 PY
 }
+check_versions() {  # the packages that decide the numbers must be those the sweep's runs recorded
+  python - "$HERE/versions.json" <<'PY'
+import json, sys
+from importlib.metadata import PackageNotFoundError, version
+want = json.load(open(sys.argv[1]))
+def have(name):
+    try:
+        return version(name)
+    except PackageNotFoundError:
+        return "missing"
+wrong = {name: (v, have(name)) for name, v in want.items() if have(name) != v}
+if wrong:
+    sys.exit("the installed packages differ from the sweep's (results/hopper_250k/versions.json): "
+             + ", ".join(f"{n} {h} (sweep: {v})" for n, (v, h) in wrong.items())
+             + "\n  fix: pip install " + " ".join(f"{n}=={v}" for n, (v, _) in wrong.items()))
+PY
+}
 case "${1:-status}" in
   start)
+    check_versions
     [ -d "$WT" ] || git -C "$REPO" worktree add "$WT" "$REV"
     [ "$(git -C "$WT" rev-parse HEAD)" = "$REV" ] || { echo "$WT is not at $REV" >&2; exit 2; }
     mkdir -p "$SWEEP"
