@@ -212,8 +212,9 @@ def _add_sweep(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--status", action="store_true",
                    help="print the progress view (done / running / partial, to resume / left) and exit")
     p.add_argument("--allow-mixed-revisions", action="store_true",
-                   help="run from a source tree with uncommitted changes, or at another revision than the one "
-                        "the sweep (or a partial run of it) started at")
+                   help="run from a source tree with uncommitted changes, at another revision than the one "
+                        "the sweep (or a partial run of it) started at, or with other versions of the packages "
+                        "that change the numbers (torch, numpy, SB3, gymnasium, mujoco, ...)")
     p.set_defaults(func=_run_sweep)
 
 
@@ -226,8 +227,8 @@ def _run_sweep(args: argparse.Namespace) -> int:
     shows the status of that sweep), else the preset, else the defaults."""
     from pathlib import Path
 
-    from sb3_prodvi.experiments.sweep import (PRESETS, check_revision, check_trial_resources, plan, read_sweep_file,
-                                              run_sweep, status_table, write_sweep_file)
+    from sb3_prodvi.experiments.sweep import (PRESETS, check_revision, check_trial_resources, check_versions, plan,
+                                              read_sweep_file, run_sweep, status_table, write_sweep_file)
     from sb3_prodvi.experiments.train import upgrade_config
     from sb3_prodvi.experiments.validate import check_out_path
 
@@ -249,7 +250,8 @@ def _run_sweep(args: argparse.Namespace) -> int:
     if not args.status:
         check_trial_resources(args.address, args.cpus_per_trial, args.gpus_per_trial, specs)
         revision = check_revision(specs, saved, allow_mixed=args.allow_mixed_revisions)
-        write_sweep_file(Path(args.out), chosen, revision)
+        versions = check_versions(specs, saved, allow_mixed=args.allow_mixed_revisions)
+        write_sweep_file(Path(args.out), chosen, revision, versions)
         counts = run_sweep(specs, address=args.address, cpus_per_trial=args.cpus_per_trial,
                            gpus_per_trial=args.gpus_per_trial)
         if counts["running"]:  # not a failure: the other driver finishes them

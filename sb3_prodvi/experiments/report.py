@@ -35,7 +35,7 @@ from sb3_prodvi.experiments.report_md import format_markdown
 from sb3_prodvi.experiments.runs import Run, derive_variant, load_run, load_runs
 from sb3_prodvi.hyperparams import PROTOCOL
 
-__all__ = ["Run", "derive_variant", "load_run", "load_runs", "build_report", "revision_summary", "write_report",
+__all__ = ["Run", "derive_variant", "load_run", "load_runs", "build_report", "revision_summary", "version_summary", "write_report",
            "VARIANT_ORDER"]
 
 SUITES = ("gym", "dmc", "other")
@@ -244,9 +244,10 @@ def build_report(runs: list[Run], budgets: Sequence[float] | None = None, reps: 
         "reps": reps, "seed": seed, "confidence": 0.95,
         "method": "stratified percentile bootstrap over runs within each task (rliable)",
         "runs": [{"path": r.path, "env_id": r.env_id, "algo": r.algo, "variant": r.variant, "seed": r.seed,
-                  "steps": r.steps, "finished": r.finished, "last_step": r.last_step, "revisions": list(r.revisions)}
-                 for r in runs],
+                  "steps": r.steps, "finished": r.finished, "last_step": r.last_step, "revisions": list(r.revisions),
+                  "versions": [dict(v) for v in r.versions]} for r in runs],
         "revisions": revision_summary(runs),
+        "versions": version_summary(runs),
         "sections": sections,
     }
 
@@ -260,6 +261,17 @@ def revision_summary(runs: list[Run]) -> dict[str, Any]:
             counts[rev] = counts.get(rev, 0) + 1
     mixed = len(counts) > 1 or any(rev.endswith("+dirty") or rev == "unknown" for rev in counts)
     return {"counts": dict(sorted(counts.items())), "mixed": mixed}
+
+
+def version_summary(runs: list[Run]) -> dict[str, Any]:
+    """``{"sets": [{"versions": {package: version}, "runs": n}], "mixed": bool}`` over the
+    :data:`.runlog.NUMERIC_PACKAGES` versions the runs ran with (a resumed run counts under each set it
+    ran with; runs without a ``run.json`` are not counted): mixed when there is more than one set."""
+    counts: dict[tuple, int] = {}
+    for r in runs:
+        for v in r.versions:
+            counts[v] = counts.get(v, 0) + 1
+    return {"sets": [{"versions": dict(v), "runs": n} for v, n in counts.items()], "mixed": len(counts) > 1}
 
 
 def write_report(root: str | Path, out: str | Path | None = None, budgets: Sequence[float] | None = None,

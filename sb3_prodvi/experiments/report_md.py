@@ -111,6 +111,7 @@ def format_markdown(report: dict[str, Any]) -> str:
                 else "All runs ran under one committed code revision.")
         lines += ["## Code revisions", "", what, "", _row(["revision", "runs (a resumed run counts under each revision it ran)"]), _row(["---"] * 2),
                   *(_row([f"`{rev}`", str(n)]) for rev, n in revs["counts"].items()), ""]
+    lines += _versions(report.get("versions"))
     for sec in report["sections"]:
         lines += _section(sec)
     if partial:
@@ -124,3 +125,17 @@ def format_markdown(report: dict[str, Any]) -> str:
     if report.get("plots"):
         lines += ["## Plots", "", *(f"- [{p}]({p})" for p in report["plots"]), ""]
     return "\n".join(lines)
+
+
+def _versions(summary: dict | None) -> list[str]:
+    """The package versions section: one column per version set the runs ran with."""
+    if not summary or not summary["sets"]:
+        return []
+    sets = summary["sets"]
+    what = (f"**Mixed package versions**: these runs ran with {len(sets)} sets of versions of the packages that change "
+            "the numbers, so they are not one experiment of one software stack." if summary["mixed"]
+            else "All runs ran with one set of versions of the packages that change the numbers.")
+    names = sorted({name for s in sets for name in s["versions"]})
+    header = ["package", *(f"set {i + 1} ({s['runs']} runs)" for i, s in enumerate(sets))]
+    return ["## Package versions", "", what, "", _row(header), _row(["---"] * len(header)),
+            *(_row([f"`{n}`", *(s["versions"].get(n, "–") for s in sets)]) for n in names), ""]

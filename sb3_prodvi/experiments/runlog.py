@@ -30,9 +30,13 @@ EVALUATIONS_LOG = "evaluations.jsonl"
 RUN_INFO = "run.json"
 _PACKAGES = ("sb3-prodvi", "torch", "stable-baselines3", "sb3-contrib", "gymnasium", "mujoco", "numpy",
              "shimmy", "dm-control", "ray", "rl-zoo3")
+#: the packages whose versions change a run's numbers (the simulator, the learner, the arrays); a sweep
+#: holds them fixed like the code revision (MuJoCo 4.0.1 and 4.1.0 part HalfCheetah trajectories at step 35)
+NUMERIC_PACKAGES = ("torch", "numpy", "stable-baselines3", "sb3-contrib", "gymnasium", "mujoco", "shimmy",
+                    "dm-control")
 
 __all__ = ["EVALUATIONS_LOG", "RUN_INFO", "append_evaluation", "evaluation_record", "normalized_return", "read_evaluations",
-           "run_metadata", "run_revisions", "source_revision", "trim_evaluations", "write_run_info"]
+           "NUMERIC_PACKAGES", "installed_versions", "run_metadata", "run_revisions", "run_versions", "source_revision", "trim_evaluations", "write_run_info"]
 
 
 def _git_revision(src: Path) -> str | None:
@@ -74,17 +78,36 @@ def run_revisions(out: Path) -> list[str]:
     return [r or "unknown" for r in revs]
 
 
-def run_metadata() -> dict[str, Any]:
-    """Versions, git revision and machine of this process (json-able)."""
+def run_versions(out: Path) -> list[dict[str, str]]:
+    """The :data:`NUMERIC_PACKAGES` versions a run folder's ``run.json`` records: its start's, then
+    each resume's (empty when the folder has no ``run.json``)."""
+    path = out / RUN_INFO
+    if not path.is_file():
+        return []
+    try:
+        info = json.loads(path.read_text())
+        entries = [info.get("versions") or {}] + [r.get("versions") or {} for r in info.get("resumes", [])]
+        return [{k: str(v) for k, v in e.items() if k in NUMERIC_PACKAGES} for e in entries]
+    except (ValueError, AttributeError, TypeError) as err:
+        raise ValueError(f"{path}: not a run info file ({err})") from None
+
+
+def installed_versions(names: tuple[str, ...] = _PACKAGES) -> dict[str, str]:
+    """``{distribution: version}`` of those of ``names`` this process has installed."""
     versions = {}
-    for name in _PACKAGES:
+    for name in names:
         try:
             versions[name] = metadata.version(name)
         except metadata.PackageNotFoundError:
             pass
+    return versions
+
+
+def run_metadata() -> dict[str, Any]:
+    """Versions, git revision and machine of this process (json-able)."""
     return {
         "python": platform.python_version(),
-        "versions": versions,
+        "versions": installed_versions(),
         "git_revision": source_revision(),
         "machine": {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
                     "cpus": os.cpu_count()},

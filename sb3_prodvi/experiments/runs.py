@@ -74,6 +74,8 @@ class Run:
     eval_steps: np.ndarray
     scores: np.ndarray
     revisions: tuple[str, ...] = ()  # the code revisions it ran under (run.json: start, then each resume)
+    #: the distinct NUMERIC_PACKAGES version sets it ran with, each as sorted (name, version) pairs
+    versions: tuple[tuple[tuple[str, str], ...], ...] = ()
 
     @property
     def family(self) -> str:
@@ -191,13 +193,14 @@ def load_run(folder: Path, root: Path | None = None) -> Run | None:
     if not by_step:
         return None
     _check_result(folder / RESULT, by_step)
-    from sb3_prodvi.experiments.runlog import run_revisions
+    from sb3_prodvi.experiments.runlog import run_revisions, run_versions
 
     steps = np.array(sorted(by_step))
     return Run(path=str(folder.relative_to(root)) if root else str(folder), env_id=str(config["env_id"]),
                algo=str(config["algo"]), variant=config["variant"], seed=config["seed"], steps=config["steps"],
                finished=(folder / RESULT).is_file(), eval_steps=steps, scores=np.array([by_step[s] for s in steps]),
-               revisions=tuple(dict.fromkeys(run_revisions(folder))))
+               revisions=tuple(dict.fromkeys(run_revisions(folder))),
+               versions=tuple(dict.fromkeys(tuple(sorted(v.items())) for v in run_versions(folder))))
 
 
 def _drop_duplicates(runs: list[Run]) -> tuple[list[Run], list[str]]:

@@ -28,7 +28,7 @@ from sb3_prodvi.experiments.runlock import beat_file, heartbeat, is_running, run
 from sb3_prodvi.experiments.sweep_plan import PRESETS, TASK_SETS, RunSpec, parse_variant, plan, run_status
 from sb3_prodvi.experiments.train import TrainConfig, upgrade_config
 
-__all__ = ["HELD_ELSEWHERE", "PRESETS", "RunSpec", "TASK_SETS", "check_revision", "check_trial_resources", "is_running",
+__all__ = ["HELD_ELSEWHERE", "PRESETS", "RunSpec", "TASK_SETS", "check_revision", "check_trial_resources", "check_versions", "is_running",
            "parse_variant", "plan", "read_sweep_file", "run_one", "run_status", "run_sweep", "status_table",
            "write_sweep_file"]
 
@@ -241,6 +241,34 @@ def check_revision(specs: list[RunSpec], saved: dict[str, Any], allow_mixed: boo
     return current
 
 
+def _version_changes(have: dict[str, str], want: dict[str, str]) -> list[str]:
+    return [f"{name} {have.get(name, 'missing')} (was {v})" for name, v in sorted(want.items()) if have.get(name) != v]
+
+
+def check_versions(specs: list[RunSpec], saved: dict[str, Any], allow_mixed: bool = False,
+                   current: dict[str, str] | None = None) -> dict[str, str]:
+    """The :data:`.runlog.NUMERIC_PACKAGES` versions to run the sweep's runs with (this process's).
+
+    Refused unless ``allow_mixed``: versions other than the ones ``sweep.json`` was started with
+    (``saved["versions"]``), or than the last ones a partial run ran with. The error names each
+    package and the ``pip install`` that puts the sweep's versions back.
+    """
+    from sb3_prodvi.experiments.runlog import NUMERIC_PACKAGES, installed_versions, run_versions
+
+    current = dict(current if current is not None else installed_versions(NUMERIC_PACKAGES))
+    if allow_mixed:
+        return current
+    wanted = [("this sweep was started with", dict(saved.get("versions") or {}))]
+    wanted += [(f"{s.out} last ran with", (run_versions(s.out) or [{}])[-1]) for s in specs if s.status() == "partial"]
+    for who, want in wanted:
+        changes = _version_changes(current, want)
+        if changes:
+            pins = " ".join(f"{name}=={v}" for name, v in sorted(want.items()) if current.get(name) != v)
+            raise ValueError(f"{who} other package versions than these: {', '.join(changes)}; install those "
+                             f"(pip install {pins}) or pass --allow-mixed-revisions")
+    return current
+
+
 def read_sweep_file(out: Path) -> dict[str, Any]:
     """The settings of an earlier ``prodvi sweep --out DIR`` (empty when there is none)."""
     path = Path(out) / "sweep.json"
@@ -252,10 +280,12 @@ def read_sweep_file(out: Path) -> dict[str, Any]:
         raise ValueError(f"{path} is not a sweep settings file ({err}); move it away or fix it") from err
 
 
-def write_sweep_file(out: Path, args: dict[str, Any], revision: str | None = None) -> None:
-    """``DIR/sweep.json``: the command's settings, so the exact sweep can be rerun or resumed, and
+def write_sweep_file(out: Path, args: dict[str, Any], revision: str | None = None,
+                     versions: dict[str, str] | None = None) -> None:
+    """``DIR/sweep.json``: the command's settings, so the exact sweep can be rerun or resumed,
     ``revision``, the code it runs under (the first one stays; later different ones, allowed by
-    ``--allow-mixed-revisions``, are listed under ``"revisions"``)."""
+    ``--allow-mixed-revisions``, are listed under ``"revisions"``), and likewise ``versions``, the
+    :data:`.runlog.NUMERIC_PACKAGES` it runs with (the first set stays; others under ``"other_versions"``)."""
     from sb3_prodvi.experiments.atomic import atomic_text
 
     out.mkdir(parents=True, exist_ok=True)
@@ -264,4 +294,8 @@ def write_sweep_file(out: Path, args: dict[str, Any], revision: str | None = Non
     if revision is not None:
         record["revision"] = saved.get("revision") or revision
         record["revisions"] = list(dict.fromkeys([*saved.get("revisions", [record["revision"]]), revision]))
+    if versions is not None:
+        record["versions"] = saved.get("versions") or dict(versions)
+        others = [v for v in saved.get("other_versions", []) if v != record["versions"]]
+        record["other_versions"] = others + ([dict(versions)] if versions not in [record["versions"], *others] else [])
     atomic_text(out / "sweep.json", json.dumps(record, indent=2, default=str))

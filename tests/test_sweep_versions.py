@@ -1,0 +1,88 @@
+"""A sweep holds the versions of the packages that change the numbers fixed, as it holds the code
+revision: ``sweep.json`` records them, a resume with others is refused (naming each package and
+the ``pip install`` that restores them), and ``prodvi report`` lists them and flags a mixed set.
+A fresh machine's ``pip install -e .[all]`` resolved mujoco 4.2.0 for a sweep that ran on 4.1.0."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from sb3_prodvi.experiments.runlog import NUMERIC_PACKAGES, RUN_INFO, installed_versions, run_versions
+from sb3_prodvi.experiments.sweep import check_versions, plan, read_sweep_file, write_sweep_file
+from sb3_prodvi.experiments.train import run_training
+
+TINY = dict(learning_starts=100, hidden_dim=16, eval_freq=150, eval_episodes=1, n_synthetic=2000)
+OLD = {"mujoco": "4.1.0", "torch": "2.13.0+cpu", "numpy": "2.4.6"}
+NEW = {**OLD, "mujoco": "4.2.0"}
+
+
+def _set_versions(run_dir, start, *resumes):
+    info = json.loads((run_dir / RUN_INFO).read_text())
+    info["versions"] = {**start, "ray": "2.61.0"}  # ray does not change the numbers: never compared
+    info["resumes"] = [{"at_step": 150, "versions": v} for v in resumes]
+    (run_dir / RUN_INFO).write_text(json.dumps(info))
+
+
+def test_the_sweep_refuses_other_versions_than_it_started_with(tmp_path):
+    specs = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=150, **TINY)
+    assert check_versions(specs, {}, current=NEW) == NEW  # a new sweep: whatever is installed
+    write_sweep_file(tmp_path, {"tasks": "Hopper-v5"}, "abc", OLD)
+    saved = read_sweep_file(tmp_path)
+    assert saved["versions"] == OLD and saved["other_versions"] == []
+    assert check_versions(specs, saved, current=dict(OLD)) == OLD
+    with pytest.raises(ValueError, match=r"started with other package versions than these: mujoco 4\.2\.0 \(was "
+                                         r"4\.1\.0\); install those \(pip install mujoco==4\.1\.0\) or pass "
+                                         r"--allow-mixed-revisions"):
+        check_versions(specs, saved, current=NEW)
+    with pytest.raises(ValueError, match=r"numpy missing \(was 2\.4\.6\)"):
+        check_versions(specs, saved, current={k: v for k, v in OLD.items() if k != "numpy"})
+    allowed = check_versions(specs, saved, allow_mixed=True, current=NEW)
+    write_sweep_file(tmp_path, {"tasks": "Hopper-v5"}, "abc", allowed)
+    saved = read_sweep_file(tmp_path)
+    assert saved["versions"] == OLD and saved["other_versions"] == [NEW]  # the first stays, the other listed
+    write_sweep_file(tmp_path, {"tasks": "Hopper-v5"}, "abc", NEW)
+    assert read_sweep_file(tmp_path)["other_versions"] == [NEW]  # listed once
+
+
+def test_a_partial_run_must_resume_with_the_versions_it_last_ran_with(tmp_path):
+    (spec,) = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=150, **TINY)
+    run_training(spec.config, progress_bar=False)
+    recorded = run_versions(spec.out)
+    assert recorded == [installed_versions(NUMERIC_PACKAGES)] and set(recorded[0]) <= set(NUMERIC_PACKAGES)
+    _set_versions(spec.out, NEW, OLD)  # started on NEW, last resumed on OLD: OLD is what it must go on with
+    assert run_versions(spec.out) == [NEW, OLD]
+    (longer,) = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=300, **TINY)
+    assert longer.status() == "partial"
+    assert check_versions([longer], {}, current=dict(OLD)) == OLD  # sweep.json says nothing: the run decides
+    with pytest.raises(ValueError, match=r"seed1 last ran with other package versions than these: mujoco 4\.2\.0"):
+        check_versions([longer], {}, current=NEW)
+    assert check_versions([spec], {}, current=NEW) == NEW  # finished at its planned steps: nothing to resume
+
+
+def test_the_cli_records_the_versions_in_sweep_json(tmp_path, monkeypatch):
+    from sb3_prodvi.cli import main
+    from sb3_prodvi.experiments import sweep
+
+    monkeypatch.setattr(sweep, "run_sweep", lambda specs, **_: {"done": 0, "running": 0, "partial": 0, "pending": 1})
+    assert main(["sweep", "--out", str(tmp_path), "--tasks", "Hopper-v5", "--seeds", "1", "--steps", "10",
+                 "--allow-mixed-revisions"]) == 0  # whatever state this checkout is in
+    assert read_sweep_file(tmp_path)["versions"] == installed_versions(NUMERIC_PACKAGES)
+
+
+def test_the_report_lists_the_versions_and_flags_a_mixed_set(tmp_path):
+    from sb3_prodvi.experiments.report import write_report
+
+    specs = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1,2", steps=150, **TINY)
+    for spec in specs:
+        run_training(spec.config, progress_bar=False)
+    _set_versions(specs[0].out, OLD)
+    _set_versions(specs[1].out, OLD, NEW)  # resumed on another mujoco
+    md = write_report(tmp_path, plots=False, reps=50).read_text()
+    assert "**Mixed package versions**: these runs ran with 2 sets" in md
+    assert "| package | set 1 (2 runs) | set 2 (1 runs) |" in md and "| `mujoco` | 4.1.0 | 4.2.0 |" in md
+    assert "ray" not in md.split("## Package versions")[1].split("##")[0]
+    _set_versions(specs[1].out, OLD, OLD)
+    md = write_report(tmp_path, plots=False, reps=50).read_text()
+    assert "All runs ran with one set of versions" in md and "| `mujoco` | 4.1.0 |" in md
