@@ -16,6 +16,8 @@
 # 'pip install -e .[all]' may resolve newer ones (2026-12-23: mujoco 4.2.0 and dm-control 1.0.54 for 4.1.0 and 1.0.53).
 #
 # STEPS=100000 (stage 1, the default) or STEPS=250000 (stage 2: extends the finished runs from their checkpoints).
+# CPUS_PER_TRIAL=2: one run at a time on two torch threads (about 31 updates/s instead of 2 x 20), so that a whole
+# 250k run fits in one session when no checkpoint survives from the last one.
 set -euo pipefail
 REV=c50e310f9f4c2ecd3725a7268e8e72f45d44e7d1  # the revision every run of this sweep runs under
 HERE="$(cd "$(dirname "$0")" && pwd)"
@@ -88,6 +90,7 @@ case "${1:-status}" in
     fi
     run --tasks Hopper-v5 --algo td3 --variants backbone,backbone+prodvi --seeds 42,99,123,520,668 \
       --steps "${STEPS:-100000}" --learning-starts 25000 --eval-freq 5000 --eval-episodes 10 \
+      --cpus-per-trial "${CPUS_PER_TRIAL:-1}" \
       > "$WT/sweep_driver.log" 2>&1 &
     echo "sweep started in the background: $WT/sweep_driver.log" ;;
   sync)
