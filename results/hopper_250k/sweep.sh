@@ -16,6 +16,9 @@
 # 'pip install -e .[all]' may resolve newer ones (2026-12-23: mujoco 4.2.0 and dm-control 1.0.54 for 4.1.0 and 1.0.53).
 #
 # STEPS=100000 (stage 1, the default) or STEPS=250000 (stage 2: extends the finished runs from their checkpoints).
+# VARIANTS / SEEDS: a subset first (e.g. VARIANTS=backbone+prodvi): Ray starts a +prodvi run only after every backbone
+# run that waits, because a run whose distillation it waits for joins the back of Ray's queue; the next full start
+# records the full grid in sweep.json again.
 # CPUS_PER_TRIAL=2: one run at a time on two torch threads (about 31 updates/s instead of 2 x 20), so that a whole
 # 250k run fits in one session when no checkpoint survives from the last one.
 set -euo pipefail
@@ -88,7 +91,7 @@ case "${1:-status}" in
         fi
       done
     fi
-    run --tasks Hopper-v5 --algo td3 --variants backbone,backbone+prodvi --seeds 42,99,123,520,668 \
+    run --tasks Hopper-v5 --algo td3 --variants "${VARIANTS:-backbone,backbone+prodvi}" --seeds "${SEEDS:-42,99,123,520,668}" \
       --steps "${STEPS:-100000}" --learning-starts 25000 --eval-freq 5000 --eval-episodes 10 \
       --cpus-per-trial "${CPUS_PER_TRIAL:-1}" \
       > "$WT/sweep_driver.log" 2>&1 &
