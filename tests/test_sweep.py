@@ -270,3 +270,28 @@ def test_a_run_of_an_older_revision_resumes_and_reads_as_before(tmp_path):
     # the sandbox's clock changes no weights: a resumed run may change it
     result = run_training(replace(spec.config, steps=450, sandbox_timeout_s=5.0), progress_bar=False, resume=True)
     assert result["steps"] == 450
+
+
+def test_runs_start_seed_by_seed_with_their_variants_together(tmp_path):
+    """One slot (each run reserves every CPU): the runs start in the sweep's order, seed 1's two
+    variants, then seed 2's; given to Ray all at once, the prior runs waited behind every backbone
+    run. noaux+prodvi and backbone+prodvi of a seed share one distillation (cache hits after it)."""
+    ray = pytest.importorskip("ray")
+    specs = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone,noaux+prodvi,backbone+prodvi",
+                 seeds="2,1", steps=150, **TINY)
+    try:
+        counts = run_sweep(specs, progress=False, cpus_per_trial=os.cpu_count())
+    finally:
+        ray.shutdown()
+    assert counts["done"] == 6
+
+    def first_eval(s):
+        return json.loads((s.out / "evaluations.jsonl").read_text().splitlines()[0])["wall_time"]
+
+    order = [(s.config.seed, s.variant) for s in sorted(specs, key=first_eval)]
+    assert order == [(1, "backbone"), (1, "noaux+prodvi"), (1, "backbone+prodvi"),
+                     (2, "backbone"), (2, "noaux+prodvi"), (2, "backbone+prodvi")]
+    for seed in (1, 2):
+        hits = [json.loads((s.out / "result.json").read_text())["prior"]["cache_hit"]
+                for s in specs if s.config.seed == seed and s.config.prior_k is not None]
+        assert hits == [True, True]  # both runs found the one distillation the sweep made for the seed

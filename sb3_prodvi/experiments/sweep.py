@@ -79,7 +79,7 @@ HELD_ELSEWHERE = "held_elsewhere"
 def run_one(config: dict[str, Any], threads: int, distilled: str | None = None) -> dict[str, Any]:
     """One run of a sweep, as a Ray worker runs it (or in this process): resume a checkpoint, else start afresh.
     ``config``: the run's :class:`TrainConfig` fields (``asdict``; older revisions' names are read too).
-    ``distilled``: the cache path of its prior's distillation (Ray passes it once that task is done).
+    ``distilled``: the cache path of its prior's distillation (the driver passes it once that task is done).
 
     The run's lock (:func:`.runlock.run_lock`) is held from the look at its state to the end of its
     training; a run another worker holds is left to it: ``{HELD_ELSEWHERE: True, "out": ...}``."""
@@ -171,43 +171,84 @@ def run_sweep(specs: list[RunSpec], *, address: str | None = None, cpus_per_tria
     return counts
 
 
+def _slots(ray: Any, cpus_per_trial: float, gpus_per_trial: float) -> int:
+    """How many runs the Ray cluster holds at once with these reservations (at least 1)."""
+    resources = ray.cluster_resources()
+    slots = int(resources.get("CPU", 1) // cpus_per_trial)
+    if gpus_per_trial > 0:
+        slots = min(slots, int(resources.get("GPU", 0) // gpus_per_trial))
+    return max(1, slots)
+
+
 def _run_on_ray(ray: Any, todo: list[RunSpec], total: int, cpus_per_trial: float, gpus_per_trial: float,
                 progress: bool) -> tuple[list[str], set[Path]]:
-    """Submit ``todo`` and wait for all; returns (each failed run named, the runs another driver held)."""
+    """Run ``todo`` in its order, as many at once as the cluster holds; returns (each failed run
+    named, the runs another driver held).
+
+    Only a free slot gets a task, so runs start in ``todo``'s order (each seed's variants together):
+    given all at once, Ray would start a prior run only after every run that waited for nothing.
+    A prior run that starts from zero first gets its distillation, one task per distillation key
+    (``noaux+prodvi`` and ``backbone+prodvi`` of a seed share it); the runs behind it may take the
+    other slots meanwhile. A failed distillation fails the runs that need it, each named."""
     threads = max(1, int(cpus_per_trial))
     options = {"num_cpus": cpus_per_trial, "num_gpus": gpus_per_trial}
     distill = ray.remote(_distill_one).options(**options)
     train = ray.remote(run_one).options(**options)
-    # a prior run waits for its distillation only (a Ray argument), so the backbone runs train meanwhile;
-    # submitted seed by seed, each distillation just before the runs that need it
-    distilled: dict[tuple, Any] = {}
-    pending = {}
-    for s in todo:
-        ref = None
-        if s.config.prior_k is not None:
-            key = _distill_key(s.config)
-            if key not in distilled and s.status() == "pending":
-                distilled[key] = distill.remote(asdict(s.config), threads)
-            ref = distilled.get(key)
-        pending[train.remote(asdict(s.config), threads, ref)] = s
+    slots = _slots(ray, cpus_per_trial, gpus_per_trial)
+    queue = list(todo)
+    distilled: dict[tuple, Any] = {}  # key -> the cache path, or the exception of a failed distillation
+    distilling: set[tuple] = set()
+    pending: dict[Any, tuple[str, Any]] = {}  # ref -> ("train", spec) or ("distill", key)
+
+    def next_task() -> tuple[str, Any] | None:
+        for i, s in enumerate(queue):
+            key = _distill_key(s.config) if s.config.prior_k is not None and s.status() == "pending" else None
+            if key is None or key in distilled:
+                return "train", key, queue.pop(i)
+            if key not in distilling:
+                return "distill", key, s
+        return None  # every queued run waits for a distillation in flight
+
     bar = None
     if progress:
         from tqdm.auto import tqdm
 
         bar = tqdm(total=total, initial=total - len(todo), desc="sweep runs", unit="run")
     failed, held = [], set()
-    while pending:
+    while queue or pending:
+        while len(pending) < slots and (task := next_task()) is not None:
+            kind, key, spec = task
+            if kind == "distill":
+                distilling.add(key)
+                pending[distill.remote(asdict(spec.config), threads)] = ("distill", key)
+            elif isinstance(distilled.get(key), Exception):
+                exc = distilled[key]
+                failed.append(f"{spec.out}: {type(exc).__name__}: {str(exc).strip().splitlines()[-1]}")
+                if bar is not None:
+                    bar.update(1)
+            else:
+                pending[train.remote(asdict(spec.config), threads, distilled.get(key))] = ("train", spec)
         ready, _ = ray.wait(list(pending), num_returns=1)
-        spec = pending.pop(ready[0])
+        kind, what = pending.pop(ready[0])
         try:
-            if ray.get(ready[0]).get(HELD_ELSEWHERE):
-                held.add(spec.out)
+            result = ray.get(ready[0])
         except Exception as exc:  # one failed run does not stop the others; each is named at the end
-            failed.append(f"{spec.out}: {type(exc).__name__}: {str(exc).strip().splitlines()[-1]}")
+            if kind == "distill":
+                distilled[what] = exc
+            else:
+                failed.append(f"{what.out}: {type(exc).__name__}: {str(exc).strip().splitlines()[-1]}")
+        else:
+            if kind == "distill":
+                distilled[what] = result
+            elif result.get(HELD_ELSEWHERE):
+                held.add(what.out)
+        if kind == "distill":
+            distilling.discard(what)
+            continue
         if bar is not None:
             bar.update(1)
-            bar.set_postfix_str(f"{len(pending)} running or left; last: {spec.config.env_id} {spec.variant} "
-                                f"seed {spec.config.seed}")
+            bar.set_postfix_str(f"{len(pending) + len(queue)} running or left; last: {what.config.env_id} "
+                                f"{what.variant} seed {what.config.seed}")
     if bar is not None:
         bar.close()
     return failed, held
