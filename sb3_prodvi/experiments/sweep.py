@@ -171,6 +171,11 @@ def run_sweep(specs: list[RunSpec], *, address: str | None = None, cpus_per_tria
     return counts
 
 
+def _failure(out: Path, exc: Exception) -> str:
+    """One line naming a failed run and the last line of its error."""
+    return f"{out}: {type(exc).__name__}: {str(exc).strip().splitlines()[-1]}"
+
+
 def _slots(ray: Any, cpus_per_trial: float, gpus_per_trial: float) -> int:
     """How many runs the Ray cluster holds at once with these reservations (at least 1)."""
     resources = ray.cluster_resources()
@@ -223,7 +228,7 @@ def _run_on_ray(ray: Any, todo: list[RunSpec], total: int, cpus_per_trial: float
                 pending[distill.remote(asdict(spec.config), threads)] = ("distill", key)
             elif isinstance(distilled.get(key), Exception):
                 exc = distilled[key]
-                failed.append(f"{spec.out}: {type(exc).__name__}: {str(exc).strip().splitlines()[-1]}")
+                failed.append(_failure(spec.out, exc))
                 if bar is not None:
                     bar.update(1)
             else:
@@ -236,7 +241,7 @@ def _run_on_ray(ray: Any, todo: list[RunSpec], total: int, cpus_per_trial: float
             if kind == "distill":
                 distilled[what] = exc
             else:
-                failed.append(f"{what.out}: {type(exc).__name__}: {str(exc).strip().splitlines()[-1]}")
+                failed.append(_failure(what.out, exc))
         else:
             if kind == "distill":
                 distilled[what] = result
