@@ -32,6 +32,7 @@ def test_a_run_logs_every_evaluation_and_its_provenance(tmp_path):
             assert r["normalized"] == float(normalized_score("Hopper-v5", np.mean(returns)))
     info = json.loads((out / "run.json").read_text())
     assert info["versions"]["torch"] and info["versions"]["stable-baselines3"] and info["python"]
+    assert info["versions"]["sb3-prodvi"]  # all of the stack, not only the packages a sweep pins
     assert info["git_revision"] is None or len(info["git_revision"].split("+")[0]) == 40
     trim_evaluations(out, 150)
     assert [r["step"] for r in read_evaluations(out)] == [150]

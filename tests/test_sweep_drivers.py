@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -26,14 +27,26 @@ ENV = {**os.environ, "MUJOCO_GL": "disable", "OMP_NUM_THREADS": "1", "RAY_ADDRES
 
 # the other driver's worker: lock the run as runlock.run_lock does, beat as runlock.heartbeat does, wait
 HOLDER = """
-import fcntl, json, os, socket, sys, time
+import fcntl, json, os, socket, sys, threading, time
 run = sys.argv[1]
 fd = os.open(run + ".lock", os.O_RDWR | os.O_CREAT, 0o644)
 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-with open(run + ".running", "w") as f:
-    json.dump({"host": socket.gethostname(), "pid": os.getpid(), "time": time.time()}, f)
+done = threading.Event()
+def beat():
+    while True:
+        with open(run + ".running.tmp", "w") as f:
+            json.dump({"host": socket.gethostname(), "pid": os.getpid(), "time": time.time()}, f)
+        os.replace(run + ".running.tmp", run + ".running")
+        if done.wait(5.0):
+            return
+beat_thread = threading.Thread(target=beat)
+beat_thread.start()
+while not os.path.exists(run + ".running"):
+    time.sleep(0.01)
 print("holding", flush=True)
 sys.stdin.read()  # until the test closes stdin
+done.set()
+beat_thread.join()
 os.unlink(run + ".running")
 """
 
@@ -126,3 +139,37 @@ def test_the_lock_turns_a_second_worker_away_until_the_first_is_done(tmp_path):
     with run_lock(run) as held:  # the holder's exit dropped its lock
         assert held is True
     assert lock_file(run).is_file()  # stays: removing it would let two processes lock different files
+
+
+def _broken_prior_root(tmp_path: Path) -> Path:
+    """A priors root whose Hopper-v5 #1 is sealed (its hash matches) but raises on every input."""
+    import shutil
+
+    from sb3_prodvi.prior.store import content_hash, shipped_root
+
+    folder = tmp_path / "priors" / "Hopper-v5" / "1"
+    shutil.copytree(shipped_root() / "Hopper-v5" / "1", folder)
+    source = "def do_simulation(observation, action):\n    raise ValueError('this prior always fails')\n"
+    (folder / "prior.py").write_text(source)
+    meta = json.loads((folder / "meta.json").read_text())
+    meta["content_hash"] = content_hash((folder / "description.py").read_text(), (folder / "analysis.md").read_text(),
+                                        source)
+    (folder / "meta.json").write_text(json.dumps(meta))
+    return folder.parent.parent
+
+
+def test_a_failed_distillation_fails_each_run_that_needs_it_by_name(tmp_path):
+    """Both prior runs of the seed wait for its one distillation; it fails in the sandbox, so each is
+    named with the sandbox's reason, and the sweep ends there (no run was left to wait for)."""
+    specs = plan(tmp_path / "sweep", tasks="Hopper-v5", algo="td3", variants="noaux+prodvi,backbone+prodvi",
+                 seeds="1", steps=150, learning_starts=100, hidden_dim=16, eval_freq=150, eval_episodes=1,
+                 n_synthetic=2000, prior_path=str(_broken_prior_root(tmp_path)))
+    with pytest.raises(SweepRunsFailed) as failure:
+        run_sweep(specs, progress=False, cpus_per_trial=1)
+    lines = str(failure.value).splitlines()
+    assert lines[0].startswith("2 of 2 runs failed")
+    assert [line.split(": ")[0] for line in lines[1:]] == [str(s.out) for s in specs]
+    for line in lines[1:]:  # the sandbox's reason: the prior's own error and the inputs it failed on
+        assert re.search(r": RayTaskError\(PriorRejected\): .*ValueError: this prior always fails \(samples 0, 1,",
+                         line), line
+    assert not ray.is_initialized() and not any(s.out.exists() for s in specs)

@@ -58,7 +58,6 @@ def test_a_partial_run_must_resume_with_the_versions_it_last_ran_with(tmp_path):
     assert check_versions([longer], {}, current=dict(OLD)) == OLD  # sweep.json says nothing: the run decides
     with pytest.raises(ValueError, match=r"seed1 last ran with other package versions than these: mujoco 4\.2\.0"):
         check_versions([longer], {}, current=NEW)
-    assert check_versions([spec], {}, current=NEW) == NEW  # finished at its planned steps: nothing to resume
 
 
 def test_the_cli_records_the_versions_in_sweep_json(tmp_path, monkeypatch):
@@ -81,8 +80,41 @@ def test_the_report_lists_the_versions_and_flags_a_mixed_set(tmp_path):
     _set_versions(specs[1].out, OLD, NEW)  # resumed on another mujoco
     md = write_report(tmp_path, plots=False, reps=50).read_text()
     assert "**Mixed package versions**: these runs ran with 2 sets" in md
-    assert "| package | set 1 (2 runs) | set 2 (1 runs) |" in md and "| `mujoco` | 4.1.0 | 4.2.0 |" in md
+    assert "| package | set 1 (2 runs) | set 2 (1 run) |" in md and "| `mujoco` | 4.1.0 | 4.2.0 |" in md
     assert "ray" not in md.split("## Package versions")[1].split("##")[0]
     _set_versions(specs[1].out, OLD, OLD)
     md = write_report(tmp_path, plots=False, reps=50).read_text()
     assert "All runs ran with one set of versions" in md and "| `mujoco` | 4.1.0 |" in md
+    assert "| package | set 1 (2 runs) |" in md  # a run resumed on its own set counts once
+
+
+def test_a_sweep_json_without_versions_is_held_to_its_finished_runs(tmp_path):
+    """A sweep started before versions were recorded: its finished runs' versions stand in for it."""
+    (spec,) = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=150, **TINY)
+    run_training(spec.config, progress_bar=False)
+    _set_versions(spec.out, NEW, OLD)  # finished on OLD
+    with pytest.raises(ValueError, match=r"seed1 finished with other package versions than these: mujoco 4\.2\.0 "
+                                         r"\(was 4\.1\.0\)"):
+        check_versions([spec], {"tasks": "Hopper-v5"}, current=NEW)
+    assert check_versions([spec], {"tasks": "Hopper-v5"}, current=dict(OLD)) == OLD
+
+
+def test_the_pip_command_names_pytorchs_index_for_a_local_version(tmp_path):
+    specs = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=150, **TINY)
+    with pytest.raises(ValueError, match=r"\(pip install torch==2\.13\.0\+cpu --extra-index-url "
+                                         r"https://download\.pytorch\.org/whl/cpu\)"):
+        check_versions(specs, {"versions": OLD}, current={**OLD, "torch": "2.14.0"})
+
+
+def test_the_cli_refuses_other_versions_without_the_flag(tmp_path, monkeypatch, capsys):
+    from sb3_prodvi.cli import main
+    from sb3_prodvi.experiments import sweep
+
+    ran = []
+    monkeypatch.setattr(sweep, "check_revision", lambda *_, **__: "abc")  # whatever state this checkout is in
+    monkeypatch.setattr(sweep, "run_sweep", lambda specs, **_: ran.append(specs))
+    args = ["sweep", "--out", str(tmp_path), "--tasks", "Hopper-v5", "--seeds", "1", "--steps", "10"]
+    write_sweep_file(tmp_path, {"tasks": "Hopper-v5"}, "abc", {**installed_versions(NUMERIC_PACKAGES), "numpy": "0.1"})
+    assert main(args) == 2 and not ran
+    assert "started with other package versions than these: numpy" in capsys.readouterr().err
+    assert read_sweep_file(tmp_path)["other_versions"] == []  # nothing recorded for a refused resume

@@ -136,6 +136,6 @@ def _versions(summary: dict | None) -> list[str]:
             "the numbers, so they are not one experiment of one software stack." if summary["mixed"]
             else "All runs ran with one set of versions of the packages that change the numbers.")
     names = sorted({name for s in sets for name in s["versions"]})
-    header = ["package", *(f"set {i + 1} ({s['runs']} runs)" for i, s in enumerate(sets))]
+    header = ["package", *(f"set {i + 1} ({s['runs']} run{'s' * (s['runs'] != 1)})" for i, s in enumerate(sets))]
     return ["## Package versions", "", what, "", _row(header), _row(["---"] * len(header)),
             *(_row([f"`{n}`", *(s["versions"].get(n, "–") for s in sets)]) for n in names), ""]

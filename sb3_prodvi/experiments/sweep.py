@@ -28,9 +28,9 @@ from sb3_prodvi.experiments.runlock import beat_file, heartbeat, is_running, run
 from sb3_prodvi.experiments.sweep_plan import PRESETS, TASK_SETS, RunSpec, parse_variant, plan, run_status
 from sb3_prodvi.experiments.train import TrainConfig, upgrade_config
 
-__all__ = ["HELD_ELSEWHERE", "PRESETS", "RunSpec", "TASK_SETS", "check_revision", "check_trial_resources", "check_versions", "is_running",
-           "parse_variant", "plan", "read_sweep_file", "run_one", "run_status", "run_sweep", "status_table",
-           "write_sweep_file"]
+__all__ = ["HELD_ELSEWHERE", "PRESETS", "RunSpec", "TASK_SETS", "check_revision", "check_trial_resources",
+           "check_versions", "is_running", "parse_variant", "plan", "read_sweep_file", "run_one", "run_status",
+           "run_sweep", "status_table", "write_sweep_file"]
 
 
 def check_trial_resources(address: str | None, cpus_per_trial: float, gpus_per_trial: float,
@@ -76,10 +76,10 @@ def status_table(specs: list[RunSpec]) -> str:
 HELD_ELSEWHERE = "held_elsewhere"
 
 
-def run_one(config: dict[str, Any], threads: int, distilled: str | None = None) -> dict[str, Any]:
+def run_one(config: dict[str, Any], threads: int) -> dict[str, Any]:
     """One run of a sweep, as a Ray worker runs it (or in this process): resume a checkpoint, else start afresh.
     ``config``: the run's :class:`TrainConfig` fields (``asdict``; older revisions' names are read too).
-    ``distilled``: the cache path of its prior's distillation (the driver passes it once that task is done).
+    A prior run is given to a worker once its distillation is in the pretraining cache.
 
     The run's lock (:func:`.runlock.run_lock`) is held from the look at its state to the end of its
     training; a run another worker holds is left to it: ``{HELD_ELSEWHERE: True, "out": ...}``."""
@@ -156,7 +156,8 @@ def run_sweep(specs: list[RunSpec], *, address: str | None = None, cpus_per_tria
             ray.init(address=address or "local", include_dashboard=False, log_to_driver=False,
                      **({} if address else {"num_cpus": os.cpu_count()}))
         try:
-            failed, held = _run_on_ray(ray, todo, len(specs), cpus_per_trial, gpus_per_trial, progress)
+            failed, held = _run_on_ray(ray, todo, len(specs), cpus_per_trial, gpus_per_trial, progress,
+                                       lookahead=1 if address else 0)
         finally:
             if started:
                 ray.shutdown()
@@ -173,7 +174,7 @@ def run_sweep(specs: list[RunSpec], *, address: str | None = None, cpus_per_tria
 
 def _failure(out: Path, exc: Exception) -> str:
     """One line naming a failed run and the last line of its error."""
-    return f"{out}: {type(exc).__name__}: {str(exc).strip().splitlines()[-1]}"
+    return f"{out}: {type(exc).__name__}: {(str(exc).strip().splitlines() or [repr(exc)])[-1]}"
 
 
 def _slots(ray: Any, cpus_per_trial: float, gpus_per_trial: float) -> int:
@@ -186,7 +187,7 @@ def _slots(ray: Any, cpus_per_trial: float, gpus_per_trial: float) -> int:
 
 
 def _run_on_ray(ray: Any, todo: list[RunSpec], total: int, cpus_per_trial: float, gpus_per_trial: float,
-                progress: bool) -> tuple[list[str], set[Path]]:
+                progress: bool, lookahead: int = 0) -> tuple[list[str], set[Path]]:
     """Run ``todo`` in its order, as many at once as the cluster holds; returns (each failed run
     named, the runs another driver held).
 
@@ -194,18 +195,21 @@ def _run_on_ray(ray: Any, todo: list[RunSpec], total: int, cpus_per_trial: float
     given all at once, Ray would start a prior run only after every run that waited for nothing.
     A prior run that starts from zero first gets its distillation, one task per distillation key
     (``noaux+prodvi`` and ``backbone+prodvi`` of a seed share it); the runs behind it may take the
-    other slots meanwhile. A failed distillation fails the runs that need it, each named."""
+    other slots meanwhile. A failed distillation fails the runs that need it, each named.
+
+    The slots are counted again after every task, so nodes that join a cluster are used;
+    ``lookahead`` tasks more than the free slots are given to Ray (1 on a cluster), so that an
+    autoscaler sees the demand for another node."""
     threads = max(1, int(cpus_per_trial))
     options = {"num_cpus": cpus_per_trial, "num_gpus": gpus_per_trial}
     distill = ray.remote(_distill_one).options(**options)
     train = ray.remote(run_one).options(**options)
-    slots = _slots(ray, cpus_per_trial, gpus_per_trial)
     queue = list(todo)
     distilled: dict[tuple, Any] = {}  # key -> the cache path, or the exception of a failed distillation
     distilling: set[tuple] = set()
     pending: dict[Any, tuple[str, Any]] = {}  # ref -> ("train", spec) or ("distill", key)
 
-    def next_task() -> tuple[str, Any] | None:
+    def next_task() -> tuple[str, tuple | None, RunSpec] | None:
         for i, s in enumerate(queue):
             key = _distill_key(s.config) if s.config.prior_k is not None and s.status() == "pending" else None
             if key is None or key in distilled:
@@ -221,6 +225,7 @@ def _run_on_ray(ray: Any, todo: list[RunSpec], total: int, cpus_per_trial: float
         bar = tqdm(total=total, initial=total - len(todo), desc="sweep runs", unit="run")
     failed, held = [], set()
     while queue or pending:
+        slots = _slots(ray, cpus_per_trial, gpus_per_trial) + lookahead
         while len(pending) < slots and (task := next_task()) is not None:
             kind, key, spec = task
             if kind == "distill":
@@ -232,7 +237,9 @@ def _run_on_ray(ray: Any, todo: list[RunSpec], total: int, cpus_per_trial: float
                 if bar is not None:
                     bar.update(1)
             else:
-                pending[train.remote(asdict(spec.config), threads, distilled.get(key))] = ("train", spec)
+                pending[train.remote(asdict(spec.config), threads)] = ("train", spec)
+        if not pending:  # the last runs failed with their distillation
+            break
         ready, _ = ray.wait(list(pending), num_returns=1)
         kind, what = pending.pop(ready[0])
         try:
@@ -288,6 +295,7 @@ def check_revision(specs: list[RunSpec], saved: dict[str, Any], allow_mixed: boo
 
 
 def _version_changes(have: dict[str, str], want: dict[str, str]) -> list[str]:
+    """``"name have (was want)"`` for each package of ``want`` whose version ``have`` does not match."""
     return [f"{name} {have.get(name, 'missing')} (was {v})" for name, v in sorted(want.items()) if have.get(name) != v]
 
 
@@ -296,8 +304,9 @@ def check_versions(specs: list[RunSpec], saved: dict[str, Any], allow_mixed: boo
     """The :data:`.runlog.NUMERIC_PACKAGES` versions to run the sweep's runs with (this process's).
 
     Refused unless ``allow_mixed``: versions other than the ones ``sweep.json`` was started with
-    (``saved["versions"]``), or than the last ones a partial run ran with. The error names each
-    package and the ``pip install`` that puts the sweep's versions back.
+    (``saved["versions"]``; a ``sweep.json`` that records none: the first finished run's), or than
+    the last ones a partial run ran with. The error names each package and the ``pip install`` that
+    puts the sweep's versions back (with PyTorch's wheel index of that build for a local version like ``+cpu``).
     """
     from sb3_prodvi.experiments.runlog import NUMERIC_PACKAGES, installed_versions, run_versions
 
@@ -305,11 +314,17 @@ def check_versions(specs: list[RunSpec], saved: dict[str, Any], allow_mixed: boo
     if allow_mixed:
         return current
     wanted = [("this sweep was started with", dict(saved.get("versions") or {}))]
+    if not wanted[0][1]:  # a sweep.json from before versions were recorded: its finished runs decide
+        done = [(s.out, v[-1]) for s in specs if s.status() == "done" and (v := run_versions(s.out)) and v[-1]]
+        wanted = [(f"{out} finished with", v) for out, v in done[:1]]
     wanted += [(f"{s.out} last ran with", (run_versions(s.out) or [{}])[-1]) for s in specs if s.status() == "partial"]
     for who, want in wanted:
         changes = _version_changes(current, want)
         if changes:
             pins = " ".join(f"{name}=={v}" for name, v in sorted(want.items()) if current.get(name) != v)
+            # a local version (torch 2.13.0+cpu, +cu121) is on PyTorch's index of that build, not on PyPI
+            for tag in sorted({v.split("+", 1)[1] for name, v in want.items() if "+" in v and current.get(name) != v}):
+                pins += f" --extra-index-url https://download.pytorch.org/whl/{tag}"
             raise ValueError(f"{who} other package versions than these: {', '.join(changes)}; install those "
                              f"(pip install {pins}) or pass --allow-mixed-revisions")
     return current
