@@ -228,7 +228,8 @@ def _run_sweep(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from sb3_prodvi.experiments.sweep import (PRESETS, check_revision, check_trial_resources, check_versions, plan,
-                                              read_sweep_file, run_sweep, status_table, write_sweep_file)
+                                              read_sweep_file, run_sweep, status_table, sweep_versions,
+                                              write_sweep_file)
     from sb3_prodvi.experiments.train import upgrade_config
     from sb3_prodvi.experiments.validate import check_out_path
 
@@ -251,7 +252,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
         check_trial_resources(args.address, args.cpus_per_trial, args.gpus_per_trial, specs)
         revision = check_revision(specs, saved, allow_mixed=args.allow_mixed_revisions)
         versions = check_versions(specs, saved, allow_mixed=args.allow_mixed_revisions)
-        write_sweep_file(Path(args.out), chosen, revision, versions)
+        write_sweep_file(Path(args.out), chosen, revision, versions, sweep_versions(specs, saved)[1] or None)
         counts = run_sweep(specs, address=args.address, cpus_per_trial=args.cpus_per_trial,
                            gpus_per_trial=args.gpus_per_trial)
         if counts["running"]:  # not a failure: the other driver finishes them

@@ -272,6 +272,7 @@ def test_a_run_of_an_older_revision_resumes_and_reads_as_before(tmp_path):
     assert result["steps"] == 450
 
 
+@pytest.mark.timeout(1200)  # eight Ray tasks one after another: under a loaded machine, more than the default 600 s
 def test_runs_start_seed_by_seed_with_their_variants_together(tmp_path):
     """One slot (each run reserves every CPU): the runs start in the sweep's order, seed 1's two
     variants, then seed 2's; given to Ray all at once, the prior runs waited behind every backbone

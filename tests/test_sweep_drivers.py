@@ -39,16 +39,32 @@ def beat():
         os.replace(run + ".running.tmp", run + ".running")
         if done.wait(5.0):
             return
-beat_thread = threading.Thread(target=beat)
+beat_thread = threading.Thread(target=beat, daemon=True)
 beat_thread.start()
-while not os.path.exists(run + ".running"):
+deadline = time.time() + 30
+while not os.path.exists(run + ".running") and beat_thread.is_alive() and time.time() < deadline:
     time.sleep(0.01)
+if not os.path.exists(run + ".running"):
+    sys.exit("the heartbeat was never written")
 print("holding", flush=True)
-sys.stdin.read()  # until the test closes stdin
-done.set()
-beat_thread.join()
-os.unlink(run + ".running")
+try:
+    sys.stdin.read()  # until the test closes stdin
+finally:
+    done.set()
+    beat_thread.join()
+    os.unlink(run + ".running")
 """
+
+
+def _release(holder: subprocess.Popen) -> None:
+    """Close the holder's stdin (it lets go of the run), killed if it has not exited within a minute."""
+    holder.stdin.close()
+    try:
+        holder.wait(timeout=60)
+    except subprocess.TimeoutExpired:
+        holder.kill()
+        holder.wait()
+        raise
 
 
 def sweep(out: Path, *extra: str) -> subprocess.CompletedProcess:
@@ -71,8 +87,7 @@ def test_a_run_held_by_another_driver_is_running_not_a_failure(tmp_path):
         assert not held.exists()  # left to its holder: not started, not emptied
         assert json.loads((held.with_name("seed2") / "result.json").read_text())["steps"] == 200
     finally:
-        holder.stdin.close()
-        holder.wait(timeout=60)
+        _release(holder)
     second = sweep(out)  # the holder is gone (its lock with it): the run is this driver's now
     assert second.returncode == 0, second.stderr[-3000:]
     assert "2 done, 0 running, 0 partial (to resume), 0 left of 2 runs" in second.stdout
@@ -134,8 +149,7 @@ def test_the_lock_turns_a_second_worker_away_until_the_first_is_done(tmp_path):
         with run_lock(run) as held:
             assert held is False
     finally:
-        holder.stdin.close()
-        holder.wait(timeout=60)
+        _release(holder)
     with run_lock(run) as held:  # the holder's exit dropped its lock
         assert held is True
     assert lock_file(run).is_file()  # stays: removing it would let two processes lock different files

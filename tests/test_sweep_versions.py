@@ -10,7 +10,7 @@ import json
 import pytest
 
 from sb3_prodvi.experiments.runlog import NUMERIC_PACKAGES, RUN_INFO, installed_versions, run_versions
-from sb3_prodvi.experiments.sweep import check_versions, plan, read_sweep_file, write_sweep_file
+from sb3_prodvi.experiments.sweep import check_versions, plan, read_sweep_file, sweep_versions, write_sweep_file
 from sb3_prodvi.experiments.train import run_training
 
 TINY = dict(learning_starts=100, hidden_dim=16, eval_freq=150, eval_episodes=1, n_synthetic=2000)
@@ -97,6 +97,10 @@ def test_a_sweep_json_without_versions_is_held_to_its_finished_runs(tmp_path):
                                          r"\(was 4\.1\.0\)"):
         check_versions([spec], {"tasks": "Hopper-v5"}, current=NEW)
     assert check_versions([spec], {"tasks": "Hopper-v5"}, current=dict(OLD)) == OLD
+    # resumed anyway on NEW: the sweep records its runs' set as its own, NEW as another one
+    write_sweep_file(tmp_path, {"tasks": "Hopper-v5"}, "abc", check_versions([spec], {}, allow_mixed=True, current=NEW),
+                     sweep_versions([spec], {})[1])
+    assert (read_sweep_file(tmp_path)["versions"], read_sweep_file(tmp_path)["other_versions"]) == (OLD, [NEW])
 
 
 def test_the_pip_command_names_pytorchs_index_for_a_local_version(tmp_path):
@@ -104,6 +108,8 @@ def test_the_pip_command_names_pytorchs_index_for_a_local_version(tmp_path):
     with pytest.raises(ValueError, match=r"\(pip install torch==2\.13\.0\+cpu --extra-index-url "
                                          r"https://download\.pytorch\.org/whl/cpu\)"):
         check_versions(specs, {"versions": OLD}, current={**OLD, "torch": "2.14.0"})
+    with pytest.raises(ValueError, match=r"\(pip install numpy==2\.4\.6\+git1\) or pass"):  # not a PyTorch build
+        check_versions(specs, {"versions": {**OLD, "numpy": "2.4.6+git1"}}, current=OLD)
 
 
 def test_the_cli_refuses_other_versions_without_the_flag(tmp_path, monkeypatch, capsys):

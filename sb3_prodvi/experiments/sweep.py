@@ -18,6 +18,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import re
 import shutil
 from dataclasses import asdict
 from pathlib import Path
@@ -30,7 +31,7 @@ from sb3_prodvi.experiments.train import TrainConfig, upgrade_config
 
 __all__ = ["HELD_ELSEWHERE", "PRESETS", "RunSpec", "TASK_SETS", "check_revision", "check_trial_resources",
            "check_versions", "is_running", "parse_variant", "plan", "read_sweep_file", "run_one", "run_status",
-           "run_sweep", "status_table", "write_sweep_file"]
+           "run_sweep", "status_table", "sweep_versions", "write_sweep_file"]
 
 
 def check_trial_resources(address: str | None, cpus_per_trial: float, gpus_per_trial: float,
@@ -79,7 +80,8 @@ HELD_ELSEWHERE = "held_elsewhere"
 def run_one(config: dict[str, Any], threads: int) -> dict[str, Any]:
     """One run of a sweep, as a Ray worker runs it (or in this process): resume a checkpoint, else start afresh.
     ``config``: the run's :class:`TrainConfig` fields (``asdict``; older revisions' names are read too).
-    A prior run is given to a worker once its distillation is in the pretraining cache.
+    The sweep driver hands a prior run that starts from zero to a worker once its distillation is in
+    the pretraining cache (a resumed run needs none).
 
     The run's lock (:func:`.runlock.run_lock`) is held from the look at its state to the end of its
     training; a run another worker holds is left to it: ``{HELD_ELSEWHERE: True, "out": ...}``."""
@@ -197,15 +199,15 @@ def _run_on_ray(ray: Any, todo: list[RunSpec], total: int, cpus_per_trial: float
     (``noaux+prodvi`` and ``backbone+prodvi`` of a seed share it); the runs behind it may take the
     other slots meanwhile. A failed distillation fails the runs that need it, each named.
 
-    The slots are counted again after every task, so nodes that join a cluster are used;
-    ``lookahead`` tasks more than the free slots are given to Ray (1 on a cluster), so that an
-    autoscaler sees the demand for another node."""
+    On a cluster (``lookahead`` 1) one task more than the slots waits in Ray's queue, so that an
+    autoscaler sees the demand for another node, and the slots are counted again at least once a
+    minute, so that nodes that join are used; there a run may start one place out of order."""
     threads = max(1, int(cpus_per_trial))
     options = {"num_cpus": cpus_per_trial, "num_gpus": gpus_per_trial}
     distill = ray.remote(_distill_one).options(**options)
     train = ray.remote(run_one).options(**options)
     queue = list(todo)
-    distilled: dict[tuple, Any] = {}  # key -> the cache path, or the exception of a failed distillation
+    distilled: dict[tuple, Any] = {}  # key -> its cache path (the runs find it there), or the exception it failed with
     distilling: set[tuple] = set()
     pending: dict[Any, tuple[str, Any]] = {}  # ref -> ("train", spec) or ("distill", key)
 
@@ -240,7 +242,9 @@ def _run_on_ray(ray: Any, todo: list[RunSpec], total: int, cpus_per_trial: float
                 pending[train.remote(asdict(spec.config), threads)] = ("train", spec)
         if not pending:  # the last runs failed with their distillation
             break
-        ready, _ = ray.wait(list(pending), num_returns=1)
+        ready, _ = ray.wait(list(pending), num_returns=1, timeout=60.0 if lookahead else None)
+        if not ready:  # a cluster: count its slots again
+            continue
         kind, what = pending.pop(ready[0])
         try:
             result = ray.get(ready[0])
@@ -299,6 +303,19 @@ def _version_changes(have: dict[str, str], want: dict[str, str]) -> list[str]:
     return [f"{name} {have.get(name, 'missing')} (was {v})" for name, v in sorted(want.items()) if have.get(name) != v]
 
 
+def sweep_versions(specs: list[RunSpec], saved: dict[str, Any]) -> tuple[str, dict[str, str]]:
+    """(whose, the versions the sweep holds its runs to): ``sweep.json``'s, or, for a ``sweep.json``
+    from before versions were recorded, the last ones of the first finished run that records any."""
+    from sb3_prodvi.experiments.runlog import run_versions
+
+    if saved.get("versions"):
+        return "this sweep was started with", dict(saved["versions"])
+    for s in specs:
+        if s.status() == "done" and (recorded := [v for v in run_versions(s.out) if v]):
+            return f"{s.out} finished with", recorded[-1]
+    return "this sweep was started with", {}
+
+
 def check_versions(specs: list[RunSpec], saved: dict[str, Any], allow_mixed: bool = False,
                    current: dict[str, str] | None = None) -> dict[str, str]:
     """The :data:`.runlog.NUMERIC_PACKAGES` versions to run the sweep's runs with (this process's).
@@ -313,18 +330,16 @@ def check_versions(specs: list[RunSpec], saved: dict[str, Any], allow_mixed: boo
     current = dict(current if current is not None else installed_versions(NUMERIC_PACKAGES))
     if allow_mixed:
         return current
-    wanted = [("this sweep was started with", dict(saved.get("versions") or {}))]
-    if not wanted[0][1]:  # a sweep.json from before versions were recorded: its finished runs decide
-        done = [(s.out, v[-1]) for s in specs if s.status() == "done" and (v := run_versions(s.out)) and v[-1]]
-        wanted = [(f"{out} finished with", v) for out, v in done[:1]]
+    wanted = [sweep_versions(specs, saved)]
     wanted += [(f"{s.out} last ran with", (run_versions(s.out) or [{}])[-1]) for s in specs if s.status() == "partial"]
     for who, want in wanted:
         changes = _version_changes(current, want)
         if changes:
             pins = " ".join(f"{name}=={v}" for name, v in sorted(want.items()) if current.get(name) != v)
-            # a local version (torch 2.13.0+cpu, +cu121) is on PyTorch's index of that build, not on PyPI
-            for tag in sorted({v.split("+", 1)[1] for name, v in want.items() if "+" in v and current.get(name) != v}):
-                pins += f" --extra-index-url https://download.pytorch.org/whl/{tag}"
+            # torch 2.13.0+cpu (+cu121, +rocm6.1) is on PyTorch's index of that build, not on PyPI
+            builds = {m[1] for name, v in want.items() if name == "torch" and current.get(name) != v
+                      and (m := re.fullmatch(r"[^+]+\+(cpu|cu\d+|rocm[\d.]+)", v))}
+            pins += "".join(f" --extra-index-url https://download.pytorch.org/whl/{tag}" for tag in sorted(builds))
             raise ValueError(f"{who} other package versions than these: {', '.join(changes)}; install those "
                              f"(pip install {pins}) or pass --allow-mixed-revisions")
     return current
@@ -342,11 +357,13 @@ def read_sweep_file(out: Path) -> dict[str, Any]:
 
 
 def write_sweep_file(out: Path, args: dict[str, Any], revision: str | None = None,
-                     versions: dict[str, str] | None = None) -> None:
+                     versions: dict[str, str] | None = None, first_versions: dict[str, str] | None = None) -> None:
     """``DIR/sweep.json``: the command's settings, so the exact sweep can be rerun or resumed,
     ``revision``, the code it runs under (the first one stays; later different ones, allowed by
     ``--allow-mixed-revisions``, are listed under ``"revisions"``), and likewise ``versions``, the
-    :data:`.runlog.NUMERIC_PACKAGES` it runs with (the first set stays; others under ``"other_versions"``)."""
+    :data:`.runlog.NUMERIC_PACKAGES` it runs with (the first set stays; others under ``"other_versions"``).
+    ``first_versions``: the first set when ``sweep.json`` has none yet but its runs do
+    (:func:`sweep_versions`), so an older sweep resumed with ``--allow-mixed-revisions`` keeps its own."""
     from sb3_prodvi.experiments.atomic import atomic_text
 
     out.mkdir(parents=True, exist_ok=True)
@@ -356,7 +373,7 @@ def write_sweep_file(out: Path, args: dict[str, Any], revision: str | None = Non
         record["revision"] = saved.get("revision") or revision
         record["revisions"] = list(dict.fromkeys([*saved.get("revisions", [record["revision"]]), revision]))
     if versions is not None:
-        record["versions"] = saved.get("versions") or dict(versions)
+        record["versions"] = saved.get("versions") or dict(first_versions or versions)
         others = [v for v in saved.get("other_versions", []) if v != record["versions"]]
         record["other_versions"] = others + ([dict(versions)] if versions not in [record["versions"], *others] else [])
     atomic_text(out / "sweep.json", json.dumps(record, indent=2, default=str))
