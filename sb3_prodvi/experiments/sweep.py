@@ -335,11 +335,11 @@ def check_versions(specs: list[RunSpec], saved: dict[str, Any], allow_mixed: boo
     for who, want in wanted:
         changes = _version_changes(current, want)
         if changes:
-            pins = " ".join(f"{name}=={v}" for name, v in sorted(want.items()) if current.get(name) != v)
+            differ = {name: v for name, v in sorted(want.items()) if current.get(name) != v}
+            pins = " ".join(f"{name}=={v}" for name, v in differ.items())
             # torch 2.13.0+cpu (+cu121, +rocm6.1) is on PyTorch's index of that build, not on PyPI
-            builds = {m[1] for name, v in want.items() if name == "torch" and current.get(name) != v
-                      and (m := re.fullmatch(r"[^+]+\+(cpu|cu\d+|rocm[\d.]+)", v))}
-            pins += "".join(f" --extra-index-url https://download.pytorch.org/whl/{tag}" for tag in sorted(builds))
+            if m := re.fullmatch(r"[^+]+\+(cpu|cu\d+|rocm[\d.]+)", differ.get("torch", "")):
+                pins += f" --extra-index-url https://download.pytorch.org/whl/{m[1]}"
             raise ValueError(f"{who} other package versions than these: {', '.join(changes)}; install those "
                              f"(pip install {pins}) or pass --allow-mixed-revisions")
     return current
