@@ -215,6 +215,10 @@ def _add_sweep(sub: argparse._SubParsersAction) -> None:
                    help="run from a source tree with uncommitted changes, at another revision than the one "
                         "the sweep (or a partial run of it) started at, or with other versions of the packages "
                         "that change the numbers (torch, numpy, SB3, gymnasium, mujoco, ...)")
+    p.add_argument("--restart-unextendable", action="store_true",
+                   help="rerun from zero each run that finished at fewer steps than --steps and has no checkpoint "
+                        "to extend (e.g. lost with a machine); its folder is kept beside it as "
+                        "seed<k>.finished-<steps>")
     p.set_defaults(func=_run_sweep)
 
 
@@ -254,7 +258,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
         versions = check_versions(specs, saved, allow_mixed=args.allow_mixed_revisions)
         write_sweep_file(Path(args.out), chosen, revision, versions, sweep_versions(specs, saved)[1] or None)
         counts = run_sweep(specs, address=args.address, cpus_per_trial=args.cpus_per_trial,
-                           gpus_per_trial=args.gpus_per_trial)
+                           gpus_per_trial=args.gpus_per_trial, restart_unextendable=args.restart_unextendable)
         if counts["running"]:  # not a failure: the other driver finishes them
             print(f"{counts['running']} run(s) are being trained by another driver on {args.out}; rerun this "
                   "command (or --status) once it is done")

@@ -144,15 +144,52 @@ def test_a_larger_steps_extends_finished_runs_instead_of_skipping_them(tmp_path)
     result = run_one({**spec.config.__dict__, "steps": 300}, threads=1)
     assert result["steps"] == 300 and run_status(spec.out, 300) == "done"
     assert [json.loads(x)["step"] for x in (spec.out / "evaluations.jsonl").read_text().splitlines()] == [150, 300]
-    import shutil
-
-    for name in ("model.zip", "replay_buffer.pkl", "checkpoint", "checkpoints"):  # logs only, as committed elsewhere
-        path = spec.out / name
-        shutil.rmtree(path) if path.is_dir() and not path.is_symlink() else path.unlink()
+    _lose_checkpoints(spec.out)
     assert run_status(spec.out, 600) == "pending"
-    with pytest.raises(RuntimeError, match="finished at fewer steps than 600 and has no checkpoint"):
+    with pytest.raises(RuntimeError, match="finished at fewer steps than 600 and has no checkpoint to extend; pass --restart-unextendable"):
         run_one(replace(spec.config, steps=600).__dict__, threads=1)
     assert (spec.out / "evaluations.jsonl").is_file()  # its logs are kept
+
+
+def _lose_checkpoints(run_dir):
+    """Leave the logs only, as a run committed elsewhere or carried from a lost machine."""
+    import shutil
+
+    for name in ("model.zip", "replay_buffer.pkl", "checkpoint", "checkpoints"):
+        path = run_dir / name
+        if path.is_dir() and not path.is_symlink():
+            shutil.rmtree(path)
+        else:
+            path.unlink(missing_ok=True)
+
+
+def test_restart_unextendable_keeps_the_finished_run_beside_and_reruns_it_from_zero(tmp_path):
+    from sb3_prodvi.experiments.runs import load_runs
+    from sb3_prodvi.experiments.sweep import run_one
+
+    (spec,) = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=150, **TINY)
+    run_training(spec.config, progress_bar=False)
+    _lose_checkpoints(spec.out)
+    first = (spec.out / "evaluations.jsonl").read_text()
+    longer = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=300, **TINY)
+    assert ("step 150 of 300, finished at 150 with no checkpoint to extend: --restart-unextendable reruns it "
+            "from zero (its folder is kept as seed1.finished-150)") in status_table(longer)
+    result = run_one({**spec.config.__dict__, "steps": 300}, threads=1, restart_unextendable=True)
+    kept = spec.out.with_name("seed1.finished-150")
+    assert (kept / "evaluations.jsonl").read_text() == first  # moved whole, not rewritten
+    assert json.loads((kept / "result.json").read_text())["steps"] == 150
+    assert result["steps"] == 300 and run_status(spec.out, 300) == "done"
+    evals = [json.loads(x) for x in (spec.out / "evaluations.jsonl").read_text().splitlines()]
+    assert [e["step"] for e in evals] == [150, 300]
+    assert evals[0]["returns"] == json.loads(first.splitlines()[0])["returns"]  # the same seed, from zero
+    runs, notes = load_runs(tmp_path)  # the report keeps the longer run and names the kept one
+    assert [r.steps for r in runs] == [300]
+    assert any("seed1.finished-150" in n and "left out" in n for n in notes)
+    _lose_checkpoints(spec.out)
+    spec.out.with_name("seed1.finished-300").mkdir()  # taken: the next free name
+    run_one({**spec.config.__dict__, "steps": 450}, threads=1, restart_unextendable=True)
+    assert json.loads((spec.out.with_name("seed1.finished-300-2") / "result.json").read_text())["steps"] == 300
+    assert run_status(spec.out, 450) == "done" and kept.is_dir()
 
 
 def test_a_different_preset_on_a_saved_sweep_is_refused(tmp_path, capsys):

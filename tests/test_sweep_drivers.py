@@ -138,6 +138,20 @@ def test_ray_is_shut_down_on_every_way_out(tmp_path):
         ray.shutdown()
 
 
+def test_the_cli_flag_restart_unextendable_reaches_the_ray_worker(tmp_path, capsys):
+    from sb3_prodvi.cli import main
+
+    (spec,) = _failing_specs(tmp_path)  # finished at 100 of 200, no checkpoint
+    argv = ["sweep", "--out", str(tmp_path), "--tasks", "Pendulum-v1", "--variants", "backbone", "--seeds", "1",
+            *TINY, "--allow-mixed-revisions"]
+    assert main(argv) == 1  # refused without the flag, the run named with the way out
+    assert "pass --restart-unextendable" in capsys.readouterr().err and not ray.is_initialized()
+    assert main([*argv, "--restart-unextendable"]) == 0
+    assert json.loads((spec.out.with_name("seed1.finished-100") / "result.json").read_text()) == {"steps": 100}
+    assert json.loads((spec.out / "result.json").read_text())["steps"] == 200
+    assert "1 done, 0 running, 0 partial (to resume), 0 left of 1 runs" in capsys.readouterr().out
+
+
 def test_the_lock_turns_a_second_worker_away_until_the_first_is_done(tmp_path):
     from sb3_prodvi.experiments.runlock import lock_file, run_lock
 

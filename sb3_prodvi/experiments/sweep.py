@@ -26,7 +26,8 @@ from typing import Any
 
 from sb3_prodvi.experiments.errors import SweepRunsFailed
 from sb3_prodvi.experiments.runlock import beat_file, heartbeat, is_running, run_lock
-from sb3_prodvi.experiments.sweep_plan import PRESETS, TASK_SETS, RunSpec, parse_variant, plan, run_status
+from sb3_prodvi.experiments.sweep_plan import (PRESETS, TASK_SETS, RunSpec, parse_variant, plan, run_status,
+                                              unextendable_steps)
 from sb3_prodvi.experiments.train import TrainConfig, upgrade_config
 
 __all__ = ["HELD_ELSEWHERE", "PRESETS", "RunSpec", "TASK_SETS", "check_revision", "check_trial_resources",
@@ -70,6 +71,9 @@ def status_table(specs: list[RunSpec]) -> str:
         if st != "done":
             lines.append(f"  {st:8s} {s.config.env_id} {s.variant} seed {s.config.seed}: "
                          f"step {_last_step(s.out)} of {s.config.steps}")
+            if st == "pending" and (finished := unextendable_steps(s.out, s.config.steps)) is not None:
+                lines[-1] += (f", finished at {finished} with no checkpoint to extend: --restart-unextendable "
+                              f"reruns it from zero (its folder is kept as {_kept_name(s.out, finished).name})")
     return "\n".join(lines)
 
 
@@ -77,9 +81,21 @@ def status_table(specs: list[RunSpec]) -> str:
 HELD_ELSEWHERE = "held_elsewhere"
 
 
-def run_one(config: dict[str, Any], threads: int) -> dict[str, Any]:
+def _kept_name(out: Path, finished: int) -> Path:
+    """Where ``--restart-unextendable`` keeps a run that finished at ``finished`` steps: beside it, a free name."""
+    kept, n = out.with_name(f"{out.name}.finished-{finished}"), 1
+    while kept.exists():
+        n += 1
+        kept = out.with_name(f"{out.name}.finished-{finished}-{n}")
+    return kept
+
+
+def run_one(config: dict[str, Any], threads: int, restart_unextendable: bool = False) -> dict[str, Any]:
     """One run of a sweep, as a Ray worker runs it (or in this process): resume a checkpoint, else start afresh.
     ``config``: the run's :class:`TrainConfig` fields (``asdict``; older revisions' names are read too).
+    A run that finished at fewer steps and has no checkpoint to extend is refused, or with
+    ``restart_unextendable`` moved aside whole (:func:`_kept_name`, ``prodvi report`` notes it as a
+    shorter duplicate) and rerun from zero.
     The sweep driver hands a prior run that starts from zero to a worker once its distillation is in
     the pretraining cache (a resumed run needs none).
 
@@ -99,9 +115,12 @@ def run_one(config: dict[str, Any], threads: int) -> dict[str, Any]:
         status = run_status(out, cfg.steps)  # under the lock: no other worker changes it now
         if status == "done":
             return json.loads((out / "result.json").read_text())
-        if status == "pending" and (out / "result.json").is_file():  # finished at fewer steps, no checkpoint
-            raise RuntimeError(f"{out} finished at fewer steps than {cfg.steps} and has no checkpoint to extend; "
-                               "use another --out (its logs are kept)")
+        if (finished := unextendable_steps(out, cfg.steps)) is not None:
+            if not restart_unextendable:
+                raise RuntimeError(f"{out} finished at fewer steps than {cfg.steps} and has no checkpoint to extend; "
+                                   "pass --restart-unextendable to rerun it from zero (its folder is kept beside "
+                                   "it), or use another --out (its logs are kept)")
+            os.replace(out, _kept_name(out, finished))
         if status == "pending" and out.exists():
             shutil.rmtree(out)  # died before its first checkpoint: nothing to keep
         # beside the run folder, not in it: a fresh run needs an empty --out
@@ -133,10 +152,10 @@ def _distill_key(cfg: TrainConfig) -> tuple:
 
 
 def run_sweep(specs: list[RunSpec], *, address: str | None = None, cpus_per_trial: float = 1.0,
-              gpus_per_trial: float = 0.0, progress: bool = True) -> dict[str, int]:
+              gpus_per_trial: float = 0.0, progress: bool = True, restart_unextendable: bool = False) -> dict[str, int]:
     """Run every spec that is not done on Ray; returns the final counts: ``done``, ``running``
     (trained by another driver on the same folder now: left to it, not a failure), ``partial``,
-    ``pending``.
+    ``pending``. ``restart_unextendable``: :func:`run_one`'s.
 
     Ray is started locally (or, with ``address``, connected to) only when there is a run to do,
     and shut down on every way out when this call started it; a Ray the caller initialised stays.
@@ -159,7 +178,7 @@ def run_sweep(specs: list[RunSpec], *, address: str | None = None, cpus_per_tria
                      **({} if address else {"num_cpus": os.cpu_count()}))
         try:
             failed, held = _run_on_ray(ray, todo, len(specs), cpus_per_trial, gpus_per_trial, progress,
-                                       lookahead=1 if address else 0)
+                                       lookahead=1 if address else 0, restart_unextendable=restart_unextendable)
         finally:
             if started:
                 ray.shutdown()
@@ -189,7 +208,7 @@ def _slots(ray: Any, cpus_per_trial: float, gpus_per_trial: float) -> int:
 
 
 def _run_on_ray(ray: Any, todo: list[RunSpec], total: int, cpus_per_trial: float, gpus_per_trial: float,
-                progress: bool, lookahead: int = 0) -> tuple[list[str], set[Path]]:
+                progress: bool, lookahead: int = 0, restart_unextendable: bool = False) -> tuple[list[str], set[Path]]:
     """Run ``todo`` in its order, as many at once as the cluster holds; returns (each failed run
     named, the runs another driver held).
 
@@ -239,7 +258,7 @@ def _run_on_ray(ray: Any, todo: list[RunSpec], total: int, cpus_per_trial: float
                 if bar is not None:
                     bar.update(1)
             else:
-                pending[train.remote(asdict(spec.config), threads)] = ("train", spec)
+                pending[train.remote(asdict(spec.config), threads, restart_unextendable)] = ("train", spec)
         if not pending:  # the last runs failed with their distillation
             break
         ready, _ = ray.wait(list(pending), num_returns=1, timeout=60.0 if lookahead else None)

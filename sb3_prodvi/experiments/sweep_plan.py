@@ -20,7 +20,7 @@ from typing import Any
 from sb3_prodvi import registry
 from sb3_prodvi.experiments.train import TrainConfig
 
-__all__ = ["PRESETS", "RunSpec", "TASK_SETS", "parse_variant", "plan", "run_status"]
+__all__ = ["PRESETS", "RunSpec", "TASK_SETS", "parse_variant", "plan", "run_status", "unextendable_steps"]
 
 #: ``--tasks gym`` / ``dmc``: the registry's tasks of that suite
 TASK_SETS: dict[str, tuple[str, ...]] = {suite: registry.task_ids(suite) for suite in registry.SUITES}
@@ -144,6 +144,15 @@ def run_status(run_dir: Path, steps: int | None = None) -> str:
     if has_checkpoint(run_dir):
         return "partial"
     return "pending"
+
+
+def unextendable_steps(run_dir: Path, steps: int) -> int | None:
+    """The steps a run finished at when it finished at fewer than ``steps`` and has no checkpoint
+    to extend (e.g. its checkpoints were lost with a machine), else None."""
+    result = run_dir / "result.json"
+    if run_status(run_dir, steps) != "pending" or not result.is_file():
+        return None
+    return _finished_steps(result)
 
 
 def _finished_steps(result: Path) -> int:
