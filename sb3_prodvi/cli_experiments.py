@@ -217,8 +217,8 @@ def _add_sweep(sub: argparse._SubParsersAction) -> None:
                         "that change the numbers (torch, numpy, SB3, gymnasium, mujoco, ...)")
     p.add_argument("--restart-unextendable", action="store_true",
                    help="rerun from zero each run that finished at fewer steps than --steps and has no checkpoint "
-                        "to extend (e.g. lost with a machine); its folder is kept beside it as "
-                        "seed<k>.finished-<steps>")
+                        "to extend (e.g. lost with a machine); its folder and log are kept beside it as "
+                        "seed<k>.finished-<the steps it reached>; this command only (not saved in sweep.json)")
     p.set_defaults(func=_run_sweep)
 
 
@@ -233,7 +233,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
 
     from sb3_prodvi.experiments.sweep import (PRESETS, check_revision, check_trial_resources, check_versions, plan,
                                               read_sweep_file, run_sweep, status_table, sweep_versions,
-                                              write_sweep_file)
+                                              unextendable_runs, write_sweep_file)
     from sb3_prodvi.experiments.train import upgrade_config
     from sb3_prodvi.experiments.validate import check_out_path
 
@@ -256,6 +256,10 @@ def _run_sweep(args: argparse.Namespace) -> int:
         check_trial_resources(args.address, args.cpus_per_trial, args.gpus_per_trial, specs)
         revision = check_revision(specs, saved, allow_mixed=args.allow_mixed_revisions)
         versions = check_versions(specs, saved, allow_mixed=args.allow_mixed_revisions)
+        if not args.restart_unextendable and (stuck := unextendable_runs(specs)):
+            raise ValueError(f"{len(stuck)} run(s) finished at fewer steps and have no checkpoint to extend: "
+                             f"{'; '.join(stuck)}. Pass --restart-unextendable to rerun them from zero (each folder "
+                             "is kept beside it), or use another --out")
         write_sweep_file(Path(args.out), chosen, revision, versions, sweep_versions(specs, saved)[1] or None)
         counts = run_sweep(specs, address=args.address, cpus_per_trial=args.cpus_per_trial,
                            gpus_per_trial=args.gpus_per_trial, restart_unextendable=args.restart_unextendable)

@@ -164,19 +164,26 @@ def _lose_checkpoints(run_dir):
 
 
 def test_restart_unextendable_keeps_the_finished_run_beside_and_reruns_it_from_zero(tmp_path):
+    from sb3_prodvi.experiments.runlock import run_lock
     from sb3_prodvi.experiments.runs import load_runs
-    from sb3_prodvi.experiments.sweep import run_one
+    from sb3_prodvi.experiments.sweep import HELD_ELSEWHERE, run_one
 
     (spec,) = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=150, **TINY)
     run_training(spec.config, progress_bar=False)
     _lose_checkpoints(spec.out)
     first = (spec.out / "evaluations.jsonl").read_text()
+    spec.out.with_name("seed1.log").write_text("the first run's log\n")  # as a sweep worker writes it
     longer = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=300, **TINY)
+    with run_lock(spec.out):  # another driver's worker holds it: left to it, untouched
+        assert run_one({**spec.config.__dict__, "steps": 300}, threads=1, restart_unextendable=True)[HELD_ELSEWHERE]
+    assert (spec.out / "evaluations.jsonl").read_text() == first
     assert ("step 150 of 300, finished at 150 with no checkpoint to extend: --restart-unextendable reruns it "
             "from zero (its folder is kept as seed1.finished-150)") in status_table(longer)
     result = run_one({**spec.config.__dict__, "steps": 300}, threads=1, restart_unextendable=True)
     kept = spec.out.with_name("seed1.finished-150")
     assert (kept / "evaluations.jsonl").read_text() == first  # moved whole, not rewritten
+    assert kept.with_name("seed1.finished-150.log").read_text() == "the first run's log\n"  # and its log
+    assert "the first run's log" not in spec.out.with_name("seed1.log").read_text()  # the rerun's own
     assert json.loads((kept / "result.json").read_text())["steps"] == 150
     assert result["steps"] == 300 and run_status(spec.out, 300) == "done"
     evals = [json.loads(x) for x in (spec.out / "evaluations.jsonl").read_text().splitlines()]
@@ -186,10 +193,14 @@ def test_restart_unextendable_keeps_the_finished_run_beside_and_reruns_it_from_z
     assert [r.steps for r in runs] == [300]
     assert any("seed1.finished-150" in n and "left out" in n for n in notes)
     _lose_checkpoints(spec.out)
-    spec.out.with_name("seed1.finished-300").mkdir()  # taken: the next free name
+    (spec.out.with_name("seed1.finished-300") / "mine").mkdir(parents=True)  # taken names: the next free one
+    spec.out.with_name("seed1.finished-300-2").symlink_to(tmp_path / "gone")  # a dangling link is taken too
+    even = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=450, **TINY)
+    assert "its folder is kept as seed1.finished-300-3)" in status_table(even)
     run_one({**spec.config.__dict__, "steps": 450}, threads=1, restart_unextendable=True)
-    assert json.loads((spec.out.with_name("seed1.finished-300-2") / "result.json").read_text())["steps"] == 300
+    assert json.loads((spec.out.with_name("seed1.finished-300-3") / "result.json").read_text())["steps"] == 300
     assert run_status(spec.out, 450) == "done" and kept.is_dir()
+    assert (spec.out.with_name("seed1.finished-300") / "mine").is_dir()
 
 
 def test_a_different_preset_on_a_saved_sweep_is_refused(tmp_path, capsys):

@@ -144,8 +144,10 @@ def test_the_cli_flag_restart_unextendable_reaches_the_ray_worker(tmp_path, caps
     (spec,) = _failing_specs(tmp_path)  # finished at 100 of 200, no checkpoint
     argv = ["sweep", "--out", str(tmp_path), "--tasks", "Pendulum-v1", "--variants", "backbone", "--seeds", "1",
             *TINY, "--allow-mixed-revisions"]
-    assert main(argv) == 1  # refused without the flag, the run named with the way out
-    assert "pass --restart-unextendable" in capsys.readouterr().err and not ray.is_initialized()
+    assert main(argv) == 2  # refused before Ray starts, the run named with the way out
+    err = capsys.readouterr().err
+    assert f"{spec.out} (finished at 100 of 200)" in err and "Pass --restart-unextendable" in err
+    assert not ray.is_initialized()
     assert main([*argv, "--restart-unextendable"]) == 0
     assert json.loads((spec.out.with_name("seed1.finished-100") / "result.json").read_text()) == {"steps": 100}
     assert json.loads((spec.out / "result.json").read_text())["steps"] == 200

@@ -5,7 +5,8 @@ A run folder (at any depth under the report's ``DIR``) holds ``config.json`` (``
 ``evaluations.jsonl`` (one ``{"step", "returns", ...}`` per evaluation, :mod:`.runlog`) and,
 once finished, ``result.json``; a run without ``result.json`` is *partial*. A run's score at an
 evaluation is the mean of that evaluation's episode returns. Two folders holding the same run
-(same algo, env, variant and seed: a copied run folder, say) count once: the one with the most
+(same algo, env, variant and seed: a copied run folder, or one ``prodvi sweep --restart-unextendable``
+kept beside its rerun, say) count once: the one with the most
 evaluations is kept (ties: the first path in sorted order), and a note names the other.
 """
 

@@ -32,7 +32,7 @@ from sb3_prodvi.experiments.train import TrainConfig, upgrade_config
 
 __all__ = ["HELD_ELSEWHERE", "PRESETS", "RunSpec", "TASK_SETS", "check_revision", "check_trial_resources",
            "check_versions", "is_running", "parse_variant", "plan", "read_sweep_file", "run_one", "run_status",
-           "run_sweep", "status_table", "sweep_versions", "write_sweep_file"]
+           "run_sweep", "status_table", "sweep_versions", "unextendable_runs", "write_sweep_file"]
 
 
 def check_trial_resources(address: str | None, cpus_per_trial: float, gpus_per_trial: float,
@@ -84,18 +84,36 @@ HELD_ELSEWHERE = "held_elsewhere"
 def _kept_name(out: Path, finished: int) -> Path:
     """Where ``--restart-unextendable`` keeps a run that finished at ``finished`` steps: beside it, a free name."""
     kept, n = out.with_name(f"{out.name}.finished-{finished}"), 1
-    while kept.exists():
+    while os.path.lexists(kept) or os.path.lexists(kept.with_name(f"{kept.name}.log")):  # a dangling link too
         n += 1
         kept = out.with_name(f"{out.name}.finished-{finished}-{n}")
     return kept
+
+
+def _keep_aside(out: Path, finished: int) -> Path:
+    """Move the run folder and its log beside it (``<kept>`` and ``<kept>.log``), for a rerun from zero."""
+    if out.is_symlink():
+        raise RuntimeError(f"{out} is a symlink; --restart-unextendable moves run folders, not links: move "
+                           f"{out.resolve()} aside yourself and rerun")
+    kept = _kept_name(out, finished)
+    os.rename(out, kept)
+    if (log := out.with_name(f"{out.name}.log")).is_file():
+        os.rename(log, kept.with_name(f"{kept.name}.log"))
+    return kept
+
+
+def unextendable_runs(specs: list[RunSpec]) -> list[str]:
+    """A line per run that finished at fewer steps than planned and has no checkpoint to extend."""
+    return [f"{s.out} (finished at {n} of {s.config.steps})" for s in specs
+            if (n := unextendable_steps(s.out, s.config.steps)) is not None]
 
 
 def run_one(config: dict[str, Any], threads: int, restart_unextendable: bool = False) -> dict[str, Any]:
     """One run of a sweep, as a Ray worker runs it (or in this process): resume a checkpoint, else start afresh.
     ``config``: the run's :class:`TrainConfig` fields (``asdict``; older revisions' names are read too).
     A run that finished at fewer steps and has no checkpoint to extend is refused, or with
-    ``restart_unextendable`` moved aside whole (:func:`_kept_name`, ``prodvi report`` notes it as a
-    shorter duplicate) and rerun from zero.
+    ``restart_unextendable`` moved aside with its log (:func:`_keep_aside`; ``prodvi report`` counts
+    whichever of the two has more evaluations and names the other) and rerun from zero.
     The sweep driver hands a prior run that starts from zero to a worker once its distillation is in
     the pretraining cache (a resumed run needs none).
 
@@ -120,7 +138,7 @@ def run_one(config: dict[str, Any], threads: int, restart_unextendable: bool = F
                 raise RuntimeError(f"{out} finished at fewer steps than {cfg.steps} and has no checkpoint to extend; "
                                    "pass --restart-unextendable to rerun it from zero (its folder is kept beside "
                                    "it), or use another --out (its logs are kept)")
-            os.replace(out, _kept_name(out, finished))
+            _keep_aside(out, finished)
         if status == "pending" and out.exists():
             shutil.rmtree(out)  # died before its first checkpoint: nothing to keep
         # beside the run folder, not in it: a fresh run needs an empty --out
