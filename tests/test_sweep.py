@@ -203,6 +203,19 @@ def test_restart_unextendable_keeps_the_finished_run_beside_and_reruns_it_from_z
     assert (spec.out.with_name("seed1.finished-300") / "mine").is_dir()
 
 
+def test_restart_unextendable_refuses_a_symlinked_run_folder_and_moves_nothing(tmp_path):
+    from sb3_prodvi.experiments.sweep import run_one
+
+    (spec,) = plan(tmp_path / "sweep", tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=200, **TINY)
+    (tmp_path / "scratch").mkdir()
+    (tmp_path / "scratch" / "result.json").write_text(json.dumps({"steps": 100}))
+    spec.out.parent.mkdir(parents=True)
+    spec.out.symlink_to(tmp_path / "scratch")
+    with pytest.raises(RuntimeError, match="is a symlink; --restart-unextendable moves run folders, not links"):
+        run_one(spec.config.__dict__, threads=1, restart_unextendable=True)
+    assert spec.out.is_symlink() and sorted(p.name for p in spec.out.parent.iterdir()) == ["seed1", "seed1.lock"]
+
+
 def test_a_different_preset_on_a_saved_sweep_is_refused(tmp_path, capsys):
     from sb3_prodvi.cli import main
 
