@@ -333,3 +333,24 @@ def test_a_half_written_last_line_is_dropped_and_a_bad_config_is_named(tmp_path)
                                                             "seed": 0}))
     with pytest.raises(ValueError, match="unknown algo 'ppo'"):
         load_runs(tmp_path)
+
+
+def test_a_finished_run_being_extended_is_partial_until_its_new_end(tmp_path):
+    """A run that finished at 10k and is now planned for 20k (a sweep extended by a larger --steps)
+    keeps its 10k ``result.json`` in a copy of its logs: it is partial, and is not scored at a budget
+    past its last evaluation with that evaluation."""
+    hopper = dict(env_id="Hopper-v5", algo="prodvi_td3", finals=[0.1, 0.2, 0.3], finished=False)
+    _write_run(tmp_path, "extended", seed=1, **hopper)
+    _write_run(tmp_path, "done", seed=2, **{**hopper, "finals": [0.1, 0.2, 0.3, 0.4], "finished": True})
+    at_10k = _raw("Hopper-v5", "deep_td3", 0.2)
+    (tmp_path / "extended" / "result.json").write_text(json.dumps({"steps": 10_000, "final_return": at_10k}))
+    runs, _ = load_runs(tmp_path)
+    extended, done = sorted(runs, key=lambda r: r.seed)
+    assert done.finished and not extended.finished and extended.reached == 15_000
+    assert extended.at_budget(20_000) == (15_000, pytest.approx(0.3), True)  # its last evaluation: short
+    assert extended.at_budget(10_000) == (10_000, pytest.approx(0.2), False)
+    md = write_report(tmp_path, budgets=[10_000, 20_000], reps=REPS, plots=False)
+    section = json.loads((md.parent / "report.json").read_text())["sections"][0]
+    seeds = [b["per_task"]["Hopper-v5"]["backbone"]["seeds"] for b in section["budgets"]]
+    assert seeds == [[1, 2], [2]]  # 10k: both; 20k: only the run that finished there
+    assert "`extended` (partial, last evaluation at 15k of 20k planned) never got there" in md.read_text()

@@ -49,6 +49,10 @@ for f in [src / "sweep.json", *sorted((src / "runs").rglob("*"))]:
         continue
     (dst / rel).parent.mkdir(parents=True, exist_ok=True)
     shutil.copy2(f, dst / rel)
+if mode == "overwrite":  # a finished run being extended has lost its result.json: so does its copy
+    for f in sorted((dst / "runs").rglob("result.json")):
+        if (src / f.relative_to(dst)).parent.is_dir() and not (src / f.relative_to(dst)).exists():
+            f.unlink()
 PY
 }
 check_versions() {  # the packages that decide the numbers must be those the sweep's runs recorded

@@ -100,8 +100,8 @@ def format_markdown(report: dict[str, Any]) -> str:
         "- When a variant's tasks have different numbers of runs, the aggregate uses the common minimum "
         "(lowest seeds); a variant with no scored run on some task of its section has no aggregate at that "
         "budget (–); the section notes say where.",
-        "- A run that never got to a budget (a partial run, no `result.json`, whose last evaluation is before it, or "
-        f"a run planned for fewer steps) {short}; the section notes name it.",
+        "- A run that never got to a budget (a partial run, without a `result.json` for its planned steps, whose "
+        f"last evaluation is before it, or a run planned for fewer steps) {short}; the section notes name it.",
         "",
     ]
     revs = report.get("revisions")
