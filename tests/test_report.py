@@ -175,8 +175,8 @@ def _write_run(root: Path, name: str, env_id: str, algo: str, seed: int, finals:
         x = _raw(env_id, ref, s)
         lines.append(json.dumps({"step": step, "returns": [x - 5.0, x + 5.0], "mean": x, "normalized": 123.0}))
     (folder / "evaluations.jsonl").write_text("\n".join(lines) + "\n")
-    if finished:
-        (folder / "result.json").write_text("{}")
+    if finished:  # as train.py writes it: the planned steps and the evaluation there
+        (folder / "result.json").write_text(json.dumps({"steps": STEPS, "final_return": x}))
 
 
 @pytest.fixture(scope="module")
@@ -338,19 +338,28 @@ def test_a_half_written_last_line_is_dropped_and_a_bad_config_is_named(tmp_path)
 def test_a_finished_run_being_extended_is_partial_until_its_new_end(tmp_path):
     """A run that finished at 10k and is now planned for 20k (a sweep extended by a larger --steps)
     keeps its 10k ``result.json`` in a copy of its logs: it is partial, and is not scored at a budget
-    past its last evaluation with that evaluation."""
-    hopper = dict(env_id="Hopper-v5", algo="prodvi_td3", finals=[0.1, 0.2, 0.3], finished=False)
-    _write_run(tmp_path, "extended", seed=1, **hopper)
-    _write_run(tmp_path, "done", seed=2, **{**hopper, "finals": [0.1, 0.2, 0.3, 0.4], "finished": True})
-    at_10k = _raw("Hopper-v5", "deep_td3", 0.2)
-    (tmp_path / "extended" / "result.json").write_text(json.dumps({"steps": 10_000, "final_return": at_10k}))
+    past its last evaluation with that evaluation; the sweep reads the same file the same way."""
+    from sb3_prodvi.experiments.sweep_plan import run_status
+
+    hopper = dict(env_id="Hopper-v5", algo="prodvi_td3", finished=False)
+    _write_run(tmp_path, "extended", seed=1, finals=[0.1, 0.2, 0.3], **hopper)
+    _write_run(tmp_path, "just_resumed", seed=3, finals=[0.1, 0.2, 0.3], **hopper)  # finished at 15k, extended
+    _write_run(tmp_path, "no_steps", seed=4, finals=[0.1, 0.2, 0.3, 0.4], **hopper)
+    _write_run(tmp_path, "done", seed=2, finals=[0.1, 0.2, 0.3, 0.4], **{**hopper, "finished": True})
+    for name, step, score in (("extended", 10_000, 0.2), ("just_resumed", 15_000, 0.3)):
+        result = {"steps": step, "final_return": _raw("Hopper-v5", "deep_td3", score)}
+        (tmp_path / name / "result.json").write_text(json.dumps(result))
+    (tmp_path / "no_steps" / "result.json").write_text("{}")  # records no steps: counts as 0
     runs, _ = load_runs(tmp_path)
-    extended, done = sorted(runs, key=lambda r: r.seed)
-    assert done.finished and not extended.finished and extended.reached == 15_000
+    by_seed = {r.seed: r for r in runs}
+    assert [by_seed[k].finished for k in (1, 2, 3, 4)] == [False, True, False, False]
+    assert [run_status(tmp_path / r.path, 20_000) == "done" for r in runs] == [r.finished for r in runs]
+    extended = by_seed[1]
+    assert extended.reached == 15_000 and by_seed[3].at_budget(20_000) == (15_000, pytest.approx(0.3), True)
     assert extended.at_budget(20_000) == (15_000, pytest.approx(0.3), True)  # its last evaluation: short
     assert extended.at_budget(10_000) == (10_000, pytest.approx(0.2), False)
     md = write_report(tmp_path, budgets=[10_000, 20_000], reps=REPS, plots=False)
     section = json.loads((md.parent / "report.json").read_text())["sections"][0]
     seeds = [b["per_task"]["Hopper-v5"]["backbone"]["seeds"] for b in section["budgets"]]
-    assert seeds == [[1, 2], [2]]  # 10k: both; 20k: only the run that finished there
+    assert seeds == [[1, 2, 3, 4], [2, 4]]  # 20k: the runs evaluated there, not 1 and 3 with an earlier one
     assert "`extended` (partial, last evaluation at 15k of 20k planned) never got there" in md.read_text()

@@ -27,8 +27,8 @@ def _run(root: Path, name: str, env_id: str, steps: int, evals: dict[int, list[f
                                                     "aux": True, "prior_k": None}))
     (folder / "evaluations.jsonl").write_text("".join(json.dumps({"step": s, "returns": r}) + "\n"
                                                       for s, r in evals.items()))
-    if finished:
-        (folder / "result.json").write_text("{}")
+    if finished:  # finished its planned steps
+        (folder / "result.json").write_text(json.dumps({"steps": steps}))
     return folder
 
 

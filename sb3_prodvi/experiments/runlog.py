@@ -28,6 +28,7 @@ from sb3_prodvi.experiments.atomic import atomic_text
 
 EVALUATIONS_LOG = "evaluations.jsonl"
 RUN_INFO = "run.json"
+RESULT = "result.json"
 _PACKAGES = ("sb3-prodvi", "torch", "stable-baselines3", "sb3-contrib", "gymnasium", "mujoco", "numpy",
              "shimmy", "dm-control", "ray", "rl-zoo3")
 #: the packages whose versions change a run's numbers (the simulator, the learner, the arrays); a sweep
@@ -35,7 +36,7 @@ _PACKAGES = ("sb3-prodvi", "torch", "stable-baselines3", "sb3-contrib", "gymnasi
 NUMERIC_PACKAGES = ("torch", "numpy", "stable-baselines3", "sb3-contrib", "gymnasium", "mujoco", "shimmy",
                     "dm-control")
 
-__all__ = ["EVALUATIONS_LOG", "RUN_INFO", "append_evaluation", "evaluation_record", "normalized_return", "read_evaluations",
+__all__ = ["EVALUATIONS_LOG", "RESULT", "RUN_INFO", "append_evaluation", "finished_steps", "evaluation_record", "normalized_return", "read_evaluations",
            "NUMERIC_PACKAGES", "installed_versions", "run_metadata", "run_revisions", "run_versions", "source_revision", "trim_evaluations", "write_run_info"]
 
 
@@ -63,6 +64,23 @@ def source_revision(src: str | Path | None = None) -> str:
         return f"sb3-prodvi {metadata.version('sb3-prodvi')}"
     except metadata.PackageNotFoundError:
         return "unknown"
+
+
+def finished_steps(out: Path) -> int | None:
+    """The steps ``out/result.json`` says the run finished at; None without one. A run has finished
+    a planned length only when this is at least that length: a finished run extended by a larger
+    ``--steps`` is partial until its new end (a copy of its logs may still hold the shorter run's
+    ``result.json``), and a ``result.json`` that records no steps counts as 0.
+
+    :raises ValueError: naming the file, when it is not a run result.
+    """
+    path = Path(out) / RESULT
+    if not path.is_file():
+        return None
+    try:
+        return int(json.loads(path.read_text()).get("steps", 0))
+    except (ValueError, TypeError, AttributeError) as err:
+        raise ValueError(f"{path}: not a run result ({type(err).__name__}: {err})") from None
 
 
 def run_revisions(out: Path) -> list[str]:

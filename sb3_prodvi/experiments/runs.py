@@ -3,8 +3,8 @@
 A run folder (at any depth under the report's ``DIR``) holds ``config.json`` (``env_id``,
 ``algo``, ``steps``, ``seed``, ``aux``, ``prior_k``, optionally ``variant``),
 ``evaluations.jsonl`` (one ``{"step", "returns", ...}`` per evaluation, :mod:`.runlog`) and,
-once finished, ``result.json``; a run without ``result.json``, or whose ``result.json`` is for fewer
-steps than ``config.json`` plans (a finished run being extended, say), is *partial*. A run's score at an
+once finished, ``result.json``; a run without a ``result.json`` for at least the steps ``config.json``
+plans (a finished run being extended, say: :func:`.runlog.finished_steps`) is *partial*. A run's score at an
 evaluation is the mean of that evaluation's episode returns. Two folders holding the same run
 (same algo, env, variant and seed: a copied run folder, or one ``prodvi sweep --restart-unextendable``
 kept beside its rerun, say) count once: the one with the most
@@ -163,28 +163,25 @@ def _read_config(path: Path) -> dict[str, Any]:
     return config
 
 
-def _check_result(path: Path, by_step: dict[int, float], planned: int) -> bool:
-    """Whether the run finished: ``path`` (``result.json``) exists, for at least ``planned`` steps
-    (a finished run extended to more steps stays partial until its new end, even if a copy of its
-    logs kept the shorter run's ``result.json``). Its ``final_return`` is its log's evaluation at
-    its last step, to the digit.
+def _check_result(folder: Path, by_step: dict[int, float], planned: int) -> bool:
+    """Whether the run finished its ``planned`` steps (:func:`.runlog.finished_steps`); its
+    ``result.json``'s ``final_return``, when it has one, is its log's evaluation at its last step, to the digit.
 
-    :raises ValueError: naming the file, when it reports a number its log does not hold.
+    :raises ValueError: naming the file, when it is not a run result or reports a number its log does not hold.
     """
-    if not path.is_file():
+    from sb3_prodvi.experiments.runlog import finished_steps
+
+    finished = finished_steps(folder)
+    if finished is None:
         return False
-    try:
-        result = json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"{path}: not JSON ({exc})") from None
-    if not isinstance(result, dict) or "final_return" not in result:
-        return True  # a bare "finished" marker
-    step = int(result.get("steps", max(by_step)))
-    logged = by_step.get(step)
-    if logged is None or not np.isclose(float(result["final_return"]), logged, rtol=1e-9, atol=1e-9):
-        raise ValueError(f"{path}: final_return {result['final_return']} at step {step} disagrees with "
-                         f"{EVALUATIONS} ({'no evaluation at that step' if logged is None else logged})")
-    return "steps" not in result or step >= planned
+    result = json.loads((folder / RESULT).read_text())
+    if "final_return" in result:
+        step = int(result.get("steps", max(by_step)))
+        logged = by_step.get(step)
+        if logged is None or not np.isclose(float(result["final_return"]), logged, rtol=1e-9, atol=1e-9):
+            raise ValueError(f"{folder / RESULT}: final_return {result['final_return']} at step {step} disagrees "
+                             f"with {EVALUATIONS} ({'no evaluation at that step' if logged is None else logged})")
+    return finished >= planned
 
 
 def load_run(folder: Path, root: Path | None = None) -> Run | None:
@@ -198,7 +195,7 @@ def load_run(folder: Path, root: Path | None = None) -> Run | None:
     by_step = _read_evaluations(folder / EVALUATIONS)
     if not by_step:
         return None
-    finished = _check_result(folder / RESULT, by_step, int(config["steps"]))
+    finished = _check_result(folder, by_step, int(config["steps"]))
     from sb3_prodvi.experiments.runlog import run_revisions, run_versions
 
     steps = np.array(sorted(by_step))

@@ -11,7 +11,6 @@ Variants (``--variants``, comma-separated):
 
 from __future__ import annotations
 
-import json
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -134,10 +133,12 @@ def plan(out: str | Path, tasks: str, algo: str, variants: str, seeds: str, step
 
 
 def run_status(run_dir: Path, steps: int | None = None) -> str:
-    """``done`` (result.json, for at least ``steps`` when given), ``partial`` (a checkpoint to
-    resume, or a finished run that a larger ``--steps`` extends) or ``pending``."""
-    result = run_dir / "result.json"
-    if result.is_file() and (steps is None or _finished_steps(result) >= steps):
+    """``done`` (result.json, for at least ``steps`` when given: :func:`.runlog.finished_steps`),
+    ``partial`` (a checkpoint to resume, or a finished run that a larger ``--steps`` extends) or ``pending``."""
+    from sb3_prodvi.experiments.runlog import finished_steps
+
+    finished = finished_steps(run_dir)
+    if finished is not None and (steps is None or finished >= steps):
         return "done"
     from sb3_prodvi.experiments.checkpoint import has_checkpoint
 
@@ -149,14 +150,8 @@ def run_status(run_dir: Path, steps: int | None = None) -> str:
 def unextendable_steps(run_dir: Path, steps: int) -> int | None:
     """The steps a run finished at when it finished at fewer than ``steps`` and has no checkpoint
     to extend (e.g. its checkpoints were lost with a machine), else None."""
-    result = run_dir / "result.json"
-    if run_status(run_dir, steps) != "pending" or not result.is_file():
+    from sb3_prodvi.experiments.runlog import finished_steps
+
+    if run_status(run_dir, steps) != "pending":
         return None
-    return _finished_steps(result)
-
-
-def _finished_steps(result: Path) -> int:
-    try:
-        return int(json.loads(result.read_text()).get("steps", 0))
-    except (ValueError, TypeError, AttributeError) as err:
-        raise ValueError(f"{result}: not a run result ({err})") from err
+    return finished_steps(run_dir)
