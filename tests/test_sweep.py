@@ -216,6 +216,25 @@ def test_restart_unextendable_refuses_a_symlinked_run_folder_and_moves_nothing(t
     assert spec.out.is_symlink() and sorted(p.name for p in spec.out.parent.iterdir()) == ["seed1", "seed1.lock"]
 
 
+def test_a_worker_side_refusal_tells_the_sweep_to_rerun_with_the_flag(tmp_path):
+    """A run that became unextendable after the CLI looked (or run_sweep called from Python): the
+    worker refuses it, and the sweep's error says what a rerun of it needs, not only "rerun"."""
+    from sb3_prodvi.experiments.sweep import _failure, failed_message, run_one
+
+    (spec,) = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=200, **TINY)
+    spec.out.mkdir(parents=True)
+    (spec.out / "result.json").write_text(json.dumps({"steps": 100}))  # finished at 100, no checkpoint
+    with pytest.raises(RuntimeError) as refused:
+        run_one(spec.config.__dict__, threads=1)
+    assert sorted(p.name for p in spec.out.iterdir()) == ["result.json"]  # nothing moved or removed
+    lines = [_failure(spec.out, refused.value), f"{tmp_path}/other: ValueError: boom"]
+    message = failed_message(lines, 3)
+    assert message.startswith("2 of 3 runs failed (rerun the same command to resume; a run that names "
+                              "--restart-unextendable needs that flag):\n")
+    assert message.splitlines()[1:] == lines and "pass --restart-unextendable" in lines[0]
+    assert failed_message(lines[1:], 3) == f"1 of 3 runs failed (rerun the same command to resume):\n{lines[1]}"
+
+
 def test_a_different_preset_on_a_saved_sweep_is_refused(tmp_path, capsys):
     from sb3_prodvi.cli import main
 

@@ -204,13 +204,20 @@ def run_sweep(specs: list[RunSpec], *, address: str | None = None, cpus_per_tria
                 ray.shutdown()
         elsewhere |= held
     if failed:
-        raise SweepRunsFailed(f"{len(failed)} of {len(todo)} runs failed (rerun the same command to resume):\n"
-                              + "\n".join(failed))
+        raise SweepRunsFailed(failed_message(failed, len(todo)))
     counts = dict.fromkeys(("done", "running", "partial", "pending"), 0)
     for s in specs:
         state = s.status()
         counts["running" if state != "done" and s.out in elsewhere else state] += 1
     return counts
+
+
+def failed_message(failed: list[str], attempted: int) -> str:
+    """:class:`SweepRunsFailed`'s message: how to go on, then a line per failed run."""
+    hint = "rerun the same command to resume"
+    if any("--restart-unextendable" in line for line in failed):  # rerunning as before refuses them again
+        hint += "; a run that names --restart-unextendable needs that flag"
+    return f"{len(failed)} of {attempted} runs failed ({hint}):\n" + "\n".join(failed)
 
 
 def _failure(out: Path, exc: Exception) -> str:
