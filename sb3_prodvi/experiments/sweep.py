@@ -33,8 +33,8 @@ from sb3_prodvi.experiments.sweep_record import (check_revision, check_versions,
 from sb3_prodvi.experiments.train import TrainConfig, upgrade_config
 
 __all__ = ["HELD_ELSEWHERE", "PRESETS", "RunSpec", "TASK_SETS", "check_revision", "check_trial_resources",
-           "check_versions", "is_running", "parse_variant", "plan", "read_sweep_file", "run_one", "run_status",
-           "run_sweep", "status_table", "sweep_versions", "unextendable_runs", "write_sweep_file"]
+           "check_versions", "failed_message", "is_running", "parse_variant", "plan", "read_sweep_file", "run_one",
+           "run_status", "run_sweep", "status_table", "sweep_versions", "unextendable_runs", "write_sweep_file"]
 
 
 def check_trial_resources(address: str | None, cpus_per_trial: float, gpus_per_trial: float,
