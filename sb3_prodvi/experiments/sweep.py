@@ -4,9 +4,10 @@ One run is one ``prodvi train --out DIR/runs/<algo>/<task>/<variant>/seed<k>`` (
 of :mod:`.train`: evaluations every ``eval_freq`` steps, checkpoints, ``evaluations.jsonl``), so
 ``prodvi report DIR`` reads a sweep like any other runs. The sweep is resumable: a run with a
 ``result.json`` for at least ``--steps`` is skipped, one with a checkpoint is resumed (``--resume``;
-a finished run a larger ``--steps`` extends, too), any other starts afresh. Priors are distilled first, once per (prior, seed, settings), as Ray tasks of their own,
-so the runs that share a pretrained encoder (``noaux+prodvi`` and ``backbone+prodvi``) find it
-in the pretraining cache instead of racing to build it. Two drivers on one folder share the
+a finished run a larger ``--steps`` extends, too), any other starts afresh. Priors are distilled
+first, once per (prior, seed, settings), as Ray tasks of their own, so the runs that share a
+pretrained encoder (``noaux+prodvi`` and ``backbone+prodvi``) find it in the pretraining cache
+instead of racing to build it. Two drivers on one folder share the
 work: a worker holds its run's lock (:mod:`.runlock`) from the look at its state to the end of its
 training, and a driver leaves a run another one holds to it, reporting it as running.
 
