@@ -220,10 +220,12 @@ def test_a_worker_side_refusal_tells_the_sweep_to_rerun_with_the_flag(tmp_path):
     """A run that became unextendable after the CLI looked (or run_sweep called from Python): the
     worker refuses it, and the sweep's error says what a rerun of it needs, not only "rerun"."""
     from sb3_prodvi.experiments.sweep import _failure, failed_message, run_one
+    from sb3_prodvi.experiments.sweep_plan import unextendable_steps
 
     (spec,) = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=200, **TINY)
     spec.out.mkdir(parents=True)
     (spec.out / "result.json").write_text(json.dumps({"steps": 100}))  # finished at 100, no checkpoint
+    assert (unextendable_steps(spec.out, 200), unextendable_steps(spec.out, 100)) == (100, None)  # None: done
     with pytest.raises(RuntimeError) as refused:
         run_one(spec.config.__dict__, threads=1)
     assert sorted(p.name for p in spec.out.iterdir()) == ["result.json"]  # nothing moved or removed

@@ -37,8 +37,9 @@ NUMERIC_PACKAGES = ("torch", "numpy", "stable-baselines3", "sb3-contrib", "gymna
                     "dm-control")
 
 __all__ = ["EVALUATIONS_LOG", "RESULT", "RUN_INFO", "append_evaluation", "finished_steps", "evaluation_record",
-           "normalized_return", "read_evaluations", "NUMERIC_PACKAGES", "installed_versions", "run_metadata",
-           "run_revisions", "run_versions", "source_revision", "trim_evaluations", "write_run_info"]
+           "normalized_return", "read_evaluations", "read_result", "result_steps", "NUMERIC_PACKAGES",
+           "installed_versions", "run_metadata", "run_revisions", "run_versions", "source_revision",
+           "trim_evaluations", "write_run_info"]
 
 
 def _git_revision(src: Path) -> str | None:
@@ -67,6 +68,27 @@ def source_revision(src: str | Path | None = None) -> str:
         return "unknown"
 
 
+def read_result(out: Path) -> dict[str, Any] | None:
+    """``out/result.json`` (None without one), with the steps it records readable (:func:`result_steps`).
+
+    :raises ValueError: naming the file, when it is not a run result.
+    """
+    path = Path(out) / RESULT
+    if not path.is_file():
+        return None
+    try:
+        result = json.loads(path.read_text())
+        result_steps(result)
+    except (ValueError, TypeError, AttributeError) as err:
+        raise ValueError(f"{path}: not a run result ({type(err).__name__}: {err})") from None
+    return result
+
+
+def result_steps(result: dict[str, Any]) -> int:
+    """The steps a run result says the run finished at; one that records none counts as 0."""
+    return int(result.get("steps", 0))
+
+
 def finished_steps(out: Path) -> int | None:
     """The steps ``out/result.json`` says the run finished at; None without one. A run has finished
     a planned length only when this is at least that length: a finished run extended by a larger
@@ -75,13 +97,8 @@ def finished_steps(out: Path) -> int | None:
 
     :raises ValueError: naming the file, when it is not a run result.
     """
-    path = Path(out) / RESULT
-    if not path.is_file():
-        return None
-    try:
-        return int(json.loads(path.read_text()).get("steps", 0))
-    except (ValueError, TypeError, AttributeError) as err:
-        raise ValueError(f"{path}: not a run result ({type(err).__name__}: {err})") from None
+    result = read_result(out)
+    return None if result is None else result_steps(result)
 
 
 def run_revisions(out: Path) -> list[str]:

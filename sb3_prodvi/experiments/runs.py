@@ -3,12 +3,12 @@
 A run folder (at any depth under the report's ``DIR``) holds ``config.json`` (``env_id``,
 ``algo``, ``steps``, ``seed``, ``aux``, ``prior_k``, optionally ``variant``),
 ``evaluations.jsonl`` (one ``{"step", "returns", ...}`` per evaluation, :mod:`.runlog`) and,
-once finished, ``result.json``; a run without a ``result.json`` for at least the steps ``config.json``
-plans (a finished run being extended, say: :func:`.runlog.finished_steps`) is *partial*. A run's score at an
-evaluation is the mean of that evaluation's episode returns. Two folders holding the same run
-(same algo, env, variant and seed: a copied run folder, or one ``prodvi sweep --restart-unextendable``
-kept beside its rerun, say) count once: the one with the most
-evaluations is kept (ties: the first path in sorted order), and a note names the other.
+once finished, ``result.json``; a run without a ``result.json`` for at least the steps
+``config.json`` plans (a finished run being extended, say: :func:`.runlog.finished_steps`) is
+*partial*. A run's score at an evaluation is the mean of that evaluation's episode returns. Two
+folders holding the same run (same algo, env, variant and seed: a copied run folder, or one
+``prodvi sweep --restart-unextendable`` kept beside its rerun, say) count once: the one with the
+most evaluations is kept (ties: the first path in sorted order), and a note names the other.
 """
 
 from __future__ import annotations
@@ -164,24 +164,23 @@ def _read_config(path: Path) -> dict[str, Any]:
 
 
 def _check_result(folder: Path, by_step: dict[int, float], planned: int) -> bool:
-    """Whether the run finished its ``planned`` steps (:func:`.runlog.finished_steps`); its
+    """Whether the run finished its ``planned`` steps (:func:`.runlog.result_steps`); its
     ``result.json``'s ``final_return``, when it has one, is its log's evaluation at its last step, to the digit.
 
     :raises ValueError: naming the file, when it is not a run result or reports a number its log does not hold.
     """
-    from sb3_prodvi.experiments.runlog import finished_steps
+    from sb3_prodvi.experiments.runlog import read_result, result_steps
 
-    finished = finished_steps(folder)
-    if finished is None:
+    result = read_result(folder)
+    if result is None:
         return False
-    result = json.loads((folder / RESULT).read_text())
     if "final_return" in result:
         step = int(result.get("steps", max(by_step)))
         logged = by_step.get(step)
         if logged is None or not np.isclose(float(result["final_return"]), logged, rtol=1e-9, atol=1e-9):
             raise ValueError(f"{folder / RESULT}: final_return {result['final_return']} at step {step} disagrees "
                              f"with {EVALUATIONS} ({'no evaluation at that step' if logged is None else logged})")
-    return finished >= planned
+    return result_steps(result) >= planned
 
 
 def load_run(folder: Path, root: Path | None = None) -> Run | None:

@@ -150,8 +150,10 @@ def run_status(run_dir: Path, steps: int | None = None) -> str:
 def unextendable_steps(run_dir: Path, steps: int) -> int | None:
     """The steps a run finished at when it finished at fewer than ``steps`` and has no checkpoint
     to extend (e.g. its checkpoints were lost with a machine), else None."""
+    from sb3_prodvi.experiments.checkpoint import has_checkpoint
     from sb3_prodvi.experiments.runlog import finished_steps
 
-    if run_status(run_dir, steps) != "pending":
+    finished = finished_steps(run_dir)
+    if finished is None or finished >= steps or has_checkpoint(run_dir):  # done, or extendable
         return None
-    return finished_steps(run_dir)
+    return finished
