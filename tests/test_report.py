@@ -252,6 +252,11 @@ def test_report_plots(results, tmp_path):
     curves = data["sections"][0]["curves"]
     # the partial Walker2d run stops at 10k: that variant's curve stops there, the others go on to 20k
     assert curves["per_task"]["Walker2d-v5"]["backbone+prodvi"]["x"] == [5_000, 10_000]
+    # while each seed's own curve goes on to its own last evaluation, in the same units
+    seeds = {r["seed"]: r for r in curves["per_task"]["Walker2d-v5"]["backbone+prodvi"]["runs"]}
+    assert {s: r["x"][-1] for s, r in seeds.items()} == {42: 20_000, 99: 10_000}
+    assert seeds[42]["y"] == pytest.approx([0.5] * 4) and seeds[99]["y"] == pytest.approx([0.7, 0.7])
+    assert "runs" not in curves["aggregate_iqm"]["backbone"]
     assert curves["per_task"]["Walker2d-v5"]["backbone"]["x"][-1] == 20_000
     assert curves["per_task"]["Hopper-v5"]["backbone"]["point"] == pytest.approx([0, 0.1, 0.1, 0.4])
     assert curves["aggregate_iqm"]["backbone"]["x"] == [0.25, 0.5, 0.75, 1.0]

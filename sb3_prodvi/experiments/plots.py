@@ -40,30 +40,37 @@ def _colors(variants: list[str]) -> dict[str, Any]:
 
 def _draw(ax, curves: dict[str, Any], colors: dict[str, Any]) -> None:
     for v, c in curves.items():
+        for run in c.get("runs", []):  # thin: one seed each
+            ax.plot(run["x"], run["y"], color=colors[v], lw=0.6, alpha=0.35)
         ax.plot(c["x"], c["point"], color=colors[v], lw=1.6)
         ax.fill_between(c["x"], c["lo"], c["hi"], color=colors[v], alpha=0.2, lw=0)
     ax.grid(alpha=0.3)
 
 
-def _legend(fig, variants: list[str], colors: dict[str, Any], partial: set[str]) -> None:
+def _legend(fig, variants: list[str], colors: dict[str, Any], partial: set[str], seeds: bool = False) -> None:
     from matplotlib.lines import Line2D
 
     handles = [Line2D([], [], color=colors[v], lw=2) for v in variants]
     labels = [v + (" (partial)" if v in partial else "") for v in variants]
-    fig.legend(handles, labels, loc="lower center", ncol=min(len(variants), 4), frameon=False)
+    if seeds:
+        handles.append(Line2D([], [], color="grey", lw=0.6, alpha=0.6))
+        labels.append("one seed each")
+    fig.legend(handles, labels, loc="lower center", ncol=min(len(handles), 4), frameon=False)
 
 
 def plot_curves(path: Path, title: str, panels: dict[str, dict[str, Any]], variants: list[str],
                 xlabel: str, ylabel: str, points: dict[str, dict[str, list[dict[str, float]]]] | None = None) -> Path:
     """One panel per key of ``panels`` (``{panel: {variant: {"x", "point", "lo", "hi", "partial"}}}``);
-    a partial variant's curve stops at its partial runs' last evaluation. ``points``: the paper's
-    cells per panel and variant (``{"x", "point", "lo", "hi"}``), drawn as diamonds with CI bars
-    in the variant's colour."""
+    a partial variant's curve stops at its partial runs' last evaluation; each seed's own curve
+    (``"runs"``: ``[{"seed", "x", "y"}]``, when given) is drawn thin, to its own last evaluation.
+    ``points``: the paper's cells per panel and variant (``{"x", "point", "lo", "hi"}``), drawn as
+    diamonds with CI bars in the variant's colour."""
     plt = _pyplot()
     n = max(len(panels), 1)
     cols = min(n, 4)
     rows = math.ceil(n / cols)
-    legend_rows = math.ceil(len(variants) / 4)
+    seeds = any(c.get("runs") for curves in panels.values() for c in curves.values())
+    legend_rows = math.ceil((len(variants) + seeds) / 4)
     fig, axes = plt.subplots(rows, cols, figsize=(max(4.2 * cols, 7.0), 3.2 * rows + 0.5 + 0.3 * legend_rows),
                              squeeze=False)
     colors = _colors(variants)
@@ -79,7 +86,7 @@ def plot_curves(path: Path, title: str, panels: dict[str, dict[str, Any]], varia
     for ax in list(axes.flat)[len(panels):]:
         ax.axis("off")
     partial = {v for curves in panels.values() for v, c in curves.items() if c.get("partial")}
-    _legend(fig, [v for v in variants if any(v in c for c in panels.values())], colors, partial)
+    _legend(fig, [v for v in variants if any(v in c for c in panels.values())], colors, partial, seeds)
     fig.suptitle(title)
     fig.tight_layout(rect=(0, (0.06 + 0.04 * legend_rows) / rows, 1, 1))
     fig.savefig(path, dpi=100)

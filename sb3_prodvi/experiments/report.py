@@ -183,7 +183,8 @@ def _curve(stack: np.ndarray, x: np.ndarray, metric: str, reps: int, seed: int) 
 
 
 def _curves(groups: dict[str, dict[str, list[Run]]], reps: int, seed: int) -> dict[str, Any]:
-    """Per-task learning curves (mean over seeds, env steps) and the aggregate IQM curve (fractions)."""
+    """Per-task learning curves (mean over seeds, env steps, and each seed's own under ``"runs"``) and
+    the aggregate IQM curve (fractions)."""
     per_task: dict[str, dict[str, Any]] = {}
     agg: dict[str, Any] = {}
     all_runs = [r for tasks in groups.values() for rs in tasks.values() for r in rs]
@@ -195,7 +196,10 @@ def _curves(groups: dict[str, dict[str, list[Run]]], reps: int, seed: int) -> di
             stack = np.stack([_run_curve(r, grid) for r in runs])[:, None, :]
             curve = _curve(stack, grid, "mean", reps, seed)
             if curve:
-                per_task.setdefault(task, {})[variant] = {**curve, "partial": any(not r.finished for r in runs)}
+                # each seed's own curve too: the mean stops at the shortest run, a seed goes on to its own end
+                seeds = [{"seed": r.seed, "x": r.eval_steps.tolist(), "y": r.normalized().tolist()} for r in runs]
+                per_task.setdefault(task, {})[variant] = {**curve, "partial": any(not r.finished for r in runs),
+                                                          "runs": seeds}
         if set(tasks) != section_tasks:
             continue  # as in the tables: an aggregate over fewer tasks is not comparable
         common = _common_runs(tasks)
