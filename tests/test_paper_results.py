@@ -108,6 +108,14 @@ def test_touching_intervals_overlap_and_the_sac_family_gets_the_sac_table(tmp_pa
     td3 = by_family["td3"]["budgets"][0]["per_task"]["Hopper-v5"]["backbone"]
     assert sac["paper"]["mean"] == 1952 and sac["paper"]["table"] == "sac_gym" and sac["overlap"] is True
     assert td3["paper"]["mean"] == 1550 and td3["overlap"] is False
+    md = write_report(tmp_path, reps=REPS, plots=False).read_text()
+    assert "One seed has no interval" in md  # a one-run 'CI' is said to be a point
+
+
+def test_no_one_seed_caveat_where_every_cell_has_seeds(tmp_path):
+    for seed in (1, 2):
+        _hopper(tmp_path, "backbone", seed, 1500.0)
+    assert "One seed has no interval" not in write_report(tmp_path, reps=REPS, plots=False).read_text()
 
 
 def test_include_short_runs_are_not_compared_with_the_paper(tmp_path):

@@ -55,6 +55,9 @@ def _beside_paper(sec: dict[str, Any], t: dict[str, Any]) -> list[str]:
         p = cell["paper"]
         lines.append(_row([f"`{task}`", v, _cell(cell["raw"], ".0f", False), str(cell["n_compared"]),
                            f"{p['mean']:.0f} [{p['lo']:.0f}, {p['hi']:.0f}]", "yes" if cell["overlap"] else "**no**"]))
+    if any(cell["n_compared"] < 2 for _, _, cell in pairs):
+        lines += ["", "One seed has no interval: its bootstrap CI is its own score, so 'overlap' there says "
+                      "whether that one run lies inside the paper's interval."]
     return lines + [""]
 
 
