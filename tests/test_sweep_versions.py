@@ -33,7 +33,7 @@ def test_the_sweep_refuses_other_versions_than_it_started_with(tmp_path):
     assert saved["versions"] == OLD and saved["other_versions"] == []
     assert check_versions(specs, saved, current=dict(OLD)) == OLD
     with pytest.raises(ValueError, match=r"started with other package versions than these: mujoco 4\.2\.0 \(was "
-                                         r"4\.1\.0\); install those \(pip install mujoco==4\.1\.0\) or pass "
+                                         r"4\.1\.0\); put those back \(pip install mujoco==4\.1\.0\) or pass "
                                          r"--allow-mixed-revisions"):
         check_versions(specs, saved, current=NEW)
     with pytest.raises(ValueError, match=r"numpy missing \(was 2\.4\.6\)"):
@@ -101,6 +101,31 @@ def test_a_sweep_json_without_versions_is_held_to_its_finished_runs(tmp_path):
     write_sweep_file(tmp_path, {"tasks": "Hopper-v5"}, "abc", check_versions([spec], {}, allow_mixed=True, current=NEW),
                      sweep_versions([spec], {})[1])
     assert (read_sweep_file(tmp_path)["versions"], read_sweep_file(tmp_path)["other_versions"]) == (OLD, [NEW])
+
+
+def test_a_package_installed_only_now_is_another_set_to_the_sweep_and_the_report(tmp_path):
+    """One rule for both: a run recorded without dm-control and one with it are two sets in the
+    report, so a resume that would add dm-control to a sweep that ran without it is refused."""
+    from sb3_prodvi.experiments.report import write_report
+
+    specs = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1,2", steps=150, **TINY)
+    with_dmc = {**OLD, "dm-control": "1.0.53"}
+    with pytest.raises(ValueError, match=r"started with other package versions than these: dm-control 1\.0\.53 "
+                                         r"\(was not installed\); put those back \(pip uninstall -y dm-control\) or"):
+        check_versions(specs, {"versions": OLD}, current=with_dmc)
+    with pytest.raises(ValueError, match=r"dm-control 1\.0\.53 \(was not installed\), mujoco 4\.1\.0 \(was 4\.2\.0\); "
+                                         r"put those back \(pip install mujoco==4\.2\.0; pip uninstall -y dm-control\)"):
+        check_versions(specs, {"versions": NEW}, current=with_dmc)
+    assert check_versions(specs, {"versions": with_dmc}, current=dict(with_dmc)) == with_dmc
+    for spec in specs:
+        run_training(spec.config, progress_bar=False)
+    _set_versions(specs[0].out, OLD)
+    _set_versions(specs[1].out, OLD, with_dmc)  # resumed after dm-control was installed
+    md = write_report(tmp_path, plots=False, reps=50).read_text()
+    assert "**Mixed package versions**: these runs ran with 2 sets" in md
+    (longer,) = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=300, **TINY)
+    with pytest.raises(ValueError, match=r"seed1 last ran with other package versions than these: dm-control"):
+        check_versions([longer], {}, current=with_dmc)  # the partial run ran without it
 
 
 def test_the_pip_command_names_pytorchs_index_for_a_local_version(tmp_path):

@@ -47,8 +47,10 @@ def check_revision(specs: list[RunSpec], saved: dict[str, Any], allow_mixed: boo
 
 
 def _version_changes(have: dict[str, str], want: dict[str, str]) -> list[str]:
-    """``"name have (was want)"`` for each package of ``want`` whose version ``have`` does not match."""
-    return [f"{name} {have.get(name, 'missing')} (was {v})" for name, v in sorted(want.items()) if have.get(name) != v]
+    """``"name have (was want)"`` for each package whose version differs, one installed only now
+    included: the report counts such a run as another set of versions, so the sweep refuses it too."""
+    return [f"{name} {have.get(name, 'missing')} (was {want.get(name, 'not installed')})"
+            for name in sorted(want.keys() | have.keys()) if have.get(name) != want.get(name)]
 
 
 def sweep_versions(specs: list[RunSpec], saved: dict[str, Any]) -> tuple[str, dict[str, str]]:
@@ -70,8 +72,10 @@ def check_versions(specs: list[RunSpec], saved: dict[str, Any], allow_mixed: boo
 
     Refused unless ``allow_mixed``: versions other than the ones ``sweep.json`` was started with
     (``saved["versions"]``; a ``sweep.json`` that records none: the first finished run's), or than
-    the last ones a partial run ran with. The error names each package and the ``pip install`` that
-    puts the sweep's versions back (with PyTorch's wheel index of that build for a local version like ``+cpu``).
+    the last ones a partial run ran with, a package installed only now included (the report would
+    count it as another set). The error names each package and the ``pip install`` (with PyTorch's
+    wheel index of that build for a local version like ``+cpu``) or ``pip uninstall`` that puts the
+    sweep's versions back.
     """
     from sb3_prodvi.experiments.runlog import NUMERIC_PACKAGES, installed_versions, run_versions
 
@@ -81,15 +85,16 @@ def check_versions(specs: list[RunSpec], saved: dict[str, Any], allow_mixed: boo
     wanted = [sweep_versions(specs, saved)]
     wanted += [(f"{s.out} last ran with", (run_versions(s.out) or [{}])[-1]) for s in specs if s.status() == "partial"]
     for who, want in wanted:
-        changes = _version_changes(current, want)
-        if changes:
+        if want and (changes := _version_changes(current, want)):  # nothing recorded yet: nothing to hold to
             differ = {name: v for name, v in sorted(want.items()) if current.get(name) != v}
-            pins = " ".join(f"{name}=={v}" for name, v in differ.items())
+            commands = [f"pip install {' '.join(f'{name}=={v}' for name, v in differ.items())}"] if differ else []
             # torch 2.13.0+cpu (+cu121, +rocm6.1) is on PyTorch's index of that build, not on PyPI
             if m := re.fullmatch(r"[^+]+\+(cpu|cu\d+|rocm[\d.]+)", differ.get("torch", "")):
-                pins += f" --extra-index-url https://download.pytorch.org/whl/{m[1]}"
-            raise ValueError(f"{who} other package versions than these: {', '.join(changes)}; install those "
-                             f"(pip install {pins}) or pass --allow-mixed-revisions")
+                commands[0] += f" --extra-index-url https://download.pytorch.org/whl/{m[1]}"
+            if extra := sorted(current.keys() - want.keys()):
+                commands.append(f"pip uninstall -y {' '.join(extra)}")
+            raise ValueError(f"{who} other package versions than these: {', '.join(changes)}; put those back "
+                             f"({'; '.join(commands)}) or pass --allow-mixed-revisions")
     return current
 
 
