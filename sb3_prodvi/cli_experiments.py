@@ -266,7 +266,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
         if counts["running"]:  # not a failure: the other driver finishes them
             print(f"{counts['running']} run(s) are being trained by another driver on {args.out}; rerun this "
                   "command (or --status) once it is done")
-    print(status_table(specs))
+    print(status_table(specs, restart_unextendable=args.restart_unextendable))
     return 0
 
 

@@ -163,7 +163,8 @@ def _lose_checkpoints(run_dir):
             path.unlink(missing_ok=True)
 
 
-def test_restart_unextendable_keeps_the_finished_run_beside_and_reruns_it_from_zero(tmp_path):
+def test_restart_unextendable_keeps_the_finished_run_beside_and_reruns_it_from_zero(tmp_path, capsys):
+    from sb3_prodvi.cli import main
     from sb3_prodvi.experiments.runlock import run_lock
     from sb3_prodvi.experiments.runs import load_runs
     from sb3_prodvi.experiments.sweep import HELD_ELSEWHERE, run_one
@@ -179,6 +180,13 @@ def test_restart_unextendable_keeps_the_finished_run_beside_and_reruns_it_from_z
     assert (spec.out / "evaluations.jsonl").read_text() == first
     assert ("step 150 of 300, finished at 150 with no checkpoint to extend: --restart-unextendable reruns it "
             "from zero (its folder is kept as seed1.finished-150)") in status_table(longer)
+    # --status with the flag previews it: nothing moves
+    assert main(["sweep", "--out", str(tmp_path), "--tasks", "Hopper-v5", "--algo", "td3", "--variants", "backbone",
+                 "--seeds", "1", "--steps", "300", "--learning-starts", "100", "--hidden-dim", "16", "--eval-freq",
+                 "150", "--eval-episodes", "1", "--synthetic", "2000", "--status", "--restart-unextendable"]) == 0
+    assert ("finished at 150 with no checkpoint to extend: this command without --status reruns it from zero (its "
+            "folder is kept as seed1.finished-150)") in capsys.readouterr().out
+    assert (spec.out / "evaluations.jsonl").read_text() == first and not spec.out.with_name("seed1.finished-150").exists()
     result = run_one({**spec.config.__dict__, "steps": 300}, threads=1, restart_unextendable=True)
     kept = spec.out.with_name("seed1.finished-150")
     assert (kept / "evaluations.jsonl").read_text() == first  # moved whole, not rewritten

@@ -62,21 +62,25 @@ def _last_step(run_dir: Path) -> int:
     return evals[-1]["step"] if evals else 0
 
 
-def status_table(specs: list[RunSpec]) -> str:
+def status_table(specs: list[RunSpec], restart_unextendable: bool = False) -> str:
     """The progress view: counts (done / running / partial, i.e. a checkpoint to resume / left), then one
-    line per run that is not done with the step of its last evaluation."""
+    line per run that is not done with the step of its last evaluation. A run that finished at fewer
+    steps with no checkpoint to extend says what ``--restart-unextendable`` does to it; with
+    ``restart_unextendable`` (``--status`` with the flag: a preview), that the same command without
+    ``--status`` does it."""
     states = [(s, s.status()) for s in specs]
     states = [(s, "running" if st != "done" and is_running(s.out) else st) for s, st in states]
     counts = {k: sum(st == k for _, st in states) for k in ("done", "running", "partial", "pending")}
     lines = [f"{counts['done']} done, {counts['running']} running, {counts['partial']} partial (to resume), "
              f"{counts['pending']} left of {len(specs)} runs"]
+    who = "this command without --status" if restart_unextendable else "--restart-unextendable"
     for s, st in states:
         if st != "done":
             lines.append(f"  {st:8s} {s.config.env_id} {s.variant} seed {s.config.seed}: "
                          f"step {_last_step(s.out)} of {s.config.steps}")
             if st == "pending" and (finished := unextendable_steps(s.out, s.config.steps)) is not None:
-                lines[-1] += (f", finished at {finished} with no checkpoint to extend: --restart-unextendable "
-                              f"reruns it from zero (its folder is kept as {_kept_name(s.out, finished).name})")
+                lines[-1] += (f", finished at {finished} with no checkpoint to extend: {who} reruns it from "
+                              f"zero (its folder is kept as {_kept_name(s.out, finished).name})")
     return "\n".join(lines)
 
 
