@@ -386,3 +386,53 @@ def test_runs_start_seed_by_seed_with_their_variants_together(tmp_path):
         hits = [json.loads((s.out / "result.json").read_text())["prior"]["cache_hit"]
                 for s in specs if s.config.seed == seed and s.config.prior_k is not None]
         assert hits == [True, True]  # both runs found the one distillation the sweep made for the seed
+
+
+class _CountingRay:
+    """Real Ray, seen from the driver: records how many tasks are in flight at each wait, and can
+    grow the cluster's CPUs by ``joins`` after the first count (as when nodes join) and report a
+    first wait that times out (as a cluster's 60 s wait with nothing finished)."""
+
+    def __init__(self, ray, joins: float = 0.0):
+        self._ray, self._joins, self.in_flight, self.timeouts, self.counts = ray, joins, [], [], 0
+
+    def __getattr__(self, name):
+        return getattr(self._ray, name)
+
+    def cluster_resources(self):
+        self.counts += 1
+        resources = dict(self._ray.cluster_resources())
+        resources["CPU"] = resources.get("CPU", 0) + (self._joins if self.counts > 1 else 0)
+        return resources
+
+    def wait(self, refs, num_returns=1, timeout=None):
+        self.in_flight.append(len(refs))
+        self.timeouts.append(timeout)
+        if len(self.timeouts) == 1 and timeout is not None:
+            return [], list(refs)  # nothing finished within the timeout
+        return self._ray.wait(refs, num_returns=num_returns, timeout=timeout)
+
+
+def test_on_a_cluster_one_task_more_than_the_slots_waits_and_joined_nodes_are_used(tmp_path):
+    """``lookahead`` 1 (``--address``): Ray's queue holds one task more than the slots, so that an
+    autoscaler sees the demand; a wait that times out counts the slots again, and more CPUs add a
+    slot. Locally (``lookahead`` 0) only a free slot gets a task."""
+    ray = pytest.importorskip("ray")
+    from sb3_prodvi.experiments.sweep import _run_on_ray
+
+    cpus = os.cpu_count()
+    specs = plan(tmp_path / "local", tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1,2,3", steps=150,
+                 **TINY)
+    cluster = plan(tmp_path / "cluster", tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1,2,3,4",
+                   steps=150, **TINY)
+    ray.init(address="local", num_cpus=cpus, include_dashboard=False, log_to_driver=False)
+    try:
+        local = _CountingRay(ray)
+        assert _run_on_ray(local, specs, len(specs), cpus, 0.0, progress=False) == ([], set())
+        grown = _CountingRay(ray, joins=cpus)  # one slot, then a node joins: two
+        assert _run_on_ray(grown, cluster, len(cluster), cpus, 0.0, progress=False, lookahead=1) == ([], set())
+    finally:
+        ray.shutdown()
+    assert max(local.in_flight) == 1 and set(local.timeouts) == {None}
+    assert grown.timeouts[0] == 60.0 and grown.in_flight[:2] == [2, 3]  # 1 slot + 1; counted again: 2 slots + 1
+    assert all(run_status(s.out) == "done" for s in specs + cluster)
