@@ -210,7 +210,8 @@ def _add_sweep(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--cpus-per-trial", type=_positive_float, default=1.0, help="CPUs Ray reserves for each run")
     p.add_argument("--gpus-per-trial", type=_non_negative_float, default=0.0, help="GPUs Ray reserves for each run")
     p.add_argument("--status", action="store_true",
-                   help="print the progress view (done / running / partial, to resume / left) and exit")
+                   help="print the progress view (done / running / partial, to resume / left) and exit; with "
+                        "--restart-unextendable, which runs it would rerun from zero")
     p.add_argument("--allow-mixed-revisions", action="store_true",
                    help="run from a source tree with uncommitted changes, at another revision than the one "
                         "the sweep (or a partial run of it) started at, or with other versions of the packages "
@@ -266,7 +267,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
         if counts["running"]:  # not a failure: the other driver finishes them
             print(f"{counts['running']} run(s) are being trained by another driver on {args.out}; rerun this "
                   "command (or --status) once it is done")
-    print(status_table(specs, restart_unextendable=args.restart_unextendable))
+    print(status_table(specs, restart_unextendable=args.status and args.restart_unextendable))
     return 0
 
 

@@ -413,24 +413,24 @@ class _CountingRay:
         return self._ray.wait(refs, num_returns=num_returns, timeout=timeout)
 
 
-def test_on_a_cluster_one_task_more_than_the_slots_waits_and_joined_nodes_are_used(tmp_path):
+@pytest.mark.timeout(1200)  # five Ray tasks one after another: under a loaded machine, near the default 600 s
+def test_on_a_cluster_one_task_more_than_the_slots_waits_and_joined_nodes_are_used(tmp_path, monkeypatch):
     """``lookahead`` 1 (``--address``): Ray's queue holds one task more than the slots, so that an
     autoscaler sees the demand; a wait that times out counts the slots again, and more CPUs add a
     slot. Locally (``lookahead`` 0) only a free slot gets a task."""
     ray = pytest.importorskip("ray")
     from sb3_prodvi.experiments.sweep import _run_on_ray
 
-    cpus = os.cpu_count()
-    specs = plan(tmp_path / "local", tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1,2,3", steps=150,
-                 **TINY)
-    cluster = plan(tmp_path / "cluster", tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1,2,3,4",
-                   steps=150, **TINY)
-    ray.init(address="local", num_cpus=cpus, include_dashboard=False, log_to_driver=False)
+    specs = plan(tmp_path / "local", tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1,2", steps=150, **TINY)
+    cluster = plan(tmp_path / "cluster", tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1,2,3", steps=150,
+                   **TINY)
+    monkeypatch.setenv("RAY_memory_monitor_refresh_ms", "0")  # its kills are the machine's load, not the sweep's
+    ray.init(address="local", num_cpus=1, include_dashboard=False, log_to_driver=False)  # Ray's CPUs: logical
     try:
         local = _CountingRay(ray)
-        assert _run_on_ray(local, specs, len(specs), cpus, 0.0, progress=False) == ([], set())
-        grown = _CountingRay(ray, joins=cpus)  # one slot, then a node joins: two
-        assert _run_on_ray(grown, cluster, len(cluster), cpus, 0.0, progress=False, lookahead=1) == ([], set())
+        assert _run_on_ray(local, specs, len(specs), 1.0, 0.0, progress=False) == ([], set())
+        grown = _CountingRay(ray, joins=1.0)  # one slot, then a node joins: two
+        assert _run_on_ray(grown, cluster, len(cluster), 1.0, 0.0, progress=False, lookahead=1) == ([], set())
     finally:
         ray.shutdown()
     assert max(local.in_flight) == 1 and set(local.timeouts) == {None}

@@ -1,6 +1,6 @@
 """A sweep holds the versions of the packages that change the numbers fixed, as it holds the code
 revision: ``sweep.json`` records them, a resume with others is refused (naming each package and
-the ``pip install`` that restores them), and ``prodvi report`` lists them and flags a mixed set.
+the ``pip install`` or ``pip uninstall`` that restores them), and ``prodvi report`` lists them and flags a mixed set.
 A fresh machine's ``pip install -e .[all]`` resolved mujoco 4.2.0 for a sweep that ran on 4.1.0."""
 
 from __future__ import annotations
@@ -86,6 +86,9 @@ def test_the_report_lists_the_versions_and_flags_a_mixed_set(tmp_path):
     md = write_report(tmp_path, plots=False, reps=50).read_text()
     assert "All runs ran with one set of versions" in md and "| `mujoco` | 4.1.0 |" in md
     assert "| package | set 1 (2 runs) |" in md  # a run resumed on its own set counts once
+    _set_versions(specs[1].out, {}, OLD)  # a start that recorded none (a hand-made run.json) is no set
+    md = write_report(tmp_path, plots=False, reps=50).read_text()
+    assert "All runs ran with one set of versions" in md and "| package | set 1 (2 runs) |" in md
 
 
 def test_a_sweep_json_without_versions_is_held_to_its_finished_runs(tmp_path):

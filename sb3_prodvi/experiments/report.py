@@ -274,7 +274,8 @@ def version_summary(runs: list[Run]) -> dict[str, Any]:
     counts: dict[tuple, int] = {}
     for r in runs:
         for v in r.versions:
-            counts[v] = counts.get(v, 0) + 1
+            if v:  # a record without versions holds nothing, as the sweep's check reads it
+                counts[v] = counts.get(v, 0) + 1
     return {"sets": [{"versions": dict(v), "runs": n} for v, n in counts.items()], "mixed": len(counts) > 1}
 
 

@@ -33,6 +33,8 @@ _PACKAGES = ("sb3-prodvi", "torch", "stable-baselines3", "sb3-contrib", "gymnasi
              "shimmy", "dm-control", "ray", "rl-zoo3")
 #: the packages whose versions change a run's numbers (the simulator, the learner, the arrays); a sweep
 #: holds them fixed like the code revision (MuJoCo 4.0.1 and 4.1.0 part HalfCheetah trajectories at step 35)
+#: (a name added here reads as "not installed" in every older run.json, so each older sweep's resume is
+#: refused until it is dropped again or the refusal learns which names a record covered)
 NUMERIC_PACKAGES = ("torch", "numpy", "stable-baselines3", "sb3-contrib", "gymnasium", "mujoco", "shimmy",
                     "dm-control")
 
