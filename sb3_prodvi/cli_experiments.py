@@ -262,8 +262,10 @@ def _run_sweep(args: argparse.Namespace) -> int:
                              f"{'; '.join(stuck)}. Pass --restart-unextendable to rerun them from zero (each folder "
                              "is kept beside it), or use another --out")
         write_sweep_file(Path(args.out), chosen, revision, versions, sweep_versions(specs, saved)[1] or None)
+        expect = None if args.allow_mixed_revisions else {"revision": revision, "versions": versions}
         counts = run_sweep(specs, address=args.address, cpus_per_trial=args.cpus_per_trial,
-                           gpus_per_trial=args.gpus_per_trial, restart_unextendable=args.restart_unextendable)
+                           gpus_per_trial=args.gpus_per_trial, restart_unextendable=args.restart_unextendable,
+                           expect=expect)  # each worker checks its own node against them
         if counts["running"]:  # not a failure: the other driver finishes them
             print(f"{counts['running']} run(s) are being trained by another driver on {args.out}; rerun this "
                   "command (or --status) once it is done")

@@ -58,8 +58,11 @@ def test_ray_sweep_runs_skips_done_and_resumes_partial(tmp_path):
     (partial.out / "result.json").unlink()  # as if killed after its checkpoint at step 150
     assert [run_status(s.out) for s in specs] == ["done", "partial", "pending", "pending"]
     assert "1 done, 0 running, 1 partial (to resume), 2 left of 4 runs" in status_table(specs)
+    from sb3_prodvi.experiments.runlog import NUMERIC_PACKAGES, installed_versions, source_revision
+
+    here = {"revision": source_revision(), "versions": installed_versions(NUMERIC_PACKAGES)}  # each worker checks
     try:
-        counts = run_sweep(specs, progress=False)
+        counts = run_sweep(specs, progress=False, expect=here)
     finally:
         ray.shutdown()
     assert counts == {"done": 4, "running": 0, "partial": 0, "pending": 0}

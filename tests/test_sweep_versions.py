@@ -152,3 +152,36 @@ def test_the_cli_refuses_other_versions_without_the_flag(tmp_path, monkeypatch, 
     assert main(args) == 2 and not ran
     assert "started with other package versions than these: numpy" in capsys.readouterr().err
     assert read_sweep_file(tmp_path)["other_versions"] == []  # nothing recorded for a refused resume
+
+
+def test_a_worker_refuses_a_node_with_another_revision_or_versions_before_it_touches_the_run(tmp_path):
+    """On a cluster each node has its own install: the worker holds it to what the driver checked."""
+    from sb3_prodvi.experiments.runlog import source_revision
+    from sb3_prodvi.experiments.sweep import run_one
+
+    (spec,) = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=150, **TINY)
+    here = {"revision": source_revision(), "versions": installed_versions(NUMERIC_PACKAGES)}
+    with pytest.raises(RuntimeError, match=r"node .* runs revision .*, the sweep abc: install the sweep's on every "
+                                           r"node, or pass --allow-mixed-revisions"):
+        run_one(spec.config.__dict__, threads=1, expect={**here, "revision": "abc"})
+    with pytest.raises(RuntimeError, match=r"has other package versions than the sweep: numpy \S+ \(was 0\.1\)"):
+        run_one(spec.config.__dict__, threads=1, expect={**here, "versions": {**here["versions"], "numpy": "0.1"}})
+    with pytest.raises(RuntimeError, match=r"torch \S+ \(was not installed\)"):
+        run_one(spec.config.__dict__, threads=1,
+                expect={**here, "versions": {k: v for k, v in here["versions"].items() if k != "torch"}})
+    assert not spec.out.exists() and not spec.out.with_name("seed1.log").exists()  # refused before touching it
+    result = run_one(spec.config.__dict__, threads=1, expect=here)  # the same node: it trains
+    assert result["steps"] == 150
+
+
+def test_the_cli_hands_the_checked_revision_and_versions_to_the_workers(tmp_path, monkeypatch):
+    from sb3_prodvi.cli import main
+    from sb3_prodvi.experiments import sweep
+
+    handed = []
+    monkeypatch.setattr(sweep, "check_revision", lambda *_, **__: "abc")  # whatever state this checkout is in
+    monkeypatch.setattr(sweep, "run_sweep", lambda specs, **kw: handed.append(kw["expect"]) or
+                        {"done": 0, "running": 0, "partial": 0, "pending": 1})
+    args = ["sweep", "--out", str(tmp_path), "--tasks", "Hopper-v5", "--seeds", "1", "--steps", "10"]
+    assert main(args) == 0 and main([*args, "--allow-mixed-revisions"]) == 0
+    assert handed == [{"revision": "abc", "versions": installed_versions(NUMERIC_PACKAGES)}, None]

@@ -29,8 +29,8 @@ from sb3_prodvi.experiments.errors import SweepRunsFailed
 from sb3_prodvi.experiments.runlock import beat_file, heartbeat, is_running, run_lock
 from sb3_prodvi.experiments.sweep_plan import (PRESETS, TASK_SETS, RunSpec, parse_variant, plan, run_status,
                                               unextendable_steps)
-from sb3_prodvi.experiments.sweep_record import (check_revision, check_versions, read_sweep_file, sweep_versions,
-                                                write_sweep_file)
+from sb3_prodvi.experiments.sweep_record import (check_node, check_revision, check_versions, read_sweep_file,
+                                                sweep_versions, write_sweep_file)
 from sb3_prodvi.experiments.train import TrainConfig, upgrade_config
 
 __all__ = ["HELD_ELSEWHERE", "PRESETS", "RunSpec", "TASK_SETS", "check_revision", "check_trial_resources",
@@ -115,12 +115,14 @@ def unextendable_runs(specs: list[RunSpec]) -> list[str]:
             if (n := unextendable_steps(s.out, s.config.steps)) is not None]
 
 
-def run_one(config: dict[str, Any], threads: int, restart_unextendable: bool = False) -> dict[str, Any]:
+def run_one(config: dict[str, Any], threads: int, restart_unextendable: bool = False,
+            expect: dict[str, Any] | None = None) -> dict[str, Any]:
     """One run of a sweep, as a Ray worker runs it (or in this process): resume a checkpoint, else start afresh.
     ``config``: the run's :class:`TrainConfig` fields (``asdict``; older revisions' names are read too).
     A run that finished at fewer steps and has no checkpoint to extend is refused, or with
     ``restart_unextendable`` moved aside with its log (:func:`_keep_aside`; ``prodvi report`` counts
     whichever of the two has more evaluations and names the other) and rerun from zero.
+    ``expect``: the revision and versions the driver checked, refused on a node that differs (:func:`check_node`).
     The sweep driver hands a prior run that starts from zero to a worker once its distillation is in
     the pretraining cache (a resumed run needs none).
 
@@ -130,6 +132,7 @@ def run_one(config: dict[str, Any], threads: int, restart_unextendable: bool = F
 
     from sb3_prodvi.experiments.train import run_training
 
+    check_node(expect)
     torch.set_num_threads(threads)
     cfg = TrainConfig(**upgrade_config(config))
     out = Path(cfg.out)  # type: ignore[arg-type]
@@ -154,13 +157,15 @@ def run_one(config: dict[str, Any], threads: int, restart_unextendable: bool = F
             return run_training(cfg, progress_bar=False, resume=status == "partial")
 
 
-def _distill_one(config: dict[str, Any], threads: int) -> str:
-    """Build the run's model once so that its prior is distilled into the pretraining cache."""
+def _distill_one(config: dict[str, Any], threads: int, expect: dict[str, Any] | None = None) -> str:
+    """Build the run's model once so that its prior is distilled into the pretraining cache
+    (``expect``: :func:`run_one`'s)."""
     import torch
 
     from sb3_prodvi.envs import make_env
     from sb3_prodvi.experiments.train import algorithm_class, model_kwargs
 
+    check_node(expect)
     torch.set_num_threads(threads)
     cfg = TrainConfig(**upgrade_config(config))
     env = make_env(cfg.env_id, seed=cfg.seed)
@@ -177,10 +182,11 @@ def _distill_key(cfg: TrainConfig) -> tuple:
 
 
 def run_sweep(specs: list[RunSpec], *, address: str | None = None, cpus_per_trial: float = 1.0,
-              gpus_per_trial: float = 0.0, progress: bool = True, restart_unextendable: bool = False) -> dict[str, int]:
+              gpus_per_trial: float = 0.0, progress: bool = True, restart_unextendable: bool = False,
+              expect: dict[str, Any] | None = None) -> dict[str, int]:
     """Run every spec that is not done on Ray; returns the final counts: ``done``, ``running``
     (trained by another driver on the same folder now: left to it, not a failure), ``partial``,
-    ``pending``. ``restart_unextendable``: :func:`run_one`'s.
+    ``pending``. ``restart_unextendable``, ``expect``: :func:`run_one`'s.
 
     Ray is started locally (or, with ``address``, connected to) only when there is a run to do,
     and shut down on every way out when this call started it; a Ray the caller initialised stays.
@@ -203,7 +209,8 @@ def run_sweep(specs: list[RunSpec], *, address: str | None = None, cpus_per_tria
                      **({} if address else {"num_cpus": os.cpu_count()}))
         try:
             failed, held = _run_on_ray(ray, todo, len(specs), cpus_per_trial, gpus_per_trial, progress,
-                                       lookahead=1 if address else 0, restart_unextendable=restart_unextendable)
+                                       lookahead=1 if address else 0, restart_unextendable=restart_unextendable,
+                                       expect=expect)
         finally:
             if started:
                 ray.shutdown()
@@ -240,7 +247,8 @@ def _slots(ray: Any, cpus_per_trial: float, gpus_per_trial: float) -> int:
 
 
 def _run_on_ray(ray: Any, todo: list[RunSpec], total: int, cpus_per_trial: float, gpus_per_trial: float,
-                progress: bool, lookahead: int = 0, restart_unextendable: bool = False) -> tuple[list[str], set[Path]]:
+                progress: bool, lookahead: int = 0, restart_unextendable: bool = False,
+                expect: dict[str, Any] | None = None) -> tuple[list[str], set[Path]]:
     """Run ``todo`` in its order, as many at once as the cluster holds; returns (each failed run
     named, the runs another driver held).
 
@@ -283,14 +291,14 @@ def _run_on_ray(ray: Any, todo: list[RunSpec], total: int, cpus_per_trial: float
             kind, key, spec = task
             if kind == "distill":
                 distilling.add(key)
-                pending[distill.remote(asdict(spec.config), threads)] = ("distill", key)
+                pending[distill.remote(asdict(spec.config), threads, expect)] = ("distill", key)
             elif isinstance(distilled.get(key), Exception):
                 exc = distilled[key]
                 failed.append(_failure(spec.out, exc))
                 if bar is not None:
                     bar.update(1)
             else:
-                pending[train.remote(asdict(spec.config), threads, restart_unextendable)] = ("train", spec)
+                pending[train.remote(asdict(spec.config), threads, restart_unextendable, expect)] = ("train", spec)
         if not pending:  # the last runs failed with their distillation
             break
         ready, _ = ray.wait(list(pending), num_returns=1, timeout=60.0 if lookahead else None)

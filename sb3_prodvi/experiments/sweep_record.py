@@ -98,6 +98,27 @@ def check_versions(specs: list[RunSpec], saved: dict[str, Any], allow_mixed: boo
     return current
 
 
+def check_node(expect: dict[str, Any] | None) -> None:
+    """On a worker, before it touches its run: this node runs the revision and the
+    :data:`.runlog.NUMERIC_PACKAGES` versions the driver checked (``expect``: ``{"revision": ...,
+    "versions": {...}}``; None with ``--allow-mixed-revisions``). On a cluster each node has its own
+    install, and each run's ``run.json`` records its node's, which the report would flag as mixed.
+
+    :raises RuntimeError: naming the node and what differs.
+    """
+    if not expect:
+        return
+    import platform
+
+    from sb3_prodvi.experiments.runlog import NUMERIC_PACKAGES, installed_versions, source_revision
+
+    node, hint = platform.node(), "install the sweep's on every node, or pass --allow-mixed-revisions"
+    if (rev := source_revision()) != expect["revision"]:
+        raise RuntimeError(f"node {node} runs revision {rev}, the sweep {expect['revision']}: {hint}")
+    if changes := _version_changes(installed_versions(NUMERIC_PACKAGES), expect["versions"]):
+        raise RuntimeError(f"node {node} has other package versions than the sweep: {', '.join(changes)}; {hint}")
+
+
 def read_sweep_file(out: Path) -> dict[str, Any]:
     """The settings of an earlier ``prodvi sweep --out DIR`` (empty when there is none)."""
     path = Path(out) / "sweep.json"
