@@ -7,11 +7,13 @@ Subcommands:
   check     run a prior in the sandbox and print a report
   seal      check a hand-written or edited prior.py and seal its folder (meta.json, content hash)
   zoo       rl-zoo3 (train / enjoy / record-video / -optimize) with the four algorithms
-  study     the paper's prior studies: accuracy of each prior against the real env
+  study     the paper's prior studies: accuracy against the real env, and the critic probe
+  report    tables (mean / IQM with bootstrap CIs) and plots from run folders
+  sweep     tasks x variants x seeds on Ray, resumable, one revision and package set
 
 Priors are looked up in the user priors root ($PRODVI_PRIORS, else
-~/.local/share/sb3-prodvi/priors or $XDG_DATA_HOME/sb3-prodvi/priors), then among the priors
-shipped with the package; --prior-path DIR searches DIR only.
+$XDG_DATA_HOME/sb3-prodvi/priors, default ~/.local/share/sb3-prodvi/priors), then among the
+priors shipped with the package; --prior-path DIR searches DIR only.
 """
 
 from __future__ import annotations
@@ -176,8 +178,9 @@ def _add_generate(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--sandbox-timeout", type=_positive_float, default=SANDBOX.sandbox_timeout_s, metavar="SECONDS",
                    help="with --repair: wall clock of one sandbox request while checking a program")
     p.add_argument("--out", default=None, metavar="DIR",
-                   help="priors root to write to (default: the user priors root, $PRODVI_PRIORS or "
-                        "~/.local/share/sb3-prodvi/priors, where train --prior and check look first)")
+                   help="priors root to write to (default: the user priors root, $PRODVI_PRIORS, else "
+                        "$XDG_DATA_HOME/sb3-prodvi/priors, default ~/.local/share/sb3-prodvi/priors, "
+                        "where train --prior and check look first)")
     p.add_argument("--text", default=None, help="extra description text (e.g. for a generic Box env)")
     p.add_argument("--description-file", default=None,
                    help="file with your own Python-class description to show the model instead of the built one")

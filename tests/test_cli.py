@@ -3,6 +3,7 @@ before anything runs, help and version, ``generate`` defaults, ``--prior-path``.
 
 from __future__ import annotations
 
+import argparse
 import inspect
 import json
 import os
@@ -184,7 +185,13 @@ def test_help_shows_defaults_and_version(capsys):
     assert f"the paper's {OPTIM.learning_starts}" in text and "evaluate every --eval-freq steps" in text
     assert f"(default: {PROTOCOL.eval_freq})" in text and f"(default: {SANDBOX.sandbox_timeout_s})" in text
     assert main(["--help"]) == 0
-    assert "user priors root" in capsys.readouterr().out
+    text = capsys.readouterr().out
+    assert "user priors root" in text
+    # the description's "Subcommands:" block names every subcommand the parser has
+    listed = {line.split()[0] for line in text.split("Subcommands:", 1)[1].split("\n\n", 1)[0].splitlines()
+              if line.strip()}
+    subparsers = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    assert listed == set(subparsers.choices)
     assert main(["generate", "--help"]) == 0
     text = " ".join(capsys.readouterr().out.split())
     assert f"(default: {LLM.llm_timeout_s})" in text and f"(default: {LLM.max_retries})" in text

@@ -241,7 +241,9 @@ def test_bad_arguments_are_clear_value_errors(cache):
         tiny_td3("Pendulum-v1", prior=prior)
     model = tiny_td3()
     with pytest.raises(ValueError, match="shrink_alpha"):
-        pretrain_from_prior(model, prior, n_synthetic=100, alpha=1.2)
+        pretrain_from_prior(model, prior, n_synthetic=100, shrink_alpha=1.2)
+    with pytest.raises(ValueError, match="'alpha' is now 'shrink_alpha'"):  # the old name, before anything runs
+        pretrain_from_prior(model, prior, n_synthetic=100, alpha=0.5)
     with pytest.raises(ValueError, match="shrink_alpha"):
         distil_prior(model, prior, DistillConfig(n_synthetic=100), shrink_alpha=-0.1)
     with pytest.raises(ValueError, match="n_synthetic"):

@@ -126,7 +126,7 @@ def test_a_hand_call_sets_prior_info_and_it_is_saved(cache, tmp_path):
     model = tiny_td3()
     assert model.prior_info is None
     prior = load_prior("Hopper-v5")
-    report = pretrain_from_prior(model, prior, n_synthetic=N, epochs=1, alpha=0.8, seed=3, progress=False)
+    report = pretrain_from_prior(model, prior, n_synthetic=N, epochs=1, shrink_alpha=0.8, seed=3, progress=False)
     info = model.prior_info
     assert info["env_id"] == "Hopper-v5" and info["k"] == 1 and info["content_hash"] == prior.content_hash
     assert info["kwargs"]["shrink_alpha"] == 0.8 and info["kwargs"]["seed"] == 3 and info["kwargs"]["n_synthetic"] == N

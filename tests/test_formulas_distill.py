@@ -109,7 +109,7 @@ def test_shrink_and_perturb_mixes_the_pretrained_encoder_with_a_fresh_draw(tmp_p
                       policy_kwargs=dict(hidden_dim=HIDDEN, z_dim=Z))
     alpha = 0.25
     th.manual_seed(1234)
-    report = pretrain_from_prior(model, pendulum_prior(), n_synthetic=N, epochs=1, batch_size=N, alpha=alpha,
+    report = pretrain_from_prior(model, pendulum_prior(), n_synthetic=N, epochs=1, batch_size=N, shrink_alpha=alpha,
                                  seed=CONFIG.seed, cache_dir=tmp_path, progress=False)
     pretrained = th.load(report.cache_path, weights_only=True)["encoder"]  # θ̄, before shrinking
     th.manual_seed(1234)
@@ -133,7 +133,7 @@ def test_distillation_defaults_are_the_papers():
     import inspect
 
     params = inspect.signature(pretrain_from_prior).parameters
-    assert (params["alpha"].default, params["epochs"].default, params["n_synthetic"].default) == (0.5, 5, 7_000_000)
+    assert (params["shrink_alpha"].default, params["epochs"].default, params["n_synthetic"].default) == (0.5, 5, 7_000_000)
 
 
 @pytest.mark.parametrize("epochs", [0, -1])

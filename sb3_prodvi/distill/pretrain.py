@@ -333,21 +333,26 @@ def distil_prior(
 
 def pretrain_from_prior(
     model: Any, prior: Any, *, n_synthetic: int = PRODVI.n_synthetic, epochs: int = PRODVI.epochs,
-    alpha: float = PRODVI.shrink_alpha, seed: int = 0, batch_size: int = PRODVI.batch_size,
+    shrink_alpha: float = PRODVI.shrink_alpha, seed: int = 0, batch_size: int = PRODVI.batch_size,
     learning_rate: float = PRODVI.learning_rate, weight_decay: float = PRODVI.weight_decay,
     max_ram_bytes: int = MAX_RAM_BYTES, sandbox: SandboxSettings = SANDBOX, n_workers: int | None = None,
     cache_dir: str | os.PathLike | None = None, use_cache: bool = True, progress: bool = True,
+    alpha: float | None = None,
 ) -> PretrainReport:
-    """:func:`distil_prior` by keyword arguments: the :class:`DistillConfig` fields by name, and
-    ``alpha`` its ``shrink_alpha`` (this signature is pinned by ``tests/test_formulas_distill.py``;
-    new code passes a ``DistillConfig`` to :func:`distil_prior`). Defaults are the paper's.
+    """:func:`distil_prior` by keyword arguments: the :class:`DistillConfig` fields and
+    :func:`distil_prior`'s options by name (this signature is pinned by
+    ``tests/test_formulas_distill.py``). Defaults are the paper's.
 
-    :raises ValueError: as :func:`distil_prior`, and a config field out of range.
+    :param alpha: the old name of ``shrink_alpha``, refused with a message that says so (as
+        ``prior_kwargs``, ``--alpha`` and ``sweep.json`` refuse or upgrade it).
+    :raises ValueError: as :func:`distil_prior`, a config field out of range, and ``alpha``.
     """
+    if alpha is not None:
+        raise ValueError(_RENAMED_PRIOR_KWARGS["alpha"])
     config = DistillConfig(n_synthetic=n_synthetic, epochs=epochs, batch_size=batch_size,
                            learning_rate=learning_rate, weight_decay=weight_decay, seed=seed,
                            max_ram_bytes=max_ram_bytes)
-    return distil_prior(model, prior, config, shrink_alpha=alpha, sandbox=sandbox, n_workers=n_workers,
+    return distil_prior(model, prior, config, shrink_alpha=shrink_alpha, sandbox=sandbox, n_workers=n_workers,
                         cache_dir=cache_dir, use_cache=use_cache, progress=progress)
 
 
