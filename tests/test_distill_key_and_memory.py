@@ -86,9 +86,9 @@ def test_a_changed_description_misses_the_cache(cache):
 def test_the_key_leaves_out_what_does_not_change_the_weights(cache):
     """shrink_alpha is applied after the cache, the sandbox's settings (wall clock, workers) change
     whether a prior runs, not what it computes: neither is in the key."""
-    first = distil(load_prior("Hopper-v5"), alpha=0.5)
+    first = distil(load_prior("Hopper-v5"), shrink_alpha=0.5)
     slower = dataclasses.replace(SANDBOX, sandbox_timeout_s=SANDBOX.sandbox_timeout_s * 2, memory_mb=1024)
-    second = distil(load_prior("Hopper-v5"), alpha=0.9, sandbox=slower, n_workers=1)
+    second = distil(load_prior("Hopper-v5"), shrink_alpha=0.9, sandbox=slower, n_workers=1)
     assert not first.cache_hit and second.cache_hit and second.cache_path == first.cache_path
     assert (first.shrink_alpha, second.shrink_alpha) == (0.5, 0.9)
 
@@ -99,7 +99,7 @@ def test_an_entry_written_before_issue_16_is_still_a_hit(cache):
     entry = th.load(first.cache_path, weights_only=True)
     entry["report"]["alpha"] = entry["report"].pop("shrink_alpha")
     th.save(entry, first.cache_path)
-    again = distil(load_prior("Hopper-v5"), alpha=0.3)
+    again = distil(load_prior("Hopper-v5"), shrink_alpha=0.3)
     assert again.cache_hit and again.shrink_alpha == 0.3 and again.final_loss == first.final_loss
 
 
