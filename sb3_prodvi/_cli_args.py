@@ -48,34 +48,24 @@ def _int_at_least(low: int):
 _positive, _non_negative = _int_at_least(1), _int_at_least(0)
 
 
-def _positive_float(value: str) -> float:
-    try:
-        number = float(value)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {value!r}") from None
-    if not number > 0:
-        raise argparse.ArgumentTypeError(f"must be positive, got {value}")
-    return number
+def _float_where(ok, rule: str):
+    """A float parser that refuses what ``ok`` rejects (NaN included) with "<rule>, got <value>"."""
+    def parse(value: str) -> float:
+        try:
+            number = float(value)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {value!r}") from None
+        if not ok(number):
+            raise argparse.ArgumentTypeError(f"{rule}, got {value}")
+        return number
+
+    parse.__name__ = "number"
+    return parse
 
 
-def _non_negative_float(value: str) -> float:
-    try:
-        number = float(value)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {value!r}") from None
-    if not number >= 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
-    return number
-
-
-def _unit_float(value: str) -> float:
-    try:
-        number = float(value)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {value!r}") from None
-    if not 0.0 <= number <= 1.0:
-        raise argparse.ArgumentTypeError(f"must be in [0, 1], got {value}")
-    return number
+_positive_float = _float_where(lambda x: x > 0, "must be positive")
+_non_negative_float = _float_where(lambda x: x >= 0, "must be >= 0")
+_unit_float = _float_where(lambda x: 0.0 <= x <= 1.0, "must be in [0, 1]")
 
 
 def _device(value: str) -> str:

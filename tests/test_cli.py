@@ -145,11 +145,17 @@ def test_train_reports_normalised_score_for_paper_tasks(capsys):
     (["train", "Pendulum-v1", "--device", "gpu"], "argument --device: expected auto, cpu, cuda, cuda:N or mps"),
     (["train", "Pendulum-v1", "--algo", "dqn"], "argument --algo: invalid choice: 'dqn'"),
     (["train", "Pendulum-v1", "--shrink-alpha", "2"], "argument --shrink-alpha: must be in [0, 1]"),
+    (["train", "Pendulum-v1", "--shrink-alpha", "nan"], "argument --shrink-alpha: must be in [0, 1], got nan"),
+    (["train", "Pendulum-v1", "--shrink-alpha", "-0.1"], "argument --shrink-alpha: must be in [0, 1], got -0.1"),
+    (["train", "Pendulum-v1", "--shrink-alpha", "half"], "argument --shrink-alpha: expected a number, got 'half'"),
     (["train", "Pendulum-v1", "--alpha", "0.5"], "--alpha is now --shrink-alpha"),
     (["train", "Pendulum-v1", "--sandbox-timeout", "0"], "argument --sandbox-timeout: must be positive"),
     (["check", "Hopper-v5", "--n", "0"], "argument --n: must be positive, got 0"),
     (["check", "Hopper-v5", "--k", "0"], "argument --k: must be positive"),
     (["generate", "Hopper-v5", "--model", "m", "--llm-timeout", "0"], "argument --llm-timeout: must be positive"),
+    (["generate", "Hopper-v5", "--model", "m", "--llm-timeout", "nan"], "argument --llm-timeout: must be positive, got nan"),
+    (["sweep", "--gpus-per-trial", "-1"], "argument --gpus-per-trial: must be >= 0, got -1"),
+    (["sweep", "--gpus-per-trial", "nan"], "argument --gpus-per-trial: must be >= 0, got nan"),
     (["generate", "Hopper-v5", "--model", "m", "--timeout", "60"], "--timeout is now --llm-timeout"),
 ])
 def test_bad_arguments_are_refused_before_anything_runs(args, where, capsys):
