@@ -110,9 +110,10 @@ case "${1:-status}" in
       run_dir="$(dirname "${link#./}")"; parent="$(dirname "$run_dir")"; name="$(basename "$run_dir")"
       step="$(readlink "$SWEEP/runs/$run_dir/checkpoint")"
       out="$HERE/carry/$run_dir.tar.zst"; mkdir -p "$(dirname "$out")"
-      # the current step folder and the links to it, and the logs; not older folders, best_model.zip or heartbeats
+      # the current step folder and the links to it, and the logs (with the run's .log beside its folder, which a new
+      # machine's start would otherwise take from the last commit); not older folders, best_model.zip or heartbeats
       (cd "$SWEEP/runs/$parent" && { find "$name" -path "$name/checkpoints/*" -prune -o -path "$name/.eval_tmp" -prune \
-         -o ! -name '*.running' ! -name best_model.zip -print; find "$name/$step"; } \
+         -o ! -name '*.running' ! -name best_model.zip -print; find "$name/$step"; [ ! -f "$name.log" ] || echo "$name.log"; } \
          | tar -c --no-recursion -T - | nice zstd -q -3 -f -o "$out.tmp") && mv "$out.tmp" "$out"
       echo "$out: $(du -h "$out" | cut -f1) ($step)"
     done ;;
