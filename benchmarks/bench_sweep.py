@@ -28,14 +28,14 @@ from _bench_utils import machine_description, write_section  # noqa: E402
 def _direct_trial(cfg) -> None:
     import torch
 
-    from sb3_prodvi.experiments.train import run_training
+    from sb3_prodvi.experiments.run.train import run_training
 
     torch.set_num_threads(1)
     run_training(cfg, progress_bar=False)
 
 
 def _specs(root: str, steps: int):
-    from sb3_prodvi.experiments.sweep import plan
+    from sb3_prodvi.experiments.sweep.driver import plan
 
     return plan(root, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1,2", steps=steps,
                 learning_starts=steps // 4, hidden_dim=128, eval_freq=steps, eval_episodes=2)
@@ -48,7 +48,7 @@ def main() -> None:
     args = parser.parse_args()
     import ray
 
-    from sb3_prodvi.experiments.sweep import run_sweep
+    from sb3_prodvi.experiments.sweep.driver import run_sweep
 
     load0 = os.getloadavg()
     t = time.perf_counter()

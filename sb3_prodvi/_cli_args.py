@@ -70,7 +70,7 @@ _unit_float = _float_where(lambda x: 0.0 <= x <= 1.0, "must be in [0, 1]")
 
 def _device(value: str) -> str:
     """``auto``, ``cpu``, ``cuda``, ``cuda:N`` or ``mps``, and available on this machine."""
-    from sb3_prodvi.experiments.validate import device_problem  # the one device check (train, sweep)
+    from sb3_prodvi.experiments.run.validate import device_problem  # the one device check (train, sweep)
 
     problem = device_problem(value)
     if problem:
@@ -80,7 +80,7 @@ def _device(value: str) -> str:
 
 def _device_syntax(value: str) -> str:
     """A device name only (a cluster's workers may have devices this machine lacks)."""
-    from sb3_prodvi.experiments.validate import device_problem
+    from sb3_prodvi.experiments.run.validate import device_problem
 
     problem = device_problem(value, here=False)
     if problem:
@@ -90,7 +90,7 @@ def _device_syntax(value: str) -> str:
 
 def _seed(value: str) -> int:
     """An integer seed in [0, 2**32)."""
-    from sb3_prodvi.experiments.validate import MAX_SEED
+    from sb3_prodvi.experiments.run.validate import MAX_SEED
 
     number = _non_negative(value)
     if number > MAX_SEED:
@@ -100,7 +100,7 @@ def _seed(value: str) -> int:
 
 def _seed_list(value: str) -> str:
     """Comma-separated seeds, each as :func:`_seed` (kept as the text: sweep.json records it)."""
-    from sb3_prodvi.experiments.validate import parse_seeds
+    from sb3_prodvi.experiments.run.validate import parse_seeds
 
     try:
         parse_seeds(value, flag="")

@@ -31,7 +31,7 @@ from sb3_prodvi._cli_args import (  # the shared validators and help formatter
     _seed,
     _unit_float,
 )
-from sb3_prodvi.experiments.errors import SweepRunsFailed
+from sb3_prodvi.experiments.sweep.errors import SweepRunsFailed
 
 
 _PRIOR_PATH_HELP = ("priors root DIR/<env>/<k>/ to search instead of the user priors root and the shipped priors, "
@@ -106,7 +106,7 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
 
 
 def _run_train(args: argparse.Namespace) -> int:
-    from sb3_prodvi.experiments.train import train_from_args
+    from sb3_prodvi.experiments.run.train import train_from_args
     import torch
 
     from sb3_prodvi.hyperparams import RUNTIME
@@ -135,7 +135,7 @@ def _add_describe(sub: argparse._SubParsersAction) -> None:
 def _run_describe(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from sb3_prodvi.experiments.validate import check_out_path
+    from sb3_prodvi.experiments.run.validate import check_out_path
     from sb3_prodvi.prior.describe import describe_env
 
     if args.out is not None:

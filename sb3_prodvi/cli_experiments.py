@@ -35,7 +35,7 @@ def _add_study(sub: argparse._SubParsersAction) -> None:
                                    "least-squares linear model fitted on other real transitions. "
                                    "probe: the distilled encoder+decoder (last decoder layer reset) vs the same "
                                    "net from scratch, trained to predict the next observation on a Deep-TD3 "
-                                   "agent's replay data (see sb3_prodvi/experiments/probe.py).")
+                                   "agent's replay data (see sb3_prodvi/experiments/studies/probe.py).")
     p.add_argument("study", choices=["accuracy", "probe"])
     p.add_argument("envs", nargs="+", metavar="ENV", help="env ids (a DMC task uses its domain's priors)")
     p.add_argument("--k", type=int, nargs="+", default=None, help="which stored priors (accuracy: 1 2 3, probe: 1)")
@@ -71,7 +71,7 @@ def _run_probe(args: argparse.Namespace) -> int:
     import shlex
     from pathlib import Path
 
-    from sb3_prodvi.experiments.probe import ProbeConfig, format_table, probe_study
+    from sb3_prodvi.experiments.studies.probe import ProbeConfig, format_table, probe_study
 
     config = ProbeConfig(updates=args.updates, checkpoints=tuple(args.checkpoints), n_synthetic=args.n_synthetic,
                          hidden_dim=args.hidden_dim, z_dim=args.hidden_dim)
@@ -95,7 +95,7 @@ def _run_probe(args: argparse.Namespace) -> int:
         out = Path(args.out)
         out.parent.mkdir(parents=True, exist_ok=True)
         out.with_suffix(".md").write_text(
-            f"Command: `{command}`\n\nProbe study (sb3_prodvi/experiments/probe.py): MSE of next-observation "
+            f"Command: `{command}`\n\nProbe study (sb3_prodvi/experiments/studies/probe.py): MSE of next-observation "
             f"predictors on Deep-TD3 replay data, mean [95% bootstrap CI] over seeds. 'train' is the paper's metric "
             f"(10 fixed minibatches of the training split), 'held-out' the MSE on the held-out split.\n\n{table}\n")
         out.with_suffix(".json").write_text(json.dumps({"command": command, "results": [r.summary() for r in results]},
@@ -108,7 +108,7 @@ def _run_study(args: argparse.Namespace) -> int:
     import shlex
     from pathlib import Path
 
-    from sb3_prodvi.experiments.accuracy import format_table, prior_accuracy, study_outputs
+    from sb3_prodvi.experiments.studies.accuracy import format_table, prior_accuracy, study_outputs
 
     if args.study == "probe":
         return _run_probe(args)
@@ -129,7 +129,7 @@ def _run_study(args: argparse.Namespace) -> int:
 
 def _budgets(value: str) -> tuple[float, ...]:
     """``250k,500k,1M`` -> env steps; ``0.25,0.5,1`` -> fractions of each run's planned steps."""
-    from sb3_prodvi.experiments.budgets import parse_budgets
+    from sb3_prodvi.experiments.report.budgets import parse_budgets
 
     try:
         return parse_budgets(value)
@@ -142,7 +142,7 @@ def _add_report(sub: argparse._SubParsersAction) -> None:
                        help="tables (mean/IQM, bootstrap CIs) and plots from run folders (needs [plots])",
                        description="Recompute the paper's tables from the raw logs of every run folder under DIR "
                                    "(config.json, evaluations.jsonl, result.json when finished): report.md, "
-                                   "report.json and PNG plots. See sb3_prodvi/experiments/report.py.")
+                                   "report.json and PNG plots. See sb3_prodvi/experiments/report/build.py.")
     p.add_argument("dir", metavar="DIR", help="folder holding run folders at any depth")
     p.add_argument("--out", default=None, help="output folder (default: DIR/report)")
     p.add_argument("--budgets", type=_budgets, default=None,
@@ -159,8 +159,8 @@ def _add_report(sub: argparse._SubParsersAction) -> None:
 
 
 def _run_report(args: argparse.Namespace) -> int:
-    from sb3_prodvi.experiments.report import write_report
-    from sb3_prodvi.experiments.validate import check_out_path
+    from sb3_prodvi.experiments.report.build import write_report
+    from sb3_prodvi.experiments.run.validate import check_out_path
 
     if args.out is not None:
         check_out_path(args.out)  # before the runs are read
@@ -171,7 +171,7 @@ def _run_report(args: argparse.Namespace) -> int:
 
 
 def _add_sweep(sub: argparse._SubParsersAction) -> None:
-    from sb3_prodvi.experiments.sweep_plan import PRESETS
+    from sb3_prodvi.experiments.sweep.grid import PRESETS
     from sb3_prodvi.hyperparams import DMC, GYM, NETWORK, OPTIM, PRODVI
     from sb3_prodvi.registry import FAMILIES
 
@@ -232,11 +232,11 @@ def _run_sweep(args: argparse.Namespace) -> int:
     shows the status of that sweep), else the preset, else the defaults."""
     from pathlib import Path
 
-    from sb3_prodvi.experiments.sweep import (PRESETS, check_revision, check_trial_resources, check_versions, plan,
+    from sb3_prodvi.experiments.sweep.driver import (PRESETS, check_revision, check_trial_resources, check_versions, plan,
                                               read_sweep_file, run_sweep, status_table, sweep_versions,
                                               unextendable_runs, write_sweep_file)
-    from sb3_prodvi.experiments.train import upgrade_config
-    from sb3_prodvi.experiments.validate import check_out_path
+    from sb3_prodvi.experiments.run.train import upgrade_config
+    from sb3_prodvi.experiments.run.validate import check_out_path
 
     check_out_path(args.out, "--out", "sweep folder")  # before sweep.json is read or written
     saved = upgrade_config(read_sweep_file(Path(args.out)))  # an older revision's sweep.json says alpha

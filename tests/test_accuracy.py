@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from sb3_prodvi.cli import main
-from sb3_prodvi.experiments.accuracy import (collect_random_transitions, fit_linear, fit_seed, format_headline,
+from sb3_prodvi.experiments.studies.accuracy import (collect_random_transitions, fit_linear, fit_seed, format_headline,
                                              linear_predict, prediction_errors, prior_accuracy)
 from sb3_prodvi.prior.describe import describe
 from sb3_prodvi.prior.store import save_prior
@@ -81,7 +81,7 @@ def test_study_accuracy_command_writes_table_and_numbers(tmp_path, capsys):
 
 
 def test_the_table_shows_mean_std_and_iqm_of_each_metric():
-    from sb3_prodvi.experiments.accuracy import AccuracyRow, format_table
+    from sb3_prodvi.experiments.studies.accuracy import AccuracyRow, format_table
 
     row = AccuracyRow("Hopper-v5", "prior #1", 10, 1, mse=(1.0, 2.0, 3.0), mape=(7.0, 8.0, 9.0), std_mse=(4.0, 5.0, 6.0))
     header, rule, line = format_table([row]).splitlines()
@@ -135,7 +135,7 @@ def test_the_linear_fit_set_is_other_real_transitions():
 
 
 def test_the_headline_puts_the_predictors_side_by_side():
-    from sb3_prodvi.experiments.accuracy import AccuracyRow
+    from sb3_prodvi.experiments.studies.accuracy import AccuracyRow
 
     rows = [AccuracyRow("E", name, 10, 0, (0.0,) * 3, (0.0,) * 3, (v, 0.0, 0.0))
             for name, v in (("copy baseline", 1.0), ("linear baseline", 0.2), ("prior #1", 0.1), ("prior #2", 0.5))]

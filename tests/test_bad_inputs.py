@@ -1,6 +1,6 @@
 """Every bad input is one clear line (exit 2) before anything starts (issue 17, item 5).
 
-The same check (:func:`sb3_prodvi.experiments.validate.validate_config`) guards ``prodvi train``
+The same check (:func:`sb3_prodvi.experiments.run.validate.validate_config`) guards ``prodvi train``
 and ``prodvi sweep``: a refused sweep starts no Ray and writes no ``sweep.json``.
 """
 
@@ -12,8 +12,8 @@ import shutil
 import pytest
 
 from sb3_prodvi.cli import main
-from sb3_prodvi.experiments.sweep import plan
-from sb3_prodvi.experiments.train import TrainConfig, run_training
+from sb3_prodvi.experiments.sweep.driver import plan
+from sb3_prodvi.experiments.run.train import TrainConfig, run_training
 
 TINY = ["--steps", "200", "--learning-starts", "50", "--hidden-dim", "16", "--eval-freq", "100", "--eval-episodes", "1"]
 SWEEP = ["--tasks", "Pendulum-v1", "--variants", "backbone", "--seeds", "1", *TINY]

@@ -11,7 +11,7 @@ import sys
 
 import pytest
 
-from sb3_prodvi.experiments import checkpoint as ckpt
+from sb3_prodvi.experiments.run import checkpoint as ckpt
 
 TINY = ["Pendulum-v1", "--learning-starts", "60", "--hidden-dim", "16", "--eval-episodes", "1", "--eval-freq", "60",
         "--seed", "5", "--steps", "240"]
@@ -132,7 +132,7 @@ def test_a_finished_run_off_the_evaluation_grid_extends(tmp_path):
 def test_a_checkpoint_without_its_link_is_named_never_deleted(finished):
     import shutil
 
-    from sb3_prodvi.experiments.sweep import run_status
+    from sb3_prodvi.experiments.sweep.driver import run_status
 
     folder = (finished / ckpt.CURRENT).resolve()
     (finished / ckpt.CURRENT).unlink()  # what a copy that skips links leaves

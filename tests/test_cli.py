@@ -111,7 +111,7 @@ def test_resume_needs_a_saved_run(tmp_path, capsys):
 
 
 def test_checkpoint_write_is_atomic(tmp_path):
-    from sb3_prodvi.experiments.checkpoint import atomic_write
+    from sb3_prodvi.experiments.run.checkpoint import atomic_write
 
     target = tmp_path / "model.zip"
     target.write_bytes(b"previous checkpoint")
@@ -235,8 +235,8 @@ def test_prior_path_is_the_root_searched(tmp_path, capsys):
 
 
 def test_the_studies_defaults_are_the_study_settings():
-    from sb3_prodvi.experiments.accuracy import prior_accuracy
-    from sb3_prodvi.experiments.probe import ProbeConfig
+    from sb3_prodvi.experiments.studies.accuracy import prior_accuracy
+    from sb3_prodvi.experiments.studies.probe import ProbeConfig
     from sb3_prodvi.hyperparams import STUDY
 
     args = build_parser().parse_args(["study", "probe", "Hopper-v5"])

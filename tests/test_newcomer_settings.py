@@ -76,7 +76,7 @@ def test_c_normmethod_clip_10_to_5_is_one_edit_and_old_models_keep_10(tmp_path):
         import numpy as np
         from sb3_prodvi import ProDVITD3, make_env
         from sb3_prodvi.distill import DistillConfig
-        from sb3_prodvi.experiments.probe import ProbeConfig
+        from sb3_prodvi.experiments.studies.probe import ProbeConfig
         from sb3_prodvi.hyperparams import PRODVI
         huge = np.full((1, 11), 1e6)
 

@@ -141,7 +141,7 @@ def test_the_checker_counts_public_names_reached_through_the_root_face(tmp_path)
         "common/bound.py": ("import importlib\n\nROOT = importlib.import_module('pkg')\n\n\n"
                             "def algo():\n    return getattr(ROOT, 'ProDVITD3')\n"),
         "experiments/__init__.py": "",
-        "experiments/train.py": ("from pkg import registry\n\n\ndef algorithm_class(i):\n    import pkg\n\n"
+        "experiments/run/train.py": ("from pkg import registry\n\n\ndef algorithm_class(i):\n    import pkg\n\n"
                                  "    return getattr(pkg, registry.ALGORITHMS[i][0])\n"),
     })
     assert face_of(pkg) == {"ProDVITD3": "pkg.td3", "pretrain_from_prior": "pkg.distill",
@@ -153,7 +153,7 @@ def test_the_checker_counts_public_names_reached_through_the_root_face(tmp_path)
     # a name that is not a constant may be any public name: every module of the face
     assert set(edges["pkg.common.spaces"]["face"]) == {"pkg.td3", "pkg.distill", "pkg.prior.store"}
     assert edges["pkg.common.bound"]["face"] == {"pkg.td3": "bound.py:7, getattr(ROOT, 'ProDVITD3')"}
-    assert set(edges["pkg.experiments.train"]["face"]) == {"pkg.td3", "pkg.distill", "pkg.prior.store"}
+    assert set(edges["pkg.experiments.run.train"]["face"]) == {"pkg.td3", "pkg.distill", "pkg.prior.store"}
     bad = rule_violations(edges)
     assert sorted(bad["stages"]) == ["pkg.prior.relative -> pkg.distill (relative.py:2, from pkg import)",
                                      "pkg.prior.store -> pkg.distill (store.py:7, pkg.pretrain_from_prior)"]
@@ -216,10 +216,10 @@ def test_the_top_layers_use_of_the_root_face_is_seen_and_allowed(edges):
     face = face_of(PACKAGE)  # the algorithm names the root builds from the registry are in it
     classes = {face[spec.public_name] for spec in ALGORITHMS}
     assert classes == {"sb3_prodvi.td3", "sb3_prodvi.sac", "sb3_prodvi.deep"}
-    for user in ("sb3_prodvi.experiments.train", "sb3_prodvi.zoo"):  # getattr(sb3_prodvi, spec.public_name)
+    for user in ("sb3_prodvi.experiments.run.train", "sb3_prodvi.zoo"):  # getattr(sb3_prodvi, spec.public_name)
         assert classes <= set(edges[user]["face"]), edges[user]["face"]
     assert not any(user in v for vs in rule_violations(edges).values() for v in vs
-                   for user in ("experiments.train", "sb3_prodvi.zoo"))
+                   for user in ("experiments.run.train", "sb3_prodvi.zoo"))
 
 
 def test_no_module_uses_a_bottom_of_file_reexport():
@@ -252,3 +252,26 @@ def test_stage_one_does_not_answer_later_stages_names():
     assert callable(prior.load_prior) and sb3_prodvi.load_prior is prior.load_prior
     with pytest.raises(AttributeError, match="no attribute 'PriorSandbox'"):
         prior.PriorSandbox  # noqa: B018 - the sandbox's names live in sb3_prodvi.sandbox only
+
+
+# experiments/ in stages: one run <- a sweep; one run <- the report; one run <- the studies. The report reads what
+# runs write (run.log's readers) and never imports the sweep; nothing below imports what stands above it.
+EXPERIMENT_STAGES_MAY_IMPORT = {
+    "run": {"run"},
+    "sweep": {"run", "sweep"},
+    "report": {"run", "report"},
+    "studies": {"run", "studies"},
+}
+
+
+def test_experiments_stages_import_one_way(edges):
+    prefix = "sb3_prodvi.experiments."
+    stage_of = {m: m[len(prefix):].split(".")[0] for m in edges if m.startswith(prefix)}
+    assert set(stage_of.values()) == set(EXPERIMENT_STAGES_MAY_IMPORT) | {"__init__"} or \
+        set(stage_of.values()) == set(EXPERIMENT_STAGES_MAY_IMPORT)
+    bad = [f"{m} -> {t} ({how})" for m, stage in stage_of.items() if stage in EXPERIMENT_STAGES_MAY_IMPORT
+           for t, how in {**edges[m]["face"], **edges[m]["import"], **edges[m]["string"]}.items()
+           if t in stage_of and stage_of[t] not in EXPERIMENT_STAGES_MAY_IMPORT[stage]]
+    assert bad == []
+    flat = [p.name for p in (PACKAGE / "experiments").glob("*.py") if p.name != "__init__.py"]
+    assert flat == []  # every module sits in the stage it belongs to

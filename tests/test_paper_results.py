@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from test_report_rules import REPS, _run
 
-from sb3_prodvi.experiments.report import build_report, load_runs, write_report
+from sb3_prodvi.experiments.report.build import build_report, load_runs, write_report
 from sb3_prodvi.paper_results import PAPER_BUDGETS, paper_cell, paper_cells
 
 

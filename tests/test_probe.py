@@ -14,7 +14,7 @@ from stable_baselines3.common.buffers import ReplayBuffer
 
 from sb3_prodvi.cli import main
 from sb3_prodvi.distill.pretrain import fresh_modules
-from sb3_prodvi.experiments.probe import (ProbeConfig, bootstrap_ci, distilled_modules, normalise_transitions,
+from sb3_prodvi.experiments.studies.probe import (ProbeConfig, bootstrap_ci, distilled_modules, normalise_transitions,
                                           probe_networks, replay_transitions, train_predictor)
 from sb3_prodvi.prior.store import load_prior
 

@@ -109,7 +109,7 @@ def test_save_and_load_continue_the_streams(cls, tmp_path):
 
     import cloudpickle
 
-    from sb3_prodvi.experiments.runstate import capture_vec_env, restore_vec_env
+    from sb3_prodvi.experiments.run.state import capture_vec_env, restore_vec_env
 
     first = _model(cls)
     _learn(first, 2 * CHUNK)
@@ -141,7 +141,7 @@ def test_warmup_actions_continue_across_save_and_load(tmp_path):
 
 
 def test_the_run_state_holds_the_model_streams():
-    from sb3_prodvi.experiments.runstate import capture_rng, restore_rng
+    from sb3_prodvi.experiments.run.state import capture_rng, restore_rng
 
     model = _model(ProDVITD3)
     _learn(model, CHUNK)

@@ -23,10 +23,10 @@ SWIMMER_ROW = '    gym_task("Swimmer-v5", random=-5.0, deep_td3=100.0, deep_sac=
 def test_every_list_of_tasks_and_algorithms_is_the_registry():
     from sb3_prodvi.dmc import PAPER_DMC_TASKS
     from sb3_prodvi.envs import PAPER_GYM_TASKS
-    from sb3_prodvi.experiments.runs import FAMILIES
-    from sb3_prodvi.experiments.sweep import TASK_SETS
-    from sb3_prodvi.experiments.train import algorithm_class
-    from sb3_prodvi.experiments.validate import ALGOS
+    from sb3_prodvi.experiments.report.runs import FAMILIES
+    from sb3_prodvi.experiments.sweep.driver import TASK_SETS
+    from sb3_prodvi.experiments.run.train import algorithm_class
+    from sb3_prodvi.experiments.run.validate import ALGOS
     from sb3_prodvi.prior.describe import GYM_MUJOCO_ENVS
     from sb3_prodvi.scores import REFERENCE_SCORES
 
@@ -82,7 +82,7 @@ def test_a_new_gym_task_is_one_registry_row(tmp_path):
         from sb3_prodvi import zoo
         from sb3_prodvi._data import data_dir
         from sb3_prodvi.envs import PAPER_GYM_TASKS, make_env
-        from sb3_prodvi.experiments.sweep import plan
+        from sb3_prodvi.experiments.sweep.driver import plan
         from sb3_prodvi.prior.describe import gym_mujoco_base
         from sb3_prodvi.scores import normalized_score
         env = make_env("Swimmer-v5")

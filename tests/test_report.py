@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sb3_prodvi.experiments import aggregate
-from sb3_prodvi.experiments.report import derive_variant, load_runs, write_report
+from sb3_prodvi.experiments.report import aggregate
+from sb3_prodvi.experiments.report.build import derive_variant, load_runs, write_report
 from sb3_prodvi.scores import REFERENCE_SCORES
 
 REPS = 300
@@ -344,7 +344,7 @@ def test_a_finished_run_being_extended_is_partial_until_its_new_end(tmp_path):
     """A run that finished at 10k and is now planned for 20k (a sweep extended by a larger --steps)
     keeps its 10k ``result.json`` in a copy of its logs: it is partial, and is not scored at a budget
     past its last evaluation with that evaluation; the sweep reads the same file the same way."""
-    from sb3_prodvi.experiments.sweep_plan import run_status
+    from sb3_prodvi.experiments.sweep.grid import run_status
 
     hopper = dict(env_id="Hopper-v5", algo="prodvi_td3", finished=False)
     _write_run(tmp_path, "extended", seed=1, finals=[0.1, 0.2, 0.3], **hopper)

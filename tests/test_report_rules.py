@@ -11,8 +11,8 @@ from pathlib import Path
 import pytest
 
 from sb3_prodvi.cli import main
-from sb3_prodvi.experiments.budgets import format_steps, parse_budgets, section_budgets
-from sb3_prodvi.experiments.report import build_report, load_runs, write_report
+from sb3_prodvi.experiments.report.budgets import format_steps, parse_budgets, section_budgets
+from sb3_prodvi.experiments.report.build import build_report, load_runs, write_report
 
 REPS = 50
 DOG = "dm_control/dog-run-v0"
@@ -225,7 +225,7 @@ def test_a_finished_run_counts_up_to_its_planned_steps(tmp_path):
 
 
 def test_a_fraction_of_runs_planned_for_different_steps_is_labelled_as_a_fraction():
-    from sb3_prodvi.experiments.budgets import budget_label
+    from sb3_prodvi.experiments.report.budgets import budget_label
 
     assert budget_label(0.25, [20_000, 40_000]) == "25% of planned steps"
     assert budget_label(0.29, [20_000, 40_000]) == "29% of planned steps"  # not 0.29: float rounding

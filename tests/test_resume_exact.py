@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch as th
 
-from sb3_prodvi.experiments.train import TrainConfig, run_training
+from sb3_prodvi.experiments.run.train import TrainConfig, run_training
 
 
 def _cfg(out, algo, steps):
@@ -24,7 +24,7 @@ def _params(path, cls):
 
 @pytest.mark.parametrize("algo", ["prodvi_td3", "prodvi_sac", "deep_td3"])
 def test_a_resumed_run_equals_the_uninterrupted_one(tmp_path, algo):
-    from sb3_prodvi.experiments.train import algorithm_class
+    from sb3_prodvi.experiments.run.train import algorithm_class
 
     full, part = tmp_path / "full", tmp_path / "part"
     run_training(_cfg(full, algo, 600), progress_bar=False)
@@ -55,7 +55,7 @@ def test_env_state_restores_across_a_subclassed_layer():
     from gymnasium.wrappers import TimeLimit
 
     from sb3_prodvi import make_env
-    from sb3_prodvi.experiments.runstate import capture_vec_env, restore_vec_env
+    from sb3_prodvi.experiments.run.state import capture_vec_env, restore_vec_env
 
     class PatchedTimeLimit(TimeLimit):
         pass

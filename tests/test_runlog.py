@@ -7,7 +7,7 @@ import json
 import numpy as np
 
 from sb3_prodvi.cli import main
-from sb3_prodvi.experiments.runlog import evaluation_record, read_evaluations, trim_evaluations
+from sb3_prodvi.experiments.run.log import evaluation_record, read_evaluations, trim_evaluations
 from sb3_prodvi.scores import normalized_score
 
 TINY = ["--steps", "300", "--learning-starts", "100", "--hidden-dim", "16", "--eval-freq", "150", "--eval-episodes", "2"]
@@ -61,7 +61,7 @@ def test_evaluations_are_deterministic_on_the_frozen_synced_normaliser(tmp_path,
     from stable_baselines3.common import callbacks, evaluation
 
     from sb3_prodvi.common.normalize import find_normmethod
-    from sb3_prodvi.experiments.train import TrainConfig, run_training
+    from sb3_prodvi.experiments.run.train import TrainConfig, run_training
 
     real, calls = evaluation.evaluate_policy, []
 

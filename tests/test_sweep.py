@@ -7,8 +7,8 @@ import os
 
 import pytest
 
-from sb3_prodvi.experiments.sweep import PRESETS, parse_variant, plan, run_status, run_sweep, status_table
-from sb3_prodvi.experiments.train import run_training
+from sb3_prodvi.experiments.sweep.driver import PRESETS, parse_variant, plan, run_status, run_sweep, status_table
+from sb3_prodvi.experiments.run.train import run_training
 
 TINY = dict(learning_starts=100, hidden_dim=16, eval_freq=150, eval_episodes=1, n_synthetic=2000)
 
@@ -58,7 +58,7 @@ def test_ray_sweep_runs_skips_done_and_resumes_partial(tmp_path):
     (partial.out / "result.json").unlink()  # as if killed after its checkpoint at step 150
     assert [run_status(s.out) for s in specs] == ["done", "partial", "pending", "pending"]
     assert "1 done, 0 running, 1 partial (to resume), 2 left of 4 runs" in status_table(specs)
-    from sb3_prodvi.experiments.runlog import NUMERIC_PACKAGES, installed_versions, source_revision
+    from sb3_prodvi.experiments.run.log import NUMERIC_PACKAGES, installed_versions, source_revision
 
     here = {"revision": source_revision(), "versions": installed_versions(NUMERIC_PACKAGES)}  # each worker checks
     try:
@@ -99,7 +99,7 @@ def test_out_alone_reuses_the_saved_settings_and_the_command_line_wins(tmp_path,
 def test_the_progress_view_shows_running_runs_by_their_heartbeat(tmp_path):
     import time
 
-    from sb3_prodvi.experiments.runlock import heartbeat, is_running
+    from sb3_prodvi.experiments.run.lock import heartbeat, is_running
 
     specs = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1,2", steps=300, **TINY)
     beat = specs[0].out.with_name("seed1.running")
@@ -122,7 +122,7 @@ def test_a_heartbeat_of_a_dead_process_on_this_host_is_not_running(tmp_path):
     import subprocess
     import sys
 
-    from sb3_prodvi.experiments.sweep import is_running
+    from sb3_prodvi.experiments.sweep.driver import is_running
 
     dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
     run_dir = tmp_path / "seed1"
@@ -138,7 +138,7 @@ def test_a_heartbeat_of_a_dead_process_on_this_host_is_not_running(tmp_path):
 def test_a_larger_steps_extends_finished_runs_instead_of_skipping_them(tmp_path):
     from dataclasses import replace
 
-    from sb3_prodvi.experiments.sweep import run_one
+    from sb3_prodvi.experiments.sweep.driver import run_one
 
     (spec,) = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=150, **TINY)
     run_training(spec.config, progress_bar=False)
@@ -168,9 +168,9 @@ def _lose_checkpoints(run_dir):
 
 def test_restart_unextendable_keeps_the_finished_run_beside_and_reruns_it_from_zero(tmp_path, capsys):
     from sb3_prodvi.cli import main
-    from sb3_prodvi.experiments.runlock import run_lock
-    from sb3_prodvi.experiments.runs import load_runs
-    from sb3_prodvi.experiments.sweep import HELD_ELSEWHERE, run_one
+    from sb3_prodvi.experiments.run.lock import run_lock
+    from sb3_prodvi.experiments.report.runs import load_runs
+    from sb3_prodvi.experiments.sweep.driver import HELD_ELSEWHERE, run_one
 
     (spec,) = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=150, **TINY)
     run_training(spec.config, progress_bar=False)
@@ -215,7 +215,7 @@ def test_restart_unextendable_keeps_the_finished_run_beside_and_reruns_it_from_z
 
 
 def test_restart_unextendable_refuses_a_symlinked_run_folder_and_moves_nothing(tmp_path):
-    from sb3_prodvi.experiments.sweep import run_one
+    from sb3_prodvi.experiments.sweep.driver import run_one
 
     (spec,) = plan(tmp_path / "sweep", tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=200, **TINY)
     (tmp_path / "scratch").mkdir()
@@ -230,8 +230,8 @@ def test_restart_unextendable_refuses_a_symlinked_run_folder_and_moves_nothing(t
 def test_a_worker_side_refusal_tells_the_sweep_to_rerun_with_the_flag(tmp_path):
     """A run that became unextendable after the CLI looked (or run_sweep called from Python): the
     worker refuses it, and the sweep's error says what a rerun of it needs, not only "rerun"."""
-    from sb3_prodvi.experiments.sweep import _failure, failed_message, run_one
-    from sb3_prodvi.experiments.sweep_plan import unextendable_steps
+    from sb3_prodvi.experiments.sweep.driver import _failure, failed_message, run_one
+    from sb3_prodvi.experiments.sweep.grid import unextendable_steps
 
     (spec,) = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=200, **TINY)
     spec.out.mkdir(parents=True)
@@ -262,8 +262,8 @@ def test_a_different_preset_on_a_saved_sweep_is_refused(tmp_path, capsys):
 
 def test_failed_sweep_runs_exit_1_with_each_named(tmp_path, capsys, monkeypatch):
     from sb3_prodvi.cli import main
-    from sb3_prodvi.experiments import sweep
-    from sb3_prodvi.experiments.errors import SweepRunsFailed
+    from sb3_prodvi.experiments.sweep import driver as sweep
+    from sb3_prodvi.experiments.sweep.errors import SweepRunsFailed
 
     def failing(*_args, **_kwargs):
         raise SweepRunsFailed("1 of 2 runs failed (rerun the same command to resume):\nruns/x: ValueError: boom")
@@ -277,7 +277,7 @@ def test_failed_sweep_runs_exit_1_with_each_named(tmp_path, capsys, monkeypatch)
 def test_source_revision_of_a_real_checkout(tmp_path):
     import subprocess
 
-    from sb3_prodvi.experiments.runlog import source_revision
+    from sb3_prodvi.experiments.run.log import source_revision
 
     def git(*args):
         return subprocess.run(["git", "-C", str(tmp_path), *args], check=True, capture_output=True, text=True).stdout
@@ -295,8 +295,8 @@ def test_source_revision_of_a_real_checkout(tmp_path):
 
 
 def test_a_sweep_runs_from_one_committed_revision(tmp_path):
-    from sb3_prodvi.experiments.runlog import RUN_INFO
-    from sb3_prodvi.experiments.sweep import check_revision, read_sweep_file, write_sweep_file
+    from sb3_prodvi.experiments.run.log import RUN_INFO
+    from sb3_prodvi.experiments.sweep.driver import check_revision, read_sweep_file, write_sweep_file
 
     specs = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=150, **TINY)
     with pytest.raises(ValueError, match="uncommitted changes .*--allow-mixed-revisions"):
@@ -324,8 +324,8 @@ def test_a_sweep_runs_from_one_committed_revision(tmp_path):
 
 
 def test_the_report_lists_revisions_and_flags_a_mixed_sweep(tmp_path):
-    from sb3_prodvi.experiments.report import write_report
-    from sb3_prodvi.experiments.runlog import RUN_INFO
+    from sb3_prodvi.experiments.report.build import write_report
+    from sb3_prodvi.experiments.run.log import RUN_INFO
 
     specs = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1,2", steps=150, **TINY)
     for spec, rev in zip(specs, ("aaa", "bbb")):
@@ -345,8 +345,8 @@ def test_a_run_of_an_older_revision_resumes_and_reads_as_before(tmp_path):
     sweep's worker and the report read it as the same settings."""
     from dataclasses import replace
 
-    from sb3_prodvi.experiments.runs import load_run
-    from sb3_prodvi.experiments.sweep import run_one
+    from sb3_prodvi.experiments.report.runs import load_run
+    from sb3_prodvi.experiments.sweep.driver import run_one
 
     (spec,) = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=150, **TINY)
     run_training(spec.config, progress_bar=False)
@@ -422,7 +422,7 @@ def test_on_a_cluster_one_task_more_than_the_slots_waits_and_joined_nodes_are_us
     autoscaler sees the demand; a wait that times out counts the slots again, and more CPUs add a
     slot. Locally (``lookahead`` 0) only a free slot gets a task."""
     ray = pytest.importorskip("ray")
-    from sb3_prodvi.experiments.sweep import _run_on_ray
+    from sb3_prodvi.experiments.sweep.driver import _run_on_ray
 
     specs = plan(tmp_path / "local", tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1,2", steps=150, **TINY)
     cluster = plan(tmp_path / "cluster", tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1,2,3", steps=150,

@@ -16,8 +16,8 @@ from pathlib import Path
 
 import pytest
 
-from sb3_prodvi.experiments.errors import SweepRunsFailed
-from sb3_prodvi.experiments.sweep import plan, run_sweep
+from sb3_prodvi.experiments.sweep.errors import SweepRunsFailed
+from sb3_prodvi.experiments.sweep.driver import plan, run_sweep
 
 ray = pytest.importorskip("ray")
 
@@ -155,7 +155,7 @@ def test_the_cli_flag_restart_unextendable_reaches_the_ray_worker(tmp_path, caps
 
 
 def test_the_lock_turns_a_second_worker_away_until_the_first_is_done(tmp_path):
-    from sb3_prodvi.experiments.runlock import lock_file, run_lock
+    from sb3_prodvi.experiments.run.lock import lock_file, run_lock
 
     run = tmp_path / "seed1"
     holder = subprocess.Popen([sys.executable, "-c", HOLDER, str(run)], stdin=subprocess.PIPE,

@@ -9,9 +9,9 @@ import json
 
 import pytest
 
-from sb3_prodvi.experiments.runlog import NUMERIC_PACKAGES, RUN_INFO, installed_versions, run_versions
-from sb3_prodvi.experiments.sweep import check_versions, plan, read_sweep_file, sweep_versions, write_sweep_file
-from sb3_prodvi.experiments.train import run_training
+from sb3_prodvi.experiments.run.log import NUMERIC_PACKAGES, RUN_INFO, installed_versions, run_versions
+from sb3_prodvi.experiments.sweep.driver import check_versions, plan, read_sweep_file, sweep_versions, write_sweep_file
+from sb3_prodvi.experiments.run.train import run_training
 
 TINY = dict(learning_starts=100, hidden_dim=16, eval_freq=150, eval_episodes=1, n_synthetic=2000)
 OLD = {"mujoco": "4.1.0", "torch": "2.13.0+cpu", "numpy": "2.4.6"}
@@ -62,7 +62,7 @@ def test_a_partial_run_must_resume_with_the_versions_it_last_ran_with(tmp_path):
 
 def test_the_cli_records_the_versions_in_sweep_json(tmp_path, monkeypatch):
     from sb3_prodvi.cli import main
-    from sb3_prodvi.experiments import sweep
+    from sb3_prodvi.experiments.sweep import driver as sweep
 
     monkeypatch.setattr(sweep, "run_sweep", lambda specs, **_: {"done": 0, "running": 0, "partial": 0, "pending": 1})
     assert main(["sweep", "--out", str(tmp_path), "--tasks", "Hopper-v5", "--seeds", "1", "--steps", "10",
@@ -71,7 +71,7 @@ def test_the_cli_records_the_versions_in_sweep_json(tmp_path, monkeypatch):
 
 
 def test_the_report_lists_the_versions_and_flags_a_mixed_set(tmp_path):
-    from sb3_prodvi.experiments.report import write_report
+    from sb3_prodvi.experiments.report.build import write_report
 
     specs = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1,2", steps=150, **TINY)
     for spec in specs:
@@ -109,7 +109,7 @@ def test_a_sweep_json_without_versions_is_held_to_its_finished_runs(tmp_path):
 def test_a_package_installed_only_now_is_another_set_to_the_sweep_and_the_report(tmp_path):
     """One rule for both: a run recorded without dm-control and one with it are two sets in the
     report, so a resume that would add dm-control to a sweep that ran without it is refused."""
-    from sb3_prodvi.experiments.report import write_report
+    from sb3_prodvi.experiments.report.build import write_report
 
     specs = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1,2", steps=150, **TINY)
     with_dmc = {**OLD, "dm-control": "1.0.53"}
@@ -142,7 +142,7 @@ def test_the_pip_command_names_pytorchs_index_for_a_local_version(tmp_path):
 
 def test_the_cli_refuses_other_versions_without_the_flag(tmp_path, monkeypatch, capsys):
     from sb3_prodvi.cli import main
-    from sb3_prodvi.experiments import sweep
+    from sb3_prodvi.experiments.sweep import driver as sweep
 
     ran = []
     monkeypatch.setattr(sweep, "check_revision", lambda *_, **__: "abc")  # whatever state this checkout is in
@@ -156,8 +156,8 @@ def test_the_cli_refuses_other_versions_without_the_flag(tmp_path, monkeypatch, 
 
 def test_a_worker_refuses_a_node_with_another_revision_or_versions_before_it_touches_the_run(tmp_path):
     """On a cluster each node has its own install: the worker holds it to what the driver checked."""
-    from sb3_prodvi.experiments.runlog import source_revision
-    from sb3_prodvi.experiments.sweep import run_one
+    from sb3_prodvi.experiments.run.log import source_revision
+    from sb3_prodvi.experiments.sweep.driver import run_one
 
     (spec,) = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=150, **TINY)
     here = {"revision": source_revision(), "versions": installed_versions(NUMERIC_PACKAGES)}
@@ -176,7 +176,7 @@ def test_a_worker_refuses_a_node_with_another_revision_or_versions_before_it_tou
 
 def test_the_cli_hands_the_checked_revision_and_versions_to_the_workers(tmp_path, monkeypatch):
     from sb3_prodvi.cli import main
-    from sb3_prodvi.experiments import sweep
+    from sb3_prodvi.experiments.sweep import driver as sweep
 
     handed = []
     monkeypatch.setattr(sweep, "check_revision", lambda *_, **__: "abc")  # whatever state this checkout is in

@@ -17,7 +17,7 @@ The uniform warm-up actions come from the action space's own generator (SB3 seed
 model's seed); ``load()`` now keeps its saved state instead of reseeding it.
 
 The streams are saved in the model zip (``save`` / ``load`` continue them) and in a run
-checkpoint's ``run_state.pkl`` (:func:`sb3_prodvi.experiments.runstate.capture_rng`).
+checkpoint's ``run_state.pkl`` (:func:`sb3_prodvi.experiments.run.state.capture_rng`).
 ``set_random_seed(seed)`` derives fresh ones. Exact continuation needs the same device type: a
 CPU generator's state does not carry over to CUDA (or back), so a model moved between them
 draws its target noise from a new stream, derived deterministically from the same seed.

@@ -1,4 +1,4 @@
-"""``report.md``: the numbers of :func:`sb3_prodvi.experiments.report.build_report` as markdown tables.
+"""``report.md``: the numbers of :func:`sb3_prodvi.experiments.report.build.build_report` as markdown tables.
 
 Per section (family x suite), in the paper's shape: the budget rule that applied, an aggregate
 table (rows: each budget's env step with its mean, IQM and tasks x runs; columns: variants;
@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from sb3_prodvi.experiments.budgets import format_steps
+from sb3_prodvi.experiments.report.budgets import format_steps
 
 __all__ = ["format_markdown"]
 

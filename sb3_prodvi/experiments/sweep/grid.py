@@ -1,5 +1,5 @@
 """What a ``prodvi sweep`` runs: task sets, the paper's presets, variant names, the plan of runs
-and each run folder's state. Nothing here starts Ray or writes a file (:mod:`.sweep` runs the plan).
+and each run folder's state. Nothing here starts Ray or writes a file (:mod:`sb3_prodvi.experiments.sweep.driver` runs the plan).
 
 Variants (``--variants``, comma-separated):
 
@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from sb3_prodvi import registry
-from sb3_prodvi.experiments.train import TrainConfig
+from sb3_prodvi.experiments.run.train import TrainConfig
 
 __all__ = ["PRESETS", "RunSpec", "TASK_SETS", "parse_variant", "plan", "run_status", "unextendable_steps"]
 
@@ -106,10 +106,10 @@ def plan(out: str | Path, tasks: str, algo: str, variants: str, seeds: str, step
 
     ``overrides`` are further :class:`TrainConfig` fields for every run (``learning_starts``,
     ``hidden_dim``, ``eval_freq``, ``eval_episodes``, ``device``, ``n_synthetic``, ``shrink_alpha``, ...).
-    Each run is checked as ``prodvi train`` checks it (:func:`.validate.validate_config`; the
+    Each run is checked as ``prodvi train`` checks it (:func:`sb3_prodvi.experiments.run.validate.validate_config`; the
     device is available here unless ``check_device`` is False, for a cluster), nothing written.
     """
-    from sb3_prodvi.experiments.validate import check_out_path, parse_seeds, validate_config
+    from sb3_prodvi.experiments.run.validate import check_out_path, parse_seeds, validate_config
 
     check_out_path(out, "--out", "sweep folder")
     seed_list = parse_seeds(seeds)
@@ -133,14 +133,14 @@ def plan(out: str | Path, tasks: str, algo: str, variants: str, seeds: str, step
 
 
 def run_status(run_dir: Path, steps: int | None = None) -> str:
-    """``done`` (result.json, for at least ``steps`` when given: :func:`.runlog.finished_steps`),
+    """``done`` (result.json, for at least ``steps`` when given: :func:`sb3_prodvi.experiments.run.log.finished_steps`),
     ``partial`` (a checkpoint to resume, or a finished run that a larger ``--steps`` extends) or ``pending``."""
-    from sb3_prodvi.experiments.runlog import finished_steps
+    from sb3_prodvi.experiments.run.log import finished_steps
 
     finished = finished_steps(run_dir)
     if finished is not None and (steps is None or finished >= steps):
         return "done"
-    from sb3_prodvi.experiments.checkpoint import has_checkpoint
+    from sb3_prodvi.experiments.run.checkpoint import has_checkpoint
 
     if has_checkpoint(run_dir):
         return "partial"
@@ -150,8 +150,8 @@ def run_status(run_dir: Path, steps: int | None = None) -> str:
 def unextendable_steps(run_dir: Path, steps: int) -> int | None:
     """The steps a run finished at when it finished at fewer than ``steps`` and has no checkpoint
     to extend (e.g. its checkpoints were lost with a machine), else None."""
-    from sb3_prodvi.experiments.checkpoint import has_checkpoint
-    from sb3_prodvi.experiments.runlog import finished_steps
+    from sb3_prodvi.experiments.run.checkpoint import has_checkpoint
+    from sb3_prodvi.experiments.run.log import finished_steps
 
     finished = finished_steps(run_dir)
     if finished is None or finished >= steps or has_checkpoint(run_dir):  # done, or extendable

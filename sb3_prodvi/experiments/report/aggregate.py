@@ -104,7 +104,7 @@ def interval_estimates(score_dict: Mapping[str, np.ndarray], metrics: Sequence[s
     """Aggregate mean / IQM with stratified bootstrap CIs for each key's ``(n_runs, n_tasks)`` matrix.
 
     :param score_dict: e.g. ``{variant: scores}``; every task of a matrix must have the same number
-        of runs (use the common minimum, see :mod:`sb3_prodvi.experiments.report`).
+        of runs (use the common minimum, see :mod:`sb3_prodvi.experiments.report.build`).
     :param metrics: a subset of :data:`METRICS`.
     :param reps: bootstrap replications.
     :param seed: each key's bootstrap uses ``np.random.RandomState(seed)``.

@@ -1,11 +1,11 @@
-"""Checkpoints of a training run in ``out/``, and resuming from them (used by :mod:`.train`).
+"""Checkpoints of a training run in ``out/``, and resuming from them (used by :mod:`sb3_prodvi.experiments.run.train`).
 
 A checkpoint is written after an evaluation, at the start of the next rollout (once the update
 of the evaluated step is done, so the model, the replay buffer and the envs agree on one step
 N, and the buffer holds all N transitions), and at the end of a run. It is **one unit**: a new
 folder ``checkpoints/step-<N>-<token>/`` receives ``replay_buffer.pkl`` (SB3's
 ``save_replay_buffer``, with the LAP priorities), ``run_state.pkl`` (random streams and the
-training and evaluation envs mid-episode, :mod:`.runstate`), ``model.zip`` (with ``_last_obs``
+training and evaluation envs mid-episode, :mod:`sb3_prodvi.experiments.run.state`), ``model.zip`` (with ``_last_obs``
 and the normaliser statistics), ``evaluations.npz`` (the evaluation history up to N) and, last,
 ``manifest.json`` (N and each file's size and sha256), each fsynced. Then the symbolic link
 ``out/checkpoint`` is switched to the new folder with one rename, and older folders are removed.
@@ -36,7 +36,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from sb3_prodvi.experiments.atomic import atomic_write, fsync_dir, fsync_file
+from sb3_prodvi.experiments.run.atomic import atomic_write, fsync_dir, fsync_file
 
 MODEL, BUFFER, EVALUATIONS, STATE = "model.zip", "replay_buffer.pkl", "evaluations.npz", "run_state.pkl"
 MANIFEST, CURRENT, FOLDERS = "manifest.json", "checkpoint", "checkpoints"
@@ -92,7 +92,7 @@ def save_checkpoint(model: Any, out: Path, eval_env: Any = None) -> Path:
     """Write a new checkpoint folder and switch ``out/checkpoint`` to it (see the module docstring)."""
     import cloudpickle
 
-    from sb3_prodvi.experiments.runstate import capture_rng, capture_vec_env
+    from sb3_prodvi.experiments.run.state import capture_rng, capture_vec_env
 
     global _saves
     _saves += 1
@@ -232,7 +232,7 @@ def open_checkpoint(out: Path) -> Checkpoint:
         raise CheckpointError(f"{folder}: a file does not load ({type(err).__name__}: {err})") from None
     if any(t > step for t in timesteps):
         raise CheckpointError(f"{folder / EVALUATIONS}: evaluations after the checkpoint's step {step}")
-    from sb3_prodvi.experiments.runlog import EVALUATIONS_LOG, read_evaluations
+    from sb3_prodvi.experiments.run.log import EVALUATIONS_LOG, read_evaluations
 
     try:
         logged = tuple(r["step"] for r in read_evaluations(out) if r["step"] <= step)
@@ -250,7 +250,7 @@ def restore_run_state(checkpoint: Checkpoint, model: Any, eval_env: Any = None) 
     False when the training env's state was not captured (``SubprocVecEnv``): the caller reseeds."""
     import pickle
 
-    from sb3_prodvi.experiments.runstate import restore_rng, restore_vec_env
+    from sb3_prodvi.experiments.run.state import restore_rng, restore_vec_env
 
     state = pickle.loads(checkpoint.path(STATE).read_bytes())
     restored = restore_vec_env(model.env, state["env"])
@@ -321,7 +321,7 @@ def check_same_config(saved: dict[str, Any], given: dict[str, Any], allowed: tup
 def restore_evaluations(callback: Any, checkpoint: Checkpoint) -> None:
     """Refill an ``EvalCallback``'s history from the checkpoint's ``evaluations.npz``, put that
     history back as ``out/evaluations.npz`` and drop the lines of ``evaluations.jsonl`` after it."""
-    from sb3_prodvi.experiments.runlog import trim_evaluations
+    from sb3_prodvi.experiments.run.log import trim_evaluations
 
     out = checkpoint.out
     trim_evaluations(out, checkpoint.step)
@@ -342,7 +342,7 @@ def log_evaluation(out: Path, callback: Any, env_id: str, algo: str) -> None:
     ``evaluations.npz`` (rewritten from the history) and ``evaluations.jsonl``."""
     import time
 
-    from sb3_prodvi.experiments.runlog import append_evaluation, evaluation_record
+    from sb3_prodvi.experiments.run.log import append_evaluation, evaluation_record
 
     atomic_write(out / EVALUATIONS, lambda tmp: _write_npz(tmp, callback.evaluations_timesteps,
                                                          callback.evaluations_results, callback.evaluations_length))
@@ -352,13 +352,13 @@ def log_evaluation(out: Path, callback: Any, env_id: str, algo: str) -> None:
 
 def after_eval_callback(out: Path | None, env_id: str, algo: str, checkpoint: Any = None) -> Any:
     """The ``callback_after_eval`` of the run's ``EvalCallback``: print the evaluation, log it to
-    ``evaluations.jsonl`` (:mod:`.runlog`), move a new ``best_model.zip`` in from the scratch folder
+    ``evaluations.jsonl`` (:mod:`sb3_prodvi.experiments.run.log`), move a new ``best_model.zip`` in from the scratch folder
     (fsynced, renamed) and mark ``checkpoint`` (from :func:`checkpoint_at_rollout_start`) due."""
     import time
 
     from stable_baselines3.common.callbacks import BaseCallback
 
-    from sb3_prodvi.experiments.runlog import append_evaluation, evaluation_record
+    from sb3_prodvi.experiments.run.log import append_evaluation, evaluation_record
 
     class AfterEval(BaseCallback):
         """Prints ``step N: return mean +- std ...`` and writes the log and checkpoint to ``out``."""

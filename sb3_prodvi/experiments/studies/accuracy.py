@@ -219,7 +219,7 @@ def format_headline(rows: list[AccuracyRow]) -> str:
 
 def _provenance() -> dict[str, Any]:
     """Versions, revision and machine (as in a run's ``run.json``) plus numpy's SIMD kernels."""
-    from sb3_prodvi.experiments.runlog import run_metadata
+    from sb3_prodvi.experiments.run.log import run_metadata
 
     info = run_metadata()
     info.pop("started", None)  # a rerun's .json then differs only where the code or machine does
@@ -241,7 +241,7 @@ def study_outputs(rows: list[AccuracyRow], n: int, seed: int, command: str) -> t
     digests = {r.env_id: r.data_sha256 for r in rows}
     fits = {r.env_id: r.fit_sha256 for r in rows if r.fit_sha256}
     md = (f"Prior accuracy on {n} random-action transitions per env (seed {seed}; the linear baseline is "
-          f"fitted on {n} others, seed {fit_seed(seed)}); see sb3_prodvi/experiments/accuracy.py.\n\n"
+          f"fitted on {n} others, seed {fit_seed(seed)}); see sb3_prodvi/experiments/studies/accuracy.py.\n\n"
           f"Made by `{command}` at {info['git_revision']}, python {info['python']}, "
           + ", ".join(f"{k} {v[k]}" for k in ("mujoco", "dm-control", "gymnasium", "numpy") if k in v)
           + f", numpy SIMD {'+'.join(info['machine'].get('numpy_simd', [])) or 'baseline'}. Same versions and "

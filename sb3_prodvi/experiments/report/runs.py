@@ -2,9 +2,9 @@
 
 A run folder (at any depth under the report's ``DIR``) holds ``config.json`` (``env_id``,
 ``algo``, ``steps``, ``seed``, ``aux``, ``prior_k``, optionally ``variant``),
-``evaluations.jsonl`` (one ``{"step", "returns", ...}`` per evaluation, :mod:`.runlog`) and,
+``evaluations.jsonl`` (one ``{"step", "returns", ...}`` per evaluation, :mod:`sb3_prodvi.experiments.run.log`) and,
 once finished, ``result.json``; a run without a ``result.json`` for at least the steps
-``config.json`` plans (a finished run being extended, say: :func:`.runlog.finished_steps`) is
+``config.json`` plans (a finished run being extended, say: :func:`sb3_prodvi.experiments.run.log.finished_steps`) is
 *partial*. A run's score at an evaluation is the mean of that evaluation's episode returns. Two
 folders holding the same run (same algo, env, variant and seed: a copied run folder, or one
 ``prodvi sweep --restart-unextendable`` kept beside its rerun, say) count once: the one with the
@@ -20,8 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from sb3_prodvi.experiments import aggregate
-from sb3_prodvi.experiments.budgets import format_steps
+from sb3_prodvi.experiments.report import aggregate
+from sb3_prodvi.experiments.report.budgets import format_steps
 from sb3_prodvi.hyperparams import is_dmc_id
 from sb3_prodvi.registry import ALGORITHMS, task
 from sb3_prodvi.scores import normalized_score
@@ -164,12 +164,12 @@ def _read_config(path: Path) -> dict[str, Any]:
 
 
 def _check_result(folder: Path, by_step: dict[int, float], planned: int) -> bool:
-    """Whether the run finished its ``planned`` steps (:func:`.runlog.result_steps`); its
+    """Whether the run finished its ``planned`` steps (:func:`sb3_prodvi.experiments.run.log.result_steps`); its
     ``result.json``'s ``final_return``, when it has one, is its log's evaluation at its last step, to the digit.
 
     :raises ValueError: naming the file, when it is not a run result or reports a number its log does not hold.
     """
-    from sb3_prodvi.experiments.runlog import read_result, result_steps
+    from sb3_prodvi.experiments.run.log import read_result, result_steps
 
     result = read_result(folder)
     if result is None:
@@ -195,7 +195,7 @@ def load_run(folder: Path, root: Path | None = None) -> Run | None:
     if not by_step:
         return None
     finished = _check_result(folder, by_step, int(config["steps"]))
-    from sb3_prodvi.experiments.runlog import run_revisions, run_versions
+    from sb3_prodvi.experiments.run.log import run_revisions, run_versions
 
     steps = np.array(sorted(by_step))
     return Run(path=str(folder.relative_to(root)) if root else str(folder), env_id=str(config["env_id"]),

@@ -1,7 +1,7 @@
 """Every setting of a run checked before anything starts: one clear line per bad input.
 
-:func:`validate_config` is the one check of a :class:`~.train.TrainConfig`, shared by ``prodvi
-train`` (:func:`.train.run_training`) and ``prodvi sweep`` (:func:`.sweep.plan`, before Ray starts
+:func:`validate_config` is the one check of a :class:`~sb3_prodvi.experiments.run.train.TrainConfig`, shared by ``prodvi
+train`` (:func:`sb3_prodvi.experiments.run.train.run_training`) and ``prodvi sweep`` (:func:`sb3_prodvi.experiments.sweep.driver.plan`, before Ray starts
 or ``sweep.json`` is written). Messages name the command-line flag, which ``train`` and ``sweep``
 share. Import-light: no torch until a CUDA / MPS device is checked.
 """
@@ -111,7 +111,7 @@ def _is_number(value: Any) -> bool:
 
 
 def validate_config(cfg: Any, check_device: bool = True, check_env: bool = True) -> None:
-    """Refuse a :class:`~.train.TrainConfig` that cannot run, with one line naming the flag.
+    """Refuse a :class:`~sb3_prodvi.experiments.run.train.TrainConfig` that cannot run, with one line naming the flag.
 
     Checked: algorithm, env id (registered, nothing built), steps, seed, learning starts, width
     (:data:`MAX_HIDDEN_DIM`, and :func:`network_bytes` against this machine's memory on a CPU),

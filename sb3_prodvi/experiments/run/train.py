@@ -4,7 +4,7 @@ Used by ``prodvi train``. Everything a run produces goes to ``out/``: ``config.j
 csvs (``monitor/``; a resumed run adds ``monitor/resume-<step>/``), ``best_model.zip``,
 ``result.json`` (its ``final_return`` is the evaluation at the last step: the last logged one
 when it is there, else one more, appended to the logs) and the checkpoint, written at every
-evaluation and at the end as one unit (:mod:`.checkpoint`: a new folder with the model, replay
+evaluation and at the end as one unit (:mod:`sb3_prodvi.experiments.run.checkpoint`: a new folder with the model, replay
 buffer, run state and evaluation history, switched to with one rename), so a kill at any moment
 leaves the previous or the new checkpoint whole. ``resume=True`` checks the whole checkpoint
 before anything changes, then continues the run up to its new ``steps`` total.
@@ -24,8 +24,8 @@ from typing import Any
 import numpy as np
 
 from sb3_prodvi import registry
-from sb3_prodvi.experiments.atomic import atomic_text
-from sb3_prodvi.experiments.runlog import normalized_return, run_revisions, write_run_info
+from sb3_prodvi.experiments.run.atomic import atomic_text
+from sb3_prodvi.experiments.run.log import normalized_return, run_revisions, write_run_info
 from sb3_prodvi.hyperparams import PROTOCOL, SANDBOX
 
 # settings a resumed run may change (none of them changes what is trained); every other
@@ -156,8 +156,8 @@ def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0,
     ``cfg.steps`` steps in total (every other setting must equal the saved ``config.json``).
     The envs are closed on every way out.
     """
-    from sb3_prodvi.experiments import checkpoint as ckpt
-    from sb3_prodvi.experiments.validate import validate_config
+    from sb3_prodvi.experiments.run import checkpoint as ckpt
+    from sb3_prodvi.experiments.run.validate import validate_config
 
     validate_config(cfg)  # every setting, before anything is built or written
     out = Path(cfg.out) if cfg.out else None
@@ -183,7 +183,7 @@ def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0,
 
 def _open_checkpoint_to_resume(cfg: TrainConfig, out: Path) -> Any:
     """Everything checked before anything in ``out/`` changes: a refused resume leaves the run as it was."""
-    from sb3_prodvi.experiments import checkpoint as ckpt
+    from sb3_prodvi.experiments.run import checkpoint as ckpt
 
     ckpt.check_same_config(read_config(out), asdict(cfg), RESUMABLE_CHANGES)
     run_revisions(out)  # run.json, appended to below, readable (else one line naming it)
@@ -219,7 +219,7 @@ def _make_envs(cfg: TrainConfig, out: Path | None, start: int, resume: bool,
 
 def _restore_model(cfg: TrainConfig, env: Any, eval_env: Any, found: Any, out: Path, verbose: int) -> Any:
     """The checkpoint's model, replay buffer and run state (env state, random streams)."""
-    from sb3_prodvi.experiments import checkpoint as ckpt
+    from sb3_prodvi.experiments.run import checkpoint as ckpt
 
     # force_reset=False: the run goes on from the saved _last_obs, in the restored env state
     model = algorithm_class(cfg.algo).load(found.path(ckpt.MODEL), env=env, device=cfg.device, verbose=verbose,
@@ -239,7 +239,7 @@ def _callbacks(cfg: TrainConfig, out: Path | None, eval_env: Any, start: int, fo
     with ``out``, the checkpoint writer."""
     from stable_baselines3.common.callbacks import EvalCallback
 
-    from sb3_prodvi.experiments import checkpoint as ckpt
+    from sb3_prodvi.experiments.run import checkpoint as ckpt
 
     # EvalCallback needs a log_path: out/<scratch>, moved into out/ after each evaluation, or a temporary one
     log_root = out / ckpt.EVAL_SCRATCH if out is not None else Path(closing.enter_context(tempfile.TemporaryDirectory()))
@@ -263,7 +263,7 @@ def _callbacks(cfg: TrainConfig, out: Path | None, eval_env: Any, start: int, fo
 def _learn(model: Any, cfg: TrainConfig, out: Path | None, start: int, resume: bool, evaluation: Any,
            checkpoint: Any, progress_bar: bool) -> float:
     """Train from ``start`` to ``cfg.steps``; the seconds it took."""
-    from sb3_prodvi.experiments import checkpoint as ckpt
+    from sb3_prodvi.experiments.run import checkpoint as ckpt
 
     started = time.time()
     try:
@@ -318,7 +318,7 @@ def _final_evaluation(model: Any, env: Any, eval_env: Any, callback: Any, cfg: T
     from stable_baselines3.common.evaluation import evaluate_policy
     from stable_baselines3.common.vec_env import sync_envs_normalization
 
-    from sb3_prodvi.experiments import checkpoint as ckpt
+    from sb3_prodvi.experiments.run import checkpoint as ckpt
 
     step = int(model.num_timesteps)
     if not (callback.evaluations_timesteps and callback.evaluations_timesteps[-1] == step):
@@ -357,7 +357,7 @@ def train_from_args(args: argparse.Namespace) -> int:
     )
     if cfg.algo_kwargs and not registry.algorithm(cfg.algo).is_prodvi:
         raise ValueError("--compile applies to prodvi_td3 / prodvi_sac only")
-    from sb3_prodvi.experiments.validate import validate_config
+    from sb3_prodvi.experiments.run.validate import validate_config
     from sb3_prodvi.sandbox import PriorRejected
 
     validate_config(cfg)  # before --restart empties anything (run_training checks again: the API's entry)
@@ -365,7 +365,7 @@ def train_from_args(args: argparse.Namespace) -> int:
     if getattr(args, "restart", False):
         if getattr(args, "resume", False):
             raise ValueError("--restart starts the run again from step 0, --resume continues it: pass one")
-        from sb3_prodvi.experiments.checkpoint import clear_unstarted_run
+        from sb3_prodvi.experiments.run.checkpoint import clear_unstarted_run
 
         clear_unstarted_run(Path(cfg.out) if cfg.out else None)
     try:

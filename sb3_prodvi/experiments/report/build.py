@@ -1,23 +1,23 @@
 """``prodvi report DIR``: the paper's tables and plots, recomputed from the raw run logs.
 
-The run folders under ``DIR`` (any depth) are read by :mod:`.runs` (``config.json``,
+The run folders under ``DIR`` (any depth) are read by :mod:`sb3_prodvi.experiments.report.runs` (``config.json``,
 ``evaluations.jsonl``, ``result.json`` once finished; duplicates of a run count once). They
 split into sections by algorithm family (TD3: ``prodvi_td3``/``deep_td3``; SAC:
 ``prodvi_sac``/``deep_sac``) and suite: ``gym`` (the paper's five ``-v5`` MuJoCo tasks, scored
 Deep-TD3- or Deep-SAC-normalised by the family), ``dmc`` (``dm_control/...``, raw returns) and
 ``other`` (raw returns).
 
-Per section and budget (:mod:`.budgets`: by default the paper's 0.25M / 0.5M / 1M env steps
+Per section and budget (:mod:`sb3_prodvi.experiments.report.budgets`: by default the paper's 0.25M / 0.5M / 1M env steps
 where the section's runs are planned to reach them, else fractions of each run's planned
 steps), a run scores its evaluation at the largest step <= the budget. A run that never got to
 the budget (a partial run whose last evaluation is before it, or a run planned for fewer steps)
 is left out of it, and the section's notes say which runs and how far they got; with
 ``include_short`` it counts with its last evaluation instead, and the tables flag (†) every
 number that does. Each variant gets the mean and IQM over runs x tasks with 95% stratified
-bootstrap CIs, and each task the mean over seeds with a 95% bootstrap CI (:mod:`.aggregate`).
+bootstrap CIs, and each task the mean over seeds with a 95% bootstrap CI (:mod:`sb3_prodvi.experiments.report.aggregate`).
 When a variant's tasks have different numbers of scored runs, every task uses the common
 minimum (lowest seeds first) and the section's notes say so. Writes ``report.md``,
-``report.json`` and PNGs (:mod:`.plots`).
+``report.json`` and PNGs (:mod:`sb3_prodvi.experiments.report.plots`).
 """
 
 from __future__ import annotations
@@ -29,10 +29,10 @@ from typing import Any
 
 import numpy as np
 
-from sb3_prodvi.experiments import aggregate
-from sb3_prodvi.experiments.budgets import budget_label, budget_step, parse_budgets, section_budgets
-from sb3_prodvi.experiments.report_md import format_markdown
-from sb3_prodvi.experiments.runs import Run, derive_variant, load_run, load_runs
+from sb3_prodvi.experiments.report import aggregate
+from sb3_prodvi.experiments.report.budgets import budget_label, budget_step, parse_budgets, section_budgets
+from sb3_prodvi.experiments.report.markdown import format_markdown
+from sb3_prodvi.experiments.report.runs import Run, derive_variant, load_run, load_runs
 from sb3_prodvi.hyperparams import PROTOCOL
 
 __all__ = ["Run", "derive_variant", "load_run", "load_runs", "build_report", "revision_summary", "version_summary", "write_report",
@@ -216,7 +216,7 @@ def build_report(runs: list[Run], budgets: Sequence[float] | None = None, reps: 
     rule that applied, the budget tables (aggregate and per task) and the learning curves.
 
     :param budgets: fractions (<= 1) of each run's planned steps and/or env-step counts (> 1),
-        see :mod:`.budgets`; None: the paper's 0.25M / 0.5M / 1M where the section's runs are
+        see :mod:`sb3_prodvi.experiments.report.budgets`; None: the paper's 0.25M / 0.5M / 1M where the section's runs are
         planned to reach them, else fractions 0.25 / 0.5 / 1.
     :param include_short: score a run at a budget it never got to with its last evaluation (†)
         instead of leaving it out.
@@ -269,7 +269,7 @@ def revision_summary(runs: list[Run]) -> dict[str, Any]:
 
 def version_summary(runs: list[Run]) -> dict[str, Any]:
     """``{"sets": [{"versions": {package: version}, "runs": n}], "mixed": bool}`` over the
-    :data:`.runlog.NUMERIC_PACKAGES` versions the runs ran with (a resumed run counts under each set it
+    :data:`sb3_prodvi.experiments.run.log.NUMERIC_PACKAGES` versions the runs ran with (a resumed run counts under each set it
     ran with; runs without a ``run.json`` are not counted): mixed when there is more than one set."""
     counts: dict[tuple, int] = {}
     for r in runs:
@@ -299,7 +299,7 @@ def write_report(root: str | Path, out: str | Path | None = None, budgets: Seque
     out.mkdir(parents=True, exist_ok=True)
     images: list[str] = []
     if plots:
-        from sb3_prodvi.experiments.plots import plot_report
+        from sb3_prodvi.experiments.report.plots import plot_report
 
         images = [str(p.relative_to(out)) for p in plot_report(report, out)]
     report["plots"] = images

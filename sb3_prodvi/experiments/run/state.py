@@ -1,6 +1,6 @@
 """The part of a run's state that SB3's ``save`` leaves out: random streams and the envs.
 
-A checkpoint (see :mod:`.checkpoint`) holds the model (with ``_last_obs``, the normaliser
+A checkpoint (see :mod:`sb3_prodvi.experiments.run.checkpoint`) holds the model (with ``_last_obs``, the normaliser
 statistics, the action space and its RNG) and the replay buffer (with LAP priorities). For a
 resumed run to continue *exactly* as the uninterrupted one would, it also needs:
 

@@ -1,18 +1,18 @@
 """``prodvi sweep``: tasks x variants x seeds on Ray (local by default, a cluster by ``--address``).
 
 One run is one ``prodvi train --out DIR/runs/<algo>/<task>/<variant>/seed<k>`` (the run protocol
-of :mod:`.train`: evaluations every ``eval_freq`` steps, checkpoints, ``evaluations.jsonl``), so
+of :mod:`sb3_prodvi.experiments.run.train`: evaluations every ``eval_freq`` steps, checkpoints, ``evaluations.jsonl``), so
 ``prodvi report DIR`` reads a sweep like any other runs. The sweep is resumable: a run with a
 ``result.json`` for at least ``--steps`` is skipped, one with a checkpoint is resumed (``--resume``;
 a finished run a larger ``--steps`` extends, too), any other starts afresh. Priors are distilled
 first, once per (prior, seed, settings), as Ray tasks of their own, so the runs that share a
 pretrained encoder (``noaux+prodvi`` and ``backbone+prodvi``) find it in the pretraining cache
 instead of racing to build it. Two drivers on one folder share the
-work: a worker holds its run's lock (:mod:`.runlock`) from the look at its state to the end of its
+work: a worker holds its run's lock (:mod:`sb3_prodvi.experiments.run.lock`) from the look at its state to the end of its
 training, and a driver leaves a run another one holds to it, reporting it as running.
 
-Variant names, presets and the plan of runs: :mod:`.sweep_plan`; the sweep's own record (``sweep.json``,
-its revision and package versions): :mod:`.sweep_record` (both re-exported here).
+Variant names, presets and the plan of runs: :mod:`sb3_prodvi.experiments.sweep.grid`; the sweep's own record (``sweep.json``,
+its revision and package versions): :mod:`sb3_prodvi.experiments.sweep.record` (both re-exported here).
 """
 
 from __future__ import annotations
@@ -25,13 +25,13 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from sb3_prodvi.experiments.errors import SweepRunsFailed
-from sb3_prodvi.experiments.runlock import beat_file, heartbeat, is_running, run_lock
-from sb3_prodvi.experiments.sweep_plan import (PRESETS, TASK_SETS, RunSpec, parse_variant, plan, run_status,
+from sb3_prodvi.experiments.sweep.errors import SweepRunsFailed
+from sb3_prodvi.experiments.run.lock import beat_file, heartbeat, is_running, run_lock
+from sb3_prodvi.experiments.sweep.grid import (PRESETS, TASK_SETS, RunSpec, parse_variant, plan, run_status,
                                               unextendable_steps)
-from sb3_prodvi.experiments.sweep_record import (check_node, check_revision, check_versions, read_sweep_file,
+from sb3_prodvi.experiments.sweep.record import (check_node, check_revision, check_versions, read_sweep_file,
                                                 sweep_versions, write_sweep_file)
-from sb3_prodvi.experiments.train import TrainConfig, upgrade_config
+from sb3_prodvi.experiments.run.train import TrainConfig, upgrade_config
 
 __all__ = ["HELD_ELSEWHERE", "PRESETS", "RunSpec", "TASK_SETS", "check_revision", "check_trial_resources",
            "check_versions", "failed_message", "is_running", "parse_variant", "plan", "read_sweep_file", "run_one",
@@ -56,7 +56,7 @@ def check_trial_resources(address: str | None, cpus_per_trial: float, gpus_per_t
 
 
 def _last_step(run_dir: Path) -> int:
-    from sb3_prodvi.experiments.runlog import read_evaluations
+    from sb3_prodvi.experiments.run.log import read_evaluations
 
     evals = read_evaluations(run_dir)
     return evals[-1]["step"] if evals else 0
@@ -126,11 +126,11 @@ def run_one(config: dict[str, Any], threads: int, restart_unextendable: bool = F
     The sweep driver hands a prior run that starts from zero to a worker once its distillation is in
     the pretraining cache (a resumed run needs none).
 
-    The run's lock (:func:`.runlock.run_lock`) is held from the look at its state to the end of its
+    The run's lock (:func:`sb3_prodvi.experiments.run.lock.run_lock`) is held from the look at its state to the end of its
     training; a run another worker holds is left to it: ``{HELD_ELSEWHERE: True, "out": ...}``."""
     import torch
 
-    from sb3_prodvi.experiments.train import run_training
+    from sb3_prodvi.experiments.run.train import run_training
 
     check_node(expect)
     torch.set_num_threads(threads)
@@ -163,7 +163,7 @@ def _distill_one(config: dict[str, Any], threads: int, expect: dict[str, Any] | 
     import torch
 
     from sb3_prodvi.envs import make_env
-    from sb3_prodvi.experiments.train import algorithm_class, model_kwargs
+    from sb3_prodvi.experiments.run.train import algorithm_class, model_kwargs
 
     check_node(expect)
     torch.set_num_threads(threads)

@@ -10,7 +10,7 @@ Per section (family x suite), in ``OUT/plots/``:
 * ``<family>_<suite>_intervals.png`` — mean and IQM with 95% CIs per variant, a row per budget
   (titled with its env step, e.g. ``0.25M``).
 
-Only drawing happens here; the statistics are computed by :mod:`.report` / :mod:`.aggregate`.
+Only drawing happens here; the statistics are computed by :mod:`sb3_prodvi.experiments.report.build` / :mod:`sb3_prodvi.experiments.report.aggregate`.
 """
 
 from __future__ import annotations

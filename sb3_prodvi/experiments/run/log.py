@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from sb3_prodvi.experiments.atomic import atomic_text
+from sb3_prodvi.experiments.run.atomic import atomic_text
 
 EVALUATIONS_LOG = "evaluations.jsonl"
 RUN_INFO = "run.json"
@@ -61,7 +61,7 @@ def source_revision(src: str | Path | None = None) -> str:
     """The code this process runs: the git revision of the source (``+dirty`` with uncommitted
     changes to tracked files), or ``sb3-prodvi <version>`` for an install that is not a git
     checkout. ``src``: another source folder (default: this package's)."""
-    rev = _git_revision(Path(src) if src is not None else Path(__file__).resolve().parents[2])
+    rev = _git_revision(Path(src) if src is not None else Path(__file__).resolve().parents[3])
     if rev is not None:
         return rev
     try:

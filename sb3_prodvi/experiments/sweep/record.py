@@ -3,7 +3,7 @@ versions its runs run under) and the checks that hold a resumed sweep's runs to 
 
 ``prodvi sweep`` refuses a dirty source tree, another revision or other package versions than the
 sweep was started with unless ``--allow-mixed-revisions``; the record then lists the others.
-Re-exported by :mod:`.sweep`.
+Re-exported by :mod:`sb3_prodvi.experiments.sweep.driver`.
 """
 
 from __future__ import annotations
@@ -13,20 +13,20 @@ import re
 from pathlib import Path
 from typing import Any
 
-from sb3_prodvi.experiments.sweep_plan import RunSpec
+from sb3_prodvi.experiments.sweep.grid import RunSpec
 
 __all__ = ["check_revision", "check_versions", "read_sweep_file", "sweep_versions", "write_sweep_file"]
 
 
 def check_revision(specs: list[RunSpec], saved: dict[str, Any], allow_mixed: bool = False,
                    current: str | None = None) -> str:
-    """The code revision to run the sweep's runs under (:func:`.runlog.source_revision`).
+    """The code revision to run the sweep's runs under (:func:`sb3_prodvi.experiments.run.log.source_revision`).
 
     Refused unless ``allow_mixed``: a source tree with uncommitted changes, a revision other than
     the one ``sweep.json`` was started at (``saved["revision"]``), or one a partial run has run under.
-    ``current``: the revision of this source (default :func:`.runlog.source_revision`).
+    ``current``: the revision of this source (default :func:`sb3_prodvi.experiments.run.log.source_revision`).
     """
-    from sb3_prodvi.experiments.runlog import run_revisions, source_revision
+    from sb3_prodvi.experiments.run.log import run_revisions, source_revision
 
     current = current or source_revision()
     if allow_mixed:
@@ -56,7 +56,7 @@ def _version_changes(have: dict[str, str], want: dict[str, str]) -> list[str]:
 def sweep_versions(specs: list[RunSpec], saved: dict[str, Any]) -> tuple[str, dict[str, str]]:
     """(whose, the versions the sweep holds its runs to): ``sweep.json``'s, or, for a ``sweep.json``
     from before versions were recorded, the last ones of the first finished run that records any."""
-    from sb3_prodvi.experiments.runlog import run_versions
+    from sb3_prodvi.experiments.run.log import run_versions
 
     if saved.get("versions"):
         return "this sweep was started with", dict(saved["versions"])
@@ -68,7 +68,7 @@ def sweep_versions(specs: list[RunSpec], saved: dict[str, Any]) -> tuple[str, di
 
 def check_versions(specs: list[RunSpec], saved: dict[str, Any], allow_mixed: bool = False,
                    current: dict[str, str] | None = None) -> dict[str, str]:
-    """The :data:`.runlog.NUMERIC_PACKAGES` versions to run the sweep's runs with (this process's).
+    """The :data:`sb3_prodvi.experiments.run.log.NUMERIC_PACKAGES` versions to run the sweep's runs with (this process's).
 
     Refused unless ``allow_mixed``: versions other than the ones ``sweep.json`` was started with
     (``saved["versions"]``; a ``sweep.json`` that records none: the first finished run's), or than
@@ -77,7 +77,7 @@ def check_versions(specs: list[RunSpec], saved: dict[str, Any], allow_mixed: boo
     wheel index of that build for a local version like ``+cpu``) or ``pip uninstall`` that puts the
     sweep's versions back.
     """
-    from sb3_prodvi.experiments.runlog import NUMERIC_PACKAGES, installed_versions, run_versions
+    from sb3_prodvi.experiments.run.log import NUMERIC_PACKAGES, installed_versions, run_versions
 
     current = dict(current if current is not None else installed_versions(NUMERIC_PACKAGES))
     if allow_mixed:
@@ -100,7 +100,7 @@ def check_versions(specs: list[RunSpec], saved: dict[str, Any], allow_mixed: boo
 
 def check_node(expect: dict[str, Any] | None) -> None:
     """On a worker, before it touches its run: this node runs the revision and the
-    :data:`.runlog.NUMERIC_PACKAGES` versions the driver checked (``expect``: ``{"revision": ...,
+    :data:`sb3_prodvi.experiments.run.log.NUMERIC_PACKAGES` versions the driver checked (``expect``: ``{"revision": ...,
     "versions": {...}}``; None with ``--allow-mixed-revisions``). On a cluster each node has its own
     install, and each run's ``run.json`` records its node's, which the report would flag as mixed.
 
@@ -110,7 +110,7 @@ def check_node(expect: dict[str, Any] | None) -> None:
         return
     import platform
 
-    from sb3_prodvi.experiments.runlog import NUMERIC_PACKAGES, installed_versions, source_revision
+    from sb3_prodvi.experiments.run.log import NUMERIC_PACKAGES, installed_versions, source_revision
 
     node, hint = platform.node(), "install the sweep's on every node, or pass --allow-mixed-revisions"
     if (rev := source_revision()) != expect["revision"]:
@@ -135,10 +135,10 @@ def write_sweep_file(out: Path, args: dict[str, Any], revision: str | None = Non
     """``DIR/sweep.json``: the command's settings, so the exact sweep can be rerun or resumed,
     ``revision``, the code it runs under (the first one stays; later different ones, allowed by
     ``--allow-mixed-revisions``, are listed under ``"revisions"``), and likewise ``versions``, the
-    :data:`.runlog.NUMERIC_PACKAGES` it runs with (the first set stays; others under ``"other_versions"``).
+    :data:`sb3_prodvi.experiments.run.log.NUMERIC_PACKAGES` it runs with (the first set stays; others under ``"other_versions"``).
     ``first_versions``: the first set when ``sweep.json`` has none yet but its runs do
     (:func:`sweep_versions`), so an older sweep resumed with ``--allow-mixed-revisions`` keeps its own."""
-    from sb3_prodvi.experiments.atomic import atomic_text
+    from sb3_prodvi.experiments.run.atomic import atomic_text
 
     out.mkdir(parents=True, exist_ok=True)
     saved = read_sweep_file(out)
