@@ -262,3 +262,34 @@ def test_the_keywords_that_became_settings_fields_are_named_in_the_error():
     with pytest.raises(TypeError, match="'bogus' is not an argument"):
         NormMethodVecEnv(venv, bogus=1)
     assert NormMethodVecEnv(venv, settings=dataclasses.replace(NORM, clip_obs=5.0)).clip_obs == 5.0
+
+
+class ConstantFeature(gym.ObservationWrapper):
+    """Hopper with one more observation feature, constant at a large value (a sensor's offset)."""
+
+    VALUE = float(np.float32(35123.457))
+
+    def __init__(self, env):
+        super().__init__(env)
+        low, high = env.observation_space.low, env.observation_space.high
+        self.observation_space = gym.spaces.Box(np.append(low, -np.inf), np.append(high, np.inf), dtype=np.float64)
+
+    def observation(self, observation):
+        return np.append(observation, self.VALUE)
+
+
+def test_a_constant_large_feature_normalises_to_zero_not_nan():
+    """E[x^2] - E[x]^2 of a constant near 3.5e4 rounds to about -3e-6 in float64, below -epsilon: the
+    variance floor at 0 keeps sqrt(var + eps) real, so the feature normalises to about 0, not NaN."""
+    env = gym.wrappers.TimeLimit(ConstantFeature(gym.make("Hopper-v5")), max_episode_steps=20)
+    venv = NormMethodVecEnv(DummyVecEnv([lambda: env]), queue_size=200)
+    venv.seed(0)
+    venv.action_space.seed(0)
+    venv.reset()
+    for _ in range(60 * 20):  # 60 episodes: the EMA's rounding error accumulates
+        obs, *_ = venv.step(np.array([venv.action_space.sample()]))
+    assert venv.stats.n_accepted >= 50
+    raw_var = venv.stats.second_moment[-1] / venv.stats.weight - venv.stats.mean[-1] ** 2
+    assert raw_var < -venv.epsilon  # the case the floor exists for, reached with real episodes
+    assert venv.obs_rms.var[-1] == 0.0
+    assert np.isfinite(obs).all() and abs(obs[0, -1]) < 1e-3  # (x - mean) / sqrt(eps): the mean's rounding only
