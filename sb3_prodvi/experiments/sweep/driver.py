@@ -271,6 +271,8 @@ def _run_on_ray(ray: Any, todo: list[RunSpec], total: int, cpus_per_trial: float
     pending: dict[Any, tuple[str, Any]] = {}  # ref -> ("train", spec) or ("distill", key)
 
     def next_task() -> tuple[str, tuple | None, RunSpec] | None:
+        """("distill", key, run) for a distillation to start, ("train", key or None, run) for a run to
+        start (key None: it needs no distillation, e.g. no prior or resumed); None if all wait."""
         for i, s in enumerate(queue):
             key = _distill_key(s.config) if s.config.prior_k is not None and s.status() == "pending" else None
             if key is None or key in distilled:
@@ -289,12 +291,12 @@ def _run_on_ray(ray: Any, todo: list[RunSpec], total: int, cpus_per_trial: float
         slots = _slots(ray, cpus_per_trial, gpus_per_trial) + lookahead
         while len(pending) < slots and (task := next_task()) is not None:
             kind, key, spec = task
-            if kind == "distill":
+            failure = distilled.get(key) if key is not None else None
+            if kind == "distill" and key is not None:
                 distilling.add(key)
                 pending[distill.remote(asdict(spec.config), threads, expect)] = ("distill", key)
-            elif isinstance(distilled.get(key), Exception):
-                exc = distilled[key]
-                failed.append(_failure(spec.out, exc))
+            elif isinstance(failure, Exception):
+                failed.append(_failure(spec.out, failure))
                 if bar is not None:
                     bar.update(1)
             else:
