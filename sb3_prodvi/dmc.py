@@ -48,7 +48,7 @@ from sb3_prodvi.hyperparams import DMC
 from sb3_prodvi.registry import task_ids
 
 #: The paper's DMControl tasks (dog and humanoid domains), from the registry.
-PAPER_DMC_TASKS: tuple[str, ...] = task_ids("dmc")
+PAPER_DMC_TASKS: tuple[str, ...] = task_ids("dmc", in_paper=True)
 
 
 def _require_dmc() -> None:

@@ -36,7 +36,7 @@ from sb3_prodvi.registry import task_ids
 __all__ = ["PAPER_GYM_TASKS", "check_env_id", "check_supported_spaces", "dmc_observation_layout", "float32_observations", "make_env"]
 
 #: The paper's Gymnasium MuJoCo tasks.
-PAPER_GYM_TASKS: tuple[str, ...] = task_ids("gym")
+PAPER_GYM_TASKS: tuple[str, ...] = task_ids("gym", in_paper=True)
 
 
 def _check_gym_id(env_id: str) -> None:

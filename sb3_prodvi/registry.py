@@ -3,7 +3,10 @@
 Tasks (:data:`TASKS`): the env id, its suite (``gym`` | ``dmc``), the paper's reference scores
 (Gym only: DMControl is reported as raw return), which description builder of
 :mod:`sb3_prodvi.prior.describe` writes its Python class (``gym_mujoco`` | ``dmc``, as data) and
-its default budget (env steps of a paper run, :attr:`~sb3_prodvi.hyperparams.DomainSettings.default_budget`).
+its default budget (env steps of a paper run, :attr:`~sb3_prodvi.hyperparams.DomainSettings.default_budget`)
+and whether the paper has its cells (``in_paper``: priors, results). Only ``in_paper`` rows enter the
+``--tasks gym`` / ``dmc`` sets, the sweep presets and the report's Gym / DMC aggregates; any other row
+is run by naming it (``--tasks Swimmer-v5``) and reported apart (suite ``other``).
 ``envs.PAPER_GYM_TASKS``, ``dmc.PAPER_DMC_TASKS``, ``prior.describe.GYM_MUJOCO_ENVS``,
 ``scores.REFERENCE_SCORES``, the sweep's task sets and budgets and the zoo read this table.
 
@@ -11,7 +14,9 @@ Algorithms (:data:`ALGORITHMS`): the ``--algo`` / rl-zoo3 name, its family (``td
 the public class name at the package root; the class itself is ``getattr(sb3_prodvi, spec.public_name)``.
 
 To add a Gym task (say ``Swimmer-v5``): one :func:`gym_task` row below, its prior folder
-``priors/Swimmer-v5/1/`` and its entry in each ``zoo_configs/*.yml``.
+``priors/Swimmer-v5/1/`` and its entry in each ``zoo_configs/*.yml``; ``in_paper=True`` once it has
+the paper's cells (its priors and results), not before. A task or algorithm listed twice is refused
+at import.
 
 Imports only :mod:`sb3_prodvi.hyperparams` and the standard library, and names no module by
 string: ``prior/`` reads it without torch, and no import circle can form through it.
@@ -26,7 +31,8 @@ from typing import NamedTuple
 from sb3_prodvi.hyperparams import DMC, GYM, domain_defaults
 
 __all__ = ["ALGORITHMS", "FAMILIES", "SUITES", "TASKS", "AlgorithmSpec", "ReferenceScores", "TaskSpec", "algorithm",
-           "DEFAULT_ALGORITHM", "algorithm_names", "default_budget", "dmc_task", "gym_task", "task", "task_ids"]
+           "DEFAULT_ALGORITHM", "algorithm_names", "default_budget", "dmc_task", "gym_task", "refuse_duplicates", "task",
+           "task_ids"]
 
 SUITES = ("gym", "dmc")
 FAMILIES = ("td3", "sac")
@@ -50,6 +56,7 @@ class TaskSpec:
     scores: ReferenceScores | None  # None: reported as raw return (DMControl)
     describer: str  # the description builder of prior.describe: gym_mujoco | dmc
     default_budget: int  # env steps of a paper run
+    in_paper: bool = False  # the paper has its cells: in the task sets, presets and aggregates
 
     def __post_init__(self) -> None:
         if self.suite not in SUITES:
@@ -58,31 +65,40 @@ class TaskSpec:
             raise ValueError(f"task {self.env_id!r}: default_budget must be >= 1, got {self.default_budget}")
 
 
-def gym_task(env_id: str, random: float, deep_td3: float, deep_sac: float) -> TaskSpec:
+def gym_task(env_id: str, random: float, deep_td3: float, deep_sac: float, in_paper: bool = False) -> TaskSpec:
     """A Gymnasium MuJoCo task row: Deep-TD3/SAC-normalised scores, the Gym budget."""
-    return TaskSpec(env_id, "gym", ReferenceScores(random, deep_td3, deep_sac), "gym_mujoco", GYM.default_budget)
+    return TaskSpec(env_id, "gym", ReferenceScores(random, deep_td3, deep_sac), "gym_mujoco", GYM.default_budget,
+                    in_paper)
 
 
-def dmc_task(env_id: str) -> TaskSpec:
+def dmc_task(env_id: str, in_paper: bool = False) -> TaskSpec:
     """A DeepMind Control task row (``dm_control/<domain>-<task>-v0``): raw returns, the DMC budget."""
-    return TaskSpec(env_id, "dmc", None, "dmc", DMC.default_budget)
+    return TaskSpec(env_id, "dmc", None, "dmc", DMC.default_budget, in_paper)
 
 
-#: The paper's tasks, one row each.
+def refuse_duplicates(kind: str, names: list[str]) -> None:
+    """Raise a one-line ValueError naming every name listed more than once in a table."""
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ValueError(f"registry: {kind} listed more than once: {', '.join(twice)} (one row each)")
+
+
+#: The paper's tasks, one row each (a task of one's own: a row without ``in_paper``).
 TASKS: tuple[TaskSpec, ...] = (
-    gym_task("Ant-v5", random=-0.6, deep_td3=3908.0, deep_sac=5979.0),
-    gym_task("HalfCheetah-v5", random=-265.0, deep_td3=13528.0, deep_sac=14824.0),
-    gym_task("Hopper-v5", random=25.1, deep_td3=3009.0, deep_sac=2926.0),
-    gym_task("Humanoid-v5", random=92.2, deep_td3=2897.0, deep_sac=4958.0),
-    gym_task("Walker2d-v5", random=5.1, deep_td3=4831.0, deep_sac=3640.0),
-    dmc_task("dm_control/dog-stand-v0"),
-    dmc_task("dm_control/dog-walk-v0"),
-    dmc_task("dm_control/dog-trot-v0"),
-    dmc_task("dm_control/dog-run-v0"),
-    dmc_task("dm_control/humanoid-stand-v0"),
-    dmc_task("dm_control/humanoid-walk-v0"),
-    dmc_task("dm_control/humanoid-run-v0"),
+    gym_task("Ant-v5", random=-0.6, deep_td3=3908.0, deep_sac=5979.0, in_paper=True),
+    gym_task("HalfCheetah-v5", random=-265.0, deep_td3=13528.0, deep_sac=14824.0, in_paper=True),
+    gym_task("Hopper-v5", random=25.1, deep_td3=3009.0, deep_sac=2926.0, in_paper=True),
+    gym_task("Humanoid-v5", random=92.2, deep_td3=2897.0, deep_sac=4958.0, in_paper=True),
+    gym_task("Walker2d-v5", random=5.1, deep_td3=4831.0, deep_sac=3640.0, in_paper=True),
+    dmc_task("dm_control/dog-stand-v0", in_paper=True),
+    dmc_task("dm_control/dog-walk-v0", in_paper=True),
+    dmc_task("dm_control/dog-trot-v0", in_paper=True),
+    dmc_task("dm_control/dog-run-v0", in_paper=True),
+    dmc_task("dm_control/humanoid-stand-v0", in_paper=True),
+    dmc_task("dm_control/humanoid-walk-v0", in_paper=True),
+    dmc_task("dm_control/humanoid-run-v0", in_paper=True),
 )
+refuse_duplicates("tasks", [t.env_id for t in TASKS])
 
 
 @dataclass(frozen=True)
@@ -110,16 +126,19 @@ ALGORITHMS: tuple[AlgorithmSpec, ...] = (
     AlgorithmSpec("deep_td3", "td3", "DeepTD3"),
     AlgorithmSpec("deep_sac", "sac", "DeepSAC"),
 )
+refuse_duplicates("algorithms", [a.name for a in ALGORITHMS])
+refuse_duplicates("algorithm classes", [a.public_name for a in ALGORITHMS])
 
 #: The algorithm a command runs when none is named (``prodvi train``, ``TrainConfig``, ``prodvi zoo``).
 DEFAULT_ALGORITHM = ALGORITHMS[0].name
 
 
-def task_ids(suite: str | None = None, describer: str | None = None) -> tuple[str, ...]:
-    """The ids of :data:`TASKS`, in table order; only those of ``suite`` / ``describer`` when given."""
+def task_ids(suite: str | None = None, describer: str | None = None, in_paper: bool | None = None) -> tuple[str, ...]:
+    """The ids of :data:`TASKS`, in table order; only those of ``suite`` / ``describer`` / ``in_paper`` when given."""
     if suite is not None and suite not in SUITES:
         raise ValueError(f"suite must be one of {', '.join(SUITES)}, got {suite!r}")
-    return tuple(t.env_id for t in TASKS if suite in (None, t.suite) and describer in (None, t.describer))
+    return tuple(t.env_id for t in TASKS
+                 if suite in (None, t.suite) and describer in (None, t.describer) and in_paper in (None, t.in_paper))
 
 
 def task(env_id: str) -> TaskSpec | None:

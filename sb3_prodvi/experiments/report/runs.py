@@ -56,10 +56,13 @@ def derive_variant(config: dict[str, Any]) -> str:
 
 
 def suite_of(env_id: str) -> str:
-    """The registry's suite of a task (``gym`` | ``dmc``); for a task outside it ``dmc`` for a
-    ``dm_control/...`` id (raw returns), else ``other``."""
+    """The registry's suite of a task (``gym`` | ``dmc``), but ``other`` (raw returns, reported apart
+    from the paper's aggregates) for a row without ``in_paper``; for a task outside the registry ``dmc``
+    for a ``dm_control/...`` id (raw returns), else ``other``."""
     spec = task(env_id)
-    return spec.suite if spec is not None else "dmc" if is_dmc_id(env_id) else "other"
+    if spec is not None:
+        return spec.suite if spec.in_paper else "other"
+    return "dmc" if is_dmc_id(env_id) else "other"
 
 
 @dataclass

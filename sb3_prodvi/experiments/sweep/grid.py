@@ -21,8 +21,8 @@ from sb3_prodvi.experiments.run.train import TrainConfig
 
 __all__ = ["PRESETS", "RunSpec", "TASK_SETS", "parse_variant", "plan", "run_status", "unextendable_steps"]
 
-#: ``--tasks gym`` / ``dmc``: the registry's tasks of that suite
-TASK_SETS: dict[str, tuple[str, ...]] = {suite: registry.task_ids(suite) for suite in registry.SUITES}
+#: ``--tasks gym`` / ``dmc``: the registry's tasks of that suite that the paper has (``in_paper``)
+TASK_SETS: dict[str, tuple[str, ...]] = {suite: registry.task_ids(suite, in_paper=True) for suite in registry.SUITES}
 _MAIN = "noaux,noaux+prodvi,backbone,backbone+prodvi"
 _SENSITIVITY = ",".join([f"backbone+prodvi[n={n}000000,shrink_alpha=1]" for n in (1, 3, 5, 7, 10)]
                         + [f"backbone+prodvi[n=7000000,shrink_alpha={a}]" for a in ("0.8", "0.5", "0.2")])
