@@ -193,6 +193,17 @@ class StudySettings:
 
 
 @dataclass(frozen=True)
+class StorageSettings:
+    """Runs whose ``--out`` is a storage URL (:mod:`sb3_prodvi.experiments.run.storage`): retries and leases."""
+
+    attempts: int = 5  # tries of one storage operation before the run stops (its last committed unit stands)
+    backoff_s: float = 0.5  # the wait after the first failed try, doubled after each further one
+    max_backoff_s: float = 20.0  # the longest wait between two tries
+    lease_s: float = 120.0  # a run's lease.json expires this long after its last renewal
+    renew_s: float = 30.0  # the worker renews its lease this often (well inside lease_s)
+
+
+@dataclass(frozen=True)
 class RuntimeSettings:
     """Process settings that the ``prodvi`` command applies (importing the library changes nothing)."""
 
@@ -216,6 +227,7 @@ LLM = LLMClientSettings()
 PROTOCOL = RunProtocolSettings()
 STUDY = StudySettings()
 RUNTIME = RuntimeSettings()
+STORAGE = StorageSettings()
 GYM = DomainSettings(aux_coef=10.0, norm_queue_size=200, action_repeat=1, default_budget=1_000_000)
 DMC = DomainSettings(aux_coef=2.0, norm_queue_size=400, action_repeat=2, default_budget=500_000)
 

@@ -260,8 +260,9 @@ def restore_run_state(checkpoint: Checkpoint, model: Any, eval_env: Any = None) 
     return restored
 
 
-def checkpoint_at_rollout_start(out: Path, eval_env: Any) -> Any:
-    """A callback that writes the checkpoint at the start of the rollout after each evaluation."""
+def checkpoint_at_rollout_start(out: Path, eval_env: Any, on_saved: Callable[[int], Any] | None = None) -> Any:
+    """A callback that writes the checkpoint at the start of the rollout after each evaluation, then
+    calls ``on_saved(step)`` (a run at a storage URL commits it there)."""
     from stable_baselines3.common.callbacks import BaseCallback
 
     class CheckpointAtRolloutStart(BaseCallback):
@@ -271,6 +272,8 @@ def checkpoint_at_rollout_start(out: Path, eval_env: Any) -> Any:
             if self.due:
                 save_checkpoint(self.model, out, eval_env)
                 self.due = False
+                if on_saved is not None:
+                    on_saved(int(self.model.num_timesteps))
 
         def _on_step(self) -> bool:
             return True

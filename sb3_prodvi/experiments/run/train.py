@@ -156,11 +156,35 @@ def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0,
     ``cfg.steps`` steps in total (every other setting must equal the saved ``config.json``).
     The envs are closed on every way out.
     """
-    from sb3_prodvi.experiments.run import checkpoint as ckpt
     from sb3_prodvi.experiments.run.validate import validate_config
 
     validate_config(cfg)  # every setting, before anything is built or written
-    out = Path(cfg.out) if cfg.out else None
+    from sb3_prodvi.experiments.run.storage import is_url
+
+    if is_url(cfg.out):
+        return _run_in_storage(cfg, progress_bar, verbose, resume)
+    return _run_training(cfg, Path(cfg.out) if cfg.out else None, progress_bar, verbose, resume)
+
+
+def _run_in_storage(cfg: TrainConfig, progress_bar: bool, verbose: int, resume: bool,
+                    mirror: Any = None) -> dict[str, Any]:
+    """A run at a storage URL (:mod:`sb3_prodvi.experiments.run.remote`): trained in scratch, each
+    checkpoint and the end committed as one unit; ``mirror``: the caller's (a sweep worker's, with its lease)."""
+    from sb3_prodvi.experiments.run.remote import RunMirror
+
+    mirror = mirror or RunMirror(str(cfg.out))
+    mirror.prepare(resume)
+    result = _run_training(cfg, mirror.folder, progress_bar, verbose, resume, on_checkpoint=mirror.commit)
+    mirror.commit(result["steps"])  # result.json in too: the run is done once this pointer is written
+    mirror.clean()
+    return result
+
+
+def _run_training(cfg: TrainConfig, out: Path | None, progress_bar: bool, verbose: int, resume: bool,
+                  on_checkpoint: Any = None) -> dict[str, Any]:
+    """:func:`run_training` in the local folder ``out``; ``on_checkpoint(step)`` after each checkpoint."""
+    from sb3_prodvi.experiments.run import checkpoint as ckpt
+
     ckpt.check_out_dir(out, resume)
     found = _open_checkpoint_to_resume(cfg, out) if resume else None
     start = found.step if found is not None else 0
@@ -170,11 +194,11 @@ def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0,
         model = _restore_model(cfg, env, eval_env, found, out, verbose) if found is not None else \
             algorithm_class(cfg.algo)("MlpPolicy", env, seed=cfg.seed, device=cfg.device, verbose=verbose,
                                       **model_kwargs(cfg))
-        evaluation, checkpoint = _callbacks(cfg, out, eval_env, start, found, closing)
+        evaluation, checkpoint = _callbacks(cfg, out, eval_env, start, found, closing, on_checkpoint)
         seconds = _learn(model, cfg, out, start, resume, evaluation, checkpoint, progress_bar)
         mean, std = _final_evaluation(model, env, eval_env, evaluation, cfg, out)
         if out is not None and cfg.steps > start:  # after the final evaluation, so its history holds that one too
-            ckpt.save_checkpoint(model, out, eval_env)
+            ckpt.save_checkpoint(model, out, eval_env)  # committed with result.json by the caller (a URL --out)
         result = _result(cfg, model, mean, std, seconds, start, resume)
     if out is not None:
         atomic_text(out / "result.json", json.dumps(result, indent=2))
@@ -234,7 +258,7 @@ def _restore_model(cfg: TrainConfig, env: Any, eval_env: Any, found: Any, out: P
 
 
 def _callbacks(cfg: TrainConfig, out: Path | None, eval_env: Any, start: int, found: Any,
-               closing: contextlib.ExitStack) -> tuple[Any, Any]:
+               closing: contextlib.ExitStack, on_checkpoint: Any = None) -> tuple[Any, Any]:
     """SB3's ``EvalCallback`` (on the evaluation grid, its history restored at a resume) and,
     with ``out``, the checkpoint writer."""
     from stable_baselines3.common.callbacks import EvalCallback
@@ -243,7 +267,7 @@ def _callbacks(cfg: TrainConfig, out: Path | None, eval_env: Any, start: int, fo
 
     # EvalCallback needs a log_path: out/<scratch>, moved into out/ after each evaluation, or a temporary one
     log_root = out / ckpt.EVAL_SCRATCH if out is not None else Path(closing.enter_context(tempfile.TemporaryDirectory()))
-    checkpoint = ckpt.checkpoint_at_rollout_start(out, eval_env) if out is not None else None
+    checkpoint = ckpt.checkpoint_at_rollout_start(out, eval_env, on_checkpoint) if out is not None else None
     evaluation = EvalCallback(
         eval_env,
         eval_freq=max(1, min(cfg.eval_freq, cfg.steps)),

@@ -65,7 +65,12 @@ def device_problem(device: str, here: bool = True) -> str | None:
 
 def check_out_path(out: str | Path, flag: str = "--out", what: str = "folder") -> None:
     """Refuse an output folder that is a file, or lies under a file (``FILE/run``), or whose
-    nearest existing folder cannot be written: nothing is created."""
+    nearest existing folder cannot be written: nothing is created. A storage URL is probed where it
+    is opened (:func:`sb3_prodvi.experiments.run.storage.open_store`)."""
+    from sb3_prodvi.experiments.run.storage import is_url
+
+    if is_url(out):
+        return
     path = Path(out)
     if path.exists() and not path.is_dir():
         raise ValueError(f"{flag} {out} is a file, not a {what}")
