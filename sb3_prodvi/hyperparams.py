@@ -137,7 +137,10 @@ class SandboxSettings:
     """
 
     sandbox_timeout_s: float = 60.0  # wall clock of one worker request (one chunk of rows)
+    startup_timeout_s: float = 60.0  # a worker's interpreter start and numpy import (trusted, slow on a loaded machine)
     memory_mb: int = 2048  # RLIMIT_DATA of each worker
+    max_open_files: int = 64  # RLIMIT_NOFILE of each worker
+    stop_after_timeouts: int = 2  # a program that hangs this often in one batch is sent nothing more
     max_failure_rate: float = 0.01  # a batch with more failed rows than this rejects the prior
     check_n: int = 10_000  # random transitions of `prodvi check` and of a repair round's check
     probe_size: int = 32  # rows of the first call that decides batched vs per-sample mode
@@ -148,6 +151,9 @@ class SandboxSettings:
 
     def __post_init__(self) -> None:
         _require(self.sandbox_timeout_s > 0, f"sandbox_timeout_s must be > 0, got {self.sandbox_timeout_s}")
+        _require(self.startup_timeout_s > 0, f"startup_timeout_s must be > 0, got {self.startup_timeout_s}")
+        _require(self.max_open_files >= 16, f"max_open_files must be >= 16, got {self.max_open_files}")
+        _require(self.stop_after_timeouts >= 1, f"stop_after_timeouts must be >= 1, got {self.stop_after_timeouts}")
         _require(self.memory_mb >= 64, f"memory_mb must be >= 64, got {self.memory_mb}")
         _require(0.0 <= self.max_failure_rate < 1.0, f"max_failure_rate must be in [0, 1), got {self.max_failure_rate}")
         _require(self.check_n >= 1 and self.probe_size >= 1, "check_n and probe_size must be >= 1")

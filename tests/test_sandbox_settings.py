@@ -87,3 +87,22 @@ def test_the_probes_whole_batch_call_gets_probe_size_rows(probe_size):
         obs, act = sb.random_inputs(1, seed=3)
         res = sb.evaluate(obs, act, mode="sample", check=False)
     assert res.ok.all() and res.next_obs[0, 0] == probe_size, res.errors
+
+
+IDENTITY = ("import numpy as np\n\ndef do_simulation(observation, action):\n"
+            "    return np.asarray(observation, dtype=np.float64)\n")
+
+
+def test_the_workers_open_file_limit_and_startup_wait_are_settings_fields():
+    """Every limit of the sandbox is a field of SandboxSettings: the open-file limit each worker
+    reports (its own getrlimit) is ``max_open_files``, a number other than the default included."""
+    default = check_prior(IDENTITY, obs_dim=OBS, act_dim=ACT, n=1, settings=ONE_ROW_PROBE)
+    assert default.ok and default.protections["rlimit_nofile"] == SANDBOX.max_open_files == 64
+    fewer = check_prior(IDENTITY, obs_dim=OBS, act_dim=ACT, n=1,
+                        settings=dataclasses.replace(ONE_ROW_PROBE, max_open_files=40, startup_timeout_s=120.0))
+    assert fewer.ok and fewer.protections["rlimit_nofile"] == 40, fewer.format()
+    for bad, message in [({"max_open_files": 3}, "max_open_files must be >= 16"),
+                         ({"startup_timeout_s": 0}, "startup_timeout_s must be > 0"),
+                         ({"stop_after_timeouts": 0}, "stop_after_timeouts must be >= 1")]:
+        with pytest.raises(ValueError, match=message):
+            dataclasses.replace(SANDBOX, **bad)

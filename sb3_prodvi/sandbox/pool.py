@@ -54,7 +54,6 @@ __all__ = ["EvalResult", "PriorRejected", "PriorSandbox", "WorkerPool", "run_chu
 CHUNK_BYTES = 16 << 20  # a chunk: shared memory per request slot; Hopper: the 65,536-row cap, Humanoid: 2.9k rows
 MAX_CHUNK_ROWS = 65_536
 _SAMPLE_CHUNK_ROWS = 16  # smallest per-sample chunk: several chunks per worker balance the load
-_STOP_AFTER_TIMEOUTS = 2  # a program that hangs twice is not given more chances
 # batch results must equal per-sample ones up to floating-point reassociation
 _BATCH_RTOL, _BATCH_ATOL = 1e-7, 1e-9
 
@@ -153,7 +152,8 @@ class WorkerPool:
         return WorkerConfig(
             source=self.source, obs_dim=self.obs_dim, act_dim=self.act_dim, capacity=self.capacity,
             timeout=s.sandbox_timeout_s, memory_mb=s.memory_mb, scratch_dir=self.scratch_dir,
-            guards=s.in_process_guards, drop_privileges=s.privilege_drop, landlock=s.landlock)
+            guards=s.in_process_guards, drop_privileges=s.privilege_drop, landlock=s.landlock,
+            startup_timeout=s.startup_timeout_s, max_open_files=s.max_open_files)
 
 
 def pool_size(n_workers: int | None, capacity: int, mode: str, n_rows: int) -> int:
@@ -167,7 +167,7 @@ def run_chunks(pool: WorkerPool, obs: np.ndarray, act: np.ndarray, mode: str, n_
     """Spread row chunks over ``n_pool`` workers of ``pool``, two requests in flight per worker.
 
     A worker that fails (timeout, crash, protocol) loses its oldest chunk (NaN rows, one error
-    line); its other chunks are run again elsewhere. After two timeouts nothing more is sent.
+    line); its other chunks are run again elsewhere. After ``settings.stop_after_timeouts`` timeouts nothing more is sent.
     """
     n = len(obs)
     if mode == "batch":
@@ -195,7 +195,7 @@ def run_chunks(pool: WorkerPool, obs: np.ndarray, act: np.ndarray, mode: str, n_
     while True:
         for i in range(n_pool):
             w = workers[i]
-            if not todo or timeouts >= _STOP_AFTER_TIMEOUTS:
+            if not todo or timeouts >= pool.settings.stop_after_timeouts:
                 break
             if w is not None and w.in_flight and pool.worn_out(w):
                 continue  # drain it; it is replaced once idle

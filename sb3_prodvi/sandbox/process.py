@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sb3_prodvi.hyperparams import SANDBOX
 from sb3_prodvi.sandbox import worker as _worker
 
 WORKER_SCRIPT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "worker.py")
@@ -34,8 +35,6 @@ WORKER_ENV = {
     "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
     "GLIBC_TUNABLES": "glibc.malloc.mmap_threshold=33554432:glibc.malloc.trim_threshold=134217728",
 }
-_MAX_OPEN_FILES = 64
-_STARTUP_SECONDS = 60.0
 SLOTS = 2  # requests in flight per worker: the parent copies one slot while the worker computes
 
 
@@ -62,6 +61,8 @@ class WorkerConfig:
     drop_privileges: bool = True  # run as `nobody` when started as root (test-only switch)
     landlock: bool = True
     isolate_network: bool = True
+    startup_timeout: float = SANDBOX.startup_timeout_s  # interpreter start and numpy import
+    max_open_files: int = SANDBOX.max_open_files  # RLIMIT_NOFILE
 
     @property
     def cpu_seconds(self) -> int:
@@ -79,7 +80,7 @@ def nobody_ids() -> tuple[int, int]:
         return 65534, 65534
 
 
-def _preexec(memory_bytes: int, cpu_seconds: int):
+def _preexec(memory_bytes: int, cpu_seconds: int, max_open_files: int):
     """Runs in the child between fork and exec: limits that must hold from the first byte.
 
     Only setrlimit calls: code between fork and exec must stay trivial when the parent has
@@ -89,7 +90,7 @@ def _preexec(memory_bytes: int, cpu_seconds: int):
     limits = [(resource.RLIMIT_CORE, 0), (resource.RLIMIT_CPU, cpu_seconds),
               # RLIMIT_DATA, not RLIMIT_AS: numpy/OpenBLAS reserve large virtual ranges
               (resource.RLIMIT_DATA, memory_bytes), (resource.RLIMIT_FSIZE, 0),
-              (resource.RLIMIT_NOFILE, _MAX_OPEN_FILES)]
+              (resource.RLIMIT_NOFILE, max_open_files)]
 
     def apply() -> None:
         for which, value in limits:
@@ -213,7 +214,7 @@ class WorkerProcess:
                 argv, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                 env=dict(WORKER_ENV), cwd=cfg.scratch_dir, pass_fds=(req_r, resp_w, self._shm_fd),
                 start_new_session=True, close_fds=True,
-                preexec_fn=_preexec(cfg.memory_mb << 20, cfg.cpu_seconds),
+                preexec_fn=_preexec(cfg.memory_mb << 20, cfg.cpu_seconds, cfg.max_open_files),
             )
         finally:
             os.close(req_r)
@@ -222,7 +223,7 @@ class WorkerProcess:
         os.set_blocking(self.proc.stderr.fileno(), False)
         # interpreter start and numpy import (trusted code, slow on a loaded machine) get a
         # generous allowance; the program's own loading gets the normal timeout
-        self._recv(time.monotonic() + max(_STARTUP_SECONDS, cfg.timeout))
+        self._recv(time.monotonic() + max(cfg.startup_timeout, cfg.timeout))
         drop = os.geteuid() == 0 and cfg.drop_privileges
         uid, gid = nobody_ids()
         self._send({
