@@ -12,7 +12,8 @@ from torch.distributions import Normal
 
 from sb3_prodvi.common.algorithm import frozen_parameters
 from sb3_prodvi.common.networks import ObservationDecoder, StateActionEncoder, ValueHead
-from sb3_prodvi.hyperparams import GYM, OPTIM, TD3 as TD3_HP, VALUE
+from sb3_prodvi.hyperparams import GYM, OPTIM, VALUE
+from sb3_prodvi.hyperparams import TD3 as TD3_HP
 
 OBS_DIM, ACT_DIM = 11, 3  # Hopper-v5
 
@@ -106,7 +107,8 @@ class BareTD3(BareLoop):
             self.n_updates += 1
             obs, act, next_obs, rew, done = self.data.sample(self.batch)
             with th.no_grad():
-                noise = (th.randn_like(act) * TD3_HP.target_policy_noise).clamp(-TD3_HP.target_noise_clip, TD3_HP.target_noise_clip)
+                clip = TD3_HP.target_noise_clip
+                noise = (th.randn_like(act) * TD3_HP.target_policy_noise).clamp(-clip, clip)
                 next_act = (self.actor_target(next_obs) + noise).clamp(-1, 1)
                 tq1, tq2, _ = self.critic_target(next_obs, next_act)
                 target_q = rew + (1 - done) * VALUE.gamma * th.min(tq1, tq2)

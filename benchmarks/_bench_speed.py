@@ -11,12 +11,13 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from functools import partial
 
 import numpy as np
 import torch as th
 import torch.nn.functional as F
-
 from _bench_utils import Rates, timed
+
 from sb3_prodvi.common.networks import ObservationDecoder, StateActionEncoder
 from sb3_prodvi.hyperparams import PRODVI
 
@@ -27,7 +28,7 @@ def alternate_many(rounds: int, units: int, sides: dict[str, Callable[[int], obj
     rates = {n: Rates() for n in names}
     for i in range(rounds):
         for name in names[i % len(names):] + names[:i % len(names)]:
-            wall, cpu = timed(lambda: sides[name](units))
+            wall, cpu = timed(partial(sides[name], units))
             rates[name].wall.append(units / wall)
             rates[name].cpu.append(units / max(cpu, 1e-9))
     return rates

@@ -19,6 +19,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
+from functools import partial
 from pathlib import Path
 
 RESULTS = Path(__file__).with_name("RESULTS.md")
@@ -60,7 +61,7 @@ def alternate(
     for i in range(rounds):
         order = ("ours", "reference") if i % 2 == 0 else ("reference", "ours")
         for name in order:
-            wall, cpu = timed(lambda: sides[name](units_per_round))
+            wall, cpu = timed(partial(sides[name], units_per_round))
             rates[name].wall.append(units_per_round / wall)
             rates[name].cpu.append(units_per_round / max(cpu, 1e-9))
     return rates["ours"], rates["reference"]
@@ -91,7 +92,7 @@ def ratio_row(name: str, unit: str, ours: Rates, ref: Rates, target: str) -> Row
 
 def spread(rates: Rates) -> str:
     """Range of the per-round CPU rates and the wall-clock median, for the detail lines."""
-    return f"CPU {min(rates.cpu):.2f}–{max(rates.cpu):.2f}, wall median {rates.median_wall:.2f}"
+    return f"CPU {min(rates.cpu):.2f}-{max(rates.cpu):.2f}, wall median {rates.median_wall:.2f}"
 
 
 def format_table(rows: list[Row]) -> str:

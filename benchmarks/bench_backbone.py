@@ -4,7 +4,7 @@ Ratios, each measured side by side in one run (alternating rounds, medians; see
 ``_bench_utils``), on Hopper-v5-sized problems (obs 11, action 3):
 
 1. ProDVITD3 gradient updates/s ÷ a bare, CleanRL-style PyTorch TD3 loop on the *same* modules
-   (``StateActionEncoder``, 2 × ``ValueHead``, ``ObservationDecoder``, a 3-Linear tanh actor,
+   (``StateActionEncoder``, 2 x ``ValueHead``, ``ObservationDecoder``, a 3-Linear tanh actor,
    AdamW) and the same math (target noise + twin min, Huber on both heads + aux MSE,
    per-component grad clip, policy delay 2, hard target copy every 250), sampling by
    ``torch.randint`` from preallocated tensors. Ours is ``model.train()`` on a pre-filled
@@ -41,6 +41,7 @@ import os
 import sys
 import time
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -48,15 +49,23 @@ import torch as th
 from gymnasium import spaces
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _bench_utils import (  # noqa: E402
-    Rates, Row, alternate, format_table, machine_description, ratio_row, spread, timed, write_section,
+from _bare_loops import ACT_DIM, OBS_DIM, BareLoop, BareSAC, BareTD3
+from _bench_speed import PretrainSides, alternate_many, log, matmul_peak, with_threads
+from _bench_utils import (
+    Rates,
+    Row,
+    alternate,
+    format_table,
+    machine_description,
+    ratio_row,
+    spread,
+    timed,
+    write_section,
 )
 
-from _bare_loops import ACT_DIM, OBS_DIM, BareLoop, BareSAC, BareTD3  # noqa: E402
-from _bench_speed import PretrainSides, alternate_many, log, matmul_peak, with_threads  # noqa: E402
-from sb3_prodvi.common.buffers import LAPReplayBuffer  # noqa: E402
-from sb3_prodvi.envs import make_env  # noqa: E402
-from sb3_prodvi.hyperparams import LAP  # noqa: E402
+from sb3_prodvi.common.buffers import LAPReplayBuffer
+from sb3_prodvi.envs import make_env
+from sb3_prodvi.hyperparams import LAP
 
 ENV_ID = "Hopper-v5"
 SECTION = "## bench_backbone"
@@ -90,7 +99,7 @@ MODES = {
 # --- the measurements ------------------------------------------------------------------------
 
 
-def prefilled_model(cls: type, cfg: BenchConfig, seed: int, compile: bool = False):  # noqa: A002
+def prefilled_model(cls: type, cfg: BenchConfig, seed: int, compile: bool = False):
     """A ProDVITD3/ProDVISAC on Hopper-v5 whose LAP buffer holds ``learning_starts`` real transitions."""
     model = cls("MlpPolicy", make_env(ENV_ID, seed=seed), learning_starts=cfg.learning_starts, batch_size=cfg.batch,
                 policy_kwargs=dict(hidden_dim=cfg.hidden, z_dim=cfg.hidden), seed=seed, device="cpu", compile=compile)
@@ -205,12 +214,13 @@ def speed_rows(cfg: BenchConfig, seed: int, rows: dict, details: dict) -> None:
         started = time.perf_counter()
         compiled.train(gradient_steps=cfg.warmup, batch_size=cfg.batch)  # compiles (cold)
         cold = time.perf_counter() - started
-        sides = {"eager": lambda n: eager.train(gradient_steps=n, batch_size=cfg.batch),
-                 "compiled": lambda n: compiled.train(gradient_steps=n, batch_size=cfg.batch), "today": today.run}
+        sides = {"eager": partial(eager.train, batch_size=cfg.batch),
+                 "compiled": partial(compiled.train, batch_size=cfg.batch), "today": today.run}
         for side in sides.values():
             side(cfg.warmup)
         r = alternate_many(cfg.rounds, units, sides)
-        rows[5 + 2 * i] = ratio_row(f"{name} updates/s (eager) ÷ today's eager loop", "upd/s", r["eager"], r["today"], ">= 1.15")
+        rows[5 + 2 * i] = ratio_row(f"{name} updates/s (eager) ÷ today's eager loop", "upd/s", r["eager"], r["today"],
+                                    ">= 1.15")
         rows[6 + 2 * i] = ratio_row(f"{name} updates/s (compile=True) ÷ today's eager loop", "upd/s", r["compiled"],
                                     r["today"], ">= 1.4")
         flops = flops_per_update(eager, cfg.batch)
@@ -227,7 +237,7 @@ def speed_rows(cfg: BenchConfig, seed: int, rows: dict, details: dict) -> None:
         # short: on a loaded 2-core machine a second thread can be many times slower
         t = alternate_many(3, max(4, units // 4), {"1": with_threads(1, sides["eager"]), "2": with_threads(2, sides["eager"])})
         details[6 + 2 * i] = f"{name} update threads: 1 thread {spread(t['1'])}; 2 threads {spread(t['2'])} (updates/s)"
-        del eager, compiled
+        del eager, compiled, sides, t
 
     log("(9) ProDVISAC vs SB3 SAC env steps")
     ours, ref, ours_flops, ref_flops = env_steps_vs_sb3(cfg, seed, sac=True)
@@ -320,7 +330,7 @@ NOTES = """\
   Same numerics: `tests/test_update_numerics.py` (100 updates vs a frozen copy of the old update).
 * Threads (details 6 and 8, 11): the same eager update / pretraining loop alternating 1 and 2
   torch threads; with 2 threads CPU time also counts the second thread, so compare the wall rates.
-* FLOP/s: FLOPs of one update (torch FlopCounterMode) × updates per CPU second, beside a 450x450
+* FLOP/s: FLOPs of one update (torch FlopCounterMode) x updates per CPU second, beside a 450x450
   float32 matmul timed in the same run."""
 
 

@@ -26,7 +26,6 @@ import time
 from datetime import datetime, timezone
 
 import numpy as np
-
 from _bench_utils import RESULTS, write_section  # benchmarks/ is the script dir
 
 from sb3_prodvi.envs import make_env
@@ -101,7 +100,7 @@ def run(task: str, rounds: int, steps: int, seed: int = 0) -> dict:
         "stack_sps_cpu": total / stack_sum[1],
         "ratio_wall": raw_sum[0] / stack_sum[0],
         "ratio": raw_sum[1] / stack_sum[1],
-        "median_round_ratio": statistics.median(r[1] / s[1] for r, s in zip(raw_times, stack_times)),
+        "median_round_ratio": statistics.median(r[1] / s[1] for r, s in zip(raw_times, stack_times, strict=True)),
         "load": os.getloadavg()[0],
     }
 

@@ -38,7 +38,6 @@ import time
 from contextlib import redirect_stdout
 
 import numpy as np
-
 from _bench_utils import RESULTS, write_section  # benchmarks/ is the script dir
 
 from sb3_prodvi.hyperparams import NETWORK, PRODVI

@@ -24,7 +24,7 @@ import sys
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(__file__))
-from _bench_utils import machine_description, write_section  # noqa: E402
+from _bench_utils import machine_description, write_section
 
 TASKS = ["Ant-v5", "HalfCheetah-v5", "Hopper-v5", "Humanoid-v5", "Walker2d-v5",
          "dm_control/dog-run-v0", "dm_control/humanoid-run-v0"]

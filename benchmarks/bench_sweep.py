@@ -22,7 +22,7 @@ import time
 from dataclasses import replace
 
 sys.path.insert(0, os.path.dirname(__file__))
-from _bench_utils import machine_description, write_section  # noqa: E402
+from _bench_utils import machine_description, write_section
 
 
 def _direct_trial(cfg) -> None:
