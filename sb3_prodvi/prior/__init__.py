@@ -1,4 +1,4 @@
-"""Stage 1 of the prior pipeline: what the LLM sees and writes (SPEC §3.1–3.4). No torch.
+"""Stage 1 of the prior pipeline: what the LLM sees and writes (docs/method.rst, 'Prior generation'). No torch.
 
 * :mod:`~sb3_prodvi.prior.describe` — env → Python-class description (helpers:
   ``_class_text``, ``_mj_format``, ``_dmc_describe``);

@@ -94,44 +94,45 @@ def _dof_labels(model, dofs, what: str) -> list[str]:
     return labels
 
 
+# observation keys whose labels do not depend on the model
+_FIXED_LABELS: dict[str, list[str]] = {
+    "torso_pelvis_height": ["height (world z) of body 'torso' (m)", "height (world z) of body 'pelvis' (m)"],
+    "z_projection": [f"world-z axis component {c} of the frame of body '{b}'"
+                     for b in ("skull", "torso", "pelvis") for c in ("zx", "zy", "zz")],
+    "torso_com_velocity": [f"torso linear velocity (sensor 'torso_linvel') in the torso frame, {a} (m/s)" for a in _XYZ],
+    "ball_state": ([f"ball position relative to the head, head frame {a} (m)" for a in _XYZ]
+                   + [f"ball velocity relative to the head, head frame {a} (m/s)" for a in _XYZ]),
+    "target_position": [f"target position relative to the head, head frame {a} (m)" for a in _XYZ],
+    "head_height": ["height (world z) of body 'head' (m)"],
+    "extremities": [f"position of body '{side}{limb}' relative to the torso, torso frame {a} (m)"
+                    for side in ("left_", "right_") for limb in ("hand", "foot") for a in _XYZ],
+    "torso_vertical": [f"world-z axis component {c} of the frame of body 'torso'" for c in ("zx", "zy", "zz")],
+    "com_velocity": [f"centre-of-mass linear velocity (sensor 'torso_subtreelinvel'), world {a} (m/s)" for a in _XYZ],
+}
+
+# observation keys that concatenate named sensors
+_SENSOR_KEYS: dict[str, list[str]] = {
+    "inertial_sensors": ["accelerometer", "velocimeter", "gyro"],
+    "foot_forces": ["foot_L", "foot_R", "hand_L", "hand_R"],
+    "touch_sensors": ["palm_L", "palm_R", "sole_L", "sole_R"],
+}
+
+
 def _labels_for_key(domain: str, key: str, physics, size: int) -> list[str]:
     """Labels of one observation key, following the dm_control.suite source of that key."""
     m = physics.model
+    if key in _FIXED_LABELS:
+        return list(_FIXED_LABELS[key])
+    if key in _SENSOR_KEYS:
+        return _sensor_labels(m, _SENSOR_KEYS[key])
     if key == "joint_angles":
         joints = _hinge_joints(m) if domain == "dog" else _names(m, "joint", range(1, m.njnt))
         return [f"angle of hinge joint '{j}' (rad)" for j in joints]
     if key in ("joint_velocites", "joint_velocities"):  # dog's key is misspelled upstream
         return [f"angular velocity of hinge joint '{j}' (rad/s)" for j in _hinge_joints(m)]
-    if key == "torso_pelvis_height":
-        return ["height (world z) of body 'torso' (m)", "height (world z) of body 'pelvis' (m)"]
-    if key == "z_projection":
-        return [f"world-z axis component {c} of the frame of body '{b}'"
-                for b in ("skull", "torso", "pelvis") for c in ("zx", "zy", "zz")]
-    if key == "torso_com_velocity":
-        return [f"torso linear velocity (sensor 'torso_linvel') in the torso frame, {a} (m/s)" for a in _XYZ]
-    if key == "inertial_sensors":
-        return _sensor_labels(m, ["accelerometer", "velocimeter", "gyro"])
-    if key == "foot_forces":
-        return _sensor_labels(m, ["foot_L", "foot_R", "hand_L", "hand_R"])
-    if key == "touch_sensors":
-        return _sensor_labels(m, ["palm_L", "palm_R", "sole_L", "sole_R"])
     if key == "actuator_state":
         owner = {int(m.actuator_actadr[a]): m.id2name(a, "actuator") for a in range(m.nu) if m.actuator_actadr[a] >= 0}
         return [f"activation state of actuator '{owner.get(i, i)}'" for i in range(m.na)]
-    if key == "ball_state":
-        return ([f"ball position relative to the head, head frame {a} (m)" for a in _XYZ]
-                + [f"ball velocity relative to the head, head frame {a} (m/s)" for a in _XYZ])
-    if key == "target_position":
-        return [f"target position relative to the head, head frame {a} (m)" for a in _XYZ]
-    if key == "head_height":
-        return ["height (world z) of body 'head' (m)"]
-    if key == "extremities":
-        return [f"position of body '{side}{limb}' relative to the torso, torso frame {a} (m)"
-                for side in ("left_", "right_") for limb in ("hand", "foot") for a in _XYZ]
-    if key == "torso_vertical":
-        return [f"world-z axis component {c} of the frame of body 'torso'" for c in ("zx", "zy", "zz")]
-    if key == "com_velocity":
-        return [f"centre-of-mass linear velocity (sensor 'torso_subtreelinvel'), world {a} (m/s)" for a in _XYZ]
     if key == "velocity" and size == m.nv:
         return _dof_labels(m, range(m.nv), "velocity")
     if key == "position" and size == m.nq:
@@ -143,7 +144,10 @@ def describe_dmc(env_id: str) -> EnvDescription:
     """The :class:`~sb3_prodvi.prior.describe.EnvDescription` of a DMC domain or task id."""
     from dm_control import suite
 
-    domain, task = parse_dmc_id(env_id)
+    parsed = parse_dmc_id(env_id)
+    if parsed is None:
+        raise ValueError(f"{env_id!r} is not a DMControl domain or task id (e.g. 'dog', 'dog-run', 'dm_control/dog-run-v0')")
+    domain, task = parsed
     task = task or _DEFAULT_TASK.get(domain)
     try:
         env = suite.load(domain, task)
@@ -164,11 +168,12 @@ def describe_dmc(env_id: str) -> EnvDescription:
     if len(act_names) != low.size:
         raise ValueError(f"{domain}: {len(act_names)} actuators but action dimension {low.size}")
     raw = model.ptr if hasattr(model, "ptr") else model
-    act_labels = [f"control of actuator '{n}' driving {fmt.actuator_target(raw, a)} (gain {fmt.num(model.actuator_gainprm[a][0])}, "
-                  f"gear {fmt.num(model.actuator_gear[a][0])}), control range [{fmt.num(lo)}, {fmt.num(hi)}]"
-                  for a, (n, lo, hi) in enumerate(zip(act_names, low, high))]
+    act_labels = [f"control of actuator '{n}' driving {fmt.actuator_target(raw, a)} "
+                  f"(gain {fmt.num(model.actuator_gainprm[a][0])}, gear {fmt.num(model.actuator_gear[a][0])}), "
+                  f"control range [{fmt.num(lo)}, {fmt.num(hi)}]"
+                  for a, (n, lo, hi) in enumerate(zip(act_names, low, high, strict=True))]
     timestep, control_dt = physics.timestep(), env.control_timestep()
-    n_sub = int(round(control_dt / timestep))
+    n_sub = round(control_dt / timestep)
     description = _DOMAIN_TEXT.get(domain, f"The DeepMind Control Suite {domain} domain.")
     description += (
         f"\n\nOne agent step applies the action for {DMC.action_repeat} control steps (action repeat), "

@@ -1,4 +1,4 @@
-"""Environment -> Python-class description (the first ProDVI stage, SPEC §3.1).
+"""Environment -> Python-class description (the first ProDVI stage, docs/method.rst, 'Prior generation', item 1).
 
 The description is the source of a Python class whose docstring explains the environment,
 its action space and its observation space dimension by dimension, whose ``__init__`` holds
@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 import re
 import textwrap
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -30,6 +31,9 @@ from sb3_prodvi import registry
 from sb3_prodvi.prior import _dmc_describe
 from sb3_prodvi.prior import _mj_format as fmt
 from sb3_prodvi.prior._class_text import EnvDescription, compose_docstring, finish_description, render_class
+
+if TYPE_CHECKING:
+    from gymnasium.spaces import Box
 
 __all__ = ["EnvDescription", "compose_docstring", "describe", "describe_env", "gym_mujoco_base",
            "register_env_source", "render_class"]
@@ -49,7 +53,8 @@ _GYM_NOTES = {
 def _doc_sections(doc: str) -> dict[str, str]:
     """Split a Gymnasium docstring into its ``## Heading`` sections."""
     doc = textwrap.dedent(doc)
-    sections, name = {}, None
+    sections: dict[str, list[str]] = {}
+    name = None
     for line in doc.splitlines():
         match = re.match(r"^##\s+(.+?)\s*$", line)
         if match:
@@ -103,13 +108,24 @@ def _gym_extra_labels(part: str, model, size: int) -> list[str]:
     return labels
 
 
+def _box(env_id: str, what: str, space: object) -> Box:
+    """``space`` if it is a Box, else a ValueError naming ``what`` (observation or action)."""
+    from gymnasium.spaces import Box
+
+    if not isinstance(space, Box):
+        raise ValueError(f"{env_id}: {what} space is {space}, but ProDVI needs Box spaces")
+    return space
+
+
 def _describe_gym_mujoco(env_id: str, base: str) -> EnvDescription:
     import gymnasium as gym
     import mujoco
 
     env = gym.make(env_id)
     try:
-        u = env.unwrapped
+        # a Gymnasium MujocoEnv subclass: model, frame_skip, dt and observation_structure are its own
+        u: Any = env.unwrapped
+        obs_space, act_space = _box(env_id, "observation", env.observation_space), _box(env_id, "action", env.action_space)
         sections = _doc_sections(type(u).__doc__ or "")
         obs_rows = _table_rows(sections.get("Observation Space", ""))
         act_rows = _table_rows(sections.get("Action Space", ""))
@@ -121,18 +137,18 @@ def _describe_gym_mujoco(env_id: str, base: str) -> EnvDescription:
         for part, size in structure.items():
             if part not in ("skipped_qpos", "qpos", "qvel") and size:
                 obs_labels += _gym_extra_labels(part, u.model, size)
-        obs_dim = int(np.prod(env.observation_space.shape))
+        obs_dim = int(np.prod(obs_space.shape))
         if len(obs_labels) != obs_dim:  # every dimension must be labelled (an explicit check, not an assert)
             raise RuntimeError(f"{env_id}: built {len(obs_labels)} observation labels for {obs_dim} dimensions")
         model = u.model
-        low, high = env.action_space.low, env.action_space.high
+        low, high = act_space.low, act_space.high
         if len(act_rows) != model.nu:
             raise ValueError(f"{env_id}: docstring action table has {len(act_rows)} rows, model has {model.nu}")
         # the joint each actuator drives comes from the model (the doc tables have typos, e.g. Ant's "angle_4")
         act_joints = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, int(model.actuator_trnid[a][0]))
                       for a in range(model.nu)]
         act_labels = [f"{_row_label(r, j)}, control range [{fmt.num(lo)}, {fmt.num(hi)}]"
-                      for r, j, lo, hi in zip(act_rows, act_joints, low, high)]
+                      for r, j, lo, hi in zip(act_rows, act_joints, low, high, strict=True)]
         description = sections.get("Description", "")
         if base in _GYM_NOTES:
             description += "\n\n" + _GYM_NOTES[base]
@@ -140,12 +156,13 @@ def _describe_gym_mujoco(env_id: str, base: str) -> EnvDescription:
         entries = "entry" if excluded == 1 else f"{excluded} entries"  # of qpos
         description += (f"\n\nAs by default, the observation leaves out the global horizontal position "
                         f"of the robot (the first {entries} of qpos).")
-        obs_space = f"Box(-inf, inf, ({obs_dim},))"
+        obs_space_text = f"Box(-inf, inf, ({obs_dim},))"
         init = [f"self.timestep = {fmt.num(model.opt.timestep)}",
                 f"self.frame_skip = {int(u.frame_skip)}",
                 f"self.dt = {fmt.num(u.dt)}  # seconds per environment step = timestep * frame_skip"]
         init += fmt.model_init_lines(model)
-        return finish_description(env_id, env_id, base, description, obs_space, obs_labels, act_labels, low, high, init)
+        return finish_description(env_id, env_id, base, description, obs_space_text, obs_labels, act_labels, low, high,
+                                  init)
     finally:
         env.close()
 
@@ -161,22 +178,19 @@ def _class_name(env_id: str) -> str:
 
 def _describe_generic(env_id: str, extra_text: str | None) -> EnvDescription:
     import gymnasium as gym
-    from gymnasium.spaces import Box
 
     try:
         env = gym.make(env_id)
     except gym.error.Error as exc:
         raise ValueError(f"unknown environment id {env_id!r}: {exc}") from exc
     try:
-        obs_space, act_space = env.observation_space, env.action_space
-        for what, space in (("observation", obs_space), ("action", act_space)):
-            if not isinstance(space, Box):
-                raise ValueError(f"{env_id}: {what} space is {space}, but ProDVI needs Box spaces")
+        obs_space, act_space = _box(env_id, "observation", env.observation_space), _box(env_id, "action", env.action_space)
         o_low, o_high = obs_space.low.reshape(-1), obs_space.high.reshape(-1)
         low, high = act_space.low.reshape(-1), act_space.high.reshape(-1)
         obs_labels = [f"obs[{i}]" + ("" if math.isinf(a) and math.isinf(b) else f", bounds [{fmt.num(a)}, {fmt.num(b)}]")
-                      for i, (a, b) in enumerate(zip(o_low, o_high))]
-        act_labels = [f"action[{j}], control range [{fmt.num(a)}, {fmt.num(b)}]" for j, (a, b) in enumerate(zip(low, high))]
+                      for i, (a, b) in enumerate(zip(o_low, o_high, strict=True))]
+        act_labels = [f"action[{j}], control range [{fmt.num(a)}, {fmt.num(b)}]"
+                      for j, (a, b) in enumerate(zip(low, high, strict=True))]
         description = (extra_text or "").strip() or (
             f"The Gymnasium environment {env_id}. No further description was supplied; "
             "the meaning of each dimension is not documented here.")
@@ -214,8 +228,8 @@ def describe(env_id: str, extra_text: str | None = None) -> EnvDescription:
         raise ValueError(f"env_id must be a non-empty string, got {env_id!r}")
     if _dmc_describe.parse_dmc_id(env_id) is not None:
         desc = _dmc_describe.describe_dmc(env_id)
-    elif gym_mujoco_base(env_id):
-        desc = _describe_gym_mujoco(env_id, gym_mujoco_base(env_id))
+    elif (base := gym_mujoco_base(env_id)) is not None:
+        desc = _describe_gym_mujoco(env_id, base)
     else:
         return _describe_generic(env_id, extra_text)
     if extra_text and extra_text.strip():

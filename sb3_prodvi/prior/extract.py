@@ -1,10 +1,10 @@
-"""Extract the prior program from a model's raw response (SPEC §3.3).
+"""Extract the prior program from a model's raw response (docs/method.rst, 'Prior generation', item 3).
 
 Rules, in order:
 
 1. ``<think>...</think>`` blocks are removed (and everything before a lone ``</think>``,
    which some servers emit after stripping the opening tag).
-2. Every fenced block is a candidate (```` ```python ````, ```` ```py ````, a bare ```` ``` ````,
+2. Every fenced block is a candidate (a fence tagged ``python`` or ``py``, an untagged fence,
    any other tag); a last block that is never closed runs to the end of the text. A response
    without any fence is itself the one candidate.
 3. A candidate qualifies when it parses (``ast.parse``), defines ``do_simulation`` (at module
@@ -44,7 +44,9 @@ def strip_think(text: str) -> str:
 
 def fenced_blocks(text: str) -> list[str]:
     """All fenced code blocks of ``text`` in order; an unterminated last block runs to the end."""
-    blocks, current, opener = [], None, None
+    blocks: list[str] = []
+    current: list[str] | None = None
+    opener = ""  # the fence that opened ``current``
     for line in text.splitlines():
         match = _FENCE.match(line)
         if current is None:
@@ -69,7 +71,7 @@ def _parse(code: str) -> ast.Module | None:
 
 
 def _imports(tree: ast.Module) -> set[str]:
-    names = set()
+    names: set[str] = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
             names.update(alias.name.split(".")[0] for alias in node.names)

@@ -1,4 +1,4 @@
-"""Ask an OpenAI-compatible chat endpoint for ProDVI priors (SPEC §3.3).
+"""Ask an OpenAI-compatible chat endpoint for ProDVI priors (docs/method.rst, 'Prior generation', item 3).
 
 Two stages per prior: the *analysis* request (Part A + Part B) and the *code* request (the
 code-generation prompt with the analysis appended); with ``repair=N`` the program is then
@@ -122,7 +122,7 @@ class ChatClient:
                 resp = self._client.chat.completions.create(
                     model=self.model, messages=messages, temperature=self.llm.temperature,
                     timeout=self.llm.llm_timeout_s)
-            except Exception as exc:  # noqa: BLE001 - classified right below
+            except Exception as exc:
                 if not isinstance(exc, self._openai.OpenAIError):
                     raise
                 errors.append(f"attempt {attempt + 1}: {type(exc).__name__}: {exc}")
@@ -190,7 +190,7 @@ def _checked_program(client: ChatClient, folder: Path, desc: EnvDescription, cod
     outcome = repair_conversation(send, code_prompt, code_raw, obs_dim=desc.obs_dim, act_dim=desc.act_dim,
                                   action_low=desc.action_low, action_high=desc.action_high,
                                   rounds=repair, check=check)
-    if not outcome.ok:
+    if outcome.program is None:
         _keep_attempts(folder, outcome)
         raise GenerationError(f"program still rejected after {outcome.rounds} repair round(s) "
                               f"({len(outcome.attempts)} programs checked, --repair {repair}); "
@@ -215,6 +215,8 @@ def _one_prior(client: ChatClient, desc: EnvDescription, class_source: str, *, k
         code_prompt = prompts.code_prompt(desc, analysis, class_source)
         code_raw = _request(client, folder, "code", code_prompt)
         if repair > 0:
+            if check is None:  # generate_prior refuses this before any request
+                raise ValueError("repair > 0 needs a check: pass check=sb3_prodvi.sandbox.sandbox_check")
             program, rounds, summary = _checked_program(client, folder, desc, code_prompt, code_raw, repair=repair,
                                                         check=check, on_stage=on_stage)
             sampling = {**sampling, "repair_rounds": rounds, "check": summary}

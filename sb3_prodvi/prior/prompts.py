@@ -1,4 +1,4 @@
-"""Load and fill the ProDVI prompt templates (SPEC §3.2).
+"""Load and fill the ProDVI prompt templates (docs/method.rst, 'Prior generation', item 2).
 
 The templates are plain text files in the repository's top-level ``prompts/`` folder:
 

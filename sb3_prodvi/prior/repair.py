@@ -74,10 +74,10 @@ def repair_conversation(send: Callable[[str, list[dict]], str], code_prompt: str
     """Check the code stage's reply and, while it is rejected, ask for a repair (up to ``rounds``).
 
     ``check(source, obs_dim, act_dim, action_low, action_high) -> Verdict`` judges each program
-    (e.g. :func:`sb3_prodvi.sandbox.sandbox_check`). ``send(stage, messages)`` sends the whole conversation (stages ``repair-1``, ``repair-2``,
-    ...) and returns the raw reply text; it records the request and raises on a failed one.
-    The conversation is the code prompt, the reply (without ``<think>`` sections), the repair
-    prompt, the next reply, and so on.
+    (e.g. :func:`sb3_prodvi.sandbox.sandbox_check`). ``send(stage, messages)`` sends the whole
+    conversation (stages ``repair-1``, ``repair-2``, ...) and returns the raw reply text; it
+    records the request and raises on a failed one. The conversation is the code prompt, the
+    reply (without ``<think>`` sections), the repair prompt, the next reply, and so on.
     """
     if int(rounds) < 0:
         raise ValueError(f"repair rounds must be >= 0, got {rounds!r}")

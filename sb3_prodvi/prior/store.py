@@ -1,4 +1,4 @@
-"""A prior on disk (SPEC §3.4): ``priors/<env-or-domain>/<k>/``.
+"""A prior on disk (docs/method.rst, 'Prior generation', item 4): ``priors/<env-or-domain>/<k>/``.
 
 Each prior folder holds
 
@@ -43,9 +43,10 @@ import json
 import os
 import re
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -91,7 +92,7 @@ def search_roots(root: str | Path | None = None) -> list[Path]:
         shipped = shipped_root()
     except FileNotFoundError:  # a broken install: the user root still works
         return roots
-    return roots if shipped.resolve() == roots[0].resolve() else roots + [shipped]
+    return roots if shipped.resolve() == roots[0].resolve() else [*roots, shipped]
 
 
 def folder_name(env_id: str) -> str:
