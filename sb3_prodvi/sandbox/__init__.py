@@ -1,4 +1,4 @@
-"""Stage 2 of the prior pipeline: running an untrusted prior program (SPEC §3.5). No torch.
+"""Stage 2 of the prior pipeline: running an untrusted prior program (docs/method.rst, 'Executing a prior'). No torch.
 
 * :mod:`~sb3_prodvi.sandbox.gate` — the static check before anything runs;
 * :mod:`~sb3_prodvi.sandbox.worker` / :mod:`~sb3_prodvi.sandbox.process` — the isolated
@@ -17,7 +17,12 @@ Every limit and isolation switch comes from one :class:`~sb3_prodvi.hyperparams.
 """
 
 from sb3_prodvi.sandbox.check import (
-    CheckReport, check_from_args, check_prior, load_bare_program, sandbox_check, sandbox_settings_from_args,
+    CheckReport,
+    check_from_args,
+    check_prior,
+    load_bare_program,
+    sandbox_check,
+    sandbox_settings_from_args,
 )
 from sb3_prodvi.sandbox.gate import GateResult, static_check
 from sb3_prodvi.sandbox.inputs import sample_inputs

@@ -19,7 +19,7 @@ import numpy as np
 
 from sb3_prodvi.hyperparams import PRODVI, SANDBOX, SandboxSettings
 from sb3_prodvi.prior.repair import Verdict
-from sb3_prodvi.prior.store import load_prior
+from sb3_prodvi.prior.store import Prior, load_prior
 from sb3_prodvi.sandbox.gate import GateResult, static_check
 from sb3_prodvi.sandbox.pool import PriorRejected, PriorSandbox, summarise_errors
 
@@ -76,10 +76,10 @@ class CheckReport:
         if self.errors:
             lines.append("first errors:")
             lines += [f"  {e}" for e in summarise_errors(self.errors)]
-        if self.out_min is not None:
+        if self.out_min is not None and self.out_max is not None and self.out_mean is not None:
             lines.append("per-dimension outputs (successful samples):")
             lines.append(f"  {'dim':>4} {'min':>12} {'max':>12} {'mean':>12}")
-            for d, (lo, hi, mu) in enumerate(zip(self.out_min, self.out_max, self.out_mean)):
+            for d, (lo, hi, mu) in enumerate(zip(self.out_min, self.out_max, self.out_mean, strict=True)):
                 lines.append(f"  {d:>4} {lo:>12.5g} {hi:>12.5g} {mu:>12.5g}")
         if self.rejection:
             lines.append(f"rejected: {self.rejection}")
@@ -225,6 +225,7 @@ def check_from_args(args) -> int:
     """``prodvi check``: resolve ``args.prior`` (env id, prior folder or program path), print
     the report; exit code 0 if the prior passes, 1 if it is rejected."""
     target = Path(args.prior)
+    prior: Prior | SimpleNamespace
     try:
         prior = load_prior(args.prior, k=args.k)
     except FileNotFoundError:

@@ -216,13 +216,13 @@ def _check_entry_point(tree: ast.Module) -> list[str]:
 
 def _follow_numpy_aliases(tree: ast.Module, aliases: set[str]) -> None:
     """Add names bound by plain assignment from a numpy alias (``m = np``) to ``aliases``."""
-    assigns = [n for n in ast.walk(tree) if isinstance(n, ast.Assign) and isinstance(n.value, ast.Name)]
+    assigns = [(n.value, n.targets) for n in ast.walk(tree) if isinstance(n, ast.Assign) and isinstance(n.value, ast.Name)]
     changed = True
     while changed:
         changed = False
-        for node in assigns:
-            if node.value.id in aliases:
-                for target in node.targets:
+        for value, targets in assigns:
+            if value.id in aliases:
+                for target in targets:
                     if isinstance(target, ast.Name) and target.id not in aliases:
                         aliases.add(target.id)
                         changed = True

@@ -1,4 +1,4 @@
-"""The prior's input distribution (SPEC §3.6), shared by ``prodvi check`` and distillation.
+"""The prior's input distribution (docs/method.rst, 'Distillation'), shared by ``prodvi check`` and distillation.
 
 ``o ~ N(0, I)`` clipped to ``±obs_clip`` and ``a ~ U(low, high)``: one definition, used by
 :meth:`~sb3_prodvi.sandbox.PriorSandbox.random_inputs` (probes, checks) and by
@@ -16,7 +16,7 @@ __all__ = ["sample_inputs"]
 
 def sample_inputs(rng: np.random.Generator, n_rows: int, obs_dim: int, action_low: np.ndarray,
                   action_high: np.ndarray, obs_clip: float = PRODVI.obs_clip) -> tuple[np.ndarray, np.ndarray]:
-    """The prior's input distribution (SPEC §3.6): ``o ~ N(0, I)`` clipped to ``±obs_clip`` and
+    """The prior's input distribution (docs/method.rst, 'Distillation'): ``o ~ N(0, I)`` clipped to ``±obs_clip`` and
     ``a ~ U(low, high)``, as float64 arrays ``(n_rows, obs_dim)`` and ``(n_rows, act_dim)``."""
     obs = rng.standard_normal((n_rows, obs_dim))
     np.clip(obs, -obs_clip, obs_clip, out=obs)  # in place: no second (n_rows, obs_dim) array

@@ -1,4 +1,4 @@
-"""Run an untrusted prior program: static gate, then isolated worker processes (SPEC §3.5).
+"""Run an untrusted prior program: static gate, then isolated worker processes (docs/method.rst, 'Executing a prior').
 
 A prior program is code written by a model; treat it like code from the internet. The
 static gate (:func:`static_check`) refuses the obvious; the isolation is the sandbox:
@@ -35,19 +35,30 @@ import tempfile
 import time
 import weakref
 from collections import deque
+from typing import cast
 
 import numpy as np
 
 from sb3_prodvi.hyperparams import SANDBOX, SandboxSettings
 from sb3_prodvi.sandbox.gate import GateResult, static_check
 from sb3_prodvi.sandbox.inputs import sample_inputs
-from sb3_prodvi.sandbox.results import (
-    MAX_KEPT_ERRORS, EvalResult, PriorRejected, failure_report, format_worker_errors, summarise_errors,
-)  # the one definition of the input distribution
 from sb3_prodvi.sandbox.process import (
-    SLOTS, WorkerConfig, WorkerError, WorkerProcess, describe_protections, nobody_ids,
+    SLOTS,
+    WorkerConfig,
+    WorkerError,
+    WorkerProcess,
+    describe_protections,
+    nobody_ids,
     wait_ready_fds,
 )
+from sb3_prodvi.sandbox.results import (
+    MAX_KEPT_ERRORS,
+    EvalResult,
+    PriorRejected,
+    failure_report,
+    format_worker_errors,
+    summarise_errors,
+)  # the one definition of the input distribution
 
 __all__ = ["EvalResult", "PriorRejected", "PriorSandbox", "WorkerPool", "run_chunks", "summarise_errors"]
 
@@ -115,7 +126,7 @@ class WorkerPool:
     def worker(self, i: int) -> WorkerProcess:
         """Worker ``i``, started (or restarted after a kill / CPU budget) on demand."""
         w = self.workers[i]
-        if w is not None and (w.proc.poll() is not None or self.worn_out(w)):
+        if w is not None and (w.proc is None or w.proc.poll() is not None or self.worn_out(w)):
             w.close()
             w = None
         if w is None:
@@ -138,7 +149,9 @@ class WorkerPool:
 
     def drop(self, i: int) -> None:
         """Stop worker ``i`` (its answers in flight are lost); it restarts on demand."""
-        self.workers[i].close()
+        w = self.workers[i]
+        if w is not None:
+            w.close()
         self.workers[i] = None
 
     def drop_busy(self) -> None:
@@ -148,6 +161,8 @@ class WorkerPool:
                 self.drop(i)
 
     def _config(self) -> WorkerConfig:
+        if self.scratch_dir is None:
+            raise RuntimeError("WorkerPool.start() must run before a worker starts")
         s = self.settings
         return WorkerConfig(
             source=self.source, obs_dim=self.obs_dim, act_dim=self.act_dim, capacity=self.capacity,
@@ -174,65 +189,91 @@ def run_chunks(pool: WorkerPool, obs: np.ndarray, act: np.ndarray, mode: str, n_
         rows = pool.capacity
     else:  # several chunks per worker balance the load; a hang costs only one chunk
         rows = min(pool.capacity, max(_SAMPLE_CHUNK_ROWS, math.ceil(n / (4 * n_pool))))
-    todo = deque((s, min(n, s + rows)) for s in range(0, n, rows))
     pool.grow(n_pool)
-    workers = pool.workers
-    ok = np.zeros(n, dtype=bool)
-    errors: list[str] = []
-    modes_used: set[str] = set()
-    timeouts = 0
-
-    def abandon(i: int, exc: WorkerError) -> None:
-        """Worker i failed: its oldest chunk is to blame, the others are run again."""
-        nonlocal timeouts
-        timeouts += exc.kind == "timeout"
-        (s, e), *innocent = [tag for _, _, tag in workers[i].in_flight]
-        next_obs[s:e] = np.nan
-        errors.append(f"rows {s}-{e - 1}: {exc}")
-        todo.extendleft(reversed(innocent))
-        pool.drop(i)
-
+    run = _ChunkRun(pool, obs, act, mode, n_pool, next_obs, deque((s, min(n, s + rows)) for s in range(0, n, rows)))
     while True:
-        for i in range(n_pool):
+        run.submit_round()
+        flying = [w for w in pool.workers[:n_pool] if w is not None and w.in_flight]
+        if not flying:
+            break
+        run.collect(flying)
+    return run.result()
+
+
+def _chunk(tag: object) -> tuple[int, int]:
+    """The (start, end) rows of a request; run_chunks tags every request with them."""
+    return cast(tuple[int, int], tag)
+
+
+class _ChunkRun:
+    """The state of one :func:`run_chunks` call: chunks to do, rows done, errors, timeouts."""
+
+    def __init__(self, pool: WorkerPool, obs: np.ndarray, act: np.ndarray, mode: str, n_pool: int,
+                 next_obs: np.ndarray, todo: deque[tuple[int, int]]) -> None:
+        self.pool, self.obs, self.act, self.mode, self.n_pool, self.next_obs = pool, obs, act, mode, n_pool, next_obs
+        self.todo = todo
+        self.ok = np.zeros(len(obs), dtype=bool)
+        self.errors: list[str] = []
+        self.modes_used: set[str] = set()
+        self.timeouts = 0
+
+    def abandon(self, i: int, exc: WorkerError) -> None:
+        """Worker i failed: its oldest chunk is to blame, the others are run again."""
+        self.timeouts += exc.kind == "timeout"
+        w = self.pool.workers[i]
+        (s, e), *innocent = [_chunk(tag) for _, _, tag in (w.in_flight if w is not None else ())]
+        self.next_obs[s:e] = np.nan
+        self.errors.append(f"rows {s}-{e - 1}: {exc}")
+        self.todo.extendleft(reversed(innocent))
+        self.pool.drop(i)
+
+    def submit_round(self) -> None:
+        """Fill the free request slots of every worker, (re)starting idle ones."""
+        workers, todo = self.pool.workers, self.todo
+        for i in range(self.n_pool):
             w = workers[i]
-            if not todo or timeouts >= pool.settings.stop_after_timeouts:
+            if not todo or self.timeouts >= self.pool.settings.stop_after_timeouts:
                 break
-            if w is not None and w.in_flight and pool.worn_out(w):
+            if w is not None and w.in_flight and self.pool.worn_out(w):
                 continue  # drain it; it is replaced once idle
             if w is None or not w.in_flight:
-                w = pool.worker(i)  # (re)start only while idle: nothing is lost
+                w = self.pool.worker(i)  # (re)start only while idle: nothing is lost
             while todo and w.has_free_slot:
                 s, e = todo.popleft()
                 try:
-                    w.submit(obs[s:e], act[s:e], mode, tag=(s, e))
+                    w.submit(self.obs[s:e], self.act[s:e], self.mode, tag=(s, e))
                 except WorkerError as exc:
-                    abandon(i, exc)
+                    self.abandon(i, exc)
                     break
-        flying = [w for w in workers[:n_pool] if w is not None and w.in_flight]
-        if not flying:
-            break
+
+    def collect(self, flying: list[WorkerProcess]) -> None:
+        """Wait for the first answer or deadline, then take every answer that is ready."""
         wait = max(0.0, min(w.deadline for w in flying) - time.monotonic())
         ready = set(wait_ready_fds([w.fileno() for w in flying], wait + 0.01))
         for w in flying:
             if w.fileno() not in ready and time.monotonic() < w.deadline:
                 continue
-            s, e = w.in_flight[0][2]
+            s, e = _chunk(w.in_flight[0][2])
             try:
-                row_ok, reply = w.collect_into(next_obs[s:e])
+                row_ok, reply = w.collect_into(self.next_obs[s:e])
             except WorkerError as exc:
-                abandon(workers.index(w), exc)
+                self.abandon(self.pool.workers.index(w), exc)
                 continue
-            modes_used.add(str(reply.get("mode")))
-            ok[s:e] = row_ok
-            if len(errors) < MAX_KEPT_ERRORS:
-                errors.extend(format_worker_errors(reply.get("errors"), s))
-    for s, e in todo:
-        next_obs[s:e] = np.nan
-    if todo:
-        errors.append(f"{sum(e - s for s, e in todo)} rows not evaluated: the program timed "
-                      f"out {timeouts} times")
-    mode_used = mode if modes_used <= {mode} else "/".join(sorted(modes_used))
-    return EvalResult(next_obs, ok, int(n - ok.sum()), errors[:MAX_KEPT_ERRORS], mode_used)
+            self.modes_used.add(str(reply.get("mode")))
+            self.ok[s:e] = row_ok
+            if len(self.errors) < MAX_KEPT_ERRORS:
+                self.errors.extend(format_worker_errors(reply.get("errors"), s))
+
+    def result(self) -> EvalResult:
+        """NaN rows for the chunks never run, and the :class:`EvalResult`."""
+        for s, e in self.todo:
+            self.next_obs[s:e] = np.nan
+        if self.todo:
+            self.errors.append(f"{sum(e - s for s, e in self.todo)} rows not evaluated: the program timed "
+                               f"out {self.timeouts} times")
+        mode_used = self.mode if self.modes_used <= {self.mode} else "/".join(sorted(self.modes_used))
+        n = len(self.obs)
+        return EvalResult(self.next_obs, self.ok, int(n - self.ok.sum()), self.errors[:MAX_KEPT_ERRORS], mode_used)
 
 
 def probe_batched(sandbox: PriorSandbox, obs: np.ndarray, act: np.ndarray) -> bool:
@@ -284,7 +325,8 @@ class PriorSandbox:
         if not isinstance(settings, SandboxSettings):
             raise TypeError(f"settings must be a SandboxSettings, got {type(settings).__name__}")
         self.source, self.obs_dim, self.act_dim = source, int(obs_dim), int(act_dim)
-        self.settings, self.n_workers, self.batched = settings, n_workers, None
+        self.settings, self.n_workers = settings, n_workers
+        self.batched: bool | None = None
         self.gate = static_check(source) if settings.static_gate \
             else GateResult(True, ["static gate off (SandboxSettings.static_gate=False, test only)"])
         if not self.gate.ok:
@@ -322,7 +364,7 @@ class PriorSandbox:
         The documented seam through which tests watch the pool from outside (how many workers
         run, that none is left after ``close``); read-only, not for steering the pool.
         """
-        return [w.proc.pid for w in self._pool.workers if w is not None]
+        return [w.proc.pid for w in self._pool.workers if w is not None and w.proc is not None]
 
     @property
     def scratch_dir(self) -> str | None:
@@ -334,7 +376,8 @@ class PriorSandbox:
         return self._pool.scratch_dir
 
     def random_inputs(self, n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-        """o ~ N(0, I) clipped to ±``PRODVI.obs_clip`` and a ~ U(low, high), as in distillation (SPEC §3.6)."""
+        """o ~ N(0, I) clipped to ±``PRODVI.obs_clip`` and a ~ U(low, high), as in distillation
+        (docs/method.rst, 'Distillation')."""
         return sample_inputs(np.random.default_rng(seed), n, self.obs_dim, self.action_low, self.action_high)
 
     def probe(self, obs: np.ndarray | None = None, act: np.ndarray | None = None) -> bool:

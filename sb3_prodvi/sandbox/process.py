@@ -158,7 +158,8 @@ def describe_protections(rep: dict, *, timeout: float, shm_sealed: bool,
     """Which isolation measures took effect, from a worker's own (ready) report."""
     abi = int(rep.get("landlock_abi", 0))
     netns = bool(rep.get("netns_isolated"))
-    lim = rep.get("rlimits") if isinstance(rep.get("rlimits"), dict) else {}
+    rlimits = rep.get("rlimits")
+    lim = rlimits if isinstance(rlimits, dict) else {}
 
     def limit(name: str) -> int | None:  # None = unlimited or unknown
         value = lim.get(name, -1)
@@ -210,7 +211,7 @@ class WorkerProcess:
         argv = [sys.executable, "-I", "-S", "-B", WORKER_SCRIPT, site_dir,
                 str(req_r), str(resp_w), str(self._shm_fd), str(int(cfg.isolate_network))]
         try:
-            self.proc = subprocess.Popen(
+            self.proc = proc = subprocess.Popen(
                 argv, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                 env=dict(WORKER_ENV), cwd=cfg.scratch_dir, pass_fds=(req_r, resp_w, self._shm_fd),
                 start_new_session=True, close_fds=True,
@@ -220,7 +221,8 @@ class WorkerProcess:
             os.close(req_r)
             os.close(resp_w)
         os.set_blocking(self._req_w, False)
-        os.set_blocking(self.proc.stderr.fileno(), False)
+        assert proc.stderr is not None  # stderr=PIPE
+        os.set_blocking(proc.stderr.fileno(), False)
         # interpreter start and numpy import (trusted code, slow on a loaded machine) get a
         # generous allowance; the program's own loading gets the normal timeout
         self._recv(time.monotonic() + max(cfg.startup_timeout, cfg.timeout))
@@ -278,6 +280,8 @@ class WorkerProcess:
 
     def cpu_seconds_used(self) -> float:
         """User+system CPU time of the worker so far (from /proc; 0 if unavailable)."""
+        if self.proc is None:
+            return 0.0
         try:
             with open(f"/proc/{self.proc.pid}/stat") as fh:
                 fields = fh.read().rsplit(")", 1)[1].split()
@@ -377,17 +381,20 @@ class WorkerProcess:
         raise WorkerError(kind, message)
 
     def _death_message(self) -> str:
+        proc = self.proc
+        if proc is None:
+            return "worker never started"
         try:
-            self.proc.wait(timeout=2)
+            proc.wait(timeout=2)
         except subprocess.TimeoutExpired:
             pass
         tail = b""
         try:
-            tail = self.proc.stderr.read() or b""
+            tail = (proc.stderr.read() if proc.stderr else b"") or b""
         except (OSError, ValueError):
             pass
-        msg = f"worker died ({_signal_name(self.proc.returncode)})"
-        if self.proc.returncode in (-signal.SIGKILL, -signal.SIGXCPU, -signal.SIGSEGV):
+        msg = f"worker died ({_signal_name(proc.returncode)})"
+        if proc.returncode in (-signal.SIGKILL, -signal.SIGXCPU, -signal.SIGSEGV):
             msg += " - likely a memory, CPU or stack limit"
         text = tail.decode(errors="replace").strip()[-600:]
         return f"{msg}: {text}" if text else msg

@@ -7,8 +7,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["EvalResult", "MAX_KEPT_ERRORS", "PriorRejected", "failure_report", "format_worker_errors",
-           "summarise_errors"]
+__all__ = [
+    "MAX_KEPT_ERRORS",
+    "EvalResult",
+    "PriorRejected",
+    "failure_report",
+    "format_worker_errors",
+    "summarise_errors",
+]
 
 MAX_KEPT_ERRORS = 10
 
