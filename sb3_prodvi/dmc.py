@@ -36,8 +36,8 @@ which halves the replay buffer.
 from __future__ import annotations
 
 import difflib
-from functools import lru_cache
-from typing import Any
+from functools import cache
+from typing import Any, cast
 
 import gymnasium as gym
 import numpy as np
@@ -71,13 +71,14 @@ class ActionRepeat(gym.Wrapper):
         self.repeat = int(repeat)
 
     def step(self, action):
-        total_reward = 0.0
-        for frame in range(1, self.repeat + 1):
+        total_reward, frames = 0.0, 0
+        for _ in range(self.repeat):
             obs, reward, terminated, truncated, info = self.env.step(action)
             total_reward += float(reward)
+            frames += 1
             if terminated or truncated:
                 break
-        info["frames"] = frame
+        info["frames"] = frames
         return obs, total_reward, terminated, truncated, info
 
 
@@ -143,22 +144,23 @@ class DMCActionRepeat(ActionRepeat):
                 raise ValueError("DMCActionRepeat must wrap a FlattenDMCObservation-wrapped shimmy env")
             flatten = flatten.env
         self._flatten = flatten
-        self._dm_env = env.unwrapped._env
+        self._dm_env = cast(Any, env.unwrapped)._env  # shimmy's DmControlCompatibilityV0 holds the dm_env
         self._direct = getattr(env.unwrapped, "render_mode", None) != "human"
 
     def step(self, action):
         if not self._direct:
             return super().step(action)
-        total_reward = 0.0
-        for frame in range(1, self.repeat + 1):
+        total_reward, frames = 0.0, 0
+        for _ in range(self.repeat):
             timestep = self._dm_env.step(action)
             total_reward += float(timestep.reward or 0.0)
+            frames += 1
             if timestep.last():
                 break
         done = timestep.last()
         terminated = bool(done and timestep.discount == 0)
         truncated = bool(done and not terminated)
-        info = {"frames": frame, "timestep.discount": float(timestep.discount)}
+        info = {"frames": frames, "timestep.discount": float(timestep.discount)}
         return self._flatten.observation(timestep.observation), total_reward, terminated, truncated, info
 
 
@@ -194,7 +196,7 @@ def make_dmc_env(
     return DMCActionRepeat(env, action_repeat)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _cached_layout(env_id: str) -> tuple[tuple[str, int], ...]:
     env = make_dmc_env(env_id, action_repeat=1)
     try:

@@ -33,7 +33,14 @@ from sb3_prodvi.dmc import ActionRepeat, _check_dmc_id, _require_dmc, dmc_observ
 from sb3_prodvi.hyperparams import NORM, NormMethodSettings, domain_defaults, is_dmc_id
 from sb3_prodvi.registry import task_ids
 
-__all__ = ["PAPER_GYM_TASKS", "check_env_id", "check_supported_spaces", "dmc_observation_layout", "float32_observations", "make_env"]
+__all__ = [
+    "PAPER_GYM_TASKS",
+    "check_env_id",
+    "check_supported_spaces",
+    "dmc_observation_layout",
+    "float32_observations",
+    "make_env",
+]
 
 #: The paper's Gymnasium MuJoCo tasks.
 PAPER_GYM_TASKS: tuple[str, ...] = task_ids("gym", in_paper=True)
