@@ -3,14 +3,69 @@
 from __future__ import annotations
 
 import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 
 from sb3_prodvi.cli import main
-from sb3_prodvi.experiments.run.log import evaluation_record, read_evaluations, trim_evaluations
+from sb3_prodvi.experiments.run.log import (evaluation_record, package_hash, read_evaluations, source_revision,
+                                           trim_evaluations)
 from sb3_prodvi.scores import normalized_score
 
 TINY = ["--steps", "300", "--learning-starts", "100", "--hidden-dim", "16", "--eval-freq", "150", "--eval-episodes", "2"]
+
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _is_revision(rev: str) -> bool:
+    """A git revision (40 hex, ``+dirty`` maybe) or, outside git, a content hash; never a version string."""
+    return bool(re.fullmatch(r"[0-9a-f]{40}(\+dirty)?|sha256:[0-9a-f]{64}", rev))
+
+
+def _copy_as_wheel(dest: Path) -> Path:
+    """The package as a wheel installs it: ``sb3_prodvi/`` with the data inside ``_data/``, no git."""
+    package = dest / "sb3_prodvi"
+    import sb3_prodvi
+
+    shutil.copytree(Path(sb3_prodvi.__file__).parent, package, ignore=shutil.ignore_patterns("__pycache__"))
+    for name in ("priors", "prompts", "zoo_configs"):
+        if not (package / "_data" / name).is_dir():  # a checkout keeps them at the top level
+            shutil.copytree(REPO / name, package / "_data" / name, ignore=shutil.ignore_patterns("__pycache__"))
+    return package
+
+
+def test_a_tree_without_git_is_named_by_its_content(tmp_path):
+    """A wheel, an sdist or a copy a cluster ships is named by a hash of its files, not by its version
+    string; the hash is the same as the checkout's for the same files and changes with any of them."""
+    package = _copy_as_wheel(tmp_path / "site")
+    code = "from sb3_prodvi.experiments.run.log import source_revision; print(source_revision())"
+    env = {k: v for k, v in os.environ.items() if not k.startswith("PRODVI_SOURCE")}
+    ran = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, check=True,
+                         env={**env, "PYTHONPATH": str(package.parent)})
+    copied = ran.stdout.strip()
+    assert copied.startswith("sha256:") and _is_revision(copied), copied
+    assert copied == package_hash(package) == package_hash()  # the checkout's files, read where they live
+    if not (REPO / ".git").exists():  # the suite itself run outside a checkout
+        assert source_revision() == copied
+    (package / "_data" / "prompts" / next(p.name for p in (package / "_data" / "prompts").glob("*.txt"))).write_text("x")
+    assert package_hash(package) != copied  # a data file is part of the code
+    (package / "__init__.py").write_text((package / "__init__.py").read_text() + "\n")
+    assert source_revision(package.parent) == package_hash(package) not in (copied, "unknown")
+
+
+def test_a_shipped_copy_takes_the_drivers_revision_only_when_its_content_matches(tmp_path, monkeypatch):
+    package = _copy_as_wheel(tmp_path / "site")
+    monkeypatch.setenv("PRODVI_SOURCE_REVISION", "a" * 40)
+    monkeypatch.setenv("PRODVI_SOURCE_HASH", package_hash(package))
+    assert source_revision(package.parent) == "a" * 40
+    (package / "__init__.py").write_text((package / "__init__.py").read_text() + "\n")  # another node's edit
+    assert source_revision(package.parent) == package_hash(package) != os.environ["PRODVI_SOURCE_HASH"]
 
 
 def test_evaluation_record_normalises_paper_tasks_only():
@@ -33,7 +88,7 @@ def test_a_run_logs_every_evaluation_and_its_provenance(tmp_path):
     info = json.loads((out / "run.json").read_text())
     assert info["versions"]["torch"] and info["versions"]["stable-baselines3"] and info["python"]
     assert info["versions"]["sb3-prodvi"]  # all of the stack, not only the packages a sweep pins
-    assert info["git_revision"] is None or len(info["git_revision"].split("+")[0]) == 40
+    assert _is_revision(info["git_revision"])
     trim_evaluations(out, 150)
     assert [r["step"] for r in read_evaluations(out)] == [150]
 

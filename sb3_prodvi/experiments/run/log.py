@@ -7,8 +7,8 @@
   is not a multiple of the evaluation frequency), the one ``result.json`` reports. Rewritten
   whole at each evaluation (temporary file + rename), so a kill never leaves half a line; a
   resumed run drops lines after its checkpoint's step.
-* ``run.json``: Python, package and dependency versions, the git revision of the source when it
-  is a git checkout, the machine, the start time.
+* ``run.json``: Python, package and dependency versions, the revision of the source (its git
+  revision, or a content hash outside git: :func:`source_revision`), the machine, the start time.
 """
 
 from __future__ import annotations
@@ -40,34 +40,74 @@ NUMERIC_PACKAGES = ("torch", "numpy", "stable-baselines3", "sb3-contrib", "gymna
 
 __all__ = ["EVALUATIONS_LOG", "RESULT", "RUN_INFO", "append_evaluation", "finished_steps", "evaluation_record",
            "normalized_return", "read_evaluations", "read_result", "result_steps", "NUMERIC_PACKAGES",
-           "installed_versions", "run_metadata", "run_revisions", "run_versions", "source_revision",
+           "installed_versions", "package_hash", "run_metadata", "run_revisions", "run_versions", "source_revision",
            "trim_evaluations", "write_run_info"]
 
 
 def _git_revision(src: Path) -> str | None:
-    """``<sha>`` of the checkout at ``src``, ``<sha>+dirty`` with uncommitted changes, None outside git."""
+    """``<sha>`` of the checkout at ``src``, ``<sha>+dirty`` with uncommitted changes, None outside git
+    (a copy of the package inside another repository's tree, e.g. a venv's, is outside git too)."""
     try:
-        rev = subprocess.run(["git", "-C", str(src), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10)
+        rev = subprocess.run(["git", "-C", str(src), "rev-parse", "--show-toplevel", "HEAD"], capture_output=True,
+                             text=True, timeout=10)
         dirty = subprocess.run(["git", "-C", str(src), "status", "--porcelain", "--untracked-files=no"],
                                capture_output=True, text=True, timeout=10)
     except (OSError, subprocess.SubprocessError):
         return None
-    if rev.returncode != 0:
+    lines = rev.stdout.split()
+    if rev.returncode != 0 or len(lines) != 2 or not Path(lines[0]).samefile(src):
         return None
-    return rev.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
+    return lines[1] + ("+dirty" if dirty.stdout.strip() else "")
+
+
+#: the shipped data of :mod:`sb3_prodvi._data` and the files of each that a wheel holds (pyproject's package-data)
+_DATA_FILES = {"priors": ("*.py", "*.md", "*.json", "*.jsonl"), "prompts": ("*.txt",), "zoo_configs": ("*.yml",)}
+
+
+def package_hash(package: str | Path | None = None) -> str:
+    """``sha256:<hex>`` of the code and data a process runs, the same for a git checkout, a wheel, an
+    sdist or a copy of the package: over the sorted relative paths and contents of ``sb3_prodvi/**/*.py``
+    and the shipped data (:data:`_DATA_FILES`, at ``_data/<name>/...`` wherever they live: the checkout's
+    top-level folders, or inside the package). ``package``: another ``sb3_prodvi`` folder (default: this one)."""
+    import hashlib
+
+    root = Path(package) if package is not None else Path(__file__).resolve().parents[2]
+    data = {name: root / "_data" / name for name in _DATA_FILES}
+    for name, folder in data.items():
+        if not folder.is_dir():  # a source checkout: the top-level folder beside the package
+            data[name] = root.parent / name
+    files = {p.relative_to(root).as_posix(): p for p in root.rglob("*.py")
+             if "__pycache__" not in p.parts and not any(p.is_relative_to(f) for f in data.values())}
+    for name, folder in data.items():
+        for pattern in _DATA_FILES[name]:
+            files.update({f"_data/{name}/{p.relative_to(folder).as_posix()}": p for p in folder.rglob(pattern)
+                          if "__pycache__" not in p.parts})
+    digest = hashlib.sha256()
+    for rel in sorted(files):
+        content = files[rel].read_bytes()
+        digest.update(f"{rel}\0{len(content)}\0".encode())
+        digest.update(content)
+    return f"sha256:{digest.hexdigest()}"
 
 
 def source_revision(src: str | Path | None = None) -> str:
     """The code this process runs: the git revision of the source (``+dirty`` with uncommitted
-    changes to tracked files), or ``sb3-prodvi <version>`` for an install that is not a git
-    checkout. ``src``: another source folder (default: this package's)."""
-    rev = _git_revision(Path(src) if src is not None else Path(__file__).resolve().parents[3])
+    changes to tracked files), or, for a tree that is not a git checkout (a wheel, an sdist, a
+    copy a Ray cluster ships to its nodes), :func:`package_hash` of it. A copy whose hash is the one
+    in ``$PRODVI_SOURCE_HASH`` is the revision in ``$PRODVI_SOURCE_REVISION`` (how a sweep's driver
+    names the code it ships). ``src``: another source folder holding ``sb3_prodvi`` (default: this package's)."""
+    source = Path(src) if src is not None else Path(__file__).resolve().parents[3]
+    rev = _git_revision(source)
     if rev is not None:
         return rev
-    try:
-        return f"sb3-prodvi {metadata.version('sb3-prodvi')}"
-    except metadata.PackageNotFoundError:
+    package = source / "sb3_prodvi"
+    if not package.is_dir():
         return "unknown"
+    content = package_hash(package)
+    shipped = os.environ.get("PRODVI_SOURCE_REVISION")
+    if shipped and os.environ.get("PRODVI_SOURCE_HASH") == content:
+        return shipped
+    return content
 
 
 def read_result(out: Path) -> dict[str, Any] | None:
