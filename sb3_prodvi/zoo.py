@@ -30,10 +30,13 @@ import contextlib
 import sys
 import threading
 from collections.abc import Iterator
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 from sb3_prodvi import registry
 from sb3_prodvi._extras import require
+
+if TYPE_CHECKING:
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
 __all__ = ["ALGORITHMS", "convert_trial_params", "main", "register", "sample_prodvi_params", "trial_context"]
 
@@ -89,10 +92,12 @@ def sample_prodvi_params(trial: Any, n_actions: int, n_envs: int, additional_arg
     return params
 
 
-def convert_trial_params(params: dict[str, Any]) -> dict[str, Any]:
-    """A finished trial's parameters as config keys (rl-zoo3's ``--trial-id`` path). rl-zoo3
-    replaces whole keys with these, so the shrink coefficient and the queue size travel as
-    updates that the manager merges into the YAML's ``prior_kwargs`` and ``make_env``."""
+def convert_trial_params(sampled_params: dict[str, Any]) -> dict[str, Any]:
+    """A finished trial's parameters as config keys (rl-zoo3's ``--trial-id`` path; the argument
+    is named as in rl-zoo3's converters). rl-zoo3 replaces whole keys with these, so the shrink
+    coefficient and the queue size travel as updates that the manager merges into the YAML's
+    ``prior_kwargs`` and ``make_env``."""
+    params = sampled_params
     out = {k: v for k, v in params.items() if k not in ("shrink_alpha", "queue_size")}
     if "shrink_alpha" in params:
         out[_PRIOR_KWARGS_UPDATE] = {"shrink_alpha": params["shrink_alpha"]}
@@ -151,7 +156,7 @@ def _experiment_manager_class() -> type:
                 seed=self.seed,
                 training=not eval_env,  # the eval env's statistics are frozen; EvalCallback syncs them
                 env_kwargs=self.eval_env_kwargs if eval_env else self.env_kwargs,
-                vec_env_cls=self.vec_env_class,
+                vec_env_cls=cast("type[DummyVecEnv | SubprocVecEnv]", self.vec_env_class),  # rl-zoo3: one of the two
                 monitor_dir=None if eval_env or no_log else self.save_path,
                 **kwargs,
             )
@@ -188,7 +193,7 @@ def _create_test_env(original):
             from stable_baselines3.common.save_util import load_from_zip_file
 
             data, _, _ = load_from_zip_file(path, device="cpu")
-            if data.get("normalizer_statistics") is not None:
+            if data is not None and data.get("normalizer_statistics") is not None:
                 norm.set_statistics(data["normalizer_statistics"])
         return env
 
@@ -210,11 +215,12 @@ def _remember_model_path(original):
 def register() -> None:
     """Add the four algorithms, their samplers and the env handling to rl-zoo3 (idempotent)."""
     require("rl_zoo3", "zoo", "the rl-zoo3 entry point")
-    import sb3_prodvi
     import rl_zoo3
     import rl_zoo3.hyperparams_opt as opt
     import rl_zoo3.train
     import rl_zoo3.utils as utils
+
+    import sb3_prodvi
 
     try:  # registers the dm_control/ ids with Gymnasium
         import shimmy  # noqa: F401
@@ -229,7 +235,8 @@ def register() -> None:
         test_env = _create_test_env(utils.create_test_env)
         utils.create_test_env = rl_zoo3.create_test_env = test_env
         utils.get_model_path = _remember_model_path(utils.get_model_path)
-    rl_zoo3.train.ExperimentManager = _experiment_manager_class()
+    # rl-zoo3's train() looks the manager class up in its module: replacing it there is the hook
+    rl_zoo3.train.ExperimentManager = _experiment_manager_class()  # type: ignore[misc, assignment]
 
 
 def _default_conf(args: list[str]) -> list[str]:

@@ -15,7 +15,6 @@ from sb3_prodvi.deep.policies import DeepSACPolicy, running_stats_and_sn_vectors
 from sb3_prodvi.envs import make_env
 from sb3_prodvi.hyperparams import OPTIM
 
-
 SelfDeepSAC = TypeVar("SelfDeepSAC", bound="DeepSAC")
 
 

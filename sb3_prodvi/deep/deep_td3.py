@@ -18,7 +18,6 @@ from sb3_prodvi.envs import make_env
 from sb3_prodvi.hyperparams import OPTIM
 from sb3_prodvi.hyperparams import TD3 as TD3_DEFAULTS
 
-
 SelfDeepTD3 = TypeVar("SelfDeepTD3", bound="DeepTD3")
 
 
@@ -32,6 +31,7 @@ class DeepTD3(FlexibleLoadMixin, UniformWarmupMixin, TD3):
 
     :param exploration_noise: std of the Gaussian exploration noise on the [-1, 1] action
         scale, used when ``action_noise`` is ``None``; ``0`` or ``None`` disables it.
+
     Other parameters as SB3's ``TD3`` (``tau``, ``gamma``, ``train_freq``, ... via ``kwargs``).
     """
 

@@ -64,7 +64,7 @@ def spectral_norm_mlp(input_dim: int, hidden: list[int], activation_fn: type[nn.
     n_linear = len(dims) - 1
     layers: list[nn.Module] = []
     for i in range(n_linear):
-        linear = nn.Linear(dims[i], dims[i + 1])
+        linear: nn.Module = nn.Linear(dims[i], dims[i + 1])
         if 0 < i < n_linear - 1:
             linear = spectral_norm(linear)
         layers.append(linear)

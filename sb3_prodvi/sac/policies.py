@@ -14,7 +14,8 @@ from sb3_prodvi.common.critic import EncoderCritic, EncoderCriticPolicyMixin
 from sb3_prodvi.hyperparams import NETWORK
 
 
-class ProDVISACPolicy(EncoderCriticPolicyMixin, SACPolicy):
+# the ignore below (misc): make_critic returns an EncoderCritic (ContinuousCritic's interface, not its class)
+class ProDVISACPolicy(EncoderCriticPolicyMixin, SACPolicy):  # type: ignore[misc]
     """SAC policy whose critic is the SN state-action encoder with twin value heads and a decoder.
 
     :param hidden_dim: width of every hidden layer (encoder, value heads, decoder; the actor too
@@ -29,8 +30,8 @@ class ProDVISACPolicy(EncoderCriticPolicyMixin, SACPolicy):
 
     algorithm_name = "ProDVISAC"  # what a saved file of this policy holds (load() names it when refusing)
 
-    critic: EncoderCritic
-    critic_target: EncoderCritic
+    critic: EncoderCritic  # type: ignore[assignment]  # ContinuousCritic's interface, not its class
+    critic_target: EncoderCritic  # type: ignore[assignment]  # as critic
 
     def __init__(
         self,

@@ -17,7 +17,10 @@ from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.sac import SAC
 
 from sb3_prodvi.common.algorithm import (
-    EncoderCriticAlgorithm, encoder_critic_constructor_defaults, frozen_parameters, prepare_normalized_env,
+    EncoderCriticAlgorithm,
+    encoder_critic_constructor_defaults,
+    frozen_parameters,
+    prepare_normalized_env,
     refuse_memory_optimized_buffer,
 )
 from sb3_prodvi.envs import make_env
@@ -27,7 +30,8 @@ from sb3_prodvi.sac.policies import MlpPolicy, ProDVISACPolicy
 SelfProDVISAC = TypeVar("SelfProDVISAC", bound="ProDVISAC")
 
 
-class ProDVISAC(EncoderCriticAlgorithm, SAC):
+# the ignore below (misc): critic and critic_target are EncoderCritics (ContinuousCritic's interface, not its class)
+class ProDVISAC(EncoderCriticAlgorithm, SAC):  # type: ignore[misc]
     """SAC with the ProDVI encoder-critic (paper defaults; see :mod:`sb3_prodvi.hyperparams`).
 
     :param aux: train the decoder on the next normalised observation (``False``: "w/o Aux").
@@ -53,6 +57,7 @@ class ProDVISAC(EncoderCriticAlgorithm, SAC):
         whole graphs: the same math and random numbers, a one-off compile, then a few % faster on a
         CPU (the update is matmul-bound there; see ``benchmarks/RESULTS.md``). Falls back to eager
         with a warning where compile is unavailable or a graph fails to build. Saved with the model.
+
     Other parameters are SB3's ``SAC`` (``ent_coef="auto"``, ``target_entropy="auto"``);
     ``learning_starts`` defaults to 25_000 and ``replay_buffer_class`` to ``LAPReplayBuffer``.
 
@@ -94,7 +99,7 @@ class ProDVISAC(EncoderCriticAlgorithm, SAC):
         grad_clip_norm: float = VALUE.grad_clip_norm,
         prior: Any = None,
         prior_kwargs: dict[str, Any] | None = None,
-        compile: bool = False,  # noqa: A002 - the documented argument name
+        compile: bool = False,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -149,8 +154,9 @@ class ProDVISAC(EncoderCriticAlgorithm, SAC):
 
     def _entropy_coef_step(self, log_prob: th.Tensor) -> th.Tensor:
         """Automatic entropy tuning (as SB3's SAC); returns the coefficient to use this update."""
-        if self.ent_coef_optimizer is None:
+        if self.ent_coef_optimizer is None or self.log_ent_coef is None:
             return self.ent_coef_tensor
+        assert isinstance(self.target_entropy, float)  # set by SB3's _setup_model, as in SB3's SAC.train
         ent_coef = th.exp(self.log_ent_coef.detach())
         ent_coef_loss = -(self.log_ent_coef * (log_prob + self.target_entropy).detach()).mean()
         self.ent_coef_optimizer.zero_grad()
@@ -171,7 +177,7 @@ class ProDVISAC(EncoderCriticAlgorithm, SAC):
         critic_losses, actor_losses, ent_coefs = [], [], []
         for _ in range(gradient_steps):
             self._n_updates += 1
-            data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+            data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)
             if self.use_sde:  # a fresh gSDE noise matrix per gradient step, as SB3's SAC
                 self.actor.reset_noise()
 

@@ -15,7 +15,8 @@ from sb3_prodvi.common.critic import EncoderCritic, EncoderCriticPolicyMixin
 from sb3_prodvi.hyperparams import NETWORK
 
 
-class ProDVITD3Policy(EncoderCriticPolicyMixin, TD3Policy):
+# the ignore below (misc): make_critic returns an EncoderCritic (ContinuousCritic's interface, not its class)
+class ProDVITD3Policy(EncoderCriticPolicyMixin, TD3Policy):  # type: ignore[misc]
     """TD3 policy whose critic is the SN state-action encoder with twin value heads and a decoder.
 
     :param hidden_dim: width of every hidden layer (encoder, value heads, decoder; the actor too
@@ -30,8 +31,8 @@ class ProDVITD3Policy(EncoderCriticPolicyMixin, TD3Policy):
 
     algorithm_name = "ProDVITD3"  # what a saved file of this policy holds (load() names it when refusing)
 
-    critic: EncoderCritic
-    critic_target: EncoderCritic
+    critic: EncoderCritic  # type: ignore[assignment]  # ContinuousCritic's interface, not its class
+    critic_target: EncoderCritic  # type: ignore[assignment]  # as critic
 
     def __init__(
         self,

@@ -18,17 +18,22 @@ from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.td3 import TD3
 
 from sb3_prodvi.common.algorithm import (
-    EncoderCriticAlgorithm, encoder_critic_constructor_defaults, frozen_parameters, prepare_normalized_env,
+    EncoderCriticAlgorithm,
+    encoder_critic_constructor_defaults,
+    frozen_parameters,
+    prepare_normalized_env,
     refuse_memory_optimized_buffer,
 )
 from sb3_prodvi.envs import make_env
-from sb3_prodvi.hyperparams import OPTIM, TD3 as TD3_DEFAULTS, VALUE
+from sb3_prodvi.hyperparams import OPTIM, VALUE
+from sb3_prodvi.hyperparams import TD3 as TD3_DEFAULTS
 from sb3_prodvi.td3.policies import MlpPolicy, ProDVITD3Policy
 
 SelfProDVITD3 = TypeVar("SelfProDVITD3", bound="ProDVITD3")
 
 
-class ProDVITD3(EncoderCriticAlgorithm, TD3):
+# the ignore below (misc): critic and critic_target are EncoderCritics (ContinuousCritic's interface, not its class)
+class ProDVITD3(EncoderCriticAlgorithm, TD3):  # type: ignore[misc]
     """TD3 with the ProDVI encoder-critic (paper defaults; see :mod:`sb3_prodvi.hyperparams`).
 
     :param aux: train the decoder on the next normalised observation (``False``: "w/o Aux").
@@ -46,8 +51,10 @@ class ProDVITD3(EncoderCriticAlgorithm, TD3):
         whole graphs: the same math and random numbers, a one-off compile, then a few % faster on a
         CPU (the update is matmul-bound there; see ``benchmarks/RESULTS.md``). Falls back to eager
         with a warning where compile is unavailable or a graph fails to build. Saved with the model.
+
     Other parameters are SB3's ``TD3``; defaults that differ from SB3 are the paper's:
     ``learning_rate=3e-4``, ``learning_starts=25_000``, ``replay_buffer_class=LAPReplayBuffer``.
+
     :param tau: not used: the targets are hard-copied every ``target_update_interval`` updates
         (a warning says so when it is given).
     :param n_steps: must be 1 (n-step returns are refused: see ``_refuse_n_step_returns``).
@@ -87,7 +94,7 @@ class ProDVITD3(EncoderCriticAlgorithm, TD3):
         grad_clip_norm: float = VALUE.grad_clip_norm,
         prior: Any = None,
         prior_kwargs: dict[str, Any] | None = None,
-        compile: bool = False,  # noqa: A002 - the documented argument name
+        compile: bool = False,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -150,7 +157,7 @@ class ProDVITD3(EncoderCriticAlgorithm, TD3):
         critic_losses, actor_losses = [], []
         for _ in range(gradient_steps):
             self._n_updates += 1
-            data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+            data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)
 
             # the model's own target-noise stream, not torch's global one (common/streams.py)
             noise = th.randn(data.actions.shape, generator=self.random_streams.target_noise, device=data.actions.device,
