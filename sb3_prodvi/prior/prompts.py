@@ -11,6 +11,10 @@ The templates are plain text files in the repository's top-level ``prompts/`` fo
 * ``xml_config.txt``, ``dmc_parser.txt`` — the paper's optional description helpers, shipped as
   its text; the pipeline does not send them (``fill("xml_config", ...)`` fills one by hand).
 
+Numbers the prompts state are rendered from the settings, never written in a template:
+``$obs_clip`` (the range of the check's and the distillation's observations, ``NORM.clip_obs``)
+and ``$max_failure_percent`` (``SANDBOX.max_failure_rate``), read when the prompt is built.
+
 Placeholders are ``string.Template`` names (``$class_source``), so the braces of Python code
 in the templates or in the substituted text need no escaping; substitution is strict (a
 missing value is an error, substituted text is never re-scanned). The folder is
@@ -25,6 +29,7 @@ import re
 import string
 from pathlib import Path
 
+from sb3_prodvi import hyperparams
 from sb3_prodvi.prior.describe import EnvDescription
 
 TEMPLATE_NAMES = ("analysis_a", "analysis_b", "code_generation", "repair", "xml_config", "dmc_parser")
@@ -74,18 +79,33 @@ def analysis_prompt(desc: EnvDescription, class_source: str | None = None) -> st
     return f"{part_a}\n\n{part_b}"
 
 
-def code_prompt(desc: EnvDescription, analysis: str, class_source: str | None = None) -> str:
-    """The code-generation prompt: the analysis prompt, the analysis, then the code request."""
+def _number(value: float) -> str:
+    return f"{float(value):g}"
+
+
+def code_prompt(desc: EnvDescription, analysis: str, class_source: str | None = None,
+                obs_clip: float | None = None) -> str:
+    """The code-generation prompt: the analysis prompt, the analysis, then the code request.
+
+    :param obs_clip: the observation range the program must handle (default ``NORM.clip_obs``).
+    """
     analysis = analysis.strip("\n")
+    clip = hyperparams.NORM.clip_obs if obs_clip is None else obs_clip
     return fill("code_generation", analysis_prompt=analysis_prompt(desc, class_source),
-                analysis=analysis, fence=fence_for(analysis))
+                analysis=analysis, fence=fence_for(analysis), obs_clip=_number(clip))
 
 
-def repair_prompt(report: str, program: str | None, round_: int, rounds: int) -> str:
+def repair_prompt(report: str, program: str | None, round_: int, rounds: int, obs_clip: float | None = None,
+                  max_failure_rate: float | None = None) -> str:
     """The repair request for round ``round_`` of ``rounds``: the check ``report`` and the rejected
-    ``program`` (``None`` when no program could be extracted from the reply)."""
+    ``program`` (``None`` when no program could be extracted from the reply). The check it
+    describes clips observations to ``obs_clip`` (default ``NORM.clip_obs``) and lets at most
+    ``max_failure_rate`` of the inputs fail (default ``SANDBOX.max_failure_rate``)."""
+    clip = hyperparams.NORM.clip_obs if obs_clip is None else obs_clip
+    rate = hyperparams.SANDBOX.max_failure_rate if max_failure_rate is None else max_failure_rate
     report = report.strip("\n")
     program = (program if program is not None else
                "# (no program could be extracted from your reply: see the report above)").strip("\n")
     return fill("repair", report=report, program=program, round=str(round_), rounds=str(rounds),
-                fence=fence_for(report), program_fence=fence_for(program))
+                fence=fence_for(report), program_fence=fence_for(program), obs_clip=_number(clip),
+                max_failure_percent=_number(100 * rate))
