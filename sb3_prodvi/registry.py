@@ -30,9 +30,24 @@ from typing import NamedTuple
 
 from sb3_prodvi.hyperparams import DMC, GYM, domain_defaults
 
-__all__ = ["ALGORITHMS", "FAMILIES", "SUITES", "TASKS", "AlgorithmSpec", "ReferenceScores", "TaskSpec", "algorithm",
-           "DEFAULT_ALGORITHM", "algorithm_names", "default_budget", "dmc_task", "gym_task", "refuse_duplicates", "task",
-           "task_ids"]
+__all__ = [
+    "ALGORITHMS",
+    "DEFAULT_ALGORITHM",
+    "FAMILIES",
+    "SUITES",
+    "TASKS",
+    "AlgorithmSpec",
+    "ReferenceScores",
+    "TaskSpec",
+    "algorithm",
+    "algorithm_names",
+    "default_budget",
+    "dmc_task",
+    "gym_task",
+    "refuse_duplicates",
+    "task",
+    "task_ids",
+]
 
 SUITES = ("gym", "dmc")
 FAMILIES = ("td3", "sac")

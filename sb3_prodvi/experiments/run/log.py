@@ -38,10 +38,27 @@ _PACKAGES = ("sb3-prodvi", "torch", "stable-baselines3", "sb3-contrib", "gymnasi
 NUMERIC_PACKAGES = ("torch", "numpy", "stable-baselines3", "sb3-contrib", "gymnasium", "mujoco", "shimmy",
                     "dm-control")
 
-__all__ = ["EVALUATIONS_LOG", "RESULT", "RUN_INFO", "append_evaluation", "finished_steps", "evaluation_record",
-           "normalized_return", "read_evaluations", "read_result", "result_steps", "NUMERIC_PACKAGES",
-           "installed_versions", "package_hash", "run_metadata", "run_revisions", "run_versions", "source_revision",
-           "trim_evaluations", "write_run_info"]
+__all__ = [
+    "EVALUATIONS_LOG",
+    "NUMERIC_PACKAGES",
+    "RESULT",
+    "RUN_INFO",
+    "append_evaluation",
+    "evaluation_record",
+    "finished_steps",
+    "installed_versions",
+    "normalized_return",
+    "package_hash",
+    "read_evaluations",
+    "read_result",
+    "result_steps",
+    "run_metadata",
+    "run_revisions",
+    "run_versions",
+    "source_revision",
+    "trim_evaluations",
+    "write_run_info",
+]
 
 
 def _git_revision(src: Path) -> str | None:
