@@ -10,9 +10,10 @@ actor/entropy updates.
 from __future__ import annotations
 
 import contextlib
+import io
 import pathlib
 import warnings
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from typing import Any, ClassVar, TypeVar
 
 import numpy as np
@@ -92,7 +93,7 @@ def compile_available() -> str | None:
 
         if not torch._dynamo.is_dynamo_supported():
             return "torch.compile (dynamo) is not supported on this Python / platform"
-    except Exception as err:  # noqa: BLE001 - any import problem means: not available
+    except Exception as err:  # any import problem means: not available
         return f"torch.compile is unavailable ({err})"
     return None
 
@@ -159,12 +160,12 @@ class EncoderCriticAlgorithm(FlexibleLoadMixin, UniformWarmupMixin):
         self.huber_delta = float(huber_delta)  # of the value heads' Huber loss; saved with the model
         self.grad_clip_norm = float(grad_clip_norm)  # L2 clip of encoder, value heads, decoder; saved
         self.normalizer_statistics: dict[str, Any] | None = None
-        if self.action_noise is None:  # type: ignore[has-type]
+        if self.action_noise is None:
             # no action space yet when load() builds the model without an env; the saved noise follows
             self.action_noise = gaussian_exploration_noise(getattr(self, "action_space", None), exploration_noise)
 
     def _refuse_n_step_returns(self, n_steps: int) -> None:
-        buffer_class = self.replay_buffer_class  # type: ignore[attr-defined]
+        buffer_class = self.replay_buffer_class
         buffer_n_steps = (self.replay_buffer_kwargs or {}).get("n_steps", 1)  # type: ignore[attr-defined]
         if n_steps > 1 or buffer_n_steps > 1 or (buffer_class is not None and issubclass(buffer_class, NStepReplayBuffer)):
             raise ValueError(
@@ -175,11 +176,11 @@ class EncoderCriticAlgorithm(FlexibleLoadMixin, UniformWarmupMixin):
 
     # --- optional torch.compile -------------------------------------------------------------------
 
-    def _init_compile(self, compile: bool) -> None:  # noqa: A002 - the constructor argument's name
+    def _init_compile(self, compile: bool) -> None:  # the constructor argument's name
         self.compile = bool(compile)
 
     def _setup_model(self) -> None:
-        super()._setup_model()  # type: ignore[misc]
+        super()._setup_model()
         if getattr(self, "compile", False):  # also on load(): the flag is saved with the model
             reason = compile_available()
             if reason is not None:
@@ -254,7 +255,8 @@ class EncoderCriticAlgorithm(FlexibleLoadMixin, UniformWarmupMixin):
         # the Prior object (its program text) stays out of the zip; the small prior_info dict is saved
         return [*super()._excluded_save_params(), "prior", "_warned_predict_without_env", "_compiled_steps"]  # type: ignore[misc]
 
-    def save(self, path: str | pathlib.Path, exclude: Any = None, include: Any = None) -> None:
+    def save(self, path: str | pathlib.Path | io.BufferedIOBase, exclude: Iterable[str] | None = None,
+             include: Iterable[str] | None = None) -> None:
         """SB3 ``save`` plus the NormMethod statistics of the training env."""
         norm = find_normmethod(self.env)
         pending = self.normalizer_statistics  # statistics loaded without an env, not yet applied
@@ -266,8 +268,11 @@ class EncoderCriticAlgorithm(FlexibleLoadMixin, UniformWarmupMixin):
             self.normalizer_statistics = pending  # the env keeps the live ones; never restore a snapshot
 
     @classmethod
-    def load(cls: type[SelfAlgo], path: Any, env: Any = None, **kwargs: Any) -> SelfAlgo:
-        """SB3 ``load``; the saved NormMethod statistics are restored into ``env`` when given.
+    def load(cls: type[SelfAlgo], path: Any, env: Any = None, device: Any = "auto",
+             custom_objects: dict[str, Any] | None = None, print_system_info: bool = False, force_reset: bool = True,
+             **kwargs: Any) -> SelfAlgo:
+        """SB3 ``load`` (same parameters, in SB3's order); the saved NormMethod statistics are
+        restored into ``env`` when given.
 
         ``env`` may be an id: it is built with ``make_env`` (NormMethod-wrapped), as the
         constructor does. Without an env (prediction only) the statistics stay in
@@ -280,7 +285,8 @@ class EncoderCriticAlgorithm(FlexibleLoadMixin, UniformWarmupMixin):
         refuse_memory_optimized_buffer(bool(kwargs.get("optimize_memory_usage", False)))  # before the buffer is built
         with warnings.catch_warnings():  # said when the model was built; the saved policy_kwargs repeat it
             warnings.filterwarnings("ignore", message="(activation_fn|net_arch)=.* the actor only")
-            model = super().load(path, env=env, **kwargs)  # type: ignore[misc]
+            model = super().load(path, env=env, device=device, custom_objects=custom_objects,
+                                 print_system_info=print_system_info, force_reset=force_reset, **kwargs)
         model._check_loaded_settings(kwargs)
         model._restore_normalizer()
         return model
@@ -298,10 +304,10 @@ class EncoderCriticAlgorithm(FlexibleLoadMixin, UniformWarmupMixin):
                           f"target_update_interval={self.target_update_interval} value updates.", UserWarning, stacklevel=3)
         self._refuse_n_step_returns(int(overrides.get("n_steps", 1)))
         if "exploration_noise" in overrides and "action_noise" not in overrides:
-            self.action_noise = gaussian_exploration_noise(self.action_space, overrides["exploration_noise"])  # type: ignore[attr-defined]
+            self.action_noise = gaussian_exploration_noise(self.action_space, overrides["exploration_noise"])
 
     def set_env(self, env: Any, force_reset: bool = True) -> None:
-        super().set_env(env, force_reset=force_reset)  # type: ignore[misc]
+        super().set_env(env, force_reset=force_reset)
         self._restore_normalizer()
 
     warn_predict_without_env: ClassVar[bool] = True  # the rl-zoo3 entry point feeds normalised obs
@@ -352,8 +358,8 @@ def refuse_memory_optimized_buffer(optimize_memory_usage: bool) -> None:
 
 __all__ = [
     "EncoderCriticAlgorithm",
-    "copy_into_target",
     "compile_available",
+    "copy_into_target",
     "encoder_critic_constructor_defaults",
     "env_id_of",
     "frozen_parameters",

@@ -18,7 +18,7 @@ on its own (``rng`` None) falls back to the global one, as SB3's do.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import torch as th
@@ -93,10 +93,10 @@ class UniformReplayBuffer(ReplayBuffer):
     def _get_samples_at(self, batch_inds: np.ndarray, env_inds: np.ndarray, env: VecNormalize | None) -> ReplayBufferSamples:
         next_obs = (self.observations[(batch_inds + 1) % self.buffer_size, env_inds, :] if self.optimize_memory_usage
                     else self.next_observations[batch_inds, env_inds, :])
-        data = (
-            self._normalize_obs(self.observations[batch_inds, env_inds, :], env),
+        data = (  # Box observations only (validate_env_spaces): _normalize_obs returns arrays
+            cast(np.ndarray, self._normalize_obs(self.observations[batch_inds, env_inds, :], env)),
             self.actions[batch_inds, env_inds, :],
-            self._normalize_obs(next_obs, env),
+            cast(np.ndarray, self._normalize_obs(next_obs, env)),
             (self.dones[batch_inds, env_inds] * (1 - self.timeouts[batch_inds, env_inds])).reshape(-1, 1),
             self._normalize_reward(self.rewards[batch_inds, env_inds].reshape(-1, 1), env),
         )

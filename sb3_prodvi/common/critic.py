@@ -43,7 +43,8 @@ class EncoderCritic(BaseModel):
         z_dim: int = NETWORK.z_dim,
         normalize_images: bool = True,
     ):
-        super().__init__(observation_space, action_space, features_extractor=features_extractor, normalize_images=normalize_images)
+        super().__init__(observation_space, action_space, features_extractor=features_extractor,
+                         normalize_images=normalize_images)
         obs_dim = features_dim
         self.encoder = StateActionEncoder(obs_dim, get_action_dim(action_space), hidden_dim, z_dim)
         self.value_heads = nn.ModuleList([ValueHead(z_dim, hidden_dim) for _ in range(2)])

@@ -71,7 +71,7 @@ class UniformWarmupMixin(RandomStreamsMixin):
         return super()._sample_action(learning_starts, None if warmup else action_noise, n_envs)  # type: ignore[misc]
 
     def _setup_learn(self, total_timesteps: int, *args: Any, **kwargs: Any) -> tuple[int, Any]:
-        total, callback = super()._setup_learn(total_timesteps, *args, **kwargs)  # type: ignore[misc]
+        total, callback = super()._setup_learn(total_timesteps, *args, **kwargs)
         # SB3 trains only once num_timesteps > learning_starts; `total` already counts earlier runs
         if self.learning_starts >= total:
             warnings.warn(

@@ -40,6 +40,8 @@ def same_but_float_dtype(a: spaces.Space, b: spaces.Space) -> bool:
     if not (isinstance(a, spaces.Box) and isinstance(b, spaces.Box)) or a.shape != b.shape:
         return False
     fa, fb = float32_space(a), float32_space(b)
+    if not (isinstance(fa, spaces.Box) and isinstance(fb, spaces.Box)):  # float32_space keeps a Box a Box
+        return False
     return fa.dtype == fb.dtype == np.float32 and np.array_equal(fa.low, fb.low) and np.array_equal(fa.high, fb.high)
 
 
@@ -138,9 +140,10 @@ class FlexibleLoadMixin:
     observation_space: spaces.Space
 
     @classmethod
-    def load(cls, path: Any, env: Any = None, custom_objects: dict[str, Any] | None = None, **kwargs: Any):
-        """SB3 ``load`` after checking the file holds this class's model (see the module docstring);
-        ``env`` may be an id (built with ``make_env``)."""
+    def load(cls, path: Any, env: Any = None, device: Any = "auto", custom_objects: dict[str, Any] | None = None,
+             print_system_info: bool = False, force_reset: bool = True, **kwargs: Any) -> Any:
+        """SB3 ``load`` (same parameters, in SB3's order) after checking the file holds this class's
+        model (see the module docstring); ``env`` may be an id (built with ``make_env``)."""
         path = model_file(path)
         data = _saved_data(path)
         check_saved_policy(cls, path, data, custom_objects)
@@ -153,7 +156,8 @@ class FlexibleLoadMixin:
         if isinstance(buffer_kwargs, dict) and "alpha" in buffer_kwargs:  # saved before LAP's alpha was renamed
             buffer_kwargs = {("priority_exponent" if k == "alpha" else k): v for k, v in buffer_kwargs.items()}
             custom_objects = {**(custom_objects or {}), "replay_buffer_kwargs": buffer_kwargs}
-        model = super().load(path, env=env, custom_objects=custom_objects, **kwargs)  # type: ignore[misc]
+        model = super().load(path, env=env, device=device, custom_objects=custom_objects,  # type: ignore[misc]
+                             print_system_info=print_system_info, force_reset=force_reset, **kwargs)
         for name, value in cls.settings_of_older_zips.items():
             if data is not None and name not in data and name not in kwargs:
                 setattr(model, name, value)

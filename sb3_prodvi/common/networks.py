@@ -16,6 +16,8 @@ plain ``module.net(x)`` is the reference path (tests compare the two).
 
 from __future__ import annotations
 
+from typing import Any
+
 import torch as th
 import torch.nn.functional as F
 from torch import nn
@@ -39,7 +41,7 @@ class _SpectralLinear(th.autograd.Function):
     """
 
     @staticmethod
-    def forward(ctx, x, weight, bias, u, v):  # noqa: D102
+    def forward(ctx, x, weight, bias, u, v):
         sigma = th.vdot(u, th.mv(weight, v)).item()
         ctx.save_for_backward(x, weight, u, v)
         ctx.inv_sigma = 1.0 / sigma
@@ -47,7 +49,7 @@ class _SpectralLinear(th.autograd.Function):
 
     @staticmethod
     @th.autograd.function.once_differentiable  # 1/sigma is a host scalar here: refuse double backward
-    def backward(ctx, grad):  # noqa: D102
+    def backward(ctx, grad):
         x, weight, u, v = ctx.saved_tensors
         inv = ctx.inv_sigma
         grad_x = grad_w = grad_b = None
@@ -61,8 +63,10 @@ class _SpectralLinear(th.autograd.Function):
         return grad_x, grad_w, grad_b, None, None
 
 
-def _power_step(sn: nn.Module, weight: th.Tensor) -> None:
-    """torch's ``_SpectralNorm._power_method`` without ``out=`` (traceable): u, then v, in place."""
+def _power_step(sn: Any, weight: th.Tensor) -> None:
+    """torch's ``_SpectralNorm._power_method`` without ``out=`` (traceable): u, then v, in place.
+
+    ``sn`` is torch's private ``_SpectralNorm`` (``n_power_iterations``, ``eps``, buffers ``_u``, ``_v``)."""
     with th.no_grad():
         for _ in range(sn.n_power_iterations):
             sn._u.copy_(F.normalize(th.mv(weight, sn._v), dim=0, eps=sn.eps))
@@ -89,8 +93,9 @@ def linear_layer(x: th.Tensor, layer: nn.Linear) -> th.Tensor:
     """
     if not parametrize.is_parametrized(layer, "weight"):
         return F.linear(x, layer.weight, layer.bias)
-    sn = layer.parametrizations.weight[0]
-    weight = layer.parametrizations.weight.original
+    parametrizations: Any = layer.parametrizations  # a ModuleDict torch builds: weight[0] is the _SpectralNorm
+    sn = parametrizations.weight[0]
+    weight: th.Tensor = parametrizations.weight.original
     if sn.training:
         _power_step(sn, weight)
     # clones: a later forward's in-place power step must not touch what this backward needs

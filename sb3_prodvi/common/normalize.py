@@ -32,10 +32,11 @@ from __future__ import annotations
 
 import dataclasses
 from collections import deque
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from gymnasium import spaces
+from stable_baselines3.common.running_mean_std import RunningMeanStd
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecNormalize
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
@@ -149,8 +150,14 @@ class NormMethodVecEnv(VecNormalize):
         :meth:`set_statistics`)."""
         return self.stats.settings
 
+    @property
+    def _rms(self) -> RunningMeanStd:
+        """``obs_rms`` as the one ``RunningMeanStd`` it is here (flat Box observations; SB3's type
+        also allows a dict of them)."""
+        return cast(RunningMeanStd, self.obs_rms)
+
     def _reset_episode_accumulators(self) -> None:
-        dim = self.observation_space.shape[0]
+        (dim,) = cast(spaces.Box, self.observation_space).shape  # a flat Box (checked in __init__)
         self._ep_count = np.zeros(self.num_envs, dtype=np.int64)
         self._ep_sum = np.zeros((self.num_envs, dim), dtype=np.float64)
         self._ep_sumsq = np.zeros((self.num_envs, dim), dtype=np.float64)
@@ -174,7 +181,7 @@ class NormMethodVecEnv(VecNormalize):
         self._ep_return[i] = 0.0
 
     def reset(self) -> np.ndarray:
-        obs = self.venv.reset()
+        obs = cast(np.ndarray, self.venv.reset())  # flat Box observations (checked in __init__)
         self.old_obs = obs
         self.returns = np.zeros(self.num_envs)
         if self.training:
@@ -184,6 +191,7 @@ class NormMethodVecEnv(VecNormalize):
 
     def step_wait(self) -> VecEnvStepReturn:
         obs, rewards, dones, infos = self.venv.step_wait()
+        obs = cast(np.ndarray, obs)  # flat Box observations (checked in __init__)
         self.old_obs = obs
         self.old_reward = rewards
         self._raw_terminal = []
@@ -191,7 +199,7 @@ class NormMethodVecEnv(VecNormalize):
             self._ep_return += rewards
             running = np.flatnonzero(~dones)
             self._accumulate(running, obs[running])
-        for i in np.flatnonzero(dones):
+        for i in map(int, np.flatnonzero(dones)):
             raw_terminal = infos[i].get("terminal_observation")
             if self.training:
                 if raw_terminal is not None:
@@ -208,7 +216,7 @@ class NormMethodVecEnv(VecNormalize):
 
     def normalize_obs(self, obs: np.ndarray) -> np.ndarray:  # type: ignore[override]
         """``clip((obs - mu) / sqrt(var + eps), -clip_obs, clip_obs)`` as float32 (a new array)."""
-        return self._normalize_obs(obs, self.obs_rms).astype(np.float32)  # no deepcopy needed: fresh array
+        return self._normalize_obs(obs, self._rms).astype(np.float32)  # no deepcopy needed: fresh array
 
     def unnormalize_obs(self, obs: np.ndarray) -> np.ndarray:  # type: ignore[override]
         """Inverse of ``normalize_obs``; exact for the terminal observations of the last step.
@@ -218,7 +226,7 @@ class NormMethodVecEnv(VecNormalize):
         for normalized, raw in self._raw_terminal:
             if np.shape(obs) == normalized.shape and np.array_equal(obs, normalized):
                 return raw.copy()
-        return super().unnormalize_obs(obs)
+        return cast(np.ndarray, super().unnormalize_obs(obs))
 
     # --- statistics as plain data: saved with the model, synced to evaluation envs ---------------
 
@@ -261,8 +269,8 @@ class NormMethodVecEnv(VecNormalize):
 
     def _publish_statistics(self) -> None:
         """Copy the EMA statistics into ``obs_rms``: what ``normalize_obs`` and SB3's sync read."""
-        self.obs_rms.mean, self.obs_rms.var = self.stats.mean, self.stats.var
-        self.obs_rms.count = float(self.stats.n_accepted)
+        self._rms.mean, self._rms.var = self.stats.mean, self.stats.var
+        self._rms.count = float(self.stats.n_accepted)
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         super().__setstate__(state)
