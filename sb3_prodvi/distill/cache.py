@@ -20,9 +20,9 @@ import json
 import os
 import tempfile
 import warnings
-from pathlib import Path
 from dataclasses import asdict
 from typing import Any
+from pathlib import Path
 
 import numpy as np
 import torch as th

@@ -3,7 +3,7 @@
 :func:`pretrain_from_prior` runs the prior program in the sandbox on random inputs
 (:mod:`sb3_prodvi.distill.synthetic`), pretrains a copy of the model's state-action encoder and
 decoder on ``MSE(d(f(o, a)), õ')`` with AdamW, and initialises the model's encoder with
-``θ_init = α·θ̄ + (1 − α)·θ₀`` (:func:`shrink_and_perturb`, ``α = shrink_alpha``). The shape:
+``theta_init = alpha * theta_bar + (1 - alpha) * theta_0`` (:func:`shrink_and_perturb`, ``alpha = shrink_alpha``). The shape:
 
 * :func:`distil_prior` (model, prior, :class:`DistillConfig`) is the one implementation;
   :func:`apply_prior` (what ``prior=`` / ``prior_kwargs=`` run) and :func:`pretrain_from_prior`
@@ -18,12 +18,12 @@ Choices:
   result depends only on the cache key and the caller's torch RNG is untouched.
 * **Actions**: the prior gets ``a ~ U(low, high)`` in the env's units; the encoder gets the same
   action rescaled to [-1, 1], which is what the critic sees online (SB3 stores scaled actions).
-* **Encoder only**: following Algorithm 1, only the encoder starts from ``θ_init``; the online
+* **Encoder only**: following Algorithm 1, only the encoder starts from ``theta_init``; the online
   decoder keeps its fresh initialisation. The pretrained decoder is kept in the cache (the probe
-  study uses it). Online and target encoders both receive ``θ_init``.
+  study uses it). Online and target encoders both receive ``theta_init``.
 * **Spectral norm**: parameters (``parametrizations.weight.original``, biases) are interpolated;
   the ``_u`` / ``_v`` buffers are power-iteration estimates, not parameters: the pretrained ones
-  are kept, then :func:`pretrain_from_prior` runs a few power iterations on ``θ_init`` so the
+  are kept, then :func:`pretrain_from_prior` runs a few power iterations on ``theta_init`` so the
   target critic (eval mode: no iterations) does not use stale estimates.
 * **Cache**: the pre-shrink encoder+decoder state_dicts, keyed by :func:`cache_key` of what
   actually runs (:func:`~sb3_prodvi.distill.cache.pretraining_fields`), in
@@ -48,8 +48,8 @@ import torch as th
 import torch.nn.functional as F
 from torch import nn
 
-from sb3_prodvi.common.normalize import find_normmethod
 from sb3_prodvi.common.networks import ObservationDecoder, StateActionEncoder
+from sb3_prodvi.common.normalize import find_normmethod
 from sb3_prodvi.distill.cache import cache_key, default_cache_dir, load_cached, pretraining_fields, save_cached
 from sb3_prodvi.distill.config import DistillConfig
 from sb3_prodvi.distill.report import PretrainReport
@@ -61,15 +61,17 @@ __all__ = ["DistillConfig", "PretrainReport", "apply_prior", "cache_key", "defau
            "fresh_modules", "pretrain_from_prior", "pretrain_state_action_modules", "pretrained_modules",
            "shrink_and_perturb", "synthetic_loss"]
 
+_PAPER_CONFIG = DistillConfig()  # the paper's distillation (a frozen dataclass: safe as a default)
 _POWER_ITERATIONS = 20  # refresh of the SN u/v estimates after shrink-and-perturb
 
 
 # --- shrink-and-perturb (the one implementation) ----------------------------------------------
 
 def shrink_and_perturb(pretrained: nn.Module, fresh: nn.Module, shrink_alpha: float) -> dict[str, th.Tensor]:
-    """``θ_init = α·θ̄ + (1 − α)·θ₀`` (``α = shrink_alpha``) as a state_dict for a module shaped like ``pretrained``.
+    """``theta_init = alpha * theta_bar + (1 - alpha) * theta_0`` (``alpha = shrink_alpha``) as a
+    state_dict for a module shaped like ``pretrained``.
 
-    ``fresh`` holds θ₀, a new draw from the network's own initialiser, of the same architecture.
+    ``fresh`` holds theta_0, a new draw from the network's own initialiser, of the same architecture.
     Parameters (for spectral-norm layers: ``parametrizations.weight.original``) are
     interpolated; buffers (the SN ``_u`` / ``_v`` power-iteration estimates) are the pretrained
     ones. Neither input is modified.
@@ -88,7 +90,7 @@ def shrink_and_perturb(pretrained: nn.Module, fresh: nn.Module, shrink_alpha: fl
     return state
 
 
-def _refresh_spectral_norm(module: nn.Module, in_dim: int, device: th.device) -> None:
+def _refresh_spectral_norm(module: StateActionEncoder, in_dim: int, device: th.device) -> None:
     """Run power iterations (train-mode forwards, no grad) so SN u/v match the weights."""
     was_training = module.training
     module.train()
@@ -173,7 +175,7 @@ def _train(encoder: nn.Module, decoder: nn.Module, data: SyntheticTransitions, *
 
 
 def pretrain_state_action_modules(
-    prior: Any, hidden_dim: int, z_dim: int, config: DistillConfig = DistillConfig(), *,
+    prior: Any, hidden_dim: int, z_dim: int, config: DistillConfig = _PAPER_CONFIG, *,
     device: th.device | str = "cpu", progress: bool = True, sandbox: SandboxSettings = SANDBOX,
     n_workers: int | None = None, encoder_action_bounds: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[StateActionEncoder, ObservationDecoder, PretrainReport]:
@@ -272,7 +274,7 @@ def _check_distillable(model: Any, prior: Any, shrink_alpha: Any) -> tuple[int, 
             or not 0.0 <= float(shrink_alpha) <= 1.0:
         raise ValueError(f"shrink_alpha must be a number in [0, 1], got {shrink_alpha!r}")
     standard = fresh_modules(obs_dim, act_dim, hidden_dim, z_dim, seed=0)  # seeded: the caller's RNG is untouched
-    for ours, theirs in zip(standard, (model.critic.encoder, model.critic.decoder)):
+    for ours, theirs in zip(standard, (model.critic.encoder, model.critic.decoder), strict=True):
         if {k: v.shape for k, v in ours.state_dict().items()} != {k: v.shape for k, v in theirs.state_dict().items()}:
             raise ValueError(f"the model's {type(theirs).__name__} is not the standard architecture "
                              f"(hidden_dim={hidden_dim}, z_dim={z_dim}): cannot distil into it")
@@ -316,7 +318,7 @@ def distil_prior(
         n_workers=n_workers, cache_dir=cache_dir, use_cache=use_cache, progress=progress, device=device)
 
     critic, target = model.critic, model.critic_target
-    fresh = StateActionEncoder(obs_dim, act_dim, hidden_dim, z_dim).to(device)  # θ₀, the caller's RNG
+    fresh = StateActionEncoder(obs_dim, act_dim, hidden_dim, z_dim).to(device)  # theta_0, the caller's RNG
     critic.encoder.load_state_dict(shrink_and_perturb(encoder, fresh, float(shrink_alpha)))
     _refresh_spectral_norm(critic.encoder, obs_dim + act_dim, device)
     target.encoder.load_state_dict(critic.encoder.state_dict())

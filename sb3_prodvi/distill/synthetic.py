@@ -2,7 +2,7 @@
 
 ``o ~ N(0, I)`` clipped to ``±obs_clip``, ``a ~ U(low, high)``, ``ô = g(o, a)`` computed only
 through a :class:`~sb3_prodvi.sandbox.PriorSandbox` (the untrusted program never runs in
-this process), and targets ``õ = clip((ô − μ) / σ, ±obs_clip)`` with ``μ, σ`` the per-dimension
+this process), and targets ``õ = clip((ô - mu) / sigma, ±obs_clip)`` with ``mu, sigma`` the per-dimension
 mean and std of ``ô`` over the whole dataset.
 
 Memory is bounded whatever N and the observation size:
@@ -35,8 +35,9 @@ its limit. This module imports numpy only (no torch).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -81,7 +82,7 @@ class TargetStatistics:
 
     def normalise(self, next_obs: np.ndarray, clip: float = PRODVI.obs_clip, *,
                   in_place: bool = False) -> np.ndarray:
-        """``clip((x − mean) / std, ±clip)`` as float32; ``in_place`` reuses a float64 ``next_obs``
+        """``clip((x - mean) / std, ±clip)`` as float32; ``in_place`` reuses a float64 ``next_obs``
         as the scratch space (no temporary of its size)."""
         x = next_obs if in_place and next_obs.dtype == np.float64 else np.array(next_obs, np.float64)
         x -= self.mean
@@ -227,10 +228,11 @@ class SyntheticTransitions:
         if acc.n == 0:
             raise ValueError("the prior failed on every synthetic input: nothing to pretrain on")
         self.statistics = acc.statistics()
-        for target in self._targets:  # normalise the kept targets once, in place
-            raw = target.astype(np.float64)
-            raw += offset
-            target[...] = self.statistics.normalise(raw, self.obs_clip, in_place=True)
+        if offset is not None:  # set with the first kept target (None: none kept)
+            for target in self._targets:  # normalise the kept targets once, in place
+                raw = target.astype(np.float64)
+                raw += offset
+                target[...] = self.statistics.normalise(raw, self.obs_clip, in_place=True)
         return self.statistics
 
     def block(self, index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
