@@ -77,7 +77,9 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--eval-freq", type=_positive, default=PROTOCOL.eval_freq, help="env steps between evaluations")
     p.add_argument("--out", default=None,
                    help="folder for the model, replay buffer, logs and evaluations; must be new or empty "
-                        "unless --resume (default: save nothing)")
+                        "unless --resume (default: save nothing). A storage URL (s3://bucket/prefix, gs://..., "
+                        "needs [cloud]) trains in local scratch and commits each checkpoint there; credentials and "
+                        "AWS_ENDPOINT_URL come from the environment")
     p.add_argument("--resume", action="store_true",
                    help="continue the run in --out from its last checkpoint up to --steps in total")
     p.add_argument("--restart", action="store_true",

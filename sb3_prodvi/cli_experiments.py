@@ -143,8 +143,10 @@ def _add_report(sub: argparse._SubParsersAction) -> None:
                        description="Recompute the paper's tables from the raw logs of every run folder under DIR "
                                    "(config.json, evaluations.jsonl, result.json when finished): report.md, "
                                    "report.json and PNG plots. See sb3_prodvi/experiments/report/build.py.")
-    p.add_argument("dir", metavar="DIR", help="folder holding run folders at any depth")
-    p.add_argument("--out", default=None, help="output folder (default: DIR/report)")
+    p.add_argument("dir", metavar="DIR", help="folder (or storage URL: s3://bucket/prefix) holding run folders at "
+                                              "any depth")
+    p.add_argument("--out", default=None, help="output folder or storage URL (default: DIR/report, in the "
+                                               "storage for a URL DIR)")
     p.add_argument("--budgets", type=_budgets, default=None,
                    help="where to score: env steps (250k,500k,1M or 20000) and/or fractions <= 1 of each run's "
                         "planned steps (default: the paper's 250k,500k,1M where a section's runs are planned to "
@@ -159,12 +161,12 @@ def _add_report(sub: argparse._SubParsersAction) -> None:
 
 
 def _run_report(args: argparse.Namespace) -> int:
-    from sb3_prodvi.experiments.report.build import write_report
+    from sb3_prodvi.experiments.report.remote import write_report_anywhere
     from sb3_prodvi.experiments.run.validate import check_out_path
 
     if args.out is not None:
         check_out_path(args.out)  # before the runs are read
-    md = write_report(args.dir, args.out, args.budgets, args.reps, args.seed, plots=not args.no_plots,
+    md = write_report_anywhere(args.dir, args.out, args.budgets, args.reps, args.seed, plots=not args.no_plots,
                       include_short=args.include_short)
     print(f"report in {md}")
     return 0
@@ -183,7 +185,9 @@ def _add_sweep(sub: argparse._SubParsersAction) -> None:
                     "finished runs are skipped, checkpointed ones resumed. Variants: noaux, backbone, deep, "
                     "each of the first two optionally +prodvi, +prodvi#K (prior K), +prodvi[n=N,shrink_alpha=A]. "
                     f"Presets: {presets}.")
-    p.add_argument("--out", required=True, help="sweep folder (runs in OUT/runs/, settings in OUT/sweep.json)")
+    p.add_argument("--out", required=True, help="sweep folder or storage URL, e.g. s3://bucket/prefix (runs in "
+                                                "OUT/runs/, settings in OUT/sweep.json; credentials and "
+                                                "AWS_ENDPOINT_URL from the environment)")
     p.add_argument("--preset", choices=sorted(PRESETS), default=None, help="the paper's tasks/algo/variants")
     p.add_argument("--tasks", default=None, help="gym, dmc, or a comma-separated list of env ids (default: gym)")
     p.add_argument("--algo", choices=FAMILIES, default=None, help="algorithm family (default: td3)")
@@ -238,8 +242,11 @@ def _run_sweep(args: argparse.Namespace) -> int:
     from sb3_prodvi.experiments.run.train import upgrade_config
     from sb3_prodvi.experiments.run.validate import check_out_path
 
+    from sb3_prodvi.experiments.sweep.storage_runs import publish_record, record_folder
+
     check_out_path(args.out, "--out", "sweep folder")  # before sweep.json is read or written
-    saved = upgrade_config(read_sweep_file(Path(args.out)))  # an older revision's sweep.json says alpha
+    record = record_folder(args.out)  # a storage URL: probed, and its sweep.json read through a local copy
+    saved = upgrade_config(read_sweep_file(record))  # an older revision's sweep.json says alpha
     if saved and args.preset is not None and args.preset != saved.get("preset"):
         was = f"preset {saved['preset']!r}" if saved.get("preset") else "a sweep without a preset"
         raise ValueError(f"{args.out}/sweep.json holds {was}; --preset {args.preset} needs another --out")
@@ -261,7 +268,8 @@ def _run_sweep(args: argparse.Namespace) -> int:
             raise ValueError(f"{len(stuck)} run(s) finished at fewer steps and have no checkpoint to extend: "
                              f"{'; '.join(stuck)}. Pass --restart-unextendable to rerun them from zero (each folder "
                              "is kept beside it), or use another --out")
-        write_sweep_file(Path(args.out), chosen, revision, versions, sweep_versions(specs, saved)[1] or None)
+        write_sweep_file(record, chosen, revision, versions, sweep_versions(specs, saved)[1] or None)
+        publish_record(args.out, record)
         expect = None if args.allow_mixed_revisions else {"revision": revision, "versions": versions}
         counts = run_sweep(specs, address=args.address, cpus_per_trial=args.cpus_per_trial,
                            gpus_per_trial=args.gpus_per_trial, restart_unextendable=args.restart_unextendable,

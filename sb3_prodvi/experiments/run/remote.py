@@ -26,7 +26,7 @@ from typing import Any
 
 from sb3_prodvi.experiments.run import storage
 
-__all__ = ["LOG", "RunMirror", "committed_logs", "scratch_dir"]
+__all__ = ["LOG", "RunMirror", "committed_logs", "log_view", "scratch_dir"]
 
 LOG = "train.log"  # the run's printed lines (a sweep worker's stdout), part of each unit
 #: what a reader needs of a unit: the logs, the checkpoint's manifest (its step; "a checkpoint to resume")
@@ -114,3 +114,26 @@ def committed_logs(store: storage.Store, dest: Path, pointer: dict[str, Any] | N
             (dest / CURRENT).mkdir(exist_ok=True)
             os.replace(dest / manifest, dest / CURRENT / MANIFEST)
     return pointer
+
+
+def log_view(url: str) -> Path:
+    """A local folder holding the committed logs of the run at ``url`` (:func:`committed_logs`; empty
+    before its first commit), for the readers of run folders (status, revisions, versions). Read only:
+    refreshed when the pointer names another unit, so one call costs a read of ``COMMIT.json``."""
+    import tempfile
+
+    store = storage.open_store(url, probe=False)
+    view = Path(tempfile.gettempdir()) / f"prodvi-views-{os.getuid()}" / scratch_dir(url).name
+    pointer = storage.read_commit(store)
+    unit = pointer["unit"] if pointer is not None else ""
+    marker = view / ".unit"
+    if view.is_dir() and marker.is_file() and marker.read_text() == unit:
+        return view
+    shutil.rmtree(view, ignore_errors=True)
+    fresh = view.with_name(f".{view.name}.{os.getpid()}.tmp")
+    shutil.rmtree(fresh, ignore_errors=True)
+    fresh.mkdir(parents=True)
+    committed_logs(store, fresh, pointer)
+    (fresh / ".unit").write_text(unit)
+    os.replace(fresh, view) if not view.exists() else shutil.rmtree(fresh, ignore_errors=True)
+    return view

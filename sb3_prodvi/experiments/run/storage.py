@@ -50,8 +50,9 @@ _CONDITIONAL = ("s3", "s3a", "memory")
 T = TypeVar("T")
 
 
-class StorageError(RuntimeError):
-    """A storage URL that cannot be used; the message is one line that says what to do."""
+class StorageError(ValueError):
+    """A storage URL that cannot be used; the message is one line that says what to do (a ValueError:
+    ``prodvi`` prints it as one line, not a traceback)."""
 
 
 def is_url(out: str | os.PathLike | None) -> bool:
@@ -115,8 +116,9 @@ class Store:
         elif self.protocol in ("gs", "gcs"):
             require("gcsfs", "cloud", "a gs:// URL")
         try:
-            # no listings cache: two processes share a prefix, and a stale listing would hide a new unit
-            options = {} if self.protocol == "memory" else {"use_listings_cache": False}
+            # no listings cache: two processes share a prefix, and a stale listing would hide a new unit; no
+            # instance cache: the credentials and endpoint are read from the environment as it is now
+            options = {} if self.protocol == "memory" else {"use_listings_cache": False, "skip_instance_cache": True}
             self.fs, self.root = fsspec.core.url_to_fs(self.url, **options)
         except (ImportError, ValueError) as err:
             raise StorageError(f"{self.url}: not a storage URL fsspec can open ({err})") from None

@@ -162,20 +162,25 @@ def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0,
     from sb3_prodvi.experiments.run.storage import is_url
 
     if is_url(cfg.out):
-        return _run_in_storage(cfg, progress_bar, verbose, resume)
+        return run_in_storage(cfg, progress_bar, verbose, resume)
     return _run_training(cfg, Path(cfg.out) if cfg.out else None, progress_bar, verbose, resume)
 
 
-def _run_in_storage(cfg: TrainConfig, progress_bar: bool, verbose: int, resume: bool,
-                    mirror: Any = None) -> dict[str, Any]:
+def run_in_storage(cfg: TrainConfig, progress_bar: bool = False, verbose: int = 0, resume: bool = False,
+                   mirror: Any = None, capture_log: bool = False) -> dict[str, Any]:
     """A run at a storage URL (:mod:`sb3_prodvi.experiments.run.remote`): trained in scratch, each
-    checkpoint and the end committed as one unit; ``mirror``: the caller's (a sweep worker's, with its lease)."""
+    checkpoint and the end committed as one unit. ``mirror``: the caller's (a sweep worker's, with
+    its lease); ``capture_log``: print into the run's ``train.log`` (committed with each unit)."""
     from sb3_prodvi.experiments.run.remote import RunMirror
 
     mirror = mirror or RunMirror(str(cfg.out))
     mirror.prepare(resume)
-    result = _run_training(cfg, mirror.folder, progress_bar, verbose, resume, on_checkpoint=mirror.commit)
-    mirror.commit(result["steps"])  # result.json in too: the run is done once this pointer is written
+    with contextlib.ExitStack() as stack:
+        if capture_log:
+            stack.enter_context(contextlib.redirect_stdout(stack.enter_context(open(mirror.log, "a"))))
+        result = _run_training(cfg, mirror.folder, progress_bar, verbose, resume, on_checkpoint=mirror.commit)
+        print(f"committing the finished run to {cfg.out}", flush=True)
+        mirror.commit(result["steps"])  # result.json in too: the run is done once this pointer is written
     mirror.clean()
     return result
 
@@ -390,8 +395,10 @@ def train_from_args(args: argparse.Namespace) -> int:
         if getattr(args, "resume", False):
             raise ValueError("--restart starts the run again from step 0, --resume continues it: pass one")
         from sb3_prodvi.experiments.run.checkpoint import clear_unstarted_run
+        from sb3_prodvi.experiments.run.storage import is_url
 
-        clear_unstarted_run(Path(cfg.out) if cfg.out else None)
+        if not is_url(cfg.out):  # in storage only a commit counts: a run that made none starts afresh anyway
+            clear_unstarted_run(Path(cfg.out) if cfg.out else None)
     try:
         result = run_training(cfg, progress_bar=True, resume=getattr(args, "resume", False))
     except PriorRejected as exc:

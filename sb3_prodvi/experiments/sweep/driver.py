@@ -31,6 +31,7 @@ from sb3_prodvi.experiments.sweep.grid import (PRESETS, TASK_SETS, RunSpec, pars
                                               unextendable_steps)
 from sb3_prodvi.experiments.sweep.record import (check_node, check_revision, check_versions, read_sweep_file,
                                                 sweep_versions, write_sweep_file)
+from sb3_prodvi.experiments.run.storage import is_url
 from sb3_prodvi.experiments.run.train import TrainConfig, upgrade_config
 
 __all__ = ["HELD_ELSEWHERE", "PRESETS", "RunSpec", "TASK_SETS", "check_revision", "check_trial_resources",
@@ -69,7 +70,7 @@ def status_table(specs: list[RunSpec], restart_unextendable: bool = False) -> st
     ``restart_unextendable`` (``--status`` with the flag: a preview), that the same command without
     ``--status`` does it."""
     states = [(s, s.status()) for s in specs]
-    states = [(s, "running" if st != "done" and is_running(s.out) else st) for s, st in states]
+    states = [(s, "running" if st != "done" and s.running() else st) for s, st in states]
     counts = {k: sum(st == k for _, st in states) for k in ("done", "running", "partial", "pending")}
     lines = [f"{counts['done']} done, {counts['running']} running, {counts['partial']} partial (to resume), "
              f"{counts['pending']} left of {len(specs)} runs"]
@@ -135,6 +136,10 @@ def run_one(config: dict[str, Any], threads: int, restart_unextendable: bool = F
     check_node(expect)
     torch.set_num_threads(threads)
     cfg = TrainConfig(**upgrade_config(config))
+    if is_url(cfg.out):  # a lease instead of the lock, scratch instead of the folder
+        from sb3_prodvi.experiments.sweep.storage_runs import run_one_in_storage
+
+        return run_one_in_storage(cfg, restart_unextendable, HELD_ELSEWHERE)
     out = Path(cfg.out)  # type: ignore[arg-type]
     with run_lock(out) as held:
         # a live heartbeat without the lock: a worker on a filesystem where flock does not reach
@@ -170,8 +175,13 @@ def _distill_one(config: dict[str, Any], threads: int, expect: dict[str, Any] | 
     cfg = TrainConfig(**upgrade_config(config))
     env = make_env(cfg.env_id, seed=cfg.seed)
     try:
-        model = algorithm_class(cfg.algo)("MlpPolicy", env, seed=cfg.seed, device=cfg.device, **model_kwargs(cfg))
-        return str(model.prior_info["report"].get("cache_path"))
+        with contextlib.ExitStack() as stack:
+            if is_url(cfg.out):  # into <sweep URL>/pretraining_cache/, where the runs look first
+                from sb3_prodvi.experiments.sweep.storage_runs import shared_pretraining_cache, sweep_root
+
+                stack.enter_context(shared_pretraining_cache(sweep_root(str(cfg.out))))
+            model = algorithm_class(cfg.algo)("MlpPolicy", env, seed=cfg.seed, device=cfg.device, **model_kwargs(cfg))
+            return str(model.prior_info["report"].get("cache_path"))
     finally:
         env.close()
 

@@ -91,12 +91,35 @@ class RunSpec:
     config: TrainConfig
 
     @property
+    def url(self) -> str | None:
+        """The run's storage URL (:mod:`sb3_prodvi.experiments.run.storage`), None for a local folder."""
+        from sb3_prodvi.experiments.run.storage import is_url
+
+        return str(self.config.out) if is_url(self.config.out) else None
+
+    @property
     def out(self) -> Path:
+        """The run folder; for a run at a storage URL a local, read-only view of its committed logs
+        (:func:`sb3_prodvi.experiments.run.remote.log_view`), for the readers of run folders."""
+        if self.url is not None:
+            from sb3_prodvi.experiments.run.remote import log_view
+
+            return log_view(self.url)
         return Path(self.config.out)  # type: ignore[arg-type]
 
     def status(self) -> str:
         """:func:`run_status` of this run against its planned steps."""
         return run_status(self.out, self.config.steps)
+
+    def running(self) -> bool:
+        """A sweep worker trains this run now: its heartbeat (a local folder) or its unexpired lease (a URL)."""
+        if self.url is not None:
+            from sb3_prodvi.experiments.run import storage
+
+            return storage.lease_held(storage.open_store(self.url, probe=False))
+        from sb3_prodvi.experiments.run.lock import is_running
+
+        return is_running(self.out)
 
 
 def plan(out: str | Path, tasks: str, algo: str, variants: str, seeds: str, steps: int | None = None,
@@ -109,6 +132,7 @@ def plan(out: str | Path, tasks: str, algo: str, variants: str, seeds: str, step
     Each run is checked as ``prodvi train`` checks it (:func:`sb3_prodvi.experiments.run.validate.validate_config`; the
     device is available here unless ``check_device`` is False, for a cluster), nothing written.
     """
+    from sb3_prodvi.experiments.run.storage import is_url, join
     from sb3_prodvi.experiments.run.validate import check_out_path, parse_seeds, validate_config
 
     check_out_path(out, "--out", "sweep folder")
@@ -126,7 +150,8 @@ def plan(out: str | Path, tasks: str, algo: str, variants: str, seeds: str, step
             if fields["prior_k"] is None:
                 fields.update(n_synthetic=None, shrink_alpha=None)  # distillation settings only apply with a prior
             for seed in seed_list:
-                run_dir = Path(out) / "runs" / fields["algo"] / _slug(task) / _slug(name) / f"seed{seed}"
+                parts = ("runs", fields["algo"], _slug(task), _slug(name), f"seed{seed}")
+                run_dir = join(str(out), *parts) if is_url(out) else Path(out).joinpath(*parts)
                 specs.append(RunSpec(name, TrainConfig(env_id=task, steps=steps, seed=seed, out=str(run_dir), **fields)))
                 validate_config(specs[-1].config, check_device=check_device, check_env=seed == seed_list[0])
     return specs

@@ -1,0 +1,173 @@
+"""Storage URLs (issue 32): units behind a pointer, retries, leases with conditional writes, the probe.
+
+Real parts: moto's S3 server on 127.0.0.1 (conditional writes), fsspec's memory filesystem, and a
+filesystem whose writes fail on demand (tests/_storage_utils.py)."""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+import uuid
+from dataclasses import replace
+
+import pytest
+
+pytest.importorskip("fsspec")
+
+from sb3_prodvi.experiments.run import storage
+from tests._storage_utils import flaky_filesystem, moto_server, new_bucket, s3_env
+
+
+@pytest.fixture(autouse=True)
+def quick_retries(monkeypatch):
+    monkeypatch.setattr(storage, "STORAGE", replace(storage.STORAGE, attempts=3, backoff_s=0.01, max_backoff_s=0.02))
+
+
+@pytest.fixture(scope="module")
+def s3():
+    pytest.importorskip("s3fs")
+    with moto_server() as (server, endpoint):
+        yield server, endpoint
+
+
+@pytest.fixture
+def bucket(s3, monkeypatch):
+    s3_env(monkeypatch, s3[1])
+    return new_bucket()
+
+
+def _folder(tmp_path, **files):
+    for name, text in files.items():
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / name).write_text(text)
+    return tmp_path
+
+
+def test_a_url_is_told_from_a_path_and_joined_without_folding():
+    assert storage.is_url("s3://b/p") and storage.is_url("memory://x")
+    assert not storage.is_url("/nfs/sweep") and not storage.is_url("runs/a") and not storage.is_url("file:///tmp/x")
+    assert storage.join("s3://b/p/", "runs", "x/") == "s3://b/p/runs/x"
+    with pytest.raises(storage.StorageError, match="must not carry credentials"):
+        storage.Store("s3://KEY:SECRET@bucket/p")
+
+
+def test_a_commit_is_seen_whole_through_its_pointer_and_replaces_the_old_unit(tmp_path):
+    store = storage.open_store(f"memory://{uuid.uuid4().hex}/run")
+    assert storage.read_commit(store) is None
+    a = storage.commit_unit(store, _folder(tmp_path / "a", **{"x.txt": "one", "sub/y.txt": "two", ".tmp": "no"}), 5)
+    pointer = storage.read_commit(store)
+    assert pointer["unit"] == a and pointer["step"] == 5 and set(pointer["files"]) == {"x.txt", "sub/y.txt"}
+    b = storage.commit_unit(store, _folder(tmp_path / "b", **{"x.txt": "three"}), 10)
+    assert storage.read_commit(store)["unit"] == b
+    assert not [k for k in store.keys() if k.startswith(a)]  # the old unit goes once the new pointer is written
+    names = storage.download_unit(store, storage.read_commit(store), tmp_path / "got")
+    assert names == ["x.txt"] and (tmp_path / "got" / "x.txt").read_text() == "three"
+
+
+def test_an_upload_cut_short_leaves_the_last_committed_unit_and_is_never_read(tmp_path):
+    """The server goes away after the new unit's first file: the pointer still names the old unit,
+    whole; the new unit's stray object is deleted by the next commit."""
+    flaky = flaky_filesystem()
+    store = storage.open_store(f"flaky://{uuid.uuid4().hex}/run")
+    old = storage.commit_unit(store, _folder(tmp_path / "a", **{"a.txt": "old", "b.txt": "old"}), 1)
+    uploaded = []
+    flaky.FAIL = lambda path: (uploaded.append(path) or len(uploaded) > 1)  # the first file goes up, then nothing
+    try:
+        with pytest.raises(storage.StorageError, match=r"after 3 tries .*ConnectionError.*last committed checkpoint"):
+            storage.commit_unit(store, _folder(tmp_path / "b", **{"a.txt": "new", "b.txt": "new"}), 2)
+    finally:
+        flaky.FAIL = None
+    assert storage.read_commit(store)["unit"] == old
+    strays = [k for k in store.keys() if k.startswith("units/") and not k.startswith(old)]
+    assert strays  # half a unit is there, and no reader follows a pointer to it
+    got = tmp_path / "read"
+    storage.download_unit(store, storage.read_commit(store), got)
+    assert (got / "a.txt").read_text() == (got / "b.txt").read_text() == "old"
+    storage.commit_unit(store, _folder(tmp_path / "c", **{"a.txt": "c"}), 3)
+    assert [k.split("/")[1] for k in store.keys() if k.startswith("units/")] == \
+        [storage.read_commit(store)["unit"].split("/")[1]]
+
+
+def test_a_failing_write_is_retried_with_backoff_and_then_succeeds(tmp_path):
+    flaky = flaky_filesystem()
+    store = storage.open_store(f"flaky://{uuid.uuid4().hex}/run")
+    failures = iter([True, True])  # two failed tries, then the store is back
+    flaky.FAIL = lambda path: next(failures, False)
+    try:
+        storage.commit_unit(store, _folder(tmp_path, **{"a.txt": "x"}), 1)
+    finally:
+        flaky.FAIL = None
+    assert storage.read_commit(store)["step"] == 1
+
+
+def test_a_unit_changed_under_the_reader_is_refused(tmp_path):
+    store = storage.open_store(f"memory://{uuid.uuid4().hex}/run")
+    unit = storage.commit_unit(store, _folder(tmp_path, **{"a.txt": "x"}), 1)
+    store.put(f"{unit}/a.txt", b"y")
+    with pytest.raises(storage.StorageError, match=r"differs from COMMIT\.json"):
+        storage.download_unit(store, storage.read_commit(store), tmp_path / "got")
+
+
+def test_leases_on_s3_are_conditional_exclusive_renewed_and_taken_over_only_when_expired(bucket, monkeypatch):
+    store = storage.open_store(f"s3://{bucket}/run")
+    held = storage.acquire_lease(store)
+    assert held is not None and storage.lease_held(store)
+    assert storage.acquire_lease(store) is None  # a second driver: left to the holder
+    first = json.loads(store.get(storage.LEASE))
+    time.sleep(0.01)
+    held.renew()
+    renewed = json.loads(store.get(storage.LEASE))
+    assert renewed["owner"] == first["owner"] and renewed["expiry"] > first["expiry"]
+    # the holder stalls past its expiry: another driver takes the run over, conditionally
+    store.put(storage.LEASE, json.dumps({**renewed, "expiry": time.time() - 1}).encode())
+    held._etag = store.etag(storage.LEASE)  # the stall happened after its last renewal
+    taker = storage.acquire_lease(store)
+    assert taker is not None and json.loads(store.get(storage.LEASE))["owner"] == taker.owner
+    held.renew()  # If-Match its old ETag fails: it knows it lost the run
+    assert held.lost
+    with pytest.raises(storage.StorageError, match="another driver took the run over"):
+        held.check()
+    held.release()
+    assert json.loads(store.get(storage.LEASE))["owner"] == taker.owner  # the loser deletes nothing
+    taker.release()
+    assert store.get(storage.LEASE) is None
+
+
+def test_two_drivers_racing_for_one_lease_get_it_once(bucket):
+    store = storage.open_store(f"s3://{bucket}/run", probe=False)
+    got, start = [], threading.Barrier(4)
+
+    def race() -> None:
+        start.wait()
+        got.append(storage.acquire_lease(store))
+
+    threads = [threading.Thread(target=race) for _ in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    winners = [lease for lease in got if lease is not None]
+    assert len(winners) == 1
+    winners[0].release()
+
+
+def test_a_store_without_conditional_writes_refuses_a_lease():
+    flaky_filesystem()
+    store = storage.open_store(f"flaky://{uuid.uuid4().hex}/run")
+    with pytest.raises(storage.StorageError, match="no conditional write"):
+        storage.acquire_lease(store)
+
+
+def test_an_unusable_url_gets_one_line_before_any_work(s3, monkeypatch, capsys, tmp_path):
+    from sb3_prodvi.cli import main
+
+    s3_env(monkeypatch, s3[1])
+    args = ["train", "Pendulum-v1", "--steps", "200", "--hidden-dim", "16"]
+    assert main([*args, "--out", "s3://no-such-bucket-prodvi/run"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "s3://no-such-bucket-prodvi/run" in err and "check that the bucket exists" in err
+    s3_env(monkeypatch, "http://127.0.0.1:9")  # nothing listens there
+    assert main(["sweep", "--out", "s3://bucket/sweep", "--status", "--tasks", "Hopper-v5"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "test write failed" in err and "AWS_ENDPOINT_URL" in err
