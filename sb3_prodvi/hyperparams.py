@@ -210,6 +210,16 @@ class StorageSettings:
 
 
 @dataclass(frozen=True)
+class SweepSettings:
+    """``prodvi sweep`` on a Ray cluster."""
+
+    max_retries: int = 3  # Ray reruns a run whose node died this often; it resumes from its last checkpoint
+
+    def __post_init__(self) -> None:
+        _require(self.max_retries >= 0, f"max_retries must be >= 0, got {self.max_retries}")
+
+
+@dataclass(frozen=True)
 class RuntimeSettings:
     """Process settings that the ``prodvi`` command applies (importing the library changes nothing)."""
 
@@ -234,6 +244,7 @@ PROTOCOL = RunProtocolSettings()
 STUDY = StudySettings()
 RUNTIME = RuntimeSettings()
 STORAGE = StorageSettings()
+SWEEP = SweepSettings()
 GYM = DomainSettings(aux_coef=10.0, norm_queue_size=200, action_repeat=1, default_budget=1_000_000)
 DMC = DomainSettings(aux_coef=2.0, norm_queue_size=400, action_repeat=2, default_budget=500_000)
 

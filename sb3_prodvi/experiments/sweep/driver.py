@@ -214,13 +214,18 @@ def run_sweep(specs: list[RunSpec], *, address: str | None = None, cpus_per_tria
     failed: list[str] = []
     if todo:
         started = not ray.is_initialized()
-        if started:  # "local": a new instance of our own, never one found on this machine
-            ray.init(address=address or "local", include_dashboard=False, log_to_driver=False,
-                     **({} if address else {"num_cpus": os.cpu_count()}))
+        if started and address:  # a cluster: this code shipped to its nodes, one line for a refused connection
+            from sb3_prodvi.experiments.run.log import source_revision
+            from sb3_prodvi.experiments.sweep.cluster import connect
+
+            connect(ray, address, expect["revision"] if expect else source_revision())
+        elif started:  # "local": a new instance of our own, never one found on this machine
+            ray.init(address="local", include_dashboard=False, log_to_driver=False, num_cpus=os.cpu_count())
         try:
+            shipped = bool(address) and _ships_logs(ray, todo)
             failed, held = _run_on_ray(ray, todo, len(specs), cpus_per_trial, gpus_per_trial, progress,
                                        lookahead=1 if address else 0, restart_unextendable=restart_unextendable,
-                                       expect=expect)
+                                       expect=expect, shipped=shipped)
         finally:
             if started:
                 ray.shutdown()
@@ -232,6 +237,21 @@ def run_sweep(specs: list[RunSpec], *, address: str | None = None, cpus_per_tria
         state = s.status()
         counts["running" if state != "done" and s.out in elsewhere else state] += 1
     return counts
+
+
+def _ships_logs(ray: Any, todo: list[RunSpec]) -> bool:
+    """Whether the runs' logs come back through Ray: a local ``--out`` that some alive node does not
+    see (:func:`sb3_prodvi.experiments.sweep.cluster.nodes_without`); said in one line when so."""
+    from sb3_prodvi.experiments.sweep.cluster import SHIPPED_NOTE, nodes_without
+
+    if not todo or any(is_url(str(s.config.out)) for s in todo):  # a storage URL: every node reaches it
+        return False
+    sweep_dir = todo[0].out.parents[4]  # DIR/runs/<algo>/<task>/<variant>/seed<k>
+    if not (blind := nodes_without(ray, sweep_dir)):
+        return False
+    nodes = f"node {blind[0]}" if len(blind) == 1 else f"{len(blind)} nodes ({', '.join(blind)})"
+    print(SHIPPED_NOTE.format(nodes=nodes, out=sweep_dir), flush=True)
+    return True
 
 
 def failed_message(failed: list[str], attempted: int) -> str:
@@ -258,7 +278,7 @@ def _slots(ray: Any, cpus_per_trial: float, gpus_per_trial: float) -> int:
 
 def _run_on_ray(ray: Any, todo: list[RunSpec], total: int, cpus_per_trial: float, gpus_per_trial: float,
                 progress: bool, lookahead: int = 0, restart_unextendable: bool = False,
-                expect: dict[str, Any] | None = None) -> tuple[list[str], set[Path]]:
+                expect: dict[str, Any] | None = None, shipped: bool = False) -> tuple[list[str], set[Path]]:
     """Run ``todo`` in its order, as many at once as the cluster holds; returns (each failed run
     named, the runs another driver held).
 
@@ -270,11 +290,19 @@ def _run_on_ray(ray: Any, todo: list[RunSpec], total: int, cpus_per_trial: float
 
     On a cluster (``lookahead`` 1) one task more than the slots waits in Ray's queue, so that an
     autoscaler sees the demand for another node, and the slots are counted again at least once a
-    minute, so that nodes that join are used; there a run may start one place out of order."""
+    minute, so that nodes that join are used; there a run may start one place out of order.
+    A task whose node dies is retried (``SWEEP.max_retries`` times) on another, where the run resumes
+    from its last checkpoint. ``shipped``: the nodes do not see ``--out``, so the runs' logs and the
+    distillations' cache entries come back through Ray (:mod:`sb3_prodvi.experiments.sweep.cluster`).
+    A run that finished on a node but whose ``result.json`` is not in ``--out`` then counts as failed."""
+    from sb3_prodvi.experiments.sweep import cluster
+    from sb3_prodvi.hyperparams import SWEEP
+
     threads = max(1, int(cpus_per_trial))
-    options = {"num_cpus": cpus_per_trial, "num_gpus": gpus_per_trial}
-    distill = ray.remote(_distill_one).options(**options)
-    train = ray.remote(run_one).options(**options)
+    options = {"num_cpus": cpus_per_trial, "num_gpus": gpus_per_trial, "max_retries": SWEEP.max_retries}
+    distill = ray.remote(cluster.distill_shipped if shipped else _distill_one).options(**options)
+    train = ray.remote(cluster.run_shipped if shipped else run_one).options(**options)
+    finished: list[RunSpec] = []
     queue = list(todo)
     distilled: dict[tuple, Any] = {}  # key -> its cache path (the runs find it there), or the exception it failed with
     distilling: set[tuple] = set()
@@ -310,7 +338,8 @@ def _run_on_ray(ray: Any, todo: list[RunSpec], total: int, cpus_per_trial: float
                 if bar is not None:
                     bar.update(1)
             else:
-                pending[train.remote(asdict(spec.config), threads, restart_unextendable, expect)] = ("train", spec)
+                entry = [distilled.get(key)] if shipped else []  # the ref of its cache entry's bytes
+                pending[train.remote(asdict(spec.config), threads, restart_unextendable, expect, *entry)] = ("train", spec)
         if not pending:  # the last runs failed with their distillation
             break
         ready, _ = ray.wait(list(pending), num_returns=1, timeout=60.0 if lookahead else None)
@@ -327,8 +356,16 @@ def _run_on_ray(ray: Any, todo: list[RunSpec], total: int, cpus_per_trial: float
         else:
             if kind == "distill":
                 distilled[what] = result
+                if shipped:  # into this driver's cache, and to the runs that need it
+                    if result["data"]:
+                        cluster.write_cache_entry(result["name"], result["data"])
+                    distilled[what] = ray.put({result["name"]: result["data"]} if result["data"] else {})
             elif result.get(HELD_ELSEWHERE):
                 held.add(what.out)
+            else:
+                if shipped:
+                    cluster.write_shipped(what.out, result["files"])
+                finished.append(what)
         if kind == "distill":
             distilling.discard(what)
             continue
@@ -338,4 +375,8 @@ def _run_on_ray(ray: Any, todo: list[RunSpec], total: int, cpus_per_trial: float
                                 f"{what.variant} seed {what.config.seed}")
     if bar is not None:
         bar.close()
+    # never done on a node and missing here: a node that wrote --out where this driver does not see it
+    failed += [f"{s.out}: finished on a node, but its result.json for {s.config.steps} steps is not in this "
+               "driver's --out (does the node share the folder?); rerun the same command to train it again"
+               for s in finished if s.status() != "done"]
     return failed, held

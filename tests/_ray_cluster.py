@@ -1,0 +1,179 @@
+"""A real multi-node Ray cluster on this machine, for tests/test_cluster.py.
+
+The head has no CPUs (``--num-cpus 0``), so every task goes to a worker node. A worker node may be
+started in a private mount namespace with an empty tmpfs over some folders (``hide``): it then
+shares no disk there with the driver, as a node of a real cluster would not. Every node gets its
+own free ports, its own ``--temp-dir`` and the cluster's own token (``RAY_AUTH_TOKEN``), so the
+cluster never meets another Ray on this machine; each runs ``ray start --block`` in a process
+group of its own, stopped by killing that group (never ``ray stop``).
+"""
+
+from __future__ import annotations
+
+import os
+import secrets
+import shlex
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+RAY = str(Path(sys.executable).with_name("ray"))
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _free_range(n: int) -> int:
+    """The first port of ``n`` consecutive free ones."""
+    for _ in range(200):
+        base = secrets.randbelow(20000) + 30000
+        try:
+            socks = []
+            for p in range(base, base + n):
+                s = socket.socket()
+                socks.append(s)
+                s.bind(("127.0.0.1", p))
+            return base
+        except OSError:
+            continue
+        finally:
+            for s in socks:
+                s.close()
+    raise RuntimeError("no free port range")
+
+
+def unshare_refusal() -> str | None:
+    """Why a private mount namespace with a tmpfs cannot be made here (None when it can)."""
+    try:
+        probe = subprocess.run(["unshare", "-m", "--propagation", "private", "sh", "-c",
+                                "mount -t tmpfs tmpfs /mnt && echo ok"], capture_output=True, text=True, timeout=30)
+    except (OSError, subprocess.SubprocessError) as err:
+        return f"unshare is not available: {err}"
+    if probe.stdout.strip() != "ok":
+        return f"unshare -m with a tmpfs is refused here: {(probe.stderr.strip() or 'no output').splitlines()[-1]}"
+    return None
+
+
+def _descendants(pid: int) -> list[int]:
+    """Every process under ``pid`` (children, their children, ...), from /proc."""
+    children: dict[int, list[int]] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except (OSError, IndexError):
+            continue
+        children.setdefault(int(fields[1]), []).append(int(stat.parent.name))
+    found, todo = [], [pid]
+    while todo:
+        for child in children.get(todo.pop(), []):
+            found.append(child)
+            todo.append(child)
+    return found
+
+
+class Cluster:
+    """A head (no CPUs) and worker nodes, each ``ray start --block`` in its own process group."""
+
+    def __init__(self, root: Path, token: str | None = None):
+        self.root = Path(root)
+        self.token = token or secrets.token_hex(32)
+        self.port = free_port()
+        self.address = f"127.0.0.1:{self.port}"
+        self.nodes: dict[str, subprocess.Popen] = {}
+        self.env = {**os.environ, "RAY_AUTH_TOKEN": self.token, "RAY_AUTH_MODE": "token", "RAY_ADDRESS": "",
+                    "RAY_USAGE_STATS_ENABLED": "0"}
+        self.env.pop("RAY_AUTH_TOKEN_PATH", None)
+
+    def _ports(self, name: str) -> list[str]:
+        base = _free_range(30)
+        ports = {"--node-manager-port": base, "--object-manager-port": base + 1, "--metrics-export-port": base + 2,
+                 "--runtime-env-agent-port": base + 3, "--dashboard-agent-grpc-port": base + 4,
+                 "--dashboard-agent-listen-port": base + 5, "--min-worker-port": base + 10,
+                 "--max-worker-port": base + 29}
+        temp = self.root / f"ray-{name}"
+        temp.mkdir(parents=True, exist_ok=True)
+        return [f"{k}={v}" for k, v in ports.items()] + [f"--temp-dir={temp}", "--disable-usage-stats",
+                                                          "--node-ip-address=127.0.0.1"]
+
+    def _start(self, name: str, argv: list[str]) -> subprocess.Popen:
+        log = open(self.root / f"{name}.out", "ab")  # noqa: SIM115 (the node holds it open while it runs)
+        proc = subprocess.Popen(argv, env=self.env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        self.nodes[name] = proc
+        return proc
+
+    def start_head(self) -> None:
+        self._start("head", [RAY, "start", "--head", f"--port={self.port}", "--num-cpus=0",
+                             "--include-dashboard=false", f"--dashboard-port={free_port()}",
+                             f"--ray-client-server-port={free_port()}", *self._ports("head"), "--block"])
+        self.wait_for_nodes(1)
+
+    def start_worker(self, name: str, cpus: int = 1, hide: tuple[Path, ...] = ()) -> subprocess.Popen:
+        """A worker node; ``hide``: folders it sees as an empty tmpfs of its own (a private mount namespace)."""
+        argv = [RAY, "start", f"--address={self.address}", f"--num-cpus={cpus}", *self._ports(name), "--block"]
+        if hide:
+            mounts = " && ".join(f"mkdir -p {shlex.quote(str(h))} && mount -t tmpfs tmpfs {shlex.quote(str(h))}"
+                                 for h in hide)
+            argv = ["unshare", "-m", "--propagation", "private", "sh", "-c", f"{mounts} && exec {shlex.join(argv)}"]
+        alive = self.alive_nodes()
+        proc = self._start(name, argv)
+        self.wait_for_nodes(alive + 1)
+        return proc
+
+    def alive_nodes(self) -> int:
+        """The number of alive nodes (0 while the head's GCS does not answer), through a short-lived driver."""
+        try:
+            with socket.create_connection(("127.0.0.1", self.port), timeout=5):
+                pass
+        except OSError:
+            return 0
+        code = ("import ray, sys; ray.init(address=sys.argv[1], log_to_driver=False); "
+                "print(sum(n['Alive'] for n in ray.nodes()))")
+        try:
+            out = subprocess.run([sys.executable, "-c", code, self.address], env=self.env, capture_output=True,
+                                 text=True, timeout=120)
+        except subprocess.TimeoutExpired:
+            return 0
+        return int(out.stdout.strip().splitlines()[-1]) if out.returncode == 0 and out.stdout.strip() else 0
+
+    def wait_for_nodes(self, n: int, timeout: float = 300.0) -> None:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if exited := [name for name, proc in self.nodes.items() if proc.poll() is not None]:
+                raise RuntimeError(f"ray start of {exited} exited: {self._logs()}")
+            if self.alive_nodes() >= n:
+                return
+            time.sleep(1.0)
+        raise RuntimeError(f"the cluster did not reach {n} alive nodes: {self._logs()}")
+
+    def _logs(self) -> dict[str, str]:
+        return {p.name: p.read_text(errors="replace")[-2000:] for p in self.root.glob("*.out")}
+
+    def kill(self, name: str) -> None:
+        """Kill a node's process group and every process it started (Ray's workers run in groups of
+        their own), then wait for it: the node dies as a machine would."""
+        proc = self.nodes.pop(name)
+        tree = _descendants(proc.pid)
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        for pid in tree:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
+        proc.wait(timeout=60)
+
+    def pids(self, name: str) -> list[int]:
+        """A node's processes (its ``ray start`` and everything under it)."""
+        return [self.nodes[name].pid, *_descendants(self.nodes[name].pid)]
+
+    def stop(self) -> None:
+        for name in list(self.nodes):
+            self.kill(name)

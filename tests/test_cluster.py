@@ -1,0 +1,194 @@
+"""``prodvi sweep --address`` on a real two-node Ray cluster on this machine (issue 32).
+
+The head has no CPUs, so every run goes to a worker node (:mod:`_ray_cluster`). The "blind" worker
+runs in a private mount namespace with an empty tmpfs over the sweep folders, the pretraining cache
+and the scratch folder: it shares no disk with the driver, and every run's logs must still end up
+in the driver's ``--out``, equal to the same sweep run locally. The shared-disk worker is killed
+after its run's first checkpoint; the run resumes on the node that replaces it and ends as an
+uninterrupted run. The cluster has a token of its own (never ~/.ray/auth_token's, never the
+machine's other Ray).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from _ray_cluster import Cluster, free_port, unshare_refusal
+from sb3_prodvi.experiments.run.log import read_evaluations
+
+ray = pytest.importorskip("ray")
+
+PRODVI = str(Path(sys.executable).with_name("prodvi"))
+RUN = ["--tasks", "Hopper-v5", "--variants", "backbone+prodvi", "--seeds", "1", "--steps", "500",
+       "--learning-starts", "100", "--hidden-dim", "16", "--eval-freq", "100", "--eval-episodes", "1",
+       "--synthetic", "2000", "--allow-mixed-revisions"]
+RUN_DIR = Path("runs/prodvi_td3/Hopper-v5/backbone+prodvi/seed1")
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    """A head of our own (no CPUs); each test starts and kills its worker nodes."""
+    if (why := unshare_refusal()) is not None:
+        pytest.skip(f"no worker node without the driver's disk: {why}")
+    # a folder of its own: pytest prunes old base temp folders, which another pytest on this machine may do now
+    root = Path(tempfile.mkdtemp(prefix="prodvi-cluster-"))
+    for name in ("sweeps", "cache", "scratch"):
+        (root / name).mkdir()
+    c = Cluster(root)
+    # the nodes and the drivers: one cache and scratch path, which the blind node sees as its own empty tmpfs
+    c.env.update(PRODVI_CACHE=str(root / "cache"), PRODVI_SCRATCH=str(root / "scratch"), MUJOCO_GL="disable",
+                 OMP_NUM_THREADS="1")
+    try:
+        c.start_head()
+        yield c
+    finally:
+        c.stop()
+        subprocess.run(["umount", "-l", str(root)], capture_output=True)  # nothing is mounted there; harmless
+        shutil.rmtree(root, ignore_errors=True)
+
+
+def _sweep(cluster: Cluster, out: Path, *extra: str, env: dict | None = None, **popen) -> subprocess.Popen:
+    return subprocess.Popen([PRODVI, "sweep", "--out", str(out), *RUN, *extra], env=env or cluster.env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **popen)
+
+
+def _finish(proc: subprocess.Popen, timeout: float = 1800) -> tuple[int, str, str]:
+    out, err = proc.communicate(timeout=timeout)
+    return proc.returncode, out, err
+
+
+@pytest.fixture(scope="module")
+def local_run(cluster) -> Path:
+    """The same sweep on a local Ray of its own (this machine's disk): the reference."""
+    out = cluster.root / "local"
+    env = {**cluster.env, "PRODVI_CACHE": str(cluster.root / "local_cache")}
+    code, stdout, stderr = _finish(_sweep(cluster, out, env=env))
+    assert code == 0, stderr[-3000:]
+    return out / RUN_DIR
+
+
+def _assert_same_run(run: Path, reference: Path) -> None:
+    got, want = read_evaluations(run), read_evaluations(reference)
+    assert [e["step"] for e in got] == [e["step"] for e in want] == [100, 200, 300, 400, 500]
+    for a, b in zip(got, want, strict=True):
+        np.testing.assert_allclose(a["returns"], b["returns"], rtol=1e-6)
+    results = [json.loads((d / "result.json").read_text()) for d in (run, reference)]
+    assert results[0]["final_return"] == pytest.approx(results[1]["final_return"], rel=1e-6)
+
+
+def test_a_sweep_on_a_node_without_the_drivers_disk_brings_every_run_back(cluster, local_run):
+    root = cluster.root
+    cluster.start_worker("blind", hide=(root / "sweeps", root / "cache", root / "scratch"))
+    try:
+        out = root / "sweeps" / "blind"
+        code, stdout, stderr = _finish(_sweep(cluster, out, "--address", cluster.address))
+        assert code == 0, stderr[-3000:]
+        assert "do not see" in stdout and "checkpoints stay on the nodes" in stdout, stdout
+        run = out / RUN_DIR
+        assert {"evaluations.jsonl", "result.json", "run.json", "config.json"} <= {p.name for p in run.iterdir()}
+        assert list((run / "monitor").rglob("*.csv")) and run.with_name("seed1.log").is_file()
+        assert not (run / "checkpoints").exists()  # they stay on the node
+        assert "0 left of 1 runs" in stdout and "1 done" in stdout
+        _assert_same_run(run, local_run)
+        # the distillation came back into the driver's cache (the node distilled into its own tmpfs)
+        assert list((root / "cache").glob("*.pt")), "the pretraining cache entry did not come back"
+        info = json.loads((run / "run.json").read_text())
+        local_info = json.loads((local_run / "run.json").read_text())
+        assert info["git_revision"] == local_info["git_revision"]  # the node ran the driver's shipped code
+    finally:
+        cluster.kill("blind")
+
+
+def test_the_nodes_run_the_code_the_driver_ships(cluster, monkeypatch):
+    """A node imports sb3_prodvi from the copy the driver uploads, and names it by the driver's revision."""
+    from sb3_prodvi.experiments.sweep.cluster import connect
+
+    cluster.start_worker("code", hide=(cluster.root / "sweeps",))
+    for key, value in cluster.env.items():
+        if key.startswith(("RAY_", "PRODVI_")):
+            monkeypatch.setenv(key, value)
+    monkeypatch.delenv("RAY_AUTH_TOKEN_PATH", raising=False)
+
+    def where() -> tuple[str, str]:
+        import sb3_prodvi
+        from sb3_prodvi.experiments.run.log import source_revision
+
+        return sb3_prodvi.__file__, source_revision()
+
+    try:
+        connect(ray, cluster.address, "f" * 40)
+        module, revision = ray.get(ray.remote(where).options(num_cpus=1).remote(), timeout=600)
+    finally:
+        ray.shutdown()
+        cluster.kill("code")
+    assert "runtime_resources" in module and str(cluster.root / "ray-code") in module, module
+    assert revision == "f" * 40
+
+
+def test_a_dead_node_is_survived_and_its_run_resumes_exactly(cluster, local_run):
+    """Shared disk: the node is killed after the run's first checkpoint, another joins, Ray retries the
+    task there, the run resumes at that checkpoint and ends as the uninterrupted run."""
+    cluster.start_worker("doomed")
+    out = cluster.root / "shared"
+    run = out / RUN_DIR
+    sweep = _sweep(cluster, out, "--address", cluster.address)
+    try:
+        deadline = time.monotonic() + 1200
+        while not (run / "checkpoint").exists() and sweep.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert sweep.poll() is None and (run / "checkpoint").exists(), "the run never reached a checkpoint"
+        cluster.kill("doomed")
+        killed_at = read_evaluations(run)[-1]["step"]
+        assert killed_at < 500
+        cluster.start_worker("replacement")
+        code, stdout, stderr = _finish(sweep)
+    finally:
+        if sweep.poll() is None:
+            sweep.kill()
+        cluster.kill("replacement") if "replacement" in cluster.nodes else None
+    assert code == 0, stderr[-3000:]
+    info = json.loads((run / "run.json").read_text())
+    assert [r["at_step"] for r in info.get("resumes", [])], "the run restarted from zero instead of resuming"
+    assert info["resumes"][-1]["at_step"] >= 100
+    _assert_same_run(run, local_run)
+
+
+def _one_line_error(proc: subprocess.CompletedProcess) -> str:
+    assert proc.returncode != 0
+    assert "Traceback" not in proc.stderr, proc.stderr
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1, proc.stderr
+    return lines[0]
+
+
+def _sweep_error(cluster: Cluster, out: Path, address: str, env: dict) -> str:
+    proc = subprocess.run([PRODVI, "sweep", "--out", str(out), *RUN, "--address", address], env=env,
+                          capture_output=True, text=True, timeout=600)
+    return _one_line_error(proc)
+
+
+def test_an_address_where_nothing_listens_is_one_line(cluster, tmp_path):
+    line = _sweep_error(cluster, tmp_path / "s", f"127.0.0.1:{free_port()}", cluster.env)
+    assert "nothing answers" in line and "ray start --head" in line, line
+
+
+def test_a_wrong_or_missing_token_is_one_line_saying_where_the_token_goes(cluster, tmp_path):
+    wrong = {**cluster.env, "RAY_AUTH_TOKEN": "0" * 64}
+    line = _sweep_error(cluster, tmp_path / "a", cluster.address, wrong)
+    assert "RAY_AUTH_TOKEN_PATH" in line and "$RAY_AUTH_TOKEN" in line and "not the cluster's" in line, line
+    home = tmp_path / "home"
+    home.mkdir()
+    missing = {k: v for k, v in cluster.env.items() if k not in ("RAY_AUTH_TOKEN", "RAY_AUTH_TOKEN_PATH")}
+    line = _sweep_error(cluster, tmp_path / "b", cluster.address, {**missing, "HOME": str(home)})
+    assert "no Ray token" in line and "~/.ray/auth_token" in line, line
+    assert not os.path.exists(home / ".ray" / "auth_token")  # no token of its own made up
