@@ -156,6 +156,9 @@ def _add_report(sub: argparse._SubParsersAction) -> None:
                         "leaving it out")
     p.add_argument("--reps", type=_positive, default=PROTOCOL.bootstrap_reps, help="bootstrap replications")
     p.add_argument("--seed", type=int, default=0, help="bootstrap seed")
+    p.add_argument("--window", type=_positive, default=PROTOCOL.final_window,
+                   help="evaluations in the final-window mean of the paired statistics: a run's last WINDOW "
+                        "evaluations at or before each budget")
     p.add_argument("--no-plots", action="store_true", help="tables only")
     p.set_defaults(func=_run_report)
 
@@ -167,7 +170,7 @@ def _run_report(args: argparse.Namespace) -> int:
     if args.out is not None:
         check_out_path(args.out)  # before the runs are read
     md = write_report_anywhere(args.dir, args.out, args.budgets, args.reps, args.seed, plots=not args.no_plots,
-                      include_short=args.include_short)
+                      include_short=args.include_short, window=args.window)
     print(f"report in {md}")
     return 0
 

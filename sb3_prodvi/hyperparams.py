@@ -185,6 +185,7 @@ class RunProtocolSettings:
     eval_episodes: int = 10
     seeds: tuple[int, ...] = (42, 99, 123, 520, 668)
     bootstrap_reps: int = 2000  # stratified bootstrap resamples for the report's 95% CIs
+    final_window: int = 10  # evaluations in the report's final-window mean (results/walker2d_250k/PLAN.md)
 
 
 @dataclass(frozen=True)

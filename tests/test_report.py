@@ -244,7 +244,8 @@ def test_report_files_exist(report):
 def test_report_plots(results, tmp_path):
     md = write_report(results / "gym", tmp_path, reps=REPS)  # the TD3 gym runs only
     data = json.loads((tmp_path / "report.json").read_text())
-    names = ("td3_gym_curves.png", "td3_gym_aggregate_iqm.png", "td3_gym_intervals.png")
+    # paired: Hopper backbone+prodvi seeds 42, 99 beside backbone (tests/test_report_paired.py)
+    names = ("td3_gym_curves.png", "td3_gym_aggregate_iqm.png", "td3_gym_intervals.png", "td3_gym_paired.png")
     assert sorted(data["plots"]) == sorted(f"plots/{n}" for n in names)
     for name in names:
         assert (tmp_path / "plots" / name).stat().st_size > 5_000

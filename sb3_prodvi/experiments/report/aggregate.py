@@ -70,8 +70,10 @@ def _rliable():
     return library, metrics
 
 
-def _bootstrap(scores: np.ndarray, func, reps: int, seed: int, confidence: float) -> tuple[np.ndarray, np.ndarray]:
-    """rliable's stratified percentile bootstrap of ``func`` on one ``(runs, tasks, ...)`` array."""
+def _bootstrap(scores: np.ndarray | list[np.ndarray], func, reps: int, seed: int, confidence: float
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """rliable's stratified percentile bootstrap of ``func`` on one ``(runs, tasks, ...)`` array, or on
+    a list of them, each resampled on its own (``func(*arrays)``: rliable's StratifiedIndependentBootstrap)."""
     library, _ = _rliable()
     # rliable 1.2's StratifiedBootstrap.update_indices draws the resampled run indices from the
     # *global* np.random (np.random.choice), ignoring random_state: seed the global state for the

@@ -16,7 +16,10 @@ is left out of it, and the section's notes say which runs and how far they got; 
 number that does. Each variant gets the mean and IQM over runs x tasks with 95% stratified
 bootstrap CIs, and each task the mean over seeds with a 95% bootstrap CI (:mod:`sb3_prodvi.experiments.report.aggregate`).
 When a variant's tasks have different numbers of scored runs, every task uses the common
-minimum (lowest seeds first) and the section's notes say so. Writes ``report.md``,
+minimum (lowest seeds first) and the section's notes say so. Where a section has a variant and
+its base on the same seeds (``backbone+prodvi`` and ``backbone``), each budget also gets the paired
+statistics of :mod:`sb3_prodvi.experiments.report.paired` (``window``: the final-window mean's
+evaluations). Writes ``report.md``,
 ``report.json`` and PNGs (:mod:`sb3_prodvi.experiments.report.plots`).
 """
 
@@ -29,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from sb3_prodvi.experiments.report import aggregate
+from sb3_prodvi.experiments.report import aggregate, paired
 from sb3_prodvi.experiments.report.budgets import budget_label, budget_step, parse_budgets, section_budgets
 from sb3_prodvi.experiments.report.markdown import format_markdown
 from sb3_prodvi.experiments.report.runs import Run, derive_variant, load_run, load_runs
@@ -211,7 +214,8 @@ def _curves(groups: dict[str, dict[str, list[Run]]], reps: int, seed: int) -> di
 
 
 def build_report(runs: list[Run], budgets: Sequence[float] | None = None, reps: int = PROTOCOL.bootstrap_reps,
-                 seed: int = 0, curves: bool = True, include_short: bool = False) -> dict[str, Any]:
+                 seed: int = 0, curves: bool = True, include_short: bool = False,
+                 window: int = PROTOCOL.final_window) -> dict[str, Any]:
     """Everything ``report.json`` holds: the runs, and per (family, suite) section the budget
     rule that applied, the budget tables (aggregate and per task) and the learning curves.
 
@@ -220,6 +224,7 @@ def build_report(runs: list[Run], budgets: Sequence[float] | None = None, reps: 
         planned to reach them, else fractions 0.25 / 0.5 / 1.
     :param include_short: score a run at a budget it never got to with its last evaluation (†)
         instead of leaving it out.
+    :param window: evaluations in the final-window mean of the paired statistics.
     """
     requested = None if budgets is None else parse_budgets(budgets)
     sections = []
@@ -234,6 +239,8 @@ def build_report(runs: list[Run], budgets: Sequence[float] | None = None, reps: 
             tables, at = [], {}  # at: note -> the budgets it holds for
             for b in chosen_budgets:
                 table, table_notes = _budget_table(groups, b, planned, reps, seed, include_short)
+                table["paired"], paired_notes = paired.paired_table(groups, b, window, reps, seed)
+                table_notes += paired_notes
                 tables.append(table)
                 for n in table_notes:
                     at.setdefault(n, []).append(table["label"])
@@ -244,7 +251,7 @@ def build_report(runs: list[Run], budgets: Sequence[float] | None = None, reps: 
                              "curves": {**_curves(groups, reps, seed), "paper": _paper_points(groups, planned)}
                              if curves else None})
     return {
-        "budgets": None if requested is None else list(requested), "include_short": include_short,
+        "budgets": None if requested is None else list(requested), "include_short": include_short, "window": window,
         "reps": reps, "seed": seed, "confidence": 0.95,
         "method": "stratified percentile bootstrap over runs within each task (rliable)",
         "runs": [{"path": r.path, "env_id": r.env_id, "algo": r.algo, "variant": r.variant, "seed": r.seed,
@@ -281,9 +288,9 @@ def version_summary(runs: list[Run]) -> dict[str, Any]:
 
 def write_report(root: str | Path, out: str | Path | None = None, budgets: Sequence[float] | None = None,
                  reps: int = PROTOCOL.bootstrap_reps, seed: int = 0, plots: bool = True,
-                 include_short: bool = False) -> Path:
+                 include_short: bool = False, window: int = PROTOCOL.final_window) -> Path:
     """Load the runs under ``root``, write ``report.md``, ``report.json`` and the PNGs to ``out``
-    (default ``root/report``); returns the path of ``report.md``. ``budgets``, ``include_short``:
+    (default ``root/report``); returns the path of ``report.md``. ``budgets``, ``include_short``, ``window``:
     see :func:`build_report`.
 
     :raises FileNotFoundError: no run with an evaluation under ``root``.
@@ -294,7 +301,7 @@ def write_report(root: str | Path, out: str | Path | None = None, budgets: Seque
     runs, load_notes = load_runs(root)
     if not runs:
         raise FileNotFoundError(f"no run folder (config.json + evaluations.jsonl) under {root}")
-    report = build_report(runs, budgets, reps, seed, curves=plots, include_short=include_short)
+    report = build_report(runs, budgets, reps, seed, curves=plots, include_short=include_short, window=window)
     report["source"], report["notes"] = str(root), load_notes
     out.mkdir(parents=True, exist_ok=True)
     images: list[str] = []

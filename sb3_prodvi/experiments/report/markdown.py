@@ -3,8 +3,9 @@
 Per section (family x suite), in the paper's shape: the budget rule that applied, an aggregate
 table (rows: each budget's env step with its mean, IQM and tasks x runs; columns: variants;
 cells ``point [lo, hi]``), then a per-task table per budget (rows: tasks, columns: variants,
-cells ``mean [lo, hi] (n)``). † marks a number that uses the last evaluation of a run that never
-got to the budget (``--include-short`` only).
+cells ``mean [lo, hi] (n)``), and where a variant and its base share seeds their paired statistics
+(:func:`_paired`). † marks a number that uses the last evaluation of a run that never got to the
+budget (``--include-short`` only).
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from __future__ import annotations
 from typing import Any
 
 from sb3_prodvi.experiments.report.budgets import format_steps
+from sb3_prodvi.experiments.report.paired import PLAN
 
 __all__ = ["format_markdown"]
 
@@ -61,6 +63,46 @@ def _beside_paper(sec: dict[str, Any], t: dict[str, Any]) -> list[str]:
     return lines + [""]
 
 
+def _paired(t: dict[str, Any]) -> list[str]:
+    """Per variant and base: each one's means, then the paired differences, P(improvement) and, where
+    the paper has both cells, the verdict of the PLAN's rule."""
+    entries = t.get("paired") or []
+    if not entries:
+        return []
+    e0 = entries[0]
+    span = (e0["window_mean"] or {}).get("span")
+    span_text = f" ({format_steps(span[0])}–{format_steps(span[1])})" if span and all(
+        (e["window_mean"] or {}).get("span") == span for e in entries) else ""
+    lines = [f"**Paired at {t['label']}**: raw episode return, mean over the paired seeds with 95% bootstrap CI; "
+             f"window: the last {e0['window']} evaluations{span_text}", "",
+             _row(["task", "variant", "seeds", "at the budget", "final-window mean", "AUC"]), _row(["---"] * 6)]
+    for e in entries:
+        for side, name in (("base", e["base"]), ("variant", e["variant"])):
+            w = e["window_mean"]
+            lines.append(_row([f"`{e['task']}`", name, str(e["n_pairs"]), _cell(e["at_budget"][f"{side}_mean"], ".0f", False),
+                               _cell(w[f"{side}_mean"], ".0f", False) if w else "–",
+                               _cell(e["auc"][f"{side}_mean"], ".0f", False)]))
+    lines += ["", _row(["task", "variant − base", "pairs", "Δ at the budget", "Δ final-window mean", "Δ AUC",
+                        "P(variant > base), window means"]), _row(["---"] * 7)]
+    for e in entries:
+        w = e["window_mean"]
+        lines.append(_row([f"`{e['task']}`", f"{e['variant']} − {e['base']}", str(e["n_pairs"]),
+                           _cell(e["at_budget"]["diff_mean"], "+.0f", False), _cell(w["diff_mean"], "+.0f", False) if w
+                           else "–", _cell(e["auc"]["diff_mean"], "+.0f", False),
+                           _cell(e["p_improvement"], ".2f", False) if w else "–"]))
+    lines.append("")
+    verdicts = [e for e in entries if e["verdict"]]
+    if verdicts:
+        lines += [f"Verdict by the decision rule declared in `{PLAN}` ('What will count as what'; G = half the paper's "
+                  "gap at this task and budget; declared before the Walker2d-v5 0.25M runs, so applied to any other "
+                  "cell after the fact). P(improvement) and the AUC do not change it:", ""]
+        lines += [f"- `{e['task']}`, {e['variant']} vs {e['base']} (paper {e['paper']['variant']:.0f} vs "
+                  f"{e['paper']['base']:.0f}, gap {e['paper']['gap']:.0f}): **{e['verdict']['outcome']}**: "
+                  f"{e['verdict']['why']}." for e in verdicts]
+        lines.append("")
+    return lines
+
+
 def _section(sec: dict[str, Any]) -> list[str]:
     fmt = ".3f" if sec["suite"] == "gym" else ".1f"
     title = f"{_FAMILY[sec['family']]} · {_SUITE[sec['suite']]} — {sec['score']}"
@@ -78,6 +120,7 @@ def _section(sec: dict[str, Any]) -> list[str]:
                                               if v in row else "–" for v in sec["variants"])]))
         lines.append("")
         lines += _beside_paper(sec, t)
+        lines += _paired(t)
     if sec["notes"]:
         lines += ["Notes:", "", *(f"- {n}" for n in sec["notes"]), ""]
     return lines
@@ -105,6 +148,12 @@ def format_markdown(report: dict[str, Any]) -> str:
         "budget (–); the section notes say where.",
         "- A run that never got to a budget (a partial run, without a `result.json` for its planned steps, whose "
         f"last evaluation is before it, or a run planned for fewer steps) {short}; the section notes name it.",
+        f"- Paired statistics (where a variant `X+prodvi…` and `X` ran the same seeds), in raw episode return, as "
+        f"declared in `{PLAN}`: per seed the score at the budget, the final-window mean (the last "
+        f"{report.get('window', 10)} evaluations at or before the budget, `--window`) and the AUC (the mean of every "
+        "evaluation up to the budget); Δ: variant − base on the same seed, the mean over pairs with a "
+        "percentile bootstrap CI resampling pairs; P(improvement): rliable's probability of improvement on the "
+        "final-window means with its bootstrap CI. Only runs that got to the budget pair.",
         "",
     ]
     revs = report.get("revisions")

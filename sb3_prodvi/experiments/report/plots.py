@@ -8,7 +8,11 @@ Per section (family x suite), in ``OUT/plots/``:
 * ``<family>_<suite>_aggregate_iqm.png`` — IQM over runs x tasks vs the fraction of the planned steps,
   with its 95% stratified bootstrap band;
 * ``<family>_<suite>_intervals.png`` — mean and IQM with 95% CIs per variant, a row per budget
-  (titled with its env step, e.g. ``0.25M``).
+  (titled with its env step, e.g. ``0.25M``);
+* ``<family>_<suite>_paired.png`` — where a variant and its base share seeds: a row per task and
+  pair, a column per paired difference (at the budget, of the final-window means, of the AUC) and
+  one for P(improvement); in each panel a line per budget, each seed's difference a dot, the mean
+  a tick and its 95% CI a bar; G (half the paper's gap) a red cross where the paper has the cell.
 
 Only drawing happens here; the statistics are computed by :mod:`sb3_prodvi.experiments.report.build` / :mod:`sb3_prodvi.experiments.report.aggregate`.
 """
@@ -21,7 +25,7 @@ from typing import Any
 
 from sb3_prodvi._extras import require
 
-__all__ = ["plot_report", "plot_curves", "plot_intervals"]
+__all__ = ["plot_curves", "plot_intervals", "plot_paired", "plot_report"]
 
 _TITLE = {"td3": "TD3", "sac": "SAC", "gym": "Gym", "dmc": "DMC", "other": "other"}
 
@@ -130,6 +134,52 @@ def plot_intervals(path: Path, title: str, tables: list[dict[str, Any]], variant
     return path
 
 
+_PAIRED_COLUMNS = (("at_budget", "Δ at the budget"), ("window_mean", "Δ final-window mean"), ("auc", "Δ AUC"),
+                   ("p_improvement", "P(variant > base)"))
+
+
+def _paired_panel(ax, rows: list[tuple[str, dict[str, Any]]], key: str) -> None:
+    """One column of :func:`plot_paired`: a line per budget (label, entry)."""
+    for i, (_, e) in enumerate(rows):
+        stat = e.get(key)
+        if not stat:
+            continue
+        est = stat if key == "p_improvement" else stat["diff_mean"]
+        ax.plot([est["lo"], est["hi"]], [i, i], color="tab:blue", lw=5, alpha=0.45, solid_capstyle="butt")
+        ax.plot([est["point"]], [i], marker="|", markersize=14, mew=2, color="black")
+        if key != "p_improvement":
+            ax.plot(stat["diff"], [i] * len(stat["diff"]), "o", ms=4, color="tab:orange", alpha=0.8)
+        if key == "window_mean" and e.get("paper"):
+            ax.plot([e["paper"]["G"]], [i], marker="x", ms=8, mew=2, color="tab:red")
+    ax.axvline(0.5 if key == "p_improvement" else 0.0, color="grey", lw=1, ls="--")
+    if key == "p_improvement":
+        ax.set_xlim(-0.05, 1.05)
+    ax.grid(axis="x", alpha=0.3)
+
+
+def plot_paired(path: Path, title: str, tables: list[dict[str, Any]]) -> Path:
+    """The paired statistics of a section's budgets (see the module docstring): raw returns."""
+    plt = _pyplot()
+    pairs: dict[tuple[str, str, str], list[tuple[str, dict[str, Any]]]] = {}
+    for t in tables:
+        for e in t.get("paired") or []:
+            pairs.setdefault((e["task"], e["variant"], e["base"]), []).append((t["label"], e))
+    fig, axes = plt.subplots(len(pairs), len(_PAIRED_COLUMNS), squeeze=False, sharey="row",
+                             figsize=(15.0, sum(0.45 * len(r) + 1.2 for r in pairs.values()) + 0.6))
+    for row, ((task, variant, base), rows) in zip(axes, pairs.items(), strict=True):
+        for ax, (key, name) in zip(row, _PAIRED_COLUMNS, strict=True):
+            _paired_panel(ax, rows, key)
+            ax.set_title(f"{task}: {name}", fontsize=9)
+        row[0].set_yticks(range(len(rows)), [label for label, _ in rows])
+        row[0].set_ylabel(f"{variant} − {base}", fontsize=8)
+        row[0].invert_yaxis()
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
 def plot_report(report: dict[str, Any], out: Path) -> list[Path]:
     """All PNGs of a report (see the module docstring), replacing the PNGs in ``out/plots``; returns their paths."""
     folder = Path(out) / "plots"
@@ -155,4 +205,9 @@ def plot_report(report: dict[str, Any], out: Path) -> list[Path]:
         if any(t["aggregate"] for t in sec["budgets"]):
             written.append(plot_intervals(folder / f"{name}_intervals.png", f"{head}: 95% stratified bootstrap CIs",
                                           sec["budgets"], sec["variants"], ylabel))
+        if any(t.get("paired") for t in sec["budgets"]):
+            written.append(plot_paired(folder / f"{name}_paired.png",
+                                       f"{head}: paired differences (variant − base, same seed; raw return): "
+                                       "• a seed, | the mean, bar its 95% bootstrap CI; × G, half the paper's gap",
+                                       sec["budgets"]))
     return written
