@@ -113,8 +113,9 @@ class DomainSettings:
 
 @dataclass(frozen=True)
 class ProDVISettings:
-    """Prior distillation (ProDVI table). ``obs_clip`` is NormMethod's ``clip_obs``, not a second number:
-    synthetic observations live in the space the normaliser produces."""
+    """Prior distillation (ProDVI table). Its observation clip is NormMethod's ``NORM.clip_obs`` (of the
+    model's normaliser when there is one), not a second number: synthetic observations live in the
+    space the normaliser produces."""
 
     n_synthetic: int = 7_000_000
     epochs: int = 5
@@ -122,10 +123,6 @@ class ProDVISettings:
     learning_rate: float = 3e-4
     weight_decay: float = 1e-4
     shrink_alpha: float = 0.5  # theta_init = shrink_alpha * theta_pretrained + (1 - shrink_alpha) * theta_fresh
-
-    @property
-    def obs_clip(self) -> float:
-        return NORM.clip_obs
 
 
 @dataclass(frozen=True)

@@ -313,3 +313,27 @@ def test_the_synthetic_clip_is_the_models_normmethod_clip(cache):
     assert clip3.prior_info["report"]["cache_path"] != default.prior_info["report"]["cache_path"]
     explicit = tiny_td3(prior=load_prior("Hopper-v5"), prior_kwargs=dict(n_synthetic=500, epochs=1, obs_clip=2.0))
     assert explicit.prior_info["kwargs"]["obs_clip"] == 2.0
+
+
+def test_distilling_by_hand_follows_the_clip_of_the_models_normaliser(cache):
+    """``distil_prior`` and ``pretrain_from_prior`` called by hand on a model whose NormMethod env clips
+    at +-3 distil at +-3 (the data lives in the space the normaliser makes), like ``prior=`` does; a
+    config's own clip wins, and without a normaliser the clip is ``NORM.clip_obs``."""
+    from sb3_prodvi.hyperparams import NORM
+
+    def model_clipping_at(clip):
+        return ProDVITD3("MlpPolicy", make_env("Hopper-v5", norm_settings=dataclasses.replace(NORM, clip_obs=clip)),
+                         seed=5, learning_starts=50, policy_kwargs=dict(TINY))
+
+    by_keywords = model_clipping_at(3.0)
+    pretrain_from_prior(by_keywords, load_prior("Hopper-v5"), n_synthetic=500, epochs=1, progress=False)
+    assert by_keywords.prior_info["kwargs"]["obs_clip"] == 3.0
+    by_config = model_clipping_at(3.0)
+    distil_prior(by_config, load_prior("Hopper-v5"), DistillConfig(n_synthetic=500, epochs=1), progress=False)
+    assert by_config.prior_info["kwargs"]["obs_clip"] == 3.0
+    assert by_config.prior_info["report"]["cache_path"] == by_keywords.prior_info["report"]["cache_path"]
+    own = model_clipping_at(3.0)
+    distil_prior(own, load_prior("Hopper-v5"), DistillConfig(n_synthetic=500, epochs=1, obs_clip=2.0), progress=False)
+    assert own.prior_info["kwargs"]["obs_clip"] == 2.0
+    assert DistillConfig().obs_clip is None and DistillConfig().with_clip().obs_clip == NORM.clip_obs
+    assert DistillConfig().with_clip(3.0).obs_clip == 3.0 and DistillConfig(obs_clip=2.0).with_clip(3.0).obs_clip == 2.0

@@ -45,7 +45,7 @@ def pendulum_prior():
 def synthetic_dataset(config: DistillConfig):
     """The dataset pretraining sees, built again from the same seed (obs, actions in env units, targets)."""
     with PriorSandbox(PROGRAM, OBS, ACT, action_low=LOW, action_high=HIGH) as sandbox:
-        data = SyntheticTransitions(sandbox, config.n_synthetic, config.seed, LOW, HIGH, obs_clip=config.obs_clip)
+        data = SyntheticTransitions(sandbox, config.n_synthetic, config.seed, LOW, HIGH, obs_clip=config.with_clip().obs_clip)
         assert data.n_chunks == 1
         data.fit_statistics()
         return data.chunk(0)
@@ -125,8 +125,8 @@ def test_shrink_and_perturb_mixes_the_pretrained_encoder_with_a_fresh_draw(tmp_p
 
 
 def test_distillation_defaults_are_the_papers():
-    """SPEC §3.6–3.8: 7M transitions, ±10 clip, AdamW lr 3e-4 / wd 1e-4, batch 256, 5 epochs, α = 0.5."""
-    assert asdict(DistillConfig()) | {"chunk_bytes": 0, "max_ram_bytes": 0} == dict(
+    """SPEC §3.6-3.8: 7M transitions, ±10 clip, AdamW lr 3e-4 / wd 1e-4, batch 256, 5 epochs, alpha = 0.5."""
+    assert asdict(DistillConfig().with_clip()) | {"chunk_bytes": 0, "max_ram_bytes": 0} == dict(
         n_synthetic=7_000_000, epochs=5, batch_size=256, learning_rate=3e-4, weight_decay=1e-4, seed=0,
         obs_clip=10.0, chunk_bytes=0, max_ram_bytes=0)
     assert PRODVI.shrink_alpha == 0.5

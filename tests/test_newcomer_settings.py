@@ -82,7 +82,8 @@ def test_c_normmethod_clip_10_to_5_is_one_edit_and_old_models_keep_10(tmp_path):
 
         env = make_env("Hopper-v5", seed=0)
         assert env.settings.clip_obs == 5.0 and np.abs(env.normalize_obs(huge)).max() == 5.0
-        assert PRODVI.obs_clip == DistillConfig().obs_clip == ProbeConfig().clip == 5.0
+        assert DistillConfig().with_clip().obs_clip == ProbeConfig().obs_clip == 5.0
+        assert not hasattr(PRODVI, "obs_clip")  # one name: NORM.clip_obs
 
         old = ProDVITD3.load(sys.argv[1], env="Hopper-v5")
         norm = old.get_vec_normalize_env()

@@ -70,7 +70,7 @@ def pretraining_fields(source: str, description: str, obs_dim: int, act_dim: int
         "encoder_action_low": _floats(encoder_bounds[0]), "encoder_action_high": _floats(encoder_bounds[1]),
         # "sandbox": format-2 keys held the sandbox's keyword arguments, empty unless the caller
         # gave some; kept empty so that the keys of the default settings (and their entries) stay
-        "config": asdict(config), "sandbox": {},
+        "config": asdict(config.with_clip()), "sandbox": {},
         "torch": str(th.__version__), "numpy": str(np.__version__), "version": str(__version__),
     }
 

@@ -5,11 +5,12 @@ cache key (:func:`~sb3_prodvi.distill.cache.pretraining_fields`). Defaults from 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from sb3_prodvi.distill.synthetic import BLOCK_BYTES, MAX_RAM_BYTES
+from sb3_prodvi import hyperparams
 from sb3_prodvi.hyperparams import PRODVI
 
 __all__ = ["DistillConfig"]
@@ -25,7 +26,9 @@ class DistillConfig:
     :param learning_rate: AdamW learning rate.
     :param weight_decay: AdamW weight decay.
     :param seed: seeds the synthetic inputs, the pretrained network's initialisation and the shuffling.
-    :param obs_clip: synthetic observations and normalised targets are clipped to ``±obs_clip``.
+    :param obs_clip: synthetic observations and normalised targets are clipped to ``±obs_clip``;
+        ``None`` (the default): derived, not a second number: :func:`~sb3_prodvi.distill.pretrain.distil_prior`
+        takes the clip of the model's NormMethod env, else ``NORM.clip_obs`` (:meth:`with_clip`).
     :param chunk_bytes: float64 bytes of one *block* of synthetic data (sets the rows per block,
         :func:`~sb3_prodvi.distill.synthetic.block_rows_for`). The field keeps its old name: it is
         part of the pretraining cache key, so existing cache entries stay valid.
@@ -41,7 +44,7 @@ class DistillConfig:
     learning_rate: float = PRODVI.learning_rate
     weight_decay: float = PRODVI.weight_decay
     seed: int = 0
-    obs_clip: float = PRODVI.obs_clip
+    obs_clip: float | None = None
     chunk_bytes: int = BLOCK_BYTES
     max_ram_bytes: int = MAX_RAM_BYTES
 
@@ -54,7 +57,16 @@ class DistillConfig:
             object.__setattr__(self, name, int(value))
         for name in ("learning_rate", "weight_decay", "obs_clip"):
             value = getattr(self, name)
+            if name == "obs_clip" and value is None:
+                continue  # derived: with_clip()
             if isinstance(value, bool) or not isinstance(value, (int, float, np.number)) \
                     or not np.isfinite(value) or value < 0:
                 raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
             object.__setattr__(self, name, float(value))
+
+    def with_clip(self, clip_obs: float | None = None) -> DistillConfig:
+        """This config with its clip decided: its own ``obs_clip``, else ``clip_obs`` (the model's
+        normaliser's), else ``NORM.clip_obs``. The resolved config is the cache key."""
+        if self.obs_clip is not None:
+            return self
+        return replace(self, obs_clip=float(hyperparams.NORM.clip_obs if clip_obs is None else clip_obs))

@@ -188,6 +188,7 @@ def pretrain_state_action_modules(
     :class:`~sb3_prodvi.sandbox.PriorSandbox`.
     """
     started = time.perf_counter()
+    config = config.with_clip()  # NORM.clip_obs unless the config says
     device = th.device(device)
     low, high = prior.action_low, prior.action_high
     scale = encoder_action_bounds or (low, high)
@@ -228,8 +229,9 @@ def pretrained_modules(
     Keyed by :func:`~sb3_prodvi.distill.cache.pretraining_fields` of what runs: this source,
     these widths, ``config``, the prior's action bounds and ``encoder_action_bounds`` (those the
     encoder maps to [-1, 1]: the env's). ``cache_dir`` defaults to ``$PRODVI_CACHE`` or
-    ``~/.cache/sb3_prodvi/pretrained``.
+    ``~/.cache/sb3_prodvi/pretrained``. A ``config`` without ``obs_clip`` distils at ``NORM.clip_obs``.
     """
+    config = config.with_clip()
     fields = pretraining_fields(prior.source, getattr(prior, "description", ""), prior.obs_dim, prior.act_dim,
                                 hidden_dim, z_dim, config, (prior.action_low, prior.action_high),
                                 encoder_action_bounds)
@@ -298,7 +300,8 @@ def distil_prior(
     :param prior: a :class:`~sb3_prodvi.prior.store.Prior` (``load_prior("Hopper-v5")``).
     :param config: what determines the pretrained weights (default ``DistillConfig()``, the paper's;
         its ``seed`` seeds the synthetic data, the pretrained network's initialisation and the
-        shuffling); θ₀ comes from the caller's torch RNG.
+        shuffling); theta_0 comes from the caller's torch RNG. Without its own ``obs_clip`` the
+        synthetic data is clipped as the model's NormMethod env clips (else ``NORM.clip_obs``).
     :param sandbox: the sandbox's settings (wall clock, memory, failure limit, ...), ``n_workers``
         its worker count; neither is part of the cache key.
     :raises ValueError: dims of prior and model differ; shrink_alpha outside [0, 1].
@@ -308,6 +311,8 @@ def distil_prior(
     if not isinstance(config, DistillConfig):
         raise TypeError(f"config must be a DistillConfig, got {type(config).__name__}")
     obs_dim, act_dim, hidden_dim, z_dim = _check_distillable(model, prior, shrink_alpha)
+    norm = find_normmethod(model.env) if getattr(model, "env", None) is not None else None
+    config = config.with_clip(None if norm is None else float(norm.clip_obs))  # the space the normaliser makes
     space = model.action_space
     if not (np.allclose(space.low, prior.action_low) and np.allclose(space.high, prior.action_high)):
         warnings.warn(f"the prior's action bounds {prior.action_low}..{prior.action_high} differ from the "
@@ -369,7 +374,7 @@ def apply_prior(model: Any, prior: Any, prior_kwargs: dict[str, Any] | None) -> 
     ``prior_kwargs`` names :class:`DistillConfig` fields (``n_synthetic``, ``epochs``, ``seed``,
     ...) and :func:`distil_prior`'s options (``shrink_alpha``, ``sandbox``, ``n_workers``,
     ``cache_dir``, ``use_cache``, ``progress``). ``seed`` defaults to the model's seed (else 0),
-    ``obs_clip`` to the clip of the model's NormMethod env (else ``PRODVI.obs_clip``, NormMethod's default).
+    ``obs_clip`` to the clip of the model's NormMethod env (else ``NORM.clip_obs``; :func:`distil_prior`).
     Returns the ``prior_info`` dict saved with the model (see :func:`distil_prior`), or None
     without a prior.
     """
@@ -389,9 +394,6 @@ def apply_prior(model: Any, prior: Any, prior_kwargs: dict[str, Any] | None) -> 
         raise ValueError(f"unknown prior_kwargs {unknown}; accepted: {', '.join(sorted(allowed))}")
     if kwargs.get("seed") is None:
         kwargs["seed"] = int(model.seed) if model.seed is not None and model.seed >= 0 else 0
-    norm = find_normmethod(model.env) if getattr(model, "env", None) is not None else None
-    if "obs_clip" not in kwargs and norm is not None:  # synthetic data in the space this model's normaliser makes
-        kwargs["obs_clip"] = float(norm.clip_obs)
     options = {name: kwargs.pop(name) for name in _RUN_OPTIONS if name in kwargs}
     distil_prior(model, prior, DistillConfig(**kwargs), **options)
     return model.prior_info

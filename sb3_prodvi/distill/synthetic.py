@@ -41,7 +41,7 @@ from typing import Any
 
 import numpy as np
 
-from sb3_prodvi.hyperparams import PRODVI
+from sb3_prodvi.hyperparams import NORM
 from sb3_prodvi.sandbox.inputs import sample_inputs
 
 BLOCK_BYTES = 64 << 20  # float64 inputs + outputs of one block
@@ -59,7 +59,7 @@ def block_rows_for(obs_dim: int, act_dim: int, block_bytes: int = BLOCK_BYTES) -
 
 
 def synthetic_inputs(seed: int, index: int, n_rows: int, obs_dim: int, action_low: np.ndarray,
-                     action_high: np.ndarray, obs_clip: float = PRODVI.obs_clip) -> tuple[np.ndarray, np.ndarray]:
+                     action_high: np.ndarray, obs_clip: float = NORM.clip_obs) -> tuple[np.ndarray, np.ndarray]:
     """Inputs of block ``index``: :func:`sample_inputs`, a pure function of ``(seed, index)``."""
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), int(index)]))
     return sample_inputs(rng, n_rows, obs_dim, action_low, action_high, obs_clip)
@@ -80,7 +80,7 @@ class TargetStatistics:
     std: np.ndarray
     n_constant: int = 0  # dimensions whose std was below STD_FLOOR (divided by 1)
 
-    def normalise(self, next_obs: np.ndarray, clip: float = PRODVI.obs_clip, *,
+    def normalise(self, next_obs: np.ndarray, clip: float = NORM.clip_obs, *,
                   in_place: bool = False) -> np.ndarray:
         """``clip((x - mean) / std, ±clip)`` as float32; ``in_place`` reuses a float64 ``next_obs``
         as the scratch space (no temporary of its size)."""
@@ -135,7 +135,7 @@ class SyntheticTransitions:
     """
 
     def __init__(self, sandbox: Any, n: int, seed: int, action_low: np.ndarray, action_high: np.ndarray,
-                 *, obs_clip: float = PRODVI.obs_clip, block_bytes: int = BLOCK_BYTES,
+                 *, obs_clip: float = NORM.clip_obs, block_bytes: int = BLOCK_BYTES,
                  block_rows: int | None = None, max_ram_bytes: int = MAX_RAM_BYTES) -> None:
         if int(n) < 1:
             raise ValueError(f"the number of synthetic transitions must be positive, got {n}")

@@ -17,7 +17,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from sb3_prodvi.hyperparams import PRODVI, SANDBOX, SandboxSettings
+from sb3_prodvi.hyperparams import NORM, SANDBOX, SandboxSettings
 from sb3_prodvi.prior.repair import Verdict
 from sb3_prodvi.prior.store import Prior, load_prior
 from sb3_prodvi.sandbox.gate import GateResult, static_check
@@ -67,7 +67,7 @@ class CheckReport:
                     False: "per-sample (worker pool)", None: "unknown"}[self.batched]
             lines += [
                 f"execution: {mode}",
-                f"inputs: {self.n} random (o ~ N(0, I) clipped to +-{PRODVI.obs_clip:g}, a ~ U(low, high)), "
+                f"inputs: {self.n} random (o ~ N(0, I) clipped to +-{NORM.clip_obs:g}, a ~ U(low, high)), "
                 f"seed {self.seed}",
                 f"failures: {self.n_failed} / {self.n} ({self.failure_rate:.2%}; limit "
                 f"{self.max_failure_rate:.2%})",

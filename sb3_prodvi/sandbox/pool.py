@@ -376,7 +376,7 @@ class PriorSandbox:
         return self._pool.scratch_dir
 
     def random_inputs(self, n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-        """o ~ N(0, I) clipped to ±``PRODVI.obs_clip`` and a ~ U(low, high), as in distillation
+        """o ~ N(0, I) clipped to ±``NORM.clip_obs`` and a ~ U(low, high), as in distillation
         (docs/method.rst, 'Distillation')."""
         return sample_inputs(np.random.default_rng(seed), n, self.obs_dim, self.action_low, self.action_high)
 

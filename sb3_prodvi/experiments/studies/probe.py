@@ -36,7 +36,7 @@ import torch as th
 import torch.nn.functional as F
 from torch import nn
 
-from sb3_prodvi.hyperparams import NETWORK, PRODVI, PROTOCOL, STUDY
+from sb3_prodvi.hyperparams import NETWORK, NORM, PRODVI, PROTOCOL, STUDY
 
 __all__ = ["ProbeConfig", "ProbeResult", "replay_transitions", "normalise_transitions", "collect_replay",
            "distilled_modules", "probe_networks", "train_predictor", "bootstrap_ci", "probe_study", "format_table"]
@@ -65,7 +65,7 @@ class ProbeConfig:
     batch_size: int = PRODVI.batch_size
     learning_rate: float = PRODVI.learning_rate
     weight_decay: float = PRODVI.weight_decay
-    clip: float = PRODVI.obs_clip
+    obs_clip: float = NORM.clip_obs  # inputs and targets, and the distillation's synthetic data
     eval_batches: int = 10
     holdout_fraction: float = 0.1
 
@@ -94,7 +94,7 @@ def replay_transitions(buffer: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     return rows(buffer.observations), rows(buffer.actions), rows(buffer.next_observations)
 
 
-def normalise_transitions(obs: np.ndarray, act: np.ndarray, next_obs: np.ndarray, clip: float = PRODVI.obs_clip
+def normalise_transitions(obs: np.ndarray, act: np.ndarray, next_obs: np.ndarray, clip: float = NORM.clip_obs
                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, list[float]]]:
     """``clip((x - μ)/σ, ±clip)`` for inputs and targets, μ/σ over all of ``obs`` (the buffer's
     observations); ``σ < 1e-8`` is taken as 1. Returns ``(õ, a, õ', {"mean", "std"})``, float32."""
@@ -151,7 +151,8 @@ def distilled_modules(prior: Any, action_bounds: tuple[np.ndarray, np.ndarray], 
     from sb3_prodvi.distill.config import DistillConfig
     from sb3_prodvi.distill.pretrain import pretrained_modules
 
-    distill = DistillConfig(n_synthetic=config.n_synthetic, epochs=config.distill_epochs, seed=seed)
+    distill = DistillConfig(n_synthetic=config.n_synthetic, epochs=config.distill_epochs, seed=seed,
+                             obs_clip=config.obs_clip)
     encoder, decoder, report = pretrained_modules(prior, config.hidden_dim, config.z_dim, distill,
                                                   encoder_action_bounds=action_bounds, cache_dir=cache_dir,
                                                   use_cache=use_cache, progress=progress)
@@ -301,7 +302,7 @@ def probe_study(env_id: str, k: int = 1, seeds: tuple[int, ...] = PROTOCOL.seeds
                                 agent_train_freq)
         source = {"replay_steps": replay_steps, "agent_seed": agent_seed, "learning_starts": learning_starts,
                   "agent_train_freq": agent_train_freq, "saved_to": save_replay}
-    obs, act, nxt, stats = normalise_transitions(*replay_transitions(buffer), clip=config.clip)
+    obs, act, nxt, stats = normalise_transitions(*replay_transitions(buffer), clip=config.obs_clip)
     if obs.shape[1] != prior.obs_dim or act.shape[1] != prior.act_dim:
         raise ValueError(f"replay dims (obs {obs.shape[1]}, act {act.shape[1]}) differ from prior #{k} of {env_id} "
                          f"(obs {prior.obs_dim}, act {prior.act_dim})")
@@ -310,7 +311,7 @@ def probe_study(env_id: str, k: int = 1, seeds: tuple[int, ...] = PROTOCOL.seeds
     held, train = split[:n_held], split[n_held:]
     data = {**source, "n_transitions": len(obs), "n_train": len(train), "n_heldout": n_held,
             "replay_seconds": time.perf_counter() - started, "obs_mean": stats["mean"], "obs_std": stats["std"],
-            "clipped_fraction": float(np.mean(np.abs(np.concatenate([obs, nxt])) >= config.clip))}
+            "clipped_fraction": float(np.mean(np.abs(np.concatenate([obs, nxt])) >= config.obs_clip))}
     result = ProbeResult(env_id, k, list(seeds), config.points(), asdict(config), data)
     train_data, held_data = (obs[train], act[train], nxt[train]), (obs[held], act[held], nxt[held])
     for seed in seeds:
