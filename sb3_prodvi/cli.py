@@ -46,6 +46,21 @@ def _add_env_source(p: argparse.ArgumentParser) -> None:
                    help="register the env id for this gymnasium.Env class (unless the id is registered)")
 
 
+def _one_env(args: argparse.Namespace) -> None:
+    """A command taking the env as ``ENV`` or ``--env ENV`` (``prodvi train``) gets it in ``args.env``.
+
+    :raises ValueError: neither given, or both and different.
+    """
+    if not hasattr(args, "env_option"):
+        return
+    positional, option = args.env, args.env_option
+    if positional is not None and option is not None and positional != option:
+        raise ValueError(f"the environment is given twice, {positional!r} and --env {option!r}: give one")
+    args.env = positional if positional is not None else option
+    if args.env is None:
+        raise ValueError(f"an environment id is needed: prodvi {args.command} Hopper-v5 (or --env Hopper-v5)")
+
+
 def _use_env_source(args: argparse.Namespace) -> None:
     if getattr(args, "gym_packages", None) or getattr(args, "entry_point", None):
         from sb3_prodvi.prior.describe import register_env_source
@@ -62,7 +77,9 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
         description="Train an agent with the paper's protocol: evaluate every --eval-freq steps (each evaluation "
                     "is printed), save the model, replay buffer and evaluations to --out at every evaluation, "
                     "then print the final evaluation return. --resume continues a run saved in --out.")
-    p.add_argument("env", help="environment id, e.g. Hopper-v5 or dm_control/dog-run-v0")
+    p.add_argument("env", nargs="?", default=None, help="environment id, e.g. Hopper-v5 or dm_control/dog-run-v0")
+    p.add_argument("--env", dest="env_option", default=None, metavar="ENV",
+                   help="the environment id as an option (as `prodvi zoo train --env`): ENV or --env ENV, one of them")
     p.add_argument("--algo", default=DEFAULT_ALGORITHM, choices=algorithm_names(), help="algorithm")
     p.add_argument("--steps", type=_positive, default=None,
                    help="environment steps in total (with --resume: the total to reach; default: the task's "
@@ -276,6 +293,7 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as exc:  # --help, --version, or argparse's one-line usage error
         return exc.code if isinstance(exc.code, int) else 2
     try:
+        _one_env(args)
         _use_env_source(args)
         return int(args.func(args) or 0)
     except (ValueError, FileNotFoundError, ImportError) as exc:

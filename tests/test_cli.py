@@ -127,6 +127,21 @@ def test_checkpoint_write_is_atomic(tmp_path):
     assert target.read_bytes() == b"new"
 
 
+def test_train_takes_the_env_as_an_option_too(tmp_path, capsys):
+    """``prodvi train --env Hopper-v5``, as ``prodvi zoo train --env``; the README's positional form
+    stays; both given must agree; neither is one line."""
+    out = tmp_path / "run"
+    assert main(["train", "--env", "Pendulum-v1", "--steps", "200", *TINY, "--out", str(out)]) == 0
+    assert json.loads((out / "config.json").read_text())["env_id"] == "Pendulum-v1"
+    args = build_parser().parse_args(["train", "Hopper-v5", "--prior", "1", "--env", "Hopper-v5"])
+    assert (args.env, args.env_option, args.prior) == ("Hopper-v5", "Hopper-v5", 1)
+    capsys.readouterr()
+    assert main(["train", "Pendulum-v1", "--env", "Hopper-v5", "--steps", "10"]) == 2
+    assert "the environment is given twice, 'Pendulum-v1' and --env 'Hopper-v5': give one" in capsys.readouterr().err
+    assert main(["train", "--steps", "10"]) == 2
+    assert "an environment id is needed: prodvi train Hopper-v5 (or --env Hopper-v5)" in capsys.readouterr().err
+
+
 def test_train_reports_normalised_score_for_paper_tasks(capsys):
     rc = main(["train", "Hopper-v5", "--algo", "deep_td3", "--steps", "120", "--learning-starts", "60",
                "--hidden-dim", "16", "--eval-episodes", "1", "--eval-freq", "60"])
