@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import logging
 import socket
 import uuid
 from collections.abc import Callable, Iterator
@@ -24,6 +25,7 @@ def moto_server(port: int | None = None) -> Iterator[tuple[object, str]]:
     """A moto S3 server thread on 127.0.0.1 (its buckets live in this process: a server started again
     on the same port sees them); yields (server, endpoint URL)."""
     moto = pytest.importorskip("moto.server")
+    logging.getLogger("werkzeug").setLevel(logging.ERROR)  # its request lines would mix into the CLI's stderr
     server = moto.ThreadedMotoServer(ip_address="127.0.0.1", port=port or free_port(), verbose=False)
     server.start()
     host, bound = server.get_host_and_port()
