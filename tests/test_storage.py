@@ -6,6 +6,7 @@ filesystem whose writes fail on demand (tests/_storage_utils.py)."""
 from __future__ import annotations
 
 import json
+import os
 import threading
 import time
 import uuid
@@ -171,3 +172,51 @@ def test_an_unusable_url_gets_one_line_before_any_work(s3, monkeypatch, capsys, 
     assert main(["sweep", "--out", "s3://bucket/sweep", "--status", "--tasks", "Hopper-v5"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "test write failed" in err and "AWS_ENDPOINT_URL" in err
+
+
+def test_the_s3_server_stopping_mid_upload_leaves_the_last_unit_whole(tmp_path, monkeypatch):
+    """moto's server is stopped after the new unit's first object and started again on the same port
+    (its buckets are this process's): the pointer names the old unit, whole, and the next commit goes on."""
+    pytest.importorskip("s3fs")
+    from tests._storage_utils import free_port
+
+    port = free_port()
+    with moto_server(port) as (server, endpoint):
+        s3_env(monkeypatch, endpoint)
+        store = storage.open_store(f"s3://{new_bucket()}/run")
+        old = storage.commit_unit(store, _folder(tmp_path / "a", **{"a.txt": "old", "b.txt": "old"}), 1)
+        put_file, sent = storage.Store.put_file, []
+
+        def stop_after_one(self, local, key):
+            if sent:
+                server.stop()
+            sent.append(key)
+            put_file(self, local, key)
+
+        monkeypatch.setattr(storage.Store, "put_file", stop_after_one)
+        with pytest.raises(storage.StorageError, match="after 3 tries"):
+            storage.commit_unit(store, _folder(tmp_path / "b", **{"a.txt": "new", "b.txt": "new"}), 2)
+        monkeypatch.setattr(storage.Store, "put_file", put_file)
+    with moto_server(port):
+        assert storage.read_commit(store)["unit"] == old
+        storage.download_unit(store, storage.read_commit(store), tmp_path / "read")
+        assert (tmp_path / "read" / "b.txt").read_text() == "old"
+        storage.commit_unit(store, _folder(tmp_path / "c", **{"a.txt": "c"}), 3)
+        assert storage.read_commit(store)["step"] == 3
+
+
+def test_a_sweep_shares_its_pretraining_cache_through_storage(tmp_path, monkeypatch):
+    from sb3_prodvi.experiments.sweep.storage_runs import shared_pretraining_cache, sweep_root
+
+    monkeypatch.setenv("PRODVI_SCRATCH", str(tmp_path / "scratch"))
+    monkeypatch.setenv("PRODVI_CACHE", "/elsewhere")
+    url = f"memory://{uuid.uuid4().hex}/sweep"
+    assert sweep_root(f"{url}/runs/prodvi_td3/Hopper-v5/backbone+prodvi/seed1") == url
+    cache = storage.open_store(f"{url}/pretraining_cache", probe=False)
+    cache.put("made-on-another-node.pt", b"entry one")
+    with shared_pretraining_cache(url) as local:
+        assert os.environ["PRODVI_CACHE"] == str(local)
+        assert (local / "made-on-another-node.pt").read_bytes() == b"entry one"  # found before distilling
+        (local / "made-here.pt").write_bytes(b"entry two")  # what this worker distils
+    assert os.environ["PRODVI_CACHE"] == "/elsewhere"
+    assert cache.get("made-here.pt") == b"entry two"

@@ -151,8 +151,13 @@ def test_a_sweep_on_s3_reports_as_the_same_sweep_run_locally(s3, tmp_path, monke
     assert storage.read_lease(run_store) is None  # released
 
     capsys.readouterr()
-    assert main(["sweep", "--out", url, "--status", *[f"--{k}={v}" for k, v in settings.items()],
-                 "--learning-starts", "100", "--hidden-dim", "16", "--eval-freq", "100", "--eval-episodes", "1"]) == 0
+    flags = [*[f"--{k}={v}" for k, v in settings.items()], "--learning-starts", "100", "--hidden-dim", "16",
+             "--eval-freq", "100", "--eval-episodes", "1"]
+    assert main(["sweep", "--out", url, *flags, "--allow-mixed-revisions"]) == 0  # all done: no Ray, sweep.json
+    assert "1 done, 0 running, 0 partial (to resume), 0 left of 1 runs" in capsys.readouterr().out
+    record = storage.open_store(url, probe=False).get("sweep.json")
+    assert json.loads(record)["tasks"] == "Hopper-v5" and ACCESS_KEY.encode() not in record
+    assert main(["sweep", "--out", url, "--status"]) == 0  # the settings read back from storage
     assert "1 done, 0 running, 0 partial (to resume), 0 left of 1 runs" in capsys.readouterr().out
     assert main(["report", url, "--no-plots", "--reps", "50"]) == 0
     assert main(["report", str(tmp_path / "local"), "--no-plots", "--reps", "50"]) == 0
