@@ -153,11 +153,16 @@ def test_two_drivers_racing_for_one_lease_get_it_once(bucket):
     winners[0].release()
 
 
-def test_a_store_without_conditional_writes_refuses_a_lease():
+def test_a_store_without_conditional_writes_refuses_a_second_driver_with_one_line():
     flaky_filesystem()
     store = storage.open_store(f"flaky://{uuid.uuid4().hex}/run")
-    with pytest.raises(storage.StorageError, match="no conditional write"):
+    assert not store.conditional
+    first = storage.acquire_lease(store)
+    with pytest.raises(storage.StorageError, match=r"no conditional write .*a second driver is refused") as err:
         storage.acquire_lease(store)
+    assert "\n" not in str(err.value)
+    first.release()
+    storage.acquire_lease(store).release()  # free again
 
 
 def test_an_unusable_url_gets_one_line_before_any_work(s3, monkeypatch, capsys, tmp_path):

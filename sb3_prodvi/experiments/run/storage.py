@@ -22,7 +22,8 @@ stays down ends in :class:`StorageError`, one line, with the last committed unit
 Two drivers on one URL: a run's ``lease.json`` (``{"owner", "expiry"}``) is created with a
 conditional write (S3 ``If-None-Match: *``), renewed by its worker and taken over, again
 conditionally (``If-Match`` its ETag), only once expired (:class:`Lease`). A store without
-conditional writes cannot hold a lease safely: :func:`acquire_lease` refuses there with one line.
+conditional writes cannot hold a lease safely: there :func:`acquire_lease` refuses a second driver
+with one line.
 """
 
 from __future__ import annotations
@@ -192,6 +193,11 @@ class Store:
                     return False
                 self.put(key, data)
                 return True
+        if self.protocol not in ("s3", "s3a"):  # no If-Match: compare, then write (best effort, see acquire_lease)
+            if self.etag(key) != etag:
+                return False
+            self.put(key, data)
+            return True
         bucket, path, _ = self.fs.split_path(self.path(key))
         try:
             _retry(f"renewing {key}", self.url,
@@ -368,11 +374,14 @@ def lease_held(store: Store) -> bool:
 def acquire_lease(store: Store) -> Lease | None:
     """The run's lease for this worker, or None when another holds it unexpired.
 
-    :raises StorageError: on a store without conditional writes (two drivers could both take it)."""
-    if not store.conditional:
-        raise StorageError(f"{store.url}: this store ({store.protocol}://) has no conditional write, so two drivers "
-                           "could train one run twice; use s3:// (or a local/NFS path, locked with flock)")
+    On a store without conditional writes two drivers could both take a free lease, so there a
+    lease held by another is refused with one line instead (and a free one is written plainly,
+    then read back after a moment: best effort, for the drivers that do not start in the same second).
+
+    :raises StorageError: on a store without conditional writes, when another driver holds the lease."""
     owner = owner_id()
+    if not store.conditional:
+        return _acquire_plainly(store, owner)
     if store.create(LEASE, _lease_body(owner)):
         return Lease(store, owner, store.etag(LEASE) or "")
     etag = store.etag(LEASE)
@@ -382,3 +391,21 @@ def acquire_lease(store: Store) -> Lease | None:
     if store.replace(LEASE, _lease_body(owner), etag):
         return Lease(store, owner, store.etag(LEASE) or "")
     return None
+
+
+def _acquire_plainly(store: Store, owner: str) -> Lease:
+    def refuse(lease: dict[str, Any]) -> StorageError:
+        return StorageError(f"{join(store.url, LEASE)}: held by {lease.get('owner')} until "
+                            f"{time.strftime('%H:%M:%S', time.localtime(float(lease['expiry'])))}, and this store "
+                            f"({store.protocol}://) has no conditional write to share a run safely: a second driver "
+                            "is refused; wait for the first (or delete that lease.json if its driver is gone)")
+
+    lease = read_lease(store)
+    if lease is not None and float(lease["expiry"]) > time.time():
+        raise refuse(lease)
+    store.put(LEASE, _lease_body(owner))
+    time.sleep(1.0)
+    lease = read_lease(store)
+    if lease is None or lease.get("owner") != owner:
+        raise refuse(lease or {"owner": "another driver", "expiry": time.time()})
+    return Lease(store, owner, store.etag(LEASE) or "")

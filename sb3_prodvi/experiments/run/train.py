@@ -17,6 +17,7 @@ import contextlib
 import json
 import tempfile
 import time
+import warnings
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -26,7 +27,7 @@ import numpy as np
 from sb3_prodvi import registry
 from sb3_prodvi.experiments.run.atomic import atomic_text
 from sb3_prodvi.experiments.run.log import normalized_return, run_revisions, write_run_info
-from sb3_prodvi.hyperparams import PROTOCOL, SANDBOX
+from sb3_prodvi.hyperparams import PROTOCOL, SANDBOX, settings_changes, settings_record
 
 # settings a resumed run may change (none of them changes what is trained); every other
 # TrainConfig field must equal the saved one
@@ -82,7 +83,8 @@ def upgrade_config(saved: dict[str, Any]) -> dict[str, Any]:
 
 def read_config(out: Path) -> dict[str, Any]:
     """The saved ``out/config.json`` of a run (a dict of :class:`TrainConfig` fields, older
-    revisions' names upgraded by :func:`upgrade_config`).
+    revisions' names upgraded by :func:`upgrade_config`, and ``settings``: the
+    :func:`~sb3_prodvi.hyperparams.settings_record` at the run's start, absent before issue 34).
 
     :raises ValueError: naming the file when it is not a JSON object.
     """
@@ -171,11 +173,19 @@ def run_in_storage(cfg: TrainConfig, progress_bar: bool = False, verbose: int = 
     """A run at a storage URL (:mod:`sb3_prodvi.experiments.run.remote`): trained in scratch, each
     checkpoint and the end committed as one unit. ``mirror``: the caller's (a sweep worker's, with
     its lease); ``capture_log``: print into the run's ``train.log`` (committed with each unit)."""
+    from sb3_prodvi.experiments.run import storage
     from sb3_prodvi.experiments.run.remote import RunMirror
 
-    mirror = mirror or RunMirror(str(cfg.out))
-    mirror.prepare(resume)
     with contextlib.ExitStack() as stack:
+        if mirror is None:  # `prodvi train --out URL`: the run's lease, as a sweep worker holds it
+            store = storage.open_store(str(cfg.out))  # the probe: an unusable URL says so before any work
+            lease = storage.acquire_lease(store)
+            if lease is None:
+                raise ValueError(f"--out {cfg.out} is being trained by another process (its {storage.LEASE} is held "
+                                 "and unexpired); wait for it to finish, or choose another URL")
+            stack.callback(lease.release)
+            mirror = RunMirror(str(cfg.out), lease=lease, probe=False)
+        mirror.prepare(resume)
         if capture_log:
             stack.enter_context(contextlib.redirect_stdout(stack.enter_context(open(mirror.log, "a"))))
         result = _run_training(cfg, mirror.folder, progress_bar, verbose, resume, on_checkpoint=mirror.commit)
@@ -214,7 +224,9 @@ def _open_checkpoint_to_resume(cfg: TrainConfig, out: Path) -> Any:
     """Everything checked before anything in ``out/`` changes: a refused resume leaves the run as it was."""
     from sb3_prodvi.experiments.run import checkpoint as ckpt
 
-    ckpt.check_same_config(read_config(out), asdict(cfg), RESUMABLE_CHANGES)
+    saved = read_config(out)
+    ckpt.check_same_config(saved, asdict(cfg), RESUMABLE_CHANGES)
+    check_recorded_settings(out, saved.get("settings"))
     run_revisions(out)  # run.json, appended to below, readable (else one line naming it)
     found = ckpt.open_checkpoint(out)
     # a finished run extended to more steps is unfinished until its new end (a kill leaves it partial)
@@ -222,12 +234,28 @@ def _open_checkpoint_to_resume(cfg: TrainConfig, out: Path) -> Any:
     return found
 
 
+def check_recorded_settings(out: Path, saved: Any) -> None:
+    """A resumed run goes on under the settings it started with (``config.json``'s ``settings``):
+    a value of ``hyperparams.py`` changed since then is refused, naming each; a ``config.json`` of
+    an older revision, without the record, resumes with one warning that says so."""
+    if not isinstance(saved, dict):
+        warnings.warn(f"--resume: {out}/config.json predates the settings record: the run goes on under today's "
+                      "hyperparams.py, unchecked", UserWarning, stacklevel=2)
+        return
+    changed = settings_changes(saved, settings_record())
+    if changed:
+        raise ValueError(f"--resume: hyperparams.py changed since the run in {out} started (then -> now): "
+                         f"{'; '.join(changed)}; resume it with the code it started with (run.json names the "
+                         "revision) or start a new run")
+
+
 def _record_start(cfg: TrainConfig, out: Path | None, start: int, resume: bool) -> None:
     """``config.json`` and ``run.json`` (this start or resume, with its code revision)."""
     if out is None:
         return
     out.mkdir(parents=True, exist_ok=True)
-    atomic_text(out / "config.json", json.dumps(asdict(cfg), indent=2, default=str))
+    # the settings of hyperparams.py the run computes with, for --resume to compare (check_recorded_settings)
+    atomic_text(out / "config.json", json.dumps({**asdict(cfg), "settings": settings_record()}, indent=2, default=str))
     write_run_info(out, resumed_from=start if resume else None)
 
 
