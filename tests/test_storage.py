@@ -125,10 +125,10 @@ def test_leases_on_s3_are_conditional_exclusive_renewed_and_taken_over_only_when
     held._etag = store.etag(storage.LEASE)  # the stall happened after its last renewal
     taker = storage.acquire_lease(store)
     assert taker is not None and json.loads(store.get(storage.LEASE))["owner"] == taker.owner
-    held.renew()  # If-Match its old ETag fails: it knows it lost the run
-    assert held.lost
+    assert not held.lost  # its renewal thread has not run since
     with pytest.raises(storage.StorageError, match="another driver took the run over"):
-        held.check()
+        held.check()  # before its next pointer: renews with If-Match its old ETag, which fails
+    assert held.lost
     held.release()
     assert json.loads(store.get(storage.LEASE))["owner"] == taker.owner  # the loser deletes nothing
     taker.release()

@@ -116,14 +116,30 @@ def committed_logs(store: storage.Store, dest: Path, pointer: dict[str, Any] | N
     return pointer
 
 
+_VIEWS: list[Path] = []
+
+
+def _views_root() -> Path:
+    """This process's folder of :func:`log_view` views (another process refreshing its own never
+    pulls a file from under this one's readers), removed at exit."""
+    if not _VIEWS:
+        import atexit
+        import tempfile
+
+        _VIEWS.append(Path(tempfile.mkdtemp(prefix="prodvi-views-")))
+        atexit.register(shutil.rmtree, _VIEWS[0], True)
+    return _VIEWS[0]
+
+
 def log_view(url: str) -> Path:
     """A local folder holding the committed logs of the run at ``url`` (:func:`committed_logs`; empty
     before its first commit), for the readers of run folders (status, revisions, versions). Read only:
     refreshed when the pointer names another unit, so one call costs a read of ``COMMIT.json``."""
-    import tempfile
-
     store = storage.open_store(url, probe=False)
-    view = Path(tempfile.gettempdir()) / f"prodvi-views-{os.getuid()}" / scratch_dir(url).name
+    # the URL's own path, so that a message naming the view names the run
+    protocol, _, rest = url.rstrip("/").partition("://")
+    parts = [part for part in rest.split("/") if part not in ("", ".", "..")]
+    view = _views_root() / protocol / Path(*parts)
     pointer = storage.read_commit(store)
     unit = pointer["unit"] if pointer is not None else ""
     marker = view / ".unit"

@@ -332,7 +332,10 @@ class Lease:
         self._etag = self.store.etag(LEASE) or self._etag
 
     def check(self) -> None:
-        """Raise before a commit when the lease was lost (another driver took the run over)."""
+        """Renew now, conditionally, and raise when the lease was lost (another driver took the run
+        over): called before each commit's pointer, so a worker that stalled past its expiry never
+        commits over its successor."""
+        self.renew()
         if self.lost:
             raise StorageError(f"{join(self.store.url, LEASE)}: this worker's lease expired and another driver took "
                                "the run over; its last committed checkpoint stands")

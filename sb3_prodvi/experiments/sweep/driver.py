@@ -80,8 +80,9 @@ def status_table(specs: list[RunSpec], restart_unextendable: bool = False) -> st
             lines.append(f"  {st:8s} {s.config.env_id} {s.variant} seed {s.config.seed}: "
                          f"step {_last_step(s.out)} of {s.config.steps}")
             if st == "pending" and (finished := unextendable_steps(s.out, s.config.steps)) is not None:
+                kept = f"{s.url.rsplit('/', 1)[-1]}.finished-{finished}" if s.url else _kept_name(s.out, finished).name
                 lines[-1] += (f", finished at {finished} with no checkpoint to extend: {who} reruns it from "
-                              f"zero (its folder is kept as {_kept_name(s.out, finished).name})")
+                              f"zero (its folder is kept as {kept})")
     return "\n".join(lines)
 
 
