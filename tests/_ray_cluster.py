@@ -77,6 +77,22 @@ def _descendants(pid: int) -> list[int]:
     return found
 
 
+def _kill_tree(proc: subprocess.Popen) -> None:
+    """SIGKILL a ``ray start`` process group and every process under it (Ray's workers run in groups
+    of their own), then reap it."""
+    tree = _descendants(proc.pid)
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+    for pid in tree:
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+    proc.wait(timeout=60)
+
+
 class Cluster:
     """A head (no CPUs) and worker nodes, each ``ray start --block`` in its own process group."""
 
@@ -87,7 +103,10 @@ class Cluster:
         self.address = f"127.0.0.1:{self.port}"
         self.nodes: dict[str, subprocess.Popen] = {}
         self.env = {**os.environ, "RAY_AUTH_TOKEN": self.token, "RAY_AUTH_MODE": "token", "RAY_ADDRESS": "",
-                    "RAY_USAGE_STATS_ENABLED": "0"}
+                    "RAY_USAGE_STATS_ENABLED": "0",
+                    # a dead node is noticed within seconds (Ray's defaults wait longer)
+                    "RAY_health_check_period_ms": "1000", "RAY_health_check_timeout_ms": "1000",
+                    "RAY_health_check_failure_threshold": "3"}
         self.env.pop("RAY_AUTH_TOKEN_PATH", None)
 
     def _ports(self, name: str) -> list[str]:
@@ -111,7 +130,7 @@ class Cluster:
         self._start("head", [RAY, "start", "--head", f"--port={self.port}", "--num-cpus=0",
                              "--include-dashboard=false", f"--dashboard-port={free_port()}",
                              f"--ray-client-server-port={free_port()}", *self._ports("head"), "--block"])
-        self.wait_for_nodes(1)
+        self._wait("head", alive=True)
 
     def start_worker(self, name: str, cpus: int = 1, hide: tuple[Path, ...] = ()) -> subprocess.Popen:
         """A worker node; ``hide``: folders it sees as an empty tmpfs of its own (a private mount namespace)."""
@@ -120,36 +139,39 @@ class Cluster:
             mounts = " && ".join(f"mkdir -p {shlex.quote(str(h))} && mount -t tmpfs tmpfs {shlex.quote(str(h))}"
                                  for h in hide)
             argv = ["unshare", "-m", "--propagation", "private", "sh", "-c", f"{mounts} && exec {shlex.join(argv)}"]
-        alive = self.alive_nodes()
         proc = self._start(name, argv)
-        self.wait_for_nodes(alive + 1)
+        self._wait(name, alive=True)
         return proc
 
-    def alive_nodes(self) -> int:
-        """The number of alive nodes (0 while the head's GCS does not answer), through a short-lived driver."""
+    def alive_nodes(self) -> set[str] | None:
+        """The names of the nodes the head counts alive (None while its GCS does not answer), through a
+        short-lived driver; a node is known by its ``--temp-dir`` in its raylet's socket path."""
         try:
             with socket.create_connection(("127.0.0.1", self.port), timeout=5):
                 pass
         except OSError:
-            return 0
+            return None
         code = ("import ray, sys; ray.init(address=sys.argv[1], log_to_driver=False); "
-                "print(sum(n['Alive'] for n in ray.nodes()))")
+                "print(' '.join(n['RayletSocketName'] for n in ray.nodes() if n['Alive']))")
         try:
             out = subprocess.run([sys.executable, "-c", code, self.address], env=self.env, capture_output=True,
                                  text=True, timeout=120)
         except subprocess.TimeoutExpired:
-            return 0
-        return int(out.stdout.strip().splitlines()[-1]) if out.returncode == 0 and out.stdout.strip() else 0
+            return None
+        if out.returncode != 0 or not out.stdout.strip():
+            return None
+        prefix = str(self.root / "ray-")
+        return {path[len(prefix):].split("/")[0] for path in out.stdout.split() if path.startswith(prefix)}
 
-    def wait_for_nodes(self, n: int, timeout: float = 300.0) -> None:
+    def _wait(self, name: str, alive: bool, timeout: float = 300.0) -> None:
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            if exited := [name for name, proc in self.nodes.items() if proc.poll() is not None]:
+            if alive and (exited := [n for n, proc in self.nodes.items() if proc.poll() is not None]):
                 raise RuntimeError(f"ray start of {exited} exited: {self._logs()}")
-            if self.alive_nodes() >= n:
+            if (nodes := self.alive_nodes()) is not None and (name in nodes) == alive:
                 return
             time.sleep(1.0)
-        raise RuntimeError(f"the cluster did not reach {n} alive nodes: {self._logs()}")
+        raise RuntimeError(f"node {name} did not become {'alive' if alive else 'dead'}: {self._logs()}")
 
     def _logs(self) -> dict[str, str]:
         return {p.name: p.read_text(errors="replace")[-2000:] for p in self.root.glob("*.out")}
@@ -157,23 +179,14 @@ class Cluster:
     def kill(self, name: str) -> None:
         """Kill a node's process group and every process it started (Ray's workers run in groups of
         their own), then wait for it: the node dies as a machine would."""
-        proc = self.nodes.pop(name)
-        tree = _descendants(proc.pid)
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
-        for pid in tree:
-            try:
-                os.kill(pid, signal.SIGKILL)
-            except (ProcessLookupError, PermissionError):
-                pass
-        proc.wait(timeout=60)
-
+        _kill_tree(self.nodes.pop(name))
+        if name != "head":
+            self._wait(name, alive=False)  # the head has seen it die: a new driver does not wait for it
     def pids(self, name: str) -> list[int]:
         """A node's processes (its ``ray start`` and everything under it)."""
         return [self.nodes[name].pid, *_descendants(self.nodes[name].pid)]
 
     def stop(self) -> None:
-        for name in list(self.nodes):
-            self.kill(name)
+        """Kill every node, the workers first (the head last: they need it to be seen dead)."""
+        for name in sorted(self.nodes, key=lambda n: n == "head"):
+            _kill_tree(self.nodes.pop(name))

@@ -102,9 +102,9 @@ def test_a_sweep_on_a_node_without_the_drivers_disk_brings_every_run_back(cluste
         _assert_same_run(run, local_run)
         # the distillation came back into the driver's cache (the node distilled into its own tmpfs)
         assert list((root / "cache").glob("*.pt")), "the pretraining cache entry did not come back"
+        # the node ran the code the driver shipped, named by the driver's revision (its hash matched)
         info = json.loads((run / "run.json").read_text())
-        local_info = json.loads((local_run / "run.json").read_text())
-        assert info["git_revision"] == local_info["git_revision"]  # the node ran the driver's shipped code
+        assert info["git_revision"] == json.loads((out / "sweep.json").read_text())["revision"]
     finally:
         cluster.kill("blind")
 

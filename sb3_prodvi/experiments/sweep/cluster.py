@@ -140,7 +140,11 @@ def connect(ray: Any, address: str, revision: str | None) -> None:
         or wrong token, or another refused connection."""
     _probe(address)
     runtime_env, staging = shipped_code(revision)
+    here = os.getcwd()
     try:
+        # Ray puts the driver's working folder first on its workers' path: a checkout there would shadow
+        # the shipped copy on a node that has one at the same path (this machine's nodes, for one)
+        os.chdir(staging)
         with _stderr_kept_unless_failed():  # Ray's own lines about a refused connection (C++ too) are not ours
             ray.init(address=address, include_dashboard=False, log_to_driver=False, runtime_env=runtime_env)
     except Exception as err:
@@ -153,6 +157,7 @@ def connect(ray: Any, address: str, revision: str | None) -> None:
             raise ValueError(f"--address {address}: Ray could not connect ({last})") from None
         raise
     finally:
+        os.chdir(here)
         shutil.rmtree(staging, ignore_errors=True)
 
 
