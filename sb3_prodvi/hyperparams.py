@@ -17,7 +17,8 @@ To change a default: edit the field here. To change it for one run: ``dataclasse
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
+from typing import Any
 
 
 def _require(ok: bool, message: str) -> None:
@@ -245,6 +246,29 @@ STORAGE = StorageSettings()
 SWEEP = SweepSettings()
 GYM = DomainSettings(aux_coef=10.0, norm_queue_size=200, action_repeat=1, default_budget=1_000_000)
 DMC = DomainSettings(aux_coef=2.0, norm_queue_size=400, action_repeat=2, default_budget=500_000)
+
+
+#: the settings whose values change what a run computes: recorded in each saved model
+#: (``settings``, the values it runs with) and each run's ``config.json`` (these, at its start)
+RECORDED_SETTINGS = ("NETWORK", "VALUE", "OPTIM", "TD3", "LAP", "NORM", "PRODVI", "GYM", "DMC")
+
+
+def settings_record() -> dict[str, Any]:
+    """Today's values of :data:`RECORDED_SETTINGS`, one flat entry per field (``"LAP.priority_exponent": 0.4``).
+
+    A domain's ``default_budget`` is left out: a run's steps are in its own config.
+    """
+    record: dict[str, Any] = {}
+    for name in RECORDED_SETTINGS:
+        for field, value in asdict(globals()[name]).items():
+            if field != "default_budget":
+                record[f"{name}.{field}"] = value
+    return record
+
+
+def settings_changes(saved: dict[str, Any], now: dict[str, Any]) -> list[str]:
+    """``"LAP.priority_exponent 0.4 -> 0.6"`` for each setting both records hold with different values."""
+    return [f"{key} {saved[key]!r} -> {value!r}" for key, value in now.items() if key in saved and saved[key] != value]
 
 
 def is_dmc_id(env_id: str | None) -> bool:

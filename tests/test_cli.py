@@ -142,6 +142,31 @@ def test_train_takes_the_env_as_an_option_too(tmp_path, capsys):
     assert "an environment id is needed: prodvi train Hopper-v5 (or --env Hopper-v5)" in capsys.readouterr().err
 
 
+def test_resume_refuses_a_run_started_under_other_settings(tmp_path, capsys):
+    """A run's config.json records the settings of hyperparams.py it computes with; --resume after a
+    change of one is refused naming it (the checkpoint would go on with the old number, a fresh part
+    of the run with the new), leaving the run as it was; a config.json without the record resumes."""
+    from sb3_prodvi.hyperparams import LAP, settings_record
+
+    out = tmp_path / "run"
+    assert main(["train", "Pendulum-v1", "--steps", "200", *TINY, "--out", str(out)]) == 0
+    config = json.loads((out / "config.json").read_text())
+    assert config["settings"] == settings_record() and config["settings"]["LAP.priority_exponent"] == LAP.priority_exponent
+    config["settings"]["LAP.priority_exponent"] = 0.6  # as if the run started when the default was 0.6
+    (out / "config.json").write_text(json.dumps(config))
+    capsys.readouterr()
+    assert main(["train", "Pendulum-v1", "--steps", "300", *TINY, "--out", str(out), "--resume"]) == 2
+    err = capsys.readouterr().err
+    assert (f"--resume: hyperparams.py changed since the run in {out} started (then -> now): "
+            f"LAP.priority_exponent 0.6 -> {LAP.priority_exponent!r}; resume it with the code it started with") in err
+    assert json.loads((out / "config.json").read_text())["settings"]["LAP.priority_exponent"] == 0.6  # untouched
+    del config["settings"]  # an older revision's config.json
+    (out / "config.json").write_text(json.dumps(config))
+    with pytest.warns(UserWarning, match="predates the settings record"):
+        assert main(["train", "Pendulum-v1", "--steps", "300", *TINY, "--out", str(out), "--resume"]) == 0
+    assert json.loads((out / "config.json").read_text())["settings"] == settings_record()
+
+
 def test_train_reports_normalised_score_for_paper_tasks(capsys):
     rc = main(["train", "Hopper-v5", "--algo", "deep_td3", "--steps", "120", "--learning-starts", "60",
                "--hidden-dim", "16", "--eval-episodes", "1", "--eval-freq", "60"])

@@ -265,7 +265,7 @@ def test_settings_are_saved_and_a_zip_of_older_code_loads_with_what_it_ran(tmp_p
     assert loaded.get_vec_normalize_env().settings == model.get_vec_normalize_env().settings
 
     def as_before_issue_16(data):
-        del data["huber_delta"], data["grad_clip_norm"]
+        del data["huber_delta"], data["grad_clip_norm"], data["settings"]  # (settings: recorded since issue 34)
         stats = data["normalizer_statistics"]
         del stats["settings"]
         stats["clip_obs"] = 7.0

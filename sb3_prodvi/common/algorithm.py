@@ -10,11 +10,12 @@ actor/entropy updates.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import io
 import pathlib
 import warnings
 from collections.abc import Callable, Iterable, Iterator
-from typing import Any, ClassVar, TypeVar
+from typing import Any, ClassVar
 
 import numpy as np
 import torch as th
@@ -29,9 +30,7 @@ from sb3_prodvi.common.exploration import UniformWarmupMixin, gaussian_explorati
 from sb3_prodvi.common.loading import EnvFactory, FlexibleLoadMixin, make_env_for
 from sb3_prodvi.common.normalize import find_normmethod
 from sb3_prodvi.common.spaces import validate_env_spaces
-from sb3_prodvi.hyperparams import OPTIM, VALUE, domain_defaults
-
-SelfAlgo = TypeVar("SelfAlgo", bound="EncoderCriticAlgorithm")
+from sb3_prodvi.hyperparams import LAP, NETWORK, OPTIM, VALUE, domain_defaults
 
 
 def prepare_normalized_env(env: Any, env_factory: EnvFactory | None) -> Any:
@@ -108,6 +107,15 @@ class EncoderCriticAlgorithm(FlexibleLoadMixin, UniformWarmupMixin):
     _n_updates: int
     # zips saved before these settings were saved with the model trained with the paper's values
     settings_of_older_zips: ClassVar[dict[str, Any]] = {"huber_delta": 1.0, "grad_clip_norm": 20.0}
+    # said when the model was built; the saved policy_kwargs repeat it
+    quiet_load_warnings: ClassVar[tuple[str, ...]] = ("(activation_fn|net_arch)=.* the actor only",)
+    recorded_attributes: ClassVar[dict[str, str]] = {
+        **FlexibleLoadMixin.recorded_attributes,
+        "VALUE.huber_delta": "huber_delta", "VALUE.grad_clip_norm": "grad_clip_norm",
+        "VALUE.target_update_interval": "target_update_interval", "OPTIM.exploration_noise": "exploration_noise",
+        "LAP.priority_exponent": "replay_buffer.priority_exponent", "LAP.min_priority": "replay_buffer.min_priority",
+        "NETWORK.hidden_dim": "policy.hidden_dim", "NETWORK.z_dim": "policy.z_dim",
+    }  # and NORM.*, from the normaliser (_settings_record)
 
     def _init_encoder_critic(
         self,
@@ -160,13 +168,20 @@ class EncoderCriticAlgorithm(FlexibleLoadMixin, UniformWarmupMixin):
         self.huber_delta = float(huber_delta)  # of the value heads' Huber loss; saved with the model
         self.grad_clip_norm = float(grad_clip_norm)  # L2 clip of encoder, value heads, decoder; saved
         self.normalizer_statistics: dict[str, Any] | None = None
+        # the zip holds the numbers its buffer and networks run with, not today's defaults of hyperparams.py
+        buffer_class = self.replay_buffer_class
+        if isinstance(buffer_class, type) and issubclass(buffer_class, LAPReplayBuffer):
+            self.replay_buffer_kwargs = {"priority_exponent": LAP.priority_exponent, "min_priority": LAP.min_priority,
+                                         **(self.replay_buffer_kwargs or {})}  # type: ignore[has-type]
+        self.policy_kwargs = {"hidden_dim": NETWORK.hidden_dim, "z_dim": NETWORK.z_dim,
+                              **(self.policy_kwargs or {})}  # type: ignore[has-type]
         if self.action_noise is None:
             # no action space yet when load() builds the model without an env; the saved noise follows
             self.action_noise = gaussian_exploration_noise(getattr(self, "action_space", None), exploration_noise)
 
     def _refuse_n_step_returns(self, n_steps: int) -> None:
         buffer_class = self.replay_buffer_class
-        buffer_n_steps = (self.replay_buffer_kwargs or {}).get("n_steps", 1)  # type: ignore[attr-defined]
+        buffer_n_steps = (self.replay_buffer_kwargs or {}).get("n_steps", 1)
         if n_steps > 1 or buffer_n_steps > 1 or (buffer_class is not None and issubclass(buffer_class, NStepReplayBuffer)):
             raise ValueError(
                 "n-step returns are not supported: the auxiliary decoder's target is the next observation "
@@ -263,45 +278,51 @@ class EncoderCriticAlgorithm(FlexibleLoadMixin, UniformWarmupMixin):
         if norm is not None:
             self.normalizer_statistics = norm.get_statistics()
         try:
-            super().save(path, exclude=exclude, include=include)  # type: ignore[misc]
+            super().save(path, exclude=exclude, include=include)
         finally:
             self.normalizer_statistics = pending  # the env keeps the live ones; never restore a snapshot
 
-    @classmethod
-    def load(cls: type[SelfAlgo], path: Any, env: Any = None, device: Any = "auto",
-             custom_objects: dict[str, Any] | None = None, print_system_info: bool = False, force_reset: bool = True,
-             **kwargs: Any) -> SelfAlgo:
-        """SB3 ``load`` (same parameters, in SB3's order); the saved NormMethod statistics are
-        restored into ``env`` when given.
+    def _settings_record(self) -> dict[str, Any]:
+        """The recorded settings (:attr:`recorded_attributes`) and the normaliser's ``NORM.*``."""
+        record = super()._settings_record()
+        norm = find_normmethod(self.env)
+        pending = self.normalizer_statistics  # loaded without an env: the saved statistics bring their settings
+        if norm is not None:
+            record.update({f"NORM.{k}": v for k, v in dataclasses.asdict(norm.settings).items()})
+        elif isinstance(pending, dict) and isinstance(pending.get("settings"), dict):
+            record.update({f"NORM.{k}": v for k, v in pending["settings"].items()})
+        return record
 
-        ``env`` may be an id: it is built with ``make_env`` (NormMethod-wrapped), as the
-        constructor does. Without an env (prediction only) the statistics stay in
-        ``model.normalizer_statistics`` until ``set_env``; ``predict`` then expects observations
-        normalised by them. The NormMethod settings the model was saved with (its clip, ...) come
-        with the statistics.
+    @classmethod
+    def _load_env(cls, env: Any, overrides: dict[str, Any]) -> Any:
+        """``load``'s env: an id becomes ``make_env(id)`` (NormMethod-wrapped), as the constructor does;
+        checked before SB3's asserts, and before the buffer is built ``optimize_memory_usage`` is refused."""
+        refuse_memory_optimized_buffer(bool(overrides.get("optimize_memory_usage", False)))
+        return validate_env_spaces(super()._load_env(env, overrides))
+
+    def _after_load(self, overrides: dict[str, Any]) -> None:
+        """``load()``: the constructor's rules on its keywords; the saved NormMethod statistics are
+        restored into the env when one is given.
+
+        Without an env (prediction only) the statistics stay in ``model.normalizer_statistics``
+        until ``set_env``; ``predict`` then expects observations normalised by them. The NormMethod
+        settings the model was saved with (its clip, ...) come with the statistics.
         """
-        # an id becomes make_env(id); checked before SB3's asserts
-        env = validate_env_spaces(make_env_for(env, True, cls.env_factory))
-        refuse_memory_optimized_buffer(bool(kwargs.get("optimize_memory_usage", False)))  # before the buffer is built
-        with warnings.catch_warnings():  # said when the model was built; the saved policy_kwargs repeat it
-            warnings.filterwarnings("ignore", message="(activation_fn|net_arch)=.* the actor only")
-            model = super().load(path, env=env, device=device, custom_objects=custom_objects,
-                                 print_system_info=print_system_info, force_reset=force_reset, **kwargs)
-        model._check_loaded_settings(kwargs)
-        model._restore_normalizer()
-        return model
+        super()._after_load(overrides)
+        self._check_loaded_settings(overrides)
+        self._restore_normalizer()
 
     def _check_loaded_settings(self, overrides: dict[str, Any]) -> None:
         """SB3's ``load`` writes keyword arguments straight into the model: apply the constructor's rules."""
         if not self.aux and self.aux_coef:
             warnings.warn(f"aux=False turns the auxiliary loss off ('w/o Aux'): aux_coef={self.aux_coef} is not used.",
-                          UserWarning, stacklevel=3)
+                          UserWarning, stacklevel=4)
             self.aux_coef = 0.0
         elif self.aux and not self.aux_coef:  # aux=True given to the load of a 'w/o Aux' model
             self.aux_coef = domain_defaults(env_id_of(self.env)).aux_coef
         if overrides.get("tau") is not None:
             warnings.warn(f"tau={overrides['tau']} is ignored: the targets are hard-copied every "
-                          f"target_update_interval={self.target_update_interval} value updates.", UserWarning, stacklevel=3)
+                          f"target_update_interval={self.target_update_interval} value updates.", UserWarning, stacklevel=4)
         self._refuse_n_step_returns(int(overrides.get("n_steps", 1)))
         if "exploration_noise" in overrides and "action_noise" not in overrides:
             self.action_noise = gaussian_exploration_noise(self.action_space, overrides["exploration_noise"])

@@ -43,6 +43,8 @@ import torch as th
 from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.noise import NormalActionNoise, VectorizedActionNoise
 
+from sb3_prodvi.common.loading import LoadHooks
+
 __all__ = ["RandomStreams", "RandomStreamsMixin", "torch_generator_as_global"]
 
 
@@ -143,7 +145,7 @@ class GaussianActionNoise(NormalActionNoise):
         return self.rng.normal(self._mu, self._sigma).astype(self._dtype)
 
 
-class RandomStreamsMixin:
+class RandomStreamsMixin(LoadHooks):
     """Place before SB3's off-policy algorithm in the MRO: the model owns :class:`RandomStreams`.
 
     ``model.random_streams`` is created by ``set_random_seed`` (which SB3's ``_setup_model``
@@ -184,13 +186,11 @@ class RandomStreamsMixin:
                 self.action_space.np_random.bit_generator.state = space_state
         self._attach_random_streams()
 
-    @classmethod
-    def load(cls, path: Any, env: Any = None, **kwargs: Any) -> Any:
-        """SB3's ``load``, continuing the saved streams; ``seed=...`` given here derives fresh ones."""
-        model = super().load(path, env=env, **kwargs)  # type: ignore[misc]
-        if kwargs.get("seed") is not None:  # SB3 reseeds the global streams with it: ours too
-            model.set_random_seed(kwargs["seed"])
-        return model
+    def _after_load(self, overrides: dict[str, Any]) -> None:
+        """``load()`` continues the saved streams; ``seed=...`` given to it derives fresh ones."""
+        super()._after_load(overrides)
+        if overrides.get("seed") is not None:  # SB3 reseeds the global streams with it: ours too
+            self.set_random_seed(overrides["seed"])
 
     def load_replay_buffer(self, path: Any, truncate_last_traj: bool = True) -> None:
         """SB3's ``load_replay_buffer``; the buffer then samples from this model's ``replay`` stream."""

@@ -9,8 +9,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from sb3_prodvi.distill.synthetic import BLOCK_BYTES, MAX_RAM_BYTES
 from sb3_prodvi import hyperparams
+from sb3_prodvi.distill.synthetic import BLOCK_BYTES, MAX_RAM_BYTES
 from sb3_prodvi.hyperparams import PRODVI
 
 __all__ = ["DistillConfig"]
