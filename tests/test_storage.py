@@ -225,3 +225,28 @@ def test_a_sweep_shares_its_pretraining_cache_through_storage(tmp_path, monkeypa
         (local / "made-here.pt").write_bytes(b"entry two")  # what this worker distils
     assert os.environ["PRODVI_CACHE"] == "/elsewhere"
     assert cache.get("made-here.pt") == b"entry two"
+
+
+def test_a_run_rerun_from_zero_keeps_its_objects_beside_it_pointer_last(tmp_path):
+    from sb3_prodvi.experiments.sweep.storage_runs import _keep_aside
+
+    url = f"memory://{uuid.uuid4().hex}/runs/seed1"
+    store = storage.open_store(url)
+    unit = storage.commit_unit(store, _folder(tmp_path, **{"result.json": "{}"}), 200)
+    store.put(storage.LEASE, b"{}")  # the worker's own: it stays
+    kept = _keep_aside(store, url, 200)
+    assert kept == f"{url}.finished-200"
+    assert store.keys() == [storage.LEASE]
+    aside = storage.open_store(kept, probe=False)
+    assert storage.read_commit(aside)["unit"] == unit and f"{unit}/result.json" in aside.keys()
+    storage.commit_unit(store, _folder(tmp_path / "b", **{"result.json": "{}"}), 200)
+    assert _keep_aside(store, url, 200) == f"{url}.finished-200-2"  # a free name
+
+
+def test_a_report_of_an_empty_url_names_it(capsys):
+    from sb3_prodvi.cli import main
+
+    url = f"memory://{uuid.uuid4().hex}/sweep"
+    assert main(["report", url, "--no-plots"]) == 2
+    assert f"no run (a committed COMMIT.json with config.json and evaluations.jsonl) under {url}" in \
+        capsys.readouterr().err

@@ -49,7 +49,11 @@ def write_report_anywhere(root: str, out: str | None = None, *args: Any, **kwarg
             local_root = Path(root)
         target = out if out is not None else storage.join(root, "report") if storage.is_url(root) else None
         local_out = Path(tmp) / "report" if target is None or storage.is_url(target) else Path(target)
-        md = write_report(local_root, local_out, *args, **kwargs)
+        try:
+            md = write_report(local_root, local_out, *args, **kwargs)
+        except FileNotFoundError:
+            raise FileNotFoundError(f"no run (a committed {storage.COMMIT} with config.json and evaluations.jsonl) "
+                                    f"under {root}") from None
         report = json.loads((local_out / "report.json").read_text())
         report["source"] = str(root)
         (local_out / "report.json").write_text(json.dumps(report, indent=2))
