@@ -22,11 +22,20 @@ from collections.abc import Mapping, Sequence
 from typing import NamedTuple
 
 import numpy as np
+
 from sb3_prodvi._extras import require
 from sb3_prodvi.hyperparams import PROTOCOL
 
-__all__ = ["Estimate", "METRICS", "iqm", "mean", "interval_estimates", "curve_estimates",
-           "score_at_budget", "scores_on_grid"]
+__all__ = [
+    "METRICS",
+    "Estimate",
+    "curve_estimates",
+    "interval_estimates",
+    "iqm",
+    "mean",
+    "score_at_budget",
+    "scores_on_grid",
+]
 
 
 def _trimmed(values: np.ndarray) -> np.ndarray:
@@ -147,7 +156,8 @@ def curve_estimates(scores: np.ndarray, metric: str = "iqm", reps: int = PROTOCO
     return points, cis[0], cis[1]
 
 
-def score_at_budget(steps: Sequence[int], scores: Sequence[float], budget_step: float) -> tuple[int, float] | None:
+def score_at_budget(steps: Sequence[int] | np.ndarray, scores: Sequence[float] | np.ndarray,
+                    budget_step: float) -> tuple[int, float] | None:
     """The evaluation at the largest step <= ``budget_step``: ``(step, score)``, or None if none is.
 
     :param steps: evaluation steps (any order; a repeated step keeps its last score).
@@ -156,13 +166,14 @@ def score_at_budget(steps: Sequence[int], scores: Sequence[float], budget_step: 
     if len(steps) != len(scores):
         raise ValueError(f"{len(steps)} steps but {len(scores)} scores")
     best: tuple[int, float] | None = None
-    for step, score in zip(steps, scores):
+    for step, score in zip(steps, scores, strict=True):
         if step <= budget_step and (best is None or step >= best[0]):
             best = (int(step), float(score))
     return best
 
 
-def scores_on_grid(steps: Sequence[int], scores: Sequence[float], grid: Sequence[float]) -> np.ndarray:
+def scores_on_grid(steps: Sequence[int] | np.ndarray, scores: Sequence[float] | np.ndarray,
+                   grid: Sequence[float] | np.ndarray) -> np.ndarray:
     """:func:`score_at_budget` at each grid step; NaN where no evaluation is at or before it."""
     out = np.full(len(grid), np.nan)
     for i, g in enumerate(grid):

@@ -12,14 +12,20 @@ a section of runs too short for any of them (CPU-scale runs of, say, 20k steps) 
 from __future__ import annotations
 
 import math
-
 import re
 from collections.abc import Sequence
 
 from sb3_prodvi import paper_results
 
-__all__ = ["PAPER_BUDGETS", "FALLBACK_FRACTIONS", "parse_budgets", "format_steps", "budget_step", "budget_label",
-           "section_budgets"]
+__all__ = [
+    "FALLBACK_FRACTIONS",
+    "PAPER_BUDGETS",
+    "budget_label",
+    "budget_step",
+    "format_steps",
+    "parse_budgets",
+    "section_budgets",
+]
 
 #: The paper's budgets in env steps (those of its tables, :data:`sb3_prodvi.paper_results.PAPER_BUDGETS`).
 PAPER_BUDGETS: tuple[float, ...] = tuple(float(b) for b in paper_results.PAPER_BUDGETS)

@@ -38,8 +38,17 @@ from sb3_prodvi.experiments.report.markdown import format_markdown
 from sb3_prodvi.experiments.report.runs import Run, derive_variant, load_run, load_runs
 from sb3_prodvi.hyperparams import PROTOCOL
 
-__all__ = ["Run", "derive_variant", "load_run", "load_runs", "build_report", "revision_summary", "version_summary", "write_report",
-           "VARIANT_ORDER"]
+__all__ = [
+    "VARIANT_ORDER",
+    "Run",
+    "build_report",
+    "derive_variant",
+    "load_run",
+    "load_runs",
+    "revision_summary",
+    "version_summary",
+    "write_report",
+]
 
 SUITES = ("gym", "dmc", "other")
 #: Table row order; other variants follow in name order, then ``deep``.
@@ -115,6 +124,14 @@ def _budget_table(groups: dict[str, dict[str, list[Run]]], budget: float, planne
     return table, notes
 
 
+def _score_at(run: Run, step: int) -> float:
+    """The score of ``run``'s evaluation at or before ``step`` (one of its evaluation steps)."""
+    hit = aggregate.score_at_budget(run.eval_steps, run.scores, step)
+    if hit is None:
+        raise ValueError(f"{run.path}: no evaluation at or before step {step}")
+    return hit[1]
+
+
 def _beside_paper(hits: list[tuple[Run, int, float, bool]], task: str, variant: str, budget: float, reps: int,
                   seed: int) -> dict[str, Any]:
     """``{"paper": ..., "raw": ..., "overlap": ...}`` where the paper has this (task, variant, budget):
@@ -126,7 +143,7 @@ def _beside_paper(hits: list[tuple[Run, int, float, bool]], task: str, variant: 
     cell = paper_cell(hits[0][0].family, task, variant, budget) if budget > 1 and hits else None
     if cell is None:
         return {}
-    raw = np.array([[aggregate.score_at_budget(r.eval_steps, r.scores, step)[1]] for r, step, _, _ in hits])
+    raw = np.array([[_score_at(r, step)] for r, step, _, _ in hits])
     ours = aggregate.interval_estimates({"x": raw}, ("mean",), reps, seed)["x"]["mean"]
     return {"paper": {"mean": cell.mean, "lo": cell.lo, "hi": cell.hi, "table": cell.table, "source": PAPER_SOURCE},
             "raw": ours.as_dict(), "n_compared": len(hits), "overlap": bool(ours.lo <= cell.hi and cell.lo <= ours.hi)}
@@ -236,7 +253,8 @@ def build_report(runs: list[Run], budgets: Sequence[float] | None = None, reps: 
             groups = _group(chosen)
             planned = sorted({r.steps for r in chosen})
             chosen_budgets, rule = section_budgets(requested, planned)
-            tables, at = [], {}  # at: note -> the budgets it holds for
+            tables: list[dict[str, Any]] = []
+            at: dict[str, list[str]] = {}  # note -> the budgets it holds for
             for b in chosen_budgets:
                 table, table_notes = _budget_table(groups, b, planned, reps, seed, include_short)
                 table["paired"], paired_notes = paired.paired_table(groups, b, window, reps, seed)

@@ -41,7 +41,7 @@ def _aggregate_table(sec: dict[str, Any], fmt: str) -> list[str]:
                                *(_cell(a[metric], fmt, a["short"]) if a else "–" for a in aggs)]))
         lines.append(_row(["", "tasks × runs", *(f"{len(a['tasks'])} × {a['runs_per_task']}" if a else "–"
                                                 for a in aggs)]))
-    return lines + [""]
+    return [*lines, ""]
 
 
 def _beside_paper(sec: dict[str, Any], t: dict[str, Any]) -> list[str]:
@@ -60,7 +60,7 @@ def _beside_paper(sec: dict[str, Any], t: dict[str, Any]) -> list[str]:
     if any(cell["n_compared"] < 2 for _, _, cell in pairs):
         lines += ["", "One seed has no interval: its bootstrap CI is its own score, so 'overlap' there says "
                       "whether that one run lies inside the paper's interval."]
-    return lines + [""]
+    return [*lines, ""]
 
 
 def _paired(t: dict[str, Any]) -> list[str]:
@@ -161,7 +161,8 @@ def format_markdown(report: dict[str, Any]) -> str:
         what = (f"**Mixed revisions**: these runs ran under {len(revs['counts'])} code revisions or with uncommitted "
                 "changes, so they are not one experiment of one code." if revs["mixed"]
                 else "All runs ran under one committed code revision.")
-        lines += ["## Code revisions", "", what, "", _row(["revision", "runs (a resumed run counts under each revision it ran)"]), _row(["---"] * 2),
+        lines += ["## Code revisions", "", what, "",
+                  _row(["revision", "runs (a resumed run counts under each revision it ran)"]), _row(["---"] * 2),
                   *(_row([f"`{rev}`", str(n)]) for rev, n in revs["counts"].items()), ""]
     lines += _versions(report.get("versions"))
     for sec in report["sections"]:

@@ -14,7 +14,8 @@ Per section (family x suite), in ``OUT/plots/``:
   one for P(improvement); in each panel a line per budget, each seed's difference a dot, the mean
   a tick and its 95% CI a bar; G (half the paper's gap) a red cross where the paper has the cell.
 
-Only drawing happens here; the statistics are computed by :mod:`sb3_prodvi.experiments.report.build` / :mod:`sb3_prodvi.experiments.report.aggregate`.
+Only drawing happens here; the statistics are computed by :mod:`sb3_prodvi.experiments.report.build` /
+:mod:`sb3_prodvi.experiments.report.aggregate`.
 """
 
 from __future__ import annotations
@@ -78,7 +79,7 @@ def plot_curves(path: Path, title: str, panels: dict[str, dict[str, Any]], varia
     fig, axes = plt.subplots(rows, cols, figsize=(max(4.2 * cols, 7.0), 3.2 * rows + 0.5 + 0.3 * legend_rows),
                              squeeze=False)
     colors = _colors(variants)
-    for ax, (name, curves) in zip(axes.flat, panels.items()):
+    for ax, (name, curves) in zip(axes.flat, panels.items(), strict=False):  # the grid may have spare axes
         _draw(ax, curves, colors)
         for v, pts in (points or {}).get(name, {}).items():
             if v in colors:
@@ -108,9 +109,9 @@ def plot_intervals(path: Path, title: str, tables: list[dict[str, Any]], variant
     colors = _colors(variants)
     fig, axes = plt.subplots(len(tables), 2, figsize=(9.0, (0.45 * len(shown) + 0.9) * len(tables) + 0.6),
                              sharey=True, sharex="col", squeeze=False)
-    for row, table in zip(axes, tables):
+    for row, table in zip(axes, tables, strict=True):
         agg = table["aggregate"]
-        for ax, metric in zip(row, ("mean", "iqm")):
+        for ax, metric in zip(row, ("mean", "iqm"), strict=True):
             for i, v in enumerate(shown):
                 if v not in agg:
                     continue
@@ -171,7 +172,7 @@ def plot_paired(path: Path, title: str, tables: list[dict[str, Any]]) -> Path:
             _paired_panel(ax, rows, key)
             ax.set_title(f"{task}: {name}", fontsize=9)
         row[0].set_yticks(range(len(rows)), [label for label, _ in rows])
-        row[0].set_ylabel(f"{variant} − {base}", fontsize=8)
+        row[0].set_ylabel(f"{variant} - {base}", fontsize=8)
         row[0].invert_yaxis()
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
@@ -199,7 +200,7 @@ def plot_report(report: dict[str, Any], out: Path) -> list[Path]:
                                        curves["per_task"], sec["variants"], "env steps", ylabel, points=paper))
         if curves.get("aggregate_iqm"):
             written.append(plot_curves(folder / f"{name}_aggregate_iqm.png",
-                                       f"{head}: IQM over runs × tasks, 95% CI",
+                                       f"{head}: IQM over runs x tasks, 95% CI",
                                        {f"{len(sec['tasks'])} tasks": curves["aggregate_iqm"]}, sec["variants"],
                                        "fraction of the planned steps", f"IQM {ylabel}"))
         if any(t["aggregate"] for t in sec["budgets"]):
@@ -207,7 +208,7 @@ def plot_report(report: dict[str, Any], out: Path) -> list[Path]:
                                           sec["budgets"], sec["variants"], ylabel))
         if any(t.get("paired") for t in sec["budgets"]):
             written.append(plot_paired(folder / f"{name}_paired.png",
-                                       f"{head}: paired differences (variant − base, same seed; raw return): "
-                                       "• a seed, | the mean, bar its 95% bootstrap CI; × G, half the paper's gap",
+                                       f"{head}: paired differences (variant - base, same seed; raw return): "
+                                       "• a seed, | the mean, bar its 95% bootstrap CI; x G, half the paper's gap",
                                        sec["budgets"]))
     return written

@@ -26,7 +26,7 @@ from sb3_prodvi.hyperparams import is_dmc_id
 from sb3_prodvi.registry import ALGORITHMS, task
 from sb3_prodvi.scores import normalized_score
 
-__all__ = ["Run", "FAMILIES", "derive_variant", "suite_of", "load_run", "load_runs"]
+__all__ = ["FAMILIES", "Run", "derive_variant", "load_run", "load_runs", "suite_of"]
 
 CONFIG, EVALUATIONS, RESULT = "config.json", "evaluations.jsonl", "result.json"
 #: ``--algo`` name -> family (td3 | sac), from the registry
