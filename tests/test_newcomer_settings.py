@@ -21,14 +21,21 @@ import sb3_prodvi
 PACKAGE = Path(sb3_prodvi.__file__).parent
 
 
-def package_with(tmp_path: Path, old: str, new: str) -> Path:
-    """A copy of the package whose ``hyperparams.py`` has ``old`` replaced by ``new`` (once)."""
+def package_with(tmp_path: Path, settings: str, **fields: object) -> Path:
+    """A copy of the package whose ``hyperparams.py`` ends by replacing ``fields`` of the settings
+    object named ``settings`` (``package_with(tmp_path, "LAP", priority_exponent=0.6)``); every module
+    reads its defaults from that object after hyperparams.py has run."""
+    from sb3_prodvi import hyperparams
+
+    current = getattr(hyperparams, settings)
+    for name, value in fields.items():
+        assert getattr(current, name) != value, f"{settings}.{name} is {value!r} already: this test changes nothing"
     root = tmp_path / "edited"
     shutil.copytree(PACKAGE, root / "sb3_prodvi", ignore=shutil.ignore_patterns("__pycache__"))
-    settings = root / "sb3_prodvi" / "hyperparams.py"
-    text = settings.read_text(encoding="utf-8")
-    assert text.count(old) == 1, f"{old!r} is not one line of hyperparams.py any more: update this test"
-    settings.write_text(text.replace(old, new), encoding="utf-8")
+    path = root / "sb3_prodvi" / "hyperparams.py"
+    changes = ", ".join(f"{name}={value!r}" for name, value in fields.items())
+    path.write_text(path.read_text(encoding="utf-8") + f"\n{settings} = __import__('dataclasses').replace({settings}, "
+                    f"{changes})\n", encoding="utf-8")
     return root
 
 
@@ -45,7 +52,7 @@ def run_with(root: Path, code: str, *args: str) -> str:
 def test_a_the_lap_priority_exponent_is_one_edit(tmp_path):
     """(a) ``LAPSettings.priority_exponent`` 0.4 -> 0.6: the buffer a ProDVI model builds, and the
     priorities its value updates write, use 0.6."""
-    root = package_with(tmp_path, "priority_exponent: float = 0.4", "priority_exponent: float = 0.6")
+    root = package_with(tmp_path, "LAP", priority_exponent=0.6)
     run_with(root, """
         import torch as th
         from sb3_prodvi import ProDVITD3, make_env
@@ -70,7 +77,7 @@ def test_c_normmethod_clip_10_to_5_is_one_edit_and_old_models_keep_10(tmp_path):
     old_model.learn(120)
     old_model.save(tmp_path / "saved_with_10.zip")
 
-    root = package_with(tmp_path, "clip_obs: float = 10.0", "clip_obs: float = 5.0")
+    root = package_with(tmp_path, "NORM", clip_obs=5.0)
     run_with(root, """
         import sys
         import numpy as np
@@ -103,7 +110,7 @@ def test_the_huber_delta_is_one_edit_and_zips_saved_before_it_was_saved_keep_the
     model.save(tmp_path / "older.zip")
     _rewrite_saved_data(tmp_path / "older.zip", lambda data: data.pop("huber_delta"))
 
-    root = package_with(tmp_path, "huber_delta: float = 1.0", "huber_delta: float = 2.0")
+    root = package_with(tmp_path, "VALUE", huber_delta=2.0)
     run_with(root, """
         import sys
         from sb3_prodvi import ProDVITD3
