@@ -1,10 +1,11 @@
-"""Issue 16's newcomer test, literally: a default changed by one edit of ``hyperparams.py`` reaches
-the component that uses it (and an old saved model keeps what it was saved with).
+"""Issue 16's newcomer test: a default changed in ``hyperparams.py`` reaches the component that uses
+it (and an old saved model keeps what it was saved with).
 
-Each test copies the package, makes the one edit a newcomer would make to the copy's
-``hyperparams.py`` and runs real code against the copy in a fresh interpreter (real MuJoCo envs,
-real training steps). A component that ignored the setting, or kept a second copy of the number,
-turns these red.
+Each test copies the package, changes one field of one settings object in the copy's
+``hyperparams.py`` (``LAP = dataclasses.replace(LAP, priority_exponent=0.6)``, appended: through the
+settings object, not by matching the text of its definition) and runs real code against the copy
+in a fresh interpreter (real MuJoCo envs, real training steps). A component that ignored the
+setting, or kept a second copy of the number, turns these red.
 """
 
 from __future__ import annotations
