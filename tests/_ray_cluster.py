@@ -121,7 +121,7 @@ class Cluster:
                                                           "--node-ip-address=127.0.0.1"]
 
     def _start(self, name: str, argv: list[str]) -> subprocess.Popen:
-        log = open(self.root / f"{name}.out", "ab")  # noqa: SIM115 (the node holds it open while it runs)
+        log = open(self.root / f"{name}.out", "ab")
         proc = subprocess.Popen(argv, env=self.env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
         self.nodes[name] = proc
         return proc

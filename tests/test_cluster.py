@@ -22,8 +22,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from _ray_cluster import Cluster, free_port, unshare_refusal
+
 from sb3_prodvi.experiments.run.log import read_evaluations
 
 ray = pytest.importorskip("ray")
@@ -72,7 +72,7 @@ def local_run(cluster) -> Path:
     """The same sweep on a local Ray of its own (this machine's disk): the reference."""
     out = cluster.root / "local"
     env = {**cluster.env, "PRODVI_CACHE": str(cluster.root / "local_cache")}
-    code, stdout, stderr = _finish(_sweep(cluster, out, env=env))
+    code, _, stderr = _finish(_sweep(cluster, out, env=env))
     assert code == 0, stderr[-3000:]
     return out / RUN_DIR
 
@@ -91,8 +91,8 @@ def test_a_sweep_on_a_node_without_the_drivers_disk_brings_every_run_back(cluste
     cluster.start_worker("blind", hide=(root / "sweeps", root / "cache", root / "scratch"))
     try:
         out = root / "sweeps" / "blind"
-        code, stdout, stderr = _finish(_sweep(cluster, out, "--address", cluster.address))
-        assert code == 0, stderr[-3000:]
+        returncode, stdout, stderr = _finish(_sweep(cluster, out, "--address", cluster.address))
+        assert returncode == 0, stderr[-3000:]
         assert "do not see" in stdout and "checkpoints stay on the nodes" in stdout, stdout
         run = out / RUN_DIR
         assert {"evaluations.jsonl", "result.json", "run.json", "config.json"} <= {p.name for p in run.iterdir()}
@@ -105,6 +105,18 @@ def test_a_sweep_on_a_node_without_the_drivers_disk_brings_every_run_back(cluste
         # the node ran the code the driver shipped, named by the driver's revision (its hash matched)
         info = json.loads((run / "run.json").read_text())
         assert info["git_revision"] == json.loads((out / "sweep.json").read_text())["revision"]
+
+        # the guard behind it: a driver that took the node for one that sees --out (the check skipped)
+        # does not exit 0 with the run it counts as trained missing from --out
+        forced = root / "sweeps" / "forced"
+        code = ("import sys; from sb3_prodvi.experiments.sweep import driver; driver._ships_logs = lambda *a: False; "
+                "from sb3_prodvi.cli import main; sys.exit(main(sys.argv[1:]))")
+        proc = subprocess.run([sys.executable, "-c", code, "sweep", "--out", str(forced), *RUN, "--steps", "200",
+                               "--address", cluster.address], env=cluster.env, capture_output=True, text=True,
+                              timeout=1800)
+        assert proc.returncode == 1, proc.stderr[-3000:]
+        assert "is not in this driver's --out" in proc.stderr and str(forced / RUN_DIR) in proc.stderr, proc.stderr
+        assert not (forced / RUN_DIR / "result.json").exists()
     finally:
         cluster.kill("blind")
 
@@ -151,7 +163,7 @@ def test_a_dead_node_is_survived_and_its_run_resumes_exactly(cluster, local_run)
         killed_at = read_evaluations(run)[-1]["step"]
         assert killed_at < 500
         cluster.start_worker("replacement")
-        code, stdout, stderr = _finish(sweep)
+        code, _, stderr = _finish(sweep)
     finally:
         if sweep.poll() is None:
             sweep.kill()

@@ -13,8 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from sb3_prodvi.cli import main
-from sb3_prodvi.experiments.run.log import (evaluation_record, package_hash, read_evaluations, source_revision,
-                                           trim_evaluations)
+from sb3_prodvi.experiments.run.log import evaluation_record, package_hash, read_evaluations, source_revision, trim_evaluations
 from sb3_prodvi.scores import normalized_score
 
 TINY = ["--steps", "300", "--learning-starts", "100", "--hidden-dim", "16", "--eval-freq", "150", "--eval-episodes", "2"]
@@ -81,7 +80,7 @@ def test_a_run_logs_every_evaluation_and_its_provenance(tmp_path):
     records = read_evaluations(out)
     with np.load(out / "evaluations.npz") as npz:
         assert [r["step"] for r in records] == list(npz["timesteps"]) == [150, 300]
-        for r, returns in zip(records, npz["results"]):
+        for r, returns in zip(records, npz["results"], strict=True):
             np.testing.assert_allclose(r["returns"], returns)
             assert len(r["returns"]) == 2 and r["reference"] == "deep_td3"
             assert r["normalized"] == float(normalized_score("Hopper-v5", np.mean(returns)))
@@ -156,3 +155,16 @@ def test_evaluations_are_deterministic_on_the_frozen_synced_normaliser(tmp_path,
         np.testing.assert_allclose(records[-1]["returns"], npz["results"][-1])
     assert (result["final_return"], result["final_std"]) == (records[-1]["mean"], records[-1]["std"])
     assert json.loads((out / "result.json").read_text())["final_return"] == records[-1]["mean"]
+
+
+def test_the_heartbeat_and_its_staleness_are_run_protocol_settings():
+    """The run lock's heartbeat period and how many missed beats make a run stale live in
+    hyperparams.py (``PROTOCOL.heartbeat_s``, ``PROTOCOL.stale_after_beats``), not in lock.py."""
+    import inspect
+
+    from sb3_prodvi.experiments.run import lock
+    from sb3_prodvi.hyperparams import PROTOCOL
+
+    assert inspect.signature(lock.heartbeat).parameters["every"].default == PROTOCOL.heartbeat_s == 30.0
+    assert inspect.signature(lock.is_running).parameters["stale_after"].default == 4 * PROTOCOL.heartbeat_s
+    assert not hasattr(lock, "HEARTBEAT_SECONDS")

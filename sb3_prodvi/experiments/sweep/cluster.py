@@ -31,8 +31,8 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-__all__ = ["SHIPPED_NOTE", "connect", "distill_shipped", "nodes_without", "run_shipped", "shipped_code",
-           "write_cache_entry", "write_shipped"]
+__all__ = ["SHIPPED_NOTE", "connect", "distill_shipped", "keep_distilled", "nodes_without", "run_shipped",
+           "shipped_code", "write_cache_entry", "write_shipped"]
 
 #: the one line a sweep prints when its runs' logs come back through Ray
 SHIPPED_NOTE = ("{nodes} of the cluster do not see {out}: each run trains in node-local scratch and its logs and "
@@ -228,12 +228,11 @@ def _pack(run: Path) -> dict[str, bytes]:
 def write_cache_entry(name: str, data: bytes, cache: Path | None = None) -> Path:
     """A pretraining cache entry written whole into ``cache`` (default: this process's cache), unless it has it."""
     from sb3_prodvi.distill.cache import default_cache_dir
-    from sb3_prodvi.experiments.run.atomic import atomic_write
 
     path = (cache or default_cache_dir()) / Path(name).name
     if not path.is_file():
         path.parent.mkdir(parents=True, exist_ok=True)
-        atomic_write(path, lambda tmp: tmp.write_bytes(data))
+        _write_bytes(path, data)
     return path
 
 
@@ -268,11 +267,27 @@ def distill_shipped(config: dict[str, Any], threads: int, expect: dict[str, Any]
     return {"cache_path": cache_path, "name": path.name, "data": data}
 
 
+def keep_distilled(ray: Any, shipped: dict[str, Any]) -> Any:
+    """A distillation's returned entry (:func:`distill_shipped`) written into this driver's cache; returns
+    the object ref of ``{file name: bytes}`` (empty without an entry) that the runs needing it get."""
+    if not shipped["data"]:
+        return ray.put({})
+    write_cache_entry(shipped["name"], shipped["data"])
+    return ray.put({shipped["name"]: shipped["data"]})
+
+
+def _write_bytes(path: Path, data: bytes) -> None:
+    from sb3_prodvi.experiments.run.atomic import atomic_write
+
+    def write(tmp: Path) -> None:
+        tmp.write_bytes(data)
+
+    atomic_write(path, write)
+
+
 def write_shipped(run_out: Path, files: dict[str, bytes]) -> None:
     """Write a run's returned files (:func:`_pack`) beside and into ``run_out``, each whole, ``result.json`` last
     (a run counts as done only once every other file is in place)."""
-    from sb3_prodvi.experiments.run.atomic import atomic_write
-
     parent = run_out.parent
     last = f"{run_out.name}/result.json"
     for rel in sorted(files, key=lambda r: r == last):
@@ -280,5 +295,4 @@ def write_shipped(run_out: Path, files: dict[str, bytes]) -> None:
         if not target.resolve().is_relative_to(parent.resolve()):
             raise ValueError(f"{rel}: a returned file outside {parent}")
         target.parent.mkdir(parents=True, exist_ok=True)
-        data = files[rel]
-        atomic_write(target, lambda tmp, data=data: tmp.write_bytes(data))
+        _write_bytes(target, files[rel])

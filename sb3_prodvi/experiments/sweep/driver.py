@@ -356,11 +356,7 @@ def _run_on_ray(ray: Any, todo: list[RunSpec], total: int, cpus_per_trial: float
                 failed.append(_failure(what.out, exc))
         else:
             if kind == "distill":
-                distilled[what] = result
-                if shipped:  # into this driver's cache, and to the runs that need it
-                    if result["data"]:
-                        cluster.write_cache_entry(result["name"], result["data"])
-                    distilled[what] = ray.put({result["name"]: result["data"]} if result["data"] else {})
+                distilled[what] = cluster.keep_distilled(ray, result) if shipped else result
             elif result.get(HELD_ELSEWHERE):
                 held.add(what.out)
             else:
@@ -376,8 +372,12 @@ def _run_on_ray(ray: Any, todo: list[RunSpec], total: int, cpus_per_trial: float
                                 f"{what.variant} seed {what.config.seed}")
     if bar is not None:
         bar.close()
-    # never done on a node and missing here: a node that wrote --out where this driver does not see it
-    failed += [f"{s.out}: finished on a node, but its result.json for {s.config.steps} steps is not in this "
-               "driver's --out (does the node share the folder?); rerun the same command to train it again"
-               for s in finished if s.status() != "done"]
-    return failed, held
+    return failed + _missing_here(finished), held
+
+
+def _missing_here(finished: list[RunSpec]) -> list[str]:
+    """A line per run a worker finished whose ``result.json`` is not in this driver's ``--out`` (a node
+    that wrote it where this driver does not see it): never counted done, never an exit 0."""
+    return [f"{s.out}: finished on a node, but its result.json for {s.config.steps} steps is not in this "
+            "driver's --out (does the node share the folder?); rerun the same command to train it again"
+            for s in finished if s.status() != "done"]
