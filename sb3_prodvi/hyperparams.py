@@ -139,6 +139,7 @@ class SandboxSettings:
     memory_mb: int = 2048  # RLIMIT_DATA of each worker
     max_open_files: int = 64  # RLIMIT_NOFILE of each worker
     stop_after_timeouts: int = 2  # a program that hangs this often in one batch is sent nothing more
+    max_source_chars: int = 1_000_000  # the static gate refuses a longer program before parsing it
     max_failure_rate: float = 0.01  # a batch with more failed rows than this rejects the prior
     check_n: int = 10_000  # random transitions of `prodvi check` and of a repair round's check
     probe_size: int = 32  # rows of the first call that decides batched vs per-sample mode
@@ -152,6 +153,7 @@ class SandboxSettings:
         _require(self.startup_timeout_s > 0, f"startup_timeout_s must be > 0, got {self.startup_timeout_s}")
         _require(self.max_open_files >= 16, f"max_open_files must be >= 16, got {self.max_open_files}")
         _require(self.stop_after_timeouts >= 1, f"stop_after_timeouts must be >= 1, got {self.stop_after_timeouts}")
+        _require(self.max_source_chars >= 1, f"max_source_chars must be >= 1, got {self.max_source_chars}")
         _require(self.memory_mb >= 64, f"memory_mb must be >= 64, got {self.memory_mb}")
         _require(0.0 <= self.max_failure_rate < 1.0, f"max_failure_rate must be in [0, 1), got {self.max_failure_rate}")
         _require(self.check_n >= 1 and self.probe_size >= 1, "check_n and probe_size must be >= 1")
@@ -183,6 +185,8 @@ class RunProtocolSettings:
     eval_episodes: int = 10
     seeds: tuple[int, ...] = (42, 99, 123, 520, 668)
     bootstrap_reps: int = 2000  # stratified bootstrap resamples for the report's 95% CIs
+    heartbeat_s: float = 30.0  # a training run touches its <run>.running this often (experiments/run/lock.py)
+    stale_after_beats: int = 4  # --status takes a run as running until this many heartbeats are missed
     final_window: int = 10  # evaluations in the report's final-window mean (results/walker2d_250k/PLAN.md)
 
 

@@ -156,3 +156,15 @@ def test_evaluations_are_deterministic_on_the_frozen_synced_normaliser(tmp_path,
     assert (result["final_return"], result["final_std"]) == (records[-1]["mean"], records[-1]["std"])
     assert json.loads((out / "result.json").read_text())["final_return"] == records[-1]["mean"]
 
+
+def test_the_heartbeat_and_its_staleness_are_run_protocol_settings():
+    """The run lock's heartbeat period and how many missed beats make a run stale live in
+    hyperparams.py (``PROTOCOL.heartbeat_s``, ``PROTOCOL.stale_after_beats``), not in lock.py."""
+    import inspect
+
+    from sb3_prodvi.experiments.run import lock
+    from sb3_prodvi.hyperparams import PROTOCOL
+
+    assert inspect.signature(lock.heartbeat).parameters["every"].default == PROTOCOL.heartbeat_s == 30.0
+    assert inspect.signature(lock.is_running).parameters["stale_after"].default == 4 * PROTOCOL.heartbeat_s
+    assert not hasattr(lock, "HEARTBEAT_SECONDS")

@@ -106,3 +106,17 @@ def test_the_workers_open_file_limit_and_startup_wait_are_settings_fields():
                          ({"stop_after_timeouts": 0}, "stop_after_timeouts must be >= 1")]:
         with pytest.raises(ValueError, match=message):
             dataclasses.replace(SANDBOX, **bad)
+
+
+def test_the_static_gates_length_limit_is_a_settings_field():
+    """``max_source_chars``: a program longer than it is refused before it is parsed, by the check
+    and by the sandbox; the same program passes under the default."""
+    from sb3_prodvi.sandbox import PriorRejected
+
+    short = dataclasses.replace(ONE_ROW_PROBE, max_source_chars=50)
+    assert len(IDENTITY) > 50 and check_prior(IDENTITY, obs_dim=OBS, act_dim=ACT, n=1, settings=ONE_ROW_PROBE).ok
+    refused = check_prior(IDENTITY, obs_dim=OBS, act_dim=ACT, n=1, settings=short)
+    assert not refused.ok and f"source too long ({len(IDENTITY)} > 50 chars)" in refused.format()
+    with pytest.raises(PriorRejected) as info:
+        PriorSandbox(IDENTITY, OBS, ACT, settings=short)
+    assert f"source too long ({len(IDENTITY)} > 50 chars)" in info.value.report

@@ -147,7 +147,7 @@ def check_prior(prior_or_source, *, obs_dim: int | None = None, act_dim: int | N
     max_failure_rate = settings.max_failure_rate
     label, source, od, ad, low, high = _as_prior(prior_or_source, obs_dim, act_dim,
                                                  action_low, action_high)
-    report = CheckReport(label, int(od), int(ad), static_check(source), seed=seed,
+    report = CheckReport(label, int(od), int(ad), static_check(source, settings.max_source_chars), seed=seed,
                          max_failure_rate=max_failure_rate)
     if not report.gate.ok:
         return report

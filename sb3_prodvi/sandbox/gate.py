@@ -11,7 +11,7 @@ from __future__ import annotations
 import ast
 from dataclasses import dataclass, field
 
-MAX_SOURCE_CHARS = 1_000_000
+from sb3_prodvi.hyperparams import SANDBOX
 
 ALLOWED_MODULES = ("numpy", "math")
 # numpy submodules a dynamics program may reasonably import
@@ -228,8 +228,8 @@ def _follow_numpy_aliases(tree: ast.Module, aliases: set[str]) -> None:
                         changed = True
 
 
-def static_check(source: str) -> GateResult:
-    """Check a prior program's source without running it.
+def static_check(source: str, max_chars: int = SANDBOX.max_source_chars) -> GateResult:
+    """Check a prior program's source without running it (a source over ``max_chars`` is not parsed).
 
     Passes when the source parses, defines a module-level ``do_simulation(observation,
     action)``, imports only ``numpy`` (any alias, a few submodules) and ``math``, and uses no
@@ -238,8 +238,8 @@ def static_check(source: str) -> GateResult:
     """
     if not isinstance(source, str):
         return GateResult(False, [f"source must be str, got {type(source).__name__}"])
-    if len(source) > MAX_SOURCE_CHARS:
-        return GateResult(False, [f"source too long ({len(source)} > {MAX_SOURCE_CHARS} chars)"])
+    if len(source) > max_chars:
+        return GateResult(False, [f"source too long ({len(source)} > {max_chars} chars)"])
     try:
         tree = ast.parse(source, filename="<prior>")
     except SyntaxError as exc:

@@ -327,7 +327,7 @@ class PriorSandbox:
         self.source, self.obs_dim, self.act_dim = source, int(obs_dim), int(act_dim)
         self.settings, self.n_workers = settings, n_workers
         self.batched: bool | None = None
-        self.gate = static_check(source) if settings.static_gate \
+        self.gate = static_check(source, settings.max_source_chars) if settings.static_gate \
             else GateResult(True, ["static gate off (SandboxSettings.static_gate=False, test only)"])
         if not self.gate.ok:
             raise PriorRejected("the prior program failed the static gate", self.gate.format())

@@ -8,7 +8,7 @@ Beside each run folder ``<run>`` (not in it: a fresh run needs an empty folder):
   kernel drops the lock when its process dies, however it dies, so a killed sweep never blocks
   the next. The file itself stays (removing it would let two processes lock different files).
 * ``<run>.running``: the heartbeat, ``{"host", "pid", "time"}`` touched every
-  :data:`HEARTBEAT_SECONDS` while the run trains (:func:`heartbeat`), read by :func:`is_running`
+  ``PROTOCOL.heartbeat_s`` seconds while the run trains (:func:`heartbeat`), read by :func:`is_running`
   for ``--status``, which must not take the lock (a probe could make a worker skip its run).
 
 ``flock`` works across hosts on a shared filesystem that supports it (NFSv4, most cluster
@@ -26,9 +26,9 @@ import time
 from pathlib import Path
 from typing import Iterator
 
-__all__ = ["HEARTBEAT_SECONDS", "beat_file", "heartbeat", "is_running", "lock_file", "run_lock"]
+from sb3_prodvi.hyperparams import PROTOCOL
 
-HEARTBEAT_SECONDS = 30.0
+__all__ = ["beat_file", "heartbeat", "is_running", "lock_file", "run_lock"]
 
 
 def lock_file(run_dir: Path) -> Path:
@@ -67,7 +67,7 @@ def run_lock(run_dir: Path) -> Iterator[bool]:
 
 
 @contextlib.contextmanager
-def heartbeat(path: Path, every: float = HEARTBEAT_SECONDS) -> Iterator[None]:
+def heartbeat(path: Path, every: float = PROTOCOL.heartbeat_s) -> Iterator[None]:
     """Touch ``path`` every ``every`` seconds while the body runs, and remove it afterwards.
 
     ``--status`` calls a run ``running`` while the file is fresh (and, on the same host, its
@@ -93,7 +93,7 @@ def heartbeat(path: Path, every: float = HEARTBEAT_SECONDS) -> Iterator[None]:
         path.unlink(missing_ok=True)
 
 
-def is_running(run_dir: Path, stale_after: float = 4 * HEARTBEAT_SECONDS) -> bool:
+def is_running(run_dir: Path, stale_after: float = PROTOCOL.stale_after_beats * PROTOCOL.heartbeat_s) -> bool:
     """A sweep worker is training this run now: its heartbeat file is fresh and, on this host,
     its process is alive (a worker killed a moment ago does not block a restarted sweep)."""
     beat = beat_file(run_dir)
