@@ -21,26 +21,50 @@ import contextlib
 import json
 import os
 import shutil
+from collections.abc import Sequence
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from sb3_prodvi.experiments.sweep.errors import SweepRunsFailed
 from sb3_prodvi.experiments.run.lock import beat_file, heartbeat, is_running, run_lock
-from sb3_prodvi.experiments.sweep.grid import (PRESETS, TASK_SETS, RunSpec, parse_variant, plan, run_status,
-                                              unextendable_steps)
-from sb3_prodvi.experiments.sweep.record import (check_node, check_revision, check_versions, read_sweep_file,
-                                                sweep_versions, write_sweep_file)
 from sb3_prodvi.experiments.run.storage import is_url
 from sb3_prodvi.experiments.run.train import TrainConfig, upgrade_config
+from sb3_prodvi.experiments.sweep.errors import SweepRunsFailed
+from sb3_prodvi.experiments.sweep.grid import PRESETS, TASK_SETS, RunSpec, parse_variant, plan, run_status, unextendable_steps
+from sb3_prodvi.experiments.sweep.record import (
+    check_node,
+    check_revision,
+    check_versions,
+    read_sweep_file,
+    sweep_versions,
+    write_sweep_file,
+)
 
-__all__ = ["HELD_ELSEWHERE", "PRESETS", "RunSpec", "TASK_SETS", "check_revision", "check_trial_resources",
-           "check_versions", "failed_message", "is_running", "parse_variant", "plan", "read_sweep_file", "run_one",
-           "run_status", "run_sweep", "status_table", "sweep_versions", "unextendable_runs", "write_sweep_file"]
+__all__ = [
+    "HELD_ELSEWHERE",
+    "PRESETS",
+    "TASK_SETS",
+    "RunSpec",
+    "check_revision",
+    "check_trial_resources",
+    "check_versions",
+    "failed_message",
+    "is_running",
+    "parse_variant",
+    "plan",
+    "read_sweep_file",
+    "run_one",
+    "run_status",
+    "run_sweep",
+    "status_table",
+    "sweep_versions",
+    "unextendable_runs",
+    "write_sweep_file",
+]
 
 
 def check_trial_resources(address: str | None, cpus_per_trial: float, gpus_per_trial: float,
-                          specs: list[RunSpec] = ()) -> None:
+                          specs: Sequence[RunSpec] = ()) -> None:
     """Refuse trial resources Ray would reject or never schedule, before Ray starts: a local Ray
     has ``os.cpu_count()`` CPUs, and a trial that reserves no GPU sees none (Ray hides them)."""
     if not cpus_per_trial > 0:
@@ -339,7 +363,8 @@ def _run_on_ray(ray: Any, todo: list[RunSpec], total: int, cpus_per_trial: float
                 if bar is not None:
                     bar.update(1)
             else:
-                entry = [distilled.get(key)] if shipped else []  # the ref of its cache entry's bytes
+                # the ref of its cache entry's bytes (None: a run that distils nothing)
+                entry = [distilled.get(key) if key is not None else None] if shipped else []
                 pending[train.remote(asdict(spec.config), threads, restart_unextendable, expect, *entry)] = ("train", spec)
         if not pending:  # the last runs failed with their distillation
             break

@@ -1,5 +1,6 @@
 """What a ``prodvi sweep`` runs: task sets, the paper's presets, variant names, the plan of runs
-and each run folder's state. Nothing here starts Ray or writes a file (:mod:`sb3_prodvi.experiments.sweep.driver` runs the plan).
+and each run folder's state. Nothing here starts Ray or writes a file
+(:mod:`sb3_prodvi.experiments.sweep.driver` runs the plan).
 
 Variants (``--variants``, comma-separated):
 
@@ -19,7 +20,7 @@ from typing import Any
 from sb3_prodvi import registry
 from sb3_prodvi.experiments.run.train import TrainConfig
 
-__all__ = ["PRESETS", "RunSpec", "TASK_SETS", "parse_variant", "plan", "run_status", "unextendable_steps"]
+__all__ = ["PRESETS", "TASK_SETS", "RunSpec", "parse_variant", "plan", "run_status", "unextendable_steps"]
 
 #: ``--tasks gym`` / ``dmc``: the registry's tasks of that suite that the paper has (``in_paper``)
 TASK_SETS: dict[str, tuple[str, ...]] = {suite: registry.task_ids(suite, in_paper=True) for suite in registry.SUITES}
