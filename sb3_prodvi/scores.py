@@ -1,4 +1,4 @@
-"""Reference scores and score normalisation (paper, Table "Reference scores"; SPEC section 2).
+"""Reference scores and score normalisation (paper, Table "Reference scores"; docs/method.rst, 'Backbone').
 
 Gym scores are reported normalised by a *deep* TD3 (or SAC) measured at 1M environment steps::
 

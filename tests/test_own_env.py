@@ -1,4 +1,4 @@
-"""README "Your own environment", run as written: describe -> hand-written prior.py -> seal ->
+"""docs/priors.rst "Your own environment", run as written: describe -> hand-written prior.py -> seal ->
 check -> train, on InvertedPendulum-v5 (an env the package ships no prior for), via the CLI."""
 
 from __future__ import annotations
@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import re
 import shlex
+import textwrap
 from pathlib import Path
 
 import pytest
@@ -14,7 +15,7 @@ from sb3_prodvi.cli import main
 from sb3_prodvi.prior.store import load_prior
 
 ENV = "InvertedPendulum-v5"
-README = Path(__file__).resolve().parents[1] / "README.md"
+PAGE = Path(__file__).resolve().parents[1] / "docs" / "priors.rst"
 
 NOTES = """A cart slides along a rail; a pole hinged on the cart is to be kept upright.
 obs[0] is the cart position (m), obs[1] the pole angle from vertical (rad), obs[2] the cart
@@ -48,16 +49,21 @@ def isolated(tmp_path, monkeypatch):
     return tmp_path
 
 
+def _code_blocks(section: str, language: str) -> list[str]:
+    """The dedented ``.. code-block:: <language>`` blocks of a reST text, in order."""
+    pattern = rf"^( *)\.\. code-block:: {language}\n\n((?:(?:\1 +.*)?\n)+)"
+    return [textwrap.dedent(m.group(2)).strip("\n") + "\n" for m in re.finditer(pattern, section, re.MULTILINE)]
+
+
 def _readme_walk() -> tuple[str, str, list[list[str]]]:
-    """The notes, the prior.py and the prodvi commands of the README's "Your own environment"."""
-    text = README.read_text(encoding="utf-8")
-    section = text[text.index("## Your own environment"):]
-    section = section[: section.index("\n## ", 1)]
-    section = "\n".join(line[3:] if line.startswith("   ") else line for line in section.splitlines())  # list items
-    notes = re.search(r"cat > notes.txt <<'EOF'\n(.*?)\nEOF\n", section, re.DOTALL).group(1) + "\n"
-    program = re.search(r"```python\n(.*?)```", section, re.DOTALL).group(1)
+    """The notes, the prior.py and the prodvi commands of docs/priors.rst's "Your own environment"."""
+    text = PAGE.read_text(encoding="utf-8")
+    section = text[text.index("Your own environment\n---"):]
+    section = section[: section.index("\n.. _sandbox:")]
+    notes = re.search(r"cat > notes.txt <<'EOF'\n(.*?)\nEOF\n", _code_blocks(section, "bash")[0], re.DOTALL).group(1) + "\n"
+    program = _code_blocks(section, "python")[0]
     commands = []
-    for block in re.findall(r"```bash\n(.*?)```", section, re.DOTALL):
+    for block in _code_blocks(section, "bash"):
         for line in block.replace("\\\n", " ").splitlines():
             if line.startswith("prodvi "):
                 commands.append(shlex.split(line, comments=True)[1:])
@@ -67,7 +73,7 @@ def _readme_walk() -> tuple[str, str, list[list[str]]]:
 def test_readme_walk_through_on_inverted_pendulum(isolated, monkeypatch, capsys):
     notes, program, commands = _readme_walk()
     assert [c[0] for c in commands] == ["describe", "seal", "check", "train"]
-    assert program == PRIOR and notes == NOTES  # the README shows what this test runs
+    assert program == PRIOR and notes == NOTES  # the docs show what this test runs
     monkeypatch.chdir(isolated)
     (isolated / "notes.txt").write_text(notes)
     folder = isolated / "my-pendulum"

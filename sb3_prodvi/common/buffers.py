@@ -1,6 +1,6 @@
 """LAP prioritised replay (Fujimoto et al., 2020) as a subclass of SB3's ``ReplayBuffer``.
 
-Priority of a transition = max(|delta_1|, |delta_2|) clamped at ``min_priority`` then
+Priority of a transition = ``max(|delta_1|, |delta_2|)`` clamped at ``min_priority`` then
 ``^priority_exponent`` (:func:`lap_priority`; the paper's alpha of LAP); new transitions get the
 running maximum priority, which is never reset (as in MR.Q); sampling is proportional to
 priority. A sum tree makes sampling and priority updates O(batch * log(capacity)) so a 1M buffer
@@ -111,7 +111,7 @@ class LAPReplayBuffer(UniformReplayBuffer):
 
     :param priority_exponent: the exponent of :func:`lap_priority` (``LAP.priority_exponent``, the
         paper's alpha 0.4); only used by :meth:`update_priorities_from_td`.
-    :param min_priority: lower clamp on |TD| (``LAP.min_priority``, paper: 1).
+    :param min_priority: lower clamp on ``|TD|`` (``LAP.min_priority``, paper: 1).
 
     A buffer pickled before issue 16 carries ``alpha``: it loads with that value as its exponent.
     """
@@ -185,7 +185,7 @@ class LAPReplayBuffer(UniformReplayBuffer):
         self.max_priority = max(self.max_priority, float(priority.max()))
 
     def update_priorities_from_td(self, td_abs: th.Tensor) -> None:
-        """Priorities from |TD| (already max-reduced over heads) with this buffer's exponent and min priority."""
+        """Priorities from ``|TD|`` (already max-reduced over heads) with this buffer's exponent and min priority."""
         self.update_priorities(lap_priority(td_abs, self.priority_exponent, self.min_priority))
 
     def __setstate__(self, state: dict[str, Any]) -> None:

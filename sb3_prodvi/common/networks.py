@@ -1,4 +1,4 @@
-"""The networks of the encoder-critic (paper appendix "Implementation Details", SPEC section 2).
+"""The networks of the encoder-critic (paper appendix "Implementation Details", docs/method.rst, 'Backbone').
 
 * ``StateActionEncoder``: (obs, action) -> z_sa; 3 Linear, ELU after each, SN on layers 2 and 3.
 * ``ValueHead``: z_sa -> Q; 3 Linear, SN + ReLU on the first two.

@@ -1,6 +1,6 @@
 """NormMethod: an episode-aware observation normaliser for online RL, as a VecEnv wrapper.
 
-The rule (paper appendix "NormMethod", SPEC section 2; AnonMethod's code is not public):
+The rule (paper appendix "NormMethod", docs/method.rst, 'NormMethod'; AnonMethod's code is not public):
 
 * Each finished episode contributes its observation mean ``m_e``, variance ``v_e`` and return
   ``R_e`` (observations are the reset observation, every later one and the terminal one).

@@ -1,4 +1,4 @@
-"""Stage 3 of the prior pipeline: a prior program → pretrained encoder weights (SPEC §3.6–3.9).
+"""Stage 3 of the prior pipeline: a prior program → pretrained encoder weights (docs/method.rst, 'Distillation').
 
 * :mod:`~sb3_prodvi.distill.synthetic` — the synthetic transitions, made block by block
   through the sandbox in bounded memory (numpy only);

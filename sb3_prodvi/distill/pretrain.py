@@ -1,4 +1,4 @@
-"""Prior distillation (SPEC §3.6–3.9, paper "Dynamics Prior Distillation" and Algorithm 1).
+"""Prior distillation (docs/method.rst, 'Distillation'; paper "Dynamics Prior Distillation" and Algorithm 1).
 
 :func:`pretrain_from_prior` runs the prior program in the sandbox on random inputs
 (:mod:`sb3_prodvi.distill.synthetic`), pretrains a copy of the model's state-action encoder and
@@ -288,7 +288,7 @@ def distil_prior(
     sandbox: SandboxSettings = SANDBOX, n_workers: int | None = None, cache_dir: str | os.PathLike | None = None,
     use_cache: bool = True, progress: bool = True,
 ) -> PretrainReport:
-    """Distil ``prior`` into ``model``'s state-action encoder (SPEC §3.6–3.9, Algorithm 1).
+    """Distil ``prior`` into ``model``'s state-action encoder (docs/method.rst, 'Distillation'; Algorithm 1).
 
     Gets the pre-shrink encoder+decoder of the model's critic shapes (:func:`pretrained_modules`:
     the cache, else ``config.n_synthetic`` synthetic transitions for ``config.epochs`` epochs),

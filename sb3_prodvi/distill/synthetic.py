@@ -1,4 +1,4 @@
-"""The synthetic transitions of prior distillation (SPEC §3.6), in bounded memory.
+"""The synthetic transitions of prior distillation (docs/method.rst, 'Distillation'), in bounded memory.
 
 ``o ~ N(0, I)`` clipped to ``±obs_clip``, ``a ~ U(low, high)``, ``ô = g(o, a)`` computed only
 through a :class:`~sb3_prodvi.sandbox.PriorSandbox` (the untrusted program never runs in

@@ -121,7 +121,7 @@ def validate_config(cfg: Any, check_device: bool = True, check_env: bool = True)
     Checked: algorithm, env id (registered, nothing built), steps, seed, learning starts, width
     (:data:`MAX_HIDDEN_DIM`, and :func:`network_bytes` against this machine's memory on a CPU),
     evaluation frequency and episodes, device (and, with ``check_device``, that this machine has it),
-    prior settings (``shrink_alpha`` in [0, 1], SPEC's shrink-and-perturb coefficient), the
+    prior settings (``shrink_alpha`` in [0, 1], the shrink-and-perturb coefficient of docs/method.rst, 'Distillation'), the
     sandbox's wall clock and ``out``.
     """
     if cfg.algo not in ALGOS:

@@ -1,6 +1,6 @@
 """``prodvi study accuracy``: how far a prior's one-step prediction is from the real environment.
 
-The paper's prior-accuracy study (SPEC §4): each prior against the true next observation on
+The paper's prior-accuracy study (docs/method.rst, 'Experiments'): each prior against the true next observation on
 random-action transitions of the real env, next to two baselines that need no prior:
 
 * the *copy baseline* (``next_obs = obs``): how much one step changes the observation at all;

@@ -1,7 +1,7 @@
 """``prodvi study probe``: does the distilled encoder+decoder learn real dynamics faster than scratch?
 
 The paper's probe (Section "How LLM-Generated Dynamics Priors Improve RL" and the appendix
-"Additional Details of Experiments"; SPEC §4): a dynamics predictor ``d(f(õ, a)) ≈ õ'`` trained on
+"Additional Details of Experiments"; docs/method.rst, 'Experiments'): a dynamics predictor ``d(f(õ, a)) ≈ õ'`` trained on
 the replay data of a Deep-TD3 agent, once from the distilled state-action encoder + decoder with
 the **last decoder layer reset**, once from a **fresh init of the same network** (scratch).
 Choices, where the paper is silent:
