@@ -33,7 +33,6 @@ from sb3_prodvi._cli_args import (  # the shared validators and help formatter
 )
 from sb3_prodvi.experiments.sweep.errors import SweepRunsFailed
 
-
 _PRIOR_PATH_HELP = ("priors root DIR/<env>/<k>/ to search instead of the user priors root and the shipped priors, "
                     "or one prior folder (DIR/meta.json)")
 
@@ -125,9 +124,9 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
 
 
 def _run_train(args: argparse.Namespace) -> int:
-    from sb3_prodvi.experiments.run.train import train_from_args
     import torch
 
+    from sb3_prodvi.experiments.run.train import train_from_args
     from sb3_prodvi.hyperparams import RUNTIME
 
     torch.set_num_threads(args.threads or RUNTIME.torch_threads)

@@ -135,7 +135,8 @@ def write_sweep_file(out: Path, args: dict[str, Any], revision: str | None = Non
     """``DIR/sweep.json``: the command's settings, so the exact sweep can be rerun or resumed,
     ``revision``, the code it runs under (the first one stays; later different ones, allowed by
     ``--allow-mixed-revisions``, are listed under ``"revisions"``), and likewise ``versions``, the
-    :data:`sb3_prodvi.experiments.run.log.NUMERIC_PACKAGES` it runs with (the first set stays; others under ``"other_versions"``).
+    :data:`sb3_prodvi.experiments.run.log.NUMERIC_PACKAGES` it runs with (the first set stays;
+    others under ``"other_versions"``).
     ``first_versions``: the first set when ``sweep.json`` has none yet but its runs do
     (:func:`sweep_versions`), so an older sweep resumed with ``--allow-mixed-revisions`` keeps its own."""
     from sb3_prodvi.experiments.run.atomic import atomic_text
