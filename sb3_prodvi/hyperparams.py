@@ -7,7 +7,7 @@ keyword arguments (``huber_delta=``, ``grad_clip_norm=``...) and the buffer's
 ``generate_prior(llm=LLM)`` and ``distil_prior(config=DistillConfig(...))`` take whole objects.
 The CLI, the sweep, the zoo YAMLs and the studies build from these instead of restating numbers. Sources:
 paper Table "Default hyperparameters of AnonMethod and NormMethod" (AnonMethod table), Table
-"Default hyperparameters of ProDVI" (ProDVI table), SPEC.md section 2. A default lives here once.
+"Default hyperparameters of ProDVI" (ProDVI table), docs/method.rst ('Backbone', 'Decisions'). A default lives here once.
 
 To change a default: edit the field here. To change it for one run: ``dataclasses.replace``, e.g.
 ``PriorSandbox(..., settings=dataclasses.replace(SANDBOX, sandbox_timeout_s=5))`` or
@@ -36,7 +36,7 @@ class NetworkSettings:
 
 @dataclass(frozen=True)
 class ValueUpdateSettings:
-    """The encoder-critic's value step (AnonMethod table; SPEC 2)."""
+    """The encoder-critic's value step (AnonMethod table; docs/method.rst, 'Backbone')."""
 
     gamma: float = 0.99
     n_step: int = 1
@@ -87,7 +87,7 @@ class LAPSettings:
 
 @dataclass(frozen=True)
 class NormMethodSettings:
-    """NormMethod, the episode-aware observation normaliser (paper section NormMethod; SPEC 2)."""
+    """NormMethod, the episode-aware observation normaliser (paper section NormMethod; docs/method.rst, 'NormMethod')."""
 
     clip_obs: float = 10.0  # normalised observations are clipped to +-clip_obs (also the synthetic data's clip)
     min_episodes_for_exclusion: int = 10  # the low-return rule applies once the queue holds this many
@@ -128,7 +128,7 @@ class ProDVISettings:
 
 @dataclass(frozen=True)
 class SandboxSettings:
-    """Running an untrusted prior program (SPEC 4: isolation; ProDVI table: failure tolerance).
+    """Running an untrusted prior program (docs/method.rst, 'Executing a prior': isolation; ProDVI table: failure tolerance).
 
     The four isolation switches are on for every real use; a test turns one off to reach the
     OS-level limit behind it (documented seam, never a production setting).
@@ -179,7 +179,7 @@ class LLMClientSettings:
 
 @dataclass(frozen=True)
 class RunProtocolSettings:
-    """The paper's evaluation protocol (SPEC 5) and the report's statistics."""
+    """The paper's evaluation protocol (docs/method.rst, 'Experiments') and the report's statistics."""
 
     eval_freq: int = 5_000  # env steps between evaluations
     eval_episodes: int = 10
