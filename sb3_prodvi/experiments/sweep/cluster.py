@@ -28,6 +28,7 @@ import secrets
 import shutil
 import socket
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -236,32 +237,30 @@ def write_cache_entry(name: str, data: bytes, cache: Path | None = None) -> Path
     return path
 
 
-def run_shipped(config: dict[str, Any], threads: int, restart_unextendable: bool = False,
-                expect: dict[str, Any] | None = None, cache_entries: dict[str, bytes] | None = None) -> dict[str, Any]:
-    """:func:`sb3_prodvi.experiments.sweep.driver.run_one` on a node that does not see the driver's
-    folder: in scratch (:func:`_scratch`), with ``cache_entries`` (the distillation it needs, ``{file
-    name: bytes}``) put in this node's pretraining cache first. Returns ``{"result", "files"
-    (:func:`_pack`), "node"}``, or ``run_one``'s answer for a run held elsewhere."""
+def run_shipped(run_one: Callable[..., dict[str, Any]], held_key: str, config: dict[str, Any], threads: int,
+                restart_unextendable: bool = False, expect: dict[str, Any] | None = None,
+                cache_entries: dict[str, bytes] | None = None) -> dict[str, Any]:
+    """``run_one`` (:func:`sb3_prodvi.experiments.sweep.driver.run_one`) on a node that does not see the
+    driver's folder: in scratch (:func:`_scratch`), with ``cache_entries`` (the distillation it needs,
+    ``{file name: bytes}``) put in this node's pretraining cache first. Returns ``{"result", "files"
+    (:func:`_pack`), "node"}``, or ``run_one``'s answer for a run held elsewhere (``held_key`` set)."""
     import platform
-
-    from sb3_prodvi.experiments.sweep.driver import HELD_ELSEWHERE, run_one
 
     for name, data in (cache_entries or {}).items():
         write_cache_entry(name, data)
     scratch = _scratch(str(config["out"]))
     scratch.parent.mkdir(parents=True, exist_ok=True)
     result = run_one({**config, "out": str(scratch)}, threads, restart_unextendable, expect)
-    if result.get(HELD_ELSEWHERE):
+    if result.get(held_key):
         return result
     return {"result": result, "files": _pack(scratch), "node": platform.node()}
 
 
-def distill_shipped(config: dict[str, Any], threads: int, expect: dict[str, Any] | None = None) -> dict[str, Any]:
-    """:func:`sb3_prodvi.experiments.sweep.driver._distill_one` on such a node: ``{"cache_path" (the
-    node's), "name", "data"}``, the entry's bytes for the driver's cache and the runs (empty without one)."""
-    from sb3_prodvi.experiments.sweep.driver import _distill_one
-
-    cache_path = _distill_one(config, threads, expect)
+def distill_shipped(distill_one: Callable[..., str], config: dict[str, Any], threads: int,
+                    expect: dict[str, Any] | None = None) -> dict[str, Any]:
+    """``distill_one`` (the driver's distillation task) on such a node: ``{"cache_path" (the node's),
+    "name", "data"}``, the entry's bytes for the driver's cache and the runs (empty without one)."""
+    cache_path = distill_one(config, threads, expect)
     path = Path(cache_path)
     data = path.read_bytes() if cache_path not in ("", "None") and path.is_file() else b""
     return {"cache_path": cache_path, "name": path.name, "data": data}

@@ -211,6 +211,21 @@ def _distill_one(config: dict[str, Any], threads: int, expect: dict[str, Any] | 
         env.close()
 
 
+def _run_shipped(*args: Any) -> dict[str, Any]:
+    """:func:`run_one` on a node that does not see ``--out`` (:func:`sb3_prodvi.experiments.sweep.cluster.run_shipped`)."""
+    from sb3_prodvi.experiments.sweep.cluster import run_shipped
+
+    return run_shipped(run_one, HELD_ELSEWHERE, *args)
+
+
+def _distill_shipped(*args: Any) -> dict[str, Any]:
+    """:func:`_distill_one` on such a node, its cache entry returned
+    (:func:`sb3_prodvi.experiments.sweep.cluster.distill_shipped`)."""
+    from sb3_prodvi.experiments.sweep.cluster import distill_shipped
+
+    return distill_shipped(_distill_one, *args)
+
+
 def _distill_key(cfg: TrainConfig) -> tuple:
     return (cfg.env_id, cfg.prior_k, cfg.prior_path, cfg.seed, cfg.n_synthetic, cfg.shrink_alpha, cfg.hidden_dim,
             cfg.device)
@@ -325,8 +340,8 @@ def _run_on_ray(ray: Any, todo: list[RunSpec], total: int, cpus_per_trial: float
 
     threads = max(1, int(cpus_per_trial))
     options = {"num_cpus": cpus_per_trial, "num_gpus": gpus_per_trial, "max_retries": SWEEP.max_retries}
-    distill = ray.remote(cluster.distill_shipped if shipped else _distill_one).options(**options)
-    train = ray.remote(cluster.run_shipped if shipped else run_one).options(**options)
+    distill = ray.remote(_distill_shipped if shipped else _distill_one).options(**options)
+    train = ray.remote(_run_shipped if shipped else run_one).options(**options)
     finished: list[RunSpec] = []
     queue = list(todo)
     distilled: dict[tuple, Any] = {}  # key -> its cache path (the runs find it there), or the exception it failed with
