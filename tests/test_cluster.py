@@ -204,3 +204,13 @@ def test_a_wrong_or_missing_token_is_one_line_saying_where_the_token_goes(cluste
     line = _sweep_error(cluster, tmp_path / "b", cluster.address, {**missing, "HOME": str(home)})
     assert "no Ray token" in line and "~/.ray/auth_token" in line, line
     assert not os.path.exists(home / ".ray" / "auth_token")  # no token of its own made up
+
+
+def test_a_sweep_started_from_a_tree_without_git_says_how_to_resume_it():
+    """A wheel's revision is a hash of its files: the refusal names no worktree that cannot bring it back."""
+    from sb3_prodvi.experiments.sweep.record import check_revision
+
+    with pytest.raises(ValueError, match=r"started at revision sha256:aa, .*install the sweep's files again") as err:
+        check_revision([], {"revision": "sha256:aa"}, current="sha256:bb")
+    assert "git worktree" not in str(err.value)
+    assert check_revision([], {"revision": "sha256:aa"}, current="sha256:aa") == "sha256:aa"

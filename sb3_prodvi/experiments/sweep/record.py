@@ -36,8 +36,11 @@ def check_revision(specs: list[RunSpec], saved: dict[str, Any], allow_mixed: boo
         raise ValueError(f"the source tree has uncommitted changes ({current}); a sweep runs from one committed "
                          f"revision: commit them, run from a clean worktree (git worktree add DIR REV), {hint}")
     if saved.get("revision") and saved["revision"] != current:
+        # a tree without git (a wheel, an sdist) is named by a hash of its files: no worktree brings it back
+        where = ("install the sweep's files again (the same wheel or sdist)" if saved["revision"].startswith("sha256:")
+                 else f"from a worktree at that revision (git worktree add DIR {saved['revision']})")
         raise ValueError(f"this sweep was started at revision {saved['revision']}, this source is {current}: resume "
-                         f"it from a worktree at that revision (git worktree add DIR {saved['revision']}), {hint}")
+                         f"it {where}, {hint}")
     for s in specs:
         other = [rev for rev in run_revisions(s.out) if rev != current] if s.status() == "partial" else []
         if other:
