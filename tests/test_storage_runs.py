@@ -91,7 +91,7 @@ def test_a_run_in_storage_keeps_its_last_unit_when_an_upload_fails_and_resumes_e
     assert not any(scratch.iterdir())  # committed: the scratch folder is gone
 
 
-def test_train_and_resume_on_s3_write_no_credential_anywhere(s3, tmp_path, monkeypatch, scratch):
+def test_train_and_resume_on_s3_write_no_credential_anywhere(s3, tmp_path, monkeypatch, scratch, capsys):
     s3_env(monkeypatch, s3)
     url = f"s3://{new_bucket()}/runs/hopper"
     run_training(_cfg(url, 200), progress_bar=False)
@@ -106,6 +106,14 @@ def test_train_and_resume_on_s3_write_no_credential_anywhere(s3, tmp_path, monke
     for key in keys:  # every object written, the binary ones included
         data = store.get(key) or b""
         assert ACCESS_KEY.encode() not in data and SECRET_KEY.encode() not in data, key
+
+    from sb3_prodvi.cli import main
+
+    capsys.readouterr()
+    assert main(["train", "Hopper-v5", "--steps", "300", "--out", url]) == 2  # prodvi train: one line each
+    assert f"--out {url} holds a committed run (step 300); pass --resume" in capsys.readouterr().err
+    assert main(["train", "Hopper-v5", "--steps", "300", "--resume", "--out", url + "-none"]) == 2
+    assert f"--resume: {url}-none holds no resumable run (no COMMIT.json)" in capsys.readouterr().err
 
 
 def test_a_run_whose_lease_another_driver_holds_is_left_to_it(s3, tmp_path, monkeypatch):
