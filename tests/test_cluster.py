@@ -214,3 +214,40 @@ def test_a_sweep_started_from_a_tree_without_git_says_how_to_resume_it():
         check_revision([], {"revision": "sha256:aa"}, current="sha256:bb")
     assert "git worktree" not in str(err.value)
     assert check_revision([], {"revision": "sha256:aa"}, current="sha256:aa") == "sha256:aa"
+
+
+def test_a_heartbeat_from_another_host_counts_only_while_it_beats(tmp_path):
+    """Ray retries a dead node's run on another node at once, while the dead worker's last heartbeat is
+    still fresh: the retry takes the run over unless that heartbeat beats again (a live worker's does)."""
+    import socket
+    import threading
+
+    from sb3_prodvi.experiments.run.lock import beat_file, is_running
+    from sb3_prodvi.experiments.sweep.cluster import beats_on
+
+    run = tmp_path / "seed1"
+    beat = beat_file(run)
+
+    def write(host: str, pid: int = 1) -> None:
+        beat.write_text(json.dumps({"host": host, "pid": pid, "time": time.time()}))
+
+    write("a-node-that-died")
+    assert is_running(run)  # fresh: on this alone the retry would leave its own run to a dead node
+    assert not beats_on(run, period=0.4)
+    stop = threading.Event()
+
+    def keep_beating() -> None:
+        while not stop.wait(0.1):
+            write("a-live-node")
+
+    beater = threading.Thread(target=keep_beating)
+    beater.start()
+    try:
+        assert beats_on(run, period=0.4)
+    finally:
+        stop.set()
+        beater.join()
+    write(socket.gethostname(), os.getpid())  # this host: the process is looked at, no wait
+    assert beats_on(run, period=1000.0)
+    beat.unlink()
+    assert not beats_on(run, period=1000.0)

@@ -32,7 +32,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-__all__ = ["SHIPPED_NOTE", "connect", "distill_shipped", "keep_distilled", "nodes_without", "run_shipped",
+__all__ = ["SHIPPED_NOTE", "beats_on", "connect", "distill_shipped", "keep_distilled", "nodes_without", "run_shipped",
            "shipped_code", "write_cache_entry", "write_shipped"]
 
 #: the one line a sweep prints when its runs' logs come back through Ray
@@ -199,6 +199,38 @@ def nodes_without(ray: Any, out: Path, timeout: float = 600.0) -> list[str]:
         return missing
     finally:
         token.unlink(missing_ok=True)
+
+
+def beats_on(run_dir: Path, period: float | None = None) -> bool:
+    """Whether the run's fresh heartbeat (:func:`sb3_prodvi.experiments.run.lock.is_running`) is a live
+    worker's. One written on another host may be a worker that died a moment ago with its node (and
+    this task Ray's retry of it, holding the lock the dead one dropped): it must beat again within one
+    and a half heartbeat ``period`` (default: the lock's) to count as live."""
+    import inspect
+    import json
+    import time
+
+    from sb3_prodvi.experiments.run.lock import beat_file, heartbeat, is_running
+
+    if not is_running(run_dir):
+        return False
+    beat = beat_file(run_dir)
+    try:
+        host, before = json.loads(beat.read_text()).get("host"), beat.stat().st_mtime
+    except (OSError, ValueError, AttributeError):
+        return False
+    if host == socket.gethostname():
+        return True  # is_running found its process alive
+    period = period if period is not None else float(inspect.signature(heartbeat).parameters["every"].default)
+    deadline = time.monotonic() + 1.5 * period
+    while time.monotonic() < deadline:
+        time.sleep(min(1.0, period / 4))
+        try:
+            if beat.stat().st_mtime != before:
+                return True
+        except FileNotFoundError:
+            return False
+    return False
 
 
 def _scratch(out: str) -> Path:

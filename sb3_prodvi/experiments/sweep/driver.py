@@ -157,6 +157,7 @@ def run_one(config: dict[str, Any], threads: int, restart_unextendable: bool = F
     import torch
 
     from sb3_prodvi.experiments.run.train import run_training
+    from sb3_prodvi.experiments.sweep.cluster import beats_on  # a dead node's last beat is no live worker's
 
     check_node(expect)
     torch.set_num_threads(threads)
@@ -168,7 +169,7 @@ def run_one(config: dict[str, Any], threads: int, restart_unextendable: bool = F
     out = Path(cfg.out)  # type: ignore[arg-type]
     with run_lock(out) as held:
         # a live heartbeat without the lock: a worker on a filesystem where flock does not reach
-        if not held or (run_status(out, cfg.steps) != "done" and is_running(out)):
+        if not held or (run_status(out, cfg.steps) != "done" and beats_on(out)):
             return {HELD_ELSEWHERE: True, "out": str(out)}
         status = run_status(out, cfg.steps)  # under the lock: no other worker changes it now
         if status == "done":
