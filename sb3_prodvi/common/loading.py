@@ -63,9 +63,9 @@ def same_but_float_dtype(a: spaces.Space, b: spaces.Space) -> bool:
 
 def model_file(path: Any) -> Any:
     """The file SB3's ``load`` opens for ``path``: ``path``, else ``path.zip`` (SB3's rule).
+    A file object is returned as is.
 
     :raises FileNotFoundError: naming ``path`` as given (SB3 names its own ``path.zip.zip`` guess).
-    A file object is returned as is.
     """
     if not isinstance(path, (str, pathlib.Path)):
         return path

@@ -147,6 +147,7 @@ class DeepTD3Policy(_DeepPolicyMixin, TD3Policy):
     """TD3 policy with the Deep-TD3 networks: actor ``[450, 450]``, value nets ``[450] * 4`` with SN.
 
     :param hidden_dim: uniform width of every hidden layer (alternative to ``net_arch``).
+
     Other arguments as SB3's ``TD3Policy``.
     """
 
@@ -157,6 +158,7 @@ class DeepSACPolicy(_DeepPolicyMixin, SACPolicy):
     """SAC policy with the Deep-SAC networks: actor ``[450, 450]``, value nets ``[450] * 4`` with SN.
 
     :param hidden_dim: uniform width of every hidden layer (alternative to ``net_arch``).
+
     Other arguments as SB3's ``SACPolicy``.
     """
 

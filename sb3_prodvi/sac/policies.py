@@ -25,6 +25,7 @@ class ProDVISACPolicy(EncoderCriticPolicyMixin, SACPolicy):  # type: ignore[misc
         ``dict(pi=[...])``; a ``qf`` entry is refused (the critic is the encoder-critic).
     :param activation_fn: the actor's activation (a warning: the critic keeps the paper's).
     :param share_features_extractor: must be ``False`` (the observation encoder is the identity).
+
     Other keyword arguments go to SB3's ``SACPolicy``; the optimiser defaults to AdamW (wd 1e-4).
     """
 

@@ -26,6 +26,7 @@ class ProDVITD3Policy(EncoderCriticPolicyMixin, TD3Policy):  # type: ignore[misc
         a list or ``dict(pi=[...])``; a ``qf`` entry is refused (the critic is the encoder-critic).
     :param activation_fn: the actor's activation (a warning: the critic keeps the paper's).
     :param share_features_extractor: must be ``False`` (the observation encoder is the identity).
+
     Other parameters as in SB3's ``TD3Policy``; the optimiser defaults to AdamW (wd 1e-4).
     """
 
