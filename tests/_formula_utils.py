@@ -72,7 +72,7 @@ def params(module: nn.Module) -> list[th.Tensor]:
 
 
 def changed(before: list[th.Tensor], module: nn.Module) -> bool:
-    return any(not th.equal(b, p) for b, p in zip(before, module.parameters()))
+    return any(not th.equal(b, p) for b, p in zip(before, module.parameters(), strict=True))
 
 
 def grad_norm(module: nn.Module) -> float:

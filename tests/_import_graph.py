@@ -123,116 +123,145 @@ def edges_of(name: str, path: Path, modules: dict[str, Path],
     ``getattr(pkg, <not a constant>)`` as every module of the face; ``third`` are top-level
     names of other libraries imported (statements and import calls).
     """
-    face = face or {}
-    tree = ast.parse(path.read_text(encoding="utf-8"))
-    is_package = path.name == "__init__.py"
-    package = name if is_package else name.rpartition(".")[0]  # the module's __package__
-    root = next(iter(modules)).split(".")[0]
-    known = {"__name__": name, "__package__": package}
-    found: dict[str, dict[str, str]] = {"import": {}, "string": {}, "face": {}, "third": {}}
-    docstrings = _docstrings(tree)
-    covered: set[int] = set()  # parts of an expression already read as a whole
-    import_calls = {call: call for call in IMPORT_CALLS}  # name in this file -> the import call
-    roots = set()  # names bound to the root package in this file
-    nodes = list(ast.walk(tree))
-    for node in nodes:
-        if isinstance(node, ast.Import):
-            roots |= {a.asname or root for a in node.names
-                      if a.name.split(".")[0] == root and (a.asname is None or a.name == root)}
-        elif isinstance(node, ast.ImportFrom) and node.module in ("importlib", None):
-            import_calls.update({a.asname or a.name: a.name for a in node.names if a.name in IMPORT_CALLS})
+    return _EdgeScan(name, path, modules, face or {}).scan()
 
-    def import_call_target(node: ast.Call) -> tuple[str, bool] | None:
+
+class _EdgeScan:
+    """The state of one :func:`edges_of`: the parsed module, what is known of its names, and the
+    edges found so far; one method per kind of node that can name a module."""
+
+    def __init__(self, name: str, path: Path, modules: dict[str, Path], face: dict[str, str]) -> None:
+        self.name, self.path, self.modules, self.face = name, path, modules, face
+        self.tree = ast.parse(path.read_text(encoding="utf-8"))
+        self.is_package = path.name == "__init__.py"
+        self.package = name if self.is_package else name.rpartition(".")[0]  # the module's __package__
+        self.root = next(iter(modules)).split(".")[0]
+        self.known = {"__name__": name, "__package__": self.package}
+        self.found: dict[str, dict[str, str]] = {"import": {}, "string": {}, "face": {}, "third": {}}
+        self.docstrings = _docstrings(self.tree)
+        self.covered: set[int] = set()  # parts of an expression already read as a whole
+        self.import_calls = {call: call for call in IMPORT_CALLS}  # name in this file -> the import call
+        self.roots: set[str] = set()  # names bound to the root package in this file
+        self.nodes = list(ast.walk(self.tree))
+        self._bind_imported_names()
+        self._bind_assigned_roots()
+
+    def _bind_imported_names(self) -> None:
+        """``import pkg`` / ``import pkg as p`` bind the root; ``from importlib import ...`` the calls."""
+        for node in self.nodes:
+            if isinstance(node, ast.Import):
+                self.roots |= {a.asname or self.root for a in node.names
+                               if a.name.split(".")[0] == self.root and (a.asname is None or a.name == self.root)}
+            elif isinstance(node, ast.ImportFrom) and node.module in ("importlib", None):
+                self.import_calls.update({a.asname or a.name: a.name for a in node.names if a.name in IMPORT_CALLS})
+
+    def _bind_assigned_roots(self) -> None:
+        """``p = importlib.import_module("pkg")`` binds the root too."""
+        for node in self.nodes:
+            if (isinstance(node, ast.Assign) and isinstance(node.value, ast.Call)
+                    and _call_name(node.value) in self.import_calls
+                    and self.import_call_target(node.value) == (self.root, True)):
+                self.roots |= {t.id for t in node.targets if isinstance(t, ast.Name)}
+
+    def import_call_target(self, node: ast.Call) -> tuple[str, bool] | None:
         """The module an import call names (or a prefix of it), relative names resolved."""
-        call = import_calls[_call_name(node)]
+        call = self.import_calls[_call_name(node)]
         arg = _argument(node, 0, "name")
-        text = _text(arg, known) if arg is not None else None
+        text = _text(arg, self.known) if arg is not None else None
         if text is None:
             return None
-        covered.update(id(n) for n in ast.walk(arg))
+        self.covered.update(id(n) for n in ast.walk(arg))
         if call == "import_module" and text[0].startswith("."):
-            anchor = _argument(node, 1, "package")
-            if anchor is not None:
-                covered.update(id(n) for n in ast.walk(anchor))
-            anchor = _text(anchor, known) if anchor is not None else None
+            anchor_node = _argument(node, 1, "package")
+            if anchor_node is not None:
+                self.covered.update(id(n) for n in ast.walk(anchor_node))
+            anchor = _text(anchor_node, self.known) if anchor_node is not None else None
             level = len(text[0]) - len(text[0].lstrip("."))
             # package missing or not a constant: most likely the module's own
-            base = anchor[0] if anchor and anchor[1] else package
+            base = anchor[0] if anchor and anchor[1] else self.package
             return _resolve(text[0][level:], level, base), text[1]
         if call == "__import__":
-            level = _argument(node, 4, "level")
-            if isinstance(level, ast.Constant) and isinstance(level.value, int) and level.value > 0:
-                return _resolve(text[0], level.value, package), text[1]
+            level_node = _argument(node, 4, "level")
+            if isinstance(level_node, ast.Constant) and isinstance(level_node.value, int) and level_node.value > 0:
+                return _resolve(text[0], level_node.value, self.package), text[1]
         return text
 
-    for node in nodes:  # `p = importlib.import_module("pkg")` binds the root too
-        if (isinstance(node, ast.Assign) and isinstance(node.value, ast.Call)
-                and _call_name(node.value) in import_calls and import_call_target(node.value) == (root, True)):
-            roots |= {t.id for t in node.targets if isinstance(t, ast.Name)}
-
-    def via_face(names, how: str) -> None:
+    def via_face(self, names, how: str) -> None:
         for public in names:
-            if public in face:
-                found["face"].setdefault(face[public], how)
+            if public in self.face:
+                self.found["face"].setdefault(self.face[public], how)
 
-    for node in nodes:
-        where = f"{path.name}:{getattr(node, 'lineno', 0)}"
-        if isinstance(node, ast.Import):
-            targets = [alias.name for alias in node.names]
-        elif isinstance(node, ast.ImportFrom):
-            base = node.module or ""
-            if node.level:
-                anchor = name.split(".")[: len(name.split(".")) - node.level + is_package]
-                base = ".".join([*anchor, *([base] if base else [])])
-            # `from pkg import mod` imports the submodule; `from mod import name` the module
-            targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in modules else base for a in node.names]
-            if base == root:  # `from pkg import Name`: the face's __getattr__ (`*`: all of __all__)
-                via_face(face if any(a.name == "*" for a in node.names) else [a.name for a in node.names],
-                         f"{where}, from {root} import")
-        elif isinstance(node, ast.Call) and _call_name(node) in import_calls:
-            target = import_call_target(node)
-            if target is not None:
-                text, _ = target
-                module = _named_module(text, modules)
-                if module:
-                    found["string"].setdefault(module, where)
-                elif text.split(".")[0] != root:
-                    found["third"].setdefault(text.split(".")[0], where)
-            continue
-        elif (isinstance(node, ast.Call) and getattr(node.func, "id", None) in ("getattr", "hasattr")
-              and len(node.args) >= 2 and isinstance(node.args[0], ast.Name) and node.args[0].id in roots):
-            attr = _text(node.args[1], known)
-            covered.update(id(n) for n in ast.walk(node.args[1]))
-            if attr and attr[1]:
-                via_face([attr[0]], f"{where}, {node.func.id}({node.args[0].id}, {attr[0]!r})")
-            else:  # any public name: conservatively, every module of the face
-                via_face(face, f"{where}, {node.func.id}({node.args[0].id}, <any name>)")
-            continue
-        elif isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id in roots:
-            if node.attr == "__getattr__":
-                via_face(face, f"{where}, {node.value.id}.__getattr__")
-            via_face([node.attr], f"{where}, {node.value.id}.{node.attr}")
-            continue
-        elif (isinstance(node, (ast.Constant, ast.BinOp, ast.JoinedStr, ast.Call)) and id(node) not in docstrings
-              and id(node) not in covered):
-            text = _text(node, known)
-            if text is None or not text[0].startswith(f"{root}."):
-                continue  # (its parts are still read on their own)
-            covered.update(id(n) for n in ast.walk(node))  # read as a whole: not its parts again
-            target = _named_module(text[0].strip(), modules)
-            if target:
-                found["string"].setdefault(target, where)
-            continue
-        else:
-            continue
+    def scan(self) -> dict[str, dict[str, str]]:
+        """Every node once, by kind; the module's own name is no edge of it."""
+        for node in self.nodes:
+            where = f"{self.path.name}:{getattr(node, 'lineno', 0)}"
+            if isinstance(node, ast.Import):
+                self._record_imports([alias.name for alias in node.names], where)
+            elif isinstance(node, ast.ImportFrom):
+                self._record_imports(self._from_import_targets(node, where), where)
+            elif isinstance(node, ast.Call) and _call_name(node) in self.import_calls:
+                self._import_call(node, where)
+            elif (isinstance(node, ast.Call) and getattr(node.func, "id", None) in ("getattr", "hasattr")
+                  and len(node.args) >= 2 and isinstance(node.args[0], ast.Name) and node.args[0].id in self.roots):
+                self._getattr_on_root(node, where)
+            elif isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id in self.roots:
+                if node.attr == "__getattr__":
+                    self.via_face(self.face, f"{where}, {node.value.id}.__getattr__")
+                self.via_face([node.attr], f"{where}, {node.value.id}.{node.attr}")
+            elif (isinstance(node, (ast.Constant, ast.BinOp, ast.JoinedStr, ast.Call)) and id(node) not in self.docstrings
+                  and id(node) not in self.covered):
+                self._module_string(node, where)
+        for kind in ("import", "string", "face"):
+            self.found[kind].pop(self.name, None)
+        return self.found
+
+    def _from_import_targets(self, node: ast.ImportFrom, where: str) -> list[str]:
+        base = node.module or ""
+        if node.level:
+            anchor = self.name.split(".")[: len(self.name.split(".")) - node.level + self.is_package]
+            base = ".".join([*anchor, *([base] if base else [])])
+        # `from pkg import mod` imports the submodule; `from mod import name` the module
+        targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in self.modules else base for a in node.names]
+        if base == self.root:  # `from pkg import Name`: the face's __getattr__ (`*`: all of __all__)
+            self.via_face(self.face if any(a.name == "*" for a in node.names) else [a.name for a in node.names],
+                          f"{where}, from {self.root} import")
+        return targets
+
+    def _record_imports(self, targets: list[str], where: str) -> None:
         for t in targets:
-            if t in modules:
-                found["import"].setdefault(t, where)
-            elif t.split(".")[0] != root:
-                found["third"].setdefault(t.split(".")[0], where)
-    for kind in ("import", "string", "face"):
-        found[kind].pop(name, None)
-    return found
+            if t in self.modules:
+                self.found["import"].setdefault(t, where)
+            elif t.split(".")[0] != self.root:
+                self.found["third"].setdefault(t.split(".")[0], where)
+
+    def _import_call(self, node: ast.Call, where: str) -> None:
+        target = self.import_call_target(node)
+        if target is not None:
+            text, _ = target
+            module = _named_module(text, self.modules)
+            if module:
+                self.found["string"].setdefault(module, where)
+            elif text.split(".")[0] != self.root:
+                self.found["third"].setdefault(text.split(".")[0], where)
+
+    def _getattr_on_root(self, node: ast.Call, where: str) -> None:
+        func, obj = node.func, node.args[0]
+        attr = _text(node.args[1], self.known)
+        self.covered.update(id(n) for n in ast.walk(node.args[1]))
+        how = f"{getattr(func, 'id', '')}({getattr(obj, 'id', '')}"
+        if attr and attr[1]:
+            self.via_face([attr[0]], f"{where}, {how}, {attr[0]!r})")
+        else:  # any public name: conservatively, every module of the face
+            self.via_face(self.face, f"{where}, {how}, <any name>)")
+
+    def _module_string(self, node: ast.AST, where: str) -> None:
+        text = _text(node, self.known)
+        if text is None or not text[0].startswith(f"{self.root}."):
+            return  # (its parts are still read on their own)
+        self.covered.update(id(n) for n in ast.walk(node))  # read as a whole: not its parts again
+        target = _named_module(text[0].strip(), self.modules)
+        if target:
+            self.found["string"].setdefault(target, where)
 
 
 def _call_name(node: ast.Call) -> str:

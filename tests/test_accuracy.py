@@ -8,8 +8,15 @@ import numpy as np
 import pytest
 
 from sb3_prodvi.cli import main
-from sb3_prodvi.experiments.studies.accuracy import (collect_random_transitions, fit_linear, fit_seed, format_headline,
-                                             linear_predict, prediction_errors, prior_accuracy)
+from sb3_prodvi.experiments.studies.accuracy import (
+    collect_random_transitions,
+    fit_linear,
+    fit_seed,
+    format_headline,
+    linear_predict,
+    prediction_errors,
+    prior_accuracy,
+)
 from sb3_prodvi.prior.describe import describe
 from sb3_prodvi.prior.store import save_prior
 
@@ -105,8 +112,11 @@ def test_two_runs_with_the_same_seed_give_the_same_digits():
 def test_linear_baseline_fits_an_exact_linear_map_to_zero_error():
     rng = np.random.default_rng(0)
     w = rng.normal(size=(4 + 2 + 1, 4))
-    make = lambda m: (o := rng.normal(size=(m, 4)), u := rng.uniform(-1, 1, (m, 2)),
-                      np.concatenate([o, u, np.ones((m, 1))], 1) @ w)
+
+    def make(m):
+        o, u = rng.normal(size=(m, 4)), rng.uniform(-1, 1, (m, 2))
+        return o, u, np.concatenate([o, u, np.ones((m, 1))], 1) @ w
+
     fit, held_out = make(50), make(30)
     np.testing.assert_allclose(fit_linear(*fit), w, atol=1e-10)
     rows = prior_accuracy("Hopper-v5", ks=(), data=held_out, fit_data=fit)
@@ -122,7 +132,10 @@ def test_the_linear_fit_set_is_other_real_transitions():
     n = 400
     obs, act, nxt = collect_random_transitions("Hopper-v5", n, seed=0)
     fobs, fact, fnxt = collect_random_transitions("Hopper-v5", n, seed=fit_seed(0))
-    rows = lambda *xs: {np.concatenate(r).tobytes() for r in zip(*xs)}
+
+    def rows(*xs):
+        return {np.concatenate(r).tobytes() for r in zip(*xs, strict=True)}
+
     assert not rows(obs, act) & rows(fobs, fact)  # disjoint: no (obs, action) is in both
     # what prior_accuracy reports is the fit on that disjoint set
     (copy, linear) = prior_accuracy("Hopper-v5", ks=(), n=n, seed=0)

@@ -12,8 +12,8 @@ import shutil
 import pytest
 
 from sb3_prodvi.cli import main
-from sb3_prodvi.experiments.sweep.driver import plan
 from sb3_prodvi.experiments.run.train import TrainConfig, run_training
+from sb3_prodvi.experiments.sweep.driver import plan
 
 TINY = ["--steps", "200", "--learning-starts", "50", "--hidden-dim", "16", "--eval-freq", "100", "--eval-episodes", "1"]
 SWEEP = ["--tasks", "Pendulum-v1", "--variants", "backbone", "--seeds", "1", *TINY]

@@ -59,7 +59,7 @@ def test_a_kill_at_each_boundary_of_the_save_resumes_as_the_uninterrupted_run(tm
     assert resumed.returncode == 0, resumed.stderr
     evals, weights, observations = _outcome(out)
     assert [s for s, _ in evals] == [s for s, _ in uninterrupted[0]] == [60, 120, 180, 240]
-    for (_, a), (_, b) in zip(evals, uninterrupted[0]):
+    for (_, a), (_, b) in zip(evals, uninterrupted[0], strict=True):
         np.testing.assert_allclose(a, b, rtol=1e-6)
     assert weights.keys() == uninterrupted[1].keys()
     for k in weights:

@@ -44,7 +44,7 @@ def test_train_saves_everything_and_resume_continues_the_run(tmp_path, capsys):
     assert f"{result['final_return']:.1f}" in printed
     evals = np.load(out / "evaluations.npz")
     assert list(evals["timesteps"]) == [100, 200, 300, 400]
-    for step, rewards in zip(evals["timesteps"], evals["results"]):  # every evaluation is printed
+    for step, rewards in zip(evals["timesteps"], evals["results"], strict=True):  # every evaluation is printed
         assert f"eval at step {step}: return {np.mean(rewards):.1f} +- {np.std(rewards):.1f} over 1 episodes" in printed
     assert json.loads((out / "config.json").read_text())["seed"] == 3
     assert list((out / "monitor").glob("*.monitor.csv")) and not list(out.glob(".*"))  # no temp files left

@@ -68,17 +68,17 @@ def test_smoke_learn_and_save_load(algo, tmp_path):
     before = [p.detach().clone() for p in model.critic.parameters()]
     model.learn(300)
     assert model.num_timesteps == 300
-    assert any(not th.equal(a, b) for a, b in zip(before, model.critic.parameters()))
+    assert any(not th.equal(a, b) for a, b in zip(before, model.critic.parameters(), strict=True))
     # targets track the online spectral-norm vectors (they are hard-copied, not power-iterated)
     u_online = [t for n, t in model.critic.state_dict().items() if n.endswith("._u")]
     u_target = [t for n, t in model.critic_target.state_dict().items() if n.endswith("._u")]
-    assert len(u_online) == 6 and all(th.equal(a, b) for a, b in zip(u_online, u_target))
+    assert len(u_online) == 6 and all(th.equal(a, b) for a, b in zip(u_online, u_target, strict=True))
 
     model.save(tmp_path / "model.zip")
     loaded = algo.load(tmp_path / "model.zip", env=env)
     obs = np.random.default_rng(0).normal(size=(8, 3)).astype(np.float32)
     np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0], loaded.predict(obs, deterministic=True)[0])
-    for a, b in zip(model.critic_target.state_dict().values(), loaded.critic_target.state_dict().values()):
+    for a, b in zip(model.critic_target.state_dict().values(), loaded.critic_target.state_dict().values(), strict=True):
         assert th.equal(a, b)
     env.close()
 

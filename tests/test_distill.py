@@ -16,11 +16,16 @@ from sb3_prodvi import ProDVISAC, ProDVITD3, load_prior, make_env, pretrain_from
 from sb3_prodvi.common.networks import StateActionEncoder
 from sb3_prodvi.distill import DistillConfig
 from sb3_prodvi.distill.pretrain import (
-    cache_key, distil_prior, fresh_modules, pretrain_state_action_modules, shrink_and_perturb, synthetic_loss,
+    cache_key,
+    distil_prior,
+    fresh_modules,
+    pretrain_state_action_modules,
+    shrink_and_perturb,
+    synthetic_loss,
 )
+from sb3_prodvi.distill.synthetic import SyntheticTransitions, scale_actions, synthetic_inputs
 from sb3_prodvi.hyperparams import SANDBOX
 from sb3_prodvi.sandbox import PriorRejected, PriorSandbox
-from sb3_prodvi.distill.synthetic import SyntheticTransitions, scale_actions, synthetic_inputs
 from tests.conftest import TINY
 
 OBS, ACT = 11, 3
@@ -88,7 +93,7 @@ def test_blocks_are_deterministic_bounded_and_normalised():
         assert data.in_memory and not again.in_memory
         assert data.n_blocks == 3 and [data.block_size(i) for i in range(3)] == [4096, 4096, 1808]
         for i in range(3):
-            assert all(np.array_equal(x, y) for x, y in zip(data.inputs(i), again.inputs(i)))
+            assert all(np.array_equal(x, y) for x, y in zip(data.inputs(i), again.inputs(i), strict=True))
         assert not np.array_equal(data.inputs(0)[0], other.inputs(0)[0])
         assert not np.array_equal(data.inputs(0)[0], data.inputs(1)[0])
 
@@ -159,7 +164,7 @@ def test_shrink_and_perturb_is_exact_on_parameters_and_keeps_sn_buffers():
     pretrained = StateActionEncoder(OBS, ACT, 16, 8)
     fresh = StateActionEncoder(OBS, ACT, 16, 8)
     with th.no_grad():
-        for name, buf in pretrained.named_buffers():
+        for buf in pretrained.buffers():
             buf.copy_(th.full_like(buf, 0.25))  # recognisable u/v estimates
     params = dict(pretrained.named_parameters())
     assert "net.2.parametrizations.weight.original" in params  # SN layers: the raw weight is the parameter

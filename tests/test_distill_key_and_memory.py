@@ -161,7 +161,8 @@ from sb3_prodvi.sandbox import PriorSandbox
 from sb3_prodvi.distill.synthetic import SyntheticTransitions
 n, max_ram = int(sys.argv[1]), int(sys.argv[2])
 OBS, ACT = 348, 17  # Humanoid-v5's sizes
-src = "import numpy as np\\ndef do_simulation(observation, action):\\n    return 0.5 * np.tanh(np.asarray(observation, dtype=np.float64))\\n"
+src = ("import numpy as np\\ndef do_simulation(observation, action):\\n"
+       "    return 0.5 * np.tanh(np.asarray(observation, dtype=np.float64))\\n")
 with PriorSandbox(src, OBS, ACT, n_workers=1, settings=dataclasses.replace(SANDBOX, sandbox_timeout_s=60)) as sb:
     data = SyntheticTransitions(sb, n, 0, -np.ones(ACT), np.ones(ACT), max_ram_bytes=max_ram)
     data.fit_statistics()

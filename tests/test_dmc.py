@@ -11,9 +11,9 @@ pytest.importorskip("shimmy")
 suite = pytest.importorskip("dm_control.suite")
 
 from sb3_prodvi import MissingExtraError  # noqa: E402
+from sb3_prodvi.common.algorithm import env_id_of  # noqa: E402
 from sb3_prodvi.common.normalize import NormMethodVecEnv  # noqa: E402
 from sb3_prodvi.dmc import PAPER_DMC_TASKS, dmc_observation_layout, make_dmc_env  # noqa: E402
-from sb3_prodvi.common.algorithm import env_id_of  # noqa: E402
 from sb3_prodvi.envs import make_env  # noqa: E402
 from sb3_prodvi.hyperparams import DMC  # noqa: E402
 
@@ -87,11 +87,13 @@ def test_flat_observation_is_spec_order_concatenation():
 def test_episode_is_500_agent_steps():
     env = make_env("dm_control/humanoid-stand-v0", n_envs=2, seed=1)
     env.reset()
-    for step in range(1, 501):
+    steps = 0
+    for _ in range(500):
         _, _, dones, infos = env.step(np.zeros((2, 21), dtype=np.float32))
+        steps += 1
         if dones.any():
             break
-    assert step == 500 and dones.all()
+    assert steps == 500 and dones.all()
     assert infos[0]["episode"]["l"] == 500  # Monitor counts agent steps (1000 frames)
     assert infos[0]["TimeLimit.truncated"]  # dm_control's time limit is a truncation, not a termination
     env.close()

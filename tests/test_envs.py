@@ -63,7 +63,7 @@ def test_spaces_and_wrappers(env_id):
         assert env.action_space.shape == (act_dim,)
         obs = env.reset()
         assert obs.shape == (2, obs_dim)
-        obs, rewards, dones, infos = env.step(np.stack([env.action_space.sample() for _ in range(2)]))
+        obs, rewards, _dones, _infos = env.step(np.stack([env.action_space.sample() for _ in range(2)]))
         assert obs.shape == (2, obs_dim) and rewards.shape == (2,) and np.isfinite(obs).all()
     finally:
         env.close()
@@ -123,7 +123,7 @@ def test_unsupported_envs_raise(env_id, what):
 
 
 def test_unknown_id_suggests_close_ids():
-    with pytest.raises(ValueError, match="Unknown environment id 'Hoper-v5'.*Hopper-v5"):
+    with pytest.raises(ValueError, match=r"Unknown environment id 'Hoper-v5'.*Hopper-v5"):
         make_env("Hoper-v5")
     with pytest.raises(ValueError, match="n_envs"):
         make_env("Pendulum-v1", n_envs=0)

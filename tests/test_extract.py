@@ -13,7 +13,8 @@ def do_simulation(observation, action):
 """
 
 HELPER = "def torque(a):\n    return 200.0 * a\n"
-COMBINED = "import numpy as np\n\ndef do_simulation(observation, action):\n    return observation + 0.0 * np.sum(torque(action))\n"
+COMBINED = ("import numpy as np\n\ndef do_simulation(observation, action):\n"
+            "    return observation + 0.0 * np.sum(torque(action))\n")
 
 
 def test_extract_unfenced_response():
@@ -51,8 +52,9 @@ def test_extract_wraps_a_method_and_adds_numpy_import():
 
 
 def test_extract_rejects_bad_blocks_with_reasons():
-    with pytest.raises(ExtractionError, match="does not parse.*imports os"):
-        extract_program("```python\ndef do_simulation(:\n```\n```python\nimport os\ndef do_simulation(o, a):\n    return o\n```")
+    with pytest.raises(ExtractionError, match=r"does not parse.*imports os"):
+        extract_program("```python\ndef do_simulation(:\n```\n"
+                        "```python\nimport os\ndef do_simulation(o, a):\n    return o\n```")
     with pytest.raises(ExtractionError, match="does not define do_simulation"):
         extract_program("```python\nx = 1\n```")
 

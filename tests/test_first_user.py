@@ -34,7 +34,8 @@ def test_load_without_env_predicts_like_the_saved_model(cls, tmp_path):
     loaded = cls.load(tmp_path / "m.zip")  # no env: prediction only (rl-zoo3's enjoy path)
     assert loaded.env is None
     obs = np.random.default_rng(0).normal(size=(5, 11)).astype(np.float32)
-    np.testing.assert_allclose(loaded.predict(obs, deterministic=True)[0], model.predict(obs, deterministic=True)[0], atol=1e-6)
+    np.testing.assert_allclose(loaded.predict(obs, deterministic=True)[0], model.predict(obs, deterministic=True)[0],
+                               atol=1e-6)
     # the statistics wait for an env, then apply on set_env
     assert loaded.normalizer_statistics is not None
     env = make_env("Hopper-v5")

@@ -1,4 +1,4 @@
-"""Distillation formulas pinned against independent references (SPEC §3.6–3.8), on Pendulum's
+"""Distillation formulas pinned against independent references (SPEC §3.6-3.8), on Pendulum's
 shapes (obs 3, action 1 in [-2, 2]) with a tiny vectorised prior and real sandbox workers.
 
 Each test turns red under a named hand mutation of ``sb3_prodvi/distill/pretrain.py``:
@@ -103,8 +103,8 @@ def test_the_number_of_epochs_changes_the_result():
 
 
 def test_shrink_and_perturb_mixes_the_pretrained_encoder_with_a_fresh_draw(tmp_path):
-    """θ_init = α·θ̄ + (1 − α)·θ₀, θ₀ a new draw of the initialiser from the caller's torch RNG
-    (SPEC §3.8) — not the pretraining's own (seeded) start point."""
+    """theta_init = alpha * theta_bar + (1 - alpha) * theta_0, theta_0 a new draw of the initialiser
+    from the caller's torch RNG (SPEC §3.8) — not the pretraining's own (seeded) start point."""
     model = ProDVITD3("MlpPolicy", make_env("Pendulum-v1"), learning_starts=50, seed=0,
                       policy_kwargs=dict(hidden_dim=HIDDEN, z_dim=Z))
     alpha = 0.25

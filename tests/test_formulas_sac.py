@@ -79,7 +79,7 @@ def test_sac_actor_loss_has_the_entropy_term_and_the_min_of_the_heads(hopper, mo
     assert abs((alpha * log_prob).mean().item()) > 1e-2
     np.testing.assert_allclose(model.logger.name_to_value["train/actor_loss"], expected.item(), rtol=1e-5, atol=1e-6)
     grads = th.autograd.grad(expected, list(pre.actor.parameters()))
-    for g, p in zip(grads, model.actor.parameters()):
+    for g, p in zip(grads, model.actor.parameters(), strict=True):
         np.testing.assert_allclose(p.grad.numpy(), g.numpy(), rtol=1e-4, atol=1e-7)
 
 

@@ -137,7 +137,7 @@ def test_actor_maximises_the_mean_of_the_two_heads(hopper, monkeypatch):
     assert abs(-q1.mean().item() - expected.item()) > 1e-4  # Q1 alone would differ
     np.testing.assert_allclose(logged, expected.item(), rtol=1e-5, atol=1e-6)
     grads = th.autograd.grad(expected, list(pre.actor.parameters()))
-    for g, p in zip(grads, model.actor.parameters()):
+    for g, p in zip(grads, model.actor.parameters(), strict=True):
         np.testing.assert_allclose(p.grad.numpy(), g.numpy(), rtol=1e-4, atol=1e-7)
 
 
@@ -161,5 +161,5 @@ def test_gradient_norms_are_clipped_to_20_per_component_under_a_huge_loss(monkey
         raw = grad_norm(ref)
         assert raw > 100, (name, raw)
         assert grad_norm(part) == pytest.approx(20.0, rel=1e-4), name  # clipped per component to 20
-        for p, r in zip(part.parameters(), ref.parameters()):  # same direction, scaled by 20 / raw
+        for p, r in zip(part.parameters(), ref.parameters(), strict=True):  # same direction, scaled by 20 / raw
             np.testing.assert_allclose(p.grad.numpy(), r.grad.numpy() * 20.0 / raw, rtol=1e-3, atol=1e-6)

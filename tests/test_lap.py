@@ -107,7 +107,7 @@ def test_update_priorities_targets_the_sampled_leaves():
     new = np.linspace(1.0, 4.0, 16)
     buf.update_priorities(th.tensor(new))
     rows = data.observations[:, 0].long().numpy()
-    last = {r: p for r, p in zip(rows, new)}  # duplicates: the last write wins
+    last = {r: p for r, p in zip(rows, new, strict=True)}  # duplicates: the last write wins
     for r, p in last.items():
         assert buf.priorities()[r, 0] == pytest.approx(p)
     untouched = np.setdiff1d(np.arange(32), rows)

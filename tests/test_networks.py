@@ -35,7 +35,8 @@ def test_paper_widths_by_default_and_configurable():
     model = ProDVITD3("MlpPolicy", env, buffer_size=1000, device="cpu")
     critic = model.critic
     assert [(m.in_features, m.out_features) for m in linear_layers(critic.encoder)] == [(14, 450), (450, 450), (450, 450)]
-    assert [(m.in_features, m.out_features) for m in linear_layers(critic.value_heads[0])] == [(450, 450), (450, 450), (450, 1)]
+    head_layers = [(m.in_features, m.out_features) for m in linear_layers(critic.value_heads[0])]
+    assert head_layers == [(450, 450), (450, 450), (450, 1)]
     assert [(m.in_features, m.out_features) for m in linear_layers(critic.decoder)] == [(450, 450), (450, 11)]
     actor = linear_layers(model.actor)
     assert [(m.in_features, m.out_features) for m in actor] == [(11, 450), (450, 450), (450, 3)]

@@ -103,8 +103,8 @@ def test_c_normmethod_clip_10_to_5_is_one_edit_and_old_models_keep_10(tmp_path):
 def test_the_huber_delta_is_one_edit_and_zips_saved_before_it_was_saved_keep_the_papers(tmp_path):
     """``ValueUpdateSettings.huber_delta`` 1 -> 2: a new model trains with 2; a zip written before the
     model saved it (no ``huber_delta`` in its data) loads with the 1 it was trained with."""
-    from tests.test_td3 import _rewrite_saved_data
     from sb3_prodvi import ProDVITD3, make_env
+    from tests.test_td3 import _rewrite_saved_data
 
     model = ProDVITD3("MlpPolicy", make_env("Pendulum-v1", seed=0), learning_starts=50, buffer_size=500, seed=0,
                       policy_kwargs=dict(hidden_dim=16, z_dim=16))

@@ -87,7 +87,7 @@ def test_statistics_match_numpy_reference_hopper(queue_size):
 
 def test_abnormally_low_returns_are_excluded():
     venv, episodes = run("Hopper-v5", 2000, queue_size=50, punish_every=4, penalty=50.0)
-    mu, var, n_acc, n_exc = reference_statistics(episodes, 50)
+    mu, var, _n_acc, n_exc = reference_statistics(episodes, 50)
     assert n_exc >= 5 and venv.stats.n_excluded == n_exc
     np.testing.assert_allclose(venv.obs_rms.mean, mu, rtol=1e-6, atol=1e-9)
     np.testing.assert_allclose(venv.obs_rms.var, var, rtol=1e-5, atol=1e-9)

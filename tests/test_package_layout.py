@@ -19,7 +19,6 @@ from pathlib import Path
 import pytest
 
 import sb3_prodvi
-
 from tests._import_graph import (
     PACKAGE,
     STAGES,

@@ -57,9 +57,9 @@ def _hopper(root, variant_prior, seed, returns_at_250k):
 
 
 def test_the_report_puts_ours_beside_the_paper_and_says_whether_the_intervals_overlap(tmp_path):
-    for seed, ret in zip((1, 2, 3), (1400.0, 1500.0, 1600.0)):  # inside the paper's [1060, 2040]
+    for seed, ret in zip((1, 2, 3), (1400.0, 1500.0, 1600.0), strict=True):  # inside the paper's [1060, 2040]
         _hopper(tmp_path, "backbone", seed, ret)
-    for seed, ret in zip((1, 2, 3), (400.0, 500.0, 600.0)):  # far below the paper's [1574, 3364]
+    for seed, ret in zip((1, 2, 3), (400.0, 500.0, 600.0), strict=True):  # far below the paper's [1574, 3364]
         _hopper(tmp_path, "prodvi", seed, ret)
     runs, _ = load_runs(tmp_path)
     report = build_report(runs, budgets=[125_000, 250_000], reps=REPS)

@@ -14,8 +14,15 @@ from stable_baselines3.common.buffers import ReplayBuffer
 
 from sb3_prodvi.cli import main
 from sb3_prodvi.distill.pretrain import fresh_modules
-from sb3_prodvi.experiments.studies.probe import (ProbeConfig, bootstrap_ci, distilled_modules, normalise_transitions,
-                                          probe_networks, replay_transitions, train_predictor)
+from sb3_prodvi.experiments.studies.probe import (
+    ProbeConfig,
+    bootstrap_ci,
+    distilled_modules,
+    normalise_transitions,
+    probe_networks,
+    replay_transitions,
+    train_predictor,
+)
 from sb3_prodvi.prior.store import load_prior
 
 TINY = ProbeConfig(updates=50, checkpoints=(10,), n_synthetic=2000, hidden_dim=16, z_dim=16)
@@ -118,7 +125,7 @@ def test_scratch_is_a_fresh_init_of_the_same_shapes(distilled):
     s = _state(scratch)
     assert {k: v.shape for k, v in s.items()} == {k: v.shape for k, v in distilled_state.items()}
     assert _differ_everywhere(s, distilled_state)
-    init_enc, init_dec = fresh_modules(11, 3, 16, 16, 7)  # not the distillation's own starting point
+    init_enc, _init_dec = fresh_modules(11, 3, 16, 16, 7)  # not the distillation's own starting point
     assert _differ_everywhere(_state(scratch.encoder), _state(init_enc))
     assert _equal(s, _state(scratch_again)) and _differ_everywhere(s, _state(scratch_other))
 

@@ -162,7 +162,8 @@ def test_streams_are_independent_and_follow_the_seed():
     draws = [m.random_streams.replay.random(4) for m in (a, b, c)]
     np.testing.assert_array_equal(draws[0], draws[1])
     assert not np.array_equal(draws[0], draws[2])
-    assert not np.array_equal(a.random_streams.exploration.random(4), _model(ProDVITD3, seed=3).random_streams.replay.random(4))
+    other = _model(ProDVITD3, seed=3)
+    assert not np.array_equal(a.random_streams.exploration.random(4), other.random_streams.replay.random(4))
     assert a.action_noise.rng is a.random_streams.exploration and a.replay_buffer.rng is a.random_streams.replay
     a.set_random_seed(3)  # a fresh derivation: the streams start over
     np.testing.assert_array_equal(a.random_streams.replay.random(4), draws[1])

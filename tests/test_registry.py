@@ -24,9 +24,9 @@ def test_every_list_of_tasks_and_algorithms_is_the_registry():
     from sb3_prodvi.dmc import PAPER_DMC_TASKS
     from sb3_prodvi.envs import PAPER_GYM_TASKS
     from sb3_prodvi.experiments.report.runs import FAMILIES
-    from sb3_prodvi.experiments.sweep.driver import TASK_SETS
     from sb3_prodvi.experiments.run.train import algorithm_class
     from sb3_prodvi.experiments.run.validate import ALGOS
+    from sb3_prodvi.experiments.sweep.driver import TASK_SETS
     from sb3_prodvi.prior.describe import GYM_MUJOCO_ENVS
     from sb3_prodvi.scores import REFERENCE_SCORES
 

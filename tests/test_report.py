@@ -171,7 +171,7 @@ def _write_run(root: Path, name: str, env_id: str, algo: str, seed: int, finals:
         cfg["variant"] = variant
     (folder / "config.json").write_text(json.dumps(cfg))
     lines = []
-    for step, s in zip(EVALS, finals):
+    for step, s in zip(EVALS, finals, strict=False):  # a partial run has fewer finals than EVALS
         x = _raw(env_id, ref, s)
         lines.append(json.dumps({"step": step, "returns": [x - 5.0, x + 5.0], "mean": x, "normalized": 123.0}))
     (folder / "evaluations.jsonl").write_text("\n".join(lines) + "\n")
@@ -184,9 +184,9 @@ def results(tmp_path_factory) -> Path:
     root = tmp_path_factory.mktemp("results")
     td3 = dict(algo="prodvi_td3")
     # TD3 gym, backbone: Hopper 3 seeds, Walker2d 2 seeds (common minimum 2)
-    for seed, f in zip((42, 99, 123), (0.2, 0.4, 0.6)):
+    for seed, f in zip((42, 99, 123), (0.2, 0.4, 0.6), strict=True):
         _write_run(root, f"gym/hopper/backbone/s{seed}", "Hopper-v5", seed=seed, finals=[0, 0.1, 0.1, f], **td3)
-    for seed, f in zip((42, 99), (0.1, 0.9)):
+    for seed, f in zip((42, 99), (0.1, 0.9), strict=True):
         _write_run(root, f"gym/walker/backbone/s{seed}", "Walker2d-v5", seed=seed, finals=[0, 0, 0.05, f], **td3)
     # TD3 gym, backbone+prodvi: a partial Walker2d run that stopped at 10k
     for seed in (42, 99):
@@ -265,7 +265,7 @@ def test_report_plots(results, tmp_path):
 
 
 def test_report_aggregates_use_the_common_minimum_of_seeds(report):
-    md, data = report
+    _md, data = report
     gym = _section(data, "td3", "gym")
     assert gym["variants"] == ["backbone", "backbone+prodvi", "deep"]
     full = next(t for t in gym["budgets"] if t["budget"] == 1.0)
@@ -310,7 +310,8 @@ def test_report_markdown_holds_the_tables(report):
     assert "## SAC · DMC — raw return" in text
     assert "| env steps | metric | backbone | backbone+prodvi | deep |" in text
     assert "| 5k | Mean | 0.000 [0.000, 0.000] | 0.450 [" in text  # 0.25 of 20k: all backbone runs at 0
-    assert "| 10k | Mean | 0.050 [0.050, 0.050] |" in text and "|  | tasks × runs | 2 × 2 | 2 × 1 | – |" in text  # deep: one task of two
+    assert "| 10k | Mean | 0.050 [0.050, 0.050] |" in text
+    assert "|  | tasks × runs | 2 × 2 | 2 × 1 | – |" in text  # deep: one task of two
     assert "**Per task at 20k**" in text and "] †" not in text  # no run counts at a budget it never got to
     assert "fractions 0.25, 0.5, 1 of each run's planned steps" in text
     assert "| `gym/walker/prodvi/s99` | `Walker2d-v5` | backbone+prodvi | 99 | 10000 | 20000 |" in text

@@ -188,7 +188,7 @@ def test_a_malformed_run_folder_is_an_error_naming_the_file(tmp_path, capsys, fi
 
 
 def test_the_aggregate_learning_curve_is_the_iqm(tmp_path):
-    for seed, (first, last) in zip((1, 2, 3, 4), ((0.0, 1.0), (0.0, 2.0), (0.0, 3.0), (100.0, 40.0))):
+    for seed, (first, last) in zip((1, 2, 3, 4), ((0.0, 1.0), (0.0, 2.0), (0.0, 3.0), (100.0, 40.0)), strict=True):
         _run(tmp_path, f"s{seed}", "Pendulum-v1", 20_000, {10_000: [first], 20_000: [last]}, seed=seed)
     runs, _ = load_runs(tmp_path)
     curves = build_report(runs, reps=REPS)["sections"][0]["curves"]

@@ -33,7 +33,7 @@ def test_a_resumed_run_equals_the_uninterrupted_one(tmp_path, algo):
 
     evals = [[json.loads(x) for x in (d / "evaluations.jsonl").read_text().splitlines()] for d in (full, part)]
     assert [e["step"] for e in evals[0]] == [e["step"] for e in evals[1]] == [150, 300, 450, 600]
-    for a, b in zip(*evals):
+    for a, b in zip(*evals, strict=True):
         np.testing.assert_allclose(a["returns"], b["returns"], rtol=1e-6)
     cls = algorithm_class(algo)
     pa, pb = _params(full / "model.zip", cls), _params(part / "model.zip", cls)

@@ -15,10 +15,18 @@ import time
 
 import numpy as np
 import pytest
-
 from _sandbox_utils import (
-    ACT, OBS, PER_SAMPLE, UNGUARDED, VECTORISED, per_sample_reference, rejected, run, sandbox_settings,
+    ACT,
+    OBS,
+    PER_SAMPLE,
+    UNGUARDED,
+    VECTORISED,
+    per_sample_reference,
+    rejected,
+    run,
+    sandbox_settings,
 )
+
 from sb3_prodvi.sandbox import PriorRejected, PriorSandbox, check_from_args, check_prior, static_check
 
 
@@ -120,12 +128,12 @@ def test_broken_programs_are_rejected_with_reason(body, message):
 def test_printing_megabytes_neither_hangs_nor_corrupts():
     src = VECTORISED.replace("    o = np", "    print('x' * 5_000_000)\n    o = np")
     start = time.monotonic()
-    sb, res = run(src, n=500)
+    _sb, res = run(src, n=500)
     assert res.ok.all() and time.monotonic() - start < 20
     # below print(): raw writes to fds 1 and 2 go to /dev/null
     raw = "import os\nimport numpy as np\ndef do_simulation(observation, action):\n" \
           "    os.write(1, b'y' * 5_000_000)\n    os.write(2, b'z' * 5_000_000)\n    return observation\n"
-    sb, res = run(raw, n=100, **UNGUARDED)
+    _sb, res = run(raw, n=100, **UNGUARDED)
     assert res.ok.all()
 
 
@@ -179,7 +187,7 @@ def test_works_when_the_parent_has_fds_above_fd_setsize():
     resource.setrlimit(resource.RLIMIT_NOFILE, (max(soft, 1200), hard))
     fds = [os.open(os.devnull, os.O_RDONLY) for _ in range(1100)]
     try:
-        sb, res = run(VECTORISED, n=100)
+        _sb, res = run(VECTORISED, n=100)
         assert res.ok.all()
     finally:
         for fd in fds:

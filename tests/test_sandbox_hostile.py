@@ -11,10 +11,18 @@ import uuid
 
 import numpy as np
 import pytest
-
 from _sandbox_utils import (
-    ACT, OBS, PER_SAMPLE, UNGUARDED, fs_protected, per_sample_reference, rejected, run, sandbox_settings,
+    ACT,
+    OBS,
+    PER_SAMPLE,
+    UNGUARDED,
+    fs_protected,
+    per_sample_reference,
+    rejected,
+    run,
+    sandbox_settings,
 )
+
 from sb3_prodvi.sandbox import PriorRejected, PriorSandbox, static_check
 from sb3_prodvi.sandbox.process import WORKER_ENV
 
@@ -103,7 +111,7 @@ def test_subclass_chain_to_os_system_is_contained(tmp_path):
     # restricted builtins cannot stop a pure attribute chain: os.system is reached, and the
     # OS stops it (no fork under NPROC 0, no /bin/sh under Landlock, no write as nobody)
     try:
-        sb, res = run(src, n=4, probe_size=4, static_gate=False)
+        _sb, res = run(src, n=4, probe_size=4, static_gate=False)
         assert not (res.ok & (res.next_obs[:, 0] == 0)).any()  # os.system never succeeded
     except PriorRejected:
         pass
@@ -126,9 +134,9 @@ def test_environment_secret_is_not_visible(monkeypatch):
            "        try:\n            with open(path, 'rb') as fh:\n"
            "                seen += fh.read().count(b'hunter2')\n"
            "        except OSError:\n            pass\n"
-           f"    allowed = {sorted(WORKER_ENV) + ['LC_CTYPE']!r}\n"
+           f"    allowed = {[*sorted(WORKER_ENV), 'LC_CTYPE']!r}\n"
            "    return np.zeros(11) + seen + len(set(os.environ) - set(allowed))\n")
-    sb, res = run(src, n=4, probe_size=4, **UNGUARDED)
+    _sb, res = run(src, n=4, probe_size=4, **UNGUARDED)
     assert res.ok.all()
     # neither os.environ nor /proc showed the secret; the environment holds only the BLAS
     # thread and malloc settings (and the LC_CTYPE that Python's locale coercion adds)
@@ -145,7 +153,7 @@ def test_file_outside_scratch_is_not_readable(tmp_path, protections):
            f"    try:\n        data = open({str(secret)!r}).read()\n"
            "    except OSError:\n        data = ''\n"
            "    return np.zeros(11) + float('topsecret' in data)\n")
-    sb, res = run(src, n=4, probe_size=4, **UNGUARDED)
+    _sb, res = run(src, n=4, probe_size=4, **UNGUARDED)
     assert res.ok.all()
     if not fs_protected(protections):
         pytest.skip("file permissions are not enforced against this worker")
@@ -172,7 +180,7 @@ def _no_connection(srv) -> bool:
     try:
         srv.accept()[0].close()
         return False
-    except (socket.timeout, TimeoutError):
+    except TimeoutError:
         return True
 
 
@@ -187,7 +195,7 @@ def test_network_namespace_alone_cuts_the_network(listener):
     src = _connect_program(listener.getsockname()[1])
     kwargs = dict(UNGUARDED, landlock=False, privilege_drop=False, probe_size=2)
     try:
-        sb, res = run(src, **kwargs)
+        sb, _res = run(src, **kwargs)
     except PriorRejected as exc:
         assert "OSError" in exc.report or "Network is unreachable" in exc.report \
             or "ConnectionRefused" in exc.report, exc.report

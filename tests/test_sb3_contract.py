@@ -17,7 +17,12 @@ import pytest
 import torch as th
 from stable_baselines3 import SAC, TD3
 from stable_baselines3.common.callbacks import (
-    BaseCallback, CallbackList, CheckpointCallback, EvalCallback, EveryNTimesteps, StopTrainingOnMaxEpisodes,
+    BaseCallback,
+    CallbackList,
+    CheckpointCallback,
+    EvalCallback,
+    EveryNTimesteps,
+    StopTrainingOnMaxEpisodes,
 )
 from stable_baselines3.common.noise import ActionNoise
 
@@ -68,6 +73,17 @@ def test_signature_covers_sb3(cls):
     takes_kwargs = any(p.kind is p.VAR_KEYWORD for p in ours.values())
     missing = [name for name, _ in sb3_keywords(cls) if name not in ours]
     assert takes_kwargs or not missing, f"{cls.__name__} lacks SB3 keywords {missing}"
+
+
+@pytest.mark.parametrize("cls", ALGOS)
+def test_load_takes_sb3s_arguments_in_sb3s_order(cls, tmp_path):
+    """``load(path, env, device, custom_objects, ...)`` positionally, as SB3's (issue 34: the mixins took
+    only ``path, env`` before ``**kwargs``, so a positional device was a TypeError)."""
+    sb3 = [name for name in inspect.signature(SB3_OF[cls].load).parameters if name != "kwargs"]
+    assert list(inspect.signature(cls.load).parameters)[: len(sb3)] == sb3
+    tiny(cls).save(tmp_path / "m.zip")
+    loaded = cls.load(tmp_path / "m.zip", env_for(cls), "cpu", {"learning_rate": 0.123})
+    assert loaded.device.type == "cpu" and loaded.learning_rate == 0.123
 
 
 @pytest.mark.parametrize(("cls", "name", "default"), CASES)
@@ -145,7 +161,7 @@ def test_save_load_predict_and_continue(cls, tmp_path):
 
     loaded = cls.load(tmp_path / "model.zip", env=env)
     assert loaded.num_timesteps == 200
-    for a, b in zip(model.policy.state_dict().values(), loaded.policy.state_dict().values()):
+    for a, b in zip(model.policy.state_dict().values(), loaded.policy.state_dict().values(), strict=True):
         assert th.equal(a, b)
     np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0], loaded.predict(obs, deterministic=True)[0])
     loaded.load_replay_buffer(tmp_path / "buffer.pkl")

@@ -7,7 +7,6 @@ import pytest
 
 from sb3_prodvi.scores import REFERENCE_SCORES, normalized_score, reference_scores
 
-
 #: The paper's table "Reference scores" (appendix, label tab:deepTD3), copied by hand:
 #: Environment, Random, Deep-TD3, Deep-SAC (the deep agents measured at 1M environment steps).
 PAPER_TABLE = {

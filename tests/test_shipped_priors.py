@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from sb3_prodvi.sandbox import check_prior
 from sb3_prodvi.prior.store import load_prior
+from sb3_prodvi.sandbox import check_prior
 
 PRIORS = Path(__file__).resolve().parents[1] / "priors"
 FOLDERS = sorted(p.parent for p in PRIORS.glob("*/*/meta.json"))

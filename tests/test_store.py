@@ -7,8 +7,16 @@ import json
 import numpy as np
 import pytest
 
-from sb3_prodvi.prior.store import (available_ks, folder_name, load_prior, next_k, save_prior, search_roots,
-                                    shipped_root, user_root)
+from sb3_prodvi.prior.store import (
+    available_ks,
+    folder_name,
+    load_prior,
+    next_k,
+    save_prior,
+    search_roots,
+    shipped_root,
+    user_root,
+)
 
 PROGRAM = "import numpy as np\n\ndef do_simulation(observation, action):\n    return np.asarray(observation)\n"
 
@@ -152,7 +160,8 @@ def test_an_edited_prior_is_rechecked_and_resealed_with_its_history(tmp_path):
     (first.path / "prior.py").write_text(PENDULUM.replace("0.0 *", "0.5 *"))
     with pytest.raises(ValueError, match="content hash mismatch"):
         load_prior(first.path)
-    again = seal_prior(first.path, check=_sandbox_check(), provenance="test-model's program, action term edited by hand")  # env from meta
+    again = seal_prior(first.path, check=_sandbox_check(),  # env from meta
+                       provenance="test-model's program, action term edited by hand")
     assert again.meta["model"] == "test-model" and again.meta["created"] == first.meta["created"]
     assert again.meta["provenance"] == "test-model's program, action term edited by hand"
     assert [r["previous_content_hash"] for r in again.meta["reseals"]] == [first.content_hash]
@@ -167,7 +176,7 @@ def test_seal_refuses_a_failing_program_and_writes_nothing(tmp_path):
     sealed = seal_prior(tmp_path, "Pendulum-v1", check=_sandbox_check())
     meta_before = (tmp_path / "meta.json").read_text()
     (tmp_path / "prior.py").write_text(PENDULUM.replace("return ", "return 1e400 * "))  # inf everywhere
-    with pytest.raises(SealRefused, match="fails the sandbox check, not sealed: .*non-finite") as info:
+    with pytest.raises(SealRefused, match=r"fails the sandbox check, not sealed: .*non-finite") as info:
         seal_prior(tmp_path, check=_sandbox_check())
     assert "verdict: REJECTED" in info.value.verdict.report
     assert (tmp_path / "meta.json").read_text() == meta_before and sealed.content_hash in meta_before

@@ -7,8 +7,8 @@ import os
 
 import pytest
 
-from sb3_prodvi.experiments.sweep.driver import PRESETS, parse_variant, plan, run_status, run_sweep, status_table
 from sb3_prodvi.experiments.run.train import run_training
+from sb3_prodvi.experiments.sweep.driver import PRESETS, parse_variant, plan, run_status, run_sweep, status_table
 
 TINY = dict(learning_starts=100, hidden_dim=16, eval_freq=150, eval_episodes=1, n_synthetic=2000)
 
@@ -149,7 +149,8 @@ def test_a_larger_steps_extends_finished_runs_instead_of_skipping_them(tmp_path)
     assert [json.loads(x)["step"] for x in (spec.out / "evaluations.jsonl").read_text().splitlines()] == [150, 300]
     _lose_checkpoints(spec.out)
     assert run_status(spec.out, 600) == "pending"
-    with pytest.raises(RuntimeError, match="finished at fewer steps than 600 and has no checkpoint to extend; pass --restart-unextendable"):
+    with pytest.raises(RuntimeError, match="finished at fewer steps than 600 and has no checkpoint to extend; "
+                                           "pass --restart-unextendable"):
         run_one(replace(spec.config, steps=600).__dict__, threads=1)
     assert (spec.out / "evaluations.jsonl").is_file()  # its logs are kept
 
@@ -168,8 +169,8 @@ def _lose_checkpoints(run_dir):
 
 def test_restart_unextendable_keeps_the_finished_run_beside_and_reruns_it_from_zero(tmp_path, capsys):
     from sb3_prodvi.cli import main
-    from sb3_prodvi.experiments.run.lock import run_lock
     from sb3_prodvi.experiments.report.runs import load_runs
+    from sb3_prodvi.experiments.run.lock import run_lock
     from sb3_prodvi.experiments.sweep.driver import HELD_ELSEWHERE, run_one
 
     (spec,) = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=150, **TINY)
@@ -299,14 +300,14 @@ def test_a_sweep_runs_from_one_committed_revision(tmp_path):
     from sb3_prodvi.experiments.sweep.driver import check_revision, read_sweep_file, write_sweep_file
 
     specs = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=150, **TINY)
-    with pytest.raises(ValueError, match="uncommitted changes .*--allow-mixed-revisions"):
+    with pytest.raises(ValueError, match=r"uncommitted changes .*--allow-mixed-revisions"):
         check_revision(specs, {}, current="abc+dirty")
     assert check_revision(specs, {}, allow_mixed=True, current="abc+dirty") == "abc+dirty"
     assert check_revision(specs, {}, current="abc") == "abc"
     write_sweep_file(tmp_path, {"tasks": "Hopper-v5"}, "abc")
     saved = read_sweep_file(tmp_path)
     assert saved["revision"] == "abc" and saved["revisions"] == ["abc"]
-    with pytest.raises(ValueError, match="started at revision abc, this source is def: .*git worktree add DIR abc"):
+    with pytest.raises(ValueError, match=r"started at revision abc, this source is def: .*git worktree add DIR abc"):
         check_revision(specs, saved, current="def")
     write_sweep_file(tmp_path, {"tasks": "Hopper-v5"}, check_revision(specs, saved, allow_mixed=True, current="def"))
     saved = read_sweep_file(tmp_path)
@@ -328,7 +329,7 @@ def test_the_report_lists_revisions_and_flags_a_mixed_sweep(tmp_path):
     from sb3_prodvi.experiments.run.log import RUN_INFO
 
     specs = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1,2", steps=150, **TINY)
-    for spec, rev in zip(specs, ("aaa", "bbb")):
+    for spec, rev in zip(specs, ("aaa", "bbb"), strict=True):
         run_training(spec.config, progress_bar=False)
         info = json.loads((spec.out / RUN_INFO).read_text())
         (spec.out / RUN_INFO).write_text(json.dumps({**info, "git_revision": "aaa", "resumes": [{"git_revision": rev}]}))
@@ -358,7 +359,7 @@ def test_a_run_of_an_older_revision_resumes_and_reads_as_before(tmp_path):
     result = run_one({**config, "steps": 300}, threads=1)  # the worker upgrades the old names too
     assert result["steps"] == 300 and result["resumed_from"] == 150
     assert "alpha" not in json.loads((spec.out / "config.json").read_text())  # rewritten in today's names
-    with pytest.raises(ValueError, match="shrink_alpha: saved None, given 0.5"):
+    with pytest.raises(ValueError, match=r"shrink_alpha: saved None, given 0\.5"):
         run_training(replace(spec.config, steps=450, shrink_alpha=0.5), progress_bar=False, resume=True)
     # the sandbox's clock changes no weights: a resumed run may change it
     result = run_training(replace(spec.config, steps=450, sandbox_timeout_s=5.0), progress_bar=False, resume=True)

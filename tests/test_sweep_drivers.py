@@ -16,8 +16,8 @@ from pathlib import Path
 
 import pytest
 
-from sb3_prodvi.experiments.sweep.errors import SweepRunsFailed
 from sb3_prodvi.experiments.sweep.driver import plan, run_sweep
+from sb3_prodvi.experiments.sweep.errors import SweepRunsFailed
 
 ray = pytest.importorskip("ray")
 
@@ -99,7 +99,7 @@ def test_two_drivers_on_one_folder_both_succeed_and_train_each_run_once(tmp_path
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
                for _ in range(2)]
     results = [d.communicate(timeout=900) for d in drivers]
-    for driver, (stdout, stderr) in zip(drivers, results):
+    for driver, (_stdout, stderr) in zip(drivers, results, strict=True):
         assert driver.returncode == 0, stderr[-3000:]
     status = subprocess.run([sys.executable, "-m", "sb3_prodvi.cli", "sweep", "--out", str(out), "--status"],
                             capture_output=True, text=True, env=ENV, timeout=300)

@@ -203,7 +203,7 @@ def test_replay_buffer_stores_the_exact_raw_terminal_observation(cls):
     buf = model.replay_buffer
     ends = np.flatnonzero(buf.timeouts[: buf.pos, 0])
     assert len(ends) == len(wrapped.terminal_obs) == 6
-    for row, raw in zip(ends, wrapped.terminal_obs):
+    for row, raw in zip(ends, wrapped.terminal_obs, strict=True):
         np.testing.assert_array_equal(buf.next_observations[row, 0], raw)  # not mu + 10 sigma
 
 
@@ -236,7 +236,7 @@ def test_the_value_update_uses_the_models_huber_delta_and_grad_clip_norm(cls):
     trains other critic weights (a setting read from hyperparams inside the update would not)."""
     paper = _trained_critic(cls)
     for other in (dict(huber_delta=1e-3), dict(grad_clip_norm=1e-4)):
-        assert any(not th.equal(a, b) for a, b in zip(paper, _trained_critic(cls, **other))), other
+        assert any(not th.equal(a, b) for a, b in zip(paper, _trained_critic(cls, **other), strict=True)), other
     with pytest.raises(ValueError, match="huber_delta and grad_clip_norm must be > 0"):
         small_model(cls, steps=0, huber_delta=0.0)
 

@@ -223,7 +223,8 @@ def test_compiled_train_matches_the_plain_update_over_100_steps(cls, monkeypatch
     counters = torch._dynamo.utils.counters
     # one graph per step, built once: no graph breaks, no recompiles over the 100 updates
     assert counters["stats"]["unique_graphs"] == len(steps[cls]), dict(counters["stats"])
-    assert not counters["graph_break"] and not counters["recompiles"], (dict(counters["graph_break"]), dict(counters["recompiles"]))
+    assert not counters["graph_break"] and not counters["recompiles"], (dict(counters["graph_break"]),
+                                                                       dict(counters["recompiles"]))
     np.testing.assert_allclose(our_losses, ref_losses, rtol=RTOL, atol=ATOL)
     name, err = _max_mismatch(_state(ours), _state(ref))
     assert err <= 1.0, f"{name} differs from the reference by {err:.2f} x tolerance"
@@ -247,11 +248,12 @@ def test_spectral_linear_matches_the_parametrisation_in_value_and_gradient(path,
     y_fast, y_plain = linear_layer(x, fast), plain(x)  # train mode: one power step each
     th.testing.assert_close(y_fast, y_plain)
     for name in ("_u", "_v"):
-        th.testing.assert_close(getattr(fast.parametrizations.weight[0], name), getattr(plain.parametrizations.weight[0], name))
+        fast_sn, plain_sn = fast.parametrizations.weight[0], plain.parametrizations.weight[0]
+        th.testing.assert_close(getattr(fast_sn, name), getattr(plain_sn, name))
     g = th.randn_like(y_fast)
     grads_fast = th.autograd.grad(y_fast, [x, *fast.parameters()], g)
     grads_plain = th.autograd.grad(y_plain, [x, *plain.parameters()], g)
-    for a, b in zip(grads_fast, grads_plain):
+    for a, b in zip(grads_fast, grads_plain, strict=True):
         th.testing.assert_close(a, b)
 
 
@@ -269,7 +271,8 @@ def test_spectral_linear_keeps_its_own_u_v_across_forwards_before_one_backward()
     x1, x2 = th.randn(3, 6, dtype=th.float64), th.randn(5, 6, dtype=th.float64)
     loss_fast = (linear_layer(x1, fast) ** 2).sum() + (linear_layer(x2, fast) ** 3).sum()
     loss_plain = (plain(x1) ** 2).sum() + (plain(x2) ** 3).sum()
-    for a, b in zip(th.autograd.grad(loss_fast, list(fast.parameters())), th.autograd.grad(loss_plain, list(plain.parameters()))):
+    grads_of_fast = th.autograd.grad(loss_fast, list(fast.parameters()))
+    for a, b in zip(grads_of_fast, th.autograd.grad(loss_plain, list(plain.parameters())), strict=True):
         th.testing.assert_close(a, b)
 
 
@@ -282,7 +285,7 @@ def test_spectral_linear_refuses_a_double_backward_instead_of_dropping_terms():
     layer = spectral_norm(nn.Linear(4, 3)).double().eval()
     x = th.randn(2, 4, dtype=th.float64, requires_grad=True)
     (g,) = th.autograd.grad((linear_layer(x, layer) ** 2).sum(), x, create_graph=True)
-    with pytest.raises(RuntimeError, match="once_differentiable|differentiate twice"):
+    with pytest.raises(RuntimeError, match=r"once_differentiable|differentiate twice"):
         g.pow(2).sum().backward()
 
 

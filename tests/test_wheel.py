@@ -165,7 +165,7 @@ def test_editable_install_reads_the_top_level_folders(tmp_path):
 
 
 def test_prodvi_train_with_the_shipped_prior_from_the_wheel(venv):
-    _, prodvi, cwd, env, venv_dir = venv
+    _, prodvi, cwd, env, _venv_dir = venv
     out = _run([str(prodvi), "train", "Hopper-v5", "--prior", "1", "--synthetic", "2000", "--steps", "60",
                 "--learning-starts", "30", "--hidden-dim", "32", "--eval-episodes", "1", "--eval-freq", "60"],
                cwd=cwd, env={**env, "OMP_NUM_THREADS": "1"}, timeout=600)

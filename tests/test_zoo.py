@@ -14,9 +14,9 @@ import yaml
 
 pytest.importorskip("rl_zoo3")
 
-from sb3_prodvi import registry, zoo  # noqa: E402
-from sb3_prodvi._data import data_dir  # noqa: E402
-from sb3_prodvi.common.normalize import find_normmethod  # noqa: E402
+from sb3_prodvi import registry, zoo
+from sb3_prodvi._data import data_dir
+from sb3_prodvi.common.normalize import find_normmethod
 
 TINY = {"learning_starts": 100, "buffer_size": 2000, "policy_kwargs": "dict(hidden_dim=16, z_dim=16)"}
 SHARED = ("policy", "make_env", "n_timesteps")  # what an entry states besides what differs from the defaults
@@ -200,8 +200,9 @@ def test_the_sampler_proposes_only_arguments_the_algorithms_take():
 
 def test_record_video(tmp_path):
     """In a subprocess: rendering needs MUJOCO_GL=egl, which the rest of the suite leaves disabled."""
-    probe = subprocess.run([sys.executable, "-c", "import gymnasium as gym; e = gym.make('Hopper-v5', render_mode='rgb_array');"
-                            " e.reset(); assert e.render().shape[-1] == 3"], env={**os.environ, "MUJOCO_GL": "egl"},
+    probe = subprocess.run([sys.executable, "-c", "import gymnasium as gym; "
+                            "e = gym.make('Hopper-v5', render_mode='rgb_array'); e.reset(); assert e.render().shape[-1] == 3"],
+                           env={**os.environ, "MUJOCO_GL": "egl"},
                            capture_output=True, timeout=120)
     if probe.returncode != 0:
         pytest.skip("no offscreen OpenGL (EGL) on this machine")
@@ -240,7 +241,8 @@ def test_a_tuned_trial_merges_into_the_yaml_prior_kwargs_and_make_env(tmp_path, 
 
     class Recording(EvalCallback):
         def _on_step(self) -> bool:  # SB3's extension point
-            queues.append((find_normmethod(self.training_env).stats.queue_size, find_normmethod(self.eval_env).stats.queue_size))
+            training, evaluation = find_normmethod(self.training_env), find_normmethod(self.eval_env)
+            queues.append((training.stats.queue_size, evaluation.stats.queue_size))
             return super()._on_step()
 
     monkeypatch.setattr(rl_zoo3.exp_manager, "EvalCallback", Recording)
