@@ -30,9 +30,10 @@ import json
 import os
 import secrets
 import shutil
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -175,10 +176,6 @@ def open_checkpoint(out: Path) -> Checkpoint:
 
     :raises CheckpointError: one line naming the damaged or disagreeing file.
     """
-    import pickle
-
-    from stable_baselines3.common.save_util import load_from_pkl, load_from_zip_file
-
     out = Path(out)
     link = out / CURRENT
     if os.path.lexists(link) and not link.is_symlink():
@@ -212,24 +209,7 @@ def open_checkpoint(out: Path) -> Checkpoint:
         raise CheckpointError(f"{folder / MANIFEST}: a checkpoint of another run ({saved_run}), not of this "
                               f"folder's config.json ({this_run})")
 
-    def agree(name: str, what: str, got: Any, want: Any) -> None:
-        if got != want:
-            raise CheckpointError(f"{folder / name}: {what} {got}, but {MANIFEST} says {want}")
-
-    try:
-        data, _, _ = load_from_zip_file(folder / MODEL, load_data=True, device="cpu")
-        agree(MODEL, "step", int(data["num_timesteps"]), step)
-        state = pickle.loads((folder / STATE).read_bytes())
-        agree(STATE, "step", int(state["num_timesteps"]), step)
-        buffer = load_from_pkl(folder / BUFFER)
-        agree(BUFFER, "transitions", int(buffer.size()), min(step, int(buffer.buffer_size)))
-        agree(BUFFER, "transitions", int(buffer.size()), int(manifest.get("buffer_size", buffer.size())))
-        with np.load(folder / EVALUATIONS) as npz:
-            timesteps = tuple(int(t) for t in npz["timesteps"])
-    except CheckpointError:
-        raise
-    except Exception as err:  # a file that hashes right but does not load: written by another version
-        raise CheckpointError(f"{folder}: a file does not load ({type(err).__name__}: {err})") from None
+    timesteps = _loaded_files_agree(folder, manifest, step)
     if any(t > step for t in timesteps):
         raise CheckpointError(f"{folder / EVALUATIONS}: evaluations after the checkpoint's step {step}")
     from sb3_prodvi.experiments.run.log import EVALUATIONS_LOG, read_evaluations
@@ -242,6 +222,35 @@ def open_checkpoint(out: Path) -> Checkpoint:
         raise CheckpointError(f"{out / EVALUATIONS_LOG}: evaluations at steps {list(logged)} up to step {step}, "
                               f"but the checkpoint's history has {list(timesteps)}")
     return Checkpoint(out=out, folder=folder, step=step, eval_timesteps=timesteps)
+
+
+def _loaded_files_agree(folder: Path, manifest: dict[str, Any], step: int) -> tuple[int, ...]:
+    """Load model data, state, buffer and evaluations of a checkpoint folder whose hashes matched;
+    check they agree with the manifest's ``step``; return the evaluation timesteps."""
+    import pickle
+
+    from stable_baselines3.common.save_util import load_from_pkl, load_from_zip_file
+
+    def agree(name: str, what: str, got: Any, want: Any) -> None:
+        if got != want:
+            raise CheckpointError(f"{folder / name}: {what} {got}, but {MANIFEST} says {want}")
+
+    try:
+        data, _, _ = load_from_zip_file(folder / MODEL, load_data=True, device="cpu")
+        if data is None:
+            raise CheckpointError(f"{folder / MODEL}: holds no model data")
+        agree(MODEL, "step", int(data["num_timesteps"]), step)
+        state = pickle.loads((folder / STATE).read_bytes())
+        agree(STATE, "step", int(state["num_timesteps"]), step)
+        buffer = load_from_pkl(folder / BUFFER)
+        agree(BUFFER, "transitions", int(buffer.size()), min(step, int(buffer.buffer_size)))
+        agree(BUFFER, "transitions", int(buffer.size()), int(manifest.get("buffer_size", buffer.size())))
+        with np.load(folder / EVALUATIONS) as npz:
+            return tuple(int(t) for t in npz["timesteps"])
+    except CheckpointError:
+        raise
+    except Exception as err:  # a file that hashes right but does not load: written by another version
+        raise CheckpointError(f"{folder}: a file does not load ({type(err).__name__}: {err})") from None
 
 
 def restore_run_state(checkpoint: Checkpoint, model: Any, eval_env: Any = None) -> bool:
@@ -359,7 +368,7 @@ def after_eval_callback(out: Path | None, env_id: str, algo: str, checkpoint: An
     (fsynced, renamed) and mark ``checkpoint`` (from :func:`checkpoint_at_rollout_start`) due."""
     import time
 
-    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 
     from sb3_prodvi.experiments.run.log import append_evaluation, evaluation_record
 
@@ -368,6 +377,8 @@ def after_eval_callback(out: Path | None, env_id: str, algo: str, checkpoint: An
 
         def _on_step(self) -> bool:
             parent = self.parent
+            if not isinstance(parent, EvalCallback):
+                raise TypeError(f"AfterEval is an EvalCallback's callback_after_eval, not {type(parent).__name__}'s")
             record = evaluation_record(self.num_timesteps, parent.evaluations_results[-1],
                                        parent.evaluations_length[-1], env_id, algo, time.time())
             score = "" if record["normalized"] is None else \
@@ -375,11 +386,12 @@ def after_eval_callback(out: Path | None, env_id: str, algo: str, checkpoint: An
             print(f"eval at step {self.num_timesteps}: return {record['mean']:.1f} +- {record['std']:.1f} over "
                   f"{len(record['returns'])} episodes{score}", flush=True)
             if out is not None:
-                scratch = Path(parent.log_path).parent
-                for name in (EVALUATIONS, "best_model.zip"):
-                    if (scratch / name).is_file():
-                        fsync_file(scratch / name)
-                        os.replace(scratch / name, out / name)
+                if parent.log_path is not None:  # without a log_path EvalCallback wrote no files to move
+                    scratch = Path(parent.log_path).parent
+                    for name in (EVALUATIONS, "best_model.zip"):
+                        if (scratch / name).is_file():
+                            fsync_file(scratch / name)
+                            os.replace(scratch / name, out / name)
                 fsync_dir(out)
                 append_evaluation(out, record)
             if checkpoint is not None:

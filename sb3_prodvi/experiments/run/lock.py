@@ -23,8 +23,8 @@ import os
 import socket
 import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Iterator
 
 from sb3_prodvi.hyperparams import PROTOCOL
 

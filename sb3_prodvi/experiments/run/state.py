@@ -99,7 +99,7 @@ def restore_vec_env(venv: Any, state: dict[str, Any] | None) -> bool:
     envs = layers[-1].envs
     if len(envs) != len(state["envs"]):
         raise ValueError(f"the saved env state has {len(state['envs'])} sub-envs, this env {len(envs)}")
-    for env, saved in zip(envs, state["envs"]):
+    for env, saved in zip(envs, state["envs"], strict=True):
         _restore_layers(_env_layers(env), saved, "env")
     return True
 
@@ -108,8 +108,8 @@ def _restore_layers(layers: list[Any], saved: list[tuple[list[str], dict[str, An
     def same(layer: Any, kinds: list[str]) -> bool:
         return type(layer).__name__ in kinds or kinds[0] in _kinds(layer)
 
-    if len(layers) != len(saved) or not all(same(x, kinds) for x, (kinds, _) in zip(layers, saved)):
+    if len(layers) != len(saved) or not all(same(x, kinds) for x, (kinds, _) in zip(layers, saved, strict=True)):
         raise ValueError(f"the saved {what} state is of a different wrapper stack: {[k[0] for k, _ in saved]} vs "
                          f"{[type(x).__name__ for x in layers]}")
-    for layer, (_, attrs) in zip(layers, saved):
+    for layer, (_, attrs) in zip(layers, saved, strict=True):
         layer.__dict__.update(attrs)

@@ -1,9 +1,10 @@
 """Every setting of a run checked before anything starts: one clear line per bad input.
 
-:func:`validate_config` is the one check of a :class:`~sb3_prodvi.experiments.run.train.TrainConfig`, shared by ``prodvi
-train`` (:func:`sb3_prodvi.experiments.run.train.run_training`) and ``prodvi sweep`` (:func:`sb3_prodvi.experiments.sweep.driver.plan`, before Ray starts
-or ``sweep.json`` is written). Messages name the command-line flag, which ``train`` and ``sweep``
-share. Import-light: no torch until a CUDA / MPS device is checked.
+:func:`validate_config` is the one check of a :class:`~sb3_prodvi.experiments.run.train.TrainConfig`,
+shared by ``prodvi train`` (:func:`sb3_prodvi.experiments.run.train.run_training`) and ``prodvi sweep``
+(:func:`sb3_prodvi.experiments.sweep.driver.plan`, before Ray starts or ``sweep.json`` is written).
+Messages name the command-line flag, which ``train`` and ``sweep`` share. Import-light: no torch
+until a CUDA / MPS device is checked.
 """
 
 from __future__ import annotations

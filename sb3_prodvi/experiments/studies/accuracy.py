@@ -38,7 +38,7 @@ from __future__ import annotations
 import hashlib
 import os
 from dataclasses import asdict, dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from scipy import stats
@@ -62,13 +62,14 @@ def collect_random_transitions(env_id: str, n: int, seed: int = 0) -> tuple[np.n
         raise ValueError(f"n must be >= 1, got {n}")
     env = make_env(env_id, n_envs=1, seed=seed, normalize=False)
     env.action_space.seed(seed)
-    obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
+    (obs_dim,), (act_dim,) = env.observation_space.shape or (), env.action_space.shape or ()  # flat Boxes (make_env)
     obs, act, nxt = np.empty((n, obs_dim)), np.empty((n, act_dim)), np.empty((n, obs_dim))
-    o = env.reset()
+    o = cast(np.ndarray, env.reset())
     try:
         for i in range(n):
             a = env.action_space.sample()[None]
             o2, _, done, infos = env.step(a)
+            o2 = cast(np.ndarray, o2)
             obs[i], act[i] = o[0], a[0]
             nxt[i] = infos[0]["terminal_observation"] if done[0] else o2[0]
             o = o2
@@ -145,8 +146,8 @@ class AccuracyRow:
 
 def _rows(env_id: str, name: str, pred: np.ndarray, ok: np.ndarray, nxt: np.ndarray, std: np.ndarray) -> AccuracyRow:
     errs = prediction_errors(pred[ok], nxt[ok], std)
-    return AccuracyRow(env_id, name, int(ok.sum()), int((~ok).sum()),
-                       *(_summary(errs[k]) for k in ("mse", "mape", "std_mse")))
+    mse, mape, std_mse = (_summary(errs[k]) for k in ("mse", "mape", "std_mse"))
+    return AccuracyRow(env_id, name, int(ok.sum()), int((~ok).sum()), mse, mape, std_mse)
 
 
 Transitions = tuple[np.ndarray, np.ndarray, np.ndarray]

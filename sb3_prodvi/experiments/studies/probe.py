@@ -21,7 +21,7 @@ Choices, where the paper is silent:
 * **Reported loss** at each checkpoint (0 = before training): ``train``, the paper's metric, the
   mean MSE over 10 fixed minibatches of the training split; ``heldout``, the MSE on the held-out
   split (up to 20k rows). Per metric and checkpoint: the mean over seeds with a 95% percentile
-  bootstrap CI over seeds, and the same for the paired difference prior − scratch.
+  bootstrap CI over seeds, and the same for the paired difference prior - scratch.
 """
 
 from __future__ import annotations
@@ -29,17 +29,21 @@ from __future__ import annotations
 import copy
 import time
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 import torch as th
 import torch.nn.functional as F
+from gymnasium import spaces
 from torch import nn
 
 from sb3_prodvi.hyperparams import NETWORK, NORM, PRODVI, PROTOCOL, STUDY
 
-__all__ = ["ProbeConfig", "ProbeResult", "replay_transitions", "normalise_transitions", "collect_replay",
-           "distilled_modules", "probe_networks", "train_predictor", "bootstrap_ci", "probe_study", "format_table"]
+if TYPE_CHECKING:
+    from sb3_prodvi.common.networks import ObservationDecoder, StateActionEncoder
+
+__all__ = ["ProbeConfig", "ProbeResult", "bootstrap_ci", "collect_replay", "distilled_modules", "format_table",
+           "normalise_transitions", "probe_networks", "probe_study", "replay_transitions", "train_predictor"]
 
 _STD_FLOOR = 1e-8
 _HELDOUT_ROWS = 20_000
@@ -96,8 +100,8 @@ def replay_transitions(buffer: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]
 
 def normalise_transitions(obs: np.ndarray, act: np.ndarray, next_obs: np.ndarray, clip: float = NORM.clip_obs
                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, list[float]]]:
-    """``clip((x - μ)/σ, ±clip)`` for inputs and targets, μ/σ over all of ``obs`` (the buffer's
-    observations); ``σ < 1e-8`` is taken as 1. Returns ``(õ, a, õ', {"mean", "std"})``, float32."""
+    """``clip((x - mean) / std, ±clip)`` for inputs and targets, mean and std over all of ``obs``
+    (the buffer's observations); ``std < 1e-8`` is taken as 1. Returns ``(õ, a, õ', {"mean", "std"})``, float32."""
     mean = obs.mean(axis=0, dtype=np.float64)
     std = obs.std(axis=0, dtype=np.float64)
     std = np.where(std < _STD_FLOOR, 1.0, std)
@@ -143,7 +147,7 @@ def load_replay(path: str) -> Any:
 
 def distilled_modules(prior: Any, action_bounds: tuple[np.ndarray, np.ndarray], config: ProbeConfig, seed: int,
                       cache_dir: str | None = None, use_cache: bool = True, progress: bool = False
-                      ) -> tuple[nn.Module, nn.Module, dict[str, Any]]:
+                      ) -> tuple[StateActionEncoder, ObservationDecoder, dict[str, Any]]:
     """The pre-shrink encoder + decoder distilled from ``prior`` by
     :func:`~sb3_prodvi.distill.pretrain.pretrained_modules`, the cache-or-train step of
     ``pretrain_from_prior`` (a model of these widths on an env with ``action_bounds`` shares the
@@ -174,16 +178,23 @@ def _scratch_seed(seed: int) -> int:
     return int(np.random.SeedSequence([seed, 2]).generate_state(1)[0])
 
 
-def probe_networks(encoder: nn.Module, decoder: nn.Module, seed: int) -> tuple[Predictor, Predictor]:
+def _linear(layer: nn.Module) -> nn.Linear:
+    """``layer``, which must be an ``nn.Linear`` (first and last layers of the encoder and decoder)."""
+    if not isinstance(layer, nn.Linear):
+        raise TypeError(f"expected an nn.Linear first/last layer, got {type(layer).__name__}")
+    return layer
+
+
+def probe_networks(encoder: StateActionEncoder, decoder: ObservationDecoder, seed: int) -> tuple[Predictor, Predictor]:
     """``(prior arm, scratch arm)`` from a distilled pair; the inputs are not modified.
 
     Scratch: a fresh init of the same architecture (seed derived from ``seed``). Prior arm: copies
     of the distilled encoder and decoder whose last decoder layer is the scratch one's."""
     from sb3_prodvi.distill.pretrain import fresh_modules
 
-    obs_act = encoder.net[0].in_features
-    obs_dim = decoder.net[-1].out_features
-    hidden, z = decoder.net[0].out_features, decoder.net[0].in_features
+    first, dec_first, dec_last = _linear(encoder.net[0]), _linear(decoder.net[0]), _linear(decoder.net[-1])
+    obs_act, obs_dim = first.in_features, dec_last.out_features
+    hidden, z = dec_first.out_features, dec_first.in_features
     s_enc, s_dec = fresh_modules(obs_dim, obs_act - obs_dim, hidden, z, _scratch_seed(seed))
     p_enc, p_dec = copy.deepcopy(encoder).cpu(), copy.deepcopy(decoder).cpu()
     p_dec.net[-1].load_state_dict(s_dec.net[-1].state_dict())
@@ -228,7 +239,8 @@ def train_predictor(net: Predictor, train: tuple[np.ndarray, ...], heldout: tupl
     return curve
 
 
-def bootstrap_ci(x: np.ndarray, reps: int = STUDY.probe_bootstrap_reps, confidence: float = 0.95, seed: int = 0) -> tuple[float, float, float]:
+def bootstrap_ci(x: np.ndarray, reps: int = STUDY.probe_bootstrap_reps, confidence: float = 0.95,
+                 seed: int = 0) -> tuple[float, float, float]:
     """``(mean, lo, hi)``: the mean of ``x`` and its percentile bootstrap CI (resampling entries)."""
     x = np.asarray(x, np.float64)
     rng = np.random.default_rng(seed)
@@ -270,7 +282,8 @@ def _aggregate(runs: list[dict[str, Any]], points: list[int]) -> dict[str, Any]:
 
 
 def probe_study(env_id: str, k: int = 1, seeds: tuple[int, ...] = PROTOCOL.seeds, config: ProbeConfig = ProbeConfig(),
-                replay_steps: int = STUDY.probe_replay_steps, learning_starts: int | None = None, replay_path: str | None = None,
+                replay_steps: int = STUDY.probe_replay_steps, learning_starts: int | None = None,
+                replay_path: str | None = None,
                 save_replay: str | None = None, agent_seed: int | None = None, agent_train_freq: int = 1,
                 prior_root: str | None = None,
                 cache_dir: str | None = None, use_cache: bool = True, progress: bool = False,
@@ -290,12 +303,14 @@ def probe_study(env_id: str, k: int = 1, seeds: tuple[int, ...] = PROTOCOL.seeds
         raise ValueError("the probe needs at least one seed")
     prior = load_prior(env_id, k=k, root=prior_root)
     probe_env = make_env(env_id, normalize=False)
-    bounds = (probe_env.action_space.low, probe_env.action_space.high)
+    action_space = cast(spaces.Box, probe_env.action_space)  # make_env refuses any other action space
+    bounds = (action_space.low, action_space.high)
     probe_env.close()
     started = time.perf_counter()
     agent_seed = seeds[0] if agent_seed is None else agent_seed
     if replay_path:
-        buffer, source = load_replay(replay_path), {"replay_path": str(replay_path)}
+        source: dict[str, Any] = {"replay_path": str(replay_path)}
+        buffer = load_replay(replay_path)
     else:
         log(f"[probe] Deep-TD3 on {env_id}: {replay_steps} steps (seed {agent_seed})")
         buffer = collect_replay(env_id, replay_steps, agent_seed, learning_starts, save_replay, progress,
@@ -307,7 +322,7 @@ def probe_study(env_id: str, k: int = 1, seeds: tuple[int, ...] = PROTOCOL.seeds
         raise ValueError(f"replay dims (obs {obs.shape[1]}, act {act.shape[1]}) differ from prior #{k} of {env_id} "
                          f"(obs {prior.obs_dim}, act {prior.act_dim})")
     split = np.random.default_rng(np.random.SeedSequence([agent_seed, 5])).permutation(len(obs))
-    n_held = max(1, int(round(config.holdout_fraction * len(obs))))
+    n_held = max(1, round(config.holdout_fraction * len(obs)))
     held, train = split[:n_held], split[n_held:]
     data = {**source, "n_transitions": len(obs), "n_train": len(train), "n_heldout": n_held,
             "replay_seconds": time.perf_counter() - started, "obs_mean": stats["mean"], "obs_std": stats["std"],
@@ -319,7 +334,7 @@ def probe_study(env_id: str, k: int = 1, seeds: tuple[int, ...] = PROTOCOL.seeds
         encoder, decoder, report = distilled_modules(prior, bounds, config, seed, cache_dir, use_cache, progress)
         t1 = time.perf_counter()
         prior_net, scratch_net = probe_networks(encoder, decoder, seed)
-        run = {"seed": seed, "distill": {k_: report.get(k_) for k_ in ("n_used", "n_failed", "final_loss",
+        run: dict[str, Any] = {"seed": seed, "distill": {k_: report.get(k_) for k_ in ("n_used", "n_failed", "final_loss",
                                                                        "cache_hit", "cache_path", "seconds")},
                "distill_seconds": t1 - t0}
         for name, net in (("prior", prior_net), ("scratch", scratch_net)):
@@ -341,7 +356,7 @@ def format_table(result: ProbeResult) -> str:
     """Markdown: per metric and checkpoint, mean [95% CI] over seeds of both arms and of the
     paired difference, then the per-seed losses after the last update."""
     lines = [f"### {result.env_id}, prior #{result.k}, seeds {', '.join(map(str, result.seeds))}", "",
-             "| loss | updates | from scratch | dynamics prior | prior − scratch | prior lower in |",
+             "| loss | updates | from scratch | dynamics prior | prior - scratch | prior lower in |",
              "|---|---|---|---|---|---|"]
     names = {"train": "train (10 minibatches)", "heldout": "held-out split"}
     for metric, rows in result.aggregate.items():
