@@ -9,7 +9,7 @@ build:
     # torch from PyPI is the CUDA build (several GB); the docs need only the CPU wheel,
     # installed first so that `pip install .[docs]` keeps it.
     pre_install:
-      - pip install torch --index-url https://download.pytorch.org/whl/cpu
+      - python -m pip install torch --index-url https://download.pytorch.org/whl/cpu
 
 sphinx:
   configuration: docs/conf.py
