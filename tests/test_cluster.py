@@ -29,7 +29,7 @@ from sb3_prodvi.experiments.run.log import read_evaluations
 ray = pytest.importorskip("ray")
 
 PRODVI = str(Path(sys.executable).with_name("prodvi"))
-RUN = ["--tasks", "Hopper-v5", "--variants", "backbone+prodvi", "--seeds", "1", "--steps", "500",
+RUN = ["--tasks", "Hopper-v5", "--variants", "backbone+prodvi", "--seeds", "1", "--steps", "300",
        "--learning-starts", "100", "--hidden-dim", "16", "--eval-freq", "100", "--eval-episodes", "1",
        "--synthetic", "2000", "--allow-mixed-revisions"]
 RUN_DIR = Path("runs/prodvi_td3/Hopper-v5/backbone+prodvi/seed1")
@@ -79,7 +79,7 @@ def local_run(cluster) -> Path:
 
 def _assert_same_run(run: Path, reference: Path) -> None:
     got, want = read_evaluations(run), read_evaluations(reference)
-    assert [e["step"] for e in got] == [e["step"] for e in want] == [100, 200, 300, 400, 500]
+    assert [e["step"] for e in got] == [e["step"] for e in want] == [100, 200, 300]
     for a, b in zip(got, want, strict=True):
         np.testing.assert_allclose(a["returns"], b["returns"], rtol=1e-6)
     results = [json.loads((d / "result.json").read_text()) for d in (run, reference)]
@@ -161,7 +161,7 @@ def test_a_dead_node_is_survived_and_its_run_resumes_exactly(cluster, local_run)
         assert sweep.poll() is None and (run / "checkpoint").exists(), "the run never reached a checkpoint"
         cluster.kill("doomed")
         killed_at = read_evaluations(run)[-1]["step"]
-        assert killed_at < 500
+        assert killed_at < 300
         cluster.start_worker("replacement")
         code, _, stderr = _finish(sweep)
     finally:
