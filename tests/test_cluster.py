@@ -33,6 +33,9 @@ RUN = ["--tasks", "Hopper-v5", "--variants", "backbone+prodvi", "--seeds", "1", 
        "--learning-starts", "100", "--hidden-dim", "16", "--eval-freq", "100", "--eval-episodes", "1",
        "--synthetic", "2000", "--allow-mixed-revisions"]
 RUN_DIR = Path("runs/prodvi_td3/Hopper-v5/backbone+prodvi/seed1")
+# node start-ups and whole sweeps (the first test also starts the head and runs the local reference):
+# minutes each on a loaded 2-core machine, beyond the suite's default 600 s
+CLUSTER_TIMEOUT = pytest.mark.timeout(2400)
 
 
 @pytest.fixture(scope="module")
@@ -86,6 +89,7 @@ def _assert_same_run(run: Path, reference: Path) -> None:
     assert results[0]["final_return"] == pytest.approx(results[1]["final_return"], rel=1e-6)
 
 
+@CLUSTER_TIMEOUT
 def test_a_sweep_on_a_node_without_the_drivers_disk_brings_every_run_back(cluster, local_run):
     root = cluster.root
     cluster.start_worker("blind", hide=(root / "sweeps", root / "cache", root / "scratch"))
@@ -121,6 +125,7 @@ def test_a_sweep_on_a_node_without_the_drivers_disk_brings_every_run_back(cluste
         cluster.kill("blind")
 
 
+@CLUSTER_TIMEOUT
 def test_the_nodes_run_the_code_the_driver_ships(cluster, monkeypatch):
     """A node imports sb3_prodvi from the copy the driver uploads, and names it by the driver's revision."""
     from sb3_prodvi.experiments.sweep.cluster import connect
@@ -147,6 +152,7 @@ def test_the_nodes_run_the_code_the_driver_ships(cluster, monkeypatch):
     assert revision == "f" * 40
 
 
+@CLUSTER_TIMEOUT
 def test_a_dead_node_is_survived_and_its_run_resumes_exactly(cluster, local_run):
     """Shared disk: the node is killed after the run's first checkpoint, another joins, Ray retries the
     task there, the run resumes at that checkpoint and ends as the uninterrupted run."""
@@ -189,11 +195,13 @@ def _sweep_error(cluster: Cluster, out: Path, address: str, env: dict) -> str:
     return _one_line_error(proc)
 
 
+@CLUSTER_TIMEOUT
 def test_an_address_where_nothing_listens_is_one_line(cluster, tmp_path):
     line = _sweep_error(cluster, tmp_path / "s", f"127.0.0.1:{free_port()}", cluster.env)
     assert "nothing answers" in line and "ray start --head" in line, line
 
 
+@CLUSTER_TIMEOUT
 def test_a_wrong_or_missing_token_is_one_line_saying_where_the_token_goes(cluster, tmp_path):
     wrong = {**cluster.env, "RAY_AUTH_TOKEN": "0" * 64}
     line = _sweep_error(cluster, tmp_path / "a", cluster.address, wrong)
