@@ -41,6 +41,7 @@ from typing import Any, ClassVar
 import numpy as np
 from gymnasium import spaces
 
+from sb3_prodvi.common.buffers import LAPReplayBuffer
 from sb3_prodvi.common.spaces import float32_space
 from sb3_prodvi.hyperparams import settings_changes
 
@@ -218,6 +219,12 @@ class FlexibleLoadMixin(LoadHooks):
         buffer_kwargs = _saved_value(data, "replay_buffer_kwargs", custom_objects)
         if isinstance(buffer_kwargs, dict) and "alpha" in buffer_kwargs:  # saved before LAP's alpha was renamed
             buffer_kwargs = {("priority_exponent" if k == "alpha" else k): v for k, v in buffer_kwargs.items()}
+            custom_objects = {**(custom_objects or {}), "replay_buffer_kwargs": buffer_kwargs}
+        other_buffer = kwargs.get("replay_buffer_class")
+        if isinstance(buffer_kwargs, dict) and other_buffer is not None and "replay_buffer_kwargs" not in kwargs \
+                and not (isinstance(other_buffer, type) and issubclass(other_buffer, LAPReplayBuffer)):
+            # another buffer class given to load: LAP's own settings, saved with the model, are not its keywords
+            buffer_kwargs = {k: v for k, v in buffer_kwargs.items() if k not in ("priority_exponent", "min_priority")}
             custom_objects = {**(custom_objects or {}), "replay_buffer_kwargs": buffer_kwargs}
         with warnings.catch_warnings():
             for message in cls.quiet_load_warnings:
