@@ -311,7 +311,7 @@ def test_report_markdown_holds_the_tables(report):
     assert "| env steps | metric | backbone | backbone+prodvi | deep |" in text
     assert "| 5k | Mean | 0.000 [0.000, 0.000] | 0.450 [" in text  # 0.25 of 20k: all backbone runs at 0
     assert "| 10k | Mean | 0.050 [0.050, 0.050] |" in text
-    assert "|  | tasks × runs | 2 × 2 | 2 × 1 | – |" in text  # deep: one task of two
+    assert "|  | tasks x runs | 2 x 2 | 2 x 1 | - |" in text  # deep: one task of two
     assert "**Per task at 20k**" in text and "] †" not in text  # no run counts at a budget it never got to
     assert "fractions 0.25, 0.5, 1 of each run's planned steps" in text
     assert "| `gym/walker/prodvi/s99` | `Walker2d-v5` | backbone+prodvi | 99 | 10000 | 20000 |" in text

@@ -236,15 +236,15 @@ def test_the_report_values_at_250k(report):
 
 def test_the_report_markdown_and_plot_hold_the_paired_statistics(report):
     text, data, out = report
-    assert "**Paired at 0.25M**: raw episode return" in text and "the last 10 evaluations (0.205M–0.25M)" in text
-    assert "| `Hopper-v5` | backbone+prodvi − backbone | 3 | +500 [+500, +500] | +500 [+500, +500] | +100 [+100, +100] " \
+    assert "**Paired at 0.25M**: raw episode return" in text and "the last 10 evaluations (0.205M-0.25M)" in text
+    assert "| `Hopper-v5` | backbone+prodvi - backbone | 3 | +500 [+500, +500] | +500 [+500, +500] | +100 [+100, +100] " \
            "| 1.00 [1.00, 1.00] |" in text
     rows = [line for line in text.splitlines() if line.startswith("| `Hopper-v5` | backbone | 3 | ")]
     assert len(rows) == 1 and rows[0].startswith("| `Hopper-v5` | backbone | 3 | 350 [")  # 250, 350, 450 at 250k
     assert " | 328 [" in rows[0] and " | 228 [" in rows[0]  # window means 227.5 + 100 i; AUCs 127.5 + 100 i
     # 100k: differences 0, 0, 0, 7: a resample's mean is 7k/4 with k ~ Binomial(4, 1/4); P(k >= 3) = 5.1% > 2.5%,
     # P(k = 4) = 0.4%: the upper end is 5.25
-    assert "| `Hopper-v5` | backbone+prodvi − backbone | 4 | +2 [+0, +5] |" in text
+    assert "| `Hopper-v5` | backbone+prodvi - backbone | 4 | +2 [+0, +5] |" in text
     assert f"decision rule declared in `{paired.PLAN}`" in text
     assert "- `Hopper-v5`, backbone+prodvi vs backbone (paper 2883 vs 1550, gap 1333): **counts against the gain**" in text
     assert "- `Hopper-v5`, noaux+prodvi vs noaux (paper 2372 vs 1193, gap 1179): **reproduces the gain**" in text

@@ -32,14 +32,14 @@ def _row(cells: list[str]) -> str:
 
 def _aggregate_table(sec: dict[str, Any], fmt: str) -> list[str]:
     """Rows: per budget, the mean, the IQM and the tasks x runs behind them; columns: variants."""
-    lines = ["**Mean and IQM** over runs × tasks, 95% stratified bootstrap CI", "",
+    lines = ["**Mean and IQM** over runs x tasks, 95% stratified bootstrap CI", "",
              _row(["env steps", "metric", *sec["variants"]]), _row(["---"] * (len(sec["variants"]) + 2))]
     for t in sec["budgets"]:
         aggs = [t["aggregate"].get(v) for v in sec["variants"]]
         for i, metric in enumerate(("mean", "iqm")):
             lines.append(_row([t["label"] if i == 0 else "", _METRIC[metric],
-                               *(_cell(a[metric], fmt, a["short"]) if a else "–" for a in aggs)]))
-        lines.append(_row(["", "tasks × runs", *(f"{len(a['tasks'])} × {a['runs_per_task']}" if a else "–"
+                               *(_cell(a[metric], fmt, a["short"]) if a else "-" for a in aggs)]))
+        lines.append(_row(["", "tasks x runs", *(f"{len(a['tasks'])} x {a['runs_per_task']}" if a else "-"
                                                 for a in aggs)]))
     return [*lines, ""]
 
@@ -71,7 +71,7 @@ def _paired(t: dict[str, Any]) -> list[str]:
         return []
     e0 = entries[0]
     span = (e0["window_mean"] or {}).get("span")
-    span_text = f" ({format_steps(span[0])}–{format_steps(span[1])})" if span and all(
+    span_text = f" ({format_steps(span[0])}-{format_steps(span[1])})" if span and all(
         (e["window_mean"] or {}).get("span") == span for e in entries) else ""
     lines = [f"**Paired at {t['label']}**: raw episode return, mean over the paired seeds with 95% bootstrap CI; "
              f"window: the last {e0['window']} evaluations{span_text}", "",
@@ -80,16 +80,16 @@ def _paired(t: dict[str, Any]) -> list[str]:
         for side, name in (("base", e["base"]), ("variant", e["variant"])):
             w = e["window_mean"]
             lines.append(_row([f"`{e['task']}`", name, str(e["n_pairs"]), _cell(e["at_budget"][f"{side}_mean"], ".0f", False),
-                               _cell(w[f"{side}_mean"], ".0f", False) if w else "–",
+                               _cell(w[f"{side}_mean"], ".0f", False) if w else "-",
                                _cell(e["auc"][f"{side}_mean"], ".0f", False)]))
-    lines += ["", _row(["task", "variant − base", "pairs", "Δ at the budget", "Δ final-window mean", "Δ AUC",
+    lines += ["", _row(["task", "variant - base", "pairs", "Δ at the budget", "Δ final-window mean", "Δ AUC",
                         "P(variant > base), window means"]), _row(["---"] * 7)]
     for e in entries:
         w = e["window_mean"]
-        lines.append(_row([f"`{e['task']}`", f"{e['variant']} − {e['base']}", str(e["n_pairs"]),
+        lines.append(_row([f"`{e['task']}`", f"{e['variant']} - {e['base']}", str(e["n_pairs"]),
                            _cell(e["at_budget"]["diff_mean"], "+.0f", False), _cell(w["diff_mean"], "+.0f", False) if w
-                           else "–", _cell(e["auc"]["diff_mean"], "+.0f", False),
-                           _cell(e["p_improvement"], ".2f", False) if w else "–"]))
+                           else "-", _cell(e["auc"]["diff_mean"], "+.0f", False),
+                           _cell(e["p_improvement"], ".2f", False) if w else "-"]))
     lines.append("")
     verdicts = [e for e in entries if e["verdict"]]
     if verdicts:
@@ -117,7 +117,7 @@ def _section(sec: dict[str, Any]) -> list[str]:
         for task in sec["tasks"]:
             row = t["per_task"].get(task, {})
             lines.append(_row([f"`{task}`", *(f"{_cell(row[v]['mean'], fmt, row[v]['short'])} ({row[v]['n']})"
-                                              if v in row else "–" for v in sec["variants"])]))
+                                              if v in row else "-" for v in sec["variants"])]))
         lines.append("")
         lines += _beside_paper(sec, t)
         lines += _paired(t)
@@ -142,16 +142,16 @@ def format_markdown(report: dict[str, Any]) -> str:
         "mean over that evaluation's episodes. Gym tasks: Deep-TD3-normalised (TD3 tables) or Deep-SAC-normalised "
         "(SAC tables), `(x - random) / (deep - random)`; DMC and other envs: raw returns.",
         f"- {report['confidence']:.0%} CIs: {report['method']}, {report['reps']} replications, seed {report['seed']}. "
-        f"Mean and IQM (25% trimmed mean) over all runs × tasks of a variant.",
+        f"Mean and IQM (25% trimmed mean) over all runs x tasks of a variant.",
         "- When a variant's tasks have different numbers of runs, the aggregate uses the common minimum "
         "(lowest seeds); a variant with no scored run on some task of its section has no aggregate at that "
-        "budget (–); the section notes say where.",
+        "budget (-); the section notes say where.",
         "- A run that never got to a budget (a partial run, without a `result.json` for its planned steps, whose "
         f"last evaluation is before it, or a run planned for fewer steps) {short}; the section notes name it.",
         f"- Paired statistics (where a variant `X+prodvi…` and `X` ran the same seeds), in raw episode return, as "
         f"declared in `{PLAN}`: per seed the score at the budget, the final-window mean (the last "
         f"{report.get('window', 10)} evaluations at or before the budget, `--window`) and the AUC (the mean of every "
-        "evaluation up to the budget); Δ: variant − base on the same seed, the mean over pairs with a "
+        "evaluation up to the budget); Δ: variant - base on the same seed, the mean over pairs with a "
         "percentile bootstrap CI resampling pairs; P(improvement): rliable's probability of improvement on the "
         "final-window means with its bootstrap CI. Only runs that got to the budget pair.",
         "",
@@ -191,4 +191,4 @@ def _versions(summary: dict | None) -> list[str]:
     names = sorted({name for s in sets for name in s["versions"]})
     header = ["package", *(f"set {i + 1} ({s['runs']} run{'s' * (s['runs'] != 1)})" for i, s in enumerate(sets))]
     return ["## Package versions", "", what, "", _row(header), _row(["---"] * len(header)),
-            *(_row([f"`{n}`", *(s["versions"].get(n, "–") for s in sets)]) for n in names), ""]
+            *(_row([f"`{n}`", *(s["versions"].get(n, "-") for s in sets)]) for n in names), ""]
