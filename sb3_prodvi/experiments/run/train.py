@@ -81,6 +81,15 @@ def upgrade_config(saved: dict[str, Any]) -> dict[str, Any]:
     return upgraded
 
 
+def train_config(saved: dict[str, Any]) -> TrainConfig:
+    """The :class:`TrainConfig` of a saved config (``config.json``'s content or a sweep's ``asdict``): older
+    names upgraded (:func:`upgrade_config`); its ``settings`` record is not a field (a resume checks it
+    against the run folder's own ``config.json``: :func:`check_recorded_settings`)."""
+    fields = upgrade_config(saved)
+    fields.pop("settings", None)
+    return TrainConfig(**fields)
+
+
 def read_config(out: Path) -> dict[str, Any]:
     """The saved ``out/config.json`` of a run (a dict of :class:`TrainConfig` fields, older
     revisions' names upgraded by :func:`upgrade_config`, and ``settings``: the

@@ -28,7 +28,7 @@ from typing import Any
 
 from sb3_prodvi.experiments.run.lock import beat_file, heartbeat, is_running, run_lock
 from sb3_prodvi.experiments.run.storage import is_url
-from sb3_prodvi.experiments.run.train import TrainConfig, upgrade_config
+from sb3_prodvi.experiments.run.train import TrainConfig, train_config
 from sb3_prodvi.experiments.sweep.errors import SweepRunsFailed
 from sb3_prodvi.experiments.sweep.grid import PRESETS, TASK_SETS, RunSpec, parse_variant, plan, run_status, unextendable_steps
 from sb3_prodvi.experiments.sweep.record import (
@@ -161,7 +161,7 @@ def run_one(config: dict[str, Any], threads: int, restart_unextendable: bool = F
 
     check_node(expect)
     torch.set_num_threads(threads)
-    cfg = TrainConfig(**upgrade_config(config))
+    cfg = train_config(config)
     if is_url(cfg.out):  # a lease instead of the lock, scratch instead of the folder
         from sb3_prodvi.experiments.sweep.storage_runs import run_one_in_storage
 
@@ -198,7 +198,7 @@ def _distill_one(config: dict[str, Any], threads: int, expect: dict[str, Any] | 
 
     check_node(expect)
     torch.set_num_threads(threads)
-    cfg = TrainConfig(**upgrade_config(config))
+    cfg = train_config(config)
     env = make_env(cfg.env_id, seed=cfg.seed)
     try:
         with contextlib.ExitStack() as stack:
