@@ -143,6 +143,17 @@ class SandboxSettings:
     max_failure_rate: float = 0.01  # a batch with more failed rows than this rejects the prior
     check_n: int = 10_000  # random transitions of `prodvi check` and of a repair round's check
     probe_size: int = 32  # rows of the first call that decides batched vs per-sample mode
+    # a chunk (one worker request) fills this much shared memory per slot: Hopper reaches the row cap
+    # below, Humanoid ~2.9k rows; large enough that a batched prior's per-call overhead vanishes
+    chunk_bytes: int = 16 << 20
+    max_chunk_rows: int = 65_536  # rows per chunk whatever the dims (a tiny env would get millions)
+    min_sample_chunk_rows: int = 16  # smallest per-sample chunk: several chunks per worker balance the load
+    # one protocol frame either way: the init message carries the program source (max_source_chars)
+    # and an answer at most max_request_errors short messages; a worker sending more is broken or hostile
+    max_message_bytes: int = 4 << 20
+    max_request_errors: int = 5  # [row, message] pairs a worker reports per request (the rest are counted)
+    max_kept_errors: int = 10  # worker error lines a batch's EvalResult keeps for the rejection report
+    max_report_dims: int = 24  # per-dimension rows of the check report shown to the model (a prompt's length)
     static_gate: bool = True
     in_process_guards: bool = True
     privilege_drop: bool = True
@@ -157,6 +168,24 @@ class SandboxSettings:
         _require(self.memory_mb >= 64, f"memory_mb must be >= 64, got {self.memory_mb}")
         _require(0.0 <= self.max_failure_rate < 1.0, f"max_failure_rate must be in [0, 1), got {self.max_failure_rate}")
         _require(self.check_n >= 1 and self.probe_size >= 1, "check_n and probe_size must be >= 1")
+        _require(self.chunk_bytes >= 1 and self.max_chunk_rows >= 1 and self.min_sample_chunk_rows >= 1,
+                 "chunk_bytes, max_chunk_rows and min_sample_chunk_rows must be >= 1")
+        _require(self.max_message_bytes >= 1 << 16, f"max_message_bytes must be >= 65536, got {self.max_message_bytes}")
+        _require(self.max_request_errors >= 1 and self.max_kept_errors >= 1 and self.max_report_dims >= 1,
+                 "max_request_errors, max_kept_errors and max_report_dims must be >= 1")
+
+
+@dataclass(frozen=True)
+class SyntheticDataSettings:
+    """Memory of the synthetic transitions of a distillation (:mod:`sb3_prodvi.distill.synthetic`).
+
+    Not recorded with a model: a distillation's settings are in its config (``DistillConfig.chunk_bytes``,
+    ``max_ram_bytes`` default to these), and its result lives in the model's weights.
+    """
+
+    block_bytes: int = 64 << 20  # float64 inputs + outputs of one block sent through the sandbox
+    max_block_rows: int = 262_144  # rows per block whatever the dims (a small env would get millions)
+    max_ram_bytes: int = 512 << 20  # float32 targets kept in RAM between epochs; beyond it they are recomputed
 
 
 @dataclass(frozen=True)
@@ -199,6 +228,7 @@ class StudySettings:
     probe_n_synthetic: int = 200_000  # synthetic transitions of the probe's distillation
     probe_replay_steps: int = 20_000  # env steps of the Deep-TD3 agent whose replay data the probe fits
     probe_bootstrap_reps: int = 10_000  # percentile bootstrap of the probe's per-seed differences
+    probe_heldout_rows: int = 20_000  # held-out rows scored per predictor: enough for a stable MSE, cheap to score
 
 
 @dataclass(frozen=True)
@@ -217,6 +247,7 @@ class SweepSettings:
     """``prodvi sweep`` on a Ray cluster."""
 
     max_retries: int = 3  # Ray reruns a run whose node died this often; it resumes from its last checkpoint
+    connect_timeout_s: float = 10.0  # the TCP probe of a cluster address before Ray is asked to join it
 
     def __post_init__(self) -> None:
         _require(self.max_retries >= 0, f"max_retries must be >= 0, got {self.max_retries}")
@@ -232,6 +263,9 @@ class RuntimeSettings:
     # the old update as much as the new), while pretraining on a momentarily idle machine ran 1.5x
     # faster in wall clock at 1.3x the CPU. 1 is the robust choice, and a sweep runs a process per core.
     torch_threads: int = 1
+    # `prodvi train --hidden-dim` above this is refused at once (the paper's is 450); below it the
+    # network's estimated bytes are checked against this machine's memory (experiments/run/validate.py)
+    max_hidden_dim: int = 65536
 
 
 NETWORK = NetworkSettings()
@@ -242,6 +276,7 @@ LAP = LAPSettings()
 NORM = NormMethodSettings()
 PRODVI = ProDVISettings()
 SANDBOX = SandboxSettings()
+SYNTHETIC = SyntheticDataSettings()
 LLM = LLMClientSettings()
 PROTOCOL = RunProtocolSettings()
 STUDY = StudySettings()

@@ -10,8 +10,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from sb3_prodvi import hyperparams
-from sb3_prodvi.distill.synthetic import BLOCK_BYTES, MAX_RAM_BYTES
-from sb3_prodvi.hyperparams import PRODVI
+from sb3_prodvi.hyperparams import PRODVI, SYNTHETIC
 
 __all__ = ["DistillConfig"]
 
@@ -45,8 +44,8 @@ class DistillConfig:
     weight_decay: float = PRODVI.weight_decay
     seed: int = 0
     obs_clip: float | None = None
-    chunk_bytes: int = BLOCK_BYTES
-    max_ram_bytes: int = MAX_RAM_BYTES
+    chunk_bytes: int = SYNTHETIC.block_bytes
+    max_ram_bytes: int = SYNTHETIC.max_ram_bytes
 
     def __post_init__(self) -> None:
         for name, least in (("n_synthetic", 1), ("epochs", 1), ("batch_size", 1), ("seed", 0),

@@ -53,8 +53,8 @@ from sb3_prodvi.common.normalize import find_normmethod
 from sb3_prodvi.distill.cache import cache_key, default_cache_dir, load_cached, pretraining_fields, save_cached
 from sb3_prodvi.distill.config import DistillConfig
 from sb3_prodvi.distill.report import PretrainReport
-from sb3_prodvi.distill.synthetic import MAX_RAM_BYTES, SyntheticTransitions, scale_actions
-from sb3_prodvi.hyperparams import PRODVI, SANDBOX, SandboxSettings
+from sb3_prodvi.distill.synthetic import SyntheticTransitions, scale_actions
+from sb3_prodvi.hyperparams import PRODVI, SANDBOX, SYNTHETIC, SandboxSettings
 from sb3_prodvi.sandbox import PriorSandbox
 
 __all__ = ["DistillConfig", "PretrainReport", "apply_prior", "cache_key", "default_cache_dir", "distil_prior",
@@ -342,7 +342,7 @@ def pretrain_from_prior(
     model: Any, prior: Any, *, n_synthetic: int = PRODVI.n_synthetic, epochs: int = PRODVI.epochs,
     shrink_alpha: float = PRODVI.shrink_alpha, seed: int = 0, batch_size: int = PRODVI.batch_size,
     learning_rate: float = PRODVI.learning_rate, weight_decay: float = PRODVI.weight_decay,
-    max_ram_bytes: int = MAX_RAM_BYTES, sandbox: SandboxSettings = SANDBOX, n_workers: int | None = None,
+    max_ram_bytes: int = SYNTHETIC.max_ram_bytes, sandbox: SandboxSettings = SANDBOX, n_workers: int | None = None,
     cache_dir: str | os.PathLike | None = None, use_cache: bool = True, progress: bool = True,
     alpha: float | None = None,
 ) -> PretrainReport:

@@ -9,13 +9,14 @@ Memory is bounded whatever N and the observation size:
 
 * The dataset is a sequence of blocks (not the sandbox's "chunks": a block is handed to
   ``sandbox.evaluate``, which cuts it into 16 MiB requests) whose size is set in bytes: as many rows as make
-  ``block_bytes`` (default 64 MiB) of float64 inputs and outputs, at most ``MAX_BLOCK_ROWS``
+  ``block_bytes`` (default ``SYNTHETIC.block_bytes``, 64 MiB) of float64 inputs and outputs, at most
+  ``SYNTHETIC.max_block_rows``
   (Hopper: 262,144 rows; Humanoid, 348 dims: 11,766). A block's inputs are a pure function of
   ``(seed, block index)``. Each block is released before the next one is built, a block where
   every row succeeded is not copied, and normalisation works in place.
 * Pass 1 streams every block through the prior once and merges float64 statistics block by
   block (Chan et al.'s parallel variance).
-* When the float32 targets of the whole dataset fit in ``max_ram_bytes`` (default 512 MiB;
+* When the float32 targets of the whole dataset fit in ``max_ram_bytes`` (default ``SYNTHETIC.max_ram_bytes``, 512 MiB;
   Hopper's 7M rows are 0.31 GB) pass 1 keeps only those (raw targets relative to the first
   block's mean, so precision follows their spread, not their offset), normalised once at the
   end in place; the inputs are regenerated from their seed when a block is read, which costs
@@ -41,21 +42,18 @@ from typing import Any
 
 import numpy as np
 
-from sb3_prodvi.hyperparams import NORM
+from sb3_prodvi.hyperparams import NORM, SYNTHETIC
 from sb3_prodvi.sandbox.inputs import sample_inputs
 
-BLOCK_BYTES = 64 << 20  # float64 inputs + outputs of one block
-MAX_BLOCK_ROWS = 262_144
-MAX_RAM_BYTES = 512 << 20  # float32 targets kept between epochs
 STD_FLOOR = 1e-6  # a target dimension with a smaller std is constant: divide by 1 instead
 
-__all__ = ["BLOCK_BYTES", "MAX_BLOCK_ROWS", "MAX_RAM_BYTES", "STD_FLOOR", "SyntheticTransitions",
-           "TargetStatistics", "block_rows_for", "sample_inputs", "scale_actions", "synthetic_inputs"]
+__all__ = ["STD_FLOOR", "SyntheticTransitions", "TargetStatistics", "block_rows_for", "sample_inputs", "scale_actions",
+           "synthetic_inputs"]
 
 
-def block_rows_for(obs_dim: int, act_dim: int, block_bytes: int = BLOCK_BYTES) -> int:
-    """Rows of a block: its float64 inputs and outputs fill ``block_bytes`` (at most ``MAX_BLOCK_ROWS``)."""
-    return int(max(1, min(MAX_BLOCK_ROWS, int(block_bytes) // ((2 * int(obs_dim) + int(act_dim)) * 8))))
+def block_rows_for(obs_dim: int, act_dim: int, block_bytes: int = SYNTHETIC.block_bytes) -> int:
+    """Rows of a block: its float64 inputs and outputs fill ``block_bytes`` (at most ``SYNTHETIC.max_block_rows``)."""
+    return int(max(1, min(SYNTHETIC.max_block_rows, int(block_bytes) // ((2 * int(obs_dim) + int(act_dim)) * 8))))
 
 
 def synthetic_inputs(seed: int, index: int, n_rows: int, obs_dim: int, action_low: np.ndarray,
@@ -135,8 +133,8 @@ class SyntheticTransitions:
     """
 
     def __init__(self, sandbox: Any, n: int, seed: int, action_low: np.ndarray, action_high: np.ndarray,
-                 *, obs_clip: float = NORM.clip_obs, block_bytes: int = BLOCK_BYTES,
-                 block_rows: int | None = None, max_ram_bytes: int = MAX_RAM_BYTES) -> None:
+                 *, obs_clip: float = NORM.clip_obs, block_bytes: int = SYNTHETIC.block_bytes,
+                 block_rows: int | None = None, max_ram_bytes: int = SYNTHETIC.max_ram_bytes) -> None:
         if int(n) < 1:
             raise ValueError(f"the number of synthetic transitions must be positive, got {n}")
         if int(seed) < 0:

@@ -23,8 +23,6 @@ from sb3_prodvi.prior.store import Prior, load_prior
 from sb3_prodvi.sandbox.gate import GateResult, static_check
 from sb3_prodvi.sandbox.pool import PriorRejected, PriorSandbox, summarise_errors
 
-MAX_REPORT_DIMS = 24  # per-dimension rows of the check report shown to the model
-
 
 @dataclass
 class CheckReport:
@@ -174,8 +172,8 @@ def check_prior(prior_or_source, *, obs_dim: int | None = None, act_dim: int | N
     return report
 
 
-def _compact_report(text: str) -> str:
-    """The check report without the isolation line, the per-dimension table cut to a few rows."""
+def _compact_report(text: str, max_dims: int) -> str:
+    """The check report without the isolation line, the per-dimension table cut to ``max_dims`` rows."""
     out, in_table, rows = [], False, 0
     for line in text.splitlines():
         if line.startswith("isolation:"):
@@ -186,10 +184,10 @@ def _compact_report(text: str) -> str:
             in_table = False
         if in_table:
             rows += 1
-            if rows > MAX_REPORT_DIMS:
+            if rows > max_dims:
                 continue
-        elif rows > MAX_REPORT_DIMS:
-            out.append(f"  ... ({rows - MAX_REPORT_DIMS} more dimensions)")
+        elif rows > max_dims:
+            out.append(f"  ... ({rows - max_dims} more dimensions)")
             rows = 0
         out.append(line)
     return "\n".join(out)
@@ -200,7 +198,7 @@ def sandbox_check(source: str, obs_dim: int, act_dim: int, action_low, action_hi
     """The sandbox's verdict on ``source`` — what ``prodvi check`` runs (:func:`check_prior` on
     ``n`` random inputs, default ``settings.check_n``, under ``settings``' wall clock and limits).
 
-    The report drops the isolation line and shows at most ``MAX_REPORT_DIMS`` rows of
+    The report drops the isolation line and shows at most ``settings.max_report_dims`` rows of
     per-dimension outputs (it is shown to the model in a repair round).
     """
     report = check_prior(source, obs_dim=int(obs_dim), act_dim=int(act_dim), action_low=action_low,
@@ -212,7 +210,7 @@ def sandbox_check(source: str, obs_dim: int, act_dim: int, action_low, action_hi
         summary = "static gate: " + "; ".join(report.gate.reasons)
     else:
         summary = " ".join(line.strip() for line in (report.rejection or "rejected").splitlines() if line.strip())
-    return Verdict(bool(report.ok), _compact_report(report.format()).rstrip("\n"), summary[:400])
+    return Verdict(bool(report.ok), _compact_report(report.format(), settings.max_report_dims).rstrip("\n"), summary[:400])
 
 
 def sandbox_settings_from_args(args) -> SandboxSettings:

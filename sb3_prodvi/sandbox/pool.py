@@ -52,7 +52,6 @@ from sb3_prodvi.sandbox.process import (
     wait_ready_fds,
 )
 from sb3_prodvi.sandbox.results import (
-    MAX_KEPT_ERRORS,
     EvalResult,
     PriorRejected,
     failure_report,
@@ -62,16 +61,14 @@ from sb3_prodvi.sandbox.results import (
 
 __all__ = ["EvalResult", "PriorRejected", "PriorSandbox", "WorkerPool", "run_chunks", "summarise_errors"]
 
-CHUNK_BYTES = 16 << 20  # a chunk: shared memory per request slot; Hopper: the 65,536-row cap, Humanoid: 2.9k rows
-MAX_CHUNK_ROWS = 65_536
-_SAMPLE_CHUNK_ROWS = 16  # smallest per-sample chunk: several chunks per worker balance the load
 # batch results must equal per-sample ones up to floating-point reassociation
 _BATCH_RTOL, _BATCH_ATOL = 1e-7, 1e-9
 
 
-def chunk_capacity(obs_dim: int, act_dim: int) -> int:
-    """Rows in one chunk (one worker request): obs, act and next_obs in ``CHUNK_BYTES``."""
-    return int(max(1, min(MAX_CHUNK_ROWS, CHUNK_BYTES // ((2 * obs_dim + act_dim) * 8 + 1))))
+def chunk_capacity(obs_dim: int, act_dim: int, settings: SandboxSettings = SANDBOX) -> int:
+    """Rows in one chunk (one worker request): obs, act and next_obs in ``settings.chunk_bytes``
+    (at most ``settings.max_chunk_rows``)."""
+    return int(max(1, min(settings.max_chunk_rows, settings.chunk_bytes // ((2 * obs_dim + act_dim) * 8 + 1))))
 
 
 def _default_workers() -> int:
@@ -90,7 +87,7 @@ class WorkerPool:
 
     def __init__(self, source: str, obs_dim: int, act_dim: int, settings: SandboxSettings) -> None:
         self.source, self.obs_dim, self.act_dim, self.settings = source, obs_dim, act_dim, settings
-        self.capacity = chunk_capacity(obs_dim, act_dim)
+        self.capacity = chunk_capacity(obs_dim, act_dim, settings)
         self.protections: dict = {}
         # one list object for the lifetime of the pool, shared with the finalizer
         self.workers: list[WorkerProcess | None] = []
@@ -168,12 +165,15 @@ class WorkerPool:
             source=self.source, obs_dim=self.obs_dim, act_dim=self.act_dim, capacity=self.capacity,
             timeout=s.sandbox_timeout_s, memory_mb=s.memory_mb, scratch_dir=self.scratch_dir,
             guards=s.in_process_guards, drop_privileges=s.privilege_drop, landlock=s.landlock,
-            startup_timeout=s.startup_timeout_s, max_open_files=s.max_open_files)
+            startup_timeout=s.startup_timeout_s, max_open_files=s.max_open_files,
+            max_message_bytes=s.max_message_bytes, max_request_errors=s.max_request_errors)
 
 
-def pool_size(n_workers: int | None, capacity: int, mode: str, n_rows: int) -> int:
-    """Workers for ``n_rows``: at most ``n_workers`` (default CPUs), at most one per chunk."""
-    rows = capacity if mode == "batch" else _SAMPLE_CHUNK_ROWS
+def pool_size(n_workers: int | None, capacity: int, mode: str, n_rows: int,
+              sample_rows: int = SANDBOX.min_sample_chunk_rows) -> int:
+    """Workers for ``n_rows``: at most ``n_workers`` (default CPUs), at most one per chunk
+    (``capacity`` rows batched, at least ``sample_rows`` per sample)."""
+    rows = capacity if mode == "batch" else sample_rows
     return max(1, min(n_workers or _default_workers(), math.ceil(n_rows / rows)))
 
 
@@ -188,7 +188,7 @@ def run_chunks(pool: WorkerPool, obs: np.ndarray, act: np.ndarray, mode: str, n_
     if mode == "batch":
         rows = pool.capacity
     else:  # several chunks per worker balance the load; a hang costs only one chunk
-        rows = min(pool.capacity, max(_SAMPLE_CHUNK_ROWS, math.ceil(n / (4 * n_pool))))
+        rows = min(pool.capacity, max(pool.settings.min_sample_chunk_rows, math.ceil(n / (4 * n_pool))))
     pool.grow(n_pool)
     run = _ChunkRun(pool, obs, act, mode, n_pool, next_obs, deque((s, min(n, s + rows)) for s in range(0, n, rows)))
     while True:
@@ -261,8 +261,8 @@ class _ChunkRun:
                 continue
             self.modes_used.add(str(reply.get("mode")))
             self.ok[s:e] = row_ok
-            if len(self.errors) < MAX_KEPT_ERRORS:
-                self.errors.extend(format_worker_errors(reply.get("errors"), s))
+            if len(self.errors) < self.pool.settings.max_kept_errors:
+                self.errors.extend(format_worker_errors(reply.get("errors"), s, self.pool.settings.max_kept_errors))
 
     def result(self) -> EvalResult:
         """NaN rows for the chunks never run, and the :class:`EvalResult`."""
@@ -272,8 +272,8 @@ class _ChunkRun:
             self.errors.append(f"{sum(e - s for s, e in self.todo)} rows not evaluated: the program timed "
                                f"out {self.timeouts} times")
         mode_used = self.mode if self.modes_used <= {self.mode} else "/".join(sorted(self.modes_used))
-        n = len(self.obs)
-        return EvalResult(self.next_obs, self.ok, int(n - self.ok.sum()), self.errors[:MAX_KEPT_ERRORS], mode_used)
+        n, kept = len(self.obs), self.pool.settings.max_kept_errors
+        return EvalResult(self.next_obs, self.ok, int(n - self.ok.sum()), self.errors[:kept], mode_used)
 
 
 def probe_batched(sandbox: PriorSandbox, obs: np.ndarray, act: np.ndarray) -> bool:
@@ -404,7 +404,7 @@ class PriorSandbox:
         if mode not in ("batch", "sample"):
             raise ValueError(f"mode must be 'batch' or 'sample', got {mode!r}")
         self._pool.start()
-        n_pool = pool_size(n_workers or self.n_workers, self.capacity, mode, len(obs))
+        n_pool = pool_size(n_workers or self.n_workers, self.capacity, mode, len(obs), self.settings.min_sample_chunk_rows)
         start = time.perf_counter()
         try:
             result = run_chunks(self._pool, obs, act, mode, n_pool, out)

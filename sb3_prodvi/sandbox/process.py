@@ -63,6 +63,8 @@ class WorkerConfig:
     isolate_network: bool = True
     startup_timeout: float = SANDBOX.startup_timeout_s  # interpreter start and numpy import
     max_open_files: int = SANDBOX.max_open_files  # RLIMIT_NOFILE
+    max_message_bytes: int = SANDBOX.max_message_bytes  # one protocol frame, either way (the worker gets it in argv)
+    max_request_errors: int = SANDBOX.max_request_errors  # error pairs per answer (the worker gets it in init)
 
     @property
     def cpu_seconds(self) -> int:
@@ -209,7 +211,8 @@ class WorkerProcess:
         self._resp_r, resp_w = os.pipe()
         site_dir = os.path.dirname(os.path.dirname(np.__file__))
         argv = [sys.executable, "-I", "-S", "-B", WORKER_SCRIPT, site_dir,
-                str(req_r), str(resp_w), str(self._shm_fd), str(int(cfg.isolate_network))]
+                str(req_r), str(resp_w), str(self._shm_fd), str(int(cfg.isolate_network)),
+                str(cfg.max_message_bytes)]
         try:
             self.proc = proc = subprocess.Popen(
                 argv, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
@@ -231,7 +234,7 @@ class WorkerProcess:
         self._send({
             "cmd": "init", "source": cfg.source, "obs_dim": cfg.obs_dim, "act_dim": cfg.act_dim,
             "capacity": cfg.capacity, "slots": SLOTS, "shm_size": self.shm_size,
-            "guards": cfg.guards,
+            "guards": cfg.guards, "max_errors": cfg.max_request_errors,
             "drop_uid": uid if drop else None, "drop_gid": gid, "landlock": cfg.landlock,
             "scratch_dir": cfg.scratch_dir, "parent_netns": _own_netns(),
         }, time.monotonic() + cfg.timeout)
@@ -366,7 +369,7 @@ class WorkerProcess:
 
     def _recv(self, deadline: float) -> dict:
         magic, length = _worker.HEADER.unpack(self._read_exact(_worker.HEADER.size, deadline))
-        if magic != _worker.MAGIC or length > _worker.MAX_MESSAGE_BYTES:
+        if magic != _worker.MAGIC or length > self.cfg.max_message_bytes:
             self._fail("protocol", "worker broke the protocol (bad frame)")
         try:
             msg = json.loads(self._read_exact(length, deadline))

@@ -8,15 +8,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 __all__ = [
-    "MAX_KEPT_ERRORS",
     "EvalResult",
     "PriorRejected",
     "failure_report",
     "format_worker_errors",
     "summarise_errors",
 ]
-
-MAX_KEPT_ERRORS = 10
 
 
 class PriorRejected(RuntimeError):
@@ -64,12 +61,12 @@ def summarise_errors(errors: list[str]) -> list[str]:
             for msg, rows in groups.items()]
 
 
-def format_worker_errors(raw, offset: int) -> list[str]:
-    """Worker error pairs ``[row, message]`` -> "sample <global row>: message" (sanitised)."""
+def format_worker_errors(raw, offset: int, limit: int) -> list[str]:
+    """The first ``limit`` worker error pairs ``[row, message]`` -> "sample <global row>: message" (sanitised)."""
     out: list[str] = []
     if not isinstance(raw, list):
         return out
-    for item in raw[:MAX_KEPT_ERRORS]:
+    for item in raw[:limit]:
         if isinstance(item, list) and len(item) == 2 and isinstance(item[0], int):
             message = str(item[1])[:300]
             out.append(message if item[0] < 0 else f"sample {offset + item[0]}: {message}")

@@ -1,7 +1,7 @@
 """Sandbox worker: runs one untrusted prior program in its own, locked-down process.
 
 Started by :mod:`sb3_prodvi.sandbox.process` as
-``python -I -S -B _worker.py SITE REQ RESP SHM NET`` with a clean environment and rlimits.
+``python -I -S -B _worker.py SITE REQ RESP SHM NET MAX_MESSAGE_BYTES`` with a clean environment and rlimits.
 It imports only numpy, math and the standard library. The order of its life matters:
 
 0. (NET=1) enter a fresh network namespace while still single-threaded;
@@ -36,8 +36,6 @@ import time
 
 MAGIC = b"PDVI"
 HEADER = struct.Struct("<4sI")
-MAX_MESSAGE_BYTES = 4 << 20
-MAX_ERRORS = 5
 
 # numpy names the in-process importer refuses (the static gate refuses more)
 _DENIED_NUMPY_NAMES = frozenset(
@@ -70,12 +68,12 @@ def _read_exact_blocking(fd: int, n: int) -> bytes | None:
     return b"".join(chunks)
 
 
-def _recv(fd: int) -> dict | None:
+def _recv(fd: int, max_bytes: int) -> dict | None:
     head = _read_exact_blocking(fd, HEADER.size)
     if head is None:
         return None
     magic, length = HEADER.unpack(head)
-    if magic != MAGIC or length > MAX_MESSAGE_BYTES:
+    if magic != MAGIC or length > max_bytes:
         return None
     body = _read_exact_blocking(fd, length)
     return None if body is None else json.loads(body)
@@ -270,7 +268,7 @@ def _describe(exc: BaseException) -> str:
         return "an exception that cannot be printed"
 
 
-def _eval_per_sample(np, fn, obs, act, out, ok, errors: list) -> None:
+def _eval_per_sample(np, fn, obs, act, out, ok, errors: list, max_errors: int) -> None:
     obs_dim = obs.shape[1]
     for i in range(obs.shape[0]):
         try:
@@ -279,11 +277,11 @@ def _eval_per_sample(np, fn, obs, act, out, ok, errors: list) -> None:
         except BaseException as exc:  # the program may raise anything, SystemExit included
             out[i] = math.nan
             ok[i] = 0
-            if len(errors) < MAX_ERRORS:
+            if len(errors) < max_errors:
                 errors.append([i, _describe(exc)])
 
 
-def _eval_batch(np, fn, obs, act, out, ok, errors: list) -> bool:
+def _eval_batch(np, fn, obs, act, out, ok, errors: list, max_errors: int) -> bool:
     """One call on the whole batch; False (and nothing written) if it fails as a whole.
 
     The inputs are read-only views of shared memory (no copy: batched mode is about
@@ -306,7 +304,7 @@ def _eval_batch(np, fn, obs, act, out, ok, errors: list) -> bool:
     ok[:] = finite
     if not finite.all():
         out[~finite] = math.nan
-    for i in np.flatnonzero(~finite)[: MAX_ERRORS - len(errors)]:
+    for i in np.flatnonzero(~finite)[: max_errors - len(errors)]:
         errors.append([int(i), "non-finite output"])
     return True
 
@@ -326,11 +324,12 @@ def slot_views(np, buf, slot: int, cap: int, od: int, ad: int):
     return obs, act, out, ok
 
 
-def _serve(np, fn, init: dict, shm: mmap.mmap, req_fd: int, resp_fd: int, sink) -> None:
+def _serve(np, fn, init: dict, shm: mmap.mmap, req_fd: int, resp_fd: int, sink, max_bytes: int) -> None:
     cap, od, ad = init["capacity"], init["obs_dim"], init["act_dim"]
+    max_errors = int(init["max_errors"])  # SANDBOX.max_request_errors, from the parent
     slots = [slot_views(np, shm, k, cap, od, ad) for k in range(init["slots"])]
     while True:
-        req = _recv(req_fd)
+        req = _recv(req_fd, max_bytes)
         if req is None or req.get("cmd") != "eval":
             return
         n, slot = int(req["n"]), int(req.get("slot", 0))
@@ -341,18 +340,19 @@ def _serve(np, fn, init: dict, shm: mmap.mmap, req_fd: int, resp_fd: int, sink) 
         errors: list = []
         start = time.perf_counter()
         mode = req.get("mode", "sample")
-        if mode == "batch" and not _eval_batch(np, fn, obs, act, out, ok, errors):
+        if mode == "batch" and not _eval_batch(np, fn, obs, act, out, ok, errors, max_errors):
             mode = "sample-fallback"  # one bad row must not fail the whole chunk
-            _eval_per_sample(np, fn, obs, act, out, ok, errors)
+            _eval_per_sample(np, fn, obs, act, out, ok, errors, max_errors)
         elif mode != "batch":
-            _eval_per_sample(np, fn, obs, act, out, ok, errors)
-        _send(resp_fd, {"ok": True, "slot": slot, "mode": mode, "errors": errors[: MAX_ERRORS + 1],
+            _eval_per_sample(np, fn, obs, act, out, ok, errors, max_errors)
+        _send(resp_fd, {"ok": True, "slot": slot, "mode": mode, "errors": errors[: max_errors + 1],
                         "seconds": time.perf_counter() - start, "printed": sink.bytes_written})
 
 
 def main(argv: list[str]) -> int:
     signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # file writes fail with EFBIG, not a kill
     site_dir, req_fd, resp_fd, shm_fd = argv[1], int(argv[2]), int(argv[3]), int(argv[4])
+    max_bytes = int(argv[6])  # SANDBOX.max_message_bytes, from the parent: it bounds the init message too
     if argv[5] == "1" and sys.platform.startswith("linux"):
         _attempt(_unshare_network)
     sys.path.insert(0, site_dir)
@@ -365,7 +365,7 @@ def main(argv: list[str]) -> int:
 
     warnings.simplefilter("ignore")
     _send(resp_fd, {"hello": True})  # started: the parent's clock for the program begins
-    init = _recv(req_fd)
+    init = _recv(req_fd, max_bytes)
     if init is None or init.get("cmd") != "init":
         return 3
     try:
@@ -390,7 +390,7 @@ def main(argv: list[str]) -> int:
         _send(resp_fd, {"ok": False, "error": f"program failed to load: {_describe(exc)}"})
         return 5
     _send(resp_fd, {"ok": True, "protections": protections})
-    _serve(np, fn, init, shm, req_fd, resp_fd, sink)
+    _serve(np, fn, init, shm, req_fd, resp_fd, sink, max_bytes)
     return 0
 
 

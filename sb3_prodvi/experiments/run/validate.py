@@ -14,15 +14,16 @@ import re
 from pathlib import Path
 from typing import Any
 
+from sb3_prodvi.hyperparams import RUNTIME
 from sb3_prodvi.registry import algorithm, algorithm_names
 
-__all__ = ["ALGOS", "MAX_HIDDEN_DIM", "MAX_SEED", "check_out_path", "device_problem", "network_bytes", "parse_seeds",
+__all__ = ["ALGOS", "MAX_SEED", "check_out_path", "device_problem", "network_bytes", "parse_seeds",
            "validate_config"]
 
-#: seeds go to numpy's legacy ``np.random.seed`` (SB3's ``set_random_seed``), which takes [0, 2**32)
+#: seeds go to numpy's legacy ``np.random.seed`` (SB3's ``set_random_seed``), which takes [0, 2**32).
+#: A fact of numpy, not a setting: it stays here (the hard cap on ``--hidden-dim`` is
+#: ``RUNTIME.max_hidden_dim`` in hyperparams.py)
 MAX_SEED = 2**32 - 1
-#: a hard cap on ``--hidden-dim`` (the paper's is 450); below it, :func:`network_bytes` vs the memory
-MAX_HIDDEN_DIM = 65536
 #: the ``--algo`` names of ``prodvi train`` / the sweep's runs, from the registry
 ALGOS = algorithm_names()
 # parameters of the four agents' networks (with targets) per hidden_dim**2, measured: ProDVI-TD3 16.1,
@@ -120,7 +121,7 @@ def validate_config(cfg: Any, check_device: bool = True, check_env: bool = True)
     """Refuse a :class:`~sb3_prodvi.experiments.run.train.TrainConfig` that cannot run, with one line naming the flag.
 
     Checked: algorithm, env id (registered, nothing built), steps, seed, learning starts, width
-    (:data:`MAX_HIDDEN_DIM`, and :func:`network_bytes` against this machine's memory on a CPU),
+    (``RUNTIME.max_hidden_dim``, and :func:`network_bytes` against this machine's memory on a CPU),
     evaluation frequency and episodes, device (and, with ``check_device``, that this machine has it),
     prior settings (``shrink_alpha`` in [0, 1], the shrink-and-perturb coefficient of docs/method.rst, 'Distillation'), the
     sandbox's wall clock and ``out``.
@@ -134,7 +135,7 @@ def validate_config(cfg: Any, check_device: bool = True, check_env: bool = True)
     _int_in(cfg.steps, "--steps", 1, optional=False)
     _int_in(cfg.seed, "--seed", 0, MAX_SEED, optional=False)
     _int_in(cfg.learning_starts, "--learning-starts", 0)
-    _int_in(cfg.hidden_dim, "--hidden-dim", 1, MAX_HIDDEN_DIM)
+    _int_in(cfg.hidden_dim, "--hidden-dim", 1, RUNTIME.max_hidden_dim)
     _int_in(cfg.eval_freq, "--eval-freq", 1, optional=False)
     _int_in(cfg.eval_episodes, "--eval-episodes", 1, optional=False)
     _int_in(cfg.prior_k, "--prior", 1)

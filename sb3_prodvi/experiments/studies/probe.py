@@ -46,7 +46,6 @@ __all__ = ["ProbeConfig", "ProbeResult", "bootstrap_ci", "collect_replay", "dist
            "normalise_transitions", "probe_networks", "probe_study", "replay_transitions", "train_predictor"]
 
 _STD_FLOOR = 1e-8
-_HELDOUT_ROWS = 20_000
 
 
 @dataclass(frozen=True)
@@ -220,7 +219,7 @@ def train_predictor(net: Predictor, train: tuple[np.ndarray, ...], heldout: tupl
     n, bs = len(o), config.batch_size
     eval_rng = np.random.default_rng(np.random.SeedSequence([seed, 4]))
     eval_rows = [th.as_tensor(eval_rng.integers(0, n, bs)) for _ in range(config.eval_batches)]
-    held_rows = [th.arange(s, min(s + 4096, len(ho))) for s in range(0, min(len(ho), _HELDOUT_ROWS), 4096)]
+    held_rows = [th.arange(s, min(s + 4096, len(ho))) for s in range(0, min(len(ho), STUDY.probe_heldout_rows), 4096)]
     rng = np.random.default_rng(np.random.SeedSequence([seed, 3]))
     optimizer = th.optim.AdamW(net.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay)
     curve: dict[str, list[float]] = {"train": [], "heldout": []}

@@ -39,7 +39,6 @@ __all__ = ["SHIPPED_NOTE", "beats_on", "connect", "distill_shipped", "keep_disti
 SHIPPED_NOTE = ("{nodes} of the cluster do not see {out}: each run trains in node-local scratch and its logs and "
                 "results come back to {out} through Ray; checkpoints stay on the nodes, so a lost node restarts its "
                 "run from zero")
-_CONNECT_TIMEOUT_S = 10.0
 _DEFAULT_GCS_PORT = 6379
 
 
@@ -69,11 +68,13 @@ def _gcs_endpoint(address: str) -> tuple[str, int] | None:
 
 def _probe(address: str) -> None:
     """Refuse, at once, an address where nothing listens (Ray itself would wait minutes)."""
+    from sb3_prodvi.hyperparams import SWEEP
+
     endpoint = _gcs_endpoint(address)
     if endpoint is None:
         return
     try:
-        with socket.create_connection(endpoint, timeout=_CONNECT_TIMEOUT_S):
+        with socket.create_connection(endpoint, timeout=SWEEP.connect_timeout_s):
             pass
     except OSError as err:
         raise ValueError(f"--address {address}: nothing answers there ({err.strerror or err}); start the head "
