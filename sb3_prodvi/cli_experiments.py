@@ -7,9 +7,19 @@ share); each subcommand calls one function of :mod:`sb3_prodvi.zoo` or :mod:`sb3
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
-from sb3_prodvi._cli_args import (_device_syntax, _HelpFormatter, _non_negative, _non_negative_float, _positive,
-                                  _positive_float, _Renamed, _seed_list, _unit_float)
+from sb3_prodvi._cli_args import (
+    _device_syntax,
+    _HelpFormatter,
+    _non_negative,
+    _non_negative_float,
+    _positive,
+    _positive_float,
+    _Renamed,
+    _seed_list,
+    _unit_float,
+)
 from sb3_prodvi.hyperparams import PROTOCOL, STUDY
 
 
@@ -237,14 +247,21 @@ _SWEEP_DEFAULTS = {"seeds": ",".join(map(str, PROTOCOL.seeds)), "eval_freq": PRO
 def _run_sweep(args: argparse.Namespace) -> int:
     """Settings: the command line, else the folder's sweep.json (so ``--out DIR`` alone resumes or
     shows the status of that sweep), else the preset, else the defaults."""
-    from pathlib import Path
-
-    from sb3_prodvi.experiments.sweep.driver import (PRESETS, check_revision, check_trial_resources, check_versions, plan,
-                                              read_sweep_file, run_sweep, status_table, sweep_versions,
-                                              unextendable_runs, write_sweep_file)
     from sb3_prodvi.experiments.run.train import upgrade_config
     from sb3_prodvi.experiments.run.validate import check_out_path
-
+    from sb3_prodvi.experiments.sweep.driver import (
+        PRESETS,
+        check_revision,
+        check_trial_resources,
+        check_versions,
+        plan,
+        read_sweep_file,
+        run_sweep,
+        status_table,
+        sweep_versions,
+        unextendable_runs,
+        write_sweep_file,
+    )
     from sb3_prodvi.experiments.sweep.storage_runs import publish_record, record_folder
 
     check_out_path(args.out, "--out", "sweep folder")  # before sweep.json is read or written
@@ -257,7 +274,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
              "seeds": args.seeds, "steps": args.steps, "learning_starts": args.learning_starts,
              "hidden_dim": args.hidden_dim, "eval_freq": args.eval_freq, "eval_episodes": args.eval_episodes,
              "n_synthetic": args.synthetic, "shrink_alpha": args.shrink_alpha, "device": args.device}
-    chosen = {k: v if v is not None else saved.get(k) for k, v in given.items()}
+    chosen: dict[str, Any] = {k: v if v is not None else saved.get(k) for k, v in given.items()}
     preset = PRESETS.get(chosen["preset"] or "", {})
     fallback = {"tasks": "gym", "algo": "td3", "variants": PRESETS["main"]["variants"], **_SWEEP_DEFAULTS, **preset}
     chosen = {k: v if v is not None else fallback.get(k) for k, v in chosen.items()}

@@ -22,8 +22,8 @@ import os
 import tempfile
 import warnings
 from dataclasses import asdict
-from typing import Any
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch as th

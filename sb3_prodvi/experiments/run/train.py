@@ -20,7 +20,7 @@ import time
 import warnings
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -29,6 +29,9 @@ from sb3_prodvi.experiments.run.atomic import atomic_text
 from sb3_prodvi.experiments.run.log import normalized_return, run_revisions, write_run_info
 from sb3_prodvi.hyperparams import PROTOCOL, SANDBOX, settings_changes, settings_record
 
+if TYPE_CHECKING:
+    from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+
 # settings a resumed run may change (none of them changes what is trained); every other
 # TrainConfig field must equal the saved one
 RESUMABLE_CHANGES = ("steps", "device", "out", "sandbox_timeout_s")
@@ -36,7 +39,7 @@ RESUMABLE_CHANGES = ("steps", "device", "out", "sandbox_timeout_s")
 RENAMED_FIELDS = {"alpha": "shrink_alpha"}
 
 
-def algorithm_class(name: str) -> type:
+def algorithm_class(name: str) -> type[OffPolicyAlgorithm]:
     """The algorithm class for a ``--algo`` name (the registry's public class name at the package root)."""
     import sb3_prodvi
 
@@ -68,6 +71,11 @@ class TrainConfig:
     def __post_init__(self) -> None:
         if self.steps is None:
             self.steps = registry.default_budget(self.env_id)
+
+    @property
+    def budget(self) -> int:
+        """The env steps the run is planned for: ``steps``, which ``__post_init__`` has set (None: the task's budget)."""
+        return registry.default_budget(self.env_id) if self.steps is None else self.steps
 
 
 def upgrade_config(saved: dict[str, Any]) -> dict[str, Any]:
@@ -210,7 +218,7 @@ def _run_training(cfg: TrainConfig, out: Path | None, progress_bar: bool, verbos
     from sb3_prodvi.experiments.run import checkpoint as ckpt
 
     ckpt.check_out_dir(out, resume)
-    found = _open_checkpoint_to_resume(cfg, out) if resume else None
+    found = _open_checkpoint_to_resume(cfg, out) if resume and out is not None else None  # resume: out given
     start = found.step if found is not None else 0
     _record_start(cfg, out, start, resume)
     with contextlib.ExitStack() as closing:
@@ -221,7 +229,7 @@ def _run_training(cfg: TrainConfig, out: Path | None, progress_bar: bool, verbos
         evaluation, checkpoint = _callbacks(cfg, out, eval_env, start, found, closing, on_checkpoint)
         seconds = _learn(model, cfg, out, start, resume, evaluation, checkpoint, progress_bar)
         mean, std = _final_evaluation(model, env, eval_env, evaluation, cfg, out)
-        if out is not None and cfg.steps > start:  # after the final evaluation, so its history holds that one too
+        if out is not None and cfg.budget > start:  # after the final evaluation, so its history holds that one too
             ckpt.save_checkpoint(model, out, eval_env)  # committed with result.json by the caller (a URL --out)
         result = _result(cfg, model, mean, std, seconds, start, resume)
     if out is not None:
@@ -283,17 +291,17 @@ def _make_envs(cfg: TrainConfig, out: Path | None, start: int, resume: bool,
     return env, eval_env
 
 
-def _restore_model(cfg: TrainConfig, env: Any, eval_env: Any, found: Any, out: Path, verbose: int) -> Any:
+def _restore_model(cfg: TrainConfig, env: Any, eval_env: Any, found: Any, out: Path | None, verbose: int) -> Any:
     """The checkpoint's model, replay buffer and run state (env state, random streams)."""
     from sb3_prodvi.experiments.run import checkpoint as ckpt
 
     # force_reset=False: the run goes on from the saved _last_obs, in the restored env state
-    model = algorithm_class(cfg.algo).load(found.path(ckpt.MODEL), env=env, device=cfg.device, verbose=verbose,
+    model: Any = algorithm_class(cfg.algo).load(found.path(ckpt.MODEL), env=env, device=cfg.device, verbose=verbose,
                                            force_reset=False)
     model.load_replay_buffer(found.path(ckpt.BUFFER))
     if not ckpt.restore_run_state(found, model, eval_env):
         model.set_random_seed(cfg.seed + found.step)  # no env state saved: a fresh episode, reseeded
-        model._last_obs = None  # type: ignore[attr-defined]
+        model._last_obs = None
     print(f"resuming the run in {out} at step {model.num_timesteps} "
           f"({model.replay_buffer.size()} transitions in the replay buffer)", flush=True)
     return model
@@ -312,7 +320,7 @@ def _callbacks(cfg: TrainConfig, out: Path | None, eval_env: Any, start: int, fo
     checkpoint = ckpt.checkpoint_at_rollout_start(out, eval_env, on_checkpoint) if out is not None else None
     evaluation = EvalCallback(
         eval_env,
-        eval_freq=max(1, min(cfg.eval_freq, cfg.steps)),
+        eval_freq=max(1, min(cfg.eval_freq, cfg.budget)),
         n_eval_episodes=cfg.eval_episodes,
         deterministic=True,
         log_path=str(log_root),
@@ -333,9 +341,9 @@ def _learn(model: Any, cfg: TrainConfig, out: Path | None, start: int, resume: b
 
     started = time.time()
     try:
-        if cfg.steps > start:
+        if cfg.budget > start:
             callbacks = [evaluation] if checkpoint is None else [evaluation, checkpoint]
-            model.learn(cfg.steps - start, callback=callbacks, progress_bar=progress_bar,
+            model.learn(cfg.budget - start, callback=callbacks, progress_bar=progress_bar,
                         reset_num_timesteps=not resume)
         else:
             print(f"the run in {out} is already at step {start} (--steps {cfg.steps}): nothing to train")
@@ -349,7 +357,7 @@ def _learn(model: Any, cfg: TrainConfig, out: Path | None, start: int, resume: b
 def _result(cfg: TrainConfig, model: Any, mean: float, std: float, seconds: float, start: int,
             resume: bool) -> dict[str, Any]:
     """What ``result.json`` holds: the final evaluation, the speed, the prior's distillation."""
-    trained = max(cfg.steps - start, 0)
+    trained = max(cfg.budget - start, 0)
     result: dict[str, Any] = {
         "env_id": cfg.env_id,
         "algo": cfg.algo,
@@ -389,8 +397,9 @@ def _final_evaluation(model: Any, env: Any, eval_env: Any, callback: Any, cfg: T
     step = int(model.num_timesteps)
     if not (callback.evaluations_timesteps and callback.evaluations_timesteps[-1] == step):
         sync_envs_normalization(env, eval_env)
-        returns, lengths = evaluate_policy(model, eval_env, n_eval_episodes=cfg.eval_episodes, deterministic=True,
-                                           return_episode_rewards=True)
+        episodes = evaluate_policy(model, eval_env, n_eval_episodes=cfg.eval_episodes, deterministic=True,
+                                   return_episode_rewards=True)
+        returns, lengths = cast(tuple[list[float], list[int]], episodes)  # return_episode_rewards: the per-episode lists
         callback.evaluations_timesteps.append(step)
         callback.evaluations_results.append(list(returns))
         callback.evaluations_length.append(list(lengths))

@@ -103,7 +103,7 @@ def status_table(specs: list[RunSpec], restart_unextendable: bool = False) -> st
         if st != "done":
             lines.append(f"  {st:8s} {s.config.env_id} {s.variant} seed {s.config.seed}: "
                          f"step {_last_step(s.out)} of {s.config.steps}")
-            if st == "pending" and (finished := unextendable_steps(s.out, s.config.steps)) is not None:
+            if st == "pending" and (finished := unextendable_steps(s.out, s.config.budget)) is not None:
                 kept = f"{s.url.rsplit('/', 1)[-1]}.finished-{finished}" if s.url else _kept_name(s.out, finished).name
                 lines[-1] += (f", finished at {finished} with no checkpoint to extend: {who} reruns it from "
                               f"zero (its folder is kept as {kept})")
@@ -138,7 +138,7 @@ def _keep_aside(out: Path, finished: int) -> Path:
 def unextendable_runs(specs: list[RunSpec]) -> list[str]:
     """A line per run that finished at fewer steps than planned and has no checkpoint to extend."""
     return [f"{s.out} (finished at {n} of {s.config.steps})" for s in specs
-            if (n := unextendable_steps(s.out, s.config.steps)) is not None]
+            if (n := unextendable_steps(s.out, s.config.budget)) is not None]
 
 
 def run_one(config: dict[str, Any], threads: int, restart_unextendable: bool = False,
@@ -174,7 +174,7 @@ def run_one(config: dict[str, Any], threads: int, restart_unextendable: bool = F
         status = run_status(out, cfg.steps)  # under the lock: no other worker changes it now
         if status == "done":
             return json.loads((out / "result.json").read_text())
-        if (finished := unextendable_steps(out, cfg.steps)) is not None:
+        if (finished := unextendable_steps(out, cfg.budget)) is not None:
             if not restart_unextendable:
                 raise RuntimeError(f"{out} finished at fewer steps than {cfg.steps} and has no checkpoint to extend; "
                                    "pass --restart-unextendable to rerun it from zero (its folder is kept beside "
@@ -206,8 +206,8 @@ def _distill_one(config: dict[str, Any], threads: int, expect: dict[str, Any] | 
                 from sb3_prodvi.experiments.sweep.storage_runs import shared_pretraining_cache, sweep_root
 
                 stack.enter_context(shared_pretraining_cache(sweep_root(str(cfg.out))))
-            model = algorithm_class(cfg.algo)("MlpPolicy", env, seed=cfg.seed, device=cfg.device, **model_kwargs(cfg))
-            return str(model.prior_info["report"].get("cache_path"))
+            model: Any = algorithm_class(cfg.algo)("MlpPolicy", env, seed=cfg.seed, device=cfg.device, **model_kwargs(cfg))
+            return str(model.prior_info["report"].get("cache_path"))  # a ProDVI model (a prior run): its distillation
     finally:
         env.close()
 
