@@ -231,8 +231,9 @@ def test_restart_unextendable_refuses_a_symlinked_run_folder_and_moves_nothing(t
 def test_a_worker_side_refusal_tells_the_sweep_to_rerun_with_the_flag(tmp_path):
     """A run that became unextendable after the CLI looked (or run_sweep called from Python): the
     worker refuses it, and the sweep's error says what a rerun of it needs, not only "rerun"."""
-    from sb3_prodvi.experiments.sweep.driver import _failure, failed_message, run_one
+    from sb3_prodvi.experiments.sweep.driver import failed_message, run_one
     from sb3_prodvi.experiments.sweep.grid import unextendable_steps
+    from sb3_prodvi.experiments.sweep.schedule import failure_line as _failure
 
     (spec,) = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=200, **TINY)
     spec.out.mkdir(parents=True)

@@ -69,3 +69,8 @@ class DistillConfig:
         if self.obs_clip is not None:
             return self
         return replace(self, obs_clip=float(hyperparams.NORM.clip_obs if clip_obs is None else clip_obs))
+
+    @property
+    def clip(self) -> float:
+        """The clip this config distils at: ``obs_clip``, or ``NORM.clip_obs`` while it is undecided (:meth:`with_clip`)."""
+        return float(hyperparams.NORM.clip_obs if self.obs_clip is None else self.obs_clip)

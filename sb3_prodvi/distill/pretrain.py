@@ -196,7 +196,7 @@ def pretrain_state_action_modules(
     encoder.to(device), decoder.to(device)
     with PriorSandbox(prior.source, prior.obs_dim, prior.act_dim, settings=sandbox, action_low=low, action_high=high,
                       n_workers=n_workers) as box:
-        data = SyntheticTransitions(box, config.n_synthetic, config.seed, low, high, obs_clip=config.obs_clip,
+        data = SyntheticTransitions(box, config.n_synthetic, config.seed, low, high, obs_clip=config.clip,
                                     block_bytes=config.chunk_bytes, max_ram_bytes=config.max_ram_bytes)
         from tqdm.auto import tqdm
 

@@ -39,6 +39,7 @@ from sb3_prodvi.experiments.sweep.record import (
     sweep_versions,
     write_sweep_file,
 )
+from sb3_prodvi.experiments.sweep.schedule import HELD_ELSEWHERE, RaySchedule
 
 __all__ = [
     "HELD_ELSEWHERE",
@@ -111,7 +112,6 @@ def status_table(specs: list[RunSpec], restart_unextendable: bool = False) -> st
 
 
 #: what a worker returns for a run another driver's worker holds (its lock, or a live heartbeat)
-HELD_ELSEWHERE = "held_elsewhere"
 
 
 def _kept_name(out: Path, finished: int) -> Path:
@@ -227,11 +227,6 @@ def _distill_shipped(*args: Any) -> dict[str, Any]:
     return distill_shipped(_distill_one, *args)
 
 
-def _distill_key(cfg: TrainConfig) -> tuple:
-    return (cfg.env_id, cfg.prior_k, cfg.prior_path, cfg.seed, cfg.n_synthetic, cfg.shrink_alpha, cfg.hidden_dim,
-            cfg.device)
-
-
 def run_sweep(specs: list[RunSpec], *, address: str | None = None, cpus_per_trial: float = 1.0,
               gpus_per_trial: float = 0.0, progress: bool = True, restart_unextendable: bool = False,
               expect: dict[str, Any] | None = None) -> dict[str, int]:
@@ -303,11 +298,6 @@ def failed_message(failed: list[str], attempted: int) -> str:
     return f"{len(failed)} of {attempted} runs failed ({hint}):\n" + "\n".join(failed)
 
 
-def _failure(out: Path, exc: Exception) -> str:
-    """One line naming a failed run and the last line of its error."""
-    return f"{out}: {type(exc).__name__}: {(str(exc).strip().splitlines() or [repr(exc)])[-1]}"
-
-
 def _slots(ray: Any, cpus_per_trial: float, gpus_per_trial: float) -> int:
     """How many runs the Ray cluster holds at once with these reservations (at least 1)."""
     resources = ray.cluster_resources()
@@ -343,77 +333,29 @@ def _run_on_ray(ray: Any, todo: list[RunSpec], total: int, cpus_per_trial: float
     options = {"num_cpus": cpus_per_trial, "num_gpus": gpus_per_trial, "max_retries": SWEEP.max_retries}
     distill = ray.remote(_distill_shipped if shipped else _distill_one).options(**options)
     train = ray.remote(_run_shipped if shipped else run_one).options(**options)
-    finished: list[RunSpec] = []
-    queue = list(todo)
-    distilled: dict[tuple, Any] = {}  # key -> its cache path (the runs find it there), or the exception it failed with
-    distilling: set[tuple] = set()
-    pending: dict[Any, tuple[str, Any]] = {}  # ref -> ("train", spec) or ("distill", key)
 
-    def next_task() -> tuple[str, tuple | None, RunSpec] | None:
-        """("distill", key, run) for a distillation to start, ("train", key or None, run) for a run to
-        start (key None: it needs no distillation, e.g. no prior or resumed); None if all wait."""
-        for i, s in enumerate(queue):
-            key = _distill_key(s.config) if s.config.prior_k is not None and s.status() == "pending" else None
-            if key is None or key in distilled:
-                return "train", key, queue.pop(i)
-            if key not in distilling:
-                return "distill", key, s
-        return None  # every queued run waits for a distillation in flight
+    def submit_train(config: TrainConfig, entry: Any) -> Any:  # shipped: the ref of its cache entry's bytes, or None
+        return train.remote(asdict(config), threads, restart_unextendable, expect, *([entry] if shipped else []))
 
     bar = None
     if progress:
         from tqdm.auto import tqdm
 
         bar = tqdm(total=total, initial=total - len(todo), desc="sweep runs", unit="run")
-    failed, held = [], set()
-    while queue or pending:
-        slots = _slots(ray, cpus_per_trial, gpus_per_trial) + lookahead
-        while len(pending) < slots and (task := next_task()) is not None:
-            kind, key, spec = task
-            failure = distilled.get(key) if key is not None else None
-            if kind == "distill" and key is not None:
-                distilling.add(key)
-                pending[distill.remote(asdict(spec.config), threads, expect)] = ("distill", key)
-            elif isinstance(failure, Exception):
-                failed.append(_failure(spec.out, failure))
-                if bar is not None:
-                    bar.update(1)
-            else:
-                # the ref of its cache entry's bytes (None: a run that distils nothing)
-                entry = [distilled.get(key) if key is not None else None] if shipped else []
-                pending[train.remote(asdict(spec.config), threads, restart_unextendable, expect, *entry)] = ("train", spec)
-        if not pending:  # the last runs failed with their distillation
+    schedule = RaySchedule(todo, lambda config: distill.remote(asdict(config), threads, expect), submit_train,
+                           keep_distilled=(lambda result: cluster.keep_distilled(ray, result)) if shipped else None,
+                           keep_finished=(lambda spec, result: cluster.write_shipped(spec.out, result["files"]))
+                           if shipped else None, bar=bar)
+    while schedule.busy():
+        schedule.fill(_slots(ray, cpus_per_trial, gpus_per_trial) + lookahead)
+        if not schedule.pending:  # the last runs failed with their distillation
             break
-        ready, _ = ray.wait(list(pending), num_returns=1, timeout=60.0 if lookahead else None)
-        if not ready:  # a cluster: count its slots again
-            continue
-        kind, what = pending.pop(ready[0])
-        try:
-            result = ray.get(ready[0])
-        except Exception as exc:  # one failed run does not stop the others; each is named at the end
-            if kind == "distill":
-                distilled[what] = exc
-            else:
-                failed.append(_failure(what.out, exc))
-        else:
-            if kind == "distill":
-                distilled[what] = cluster.keep_distilled(ray, result) if shipped else result
-            elif result.get(HELD_ELSEWHERE):
-                held.add(what.out)
-            else:
-                if shipped:
-                    cluster.write_shipped(what.out, result["files"])
-                finished.append(what)
-        if kind == "distill":
-            distilling.discard(what)
-            continue
-        if bar is not None:
-            bar.update(1)
-            bar.set_postfix_str(f"{len(pending) + len(queue)} running or left; last: {what.config.env_id} "
-                                f"{what.variant} seed {what.config.seed}")
+        ready, _ = ray.wait(list(schedule.pending), num_returns=1, timeout=60.0 if lookahead else None)
+        if ready:  # else a cluster: count its slots again
+            schedule.take(ready[0], ray.get)
     if bar is not None:
         bar.close()
-    return failed + _missing_here(finished), held
+    return schedule.failed + _missing_here(schedule.finished), schedule.held
 
 
 def _missing_here(finished: list[RunSpec]) -> list[str]:
