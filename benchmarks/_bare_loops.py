@@ -70,8 +70,9 @@ class BareLoop:
         self.fused = not today
         self.critic = BareEncoderCritic(OBS_DIM, ACT_DIM, hidden, today)
         self.critic_target = copy.deepcopy(self.critic).eval()  # eval like SB3's targets: no SN power step
-        self.critic_opt = th.optim.AdamW(self.critic.parameters(), lr=OPTIM.learning_rate, weight_decay=OPTIM.weight_decay,
-                                       fused=self.fused)
+        self.critic_opt = th.optim.AdamW(
+            self.critic.parameters(), lr=OPTIM.learning_rate, weight_decay=OPTIM.weight_decay, fused=self.fused
+        )
         self.data = ReplayTensors(n_data, OBS_DIM, ACT_DIM)
         self.aux_coef = GYM.aux_coef
         self.n_updates = 0
@@ -96,11 +97,13 @@ class BareTD3(BareLoop):
 
     def __init__(self, hidden: int, batch: int, today: bool = False):
         super().__init__(hidden, batch, today=today)
-        self.actor = nn.Sequential(nn.Linear(OBS_DIM, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(),
-                                   nn.Linear(hidden, ACT_DIM), nn.Tanh())
+        self.actor = nn.Sequential(
+            nn.Linear(OBS_DIM, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(), nn.Linear(hidden, ACT_DIM), nn.Tanh()
+        )
         self.actor_target = copy.deepcopy(self.actor).eval()
-        self.actor_opt = th.optim.AdamW(self.actor.parameters(), lr=OPTIM.learning_rate, weight_decay=OPTIM.weight_decay,
-                                        fused=self.fused)
+        self.actor_opt = th.optim.AdamW(
+            self.actor.parameters(), lr=OPTIM.learning_rate, weight_decay=OPTIM.weight_decay, fused=self.fused
+        )
 
     def run(self, n: int) -> None:
         for _ in range(n):
@@ -148,8 +151,9 @@ class BareSAC(BareLoop):
     def __init__(self, hidden: int, batch: int, today: bool = False):
         super().__init__(hidden, batch, today=today)
         self.actor = GaussianActor(hidden)
-        self.actor_opt = th.optim.AdamW(self.actor.parameters(), lr=OPTIM.learning_rate, weight_decay=OPTIM.weight_decay,
-                                        fused=self.fused)
+        self.actor_opt = th.optim.AdamW(
+            self.actor.parameters(), lr=OPTIM.learning_rate, weight_decay=OPTIM.weight_decay, fused=self.fused
+        )
         self.log_alpha = th.zeros(1, requires_grad=True)
         self.alpha_opt = th.optim.Adam([self.log_alpha], lr=OPTIM.learning_rate)
         self.target_entropy = -float(ACT_DIM)
@@ -179,5 +183,3 @@ class BareSAC(BareLoop):
             self.actor_opt.step()
             if self.n_updates % VALUE.target_update_interval == 0:
                 self.critic_target.load_state_dict(self.critic.state_dict())
-
-

@@ -27,7 +27,7 @@ def alternate_many(rounds: int, units: int, sides: dict[str, Callable[[int], obj
     names = list(sides)
     rates = {n: Rates() for n in names}
     for i in range(rounds):
-        for name in names[i % len(names):] + names[:i % len(names)]:
+        for name in names[i % len(names) :] + names[: i % len(names)]:
             wall, cpu = timed(partial(sides[name], units))
             rates[name].wall.append(units / wall)
             rates[name].cpu.append(units / max(cpu, 1e-9))
@@ -78,8 +78,9 @@ class PretrainSides:
     def _modules(self, fused: bool):
         enc = StateActionEncoder(*self.dims, self.hidden, self.hidden)
         dec = ObservationDecoder(self.hidden, self.dims[0], self.hidden)
-        opt = th.optim.AdamW([*enc.parameters(), *dec.parameters()], lr=PRODVI.learning_rate,
-                             weight_decay=PRODVI.weight_decay, fused=fused)
+        opt = th.optim.AdamW(
+            [*enc.parameters(), *dec.parameters()], lr=PRODVI.learning_rate, weight_decay=PRODVI.weight_decay, fused=fused
+        )
         return enc, dec, opt
 
     def ours(self, n_samples: int) -> None:
@@ -88,15 +89,25 @@ class PretrainSides:
         self.data.n_used = n_samples  # one epoch over the first n_samples rows
         self.data.block_rows, self.data.n_blocks = n_samples, 1
         enc, dec = self.ours_modules
-        _train(enc, dec, self.data, epochs=1, batch_size=self.batch, lr=PRODVI.learning_rate,
-               weight_decay=PRODVI.weight_decay, seed=0, device=th.device("cpu"),
-               scale=(-np.ones(self.dims[1]), np.ones(self.dims[1])), progress=False)
+        _train(
+            enc,
+            dec,
+            self.data,
+            epochs=1,
+            batch_size=self.batch,
+            lr=PRODVI.learning_rate,
+            weight_decay=PRODVI.weight_decay,
+            seed=0,
+            device=th.device("cpu"),
+            scale=(-np.ones(self.dims[1]), np.ones(self.dims[1])),
+            progress=False,
+        )
 
     def _loop(self, modules, n_samples: int, plain: bool) -> None:
         enc, dec, opt = modules
         order = th.randperm(n_samples)
         for s in range(0, n_samples, self.batch):
-            rows = order[s:s + self.batch]
+            rows = order[s : s + self.batch]
             o, a, t = self.obs[rows], self.act[rows], self.target[rows]
             pred = dec.net(enc.net(th.cat([o, a], dim=-1))) if plain else dec(enc(o, a))
             loss = F.mse_loss(pred, t)
@@ -113,6 +124,7 @@ class PretrainSides:
 
 def with_threads(n: int, fn: Callable[[int], object]) -> Callable[[int], object]:
     """``fn`` run with ``n`` torch threads (restored afterwards)."""
+
     def run(units: int) -> None:
         before = th.get_num_threads()
         th.set_num_threads(n)
@@ -120,6 +132,7 @@ def with_threads(n: int, fn: Callable[[int], object]) -> Callable[[int], object]
             fn(units)
         finally:
             th.set_num_threads(before)
+
     return run
 
 

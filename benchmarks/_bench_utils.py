@@ -86,8 +86,14 @@ class Row:
 
 def ratio_row(name: str, unit: str, ours: Rates, ref: Rates, target: str) -> Row:
     """A row comparing two sides by their median CPU-time rates (wall-clock ratio alongside)."""
-    return Row(name, f"{ours.median_cpu:.2f} {unit}", f"{ref.median_cpu:.2f} {unit}", ours.median_cpu / ref.median_cpu,
-               target, wall_ratio=ours.median_wall / ref.median_wall)
+    return Row(
+        name,
+        f"{ours.median_cpu:.2f} {unit}",
+        f"{ref.median_cpu:.2f} {unit}",
+        ours.median_cpu / ref.median_cpu,
+        target,
+        wall_ratio=ours.median_wall / ref.median_wall,
+    )
 
 
 def spread(rates: Rates) -> str:

@@ -89,10 +89,32 @@ class BenchConfig:
 
 
 MODES = {
-    "full": BenchConfig("full", hidden=450, batch=256, rounds=7, td3_updates=40, sac_updates=30, env_steps=80,
-                        learning_starts=1000, warmup=10, lap_buffer=1_000_000, lap_calls=200),
-    "quick": BenchConfig("quick", hidden=64, batch=256, rounds=3, td3_updates=60, sac_updates=60, env_steps=60,
-                         learning_starts=500, warmup=10, lap_buffer=100_000, lap_calls=100),
+    "full": BenchConfig(
+        "full",
+        hidden=450,
+        batch=256,
+        rounds=7,
+        td3_updates=40,
+        sac_updates=30,
+        env_steps=80,
+        learning_starts=1000,
+        warmup=10,
+        lap_buffer=1_000_000,
+        lap_calls=200,
+    ),
+    "quick": BenchConfig(
+        "quick",
+        hidden=64,
+        batch=256,
+        rounds=3,
+        td3_updates=60,
+        sac_updates=60,
+        env_steps=60,
+        learning_starts=500,
+        warmup=10,
+        lap_buffer=100_000,
+        lap_calls=100,
+    ),
 }
 
 
@@ -101,14 +123,23 @@ MODES = {
 
 def prefilled_model(cls: type, cfg: BenchConfig, seed: int, compile: bool = False):
     """A ProDVITD3/ProDVISAC on Hopper-v5 whose LAP buffer holds ``learning_starts`` real transitions."""
-    model = cls("MlpPolicy", make_env(ENV_ID, seed=seed), learning_starts=cfg.learning_starts, batch_size=cfg.batch,
-                policy_kwargs=dict(hidden_dim=cfg.hidden, z_dim=cfg.hidden), seed=seed, device="cpu", compile=compile)
+    model = cls(
+        "MlpPolicy",
+        make_env(ENV_ID, seed=seed),
+        learning_starts=cfg.learning_starts,
+        batch_size=cfg.batch,
+        policy_kwargs=dict(hidden_dim=cfg.hidden, z_dim=cfg.hidden),
+        seed=seed,
+        device="cpu",
+        compile=compile,
+    )
     model.learn(cfg.learning_starts + 1)  # random steps, then one update: buffer, NormMethod stats, logger
     return model
 
 
 def updates_vs_bare(model, bare: BareLoop, cfg: BenchConfig, per_round: int) -> tuple[Rates, Rates]:
     """Alternating rounds of ``model.train(n)`` and ``bare.run(n)``; updates per second of each."""
+
     def ours(n: int) -> None:
         model.train(gradient_steps=n, batch_size=cfg.batch)
 
@@ -148,10 +179,24 @@ def env_steps_vs_sb3(cfg: BenchConfig, seed: int, sac: bool = False) -> tuple[Ra
     from sb3_prodvi import ProDVISAC, ProDVITD3
 
     ours_cls, sb3_cls = (ProDVISAC, SAC) if sac else (ProDVITD3, TD3)
-    ours = ours_cls("MlpPolicy", make_env(ENV_ID, seed=seed), learning_starts=cfg.learning_starts, batch_size=cfg.batch,
-                     policy_kwargs=dict(hidden_dim=cfg.hidden, z_dim=cfg.hidden), seed=seed, device="cpu")
-    sb3 = sb3_cls("MlpPolicy", make_env(ENV_ID, seed=seed, normalize=False), learning_starts=cfg.learning_starts,
-              batch_size=cfg.batch, policy_kwargs=dict(net_arch=[cfg.hidden] * 3), seed=seed, device="cpu")
+    ours = ours_cls(
+        "MlpPolicy",
+        make_env(ENV_ID, seed=seed),
+        learning_starts=cfg.learning_starts,
+        batch_size=cfg.batch,
+        policy_kwargs=dict(hidden_dim=cfg.hidden, z_dim=cfg.hidden),
+        seed=seed,
+        device="cpu",
+    )
+    sb3 = sb3_cls(
+        "MlpPolicy",
+        make_env(ENV_ID, seed=seed, normalize=False),
+        learning_starts=cfg.learning_starts,
+        batch_size=cfg.batch,
+        policy_kwargs=dict(net_arch=[cfg.hidden] * 3),
+        seed=seed,
+        device="cpu",
+    )
     for model in (ours, sb3):
         model.learn(cfg.learning_starts + cfg.warmup)  # random start steps + a few updates, untimed
     flops = flops_per_update(ours, cfg.batch), flops_per_update(sb3, cfg.batch)
@@ -204,8 +249,9 @@ def speed_rows(cfg: BenchConfig, seed: int, rows: dict, details: dict) -> None:
     from sb3_prodvi import ProDVISAC, ProDVITD3
 
     peak = matmul_peak(cfg.rounds)
-    for i, (cls, today_cls, units) in enumerate(((ProDVITD3, BareTD3, cfg.td3_updates),
-                                                 (ProDVISAC, BareSAC, cfg.sac_updates))):
+    for i, (cls, today_cls, units) in enumerate(
+        ((ProDVITD3, BareTD3, cfg.td3_updates), (ProDVISAC, BareSAC, cfg.sac_updates))
+    ):
         name = cls.__name__
         log(f"({5 + i}) {name} eager / compile=True / today's loop")
         th.manual_seed(seed)
@@ -214,25 +260,32 @@ def speed_rows(cfg: BenchConfig, seed: int, rows: dict, details: dict) -> None:
         started = time.perf_counter()
         compiled.train(gradient_steps=cfg.warmup, batch_size=cfg.batch)  # compiles (cold)
         cold = time.perf_counter() - started
-        sides = {"eager": partial(eager.train, batch_size=cfg.batch),
-                 "compiled": partial(compiled.train, batch_size=cfg.batch), "today": today.run}
+        sides = {
+            "eager": partial(eager.train, batch_size=cfg.batch),
+            "compiled": partial(compiled.train, batch_size=cfg.batch),
+            "today": today.run,
+        }
         for side in sides.values():
             side(cfg.warmup)
         r = alternate_many(cfg.rounds, units, sides)
-        rows[5 + 2 * i] = ratio_row(f"{name} updates/s (eager) ÷ today's eager loop", "upd/s", r["eager"], r["today"],
-                                    ">= 1.15")
-        rows[6 + 2 * i] = ratio_row(f"{name} updates/s (compile=True) ÷ today's eager loop", "upd/s", r["compiled"],
-                                    r["today"], ">= 1.4")
+        rows[5 + 2 * i] = ratio_row(
+            f"{name} updates/s (eager) ÷ today's eager loop", "upd/s", r["eager"], r["today"], ">= 1.15"
+        )
+        rows[6 + 2 * i] = ratio_row(
+            f"{name} updates/s (compile=True) ÷ today's eager loop", "upd/s", r["compiled"], r["today"], ">= 1.4"
+        )
         flops = flops_per_update(eager, cfg.batch)
         share = matmul_share(eager, cfg.batch)
         ceiling = r["eager"].median_cpu / share / r["today"].median_cpu
-        details[5 + 2 * i] = (f"{name} eager {spread(r['eager'])}; compiled {spread(r['compiled'])} (cold compile "
-                              f"{cold:.0f} s); today's loop {spread(r['today'])}. {flops / 1e9:.2f} GFLOP/update: "
-                              f"eager {flops * r['eager'].median_cpu / 1e9:.1f}, compiled "
-                              f"{flops * r['compiled'].median_cpu / 1e9:.1f}, today {flops * r['today'].median_cpu / 1e9:.1f} "
-                              f"GFLOP/s vs a 450x450 matmul's {peak.median_cpu / 1e9:.1f} GFLOP/s (same run, CPU time). "
-                              f"Matmul share of the eager update {share:.0%}: with every other op free, "
-                              f"÷ today's loop could reach at most {ceiling:.2f}")
+        details[5 + 2 * i] = (
+            f"{name} eager {spread(r['eager'])}; compiled {spread(r['compiled'])} (cold compile "
+            f"{cold:.0f} s); today's loop {spread(r['today'])}. {flops / 1e9:.2f} GFLOP/update: "
+            f"eager {flops * r['eager'].median_cpu / 1e9:.1f}, compiled "
+            f"{flops * r['compiled'].median_cpu / 1e9:.1f}, today {flops * r['today'].median_cpu / 1e9:.1f} "
+            f"GFLOP/s vs a 450x450 matmul's {peak.median_cpu / 1e9:.1f} GFLOP/s (same run, CPU time). "
+            f"Matmul share of the eager update {share:.0%}: with every other op free, "
+            f"÷ today's loop could reach at most {ceiling:.2f}"
+        )
         log(f"({6 + 2 * i}) {name} updates/s with 1 vs 2 torch threads")
         # short: on a loaded 2-core machine a second thread can be many times slower
         t = alternate_many(3, max(4, units // 4), {"1": with_threads(1, sides["eager"]), "2": with_threads(2, sides["eager"])})
@@ -242,8 +295,10 @@ def speed_rows(cfg: BenchConfig, seed: int, rows: dict, details: dict) -> None:
     log("(9) ProDVISAC vs SB3 SAC env steps")
     ours, ref, ours_flops, ref_flops = env_steps_vs_sb3(cfg, seed, sac=True)
     rows[9] = ratio_row(f"ProDVISAC env steps/s ÷ SB3 SAC [{cfg.hidden}]x3 ({ENV_ID})", "steps/s", ours, ref, ">= 0.8")
-    details[9] = (f"ProDVISAC {spread(ours)}; SB3 SAC {spread(ref)} (env steps/s); FLOPs per update {ours_flops / 1e9:.2f} G "
-                  f"vs {ref_flops / 1e9:.2f} G: at equal efficiency the ratio would be {ref_flops / ours_flops:.2f}")
+    details[9] = (
+        f"ProDVISAC {spread(ours)}; SB3 SAC {spread(ref)} (env steps/s); FLOPs per update {ours_flops / 1e9:.2f} G "
+        f"vs {ref_flops / 1e9:.2f} G: at equal efficiency the ratio would be {ref_flops / ours_flops:.2f}"
+    )
 
     log("(10) pretraining samples/s: ours / bare / today's; then 1 vs 2 threads")
     pre = PretrainSides(OBS_DIM, ACT_DIM, cfg.hidden)
@@ -253,8 +308,9 @@ def speed_rows(cfg: BenchConfig, seed: int, rows: dict, details: dict) -> None:
     r = alternate_many(cfg.rounds, cfg.batch * cfg.td3_updates, sides)
     rows[10] = ratio_row("pretraining samples/s ÷ bare loop", "samples/s", r["ours"], r["bare"], ">= 0.9")
     rows[11] = ratio_row("pretraining samples/s ÷ today's loop", "samples/s", r["ours"], r["today"], ">= 1.0")
-    t = alternate_many(3, cfg.batch * max(4, cfg.td3_updates // 4),
-                       {"1": with_threads(1, pre.ours), "2": with_threads(2, pre.ours)})
+    t = alternate_many(
+        3, cfg.batch * max(4, cfg.td3_updates // 4), {"1": with_threads(1, pre.ours), "2": with_threads(2, pre.ours)}
+    )
     details[10] = f"pretraining ours {spread(r['ours'])}; bare {spread(r['bare'])}; today {spread(r['today'])} (samples/s)"
     details[11] = f"pretraining threads: 1 thread {spread(t['1'])}; 2 threads {spread(t['2'])} (samples/s)"
 
@@ -275,10 +331,18 @@ def run(cfg: BenchConfig, seed: int = 0) -> tuple[list[Row], list[str]]:
     log("(4) LAP sample + priority update on a full buffer")
     lap = lap_seconds_per_call(cfg, td3_model.get_vec_normalize_env(), seed)
     lap_s, update_s = 1.0 / lap.median_cpu, 1.0 / ref.median_cpu
-    rows[4] = Row(f"LAP sample+update ({cfg.lap_buffer:,} full) ÷ one bare update", f"{lap_s * 1e3:.3f} ms",
-                  f"{update_s * 1e3:.2f} ms", lap_s / update_s, "<= 0.05", wall_ratio=ref.median_wall / lap.median_wall)
-    details[4] = (f"LAP sample(batch {cfg.batch}, NormMethod) + update_priorities_from_td: {spread(lap)} (calls/s); "
-                  f"÷ ProDVITD3's own update: {lap_s * ours.median_cpu:.4f}")
+    rows[4] = Row(
+        f"LAP sample+update ({cfg.lap_buffer:,} full) ÷ one bare update",
+        f"{lap_s * 1e3:.3f} ms",
+        f"{update_s * 1e3:.2f} ms",
+        lap_s / update_s,
+        "<= 0.05",
+        wall_ratio=ref.median_wall / lap.median_wall,
+    )
+    details[4] = (
+        f"LAP sample(batch {cfg.batch}, NormMethod) + update_priorities_from_td: {spread(lap)} (calls/s); "
+        f"÷ ProDVITD3's own update: {lap_s * ours.median_cpu:.4f}"
+    )
     del td3_model
 
     log(f"(2) ProDVISAC.train vs bare SAC loop ({cfg.rounds} rounds x {cfg.sac_updates} updates)")
@@ -290,9 +354,11 @@ def run(cfg: BenchConfig, seed: int = 0) -> tuple[list[Row], list[str]]:
     log(f"(3) ProDVITD3 vs SB3 TD3 env steps ({cfg.rounds} rounds x {cfg.env_steps} steps, 1 update/step)")
     ours, ref, ours_flops, ref_flops = env_steps_vs_sb3(cfg, seed)
     rows[3] = ratio_row(f"ProDVITD3 env steps/s ÷ SB3 TD3 [{cfg.hidden}]x3 ({ENV_ID})", "steps/s", ours, ref, ">= 0.8")
-    details[3] = (f"ProDVITD3 {spread(ours)}; SB3 TD3 {spread(ref)} (env steps/s). FLOPs per update (torch "
-                  f"FlopCounterMode): ProDVITD3 {ours_flops / 1e9:.2f} G, SB3 TD3 {ref_flops / 1e9:.2f} G: "
-                  f"at equal efficiency the ratio would be {ref_flops / ours_flops:.2f}")
+    details[3] = (
+        f"ProDVITD3 {spread(ours)}; SB3 TD3 {spread(ref)} (env steps/s). FLOPs per update (torch "
+        f"FlopCounterMode): ProDVITD3 {ours_flops / 1e9:.2f} G, SB3 TD3 {ref_flops / 1e9:.2f} G: "
+        f"at equal efficiency the ratio would be {ref_flops / ours_flops:.2f}"
+    )
     speed_rows(cfg, seed, rows, details)
     order = sorted(rows)
     return [rows[i] for i in order], [f"{i}. {details[i]}" for i in order]
@@ -340,8 +406,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--threads", type=int, default=1, help="torch threads for every side (default 1)")
     parser.add_argument("--rounds", type=int, default=None, help="override the number of alternating rounds")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--write", action=argparse.BooleanOptionalAction, default=None,
-                        help="update benchmarks/RESULTS.md (default: full mode only)")
+    parser.add_argument(
+        "--write",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="update benchmarks/RESULTS.md (default: full mode only)",
+    )
     args = parser.parse_args(argv)
     cfg = MODES["quick" if args.quick else "full"]
     if args.rounds is not None:
@@ -351,12 +421,20 @@ def main(argv: list[str] | None = None) -> int:
     rows, details = run(cfg, args.seed)
     minutes = (time.perf_counter() - start) / 60
     machine = machine_description(args.threads, load_before, os.getloadavg())
-    body = "\n".join([
-        f"`python benchmarks/bench_backbone.py{' --quick' if args.quick else ''}` — mode **{cfg.name}** "
-        f"(widths {cfg.hidden}, batch {cfg.batch}, {cfg.rounds} rounds), {minutes:.1f} min.",
-        f"Machine: {machine}.", "", format_table(rows), "",
-        "Per-round spread:", *(f"* {d}" for d in details), "", NOTES,
-    ])
+    body = "\n".join(
+        [
+            f"`python benchmarks/bench_backbone.py{' --quick' if args.quick else ''}` — mode **{cfg.name}** "
+            f"(widths {cfg.hidden}, batch {cfg.batch}, {cfg.rounds} rounds), {minutes:.1f} min.",
+            f"Machine: {machine}.",
+            "",
+            format_table(rows),
+            "",
+            "Per-round spread:",
+            *(f"* {d}" for d in details),
+            "",
+            NOTES,
+        ]
+    )
     print("\n" + body)
     if args.write if args.write is not None else not args.quick:
         write_section(SECTION, body)

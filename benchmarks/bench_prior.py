@@ -109,8 +109,7 @@ def measure(rows: int, sample_rows: int, repeats: int) -> str:
     exec(compile(source, "<prior>", "exec"), namespace)  # baseline only; reviewed program
     fn = namespace["do_simulation"]
     kw = dict(action_low=low, action_high=high)
-    with PriorSandbox(source, od, ad, **kw) as pool, \
-            PriorSandbox(source, od, ad, n_workers=1, **kw) as single:
+    with PriorSandbox(source, od, ad, **kw) as pool, PriorSandbox(source, od, ad, n_workers=1, **kw) as single:
         obs, act = pool.random_inputs(rows, seed=0)
         chunk = pool.capacity
 
@@ -120,7 +119,7 @@ def measure(rows: int, sample_rows: int, repeats: int) -> str:
 
         def in_process_batched():
             for s in range(0, rows, chunk):
-                dest[s:s + chunk] = fn(obs[s:s + chunk], act[s:s + chunk])
+                dest[s : s + chunk] = fn(obs[s : s + chunk], act[s : s + chunk])
 
         def in_process_per_sample():
             for i in range(sample_rows):
@@ -134,21 +133,23 @@ def measure(rows: int, sample_rows: int, repeats: int) -> str:
                 tuned = _tune_malloc_like_the_worker()
             for _ in range(repeats):  # interleaved, best of each
                 best[phase] = max(best[phase], best_rate(rows, in_process_batched, 1))
-                best["single"] = max(best["single"], best_rate(
-                    rows, lambda: single.evaluate(obs, act, out=dest), 1))
-                best["pool"] = max(best["pool"], best_rate(
-                    rows, lambda: pool.evaluate(obs, act, out=dest), 1))
+                best["single"] = max(best["single"], best_rate(rows, lambda: single.evaluate(obs, act, out=dest), 1))
+                best["pool"] = max(best["pool"], best_rate(rows, lambda: pool.evaluate(obs, act, out=dest), 1))
         inproc_s = best_rate(sample_rows, in_process_per_sample, max(1, repeats // 2))
-        sandbox_s = best_rate(sample_rows, lambda: pool.evaluate(
-            obs[:sample_rows], act[:sample_rows], mode="sample"), max(1, repeats // 2))
+        sandbox_s = best_rate(
+            sample_rows, lambda: pool.evaluate(obs[:sample_rows], act[:sample_rows], mode="sample"), max(1, repeats // 2)
+        )
         n_pool = len(pool.worker_pids)
         batched, protections = pool.batched, pool.protections
 
     inproc_b = max(best["inproc"], best["inproc_tuned"])  # the stricter baseline
     speedup = best["single"] / sandbox_s
     ratio_single, ratio_pool = best["single"] / inproc_b, best["pool"] / inproc_b
-    active = [k for k in ("uid_dropped", "network_namespace", "landlock_filesystem",
-                          "rlimit_nproc_zero", "restricted_builtins") if protections.get(k)]
+    active = [
+        k
+        for k in ("uid_dropped", "network_namespace", "landlock_filesystem", "rlimit_nproc_zero", "restricted_builtins")
+        if protections.get(k)
+    ]
 
     def mark(ok: bool) -> str:
         return "met" if ok else "NOT met"
@@ -159,13 +160,13 @@ def measure(rows: int, sample_rows: int, repeats: int) -> str:
     out = io.StringIO()
     with redirect_stdout(out):
         print(f"program: {label}")
-        print(f"machine: {platform.machine()}, {os.cpu_count()} CPUs shared with other jobs, "
-              f"load avg {os.getloadavg()[0]:.1f}; python {platform.python_version()}, "
-              f"numpy {np.__version__}")
-        print(f"batch detection: batched={batched}; chunk {chunk} rows; active isolation: "
-              f"{', '.join(active)}")
-        print(f"rows: batched {rows}, per-sample {sample_rows}; best of {repeats} "
-              f"(in-process and sandboxed runs interleaved)")
+        print(
+            f"machine: {platform.machine()}, {os.cpu_count()} CPUs shared with other jobs, "
+            f"load avg {os.getloadavg()[0]:.1f}; python {platform.python_version()}, "
+            f"numpy {np.__version__}"
+        )
+        print(f"batch detection: batched={batched}; chunk {chunk} rows; active isolation: {', '.join(active)}")
+        print(f"rows: batched {rows}, per-sample {sample_rows}; best of {repeats} (in-process and sandboxed runs interleaved)")
         print()
         print(f"| {'mode':<22} | {'in-process':>16} | {'sandboxed':>12} | {'ratio':>10} |")
         print(f"|{'-' * 24}|{'-' * 18}|{'-' * 14}|{'-' * 12}|")
@@ -173,16 +174,18 @@ def measure(rows: int, sample_rows: int, repeats: int) -> str:
         row("batched, 1 worker", f"{inproc_b:,.0f}", best["single"], f"{ratio_single:.2f}")
         row(f"batched, {n_pool} workers", f"{inproc_b:,.0f}", best["pool"], f"{ratio_pool:.2f}")
         print("(samples/s; ratio = sandboxed / in-process; in-process is single-threaded)")
-        print(f"in-process batched: {best['inproc']:,.0f} with the default allocator, "
-              f"{best['inproc_tuned']:,.0f} with the worker's malloc settings"
-              f"{'' if tuned else ' (mallopt unavailable)'}; the better one is the baseline")
+        print(
+            f"in-process batched: {best['inproc']:,.0f} with the default allocator, "
+            f"{best['inproc_tuned']:,.0f} with the worker's malloc settings"
+            f"{'' if tuned else ' (mallopt unavailable)'}; the better one is the baseline"
+        )
         print()
-        print(f"- batched sandboxed, 1 worker: {best['single']:,.0f} samples/s >= 1M: "
-              f"{mark(best['single'] >= 1e6)}")
-        print(f"- batched / per-sample (sandboxed, 1 worker vs {n_pool}-worker pool): "
-              f"{speedup:.0f}x >= 50x: {mark(speedup >= 50)}")
-        print(f"- sandboxed / in-process (batched, 1 worker): {ratio_single:.2f} >= 0.8: "
-              f"{mark(ratio_single >= 0.8)}")
+        print(f"- batched sandboxed, 1 worker: {best['single']:,.0f} samples/s >= 1M: {mark(best['single'] >= 1e6)}")
+        print(
+            f"- batched / per-sample (sandboxed, 1 worker vs {n_pool}-worker pool): "
+            f"{speedup:.0f}x >= 50x: {mark(speedup >= 50)}"
+        )
+        print(f"- sandboxed / in-process (batched, 1 worker): {ratio_single:.2f} >= 0.8: {mark(ratio_single >= 0.8)}")
     return out.getvalue()
 
 
@@ -250,28 +253,44 @@ def memory_child(env_id: str, n: int, epochs: int, width: int, batch_size: int) 
     try:  # the layout before issue 7, to measure "before" on an old checkout (PYTHONPATH=old tree)
         from sb3_prodvi.prior.distill import pretrain_state_action_modules
 
-        _, _, report = pretrain_state_action_modules(prior, width, width, n_synthetic=n, epochs=epochs,
-                                                     batch_size=batch_size, progress=False)
+        _, _, report = pretrain_state_action_modules(
+            prior, width, width, n_synthetic=n, epochs=epochs, batch_size=batch_size, progress=False
+        )
     except ImportError:
         from sb3_prodvi.distill import DistillConfig, pretrain_state_action_modules
 
         config = DistillConfig(n_synthetic=n, epochs=epochs, batch_size=batch_size)
         _, _, report = pretrain_state_action_modules(prior, width, width, config, progress=False)
-    print(json.dumps({"obs_dim": prior.obs_dim, "act_dim": prior.act_dim, "n_used": report.n_used,
-                      "in_memory": report.in_memory, "seconds": time.perf_counter() - started,
-                      "final_loss": report.final_loss, "samples_per_s": report.samples_per_second}))
+    print(
+        json.dumps(
+            {
+                "obs_dim": prior.obs_dim,
+                "act_dim": prior.act_dim,
+                "n_used": report.n_used,
+                "in_memory": report.in_memory,
+                "seconds": time.perf_counter() - started,
+                "final_loss": report.final_loss,
+                "samples_per_s": report.samples_per_second,
+            }
+        )
+    )
 
 
 def measure_memory(env_ids: list[str], ns: list[int], epochs: int, width: int, batch_size: int) -> str:
     """One child per (env, N); the peak RSS / PSS of its process tree, as a markdown table."""
     load_before = os.getloadavg()
-    lines = ["| env | obs, act | N | targets kept in RAM | peak RSS, tree | peak PSS, tree | processes | seconds "
-             "| pretraining samples/s |", "|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| env | obs, act | N | targets kept in RAM | peak RSS, tree | peak PSS, tree | processes | seconds "
+        "| pretraining samples/s |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for env_id in env_ids:
         for n in ns:
-            proc = subprocess.Popen([sys.executable, __file__, "--memory-child", env_id, str(n), str(epochs),
-                                     str(width), str(batch_size)],
-                                    stdout=subprocess.PIPE, text=True)
+            proc = subprocess.Popen(
+                [sys.executable, __file__, "--memory-child", env_id, str(n), str(epochs), str(width), str(batch_size)],
+                stdout=subprocess.PIPE,
+                text=True,
+            )
             sampler = TreeSampler(proc.pid)
             sampler.start()
             out, _ = proc.communicate()
@@ -281,19 +300,23 @@ def measure_memory(env_ids: list[str], ns: list[int], epochs: int, width: int, b
                 raise SystemExit(f"memory child for {env_id} N={n} failed ({proc.returncode})")
             info = json.loads(out.strip().splitlines()[-1])
             gib = 1 << 30
-            lines.append(f"| {env_id} | {info['obs_dim']}, {info['act_dim']} | {n:,} | "
-                         f"{'yes' if info['in_memory'] else 'no (regenerated per epoch)'} | "
-                         f"{sampler.peak_rss / gib:.2f} GiB | {sampler.peak_pss / gib:.2f} GiB | "
-                         f"{sampler.max_processes} | {info['seconds']:.0f} | {info.get('samples_per_s', 0):,.0f} |")
+            lines.append(
+                f"| {env_id} | {info['obs_dim']}, {info['act_dim']} | {n:,} | "
+                f"{'yes' if info['in_memory'] else 'no (regenerated per epoch)'} | "
+                f"{sampler.peak_rss / gib:.2f} GiB | {sampler.peak_pss / gib:.2f} GiB | "
+                f"{sampler.max_processes} | {info['seconds']:.0f} | {info.get('samples_per_s', 0):,.0f} |"
+            )
             print(lines[-1], flush=True)
     load_after = os.getloadavg()
-    head = (f"machine: {platform.machine()}, {os.cpu_count()} CPUs shared with other jobs; load average "
-            f"(1, 5, 15 min) {load_before[0]:.1f}, {load_before[1]:.1f}, {load_before[2]:.1f} at start, "
-            f"{load_after[0]:.1f}, {load_after[1]:.1f}, {load_after[2]:.1f} at end; python "
-            f"{platform.python_version()}, numpy {np.__version__}\n"
-            f"distillation of the shipped prior #1, encoder+decoder widths {width} (paper: {NETWORK.hidden_dim}), "
-            f"{epochs} epoch(s) at batch {batch_size} (paper: {PRODVI.batch_size}); "
-            f"RSS/PSS of the child and its sandbox workers summed, sampled every 50 ms\n\n")
+    head = (
+        f"machine: {platform.machine()}, {os.cpu_count()} CPUs shared with other jobs; load average "
+        f"(1, 5, 15 min) {load_before[0]:.1f}, {load_before[1]:.1f}, {load_before[2]:.1f} at start, "
+        f"{load_after[0]:.1f}, {load_after[1]:.1f}, {load_after[2]:.1f} at end; python "
+        f"{platform.python_version()}, numpy {np.__version__}\n"
+        f"distillation of the shipped prior #1, encoder+decoder widths {width} (paper: {NETWORK.hidden_dim}), "
+        f"{epochs} epoch(s) at batch {batch_size} (paper: {PRODVI.batch_size}); "
+        f"RSS/PSS of the child and its sandbox workers summed, sampled every 50 ms\n\n"
+    )
     return head + "\n".join(lines) + "\n"
 
 
@@ -307,10 +330,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--memory-envs", default="Humanoid-v5,dm_control/dog-run-v0")
     ap.add_argument("--memory-n", default="100000,300000,1000000")
     ap.add_argument("--memory-epochs", type=int, default=1)
-    ap.add_argument("--memory-width", type=int, default=NETWORK.hidden_dim,
-                    help="encoder/decoder widths (memory barely depends on them; time does)")
-    ap.add_argument("--memory-batch", type=int, default=PRODVI.batch_size,
-                    help="pretraining batch size (memory barely depends on it; the number of steps does)")
+    ap.add_argument(
+        "--memory-width",
+        type=int,
+        default=NETWORK.hidden_dim,
+        help="encoder/decoder widths (memory barely depends on them; time does)",
+    )
+    ap.add_argument(
+        "--memory-batch",
+        type=int,
+        default=PRODVI.batch_size,
+        help="pretraining batch size (memory barely depends on it; the number of steps does)",
+    )
     ap.add_argument("--memory-child", nargs=5, metavar=("ENV", "N", "EPOCHS", "WIDTH", "BATCH"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.memory_child:
@@ -319,19 +350,23 @@ def main(argv: list[str] | None = None) -> int:
     stamp = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     if args.memory:
         ns = [int(x) for x in args.memory_n.split(",")]
-        text = measure_memory(args.memory_envs.split(","), ns, args.memory_epochs, args.memory_width,
-                              args.memory_batch)
+        text = measure_memory(args.memory_envs.split(","), ns, args.memory_epochs, args.memory_width, args.memory_batch)
         sys.stdout.write("\n" + text)
         section = MEMORY_SECTION
-        command = (f"python benchmarks/bench_prior.py --memory --memory-width {args.memory_width} "
-                   f"--memory-batch {args.memory_batch}")
+        command = (
+            f"python benchmarks/bench_prior.py --memory --memory-width {args.memory_width} --memory-batch {args.memory_batch}"
+        )
     else:
         text = measure(args.rows, args.sample_rows, args.repeats)
         section, command = SECTION, "python benchmarks/bench_prior.py"
         sys.stdout.write(text)
     if not args.no_write:
-        write_section(section, f"`{command}` ({stamp})\n\n```\n{text}```" if not args.memory
-                      else f"`{command} --memory-n {args.memory_n}` ({stamp})\n\n{text}")
+        write_section(
+            section,
+            f"`{command}` ({stamp})\n\n```\n{text}```"
+            if not args.memory
+            else f"`{command} --memory-n {args.memory_n}` ({stamp})\n\n{text}",
+        )
         print(f"(written to {RESULTS})")
     return 0
 

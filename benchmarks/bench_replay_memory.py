@@ -26,8 +26,15 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(__file__))
 from _bench_utils import machine_description, write_section
 
-TASKS = ["Ant-v5", "HalfCheetah-v5", "Hopper-v5", "Humanoid-v5", "Walker2d-v5",
-         "dm_control/dog-run-v0", "dm_control/humanoid-run-v0"]
+TASKS = [
+    "Ant-v5",
+    "HalfCheetah-v5",
+    "Hopper-v5",
+    "Humanoid-v5",
+    "Walker2d-v5",
+    "dm_control/dog-run-v0",
+    "dm_control/humanoid-run-v0",
+]
 
 _FILL = r"""
 import json, resource, sys
@@ -99,21 +106,23 @@ def main() -> None:
         measured[kind] = json.loads(out.stdout.strip().splitlines()[-1])
         print(kind, measured[kind], flush=True)
     b, a = measured["before"]["rss_growth"], measured["after"]["rss_growth"]
-    body = "\n".join([
-        "Replay buffer at the paper's 1M transitions (array bytes: observations, next observations, actions,",
-        "rewards, dones, timeouts, and the LAP sum tree on our side). Before: SB3's ReplayBuffer on the raw",
-        "float64 Gymnasium/shimmy observation space (what the buffer stored before the float32 cast). After:",
-        "`LAPReplayBuffer` on `make_env`'s float32 space. The DMC rows were float32 already (shimmy's",
-        "flattened observation): there the small difference is the LAP sum tree.",
-        "",
-        *lines,
-        "",
-        f"Measured, Humanoid-v5, {args.n:,} transitions filled in a fresh process (every page touched), RSS growth:",
-        f"before (float64 obs) {b / 2**30:.2f} GiB, after (float32 obs + sum tree) {a / 2**30:.2f} GiB, "
-        f"ratio {a / b:.3f}; scaled to 1M: {b / 2**30 * 1e6 / args.n:.2f} GiB -> {a / 2**30 * 1e6 / args.n:.2f} GiB.",
-        "",
-        machine_description(1, load0, os.getloadavg()),
-    ])
+    body = "\n".join(
+        [
+            "Replay buffer at the paper's 1M transitions (array bytes: observations, next observations, actions,",
+            "rewards, dones, timeouts, and the LAP sum tree on our side). Before: SB3's ReplayBuffer on the raw",
+            "float64 Gymnasium/shimmy observation space (what the buffer stored before the float32 cast). After:",
+            "`LAPReplayBuffer` on `make_env`'s float32 space. The DMC rows were float32 already (shimmy's",
+            "flattened observation): there the small difference is the LAP sum tree.",
+            "",
+            *lines,
+            "",
+            f"Measured, Humanoid-v5, {args.n:,} transitions filled in a fresh process (every page touched), RSS growth:",
+            f"before (float64 obs) {b / 2**30:.2f} GiB, after (float32 obs + sum tree) {a / 2**30:.2f} GiB, "
+            f"ratio {a / b:.3f}; scaled to 1M: {b / 2**30 * 1e6 / args.n:.2f} GiB -> {a / 2**30 * 1e6 / args.n:.2f} GiB.",
+            "",
+            machine_description(1, load0, os.getloadavg()),
+        ]
+    )
     write_section("## bench_replay_memory", body)
     print(body)
 

@@ -37,8 +37,18 @@ def _direct_trial(cfg) -> None:
 def _specs(root: str, steps: int):
     from sb3_prodvi.experiments.sweep.driver import plan
 
-    return plan(root, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1,2", steps=steps,
-                learning_starts=steps // 4, hidden_dim=128, eval_freq=steps, eval_episodes=2)
+    return plan(
+        root,
+        tasks="Hopper-v5",
+        algo="td3",
+        variants="backbone",
+        seeds="1,2",
+        steps=steps,
+        learning_starts=steps // 4,
+        hidden_dim=128,
+        eval_freq=steps,
+        eval_episodes=2,
+    )
 
 
 def main() -> None:
@@ -57,7 +67,7 @@ def main() -> None:
     direct, via_ray = [], []
     ctx = mp.get_context("spawn")
     for i in range(args.rounds):
-        for side in (("direct", "ray") if i % 2 == 0 else ("ray", "direct")):
+        for side in ("direct", "ray") if i % 2 == 0 else ("ray", "direct"):
             root = tempfile.mkdtemp(prefix=f"bench_sweep_{side}_")
             specs = _specs(root, args.steps)
             t = time.perf_counter()
@@ -77,19 +87,22 @@ def main() -> None:
             print(side, f"{len(specs) / (time.perf_counter() - t):.4f} trials/s", flush=True)
     ray.shutdown()
     r, d = statistics.median(via_ray), statistics.median(direct)
-    body = "\n".join([
-        f"Two ProDVITD3 trials at a time (Hopper-v5, {args.steps} steps, width 128, 1 torch thread each), "
-        f"{args.rounds} alternating rounds; median throughput in trials per wall-clock second.",
-        "",
-        "| measurement | Ray (prodvi sweep) | direct (2 processes) | ratio | target | met |",
-        "|---|---|---|---|---|---|",
-        f"| trials/s at 2 parallel trials | {r:.4f} | {d:.4f} | {r / d:.3f} | >= 0.9 | {'yes' if r / d >= 0.9 else 'NO'} |",
-        "",
-        f"Ray local start-up (paid once per sweep, not in the ratio): {ray_start:.1f} s. Per round: Ray "
-        f"{', '.join(f'{x:.4f}' for x in via_ray)}; direct {', '.join(f'{x:.4f}' for x in direct)}.",
-        "",
-        machine_description(1, load0, os.getloadavg()),
-    ])
+    body = "\n".join(
+        [
+            f"Two ProDVITD3 trials at a time (Hopper-v5, {args.steps} steps, width 128, 1 torch thread each), "
+            f"{args.rounds} alternating rounds; median throughput in trials per wall-clock second.",
+            "",
+            "| measurement | Ray (prodvi sweep) | direct (2 processes) | ratio | target | met |",
+            "|---|---|---|---|---|---|",
+            f"| trials/s at 2 parallel trials | {r:.4f} | {d:.4f} | {r / d:.3f} | >= 0.9 "
+            f"| {'yes' if r / d >= 0.9 else 'NO'} |",
+            "",
+            f"Ray local start-up (paid once per sweep, not in the ratio): {ray_start:.1f} s. Per round: Ray "
+            f"{', '.join(f'{x:.4f}' for x in via_ray)}; direct {', '.join(f'{x:.4f}' for x in direct)}.",
+            "",
+            machine_description(1, load0, os.getloadavg()),
+        ]
+    )
     write_section("## bench_sweep", body)
     print(body)
 

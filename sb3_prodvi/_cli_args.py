@@ -14,8 +14,7 @@ class _HelpFormatter(argparse.HelpFormatter):
 
     def _get_help_string(self, action: argparse.Action) -> str:
         text = action.help or ""
-        if ("%(default)" not in text and action.option_strings
-                and action.default not in (None, False, argparse.SUPPRESS)):
+        if "%(default)" not in text and action.option_strings and action.default not in (None, False, argparse.SUPPRESS):
             text += " (default: %(default)s)"
         return text
 
@@ -50,6 +49,7 @@ _positive, _non_negative = _int_at_least(1), _int_at_least(0)
 
 def _float_where(ok, rule: str):
     """A float parser that refuses what ``ok`` rejects (NaN included) with "<rule>, got <value>"."""
+
     def parse(value: str) -> float:
         try:
             number = float(value)

@@ -17,6 +17,5 @@ def require(module: str, extra: str, purpose: str = "") -> ModuleType:
     except ImportError as exc:
         what = f" for {purpose}" if purpose else ""
         raise MissingExtraError(
-            f"'{module}' is needed{what} but is not installed. "
-            f"Install it with: pip install 'sb3-prodvi[{extra}]'"
+            f"'{module}' is needed{what} but is not installed. Install it with: pip install 'sb3-prodvi[{extra}]'"
         ) from exc

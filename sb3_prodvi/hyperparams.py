@@ -48,8 +48,7 @@ class ValueUpdateSettings:
         _require(0.0 <= self.gamma <= 1.0, f"gamma must be in [0, 1], got {self.gamma}")
         _require(self.huber_delta > 0, f"huber_delta must be > 0, got {self.huber_delta}")
         _require(self.grad_clip_norm > 0, f"grad_clip_norm must be > 0, got {self.grad_clip_norm}")
-        _require(self.target_update_interval >= 1,
-                 f"target_update_interval must be >= 1, got {self.target_update_interval}")
+        _require(self.target_update_interval >= 1, f"target_update_interval must be >= 1, got {self.target_update_interval}")
 
 
 @dataclass(frozen=True)
@@ -96,8 +95,10 @@ class NormMethodSettings:
 
     def __post_init__(self) -> None:
         _require(self.clip_obs > 0 and math.isfinite(self.clip_obs), f"clip_obs must be finite and > 0, got {self.clip_obs}")
-        _require(self.min_episodes_for_exclusion >= 1,
-                 f"min_episodes_for_exclusion must be >= 1, got {self.min_episodes_for_exclusion}")
+        _require(
+            self.min_episodes_for_exclusion >= 1,
+            f"min_episodes_for_exclusion must be >= 1, got {self.min_episodes_for_exclusion}",
+        )
         _require(self.iqr_factor >= 0, f"iqr_factor must be >= 0, got {self.iqr_factor}")
         _require(self.epsilon > 0, f"epsilon must be > 0, got {self.epsilon}")
 
@@ -168,11 +169,15 @@ class SandboxSettings:
         _require(self.memory_mb >= 64, f"memory_mb must be >= 64, got {self.memory_mb}")
         _require(0.0 <= self.max_failure_rate < 1.0, f"max_failure_rate must be in [0, 1), got {self.max_failure_rate}")
         _require(self.check_n >= 1 and self.probe_size >= 1, "check_n and probe_size must be >= 1")
-        _require(self.chunk_bytes >= 1 and self.max_chunk_rows >= 1 and self.min_sample_chunk_rows >= 1,
-                 "chunk_bytes, max_chunk_rows and min_sample_chunk_rows must be >= 1")
+        _require(
+            self.chunk_bytes >= 1 and self.max_chunk_rows >= 1 and self.min_sample_chunk_rows >= 1,
+            "chunk_bytes, max_chunk_rows and min_sample_chunk_rows must be >= 1",
+        )
         _require(self.max_message_bytes >= 1 << 16, f"max_message_bytes must be >= 65536, got {self.max_message_bytes}")
-        _require(self.max_request_errors >= 1 and self.max_kept_errors >= 1 and self.max_report_dims >= 1,
-                 "max_request_errors, max_kept_errors and max_report_dims must be >= 1")
+        _require(
+            self.max_request_errors >= 1 and self.max_kept_errors >= 1 and self.max_report_dims >= 1,
+            "max_request_errors, max_kept_errors and max_report_dims must be >= 1",
+        )
 
 
 @dataclass(frozen=True)
@@ -202,8 +207,10 @@ class LLMClientSettings:
     def __post_init__(self) -> None:
         _require(self.llm_timeout_s > 0, f"llm_timeout_s must be > 0, got {self.llm_timeout_s}")
         _require(self.max_retries >= 0, f"max_retries must be >= 0, got {self.max_retries}")
-        _require(self.backoff_s >= 0 and self.max_backoff_s >= self.backoff_s,
-                 f"need 0 <= backoff_s <= max_backoff_s, got {self.backoff_s}, {self.max_backoff_s}")
+        _require(
+            self.backoff_s >= 0 and self.max_backoff_s >= self.backoff_s,
+            f"need 0 <= backoff_s <= max_backoff_s, got {self.backoff_s}, {self.max_backoff_s}",
+        )
 
 
 @dataclass(frozen=True)

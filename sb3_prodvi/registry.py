@@ -82,8 +82,7 @@ class TaskSpec:
 
 def gym_task(env_id: str, random: float, deep_td3: float, deep_sac: float, in_paper: bool = False) -> TaskSpec:
     """A Gymnasium MuJoCo task row: Deep-TD3/SAC-normalised scores, the Gym budget."""
-    return TaskSpec(env_id, "gym", ReferenceScores(random, deep_td3, deep_sac), "gym_mujoco", GYM.default_budget,
-                    in_paper)
+    return TaskSpec(env_id, "gym", ReferenceScores(random, deep_td3, deep_sac), "gym_mujoco", GYM.default_budget, in_paper)
 
 
 def dmc_task(env_id: str, in_paper: bool = False) -> TaskSpec:
@@ -152,8 +151,11 @@ def task_ids(suite: str | None = None, describer: str | None = None, in_paper: b
     """The ids of :data:`TASKS`, in table order; only those of ``suite`` / ``describer`` / ``in_paper`` when given."""
     if suite is not None and suite not in SUITES:
         raise ValueError(f"suite must be one of {', '.join(SUITES)}, got {suite!r}")
-    return tuple(t.env_id for t in TASKS
-                 if suite in (None, t.suite) and describer in (None, t.describer) and in_paper in (None, t.in_paper))
+    return tuple(
+        t.env_id
+        for t in TASKS
+        if suite in (None, t.suite) and describer in (None, t.describer) and in_paper in (None, t.in_paper)
+    )
 
 
 def task(env_id: str) -> TaskSpec | None:

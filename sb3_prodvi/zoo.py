@@ -52,8 +52,9 @@ _trial = threading.local()
 
 
 @contextlib.contextmanager
-def trial_context(algo: str, *, prior: Any = None, prior_kwargs: dict[str, Any] | None = None,
-                  aux: bool = True) -> Iterator[Any]:
+def trial_context(
+    algo: str, *, prior: Any = None, prior_kwargs: dict[str, Any] | None = None, aux: bool = True
+) -> Iterator[Any]:
     """What :func:`sample_prodvi_params` knows of the trial's YAML entry, for the length of one trial
     (the manager's ``objective`` enters it; tests enter it to call the sampler directly). The yielded
     object's ``env_overrides`` is what the sampler proposed for the env (the NormMethod queue size)."""
@@ -63,6 +64,8 @@ def trial_context(algo: str, *, prior: Any = None, prior_kwargs: dict[str, Any] 
         yield _trial
     finally:
         _trial.context, _trial.env_overrides = {}, {}
+
+
 _loaded = threading.local()  # the model zip enjoy/record-video chose, for its normaliser statistics
 
 
@@ -86,8 +89,10 @@ def sample_prodvi_params(trial: Any, n_actions: int, n_envs: int, additional_arg
         params["target_policy_noise"] = trial.suggest_float("target_policy_noise", 0.1, 0.4)
         params["exploration_noise"] = trial.suggest_float("exploration_noise", 0.05, 0.3)
     if context.get("prior") is not None:
-        params["prior_kwargs"] = {**context.get("prior_kwargs", {}),
-                                  "shrink_alpha": trial.suggest_categorical("shrink_alpha", [0.2, 0.5, 0.8, 1.0])}
+        params["prior_kwargs"] = {
+            **context.get("prior_kwargs", {}),
+            "shrink_alpha": trial.suggest_categorical("shrink_alpha", [0.2, 0.5, 0.8, 1.0]),
+        }
     _trial.env_overrides = {"queue_size": trial.suggest_categorical("queue_size", [50, 200, 400])}
     return params
 
@@ -129,8 +134,10 @@ def _experiment_manager_class() -> type:
             if _MAKE_ENV_UPDATE in hyperparams:
                 spec = {**({} if spec in (None, True) else dict(spec)), **hyperparams.pop(_MAKE_ENV_UPDATE)}
             if _PRIOR_KWARGS_UPDATE in hyperparams:
-                hyperparams["prior_kwargs"] = {**(hyperparams.get("prior_kwargs") or {}),
-                                               **hyperparams.pop(_PRIOR_KWARGS_UPDATE)}
+                hyperparams["prior_kwargs"] = {
+                    **(hyperparams.get("prior_kwargs") or {}),
+                    **hyperparams.pop(_PRIOR_KWARGS_UPDATE),
+                }
             if spec is not None:
                 clash = [k for k in _ENV_KEYS if k in hyperparams]
                 if clash:
@@ -162,8 +169,12 @@ def _experiment_manager_class() -> type:
             )
 
         def objective(self, trial: Any) -> float:
-            with trial_context(self.algo, prior=self._hyperparams.get("prior"), aux=self._hyperparams.get("aux", True),
-                               prior_kwargs=self._hyperparams.get("prior_kwargs")):
+            with trial_context(
+                self.algo,
+                prior=self._hyperparams.get("prior"),
+                aux=self._hyperparams.get("aux", True),
+                prior_kwargs=self._hyperparams.get("prior_kwargs"),
+            ):
                 return super().objective(trial)
 
     return ProDVIExperimentManager
@@ -172,22 +183,45 @@ def _experiment_manager_class() -> type:
 def _create_test_env(original):
     """rl-zoo3's ``create_test_env``, or ``make_env(training=False)`` for a config with ``make_env``."""
 
-    def create_test_env(env_id: str, n_envs: int = 1, stats_path: str | None = None, seed: int = 0,
-                        log_dir: str | None = None, should_render: bool = True,
-                        hyperparams: dict[str, Any] | None = None, env_kwargs: dict[str, Any] | None = None,
-                        **kwargs: Any):
+    def create_test_env(
+        env_id: str,
+        n_envs: int = 1,
+        stats_path: str | None = None,
+        seed: int = 0,
+        log_dir: str | None = None,
+        should_render: bool = True,
+        hyperparams: dict[str, Any] | None = None,
+        env_kwargs: dict[str, Any] | None = None,
+        **kwargs: Any,
+    ):
         spec = (hyperparams or {}).get("make_env")
         if spec is None:
-            return original(env_id, n_envs=n_envs, stats_path=stats_path, seed=seed, log_dir=log_dir,
-                            should_render=should_render, hyperparams=hyperparams, env_kwargs=env_kwargs, **kwargs)
+            return original(
+                env_id,
+                n_envs=n_envs,
+                stats_path=stats_path,
+                seed=seed,
+                log_dir=log_dir,
+                should_render=should_render,
+                hyperparams=hyperparams,
+                env_kwargs=env_kwargs,
+                **kwargs,
+            )
         from sb3_prodvi.common.normalize import find_normmethod
         from sb3_prodvi.envs import make_env
 
         env_kwargs = dict(env_kwargs or {})
         if should_render and "render_mode" not in env_kwargs:
             env_kwargs["render_mode"] = "human"
-        env = make_env(env_id, n_envs=n_envs, seed=seed, training=False, env_kwargs=env_kwargs,
-                       monitor_dir=log_dir, **({} if spec is True else dict(spec)))
+        env = make_env(
+            env_id,
+            n_envs=n_envs,
+            seed=seed,
+            training=False,
+            env_kwargs=env_kwargs,
+            monitor_dir=log_dir,
+            **({} if spec is True else dict(spec)),
+        )
         norm, path = find_normmethod(env), getattr(_loaded, "model_path", None)
         if norm is not None and path is not None:
             from stable_baselines3.common.save_util import load_from_zip_file
@@ -269,8 +303,9 @@ def _check_folder(args: list[str]) -> None:
         elif a.startswith("--folder="):
             folder = a.split("=", 1)[1]
     if not os.path.isdir(folder):
-        raise FileNotFoundError(f"-f {folder}: no such folder of trained agents (rl-zoo3's --folder, holding "
-                                "<algo>/<env>_<id>/)")
+        raise FileNotFoundError(
+            f"-f {folder}: no such folder of trained agents (rl-zoo3's --folder, holding <algo>/<env>_<id>/)"
+        )
 
 
 def main(argv: list[str] | None = None) -> int:

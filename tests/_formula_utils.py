@@ -20,8 +20,9 @@ def warmed_up(cls, env_id: str, *, seed: int = 0, n_random: int = 400, n_updates
     """``cls`` on ``make_env(env_id)`` after ``n_random`` uniform warm-up steps and ``n_updates``
     value updates by ``learn`` (so the online networks already differ from the targets)."""
     kwargs = dict(dict(learning_rate=1e-3, batch_size=256, buffer_size=5_000), **kwargs)
-    model = cls("MlpPolicy", make_env(env_id, seed=seed), learning_starts=n_random,
-                policy_kwargs=dict(SMALL), seed=seed, **kwargs)
+    model = cls(
+        "MlpPolicy", make_env(env_id, seed=seed), learning_starts=n_random, policy_kwargs=dict(SMALL), seed=seed, **kwargs
+    )
     model.learn(n_random + n_updates)  # SB3 updates once per step after learning_starts
     assert model.n_updates == n_updates
     return model

@@ -37,8 +37,11 @@ def part_of(module: str) -> str:
 
 def _docstrings(tree: ast.AST) -> set[int]:
     nodes = [tree, *(n for n in ast.walk(tree) if isinstance(n, (ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)))]
-    return {id(n.body[0].value) for n in nodes
-            if n.body and isinstance(n.body[0], ast.Expr) and isinstance(n.body[0].value, ast.Constant)}
+    return {
+        id(n.body[0].value)
+        for n in nodes
+        if n.body and isinstance(n.body[0], ast.Expr) and isinstance(n.body[0].value, ast.Constant)
+    }
 
 
 def _named_module(text: str, modules: dict[str, Path]) -> str | None:
@@ -56,11 +59,14 @@ def face_of(package_dir: Path) -> dict[str, str]:
     """The root's public table (public name -> module), as the root builds it: its ``_PUBLIC``,
     algorithm names included (the root reads them from its registry at import time). Read in a
     fresh interpreter, so a synthetic ``pkg`` never meets this one's modules."""
-    code = ("import json, sys; sys.path.insert(0, sys.argv[1]); import importlib; "
-            "face = getattr(importlib.import_module(sys.argv[2]), '_PUBLIC', {}); "
-            "print(json.dumps({str(k): str(v) for k, v in dict(face).items()}))")
-    out = subprocess.run([sys.executable, "-c", code, str(package_dir.parent), package_dir.name],
-                         capture_output=True, text=True, check=True)
+    code = (
+        "import json, sys; sys.path.insert(0, sys.argv[1]); import importlib; "
+        "face = getattr(importlib.import_module(sys.argv[2]), '_PUBLIC', {}); "
+        "print(json.dumps({str(k): str(v) for k, v in dict(face).items()}))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code, str(package_dir.parent), package_dir.name], capture_output=True, text=True, check=True
+    )
     return json.loads(out.stdout)
 
 
@@ -89,8 +95,13 @@ def _text(node: ast.AST, known: dict[str, str]) -> tuple[str, bool] | None:
             return left
         right = _text(node.right, known)
         return (left[0], False) if right is None else (left[0] + right[0], right[1])
-    if (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr == "join"
-            and len(node.args) == 1 and isinstance(node.args[0], (ast.List, ast.Tuple))):
+    if (
+        isinstance(node, ast.Call)
+        and isinstance(node.func, ast.Attribute)
+        and node.func.attr == "join"
+        and len(node.args) == 1
+        and isinstance(node.args[0], (ast.List, ast.Tuple))
+    ):
         sep = _text(node.func.value, known)
         parts = [_text(e, known) for e in node.args[0].elts]
         if sep and sep[1] and all(p and p[1] for p in parts):
@@ -110,8 +121,7 @@ def _argument(node: ast.Call, position: int, keyword: str) -> ast.AST | None:
     return next((k.value for k in node.keywords if k.arg == keyword), None)
 
 
-def edges_of(name: str, path: Path, modules: dict[str, Path],
-             face: dict[str, str] | None = None) -> dict[str, dict[str, str]]:
+def edges_of(name: str, path: Path, modules: dict[str, Path], face: dict[str, str] | None = None) -> dict[str, dict[str, str]]:
     """Edges out of module ``name``: ``{"import": ..., "string": ..., "face": ..., "third": ...}``,
     each ``{target: how}``.
 
@@ -150,17 +160,23 @@ class _EdgeScan:
         """``import pkg`` / ``import pkg as p`` bind the root; ``from importlib import ...`` the calls."""
         for node in self.nodes:
             if isinstance(node, ast.Import):
-                self.roots |= {a.asname or self.root for a in node.names
-                               if a.name.split(".")[0] == self.root and (a.asname is None or a.name == self.root)}
+                self.roots |= {
+                    a.asname or self.root
+                    for a in node.names
+                    if a.name.split(".")[0] == self.root and (a.asname is None or a.name == self.root)
+                }
             elif isinstance(node, ast.ImportFrom) and node.module in ("importlib", None):
                 self.import_calls.update({a.asname or a.name: a.name for a in node.names if a.name in IMPORT_CALLS})
 
     def _bind_assigned_roots(self) -> None:
         """``p = importlib.import_module("pkg")`` binds the root too."""
         for node in self.nodes:
-            if (isinstance(node, ast.Assign) and isinstance(node.value, ast.Call)
-                    and _call_name(node.value) in self.import_calls
-                    and self.import_call_target(node.value) == (self.root, True)):
+            if (
+                isinstance(node, ast.Assign)
+                and isinstance(node.value, ast.Call)
+                and _call_name(node.value) in self.import_calls
+                and self.import_call_target(node.value) == (self.root, True)
+            ):
                 self.roots |= {t.id for t in node.targets if isinstance(t, ast.Name)}
 
     def import_call_target(self, node: ast.Call) -> tuple[str, bool] | None:
@@ -201,15 +217,23 @@ class _EdgeScan:
                 self._record_imports(self._from_import_targets(node, where), where)
             elif isinstance(node, ast.Call) and _call_name(node) in self.import_calls:
                 self._import_call(node, where)
-            elif (isinstance(node, ast.Call) and getattr(node.func, "id", None) in ("getattr", "hasattr")
-                  and len(node.args) >= 2 and isinstance(node.args[0], ast.Name) and node.args[0].id in self.roots):
+            elif (
+                isinstance(node, ast.Call)
+                and getattr(node.func, "id", None) in ("getattr", "hasattr")
+                and len(node.args) >= 2
+                and isinstance(node.args[0], ast.Name)
+                and node.args[0].id in self.roots
+            ):
                 self._getattr_on_root(node, where)
             elif isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id in self.roots:
                 if node.attr == "__getattr__":
                     self.via_face(self.face, f"{where}, {node.value.id}.__getattr__")
                 self.via_face([node.attr], f"{where}, {node.value.id}.{node.attr}")
-            elif (isinstance(node, (ast.Constant, ast.BinOp, ast.JoinedStr, ast.Call)) and id(node) not in self.docstrings
-                  and id(node) not in self.covered):
+            elif (
+                isinstance(node, (ast.Constant, ast.BinOp, ast.JoinedStr, ast.Call))
+                and id(node) not in self.docstrings
+                and id(node) not in self.covered
+            ):
                 self._module_string(node, where)
         for kind in ("import", "string", "face"):
             self.found[kind].pop(self.name, None)
@@ -223,8 +247,10 @@ class _EdgeScan:
         # `from pkg import mod` imports the submodule; `from mod import name` the module
         targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in self.modules else base for a in node.names]
         if base == self.root:  # `from pkg import Name`: the face's __getattr__ (`*`: all of __all__)
-            self.via_face(self.face if any(a.name == "*" for a in node.names) else [a.name for a in node.names],
-                          f"{where}, from {self.root} import")
+            self.via_face(
+                self.face if any(a.name == "*" for a in node.names) else [a.name for a in node.names],
+                f"{where}, from {self.root} import",
+            )
         return targets
 
     def _record_imports(self, targets: list[str], where: str) -> None:
@@ -319,8 +345,13 @@ def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
 
 def string_imports_between_parts(edges) -> list[str]:
     """String references from one part to another (only the root face may hold such a map)."""
-    return [f"{m} -> {t} ({how}, by string)" for m, e in edges.items() if part_of(m) != FACE
-            for t, how in e["string"].items() if part_of(t) != part_of(m)]
+    return [
+        f"{m} -> {t} ({how}, by string)"
+        for m, e in edges.items()
+        if part_of(m) != FACE
+        for t, how in e["string"].items()
+        if part_of(t) != part_of(m)
+    ]
 
 
 def rule_violations(edges) -> dict[str, list[str]]:
@@ -341,8 +372,11 @@ def rule_violations(edges) -> dict[str, list[str]]:
         if part == "registry":
             allowed = {m.split(".")[0] + ".hyperparams"}
             bad["registry"] += [f"{m} -> {t} ({how})" for t, how in reached.items() if t not in allowed]
-            bad["registry"] += [f"{m} -> {lib} ({how})" for lib, how in e["third"].items()
-                                if lib not in sys.stdlib_module_names and lib != "__future__"]
+            bad["registry"] += [
+                f"{m} -> {lib} ({how})"
+                for lib, how in e["third"].items()
+                if lib not in sys.stdlib_module_names and lib != "__future__"
+            ]
     return bad
 
 

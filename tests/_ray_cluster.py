@@ -51,8 +51,12 @@ def _free_range(n: int) -> int:
 def unshare_refusal() -> str | None:
     """Why a private mount namespace with a tmpfs cannot be made here (None when it can)."""
     try:
-        probe = subprocess.run(["unshare", "-m", "--propagation", "private", "sh", "-c",
-                                "mount -t tmpfs tmpfs /mnt && echo ok"], capture_output=True, text=True, timeout=30)
+        probe = subprocess.run(
+            ["unshare", "-m", "--propagation", "private", "sh", "-c", "mount -t tmpfs tmpfs /mnt && echo ok"],
+            capture_output=True,
+            text=True,
+            timeout=30,
+        )
     except (OSError, subprocess.SubprocessError) as err:
         return f"unshare is not available: {err}"
     if probe.stdout.strip() != "ok":
@@ -102,23 +106,38 @@ class Cluster:
         self.port = free_port()
         self.address = f"127.0.0.1:{self.port}"
         self.nodes: dict[str, subprocess.Popen] = {}
-        self.env = {**os.environ, "RAY_AUTH_TOKEN": self.token, "RAY_AUTH_MODE": "token", "RAY_ADDRESS": "",
-                    "RAY_USAGE_STATS_ENABLED": "0",
-                    # a dead node is noticed within seconds (Ray's defaults wait longer)
-                    "RAY_health_check_period_ms": "1000", "RAY_health_check_timeout_ms": "1000",
-                    "RAY_health_check_failure_threshold": "3"}
+        self.env = {
+            **os.environ,
+            "RAY_AUTH_TOKEN": self.token,
+            "RAY_AUTH_MODE": "token",
+            "RAY_ADDRESS": "",
+            "RAY_USAGE_STATS_ENABLED": "0",
+            # a dead node is noticed within seconds (Ray's defaults wait longer)
+            "RAY_health_check_period_ms": "1000",
+            "RAY_health_check_timeout_ms": "1000",
+            "RAY_health_check_failure_threshold": "3",
+        }
         self.env.pop("RAY_AUTH_TOKEN_PATH", None)
 
     def _ports(self, name: str) -> list[str]:
         base = _free_range(30)
-        ports = {"--node-manager-port": base, "--object-manager-port": base + 1, "--metrics-export-port": base + 2,
-                 "--runtime-env-agent-port": base + 3, "--dashboard-agent-grpc-port": base + 4,
-                 "--dashboard-agent-listen-port": base + 5, "--min-worker-port": base + 10,
-                 "--max-worker-port": base + 29}
+        ports = {
+            "--node-manager-port": base,
+            "--object-manager-port": base + 1,
+            "--metrics-export-port": base + 2,
+            "--runtime-env-agent-port": base + 3,
+            "--dashboard-agent-grpc-port": base + 4,
+            "--dashboard-agent-listen-port": base + 5,
+            "--min-worker-port": base + 10,
+            "--max-worker-port": base + 29,
+        }
         temp = self.root / f"ray-{name}"
         temp.mkdir(parents=True, exist_ok=True)
-        return [f"{k}={v}" for k, v in ports.items()] + [f"--temp-dir={temp}", "--disable-usage-stats",
-                                                          "--node-ip-address=127.0.0.1"]
+        return [f"{k}={v}" for k, v in ports.items()] + [
+            f"--temp-dir={temp}",
+            "--disable-usage-stats",
+            "--node-ip-address=127.0.0.1",
+        ]
 
     def _start(self, name: str, argv: list[str]) -> subprocess.Popen:
         log = open(self.root / f"{name}.out", "ab")
@@ -127,17 +146,28 @@ class Cluster:
         return proc
 
     def start_head(self) -> None:
-        self._start("head", [RAY, "start", "--head", f"--port={self.port}", "--num-cpus=0",
-                             "--include-dashboard=false", f"--dashboard-port={free_port()}",
-                             f"--ray-client-server-port={free_port()}", *self._ports("head"), "--block"])
+        self._start(
+            "head",
+            [
+                RAY,
+                "start",
+                "--head",
+                f"--port={self.port}",
+                "--num-cpus=0",
+                "--include-dashboard=false",
+                f"--dashboard-port={free_port()}",
+                f"--ray-client-server-port={free_port()}",
+                *self._ports("head"),
+                "--block",
+            ],
+        )
         self._wait("head", alive=True)
 
     def start_worker(self, name: str, cpus: int = 1, hide: tuple[Path, ...] = ()) -> subprocess.Popen:
         """A worker node; ``hide``: folders it sees as an empty tmpfs of its own (a private mount namespace)."""
         argv = [RAY, "start", f"--address={self.address}", f"--num-cpus={cpus}", *self._ports(name), "--block"]
         if hide:
-            mounts = " && ".join(f"mkdir -p {shlex.quote(str(h))} && mount -t tmpfs tmpfs {shlex.quote(str(h))}"
-                                 for h in hide)
+            mounts = " && ".join(f"mkdir -p {shlex.quote(str(h))} && mount -t tmpfs tmpfs {shlex.quote(str(h))}" for h in hide)
             argv = ["unshare", "-m", "--propagation", "private", "sh", "-c", f"{mounts} && exec {shlex.join(argv)}"]
         proc = self._start(name, argv)
         self._wait(name, alive=True)
@@ -151,17 +181,20 @@ class Cluster:
                 pass
         except OSError:
             return None
-        code = ("import ray, sys; ray.init(address=sys.argv[1], log_to_driver=False); "
-                "print(' '.join(n['RayletSocketName'] for n in ray.nodes() if n['Alive']))")
+        code = (
+            "import ray, sys; ray.init(address=sys.argv[1], log_to_driver=False); "
+            "print(' '.join(n['RayletSocketName'] for n in ray.nodes() if n['Alive']))"
+        )
         try:
-            out = subprocess.run([sys.executable, "-c", code, self.address], env=self.env, capture_output=True,
-                                 text=True, timeout=120)
+            out = subprocess.run(
+                [sys.executable, "-c", code, self.address], env=self.env, capture_output=True, text=True, timeout=120
+            )
         except subprocess.TimeoutExpired:
             return None
         if out.returncode != 0 or not out.stdout.strip():
             return None
         prefix = str(self.root / "ray-")
-        return {path[len(prefix):].split("/")[0] for path in out.stdout.split() if path.startswith(prefix)}
+        return {path[len(prefix) :].split("/")[0] for path in out.stdout.split() if path.startswith(prefix)}
 
     def _wait(self, name: str, alive: bool, timeout: float = 300.0) -> None:
         deadline = time.monotonic() + timeout
@@ -182,6 +215,7 @@ class Cluster:
         _kill_tree(self.nodes.pop(name))
         if name != "head":
             self._wait(name, alive=False)  # the head has seen it die: a new driver does not wait for it
+
     def pids(self, name: str) -> list[int]:
         """A node's processes (its ``ray start`` and everything under it)."""
         return [self.nodes[name].pid, *_descendants(self.nodes[name].pid)]

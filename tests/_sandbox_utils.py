@@ -20,6 +20,7 @@ def sandbox_settings(**changes):
     changes.setdefault("sandbox_timeout_s", 10.0)
     return dataclasses.replace(SANDBOX, **changes)
 
+
 VECTORISED = """
 import numpy as np
 import math

@@ -38,9 +38,14 @@ def moto_server(port: int | None = None) -> Iterator[tuple[object, str]]:
 
 def s3_env(monkeypatch: pytest.MonkeyPatch, endpoint: str) -> None:
     """The standard places a user gives S3 credentials and an endpoint: the environment."""
-    for key, value in {"AWS_ACCESS_KEY_ID": ACCESS_KEY, "AWS_SECRET_ACCESS_KEY": SECRET_KEY,
-                       "AWS_ENDPOINT_URL": endpoint, "AWS_DEFAULT_REGION": "us-east-1",
-                       "AWS_MAX_ATTEMPTS": "1", "AWS_RETRY_MODE": "standard"}.items():
+    for key, value in {
+        "AWS_ACCESS_KEY_ID": ACCESS_KEY,
+        "AWS_SECRET_ACCESS_KEY": SECRET_KEY,
+        "AWS_ENDPOINT_URL": endpoint,
+        "AWS_DEFAULT_REGION": "us-east-1",
+        "AWS_MAX_ATTEMPTS": "1",
+        "AWS_RETRY_MODE": "standard",
+    }.items():
         monkeypatch.setenv(key, value)
 
 
@@ -69,8 +74,7 @@ def flaky_filesystem() -> type:
         @classmethod
         def _strip_protocol(cls, path):  # type: ignore[no-untyped-def]
             path = str(path)
-            return super()._strip_protocol("memory://" + path[len("flaky://"):] if path.startswith("flaky://")
-                                           else path)
+            return super()._strip_protocol("memory://" + path[len("flaky://") :] if path.startswith("flaky://") else path)
 
         def _maybe_fail(self, path: str) -> None:
             type(self).writes += 1

@@ -55,8 +55,19 @@ def test_transitions_are_real_and_keep_terminal_observations():
 def _copy_prior(root, k=1):
     desc = describe("Hopper-v5")
     source = "import numpy as np\n\n\ndef do_simulation(observation, action):\n    return np.array(observation, dtype=float)\n"
-    save_prior("Hopper-v5", k=k, source=source, description=desc.source, analysis="copy\n", obs_dim=11, act_dim=3,
-               action_low=desc.action_low, action_high=desc.action_high, model="none (test)", root=root)
+    save_prior(
+        "Hopper-v5",
+        k=k,
+        source=source,
+        description=desc.source,
+        analysis="copy\n",
+        obs_dim=11,
+        act_dim=3,
+        action_low=desc.action_low,
+        action_high=desc.action_high,
+        model="none (test)",
+        root=root,
+    )
 
 
 def test_a_copy_program_scores_exactly_the_copy_baseline(tmp_path):
@@ -76,8 +87,24 @@ def test_the_shipped_prior_beats_the_copy_baseline_on_hopper():
 def test_study_accuracy_command_writes_table_and_numbers(tmp_path, capsys):
     _copy_prior(tmp_path / "priors")
     out = tmp_path / "acc"
-    assert main(["study", "accuracy", "Hopper-v5", "--k", "1", "--n", "100", "--prior-path", str(tmp_path / "priors"),
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "study",
+                "accuracy",
+                "Hopper-v5",
+                "--k",
+                "1",
+                "--n",
+                "100",
+                "--prior-path",
+                str(tmp_path / "priors"),
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     assert "copy baseline" in capsys.readouterr().out
     saved = json.loads(out.with_suffix(".json").read_text())
     assert [r["name"] for r in saved["rows"]] == ["copy baseline", "linear baseline", "prior #1"]
@@ -150,8 +177,10 @@ def test_the_linear_fit_set_is_other_real_transitions():
 def test_the_headline_puts_the_predictors_side_by_side():
     from sb3_prodvi.experiments.studies.accuracy import AccuracyRow
 
-    rows = [AccuracyRow("E", name, 10, 0, (0.0,) * 3, (0.0,) * 3, (v, 0.0, 0.0))
-            for name, v in (("copy baseline", 1.0), ("linear baseline", 0.2), ("prior #1", 0.1), ("prior #2", 0.5))]
+    rows = [
+        AccuracyRow("E", name, 10, 0, (0.0,) * 3, (0.0,) * 3, (v, 0.0, 0.0))
+        for name, v in (("copy baseline", 1.0), ("linear baseline", 0.2), ("prior #1", 0.1), ("prior #2", 0.5))
+    ]
     header, _, line = format_headline(rows).splitlines()
     assert header == "| env | copy baseline | linear baseline | prior #1 | prior #2 | priors worse than linear |"
     assert line == "| E | 1 | 0.2 | 0.1 | 0.5 | 1 of 2 |"

@@ -52,8 +52,16 @@ def test_train_refuses_bad_settings_before_anything_starts(capsys, tmp_path, a_f
 
 def test_train_api_validates_the_config_before_out_is_made(tmp_path):
     out = tmp_path / "run"
-    for bad in ({"seed": -1}, {"hidden_dim": 10**8}, {"learning_starts": -5}, {"shrink_alpha": 5.0, "prior_k": 1},
-                {"sandbox_timeout_s": 0.0}, {"eval_episodes": 0}, {"algo": "ppo"}, {"env_id": "Nope-v1"}):
+    for bad in (
+        {"seed": -1},
+        {"hidden_dim": 10**8},
+        {"learning_starts": -5},
+        {"shrink_alpha": 5.0, "prior_k": 1},
+        {"sandbox_timeout_s": 0.0},
+        {"eval_episodes": 0},
+        {"algo": "ppo"},
+        {"env_id": "Nope-v1"},
+    ):
         cfg = TrainConfig(**{"env_id": "Pendulum-v1", "steps": 200, "hidden_dim": 16, "out": str(out), **bad})
         with pytest.raises(ValueError):
             run_training(cfg, progress_bar=False)
@@ -70,24 +78,30 @@ def test_output_folders_that_are_files_are_refused(capsys, a_file, tmp_path):
 
 def test_zoo_enjoy_with_a_missing_folder(capsys, tmp_path):
     pytest.importorskip("rl_zoo3")
-    refused(capsys, ["zoo", "enjoy", "--algo", "prodvi_td3", "--env", "Pendulum-v1", "-f", str(tmp_path / "missing")],
-            f"-f {tmp_path / 'missing'}: no such folder")
+    refused(
+        capsys,
+        ["zoo", "enjoy", "--algo", "prodvi_td3", "--env", "Pendulum-v1", "-f", str(tmp_path / "missing")],
+        f"-f {tmp_path / 'missing'}: no such folder",
+    )
 
 
-@pytest.mark.parametrize("extra, needle", [
-    (["--shrink-alpha", "5"], "--shrink-alpha"),
-    (["--alpha", "0.5"], "--alpha is now --shrink-alpha"),
-    (["--learning-starts", "-5"], "--learning-starts"),
-    (["--seeds", "abc"], "'abc' is not an integer seed"),
-    (["--seeds", "1,-3"], "seed -3 is outside"),
-    (["--cpus-per-trial", "-1"], "--cpus-per-trial"),
-    (["--cpus-per-trial", "4096"], "--cpus-per-trial 4096: this machine has"),
-    (["--gpus-per-trial", "-1"], "--gpus-per-trial"),
-    (["--hidden-dim", "100000000"], "--hidden-dim 100000000"),
-    (["--tasks", "Nope-v1"], "Unknown environment id 'Nope-v1'"),
-    (["--variants", "backbone+prodvi[shrink_alpha=5]"], "shrink_alpha=5 must be in [0, 1]"),
-    (["--variants", "backbone+prodvi[n=abc]"], "n='abc' is not a number"),
-])
+@pytest.mark.parametrize(
+    "extra, needle",
+    [
+        (["--shrink-alpha", "5"], "--shrink-alpha"),
+        (["--alpha", "0.5"], "--alpha is now --shrink-alpha"),
+        (["--learning-starts", "-5"], "--learning-starts"),
+        (["--seeds", "abc"], "'abc' is not an integer seed"),
+        (["--seeds", "1,-3"], "seed -3 is outside"),
+        (["--cpus-per-trial", "-1"], "--cpus-per-trial"),
+        (["--cpus-per-trial", "4096"], "--cpus-per-trial 4096: this machine has"),
+        (["--gpus-per-trial", "-1"], "--gpus-per-trial"),
+        (["--hidden-dim", "100000000"], "--hidden-dim 100000000"),
+        (["--tasks", "Nope-v1"], "Unknown environment id 'Nope-v1'"),
+        (["--variants", "backbone+prodvi[shrink_alpha=5]"], "shrink_alpha=5 must be in [0, 1]"),
+        (["--variants", "backbone+prodvi[n=abc]"], "n='abc' is not a number"),
+    ],
+)
 def test_sweep_refuses_before_ray_or_sweep_json(capsys, tmp_path, extra, needle):
     out = tmp_path / "sweep"
     refused(capsys, ["sweep", "--out", str(out), *SWEEP, *extra], needle)
@@ -104,15 +118,28 @@ def test_cuda_on_a_machine_without_it(capsys, tmp_path):
     out = tmp_path / "sweep"
     refused(capsys, ["sweep", "--out", str(out), *SWEEP, "--device", "cuda"], "--device cuda: CUDA is not available")
     # on a cluster the workers may have GPUs, but a run that reserves none sees none
-    refused(capsys, ["sweep", "--out", str(out), *SWEEP, "--device", "cuda", "--address", "127.0.0.1:1"],
-            "--gpus-per-trial > 0")
+    refused(
+        capsys, ["sweep", "--out", str(out), *SWEEP, "--device", "cuda", "--address", "127.0.0.1:1"], "--gpus-per-trial > 0"
+    )
     assert not out.exists()
 
 
 def test_sweep_json_with_a_bad_setting_is_refused_by_the_same_check(capsys, tmp_path):
-    saved = {"tasks": "Pendulum-v1", "algo": "td3", "variants": "backbone+prodvi", "seeds": "1", "steps": 200,
-             "learning_starts": -5, "hidden_dim": 16, "eval_freq": 100, "eval_episodes": 1, "n_synthetic": None,
-             "alpha": None, "device": "auto", "preset": None}
+    saved = {
+        "tasks": "Pendulum-v1",
+        "algo": "td3",
+        "variants": "backbone+prodvi",
+        "seeds": "1",
+        "steps": 200,
+        "learning_starts": -5,
+        "hidden_dim": 16,
+        "eval_freq": 100,
+        "eval_episodes": 1,
+        "n_synthetic": None,
+        "alpha": None,
+        "device": "auto",
+        "preset": None,
+    }
     (tmp_path / "sweep.json").write_text(json.dumps(saved))
     refused(capsys, ["sweep", "--out", str(tmp_path), "--status"], "--learning-starts -5")
     with pytest.raises(ValueError, match=r"--shrink-alpha 5"):
@@ -127,11 +154,13 @@ def test_damaged_config_and_evaluations_name_the_file(capsys, tmp_path):
     assert main(["train", "Pendulum-v1", *TINY, "--out", str(out)]) == 0
     good = {name: (out / name).read_text() for name in ("config.json", "evaluations.jsonl", "run.json")}
     resume = ["train", "Pendulum-v1", *TINY, "--steps", "300", "--out", str(out), "--resume"]
-    damage = [("config.json", '{"env_id": ', "config.json: not a run config"),
-              ("config.json", "[1, 2]\n", "config.json: not a run config"),
-              ("evaluations.jsonl", good["evaluations.jsonl"] + "garbage\n", "evaluations.jsonl: line 3 is not JSON"),
-              ("evaluations.jsonl", '{"mean": 3}\n', "evaluations.jsonl: line 1 is not an evaluation record"),
-              ("run.json", "{", "run.json: not a run info file")]
+    damage = [
+        ("config.json", '{"env_id": ', "config.json: not a run config"),
+        ("config.json", "[1, 2]\n", "config.json: not a run config"),
+        ("evaluations.jsonl", good["evaluations.jsonl"] + "garbage\n", "evaluations.jsonl: line 3 is not JSON"),
+        ("evaluations.jsonl", '{"mean": 3}\n', "evaluations.jsonl: line 1 is not an evaluation record"),
+        ("run.json", "{", "run.json: not a run info file"),
+    ]
     for name, text, needle in damage:
         (out / name).write_text(text)
         assert str(out / name) in refused(capsys, resume, needle)

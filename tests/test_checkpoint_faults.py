@@ -13,8 +13,21 @@ import pytest
 
 from sb3_prodvi.experiments.run import checkpoint as ckpt
 
-TINY = ["Pendulum-v1", "--learning-starts", "60", "--hidden-dim", "16", "--eval-episodes", "1", "--eval-freq", "60",
-        "--seed", "5", "--steps", "240"]
+TINY = [
+    "Pendulum-v1",
+    "--learning-starts",
+    "60",
+    "--hidden-dim",
+    "16",
+    "--eval-episodes",
+    "1",
+    "--eval-freq",
+    "60",
+    "--seed",
+    "5",
+    "--steps",
+    "240",
+]
 
 
 def _train(out, *extra, kill_at=None):
@@ -22,8 +35,13 @@ def _train(out, *extra, kill_at=None):
     env.pop("PRODVI_FAULT_KILL_AT", None)
     if kill_at:
         env["PRODVI_FAULT_KILL_AT"] = kill_at
-    return subprocess.run([sys.executable, "-m", "sb3_prodvi.cli", "train", *TINY, "--out", str(out), *extra],
-                          env=env, capture_output=True, text=True, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "sb3_prodvi.cli", "train", *TINY, "--out", str(out), *extra],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
 
 
 def _outcome(out):
@@ -37,7 +55,7 @@ def _outcome(out):
     model.load_replay_buffer(out / "replay_buffer.pkl")
     weights = {k: v.numpy().copy() for k, v in model.policy.state_dict().items()}
     buf = model.replay_buffer
-    return evals, weights, np.asarray(buf.observations[:buf.size()]).copy()
+    return evals, weights, np.asarray(buf.observations[: buf.size()]).copy()
 
 
 @pytest.fixture(scope="module")
@@ -106,8 +124,7 @@ def shorter(tmp_path_factory):
     return other
 
 
-@pytest.mark.parametrize("name, says", [(ckpt.MODEL, "step 120"), (ckpt.STATE, "step 120"),
-                                        (ckpt.BUFFER, "transitions 120")])
+@pytest.mark.parametrize("name, says", [(ckpt.MODEL, "step 120"), (ckpt.STATE, "step 120"), (ckpt.BUFFER, "transitions 120")])
 def test_a_checkpoint_file_of_another_step_is_refused(finished, shorter, name, says):
     """A manifest rewritten to match swapped files still names the disagreement (step, not hash)."""
     folder = (finished / ckpt.CURRENT).resolve()

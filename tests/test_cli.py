@@ -58,8 +58,7 @@ def test_train_saves_everything_and_resume_continues_the_run(tmp_path, capsys):
     assert main(["train", "Pendulum-v1", "--steps", "600", *TINY, "--out", str(out)]) == 2
     err = capsys.readouterr().err
     assert "is not empty" in err and "--resume" in err and "Traceback" not in err
-    assert main(["train", "Pendulum-v1", "--steps", "600", *TINY, "--hidden-dim", "64", "--out", str(out),
-                 "--resume"]) == 2
+    assert main(["train", "Pendulum-v1", "--steps", "600", *TINY, "--hidden-dim", "64", "--out", str(out), "--resume"]) == 2
     assert "hidden_dim: saved 32, given 64" in capsys.readouterr().err
     assert {p.name: p.stat().st_mtime_ns for p in out.iterdir()} == before
 
@@ -157,8 +156,10 @@ def test_resume_refuses_a_run_started_under_other_settings(tmp_path, capsys):
     capsys.readouterr()
     assert main(["train", "Pendulum-v1", "--steps", "300", *TINY, "--out", str(out), "--resume"]) == 2
     err = capsys.readouterr().err
-    assert (f"--resume: hyperparams.py changed since the run in {out} started (then -> now): "
-            f"LAP.priority_exponent 0.6 -> {LAP.priority_exponent!r}; resume it with the code it started with") in err
+    assert (
+        f"--resume: hyperparams.py changed since the run in {out} started (then -> now): "
+        f"LAP.priority_exponent 0.6 -> {LAP.priority_exponent!r}; resume it with the code it started with"
+    ) in err
     assert json.loads((out / "config.json").read_text())["settings"]["LAP.priority_exponent"] == 0.6  # untouched
     del config["settings"]  # an older revision's config.json
     (out / "config.json").write_text(json.dumps(config))
@@ -168,36 +169,58 @@ def test_resume_refuses_a_run_started_under_other_settings(tmp_path, capsys):
 
 
 def test_train_reports_normalised_score_for_paper_tasks(capsys):
-    rc = main(["train", "Hopper-v5", "--algo", "deep_td3", "--steps", "120", "--learning-starts", "60",
-               "--hidden-dim", "16", "--eval-episodes", "1", "--eval-freq", "60"])
+    rc = main(
+        [
+            "train",
+            "Hopper-v5",
+            "--algo",
+            "deep_td3",
+            "--steps",
+            "120",
+            "--learning-starts",
+            "60",
+            "--hidden-dim",
+            "16",
+            "--eval-episodes",
+            "1",
+            "--eval-freq",
+            "60",
+        ]
+    )
     assert rc == 0
     printed = capsys.readouterr().out
     assert "deep_td3-normalised score" in printed and "eval at step 60: return" in printed
 
 
-@pytest.mark.parametrize("args, where", [
-    (["train", "Pendulum-v1", "--eval-episodes", "0"], "argument --eval-episodes: must be positive, got 0"),
-    (["train", "Pendulum-v1", "--eval-freq", "-5"], "argument --eval-freq: must be positive, got -5"),
-    (["train", "Pendulum-v1", "--hidden-dim", "0"], "argument --hidden-dim: must be positive"),
-    (["train", "Pendulum-v1", "--hidden-dim", "1.5"], "argument --hidden-dim: expected an integer, got '1.5'"),
-    (["train", "Pendulum-v1", "--learning-starts", "-1"], "argument --learning-starts: must be >= 0, got -1"),
-    (["train", "Pendulum-v1", "--steps", "0"], "argument --steps: must be positive"),
-    (["train", "Pendulum-v1", "--device", "gpu"], "argument --device: expected auto, cpu, cuda, cuda:N or mps"),
-    (["train", "Pendulum-v1", "--algo", "dqn"], "argument --algo: invalid choice: 'dqn'"),
-    (["train", "Pendulum-v1", "--shrink-alpha", "2"], "argument --shrink-alpha: must be in [0, 1]"),
-    (["train", "Pendulum-v1", "--shrink-alpha", "nan"], "argument --shrink-alpha: must be in [0, 1], got nan"),
-    (["train", "Pendulum-v1", "--shrink-alpha", "-0.1"], "argument --shrink-alpha: must be in [0, 1], got -0.1"),
-    (["train", "Pendulum-v1", "--shrink-alpha", "half"], "argument --shrink-alpha: expected a number, got 'half'"),
-    (["train", "Pendulum-v1", "--alpha", "0.5"], "--alpha is now --shrink-alpha"),
-    (["train", "Pendulum-v1", "--sandbox-timeout", "0"], "argument --sandbox-timeout: must be positive"),
-    (["check", "Hopper-v5", "--n", "0"], "argument --n: must be positive, got 0"),
-    (["check", "Hopper-v5", "--k", "0"], "argument --k: must be positive"),
-    (["generate", "Hopper-v5", "--model", "m", "--llm-timeout", "0"], "argument --llm-timeout: must be positive"),
-    (["generate", "Hopper-v5", "--model", "m", "--llm-timeout", "nan"], "argument --llm-timeout: must be positive, got nan"),
-    (["sweep", "--gpus-per-trial", "-1"], "argument --gpus-per-trial: must be >= 0, got -1"),
-    (["sweep", "--gpus-per-trial", "nan"], "argument --gpus-per-trial: must be >= 0, got nan"),
-    (["generate", "Hopper-v5", "--model", "m", "--timeout", "60"], "--timeout is now --llm-timeout"),
-])
+@pytest.mark.parametrize(
+    "args, where",
+    [
+        (["train", "Pendulum-v1", "--eval-episodes", "0"], "argument --eval-episodes: must be positive, got 0"),
+        (["train", "Pendulum-v1", "--eval-freq", "-5"], "argument --eval-freq: must be positive, got -5"),
+        (["train", "Pendulum-v1", "--hidden-dim", "0"], "argument --hidden-dim: must be positive"),
+        (["train", "Pendulum-v1", "--hidden-dim", "1.5"], "argument --hidden-dim: expected an integer, got '1.5'"),
+        (["train", "Pendulum-v1", "--learning-starts", "-1"], "argument --learning-starts: must be >= 0, got -1"),
+        (["train", "Pendulum-v1", "--steps", "0"], "argument --steps: must be positive"),
+        (["train", "Pendulum-v1", "--device", "gpu"], "argument --device: expected auto, cpu, cuda, cuda:N or mps"),
+        (["train", "Pendulum-v1", "--algo", "dqn"], "argument --algo: invalid choice: 'dqn'"),
+        (["train", "Pendulum-v1", "--shrink-alpha", "2"], "argument --shrink-alpha: must be in [0, 1]"),
+        (["train", "Pendulum-v1", "--shrink-alpha", "nan"], "argument --shrink-alpha: must be in [0, 1], got nan"),
+        (["train", "Pendulum-v1", "--shrink-alpha", "-0.1"], "argument --shrink-alpha: must be in [0, 1], got -0.1"),
+        (["train", "Pendulum-v1", "--shrink-alpha", "half"], "argument --shrink-alpha: expected a number, got 'half'"),
+        (["train", "Pendulum-v1", "--alpha", "0.5"], "--alpha is now --shrink-alpha"),
+        (["train", "Pendulum-v1", "--sandbox-timeout", "0"], "argument --sandbox-timeout: must be positive"),
+        (["check", "Hopper-v5", "--n", "0"], "argument --n: must be positive, got 0"),
+        (["check", "Hopper-v5", "--k", "0"], "argument --k: must be positive"),
+        (["generate", "Hopper-v5", "--model", "m", "--llm-timeout", "0"], "argument --llm-timeout: must be positive"),
+        (
+            ["generate", "Hopper-v5", "--model", "m", "--llm-timeout", "nan"],
+            "argument --llm-timeout: must be positive, got nan",
+        ),
+        (["sweep", "--gpus-per-trial", "-1"], "argument --gpus-per-trial: must be >= 0, got -1"),
+        (["sweep", "--gpus-per-trial", "nan"], "argument --gpus-per-trial: must be >= 0, got nan"),
+        (["generate", "Hopper-v5", "--model", "m", "--timeout", "60"], "--timeout is now --llm-timeout"),
+    ],
+)
 def test_bad_arguments_are_refused_before_anything_runs(args, where, capsys):
     assert main(args) == 2
     err = capsys.readouterr().err
@@ -234,8 +257,7 @@ def test_help_shows_defaults_and_version(capsys):
     text = capsys.readouterr().out
     assert "user priors root" in text
     # the description's "Subcommands:" block names every subcommand the parser has
-    listed = {line.split()[0] for line in text.split("Subcommands:", 1)[1].split("\n\n", 1)[0].splitlines()
-              if line.strip()}
+    listed = {line.split()[0] for line in text.split("Subcommands:", 1)[1].split("\n\n", 1)[0].splitlines() if line.strip()}
     subparsers = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
     assert listed == set(subparsers.choices)
     assert main(["generate", "--help"]) == 0
@@ -249,15 +271,30 @@ def test_generate_defaults_to_the_user_root_that_train_and_check_search(tmp_path
     monkeypatch.setenv("PRODVI_PRIORS", str(tmp_path / "user"))
     monkeypatch.setenv("PRODVI_TEST_KEY", "sk-test")
     with FakeChatServer([(200, ANALYSIS, "stop"), (200, PROGRAM, "stop")]) as server:
-        assert main(["generate", "Hopper-v5", "--model", "fake-model", "--base-url", server.base_url,
-                     "--api-key-env", "PRODVI_TEST_KEY"]) == 0
+        assert (
+            main(
+                [
+                    "generate",
+                    "Hopper-v5",
+                    "--model",
+                    "fake-model",
+                    "--base-url",
+                    server.base_url,
+                    "--api-key-env",
+                    "PRODVI_TEST_KEY",
+                ]
+            )
+            == 0
+        )
     k = max(available_ks("Hopper-v5", shipped_root())) + 1  # numbered after the shipped Hopper priors
     folder = tmp_path / "user" / "Hopper-v5" / str(k)
     assert f"saved {folder}" in capsys.readouterr().out
     prior = load_prior("Hopper-v5", k=k)
     assert prior.path == folder and prior.source == PROGRAM
-    assert (prior.meta["sampling"]["llm_timeout_s"], prior.meta["sampling"]["max_retries"]) == (LLM.llm_timeout_s,
-                                                                                              LLM.max_retries)
+    assert (prior.meta["sampling"]["llm_timeout_s"], prior.meta["sampling"]["max_retries"]) == (
+        LLM.llm_timeout_s,
+        LLM.max_retries,
+    )
     assert load_prior("Hopper-v5", k=1).path == shipped_root() / "Hopper-v5" / "1"
     assert main(["check", "Hopper-v5", "--k", str(k), "--n", "200"]) == 0
     assert capsys.readouterr().out.startswith(f"prior: {folder}")
@@ -281,6 +318,10 @@ def test_the_studies_defaults_are_the_study_settings():
 
     args = build_parser().parse_args(["study", "probe", "Hopper-v5"])
     assert (args.n, args.n_synthetic, args.updates, args.replay_steps) == (
-        STUDY.accuracy_n, STUDY.probe_n_synthetic, STUDY.probe_updates, STUDY.probe_replay_steps)
+        STUDY.accuracy_n,
+        STUDY.probe_n_synthetic,
+        STUDY.probe_updates,
+        STUDY.probe_replay_steps,
+    )
     assert (ProbeConfig().updates, ProbeConfig().n_synthetic) == (STUDY.probe_updates, STUDY.probe_n_synthetic)
     assert inspect.signature(prior_accuracy).parameters["n"].default == STUDY.accuracy_n

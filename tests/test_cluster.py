@@ -29,9 +29,27 @@ from sb3_prodvi.experiments.run.log import read_evaluations
 ray = pytest.importorskip("ray")
 
 PRODVI = str(Path(sys.executable).with_name("prodvi"))
-RUN = ["--tasks", "Hopper-v5", "--variants", "backbone+prodvi", "--seeds", "1", "--steps", "300",
-       "--learning-starts", "100", "--hidden-dim", "16", "--eval-freq", "100", "--eval-episodes", "1",
-       "--synthetic", "2000", "--allow-mixed-revisions"]
+RUN = [
+    "--tasks",
+    "Hopper-v5",
+    "--variants",
+    "backbone+prodvi",
+    "--seeds",
+    "1",
+    "--steps",
+    "300",
+    "--learning-starts",
+    "100",
+    "--hidden-dim",
+    "16",
+    "--eval-freq",
+    "100",
+    "--eval-episodes",
+    "1",
+    "--synthetic",
+    "2000",
+    "--allow-mixed-revisions",
+]
 RUN_DIR = Path("runs/prodvi_td3/Hopper-v5/backbone+prodvi/seed1")
 # node start-ups and whole sweeps (the first test also starts the head and runs the local reference):
 # minutes each on a loaded 2-core machine, beyond the suite's default 600 s
@@ -49,8 +67,9 @@ def cluster():
         (root / name).mkdir()
     c = Cluster(root)
     # the nodes and the drivers: one cache and scratch path, which the blind node sees as its own empty tmpfs
-    c.env.update(PRODVI_CACHE=str(root / "cache"), PRODVI_SCRATCH=str(root / "scratch"), MUJOCO_GL="disable",
-                 OMP_NUM_THREADS="1")
+    c.env.update(
+        PRODVI_CACHE=str(root / "cache"), PRODVI_SCRATCH=str(root / "scratch"), MUJOCO_GL="disable", OMP_NUM_THREADS="1"
+    )
     try:
         c.start_head()
         yield c
@@ -61,8 +80,14 @@ def cluster():
 
 
 def _sweep(cluster: Cluster, out: Path, *extra: str, env: dict | None = None, **popen) -> subprocess.Popen:
-    return subprocess.Popen([PRODVI, "sweep", "--out", str(out), *RUN, *extra], env=env or cluster.env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **popen)
+    return subprocess.Popen(
+        [PRODVI, "sweep", "--out", str(out), *RUN, *extra],
+        env=env or cluster.env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        **popen,
+    )
 
 
 def _finish(proc: subprocess.Popen, timeout: float = 1800) -> tuple[int, str, str]:
@@ -113,11 +138,17 @@ def test_a_sweep_on_a_node_without_the_drivers_disk_brings_every_run_back(cluste
         # the guard behind it: a driver that took the node for one that sees --out (the check skipped)
         # does not exit 0 with the run it counts as trained missing from --out
         forced = root / "sweeps" / "forced"
-        code = ("import sys; from sb3_prodvi.experiments.sweep import driver; driver._ships_logs = lambda *a: False; "
-                "from sb3_prodvi.cli import main; sys.exit(main(sys.argv[1:]))")
-        proc = subprocess.run([sys.executable, "-c", code, "sweep", "--out", str(forced), *RUN, "--steps", "200",
-                               "--address", cluster.address], env=cluster.env, capture_output=True, text=True,
-                              timeout=1800)
+        code = (
+            "import sys; from sb3_prodvi.experiments.sweep import driver; driver._ships_logs = lambda *a: False; "
+            "from sb3_prodvi.cli import main; sys.exit(main(sys.argv[1:]))"
+        )
+        proc = subprocess.run(
+            [sys.executable, "-c", code, "sweep", "--out", str(forced), *RUN, "--steps", "200", "--address", cluster.address],
+            env=cluster.env,
+            capture_output=True,
+            text=True,
+            timeout=1800,
+        )
         assert proc.returncode == 1, proc.stderr[-3000:]
         assert "is not in this driver's --out" in proc.stderr and str(forced / RUN_DIR) in proc.stderr, proc.stderr
         assert not (forced / RUN_DIR / "result.json").exists()
@@ -190,8 +221,9 @@ def _one_line_error(proc: subprocess.CompletedProcess) -> str:
 
 
 def _sweep_error(cluster: Cluster, out: Path, address: str, env: dict) -> str:
-    proc = subprocess.run([PRODVI, "sweep", "--out", str(out), *RUN, "--address", address], env=env,
-                          capture_output=True, text=True, timeout=600)
+    proc = subprocess.run(
+        [PRODVI, "sweep", "--out", str(out), *RUN, "--address", address], env=env, capture_output=True, text=True, timeout=600
+    )
     return _one_line_error(proc)
 
 

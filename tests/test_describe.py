@@ -9,8 +9,13 @@ import pytest
 
 from sb3_prodvi.prior.describe import describe, describe_env
 
-GYM_DIMS = {"Ant-v5": (105, 8), "HalfCheetah-v5": (17, 6), "Hopper-v5": (11, 3),
-            "Humanoid-v5": (348, 17), "Walker2d-v5": (17, 6)}
+GYM_DIMS = {
+    "Ant-v5": (105, 8),
+    "HalfCheetah-v5": (17, 6),
+    "Hopper-v5": (11, 3),
+    "Humanoid-v5": (348, 17),
+    "Walker2d-v5": (17, 6),
+}
 
 
 def _docstring_labels(desc, prefix):

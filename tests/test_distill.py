@@ -61,8 +61,7 @@ def cache(tmp_path, monkeypatch):
 
 
 def tiny_td3(env_id: str = "Hopper-v5", **kwargs):
-    return ProDVITD3("MlpPolicy", make_env(env_id), seed=5, learning_starts=50,
-                     policy_kwargs=dict(TINY), **kwargs)
+    return ProDVITD3("MlpPolicy", make_env(env_id), seed=5, learning_starts=50, policy_kwargs=dict(TINY), **kwargs)
 
 
 def test_synthetic_inputs_have_the_documented_distributions():
@@ -84,12 +83,11 @@ def test_synthetic_inputs_have_the_documented_distributions():
 def test_blocks_are_deterministic_bounded_and_normalised():
     with PriorSandbox(SCALED, OBS, ACT, settings=dataclasses.replace(SANDBOX, sandbox_timeout_s=10)) as sb:
         assert sb.batched
-        data = SyntheticTransitions(sb, 10_000, seed=3, action_low=-np.ones(3), action_high=np.ones(3),
-                                    block_rows=4096)
-        again = SyntheticTransitions(sb, 10_000, seed=3, action_low=-np.ones(3), action_high=np.ones(3),
-                                     block_rows=4096, max_ram_bytes=0)  # regenerates every block
-        other = SyntheticTransitions(sb, 10_000, seed=4, action_low=-np.ones(3), action_high=np.ones(3),
-                                     block_rows=4096)
+        data = SyntheticTransitions(sb, 10_000, seed=3, action_low=-np.ones(3), action_high=np.ones(3), block_rows=4096)
+        again = SyntheticTransitions(
+            sb, 10_000, seed=3, action_low=-np.ones(3), action_high=np.ones(3), block_rows=4096, max_ram_bytes=0
+        )  # regenerates every block
+        other = SyntheticTransitions(sb, 10_000, seed=4, action_low=-np.ones(3), action_high=np.ones(3), block_rows=4096)
         assert data.in_memory and not again.in_memory
         assert data.n_blocks == 3 and [data.block_size(i) for i in range(3)] == [4096, 4096, 1808]
         for i in range(3):
@@ -145,13 +143,13 @@ def test_a_prior_failing_too_often_is_rejected(cache):
 
 def test_pretraining_lowers_the_loss_on_held_out_synthetic_data():
     prior = load_prior("Hopper-v5")
-    encoder, decoder, report = pretrain_state_action_modules(prior, 64, 64, DistillConfig(n_synthetic=N, epochs=2),
-                                                             progress=False)
+    encoder, decoder, report = pretrain_state_action_modules(
+        prior, 64, 64, DistillConfig(n_synthetic=N, epochs=2), progress=False
+    )
     assert report.n_used == N and report.n_failed == 0 and np.isfinite(report.final_loss)
     untrained_encoder, untrained_decoder = fresh_modules(OBS, ACT, 64, 64, seed=0)  # the start point
     with PriorSandbox(prior.source, OBS, ACT) as sb:
-        held_out = SyntheticTransitions(sb, 4096, seed=12345, action_low=prior.action_low,
-                                        action_high=prior.action_high)
+        held_out = SyntheticTransitions(sb, 4096, seed=12345, action_low=prior.action_low, action_high=prior.action_high)
         held_out.fit_statistics()
         obs, act, target = held_out.block(0)
     trained = synthetic_loss(encoder, decoder, obs, act, target)
@@ -189,8 +187,13 @@ def test_shrink_and_perturb_is_exact_on_parameters_and_keeps_sn_buffers():
 def test_prior_argument_initialises_online_and_target_encoders(cls, cache):
     prior = load_prior("Hopper-v5")
     kwargs = dict(seed=5, learning_starts=50, policy_kwargs=dict(TINY))
-    model = cls("MlpPolicy", make_env("Hopper-v5"), prior=prior,
-                prior_kwargs=dict(n_synthetic=5000, epochs=1, shrink_alpha=1.0, progress=False), **kwargs)
+    model = cls(
+        "MlpPolicy",
+        make_env("Hopper-v5"),
+        prior=prior,
+        prior_kwargs=dict(n_synthetic=5000, epochs=1, shrink_alpha=1.0, progress=False),
+        **kwargs,
+    )
     plain = cls("MlpPolicy", make_env("Hopper-v5"), **kwargs)
     online, target = model.critic.encoder.state_dict(), model.critic_target.encoder.state_dict()
     assert all(th.equal(online[k], target[k]) for k in online)
@@ -281,9 +284,30 @@ def test_save_and_load_keep_weights_and_prior_info(tmp_path, cache):
 def test_cli_train_with_the_shipped_prior(tmp_path, capsys, cache):
     from sb3_prodvi.cli import main
 
-    rc = main(["train", "Hopper-v5", "--prior", "1", "--synthetic", str(N), "--shrink-alpha", "0.5", "--steps", "200",
-               "--learning-starts", "100", "--hidden-dim", "16", "--eval-episodes", "1", "--sandbox-timeout", "45",
-               "--out", str(tmp_path / "run")])
+    rc = main(
+        [
+            "train",
+            "Hopper-v5",
+            "--prior",
+            "1",
+            "--synthetic",
+            str(N),
+            "--shrink-alpha",
+            "0.5",
+            "--steps",
+            "200",
+            "--learning-starts",
+            "100",
+            "--hidden-dim",
+            "16",
+            "--eval-episodes",
+            "1",
+            "--sandbox-timeout",
+            "45",
+            "--out",
+            str(tmp_path / "run"),
+        ]
+    )
     assert rc == 0
     printed = capsys.readouterr().out
     assert "final evaluation return" in printed and f"prior #1: {N} synthetic transitions" in printed
@@ -310,9 +334,15 @@ def test_the_synthetic_clip_is_the_models_normmethod_clip(cache):
     +-3 distils at +-3 (and into its own cache entry), without a second number to keep in step."""
     from sb3_prodvi.hyperparams import NORM
 
-    clip3 = ProDVITD3("MlpPolicy", make_env("Hopper-v5", norm_settings=dataclasses.replace(NORM, clip_obs=3.0)), seed=5,
-                      learning_starts=50, policy_kwargs=dict(TINY), prior=load_prior("Hopper-v5"),
-                      prior_kwargs=dict(n_synthetic=500, epochs=1))
+    clip3 = ProDVITD3(
+        "MlpPolicy",
+        make_env("Hopper-v5", norm_settings=dataclasses.replace(NORM, clip_obs=3.0)),
+        seed=5,
+        learning_starts=50,
+        policy_kwargs=dict(TINY),
+        prior=load_prior("Hopper-v5"),
+        prior_kwargs=dict(n_synthetic=500, epochs=1),
+    )
     default = tiny_td3(prior=load_prior("Hopper-v5"), prior_kwargs=dict(n_synthetic=500, epochs=1))
     assert clip3.prior_info["kwargs"]["obs_clip"] == 3.0 and default.prior_info["kwargs"]["obs_clip"] == NORM.clip_obs
     assert clip3.prior_info["report"]["cache_path"] != default.prior_info["report"]["cache_path"]
@@ -327,8 +357,13 @@ def test_distilling_by_hand_follows_the_clip_of_the_models_normaliser(cache):
     from sb3_prodvi.hyperparams import NORM
 
     def model_clipping_at(clip):
-        return ProDVITD3("MlpPolicy", make_env("Hopper-v5", norm_settings=dataclasses.replace(NORM, clip_obs=clip)),
-                         seed=5, learning_starts=50, policy_kwargs=dict(TINY))
+        return ProDVITD3(
+            "MlpPolicy",
+            make_env("Hopper-v5", norm_settings=dataclasses.replace(NORM, clip_obs=clip)),
+            seed=5,
+            learning_starts=50,
+            policy_kwargs=dict(TINY),
+        )
 
     by_keywords = model_clipping_at(3.0)
     pretrain_from_prior(by_keywords, load_prior("Hopper-v5"), n_synthetic=500, epochs=1, progress=False)

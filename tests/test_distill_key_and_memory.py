@@ -50,8 +50,8 @@ def test_a_replaced_program_misses_the_cache_and_runs_the_new_program(cache):
     # a program with other outputs gives other targets: the cache did not hand back the old ones
     scaled = load_prior("Hopper-v5")
     scaled.source = scaled.source.replace("def do_simulation(", "def _original_do_simulation(", 1) + (
-        "\n\ndef do_simulation(observation, action):\n"
-        "    return 3.0 * _original_do_simulation(observation, action) + 1.0\n")
+        "\n\ndef do_simulation(observation, action):\n    return 3.0 * _original_do_simulation(observation, action) + 1.0\n"
+    )
     third = distil(scaled)
     assert not third.cache_hit
     assert not np.allclose(third.target_mean, first.target_mean)
@@ -59,8 +59,11 @@ def test_a_replaced_program_misses_the_cache_and_runs_the_new_program(cache):
 
 def _narrowed(prior):
     """The prior with half its action bounds (meta.json's content hash unchanged)."""
-    prior.meta = {**prior.meta, "action_low": [0.5 * x for x in prior.meta["action_low"]],
-                  "action_high": [0.5 * x for x in prior.meta["action_high"]]}
+    prior.meta = {
+        **prior.meta,
+        "action_low": [0.5 * x for x in prior.meta["action_low"]],
+        "action_high": [0.5 * x for x in prior.meta["action_high"]],
+    }
     return prior
 
 
@@ -108,11 +111,21 @@ def test_the_key_of_the_default_settings_is_what_it_was():
     DistillConfig field names they had (``chunk_bytes``) and the empty ``sandbox`` entry."""
     from sb3_prodvi.distill.cache import pretraining_fields
 
-    fields = pretraining_fields("src", "", 11, 3, 450, 450, DistillConfig(), (-np.ones(3), np.ones(3)),
-                                (-np.ones(3), np.ones(3)))
+    fields = pretraining_fields(
+        "src", "", 11, 3, 450, 450, DistillConfig(), (-np.ones(3), np.ones(3)), (-np.ones(3), np.ones(3))
+    )
     assert fields["format"] == 2 and fields["sandbox"] == {}
-    assert sorted(fields["config"]) == ["batch_size", "chunk_bytes", "epochs", "learning_rate", "max_ram_bytes",
-                                        "n_synthetic", "obs_clip", "seed", "weight_decay"]
+    assert sorted(fields["config"]) == [
+        "batch_size",
+        "chunk_bytes",
+        "epochs",
+        "learning_rate",
+        "max_ram_bytes",
+        "n_synthetic",
+        "obs_clip",
+        "seed",
+        "weight_decay",
+    ]
     assert fields["config"]["obs_clip"] == 10.0 and fields["config"]["chunk_bytes"] == 64 << 20
 
 
@@ -177,8 +190,7 @@ print(hwm, data.in_memory)
 
 
 def _peak_rss(n: int, max_ram: int) -> tuple[int, bool]:
-    out = subprocess.run([sys.executable, "-c", _PEAK, str(n), str(max_ram)], capture_output=True, text=True,
-                         timeout=900)
+    out = subprocess.run([sys.executable, "-c", _PEAK, str(n), str(max_ram)], capture_output=True, text=True, timeout=900)
     assert out.returncode == 0, out.stderr[-2000:]
     peak, in_memory = out.stdout.split()
     return int(peak), in_memory == "True"

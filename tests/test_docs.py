@@ -17,8 +17,11 @@ ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 NOT_RUN = "# not run:"  # first line of an example that is shown but not executed, followed by the reason
 
-_RST_BLOCK = re.compile(r"^(?P<indent>[ \t]*)\.\. code-block:: python[ \t]*\n(?:(?P=indent)[ \t]+:.*\n)*[ \t]*\n"
-                        r"(?P<body>(?:(?:(?P=indent)[ \t]+.*)?\n)+)", re.MULTILINE)
+_RST_BLOCK = re.compile(
+    r"^(?P<indent>[ \t]*)\.\. code-block:: python[ \t]*\n(?:(?P=indent)[ \t]+:.*\n)*[ \t]*\n"
+    r"(?P<body>(?:(?:(?P=indent)[ \t]+.*)?\n)+)",
+    re.MULTILINE,
+)
 _MD_BLOCK = re.compile(r"^```python[ \t]*\n(?P<body>.*?)^```[ \t]*$", re.MULTILINE | re.DOTALL)
 
 
@@ -27,8 +30,9 @@ def python_examples(path: Path) -> list[tuple[int, str]]:
     (line number, dedented code)."""
     text = path.read_text(encoding="utf-8")
     pattern = _MD_BLOCK if path.suffix == ".md" else _RST_BLOCK
-    return [(text.count("\n", 0, m.start()) + 1, textwrap.dedent(m.group("body")).strip() + "\n")
-            for m in pattern.finditer(text)]
+    return [
+        (text.count("\n", 0, m.start()) + 1, textwrap.dedent(m.group("body")).strip() + "\n") for m in pattern.finditer(text)
+    ]
 
 
 def _all_examples() -> list[tuple[str, str]]:
@@ -54,15 +58,19 @@ def test_example_runs(name: str, code: str, tmp_path: Path):
     """Each example runs as it is written, in a fresh interpreter in an empty folder, with the
     shipped priors only and a fresh distillation cache (the examples' budgets are tiny)."""
     if code.startswith(NOT_RUN):
-        reason = code.splitlines()[0][len(NOT_RUN):].strip()
+        reason = code.splitlines()[0][len(NOT_RUN) :].strip()
         assert reason, f"{name}: an example that is not run must say why after {NOT_RUN!r}"
         pytest.skip(f"{name}: {reason}")
     script = tmp_path / "example.py"
     script.write_text(code, encoding="utf-8")
-    env = {**os.environ, "MUJOCO_GL": "disable", "PRODVI_CACHE": str(tmp_path / "cache"),
-           "PRODVI_PRIORS": str(tmp_path / "user_priors"), "PYTHONPATH": str(ROOT)}
-    result = subprocess.run([sys.executable, str(script)], cwd=tmp_path, env=env, capture_output=True, text=True,
-                            timeout=550)
+    env = {
+        **os.environ,
+        "MUJOCO_GL": "disable",
+        "PRODVI_CACHE": str(tmp_path / "cache"),
+        "PRODVI_PRIORS": str(tmp_path / "user_priors"),
+        "PYTHONPATH": str(ROOT),
+    }
+    result = subprocess.run([sys.executable, str(script)], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=550)
     assert result.returncode == 0, f"{name} failed:\n{code}\n--- stderr ---\n{result.stderr[-4000:]}"
 
 
@@ -71,8 +79,9 @@ def test_docs_build_without_warnings(tmp_path: Path):
     if importlib.util.find_spec("sphinx") is None:
         pytest.skip("sphinx is not installed (pip install -e '.[docs]')")
     cmd = [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-q", "-b", "html", str(DOCS), str(tmp_path / "html")]
-    result = subprocess.run(cmd, cwd=ROOT, env={**os.environ, "MUJOCO_GL": "disable"}, capture_output=True, text=True,
-                            timeout=580)
+    result = subprocess.run(
+        cmd, cwd=ROOT, env={**os.environ, "MUJOCO_GL": "disable"}, capture_output=True, text=True, timeout=580
+    )
     assert result.returncode == 0, result.stderr[-6000:]
     assert "WARNING" not in result.stderr, result.stderr[-6000:]
     cli_page = (tmp_path / "html" / "cli.html").read_text(encoding="utf-8")
@@ -82,8 +91,11 @@ def test_docs_build_without_warnings(tmp_path: Path):
 def _method_sections() -> set[str]:
     """The section titles of docs/method.rst (a line underlined by a line of ``=`` or ``-``)."""
     lines = (DOCS / "method.rst").read_text(encoding="utf-8").splitlines()
-    return {lines[i] for i in range(len(lines) - 1)
-            if lines[i].strip() and re.fullmatch(r"[=-]+", lines[i + 1]) and len(lines[i + 1]) >= len(lines[i])}
+    return {
+        lines[i]
+        for i in range(len(lines) - 1)
+        if lines[i].strip() and re.fullmatch(r"[=-]+", lines[i + 1]) and len(lines[i + 1]) >= len(lines[i])
+    }
 
 
 def test_package_cites_only_what_the_repository_holds():

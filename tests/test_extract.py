@@ -13,8 +13,9 @@ def do_simulation(observation, action):
 """
 
 HELPER = "def torque(a):\n    return 200.0 * a\n"
-COMBINED = ("import numpy as np\n\ndef do_simulation(observation, action):\n"
-            "    return observation + 0.0 * np.sum(torque(action))\n")
+COMBINED = (
+    "import numpy as np\n\ndef do_simulation(observation, action):\n    return observation + 0.0 * np.sum(torque(action))\n"
+)
 
 
 def test_extract_unfenced_response():
@@ -42,8 +43,10 @@ def test_extract_brings_helpers_from_earlier_blocks():
 
 
 def test_extract_wraps_a_method_and_adds_numpy_import():
-    text = ("```python\nclass Hopper:\n    def __init__(self):\n        self.k = 2.0\n\n"
-            "    def do_simulation(self, observation, action):\n        return np.asarray(observation) * self.k\n```")
+    text = (
+        "```python\nclass Hopper:\n    def __init__(self):\n        self.k = 2.0\n\n"
+        "    def do_simulation(self, observation, action):\n        return np.asarray(observation) * self.k\n```"
+    )
     program = extract_program(text)
     assert program.startswith("import numpy as np")
     namespace: dict = {}
@@ -53,11 +56,11 @@ def test_extract_wraps_a_method_and_adds_numpy_import():
 
 def test_extract_rejects_bad_blocks_with_reasons():
     with pytest.raises(ExtractionError, match=r"does not parse.*imports os"):
-        extract_program("```python\ndef do_simulation(:\n```\n"
-                        "```python\nimport os\ndef do_simulation(o, a):\n    return o\n```")
+        extract_program(
+            "```python\ndef do_simulation(:\n```\n```python\nimport os\ndef do_simulation(o, a):\n    return o\n```"
+        )
     with pytest.raises(ExtractionError, match="does not define do_simulation"):
         extract_program("```python\nx = 1\n```")
-
 
 
 def test_extract_handles_a_stray_self_argument():

@@ -34,8 +34,9 @@ def test_load_without_env_predicts_like_the_saved_model(cls, tmp_path):
     loaded = cls.load(tmp_path / "m.zip")  # no env: prediction only (rl-zoo3's enjoy path)
     assert loaded.env is None
     obs = np.random.default_rng(0).normal(size=(5, 11)).astype(np.float32)
-    np.testing.assert_allclose(loaded.predict(obs, deterministic=True)[0], model.predict(obs, deterministic=True)[0],
-                               atol=1e-6)
+    np.testing.assert_allclose(
+        loaded.predict(obs, deterministic=True)[0], model.predict(obs, deterministic=True)[0], atol=1e-6
+    )
     # the statistics wait for an env, then apply on set_env
     assert loaded.normalizer_statistics is not None
     env = make_env("Hopper-v5")
@@ -79,8 +80,10 @@ def test_a_pi_only_net_arch_sets_the_actor(cls):
 def test_activation_fn_warns_that_it_applies_to_the_actor_only(cls):
     with pytest.warns(UserWarning, match="actor only"):
         model = _tiny(cls, policy_kwargs=dict(TINY, activation_fn=nn.Tanh))
-    assert any(isinstance(m, nn.Tanh) for m in model.actor.latent_pi.modules()) if cls is ProDVISAC else any(
-        isinstance(m, nn.Tanh) for m in list(model.actor.mu.modules())[:-1]
+    assert (
+        any(isinstance(m, nn.Tanh) for m in model.actor.latent_pi.modules())
+        if cls is ProDVISAC
+        else any(isinstance(m, nn.Tanh) for m in list(model.actor.mu.modules())[:-1])
     )
     assert not any(isinstance(m, nn.Tanh) for m in model.critic.modules())
 
@@ -103,8 +106,14 @@ def test_aux_off_with_an_aux_coef_warns_that_it_is_unused(cls):
 
 @pytest.mark.parametrize("cls", [*ALGOS, DeepTD3, DeepSAC])
 def test_learning_starts_at_or_past_the_run_warns_no_update(cls):
-    model = cls("MlpPolicy", make_env("Hopper-v5", normalize=False) if cls in (DeepTD3, DeepSAC) else "Hopper-v5",
-                learning_starts=100, batch_size=32, policy_kwargs=dict(TINY) if cls in ALGOS else None, seed=0)
+    model = cls(
+        "MlpPolicy",
+        make_env("Hopper-v5", normalize=False) if cls in (DeepTD3, DeepSAC) else "Hopper-v5",
+        learning_starts=100,
+        batch_size=32,
+        policy_kwargs=dict(TINY) if cls in ALGOS else None,
+        seed=0,
+    )
     with pytest.warns(UserWarning, match="no gradient update"):
         model.learn(100)
     assert model.n_updates == 0
@@ -129,8 +138,11 @@ def test_target_update_interval_one_warns_about_its_meaning(cls):
 @pytest.mark.parametrize("cls", ALGOS)
 @pytest.mark.parametrize(
     "kwargs",
-    [dict(n_steps=3), dict(replay_buffer_class=NStepReplayBuffer, replay_buffer_kwargs=dict(n_steps=3, gamma=0.99)),
-     dict(replay_buffer_kwargs=dict(n_steps=3))],
+    [
+        dict(n_steps=3),
+        dict(replay_buffer_class=NStepReplayBuffer, replay_buffer_kwargs=dict(n_steps=3, gamma=0.99)),
+        dict(replay_buffer_kwargs=dict(n_steps=3)),
+    ],
 )
 def test_n_step_replay_is_refused(cls, kwargs):
     with pytest.raises(ValueError, match="n-step returns are not supported"):
@@ -148,8 +160,9 @@ def _warmup_actions(model, n):
 @pytest.mark.parametrize("cls", [ProDVITD3, DeepTD3])
 def test_warmup_actions_are_pure_uniform(cls):
     env = "Hopper-v5" if cls is ProDVITD3 else make_env("Hopper-v5", normalize=False)
-    model = cls("MlpPolicy", env, learning_starts=1000, batch_size=32, seed=0,
-                policy_kwargs=dict(TINY) if cls is ProDVITD3 else None)
+    model = cls(
+        "MlpPolicy", env, learning_starts=1000, batch_size=32, seed=0, policy_kwargs=dict(TINY) if cls is ProDVITD3 else None
+    )
     with pytest.warns(UserWarning, match="no gradient update"):
         actions = _warmup_actions(model, 1000)
     # noise added then clipped would put ~4% of entries at exactly +-1 (0.1 std near the bounds)

@@ -28,8 +28,9 @@ def huber(x: np.ndarray) -> np.ndarray:
 def critic_and_batch():
     """A seeded tiny critic and a fixed batch whose obs and next obs differ, with |delta| up to ~5."""
     th.manual_seed(0)
-    model = ProDVITD3("MlpPolicy", make_env("Pendulum-v1", seed=0), buffer_size=1000,
-                      policy_kwargs=dict(hidden_dim=16, z_dim=16), seed=0)
+    model = ProDVITD3(
+        "MlpPolicy", make_env("Pendulum-v1", seed=0), buffer_size=1000, policy_kwargs=dict(hidden_dim=16, z_dim=16), seed=0
+    )
     critic = model.critic
     critic.eval()  # spectral norm without the power-iteration step: repeated forwards are identical
     gen = th.Generator().manual_seed(1)

@@ -38,8 +38,17 @@ def do_simulation(observation, action):
 
 
 def pendulum_prior():
-    return SimpleNamespace(source=PROGRAM, obs_dim=OBS, act_dim=ACT, action_low=LOW, action_high=HIGH,
-                           description="", env_id="Pendulum-v1", k=1, content_hash="test")
+    return SimpleNamespace(
+        source=PROGRAM,
+        obs_dim=OBS,
+        act_dim=ACT,
+        action_low=LOW,
+        action_high=HIGH,
+        description="",
+        env_id="Pendulum-v1",
+        k=1,
+        content_hash="test",
+    )
 
 
 def synthetic_dataset(config: DistillConfig):
@@ -96,8 +105,9 @@ def test_pretraining_runs_the_configured_epochs_of_adamw_on_the_mse():
 
 
 def test_the_number_of_epochs_changes_the_result():
-    two = pretrain_state_action_modules(pendulum_prior(), HIDDEN, Z, DistillConfig(**{**asdict(CONFIG), "epochs": 2}),
-                                        progress=False)[0]
+    two = pretrain_state_action_modules(
+        pendulum_prior(), HIDDEN, Z, DistillConfig(**{**asdict(CONFIG), "epochs": 2}), progress=False
+    )[0]
     ref_two, _ = reference_pretraining(CONFIG, epochs=2)
     assert_same_parameters(two, ref_two)
 
@@ -105,12 +115,22 @@ def test_the_number_of_epochs_changes_the_result():
 def test_shrink_and_perturb_mixes_the_pretrained_encoder_with_a_fresh_draw(tmp_path):
     """theta_init = alpha * theta_bar + (1 - alpha) * theta_0, theta_0 a new draw of the initialiser
     from the caller's torch RNG (SPEC §3.8) — not the pretraining's own (seeded) start point."""
-    model = ProDVITD3("MlpPolicy", make_env("Pendulum-v1"), learning_starts=50, seed=0,
-                      policy_kwargs=dict(hidden_dim=HIDDEN, z_dim=Z))
+    model = ProDVITD3(
+        "MlpPolicy", make_env("Pendulum-v1"), learning_starts=50, seed=0, policy_kwargs=dict(hidden_dim=HIDDEN, z_dim=Z)
+    )
     alpha = 0.25
     th.manual_seed(1234)
-    report = pretrain_from_prior(model, pendulum_prior(), n_synthetic=N, epochs=1, batch_size=N, shrink_alpha=alpha,
-                                 seed=CONFIG.seed, cache_dir=tmp_path, progress=False)
+    report = pretrain_from_prior(
+        model,
+        pendulum_prior(),
+        n_synthetic=N,
+        epochs=1,
+        batch_size=N,
+        shrink_alpha=alpha,
+        seed=CONFIG.seed,
+        cache_dir=tmp_path,
+        progress=False,
+    )
     pretrained = th.load(report.cache_path, weights_only=True)["encoder"]  # θ̄, before shrinking
     th.manual_seed(1234)
     fresh = dict(StateActionEncoder(OBS, ACT, HIDDEN, Z).named_parameters())  # θ₀
@@ -127,8 +147,16 @@ def test_shrink_and_perturb_mixes_the_pretrained_encoder_with_a_fresh_draw(tmp_p
 def test_distillation_defaults_are_the_papers():
     """SPEC §3.6-3.8: 7M transitions, ±10 clip, AdamW lr 3e-4 / wd 1e-4, batch 256, 5 epochs, alpha = 0.5."""
     assert asdict(DistillConfig().with_clip()) | {"chunk_bytes": 0, "max_ram_bytes": 0} == dict(
-        n_synthetic=7_000_000, epochs=5, batch_size=256, learning_rate=3e-4, weight_decay=1e-4, seed=0,
-        obs_clip=10.0, chunk_bytes=0, max_ram_bytes=0)
+        n_synthetic=7_000_000,
+        epochs=5,
+        batch_size=256,
+        learning_rate=3e-4,
+        weight_decay=1e-4,
+        seed=0,
+        obs_clip=10.0,
+        chunk_bytes=0,
+        max_ram_bytes=0,
+    )
     assert PRODVI.shrink_alpha == 0.5
     import inspect
 

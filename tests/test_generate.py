@@ -58,9 +58,14 @@ class FakeChatServer:
                 if len(item) > 3:  # a separate reasoning field, as vLLM / DeepSeek servers send
                     message["reasoning_content"] = item[3]
                 if status == 200:
-                    payload = {"id": "x", "object": "chat.completion", "created": 0, "model": "fake-model",
-                               "choices": [{"index": 0, "finish_reason": finish, "message": message}],
-                               "usage": {"prompt_tokens": 10, "completion_tokens": 5, "total_tokens": 15}}
+                    payload = {
+                        "id": "x",
+                        "object": "chat.completion",
+                        "created": 0,
+                        "model": "fake-model",
+                        "choices": [{"index": 0, "finish_reason": finish, "message": message}],
+                        "usage": {"prompt_tokens": 10, "completion_tokens": 5, "total_tokens": 15},
+                    }
                 else:
                     payload = {"error": {"message": text, "type": "error", "code": status}}
                 data = json.dumps(payload).encode()
@@ -98,8 +103,15 @@ def _generate(server, tmp_path, *, check=sandbox_check, **client):
     llm = dataclasses.replace(LLM, api_key_env="PRODVI_TEST_KEY", llm_timeout_s=5.0, max_retries=2, backoff_s=0.01)
     opts = dict(root=tmp_path, samples=1, repair=0)
     opts.update((k, client.pop(k)) for k in list(client) if k in ("root", "samples", "repair"))
-    return generate_prior("Pendulum-v1", model="fake-model", base_url=server.base_url, progress=False,
-                          llm=dataclasses.replace(llm, **client), check=check, **opts)
+    return generate_prior(
+        "Pendulum-v1",
+        model="fake-model",
+        base_url=server.base_url,
+        progress=False,
+        llm=dataclasses.replace(llm, **client),
+        check=check,
+        **opts,
+    )
 
 
 def test_happy_path_saves_transcript_and_loads(tmp_path):
@@ -173,8 +185,7 @@ def test_hanging_server_times_out(tmp_path):
 def test_missing_api_key_is_clear(tmp_path, monkeypatch):
     monkeypatch.delenv("PRODVI_TEST_KEY")
     with pytest.raises(ValueError, match="PRODVI_TEST_KEY is not set"):
-        generate_prior("Pendulum-v1", model="m", llm=dataclasses.replace(LLM, api_key_env="PRODVI_TEST_KEY"),
-                       root=tmp_path)
+        generate_prior("Pendulum-v1", model="m", llm=dataclasses.replace(LLM, api_key_env="PRODVI_TEST_KEY"), root=tmp_path)
 
 
 # ----------------------------------------------------------------------------- prompts and CLI
@@ -218,8 +229,22 @@ def test_cli_generate_end_to_end(tmp_path, capsys):
     from sb3_prodvi.cli import main
 
     with FakeChatServer([(200, ANALYSIS, "stop"), (200, PROGRAM, "stop")]) as server:
-        rc = main(["generate", "Pendulum-v1", "--model", "fake-model", "--base-url", server.base_url,
-                   "--api-key-env", "PRODVI_TEST_KEY", "--out", str(tmp_path), "--llm-timeout", "5"])
+        rc = main(
+            [
+                "generate",
+                "Pendulum-v1",
+                "--model",
+                "fake-model",
+                "--base-url",
+                server.base_url,
+                "--api-key-env",
+                "PRODVI_TEST_KEY",
+                "--out",
+                str(tmp_path),
+                "--llm-timeout",
+                "5",
+            ]
+        )
     assert rc == 0 and "saved" in capsys.readouterr().out
     assert load_prior(tmp_path / "Pendulum-v1" / "1").source == PROGRAM
 
@@ -228,9 +253,11 @@ def test_prior_modules_do_not_import_torch():
     import subprocess
     import sys
 
-    code = ("import sys, sb3_prodvi.prior.describe, sb3_prodvi.prior.prompts, sb3_prodvi.prior.generate, "
-            "sb3_prodvi.prior.store, sb3_prodvi.prior.extract; sb3_prodvi.prior.describe.describe('Hopper-v5'); "
-            "assert 'torch' not in sys.modules")
+    code = (
+        "import sys, sb3_prodvi.prior.describe, sb3_prodvi.prior.prompts, sb3_prodvi.prior.generate, "
+        "sb3_prodvi.prior.store, sb3_prodvi.prior.extract; sb3_prodvi.prior.describe.describe('Hopper-v5'); "
+        "assert 'torch' not in sys.modules"
+    )
     subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, timeout=120)
 
 
@@ -274,8 +301,12 @@ def test_a_rejected_program_is_repaired_in_the_same_conversation(tmp_path):
 
 
 def test_a_program_never_fixed_fails_after_n_rounds_and_keeps_the_attempts(tmp_path):
-    script = [(200, ANALYSIS, "stop"), (200, "I would rather not write code.", "stop"),
-              (200, _fenced(GATED), "stop"), (200, _fenced(NAN), "stop")]
+    script = [
+        (200, ANALYSIS, "stop"),
+        (200, "I would rather not write code.", "stop"),
+        (200, _fenced(GATED), "stop"),
+        (200, _fenced(NAN), "stop"),
+    ]
     with FakeChatServer(script) as server:
         with pytest.raises(GenerationError, match=r"still rejected after 2 repair round\(s\).*non-finite") as info:
             _generate(server, tmp_path, repair=2)
@@ -307,8 +338,24 @@ def test_cli_generate_repair(tmp_path, capsys):
 
     script = [(200, ANALYSIS, "stop"), (200, _fenced(NAN), "stop")]
     with FakeChatServer(script) as server:
-        rc = main(["generate", "Pendulum-v1", "--model", "fake-model", "--base-url", server.base_url,
-                   "--api-key-env", "PRODVI_TEST_KEY", "--out", str(tmp_path), "--llm-timeout", "5", "--repair", "1"])
+        rc = main(
+            [
+                "generate",
+                "Pendulum-v1",
+                "--model",
+                "fake-model",
+                "--base-url",
+                server.base_url,
+                "--api-key-env",
+                "PRODVI_TEST_KEY",
+                "--out",
+                str(tmp_path),
+                "--llm-timeout",
+                "5",
+                "--repair",
+                "1",
+            ]
+        )
     out = capsys.readouterr().out
     assert rc == 1 and "still rejected after 1 repair round(s)" in out and len(server.requests) == 3
     assert len(out.strip().splitlines()) == 1
@@ -321,8 +368,12 @@ def test_a_program_that_hangs_is_timed_out_and_repaired(tmp_path):
     script = [(200, ANALYSIS, "stop"), (200, _fenced(hangs), "stop"), (200, _fenced(PENDULUM), "stop")]
     start = time.monotonic()
     with FakeChatServer(script) as server:
-        (prior,) = _generate(server, tmp_path, repair=1, check=functools.partial(
-            sandbox_check, settings=dataclasses.replace(SANDBOX, sandbox_timeout_s=1.0)))
+        (prior,) = _generate(
+            server,
+            tmp_path,
+            repair=1,
+            check=functools.partial(sandbox_check, settings=dataclasses.replace(SANDBOX, sandbox_timeout_s=1.0)),
+        )
     assert time.monotonic() - start < 30.0
     repair_text = server.requests[2]["body"]["messages"][2]["content"]
     assert "no answer within the 1 s wall-clock limit" in repair_text and "while True" in repair_text
@@ -342,10 +393,24 @@ def test_the_cli_and_the_python_api_build_the_same_client_settings(tmp_path, mon
     assert llm_settings_from_args(build_parser().parse_args(["generate", "Pendulum-v1", "--model", "m"])) == LLM
     script = [(200, ANALYSIS, "stop"), (200, PROGRAM, "stop")]
     with FakeChatServer(script) as server:
-        (from_python,) = generate_prior("Pendulum-v1", model="fake-model", base_url=server.base_url,
-                                        root=tmp_path / "python", progress=False)
-        assert main(["generate", "Pendulum-v1", "--model", "fake-model", "--base-url", server.base_url,
-                     "--out", str(tmp_path / "cli")]) == 0
+        (from_python,) = generate_prior(
+            "Pendulum-v1", model="fake-model", base_url=server.base_url, root=tmp_path / "python", progress=False
+        )
+        assert (
+            main(
+                [
+                    "generate",
+                    "Pendulum-v1",
+                    "--model",
+                    "fake-model",
+                    "--base-url",
+                    server.base_url,
+                    "--out",
+                    str(tmp_path / "cli"),
+                ]
+            )
+            == 0
+        )
     from_cli = load_prior("Pendulum-v1", root=tmp_path / "cli")
     assert from_cli.meta["sampling"] == from_python.meta["sampling"]
     assert {k: from_cli.meta["sampling"][k] for k in dataclasses.asdict(LLM)} == dataclasses.asdict(LLM)
@@ -361,17 +426,35 @@ def test_the_cli_and_the_python_api_retry_alike(tmp_path, monkeypatch):
     llm = dataclasses.replace(LLM, max_retries=1, api_key_env="PRODVI_TEST_KEY", backoff_s=0.01)
     with FakeChatServer([(500, "boom", None)]) as server:
         with pytest.raises(GenerationError, match=r"after 2 attempts \(1 \+ max_retries=1\)"):
-            generate_prior("Pendulum-v1", model="m", base_url=server.base_url, llm=llm, root=tmp_path / "py",
-                           progress=False)
+            generate_prior("Pendulum-v1", model="m", base_url=server.base_url, llm=llm, root=tmp_path / "py", progress=False)
         python_requests = len(server.requests)
-        assert main(["generate", "Pendulum-v1", "--model", "m", "--base-url", server.base_url, "--max-retries", "1",
-                     "--api-key-env", "PRODVI_TEST_KEY", "--out", str(tmp_path / "cli")]) == 1
+        assert (
+            main(
+                [
+                    "generate",
+                    "Pendulum-v1",
+                    "--model",
+                    "m",
+                    "--base-url",
+                    server.base_url,
+                    "--max-retries",
+                    "1",
+                    "--api-key-env",
+                    "PRODVI_TEST_KEY",
+                    "--out",
+                    str(tmp_path / "cli"),
+                ]
+            )
+            == 1
+        )
     assert python_requests == 2 and len(server.requests) - python_requests == 2
     assert main(["generate", "Pendulum-v1", "--model", "m", "--timeout", "5"]) == 2  # renamed: --llm-timeout
 
 
-@pytest.mark.parametrize("old, new", [("timeout", "llm_timeout_s"), ("max_retries", "max_retries"),
-                                      ("backoff", "backoff_s"), ("temperature", "temperature")])
+@pytest.mark.parametrize(
+    "old, new",
+    [("timeout", "llm_timeout_s"), ("max_retries", "max_retries"), ("backoff", "backoff_s"), ("temperature", "temperature")],
+)
 def test_the_keywords_that_became_llm_settings_are_named_in_the_error(old, new):
     with pytest.raises(TypeError, match=rf"generate_prior: '{old}' is now llm=dataclasses.replace\(LLM, {new}=\.\.\.\)"):
         generate_prior("Hopper-v5", model="m", **{old: 1})

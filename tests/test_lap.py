@@ -37,9 +37,9 @@ def test_the_buffer_takes_the_priority_exponent_of_the_lap_settings():
         fill(buf, 4)
         buf.sample(4)
         buf.update_priorities_from_td(th.full((4,), 9.0))  # every sampled slot: 9 ** exponent
-        assert buf.max_priority == pytest.approx(9.0 ** exponent)
+        assert buf.max_priority == pytest.approx(9.0**exponent)
         filled = buf.priorities()[:4, 0]
-        assert np.isclose(filled, 9.0 ** exponent).any() and np.all(np.isin(filled.round(6), [1.0, round(9.0 ** exponent, 6)]))
+        assert np.isclose(filled, 9.0**exponent).any() and np.all(np.isin(filled.round(6), [1.0, round(9.0**exponent, 6)]))
 
 
 def test_a_buffer_pickled_with_alpha_loads_with_it_as_its_exponent(tmp_path):
@@ -57,7 +57,7 @@ def test_a_buffer_pickled_with_alpha_loads_with_it_as_its_exponent(tmp_path):
     fill(loaded, 2)
     loaded.sample(2)
     loaded.update_priorities_from_td(th.tensor([4.0, 4.0]))
-    assert loaded.max_priority == pytest.approx(4.0 ** 0.7)
+    assert loaded.max_priority == pytest.approx(4.0**0.7)
 
 
 def test_sum_tree_find_and_total():

@@ -31,8 +31,13 @@ def episode_returns(model, train_env) -> np.ndarray:
 def test_prodvi_td3_learns_pendulum():
     env = make_env("Pendulum-v1", seed=SEED)
     model = ProDVITD3(
-        "MlpPolicy", env, learning_starts=1000, learning_rate=1e-3, buffer_size=5000,
-        policy_kwargs=dict(hidden_dim=64, z_dim=64), seed=SEED,
+        "MlpPolicy",
+        env,
+        learning_starts=1000,
+        learning_rate=1e-3,
+        buffer_size=5000,
+        policy_kwargs=dict(hidden_dim=64, z_dim=64),
+        seed=SEED,
     )
     untrained = episode_returns(model, env)
     model.learn(5000)

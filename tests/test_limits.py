@@ -57,8 +57,9 @@ def numeric_constants(source: str) -> list[tuple[str, int]]:
 
 
 def test_the_scan_finds_numeric_constants_and_nothing_else():
-    source = ("A = 1\nB: int = 16 << 20\n_C = 2**32 - 1\nD = -0.5\nlower = 3\nE = (1, 2)\nF = 'x'\nG = True\n"
-              "def f():\n    H = 4\n")
+    source = (
+        "A = 1\nB: int = 16 << 20\n_C = 2**32 - 1\nD = -0.5\nlower = 3\nE = (1, 2)\nF = 'x'\nG = True\ndef f():\n    H = 4\n"
+    )
     assert numeric_constants(source) == [("A", 1), ("B", 2), ("_C", 3), ("D", 4)]
 
 
@@ -73,19 +74,24 @@ def test_no_module_outside_hyperparams_holds_a_numeric_limit():
                 allowed_seen.add((rel, name))
             else:
                 offenders.append(f"{rel}:{line} {name}")
-    assert not offenders, ("module-level numeric constants outside hyperparams.py (make each a field of a "
-                           "settings dataclass there, or add it to NOT_LIMITS with a reason): " + ", ".join(offenders))
+    assert not offenders, (
+        "module-level numeric constants outside hyperparams.py (make each a field of a "
+        "settings dataclass there, or add it to NOT_LIMITS with a reason): " + ", ".join(offenders)
+    )
     stale = set(NOT_LIMITS) - allowed_seen
     assert not stale, f"NOT_LIMITS names constants that are gone: {sorted(stale)}"
 
 
 # --- the moved sandbox limits reach the worker (real worker processes) --------------------------
 # fails on every row with a positive first entry: the probe's random rows half pass, ours all fail
-RAISES = ("import numpy as np\n\ndef do_simulation(observation, action):\n"
-          "    if np.any(np.asarray(observation)[..., 0] > 0):\n        raise ValueError('no')\n"
-          "    return np.asarray(observation, dtype=np.float64)\n")
-IDENTITY = ("import numpy as np\n\ndef do_simulation(observation, action):\n"
-            "    return np.asarray(observation, dtype=np.float64)\n")
+RAISES = (
+    "import numpy as np\n\ndef do_simulation(observation, action):\n"
+    "    if np.any(np.asarray(observation)[..., 0] > 0):\n        raise ValueError('no')\n"
+    "    return np.asarray(observation, dtype=np.float64)\n"
+)
+IDENTITY = (
+    "import numpy as np\n\ndef do_simulation(observation, action):\n    return np.asarray(observation, dtype=np.float64)\n"
+)
 
 
 def _errors_of(source: str, settings) -> list[str]:

@@ -16,8 +16,14 @@ TINY = {"prodvi": {"hidden_dim": 16, "z_dim": 16}, "deep": {"hidden_dim": 16}, "
 def saved(tmp_path_factory: pytest.TempPathFactory) -> dict[str, str]:
     """One tiny saved model of each kind, untrained (what the file holds is all that matters)."""
     root = tmp_path_factory.mktemp("zips")
-    makers = {"TD3": (TD3, "sb3"), "SAC": (SAC, "sb3"), "ProDVITD3": (ProDVITD3, "prodvi"),
-              "ProDVISAC": (ProDVISAC, "prodvi"), "DeepTD3": (DeepTD3, "deep"), "DeepSAC": (DeepSAC, "deep")}
+    makers = {
+        "TD3": (TD3, "sb3"),
+        "SAC": (SAC, "sb3"),
+        "ProDVITD3": (ProDVITD3, "prodvi"),
+        "ProDVISAC": (ProDVISAC, "prodvi"),
+        "DeepTD3": (DeepTD3, "deep"),
+        "DeepSAC": (DeepSAC, "deep"),
+    }
     paths = {}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -29,8 +35,14 @@ def saved(tmp_path_factory: pytest.TempPathFactory) -> dict[str, str]:
 
 OURS = {"ProDVITD3": ProDVITD3, "ProDVISAC": ProDVISAC, "DeepTD3": DeepTD3, "DeepSAC": DeepSAC}
 PACKAGE = {"TD3": "stable_baselines3", "SAC": "stable_baselines3"}
-POLICY = {"TD3": "TD3Policy", "SAC": "SACPolicy", "ProDVITD3": "ProDVITD3Policy", "ProDVISAC": "ProDVISACPolicy",
-          "DeepTD3": "DeepTD3Policy", "DeepSAC": "DeepSACPolicy"}
+POLICY = {
+    "TD3": "TD3Policy",
+    "SAC": "SACPolicy",
+    "ProDVITD3": "ProDVITD3Policy",
+    "ProDVISAC": "ProDVISACPolicy",
+    "DeepTD3": "DeepTD3Policy",
+    "DeepSAC": "DeepSACPolicy",
+}
 
 
 @pytest.mark.parametrize("loader", sorted(OURS))
@@ -44,14 +56,19 @@ def test_load_refuses_another_algorithms_file(saved: dict[str, str], loader: str
     package = PACKAGE.get(held, "sb3_prodvi")
     with pytest.raises(ValueError) as info:
         cls.load(saved[held], env="Pendulum-v1")
-    assert str(info.value) == (f"{saved[held]} holds a {package} {held} model (policy {POLICY[held]}), "
-                               f"not a {loader} one: load it with {package}.{held}.load")
+    assert str(info.value) == (
+        f"{saved[held]} holds a {package} {held} model (policy {POLICY[held]}), "
+        f"not a {loader} one: load it with {package}.{held}.load"
+    )
     assert "\n" not in str(info.value)
 
 
 def test_plain_td3_named_with_its_policy(saved: dict[str, str]) -> None:
-    with pytest.raises(ValueError, match=r"holds a stable_baselines3 TD3 model \(policy TD3Policy\), not a "
-                                         r"ProDVITD3 one: load it with stable_baselines3\.TD3\.load"):
+    with pytest.raises(
+        ValueError,
+        match=r"holds a stable_baselines3 TD3 model \(policy TD3Policy\), not a "
+        r"ProDVITD3 one: load it with stable_baselines3\.TD3\.load",
+    ):
         ProDVITD3.load(saved["TD3"])
 
 
@@ -113,7 +130,10 @@ def test_a_zip_holds_its_lap_exponent_and_a_setting_it_would_load_with_another_v
     assert (data["policy_kwargs"]["hidden_dim"], data["policy_kwargs"]["z_dim"]) == (NETWORK.hidden_dim, NETWORK.z_dim)
     record = data["settings"]
     assert (record["LAP.priority_exponent"], record["NORM.clip_obs"], record["VALUE.huber_delta"]) == (
-        LAP.priority_exponent, NORM.clip_obs, VALUE.huber_delta)
+        LAP.priority_exponent,
+        NORM.clip_obs,
+        VALUE.huber_delta,
+    )
     assert ProDVITD3.load(path, env="Pendulum-v1").replay_buffer.priority_exponent == LAP.priority_exponent
 
     def saved_by_older_code_when_the_default_was_06(data):
@@ -123,9 +143,11 @@ def test_a_zip_holds_its_lap_exponent_and_a_setting_it_would_load_with_another_v
     _rewrite_saved_data(path, saved_by_older_code_when_the_default_was_06)
     with pytest.raises(ValueError) as info:
         ProDVITD3.load(path, env="Pendulum-v1")
-    assert str(info.value) == (f"{path} was saved with settings this code would change (saved -> now): "
-                               f"LAP.priority_exponent 0.6 -> {LAP.priority_exponent!r}. Pass them to load (e.g. "
-                               "replay_buffer_kwargs=...) or accept_changed_settings=True to load it with today's values")
+    assert str(info.value) == (
+        f"{path} was saved with settings this code would change (saved -> now): "
+        f"LAP.priority_exponent 0.6 -> {LAP.priority_exponent!r}. Pass them to load (e.g. "
+        "replay_buffer_kwargs=...) or accept_changed_settings=True to load it with today's values"
+    )
     with pytest.warns(UserWarning, match=r"loaded with today's settings.*: LAP\.priority_exponent 0\.6 -> 0\.4$"):
         accepted = ProDVITD3.load(path, env="Pendulum-v1", accept_changed_settings=True)
     assert accepted.replay_buffer.priority_exponent == LAP.priority_exponent

@@ -35,8 +35,10 @@ def package_with(tmp_path: Path, settings: str, **fields: object) -> Path:
     shutil.copytree(PACKAGE, root / "sb3_prodvi", ignore=shutil.ignore_patterns("__pycache__"))
     path = root / "sb3_prodvi" / "hyperparams.py"
     changes = ", ".join(f"{name}={value!r}" for name, value in fields.items())
-    path.write_text(path.read_text(encoding="utf-8") + f"\n{settings} = __import__('dataclasses').replace({settings}, "
-                    f"{changes})\n", encoding="utf-8")
+    path.write_text(
+        path.read_text(encoding="utf-8") + f"\n{settings} = __import__('dataclasses').replace({settings}, {changes})\n",
+        encoding="utf-8",
+    )
     return root
 
 
@@ -44,8 +46,14 @@ def run_with(root: Path, code: str, *args: str) -> str:
     """Run ``code`` in a fresh interpreter that imports the package from ``root``; its stdout."""
     prelude = f"import sb3_prodvi; assert sb3_prodvi.__file__.startswith({str(root)!r}), sb3_prodvi.__file__\n"
     env = {**os.environ, "PYTHONPATH": str(root), "OMP_NUM_THREADS": "1"}
-    out = subprocess.run([sys.executable, "-c", prelude + textwrap.dedent(code), *args], capture_output=True,
-                         text=True, timeout=600, cwd=root, env=env)
+    out = subprocess.run(
+        [sys.executable, "-c", prelude + textwrap.dedent(code), *args],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=root,
+        env=env,
+    )
     assert out.returncode == 0, out.stderr[-3000:]
     return out.stdout
 
@@ -54,7 +62,9 @@ def test_a_the_lap_priority_exponent_is_one_edit(tmp_path):
     """(a) ``LAPSettings.priority_exponent`` 0.4 -> 0.6: the buffer a ProDVI model builds, and the
     priorities its value updates write, use 0.6."""
     root = package_with(tmp_path, "LAP", priority_exponent=0.6)
-    run_with(root, """
+    run_with(
+        root,
+        """
         import torch as th
         from sb3_prodvi import ProDVITD3, make_env
         model = ProDVITD3("MlpPolicy", make_env("Pendulum-v1", seed=0), learning_starts=64, batch_size=32,
@@ -65,7 +75,8 @@ def test_a_the_lap_priority_exponent_is_one_edit(tmp_path):
         buffer.sample(8)
         buffer.update_priorities_from_td(th.full((8,), 1e6))  # far above any TD error of the run
         assert abs(buffer.max_priority / 1e6 ** 0.6 - 1) < 1e-5, buffer.max_priority  # float32 td
-    """)
+    """,
+    )
 
 
 def test_c_normmethod_clip_10_to_5_is_one_edit_and_old_models_keep_10(tmp_path):
@@ -73,13 +84,22 @@ def test_c_normmethod_clip_10_to_5_is_one_edit_and_old_models_keep_10(tmp_path):
     (its clip is NormMethod's, not a second number); a model saved with 10 says and uses 10."""
     from sb3_prodvi import ProDVITD3, make_env
 
-    old_model = ProDVITD3("MlpPolicy", make_env("Hopper-v5", seed=0), learning_starts=50, batch_size=32,
-                          buffer_size=500, seed=0, policy_kwargs=dict(hidden_dim=16, z_dim=16))
+    old_model = ProDVITD3(
+        "MlpPolicy",
+        make_env("Hopper-v5", seed=0),
+        learning_starts=50,
+        batch_size=32,
+        buffer_size=500,
+        seed=0,
+        policy_kwargs=dict(hidden_dim=16, z_dim=16),
+    )
     old_model.learn(120)
     old_model.save(tmp_path / "saved_with_10.zip")
 
     root = package_with(tmp_path, "NORM", clip_obs=5.0)
-    run_with(root, """
+    run_with(
+        root,
+        """
         import sys
         import numpy as np
         from sb3_prodvi import ProDVITD3, make_env
@@ -97,7 +117,9 @@ def test_c_normmethod_clip_10_to_5_is_one_edit_and_old_models_keep_10(tmp_path):
         norm = old.get_vec_normalize_env()
         assert norm.settings.clip_obs == 10.0 and np.abs(norm.normalize_obs(huge)).max() == 10.0
         assert norm.settings.iqr_factor == 1.5 and norm.settings.min_episodes_for_exclusion == 10
-    """, str(tmp_path / "saved_with_10.zip"))
+    """,
+        str(tmp_path / "saved_with_10.zip"),
+    )
 
 
 def test_the_huber_delta_is_one_edit_and_zips_saved_before_it_was_saved_keep_the_papers(tmp_path):
@@ -106,15 +128,25 @@ def test_the_huber_delta_is_one_edit_and_zips_saved_before_it_was_saved_keep_the
     from sb3_prodvi import ProDVITD3, make_env
     from tests.test_td3 import _rewrite_saved_data
 
-    model = ProDVITD3("MlpPolicy", make_env("Pendulum-v1", seed=0), learning_starts=50, buffer_size=500, seed=0,
-                      policy_kwargs=dict(hidden_dim=16, z_dim=16))
+    model = ProDVITD3(
+        "MlpPolicy",
+        make_env("Pendulum-v1", seed=0),
+        learning_starts=50,
+        buffer_size=500,
+        seed=0,
+        policy_kwargs=dict(hidden_dim=16, z_dim=16),
+    )
     model.save(tmp_path / "older.zip")
     _rewrite_saved_data(tmp_path / "older.zip", lambda data: data.pop("huber_delta"))
 
     root = package_with(tmp_path, "VALUE", huber_delta=2.0)
-    run_with(root, """
+    run_with(
+        root,
+        """
         import sys
         from sb3_prodvi import ProDVITD3
         assert ProDVITD3("MlpPolicy", "Pendulum-v1", buffer_size=100).huber_delta == 2.0
         assert ProDVITD3.load(sys.argv[1], env="Pendulum-v1").huber_delta == 1.0
-    """, str(tmp_path / "older.zip"))
+    """,
+        str(tmp_path / "older.zip"),
+    )

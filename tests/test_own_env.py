@@ -58,7 +58,7 @@ def _code_blocks(section: str, language: str) -> list[str]:
 def _readme_walk() -> tuple[str, str, list[list[str]]]:
     """The notes, the prior.py and the prodvi commands of docs/priors.rst's "Your own environment"."""
     text = PAGE.read_text(encoding="utf-8")
-    section = text[text.index("Your own environment\n---"):]
+    section = text[text.index("Your own environment\n---") :]
     section = section[: section.index("\n.. _sandbox:")]
     notes = re.search(r"cat > notes.txt <<'EOF'\n(.*?)\nEOF\n", _code_blocks(section, "bash")[0], re.DOTALL).group(1) + "\n"
     program = _code_blocks(section, "python")[0]
@@ -115,8 +115,7 @@ def test_readme_walk_through_on_inverted_pendulum(isolated, monkeypatch, capsys)
 def test_seal_refuses_a_program_that_fails_the_check(isolated, capsys):
     folder = isolated / "bad"
     folder.mkdir()
-    (folder / "prior.py").write_text("import numpy as np\n\ndef do_simulation(observation, action):\n"
-                                     "    return np.zeros(3)\n")
+    (folder / "prior.py").write_text("import numpy as np\n\ndef do_simulation(observation, action):\n    return np.zeros(3)\n")
     assert main(["seal", str(folder), "--env", ENV]) == 2
     captured = capsys.readouterr()
     assert "output shape (3,), expected (4,)" in captured.out  # the check report
@@ -142,7 +141,8 @@ def test_entry_point_and_gym_packages_register_a_users_env(isolated, monkeypatch
     (package / "my_envs.py").write_text(
         "import gymnasium as gym\nfrom gymnasium.envs.classic_control.pendulum import PendulumEnv\n\n\n"
         "class MyPendulum(PendulumEnv):\n    pass\n\n\n"
-        "gym.register(id='MyRegisteredPendulum-v0', entry_point='my_envs:MyPendulum', max_episode_steps=200)\n")
+        "gym.register(id='MyRegisteredPendulum-v0', entry_point='my_envs:MyPendulum', max_episode_steps=200)\n"
+    )
     monkeypatch.syspath_prepend(str(package))
     assert main(["describe", "MyPendulum-v0", "--entry-point", "my_envs:MyPendulum"]) == 0
     assert "class MyPendulum" in capsys.readouterr().out

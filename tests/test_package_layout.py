@@ -46,23 +46,28 @@ def test_the_cycle_finder_finds_a_planted_cycle():
 
 
 def test_the_checker_sees_string_imports_and_lazy_imports_between_parts(tmp_path):
-    pkg = _write_package(tmp_path, {
-        "__init__.py": '"""Face: names pkg.sandbox.pool in a docstring, which does not count."""\n'
-                       '_PUBLIC = {"Sandbox": "pkg.sandbox.pool"}\n',
-        "prior/__init__.py": "",
-        "prior/store.py": "from pkg.prior import repair\n",
-        "prior/repair.py": ('"""Resolves pkg.sandbox at call time."""\nimport importlib\n\n\n'
-                            "def check():\n    return importlib.import_module('pkg.sandbox').check_prior\n"),
-        "prior/named.py": 'WHERE = "pkg.distill.pretrain"\n',
-        "sandbox/__init__.py": "",
-        "sandbox/pool.py": "def load():\n    from pkg.prior.store import load\n    return load\n",
-        "distill/__init__.py": "",
-        "distill/pretrain.py": "import torch\n",
-        "common/__init__.py": "def make():\n    from pkg import envs\n    return envs\n",
-        "envs.py": "import pkg.common\n",
-        "registry.py": "import numpy\nfrom pkg import hyperparams\n",
-        "hyperparams.py": "",
-    })
+    pkg = _write_package(
+        tmp_path,
+        {
+            "__init__.py": '"""Face: names pkg.sandbox.pool in a docstring, which does not count."""\n'
+            '_PUBLIC = {"Sandbox": "pkg.sandbox.pool"}\n',
+            "prior/__init__.py": "",
+            "prior/store.py": "from pkg.prior import repair\n",
+            "prior/repair.py": (
+                '"""Resolves pkg.sandbox at call time."""\nimport importlib\n\n\n'
+                "def check():\n    return importlib.import_module('pkg.sandbox').check_prior\n"
+            ),
+            "prior/named.py": 'WHERE = "pkg.distill.pretrain"\n',
+            "sandbox/__init__.py": "",
+            "sandbox/pool.py": "def load():\n    from pkg.prior.store import load\n    return load\n",
+            "distill/__init__.py": "",
+            "distill/pretrain.py": "import torch\n",
+            "common/__init__.py": "def make():\n    from pkg import envs\n    return envs\n",
+            "envs.py": "import pkg.common\n",
+            "registry.py": "import numpy\nfrom pkg import hyperparams\n",
+            "hyperparams.py": "",
+        },
+    )
     edges = package_edges(pkg)
     assert edges["pkg.prior.repair"]["string"] == {"pkg.sandbox": "repair.py:6"}
     assert "pkg.distill.pretrain" in edges["pkg.prior.named"]["string"]
@@ -83,24 +88,33 @@ def test_the_checker_sees_string_imports_and_lazy_imports_between_parts(tmp_path
 
 
 def test_the_checker_resolves_relative_import_strings_and_concatenations(tmp_path):
-    pkg = _write_package(tmp_path, {
-        "__init__.py": "",
-        "prior/__init__.py": "",
-        "prior/store.py": ("import importlib\n\n\ndef check():\n"
-                           "    return importlib.import_module('..sandbox', __package__).check\n"),
-        "prior/named.py": ("from importlib import import_module as load\n\n\ndef pool():\n"
-                           "    return load('..sandbox.pool', package='pkg.prior')\n"),
-        "prior/dunder.py": "def pool():\n    return __import__('sandbox.pool', globals(), None, ['x'], 2)\n",
-        "prior/joined.py": ("import importlib\n\nWHERE = 'pkg' + '.distill' + '.pretrain'\n\n\ndef sandbox():\n"
-                            "    return importlib.import_module('pkg' + '.sandbox')\n"),
-        "prior/inside.py": ("import importlib\n\n\ndef describe():\n"
-                            "    return importlib.import_module('.describe', __package__)\n"),
-        "prior/describe.py": "",
-        "sandbox/__init__.py": "",
-        "sandbox/pool.py": "",
-        "distill/__init__.py": "",
-        "distill/pretrain.py": "",
-    })
+    pkg = _write_package(
+        tmp_path,
+        {
+            "__init__.py": "",
+            "prior/__init__.py": "",
+            "prior/store.py": (
+                "import importlib\n\n\ndef check():\n    return importlib.import_module('..sandbox', __package__).check\n"
+            ),
+            "prior/named.py": (
+                "from importlib import import_module as load\n\n\ndef pool():\n"
+                "    return load('..sandbox.pool', package='pkg.prior')\n"
+            ),
+            "prior/dunder.py": "def pool():\n    return __import__('sandbox.pool', globals(), None, ['x'], 2)\n",
+            "prior/joined.py": (
+                "import importlib\n\nWHERE = 'pkg' + '.distill' + '.pretrain'\n\n\ndef sandbox():\n"
+                "    return importlib.import_module('pkg' + '.sandbox')\n"
+            ),
+            "prior/inside.py": (
+                "import importlib\n\n\ndef describe():\n    return importlib.import_module('.describe', __package__)\n"
+            ),
+            "prior/describe.py": "",
+            "sandbox/__init__.py": "",
+            "sandbox/pool.py": "",
+            "distill/__init__.py": "",
+            "distill/pretrain.py": "",
+        },
+    )
     edges = package_edges(pkg)
     assert edges["pkg.prior.store"]["string"] == {"pkg.sandbox": "store.py:5"}
     assert edges["pkg.prior.named"]["string"] == {"pkg.sandbox.pool": "named.py:5"}
@@ -117,34 +131,43 @@ def test_the_checker_resolves_relative_import_strings_and_concatenations(tmp_pat
 
 
 def test_the_checker_counts_public_names_reached_through_the_root_face(tmp_path):
-    pkg = _write_package(tmp_path, {
-        # like the real root: a lazy table whose algorithm names come from the registry
-        "__init__.py": ("import importlib\nfrom pkg.registry import ALGORITHMS\n__version__ = '0'\n"
-                        "_PUBLIC = {**{name: f'pkg.{family}' for name, family in ALGORITHMS},\n"
-                        "           'pretrain_from_prior': 'pkg.distill', 'load_prior': 'pkg.prior.store'}\n\n\n"
-                        "def __getattr__(name):\n"
-                        "    return getattr(importlib.import_module(_PUBLIC[name]), name)\n"),
-        "registry.py": "ALGORITHMS = (('ProDVITD3', 'td3'),)\n",
-        "td3/__init__.py": "from pkg.common import spaces\nProDVITD3 = object\n",
-        "distill/__init__.py": "from pkg.prior import store\n\n\ndef pretrain_from_prior():\n    pass\n",
-        "prior/__init__.py": "",
-        "prior/store.py": ("def load_prior():\n    pass\n\n\ndef distil():\n    import pkg\n"
-                           "    return pkg.pretrain_from_prior\n"),
-        "prior/version.py": "import pkg\n\nVERSION = pkg.__version__\n",  # not a public name: no edge
-        "prior/relative.py": "def distil():\n    from .. import pretrain_from_prior\n    return pretrain_from_prior\n",
-        "common/__init__.py": "",
-        "common/spaces.py": ("import pkg as root\n\n\ndef algorithm(name):\n"
-                             "    return getattr(root, name)\n"),
-        "common/named.py": ("import importlib\n\n\ndef algo():\n"
-                            "    return getattr(importlib.import_module('pkg'), 'x')\n"),
-        "common/bound.py": ("import importlib\n\nROOT = importlib.import_module('pkg')\n\n\n"
-                            "def algo():\n    return getattr(ROOT, 'ProDVITD3')\n"),
-        "experiments/__init__.py": "",
-        "experiments/run/train.py": ("from pkg import registry\n\n\ndef algorithm_class(i):\n    import pkg\n\n"
-                                 "    return getattr(pkg, registry.ALGORITHMS[i][0])\n"),
-    })
-    assert face_of(pkg) == {"ProDVITD3": "pkg.td3", "pretrain_from_prior": "pkg.distill",
-                            "load_prior": "pkg.prior.store"}
+    pkg = _write_package(
+        tmp_path,
+        {
+            # like the real root: a lazy table whose algorithm names come from the registry
+            "__init__.py": (
+                "import importlib\nfrom pkg.registry import ALGORITHMS\n__version__ = '0'\n"
+                "_PUBLIC = {**{name: f'pkg.{family}' for name, family in ALGORITHMS},\n"
+                "           'pretrain_from_prior': 'pkg.distill', 'load_prior': 'pkg.prior.store'}\n\n\n"
+                "def __getattr__(name):\n"
+                "    return getattr(importlib.import_module(_PUBLIC[name]), name)\n"
+            ),
+            "registry.py": "ALGORITHMS = (('ProDVITD3', 'td3'),)\n",
+            "td3/__init__.py": "from pkg.common import spaces\nProDVITD3 = object\n",
+            "distill/__init__.py": "from pkg.prior import store\n\n\ndef pretrain_from_prior():\n    pass\n",
+            "prior/__init__.py": "",
+            "prior/store.py": (
+                "def load_prior():\n    pass\n\n\ndef distil():\n    import pkg\n    return pkg.pretrain_from_prior\n"
+            ),
+            "prior/version.py": "import pkg\n\nVERSION = pkg.__version__\n",  # not a public name: no edge
+            "prior/relative.py": "def distil():\n    from .. import pretrain_from_prior\n    return pretrain_from_prior\n",
+            "common/__init__.py": "",
+            "common/spaces.py": ("import pkg as root\n\n\ndef algorithm(name):\n    return getattr(root, name)\n"),
+            "common/named.py": (
+                "import importlib\n\n\ndef algo():\n    return getattr(importlib.import_module('pkg'), 'x')\n"
+            ),
+            "common/bound.py": (
+                "import importlib\n\nROOT = importlib.import_module('pkg')\n\n\n"
+                "def algo():\n    return getattr(ROOT, 'ProDVITD3')\n"
+            ),
+            "experiments/__init__.py": "",
+            "experiments/run/train.py": (
+                "from pkg import registry\n\n\ndef algorithm_class(i):\n    import pkg\n\n"
+                "    return getattr(pkg, registry.ALGORITHMS[i][0])\n"
+            ),
+        },
+    )
+    assert face_of(pkg) == {"ProDVITD3": "pkg.td3", "pretrain_from_prior": "pkg.distill", "load_prior": "pkg.prior.store"}
     edges = package_edges(pkg)
     assert edges["pkg.prior.store"]["face"] == {"pkg.distill": "store.py:7, pkg.pretrain_from_prior"}
     assert edges["pkg.prior.relative"]["face"] == {"pkg.distill": "relative.py:2, from pkg import"}
@@ -154,8 +177,10 @@ def test_the_checker_counts_public_names_reached_through_the_root_face(tmp_path)
     assert edges["pkg.common.bound"]["face"] == {"pkg.td3": "bound.py:7, getattr(ROOT, 'ProDVITD3')"}
     assert set(edges["pkg.experiments.run.train"]["face"]) == {"pkg.td3", "pkg.distill", "pkg.prior.store"}
     bad = rule_violations(edges)
-    assert sorted(bad["stages"]) == ["pkg.prior.relative -> pkg.distill (relative.py:2, from pkg import)",
-                                     "pkg.prior.store -> pkg.distill (store.py:7, pkg.pretrain_from_prior)"]
+    assert sorted(bad["stages"]) == [
+        "pkg.prior.relative -> pkg.distill (relative.py:2, from pkg import)",
+        "pkg.prior.store -> pkg.distill (store.py:7, pkg.pretrain_from_prior)",
+    ]
     assert sorted(bad["common"]) == [
         "pkg.common.bound -> pkg.td3 (bound.py:7, getattr(ROOT, 'ProDVITD3'))",
         "pkg.common.spaces -> pkg.distill (spaces.py:5, getattr(root, <any name>))",
@@ -167,8 +192,7 @@ def test_the_checker_counts_public_names_reached_through_the_root_face(tmp_path)
     assert ["pkg.distill", "pkg.prior.store"] in found
     assert ["pkg.common.spaces", "pkg.td3"] in found
     # the first-stage module asks its caller for the distiller instead: the edge is gone
-    (pkg / "prior" / "store.py").write_text("def load_prior():\n    pass\n\n\n"
-                                            "def distil(pretrain):\n    return pretrain\n")
+    (pkg / "prior" / "store.py").write_text("def load_prior():\n    pass\n\n\ndef distil(pretrain):\n    return pretrain\n")
     assert package_edges(pkg)["pkg.prior.store"]["face"] == {}
 
 
@@ -217,8 +241,9 @@ def test_the_top_layers_use_of_the_root_face_is_seen_and_allowed(edges):
     assert classes == {"sb3_prodvi.td3", "sb3_prodvi.sac", "sb3_prodvi.deep"}
     for user in ("sb3_prodvi.experiments.run.train", "sb3_prodvi.zoo"):  # getattr(sb3_prodvi, spec.public_name)
         assert classes <= set(edges[user]["face"]), edges[user]["face"]
-    assert not any(user in v for vs in rule_violations(edges).values() for v in vs
-                   for user in ("experiments.run.train", "sb3_prodvi.zoo"))
+    assert not any(
+        user in v for vs in rule_violations(edges).values() for v in vs for user in ("experiments.run.train", "sb3_prodvi.zoo")
+    )
 
 
 def test_no_module_uses_a_bottom_of_file_reexport():
@@ -227,16 +252,17 @@ def test_no_module_uses_a_bottom_of_file_reexport():
 
 
 def _loaded_by(statement: str, prefixes: tuple[str, ...]) -> list[str]:
-    code = (f"import sys; {statement}; "
-            f"print(sorted(m for m in sys.modules if m.startswith({prefixes!r})))")
+    code = f"import sys; {statement}; print(sorted(m for m in sys.modules if m.startswith({prefixes!r})))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     return eval(out.stdout)  # a list literal printed by our own code
 
 
 def test_prior_and_sandbox_import_without_torch():
-    statement = ("import sb3_prodvi.prior, sb3_prodvi.sandbox, sb3_prodvi.prior.describe, sb3_prodvi.prior.generate, "
-                 "sb3_prodvi.prior.store, sb3_prodvi.prior.repair, sb3_prodvi.sandbox.check; "
-                 "from sb3_prodvi.prior import load_prior")
+    statement = (
+        "import sb3_prodvi.prior, sb3_prodvi.sandbox, sb3_prodvi.prior.describe, sb3_prodvi.prior.generate, "
+        "sb3_prodvi.prior.store, sb3_prodvi.prior.repair, sb3_prodvi.sandbox.check; "
+        "from sb3_prodvi.prior import load_prior"
+    )
     assert _loaded_by(statement, ("torch",)) == []
 
 
@@ -265,12 +291,17 @@ EXPERIMENT_STAGES_MAY_IMPORT = {
 
 def test_experiments_stages_import_one_way(edges):
     prefix = "sb3_prodvi.experiments."
-    stage_of = {m: m[len(prefix):].split(".")[0] for m in edges if m.startswith(prefix)}
-    assert set(stage_of.values()) == set(EXPERIMENT_STAGES_MAY_IMPORT) | {"__init__"} or \
-        set(stage_of.values()) == set(EXPERIMENT_STAGES_MAY_IMPORT)
-    bad = [f"{m} -> {t} ({how})" for m, stage in stage_of.items() if stage in EXPERIMENT_STAGES_MAY_IMPORT
-           for t, how in {**edges[m]["face"], **edges[m]["import"], **edges[m]["string"]}.items()
-           if t in stage_of and stage_of[t] not in EXPERIMENT_STAGES_MAY_IMPORT[stage]]
+    stage_of = {m: m[len(prefix) :].split(".")[0] for m in edges if m.startswith(prefix)}
+    assert set(stage_of.values()) == set(EXPERIMENT_STAGES_MAY_IMPORT) | {"__init__"} or set(stage_of.values()) == set(
+        EXPERIMENT_STAGES_MAY_IMPORT
+    )
+    bad = [
+        f"{m} -> {t} ({how})"
+        for m, stage in stage_of.items()
+        if stage in EXPERIMENT_STAGES_MAY_IMPORT
+        for t, how in {**edges[m]["face"], **edges[m]["import"], **edges[m]["string"]}.items()
+        if t in stage_of and stage_of[t] not in EXPERIMENT_STAGES_MAY_IMPORT[stage]
+    ]
     assert bad == []
     flat = [p.name for p in (PACKAGE / "experiments").glob("*.py") if p.name != "__init__.py"]
     assert flat == []  # every module sits in the stage it belongs to

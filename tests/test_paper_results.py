@@ -21,26 +21,34 @@ def test_the_five_tables_are_complete_and_unique():
         assert c.lo <= c.mean <= c.hi, c
         assert c.budget in PAPER_BUDGETS and c.family in ("td3", "sac")
     # tasks x budgets x variants: Gym 5 x 3 x 4, DMC 7 x 2 x 4, robustness x 2 priors
-    assert counts == {"full_gym_result": 60, "full_dmc_result": 56, "sac_gym": 60, "robustness_gym_full": 30,
-                      "robustness_dmc_full": 28}
+    assert counts == {
+        "full_gym_result": 60,
+        "full_dmc_result": 56,
+        "sac_gym": 60,
+        "robustness_gym_full": 30,
+        "robustness_dmc_full": 28,
+    }
     assert len({(c.family, c.env_id, c.variant, c.budget) for c in cells}) == len(cells)
 
 
-@pytest.mark.parametrize("key, expected", [
-    (("td3", "Hopper-v5", "backbone", 250_000), (1550, 1060, 2040)),
-    (("td3", "Hopper-v5", "backbone+prodvi", 250_000), (2883, 1574, 3364)),
-    (("td3", "Hopper-v5", "noaux", 250_000), (1193, 880, 1660)),
-    (("td3", "Hopper-v5", "noaux+prodvi", 250_000), (2372, 1693, 3091)),
-    (("td3", "Walker2d-v5", "backbone", 250_000), (2199, 1590, 3181)),
-    (("td3", "Walker2d-v5", "backbone+prodvi", 250_000), (4001, 3256, 4946)),
-    (("td3", "Humanoid-v5", "noaux+prodvi", 1_000_000), (9986, 9585, 10369)),
-    (("td3", "dm_control/dog-walk-v0", "backbone+prodvi", 250_000), (546, 451, 900)),
-    (("td3", "dm_control/humanoid-walk-v0", "noaux", 500_000), (504, 481, 531)),
-    (("sac", "Humanoid-v5", "backbone+prodvi", 250_000), (6769, 4342, 8400)),
-    (("sac", "Ant-v5", "noaux", 1_000_000), (5733, 3992, 7425)),
-    (("td3", "Hopper-v5", "backbone+prodvi#2", 250_000), (2239, 1435, 3042)),
-    (("td3", "dm_control/dog-run-v0", "backbone+prodvi#3", 250_000), (161, 152, 170)),
-])
+@pytest.mark.parametrize(
+    "key, expected",
+    [
+        (("td3", "Hopper-v5", "backbone", 250_000), (1550, 1060, 2040)),
+        (("td3", "Hopper-v5", "backbone+prodvi", 250_000), (2883, 1574, 3364)),
+        (("td3", "Hopper-v5", "noaux", 250_000), (1193, 880, 1660)),
+        (("td3", "Hopper-v5", "noaux+prodvi", 250_000), (2372, 1693, 3091)),
+        (("td3", "Walker2d-v5", "backbone", 250_000), (2199, 1590, 3181)),
+        (("td3", "Walker2d-v5", "backbone+prodvi", 250_000), (4001, 3256, 4946)),
+        (("td3", "Humanoid-v5", "noaux+prodvi", 1_000_000), (9986, 9585, 10369)),
+        (("td3", "dm_control/dog-walk-v0", "backbone+prodvi", 250_000), (546, 451, 900)),
+        (("td3", "dm_control/humanoid-walk-v0", "noaux", 500_000), (504, 481, 531)),
+        (("sac", "Humanoid-v5", "backbone+prodvi", 250_000), (6769, 4342, 8400)),
+        (("sac", "Ant-v5", "noaux", 1_000_000), (5733, 3992, 7425)),
+        (("td3", "Hopper-v5", "backbone+prodvi#2", 250_000), (2239, 1435, 3042)),
+        (("td3", "dm_control/dog-run-v0", "backbone+prodvi#3", 250_000), (161, 152, 170)),
+    ],
+)
 def test_cells_as_printed_in_the_paper(key, expected):
     cell = paper_cell(*key)
     assert (cell.mean, cell.lo, cell.hi) == expected
@@ -48,8 +56,14 @@ def test_cells_as_printed_in_the_paper(key, expected):
 
 
 def _hopper(root, variant_prior, seed, returns_at_250k):
-    folder = _run(root, f"{variant_prior}/s{seed}", "Hopper-v5", 250_000,
-                  {125_000: [returns_at_250k / 2], 250_000: [returns_at_250k, returns_at_250k]}, seed=seed)
+    folder = _run(
+        root,
+        f"{variant_prior}/s{seed}",
+        "Hopper-v5",
+        250_000,
+        {125_000: [returns_at_250k / 2], 250_000: [returns_at_250k, returns_at_250k]},
+        seed=seed,
+    )
     if variant_prior == "prodvi":
         config = json.loads((folder / "config.json").read_text())
         (folder / "config.json").write_text(json.dumps({**config, "prior_k": 1}))
@@ -81,8 +95,11 @@ def test_the_report_puts_ours_beside_the_paper_and_says_whether_the_intervals_ov
 
     md = write_report(tmp_path, reps=REPS).read_text()
     assert "**Beside the paper at 0.25M**" in md
-    rows = {line.split(" | ")[1]: line for line in md.splitlines() if line.startswith("| `Hopper-v5` | backbone")
-            and line.endswith(("yes |", "**no** |"))}
+    rows = {
+        line.split(" | ")[1]: line
+        for line in md.splitlines()
+        if line.startswith("| `Hopper-v5` | backbone") and line.endswith(("yes |", "**no** |"))
+    }
     assert rows["backbone"].startswith("| `Hopper-v5` | backbone | 1500 [1400, ")  # bootstrap CI of 3 seeds
     assert rows["backbone"].endswith("| 3 | 1550 [1060, 2040] | yes |")
     assert rows["backbone+prodvi"].endswith("| 3 | 2883 [1574, 3364] | **no** |")

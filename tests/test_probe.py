@@ -120,8 +120,10 @@ def test_scratch_is_a_fresh_init_of_the_same_shapes(distilled):
     _, scratch = probe_networks(encoder, decoder, seed=7)
     _, scratch_again = probe_networks(encoder, decoder, seed=7)
     _, scratch_other = probe_networks(encoder, decoder, seed=8)
-    distilled_state = {**{f"encoder.{k}": v for k, v in _state(encoder).items()},
-                       **{f"decoder.{k}": v for k, v in _state(decoder).items()}}
+    distilled_state = {
+        **{f"encoder.{k}": v for k, v in _state(encoder).items()},
+        **{f"decoder.{k}": v for k, v in _state(decoder).items()},
+    }
     s = _state(scratch)
     assert {k: v.shape for k, v in s.items()} == {k: v.shape for k, v in distilled_state.items()}
     assert _differ_everywhere(s, distilled_state)
@@ -158,10 +160,28 @@ def test_bootstrap_ci_by_hand():
 def test_study_probe_command_on_tiny_budgets(tmp_path, cache, distilled, capsys):
     out, replay = tmp_path / "probe", tmp_path / "replay.pkl"
     # seed 7 shares the fixture's cache entry (the key of an env with Hopper's action bounds)
-    common = ["study", "probe", "Hopper-v5", "--seeds", "7", "8", "--n-synthetic", "2000", "--updates", "50",
-              "--checkpoints", "10", "--hidden-dim", "16", "--cache-dir", cache]
-    assert main([*common, "--replay-steps", "300", "--learning-starts", "275", "--save-replay", str(replay),
-                 "--out", str(out)]) == 0
+    common = [
+        "study",
+        "probe",
+        "Hopper-v5",
+        "--seeds",
+        "7",
+        "8",
+        "--n-synthetic",
+        "2000",
+        "--updates",
+        "50",
+        "--checkpoints",
+        "10",
+        "--hidden-dim",
+        "16",
+        "--cache-dir",
+        cache,
+    ]
+    assert (
+        main([*common, "--replay-steps", "300", "--learning-starts", "275", "--save-replay", str(replay), "--out", str(out)])
+        == 0
+    )
     assert replay.is_file()
     data = json.loads(out.with_suffix(".json").read_text())
     assert data["command"].startswith("prodvi study probe Hopper-v5 --k 1 --seeds 7 8")

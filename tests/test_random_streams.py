@@ -26,8 +26,16 @@ CHUNK, CHUNKS = 60, 4  # 240 steps, updates from step 50
 def _model(cls, env_id: str = "Pendulum-v1", seed: int = 3):
     deep = cls in (DeepTD3, DeepSAC)
     env = make_env(env_id, seed=seed, normalize=not deep)
-    return cls("MlpPolicy", env, learning_starts=50, buffer_size=1000, batch_size=32, seed=seed, device="cpu",
-               policy_kwargs=dict(hidden_dim=16))
+    return cls(
+        "MlpPolicy",
+        env,
+        learning_starts=50,
+        buffer_size=1000,
+        batch_size=32,
+        seed=seed,
+        device="cpu",
+        policy_kwargs=dict(hidden_dim=16),
+    )
 
 
 def _learn(model, steps: int) -> None:
@@ -120,8 +128,7 @@ def test_save_and_load_continue_the_streams(cls, tmp_path):
     _learn(first, 2 * CHUNK)
 
     deep = cls is DeepTD3
-    loaded = cls.load(tmp_path / "m.zip", env=make_env("Pendulum-v1", normalize=not deep), device="cpu",
-                      force_reset=False)
+    loaded = cls.load(tmp_path / "m.zip", env=make_env("Pendulum-v1", normalize=not deep), device="cpu", force_reset=False)
     loaded.load_replay_buffer(tmp_path / "b.pkl")
     restore_vec_env(loaded.env, pickle.loads(env_state))
     th.set_rng_state(torch_state)  # SAC's action sampling; unused by TD3 (load reseeds it anyway)
@@ -136,8 +143,9 @@ def test_warmup_actions_continue_across_save_and_load(tmp_path):
     _learn(model, 20)  # inside the 50 warm-up steps
     model.save(tmp_path / "m.zip")
     loaded = ProDVITD3.load(tmp_path / "m.zip", env="Pendulum-v1", device="cpu")
-    np.testing.assert_array_equal([loaded.action_space.sample() for _ in range(5)],
-                                  [model.action_space.sample() for _ in range(5)])
+    np.testing.assert_array_equal(
+        [loaded.action_space.sample() for _ in range(5)], [model.action_space.sample() for _ in range(5)]
+    )
 
 
 def test_the_run_state_holds_the_model_streams():
@@ -177,5 +185,6 @@ def test_load_continues_the_streams_unless_given_a_seed(tmp_path):
     kept = ProDVITD3.load(tmp_path / "m.zip", device="cpu")
     assert kept.random_streams.state()["replay"] == model.random_streams.state()["replay"]
     reseeded = ProDVITD3.load(tmp_path / "m.zip", device="cpu", seed=4)
-    np.testing.assert_array_equal(reseeded.random_streams.replay.random(3),
-                                  _model(ProDVITD3, seed=4).random_streams.replay.random(3))
+    np.testing.assert_array_equal(
+        reseeded.random_streams.replay.random(3), _model(ProDVITD3, seed=4).random_streams.replay.random(3)
+    )

@@ -57,8 +57,15 @@ def test_the_registry_imports_nothing_but_hyperparams_and_the_standard_library()
     code = "import sys, sb3_prodvi.registry; print([m for m in sys.modules if m.startswith('sb3_prodvi')])"
     loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert sorted(eval(loaded)) == ["sb3_prodvi", "sb3_prodvi.hyperparams", "sb3_prodvi.registry"]
-    assert "numpy" not in subprocess.run([sys.executable, "-c", code.replace("m.startswith('sb3_prodvi')", "True")],
-                                         capture_output=True, text=True, check=True).stdout
+    assert (
+        "numpy"
+        not in subprocess.run(
+            [sys.executable, "-c", code.replace("m.startswith('sb3_prodvi')", "True")],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout
+    )
 
 
 def _copy_of_the_package(tmp_path: Path) -> Path:
@@ -71,10 +78,13 @@ def _clean_env(copy: Path) -> dict[str, str]:
     return {"PYTHONPATH": str(copy), "PATH": "/usr/bin:/bin", "MUJOCO_GL": "disable", "OMP_NUM_THREADS": "1"}
 
 
-@pytest.mark.parametrize("table, row", [
-    ("TASKS", '    gym_task("Hopper-v5", random=25.1, deep_td3=3009.0, deep_sac=2926.0, in_paper=True),\n'),
-    ("ALGORITHMS", '    AlgorithmSpec("prodvi_td3", "td3", "ProDVITD3"),\n'),
-])
+@pytest.mark.parametrize(
+    "table, row",
+    [
+        ("TASKS", '    gym_task("Hopper-v5", random=25.1, deep_td3=3009.0, deep_sac=2926.0, in_paper=True),\n'),
+        ("ALGORITHMS", '    AlgorithmSpec("prodvi_td3", "td3", "ProDVITD3"),\n'),
+    ],
+)
 def test_a_row_listed_twice_is_refused_at_import(tmp_path, table, row):
     """A task (or algorithm) pasted twice would count twice in every aggregate and task set."""
     copy = _copy_of_the_package(tmp_path)
@@ -82,8 +92,14 @@ def test_a_row_listed_twice_is_refused_at_import(tmp_path, table, row):
     text = path.read_text()
     assert row in text
     path.write_text(text.replace(row, row + row, 1))
-    run = subprocess.run([sys.executable, "-c", "import sb3_prodvi.registry"], cwd=tmp_path, capture_output=True,
-                         text=True, env=_clean_env(copy), timeout=120)
+    run = subprocess.run(
+        [sys.executable, "-c", "import sb3_prodvi.registry"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        env=_clean_env(copy),
+        timeout=120,
+    )
     name = "Hopper-v5" if table == "TASKS" else "prodvi_td3"
     assert run.returncode != 0
     assert f"ValueError: registry: {table.lower()} listed more than once: {name} (one row each)" in run.stderr
@@ -136,8 +152,14 @@ def test_a_new_gym_task_is_one_registry_row(tmp_path):
                     for a in zoo.ALGORITHMS],
         }))
     """)
-    run = subprocess.run([sys.executable, "-c", probe, str(tmp_path / "sweep")], cwd=tmp_path, capture_output=True,
-                         text=True, env=_clean_env(copy), timeout=600)
+    run = subprocess.run(
+        [sys.executable, "-c", probe, str(tmp_path / "sweep")],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        env=_clean_env(copy),
+        timeout=600,
+    )
     assert run.returncode == 0, run.stderr
     seen = json.loads(run.stdout.strip().splitlines()[-1])
     assert seen["package"].startswith(str(copy))  # the copy, not this checkout

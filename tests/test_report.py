@@ -19,6 +19,7 @@ REPS = 300
 
 # ---------------------------------------------------------------------------- statistics
 
+
 def test_iqm_of_a_two_task_four_run_matrix_is_the_mean_of_the_middle_four():
     scores = np.array([[1.0, 10.0], [2.0, 20.0], [3.0, 30.0], [4.0, 40.0]])  # (runs, tasks)
     # sorted: 1 2 | 3 4 10 20 | 30 40 -> (3 + 4 + 10 + 20) / 4
@@ -128,23 +129,33 @@ def test_score_at_budget_takes_the_largest_step_at_or_below_it():
 
 # ---------------------------------------------------------------------------- variants
 
-@pytest.mark.parametrize("config, variant", [
-    ({"algo": "deep_td3", "aux": False, "prior_k": None}, "deep"),
-    ({"algo": "prodvi_td3", "aux": False, "prior_k": None}, "noaux"),
-    ({"algo": "prodvi_td3", "aux": False, "prior_k": 1}, "noaux+prodvi"),
-    ({"algo": "prodvi_sac", "aux": True, "prior_k": None}, "backbone"),
-    ({"algo": "prodvi_sac", "aux": True, "prior_k": 1}, "backbone+prodvi"),
-    ({"algo": "prodvi_td3", "aux": True, "prior_k": 3}, "backbone+prodvi#3"),
-    ({"algo": "prodvi_td3", "aux": True, "prior_k": 1, "variant": "backbone+prodvi#2"}, "backbone+prodvi#2"),
-    ({"algo": "prodvi_td3", "aux": True, "prior_k": 1, "n_synthetic": 1_000_000, "shrink_alpha": 1.0},
-     "backbone+prodvi[n=1000000,shrink_alpha=1]"),
-    ({"algo": "prodvi_td3", "aux": False, "prior_k": 2, "n_synthetic": None, "shrink_alpha": 0.2},
-     "noaux+prodvi#2[shrink_alpha=0.2]"),
-    # a config of an older revision says alpha: the same setting, the same variant
-    ({"algo": "prodvi_td3", "aux": False, "prior_k": 2, "n_synthetic": None, "alpha": 0.2},
-     "noaux+prodvi#2[shrink_alpha=0.2]"),
-    ({"algo": "prodvi_td3", "aux": True, "prior_k": None, "n_synthetic": 5}, "backbone"),  # no prior: no settings
-])
+
+@pytest.mark.parametrize(
+    "config, variant",
+    [
+        ({"algo": "deep_td3", "aux": False, "prior_k": None}, "deep"),
+        ({"algo": "prodvi_td3", "aux": False, "prior_k": None}, "noaux"),
+        ({"algo": "prodvi_td3", "aux": False, "prior_k": 1}, "noaux+prodvi"),
+        ({"algo": "prodvi_sac", "aux": True, "prior_k": None}, "backbone"),
+        ({"algo": "prodvi_sac", "aux": True, "prior_k": 1}, "backbone+prodvi"),
+        ({"algo": "prodvi_td3", "aux": True, "prior_k": 3}, "backbone+prodvi#3"),
+        ({"algo": "prodvi_td3", "aux": True, "prior_k": 1, "variant": "backbone+prodvi#2"}, "backbone+prodvi#2"),
+        (
+            {"algo": "prodvi_td3", "aux": True, "prior_k": 1, "n_synthetic": 1_000_000, "shrink_alpha": 1.0},
+            "backbone+prodvi[n=1000000,shrink_alpha=1]",
+        ),
+        (
+            {"algo": "prodvi_td3", "aux": False, "prior_k": 2, "n_synthetic": None, "shrink_alpha": 0.2},
+            "noaux+prodvi#2[shrink_alpha=0.2]",
+        ),
+        # a config of an older revision says alpha: the same setting, the same variant
+        (
+            {"algo": "prodvi_td3", "aux": False, "prior_k": 2, "n_synthetic": None, "alpha": 0.2},
+            "noaux+prodvi#2[shrink_alpha=0.2]",
+        ),
+        ({"algo": "prodvi_td3", "aux": True, "prior_k": None, "n_synthetic": 5}, "backbone"),  # no prior: no settings
+    ],
+)
 def test_variant_from_config(config, variant):
     assert derive_variant(config) == variant
 
@@ -160,8 +171,20 @@ def _raw(env_id: str, ref: str, score: float) -> float:
     return score if r is None else r.random + score * (getattr(r, ref) - r.random)
 
 
-def _write_run(root: Path, name: str, env_id: str, algo: str, seed: int, finals: list[float], *, aux=True,
-               prior_k=None, variant=None, finished=True, ref="deep_td3") -> None:
+def _write_run(
+    root: Path,
+    name: str,
+    env_id: str,
+    algo: str,
+    seed: int,
+    finals: list[float],
+    *,
+    aux=True,
+    prior_k=None,
+    variant=None,
+    finished=True,
+    ref="deep_td3",
+) -> None:
     """A run whose score at EVALS[i] is ``finals[i]`` (normalised on Gym, raw elsewhere); two
     episodes per evaluation, spread around that score, and a misleading extra key."""
     folder = root / name
@@ -192,17 +215,24 @@ def results(tmp_path_factory) -> Path:
     for seed in (42, 99):
         _write_run(root, f"gym/hopper/prodvi/s{seed}", "Hopper-v5", seed=seed, finals=[0.3] * 4, prior_k=1, **td3)
     _write_run(root, "gym/walker/prodvi/s42", "Walker2d-v5", seed=42, finals=[0.5] * 4, prior_k=1, **td3)
-    _write_run(root, "gym/walker/prodvi/s99", "Walker2d-v5", seed=99, finals=[0.7, 0.7], prior_k=1,
-               finished=False, **td3)
+    _write_run(root, "gym/walker/prodvi/s99", "Walker2d-v5", seed=99, finals=[0.7, 0.7], prior_k=1, finished=False, **td3)
     _write_run(root, "gym/hopper/deep/s42", "Hopper-v5", algo="deep_td3", seed=42, finals=[1.0] * 4, aux=False)
     # SAC: the same Hopper return scores by Deep-SAC; a DMC task and Pendulum raw
     _write_run(root, "sac/hopper/s42", "Hopper-v5", algo="prodvi_sac", seed=42, finals=[0.5] * 4, ref="deep_sac")
-    _write_run(root, "sac/cartpole/s42", "dm_control/cartpole-swingup-v0", algo="prodvi_sac", seed=42,
-               finals=[100, 200, 300, 400], variant="backbone+prodvi#2")
+    _write_run(
+        root,
+        "sac/cartpole/s42",
+        "dm_control/cartpole-swingup-v0",
+        algo="prodvi_sac",
+        seed=42,
+        finals=[100, 200, 300, 400],
+        variant="backbone+prodvi#2",
+    )
     _write_run(root, "other/pendulum/s42", "Pendulum-v1", algo="prodvi_td3", seed=42, finals=[-900, -500, -300, -150])
     (root / "empty").mkdir()
-    (root / "empty" / "config.json").write_text(json.dumps({"env_id": "Hopper-v5", "algo": "prodvi_td3",
-                                                             "steps": STEPS, "seed": 1, "aux": True, "prior_k": None}))
+    (root / "empty" / "config.json").write_text(
+        json.dumps({"env_id": "Hopper-v5", "algo": "prodvi_td3", "steps": STEPS, "seed": 1, "aux": True, "prior_k": None})
+    )
     return root
 
 
@@ -237,8 +267,12 @@ def _section(report, family, suite):
 def test_report_files_exist(report):
     md, data = report
     assert md == md.parent / "report.md" and md.parent.name == "report" and (md.parent / "report.json").is_file()
-    assert {(s["family"], s["suite"]) for s in data["sections"]} == {("td3", "gym"), ("td3", "other"),
-                                                                     ("sac", "gym"), ("sac", "dmc")}
+    assert {(s["family"], s["suite"]) for s in data["sections"]} == {
+        ("td3", "gym"),
+        ("td3", "other"),
+        ("sac", "gym"),
+        ("sac", "dmc"),
+    }
 
 
 def test_report_plots(results, tmp_path):
@@ -287,8 +321,10 @@ def test_report_aggregates_use_the_common_minimum_of_seeds(report):
     assert pv["mean"]["point"] == pytest.approx(0.4) and pv["runs_per_task"] == 1 and not pv["short"]
     assert full["per_task"]["Walker2d-v5"]["backbone+prodvi"]["seeds"] == [42]
     assert half["aggregate"]["backbone+prodvi"]["mean"]["point"] == pytest.approx(0.45)  # it reached 10k
-    assert "budget 20k: `gym/walker/prodvi/s99` (partial, last evaluation at 10k of 20k planned) never got there: " \
-           "left out" in gym["notes"]
+    assert (
+        "budget 20k: `gym/walker/prodvi/s99` (partial, last evaluation at 10k of 20k planned) never got there: "
+        "left out" in gym["notes"]
+    )
 
 
 def test_report_normalises_by_the_family_reference_and_keeps_dmc_raw(report):
@@ -322,8 +358,7 @@ def test_cli_report_writes_to_out(results, tmp_path, capsys):
     from sb3_prodvi.cli import main
 
     out = tmp_path / "rep"
-    assert main(["report", str(results), "--out", str(out), "--budgets", "0.5,1", "--reps", "50",
-                 "--no-plots"]) == 0
+    assert main(["report", str(results), "--out", str(out), "--budgets", "0.5,1", "--reps", "50", "--no-plots"]) == 0
     data = json.loads((out / "report.json").read_text())
     assert data["budgets"] == [0.5, 1.0] and data["reps"] == 50 and data["plots"] == []
     assert str(out / "report.md") in capsys.readouterr().out
@@ -336,8 +371,7 @@ def test_a_half_written_last_line_is_dropped_and_a_bad_config_is_named(tmp_path)
     runs, _ = load_runs(tmp_path)
     assert runs[0].last_step == 10_000 and not runs[0].finished
     (tmp_path / "b").mkdir()
-    (tmp_path / "b" / "config.json").write_text(json.dumps({"env_id": "Hopper-v5", "algo": "ppo", "steps": 1,
-                                                            "seed": 0}))
+    (tmp_path / "b" / "config.json").write_text(json.dumps({"env_id": "Hopper-v5", "algo": "ppo", "steps": 1, "seed": 0}))
     with pytest.raises(ValueError, match="unknown algo 'ppo'"):
         load_runs(tmp_path)
 

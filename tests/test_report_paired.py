@@ -19,6 +19,7 @@ REPS = 300
 
 # ---------------------------------------------------------------------------- the formulas
 
+
 def test_the_window_mean_is_the_mean_of_the_last_evaluations_at_or_before_the_budget():
     steps = [50, 10, 20, 30, 40, 60]  # any order; 60 is past the budget
     scores = [5.0, 1.0, 2.0, 3.0, 40.0, 600.0]
@@ -93,16 +94,26 @@ def test_probability_of_improvement_resamples_each_set_on_its_own():
 
 
 def test_base_of_pairs_a_prodvi_variant_with_its_backbone():
-    variants = ["noaux", "backbone", "backbone+prodvi", "backbone+prodvi#2", "backbone+prodvi[n=10,shrink_alpha=1]",
-                "noaux+prodvi", "deep"]
-    assert [paired.base_of(v, variants) for v in variants] == [None, None, "backbone", "backbone", "backbone",
-                                                                "noaux", None]
+    variants = [
+        "noaux",
+        "backbone",
+        "backbone+prodvi",
+        "backbone+prodvi#2",
+        "backbone+prodvi[n=10,shrink_alpha=1]",
+        "noaux+prodvi",
+        "deep",
+    ]
+    assert [paired.base_of(v, variants) for v in variants] == [None, None, "backbone", "backbone", "backbone", "noaux", None]
     assert paired.base_of("noaux+prodvi", ["backbone", "noaux+prodvi"]) is None  # its base did not run
 
 
 def test_half_the_papers_gap():
     assert paired.half_paper_gap("td3", "Hopper-v5", "backbone+prodvi", "backbone", 250_000) == {
-        "variant": 2883.0, "base": 1550.0, "gap": 1333.0, "G": 666.5}
+        "variant": 2883.0,
+        "base": 1550.0,
+        "gap": 1333.0,
+        "G": 666.5,
+    }
     assert paired.half_paper_gap("td3", "Walker2d-v5", "backbone+prodvi", "backbone", 250_000)["G"] == 901.0  # PLAN
     assert paired.half_paper_gap("td3", "Hopper-v5", "backbone+prodvi", "backbone", 100_000) is None  # no cell
     assert paired.half_paper_gap("td3", "Hopper-v5", "backbone+prodvi", "backbone", 1.0) is None  # a fraction
@@ -110,18 +121,21 @@ def test_half_the_papers_gap():
     assert paired.half_paper_gap("td3", "Humanoid-v5", "backbone+prodvi", "backbone", 500_000) is None
 
 
-@pytest.mark.parametrize("window_diff, at_budget, outcome", [
-    (Estimate(1000.0, 100.0, 1900.0), 50.0, paired.REPRODUCES),
-    (Estimate(667.0, 1.0, 1300.0), 1.0, paired.REPRODUCES),  # mean exactly G: at least G
-    (Estimate(1000.0, 100.0, 1900.0), -10.0, paired.INCONCLUSIVE),  # the score at the budget says the opposite
-    (Estimate(1000.0, 100.0, 1900.0), 0.0, paired.INCONCLUSIVE),  # ... or nothing
-    (Estimate(1000.0, 0.0, 1900.0), 50.0, paired.INCONCLUSIVE),  # CI reaches 0
-    (Estimate(660.0, 100.0, 1900.0), 50.0, paired.INCONCLUSIVE),  # mean below G
-    (Estimate(300.0, -200.0, 900.0), 50.0, paired.INCONCLUSIVE),
-    (Estimate(300.0, -200.0, 666.0), 50.0, paired.AGAINST),  # the whole CI below G
-    (Estimate(300.0, 100.0, 500.0), 50.0, paired.AGAINST),  # a gain, but ruled out at G
-    (Estimate(300.0, -200.0, 667.0), 50.0, paired.INCONCLUSIVE),  # the CI touches G
-])
+@pytest.mark.parametrize(
+    "window_diff, at_budget, outcome",
+    [
+        (Estimate(1000.0, 100.0, 1900.0), 50.0, paired.REPRODUCES),
+        (Estimate(667.0, 1.0, 1300.0), 1.0, paired.REPRODUCES),  # mean exactly G: at least G
+        (Estimate(1000.0, 100.0, 1900.0), -10.0, paired.INCONCLUSIVE),  # the score at the budget says the opposite
+        (Estimate(1000.0, 100.0, 1900.0), 0.0, paired.INCONCLUSIVE),  # ... or nothing
+        (Estimate(1000.0, 0.0, 1900.0), 50.0, paired.INCONCLUSIVE),  # CI reaches 0
+        (Estimate(660.0, 100.0, 1900.0), 50.0, paired.INCONCLUSIVE),  # mean below G
+        (Estimate(300.0, -200.0, 900.0), 50.0, paired.INCONCLUSIVE),
+        (Estimate(300.0, -200.0, 666.0), 50.0, paired.AGAINST),  # the whole CI below G
+        (Estimate(300.0, 100.0, 500.0), 50.0, paired.AGAINST),  # a gain, but ruled out at G
+        (Estimate(300.0, -200.0, 667.0), 50.0, paired.INCONCLUSIVE),  # the CI touches G
+    ],
+)
 def test_the_plans_decision_rule(window_diff, at_budget, outcome):
     got, why = paired.verdict(window_diff, at_budget, 667.0)
     assert got == outcome and "G = 667.0" in why
@@ -131,11 +145,22 @@ def test_the_probability_of_improvement_is_on_the_window_means_not_the_scores_at
     from sb3_prodvi.experiments.report.runs import Run
 
     def run(variant, seed, scores):
-        return Run(f"{variant}/{seed}", "Hopper-v5", "prodvi_td3", variant, seed, 30, True, np.array([10, 20, 30]),
-                   np.array(scores, dtype=float))
+        return Run(
+            f"{variant}/{seed}",
+            "Hopper-v5",
+            "prodvi_td3",
+            variant,
+            seed,
+            30,
+            True,
+            np.array([10, 20, 30]),
+            np.array(scores, dtype=float),
+        )
 
-    groups = {"backbone": {"Hopper-v5": [run("backbone", s, [5.0, 0.0, 100.0]) for s in (1, 2)]},
-              "backbone+prodvi": {"Hopper-v5": [run("backbone+prodvi", s, [0.0, 80.0, 60.0]) for s in (1, 2)]}}
+    groups = {
+        "backbone": {"Hopper-v5": [run("backbone", s, [5.0, 0.0, 100.0]) for s in (1, 2)]},
+        "backbone+prodvi": {"Hopper-v5": [run("backbone+prodvi", s, [0.0, 80.0, 60.0]) for s in (1, 2)]},
+    }
     (entry,), notes = paired.paired_table(groups, 30, window=2, reps=REPS)
     assert notes == [] and entry["seeds"] == [1, 2]
     assert entry["window_mean"]["diff"] == [20.0, 20.0]  # 70 - 50: the variant is ahead over the window
@@ -155,10 +180,14 @@ def _write_run(root: Path, variant: str, seed: int, scores: np.ndarray, *, last:
     aux, prior_k = variant.startswith("backbone"), 1 if "+prodvi" in variant else None
     folder = root / variant / f"seed{seed}"
     folder.mkdir(parents=True)
-    (folder / "config.json").write_text(json.dumps({"env_id": "Hopper-v5", "algo": "prodvi_td3", "steps": STEPS,
-                                                    "seed": seed, "aux": aux, "prior_k": prior_k}))
-    lines = [json.dumps({"step": int(s), "returns": [float(x) - 3.0, float(x) + 3.0]})
-             for s, x in zip(EVALS, scores, strict=True) if s <= last]
+    (folder / "config.json").write_text(
+        json.dumps({"env_id": "Hopper-v5", "algo": "prodvi_td3", "steps": STEPS, "seed": seed, "aux": aux, "prior_k": prior_k})
+    )
+    lines = [
+        json.dumps({"step": int(s), "returns": [float(x) - 3.0, float(x) + 3.0]})
+        for s, x in zip(EVALS, scores, strict=True)
+        if s <= last
+    ]
     (folder / "evaluations.jsonl").write_text("\n".join(lines) + "\n")
     if last == STEPS:
         (folder / "result.json").write_text(json.dumps({"steps": STEPS, "final_return": float(scores[-1])}))
@@ -237,8 +266,10 @@ def test_the_report_values_at_250k(report):
 def test_the_report_markdown_and_plot_hold_the_paired_statistics(report):
     text, data, out = report
     assert "**Paired at 0.25M**: raw episode return" in text and "the last 10 evaluations (0.205M-0.25M)" in text
-    assert "| `Hopper-v5` | backbone+prodvi - backbone | 3 | +500 [+500, +500] | +500 [+500, +500] | +100 [+100, +100] " \
-           "| 1.00 [1.00, 1.00] |" in text
+    assert (
+        "| `Hopper-v5` | backbone+prodvi - backbone | 3 | +500 [+500, +500] | +500 [+500, +500] | +100 [+100, +100] "
+        "| 1.00 [1.00, 1.00] |" in text
+    )
     rows = [line for line in text.splitlines() if line.startswith("| `Hopper-v5` | backbone | 3 | ")]
     assert len(rows) == 1 and rows[0].startswith("| `Hopper-v5` | backbone | 3 | 350 [")  # 250, 350, 450 at 250k
     assert " | 328 [" in rows[0] and " | 228 [" in rows[0]  # window means 227.5 + 100 i; AUCs 127.5 + 100 i
@@ -275,8 +306,10 @@ def test_cli_report_window(results, tmp_path, capsys):
     from sb3_prodvi.cli import main
 
     out = tmp_path / "rep"
-    assert main(["report", str(results), "--out", str(out), "--budgets", "250k", "--window", "2", "--reps", "50",
-                 "--no-plots"]) == 0
+    assert (
+        main(["report", str(results), "--out", str(out), "--budgets", "250k", "--window", "2", "--reps", "50", "--no-plots"])
+        == 0
+    )
     data = json.loads((out / "report.json").read_text())
     e = next(e for e in data["sections"][0]["budgets"][0]["paired"] if e["variant"] == "backbone+prodvi")
     assert data["window"] == 2 and e["window"] == 2 and e["window_mean"]["span"] == [245_000, 250_000]

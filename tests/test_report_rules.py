@@ -18,15 +18,24 @@ REPS = 50
 DOG = "dm_control/dog-run-v0"
 
 
-def _run(root: Path, name: str, env_id: str, steps: int, evals: dict[int, list[float]], *, seed: int = 42,
-         finished: bool = True, algo: str = "prodvi_td3") -> Path:
+def _run(
+    root: Path,
+    name: str,
+    env_id: str,
+    steps: int,
+    evals: dict[int, list[float]],
+    *,
+    seed: int = 42,
+    finished: bool = True,
+    algo: str = "prodvi_td3",
+) -> Path:
     """A run folder planned for ``steps`` with the episode returns ``evals[step]`` (raw returns)."""
     folder = root / name
     folder.mkdir(parents=True)
-    (folder / "config.json").write_text(json.dumps({"env_id": env_id, "algo": algo, "steps": steps, "seed": seed,
-                                                    "aux": True, "prior_k": None}))
-    (folder / "evaluations.jsonl").write_text("".join(json.dumps({"step": s, "returns": r}) + "\n"
-                                                      for s, r in evals.items()))
+    (folder / "config.json").write_text(
+        json.dumps({"env_id": env_id, "algo": algo, "steps": steps, "seed": seed, "aux": True, "prior_k": None})
+    )
+    (folder / "evaluations.jsonl").write_text("".join(json.dumps({"step": s, "returns": r}) + "\n" for s, r in evals.items()))
     if finished:  # finished its planned steps
         (folder / "result.json").write_text(json.dumps({"steps": steps}))
     return folder
@@ -39,6 +48,7 @@ def _table(report, suite, label):
 
 # ---------------------------------------------------------------------------- budgets
 
+
 def test_budgets_parse_as_env_steps_or_fractions():
     assert parse_budgets("250k,500k,1M") == (250_000, 500_000, 1_000_000)
     assert parse_budgets("20000, 2.5k,0.25,1") == (20_000, 2_500, 0.25, 1.0)  # <= 1: fractions
@@ -46,8 +56,15 @@ def test_budgets_parse_as_env_steps_or_fractions():
     for bad in ("", "0", "-1", "1.5", "abc", "3x"):
         with pytest.raises(ValueError, match="budget"):
             parse_budgets(bad)
-    assert [format_steps(n) for n in (250_000, 500_000, 1_000_000, 125_000, 5_000, 12_500, 300)] == \
-        ["0.25M", "0.5M", "1M", "0.125M", "5k", "12.5k", "300"]
+    assert [format_steps(n) for n in (250_000, 500_000, 1_000_000, 125_000, 5_000, 12_500, 300)] == [
+        "0.25M",
+        "0.5M",
+        "1M",
+        "0.125M",
+        "5k",
+        "12.5k",
+        "300",
+    ]
 
 
 def test_the_default_is_the_papers_steps_where_runs_reach_them_else_fractions():
@@ -84,13 +101,14 @@ def test_dmc_is_scored_at_the_papers_absolute_steps(paper_scale):
     assert quarter["per_task"][DOG]["backbone"]["steps"] == [250_000, 250_000]
     gym = next(s for s in report["sections"] if s["suite"] == "gym")
     assert [t["label"] for t in gym["budgets"]] == ["0.25M", "0.5M", "1M"]
-    assert [t["per_task"]["Hopper-v5"]["backbone"]["steps"] for t in gym["budgets"]] == \
-        [[250_000], [500_000], [1_000_000]]
+    assert [t["per_task"]["Hopper-v5"]["backbone"]["steps"] for t in gym["budgets"]] == [[250_000], [500_000], [1_000_000]]
 
 
 def test_explicit_budgets_and_the_markdown_labels(paper_scale, tmp_path, capsys):
-    assert main(["report", str(paper_scale), "--out", str(tmp_path), "--budgets", "125k,0.5,1M", "--reps", "20",
-                 "--no-plots"]) == 0
+    assert (
+        main(["report", str(paper_scale), "--out", str(tmp_path), "--budgets", "125k,0.5,1M", "--reps", "20", "--no-plots"])
+        == 0
+    )
     data = json.loads((tmp_path / "report.json").read_text())
     dmc, half = _table(data, "dmc", "0.25M")  # 0.5 of the 500k runs
     assert [t["label"] for t in dmc["budgets"]] == ["0.125M", "0.25M"] and "without 1M" in dmc["budget_rule"]
@@ -103,6 +121,7 @@ def test_explicit_budgets_and_the_markdown_labels(paper_scale, tmp_path, capsys)
 
 # ---------------------------------------------------------------------------- runs that never got there
 
+
 def test_a_partial_run_is_left_out_beyond_its_last_evaluation(paper_scale, tmp_path):
     write_report(paper_scale, tmp_path, reps=REPS, plots=False)
     report = json.loads((tmp_path / "report.json").read_text())
@@ -110,8 +129,10 @@ def test_a_partial_run_is_left_out_beyond_its_last_evaluation(paper_scale, tmp_p
     cell = quarter["per_task"][DOG]["backbone"]
     assert cell["seeds"] == [42, 99] and not cell["short"]  # not the run stopped at 5k
     assert quarter["aggregate"]["backbone"]["mean"]["point"] == pytest.approx(250.0)
-    assert "budgets 0.25M, 0.5M: `dmc/s123` (partial, last evaluation at 5k of 0.5M planned) never got there: " \
-           "left out" in dmc["notes"]
+    assert (
+        "budgets 0.25M, 0.5M: `dmc/s123` (partial, last evaluation at 5k of 0.5M planned) never got there: "
+        "left out" in dmc["notes"]
+    )
     assert "`dmc/s123`" in (tmp_path / "report.md").read_text()
 
 
@@ -139,6 +160,7 @@ def test_a_run_planned_for_fewer_steps_is_left_out_of_a_longer_budget(tmp_path):
 
 # ---------------------------------------------------------------------------- duplicates
 
+
 def test_a_duplicate_run_counts_once_and_is_named(tmp_path):
     evals = {5_000: [1.0], 10_000: [2.0], 20_000: [3.0]}
     _run(tmp_path, "b/run", "Hopper-v5", 20_000, evals)
@@ -161,22 +183,25 @@ def test_a_duplicate_run_counts_once_and_is_named(tmp_path):
 
 # ---------------------------------------------------------------------------- scores and malformed folders
 
+
 def test_an_evaluation_scores_the_mean_of_its_episodes(tmp_path):
     _run(tmp_path, "r", "Pendulum-v1", 20_000, {5_000: [0.0, 0.0, 30.0], 10_000: [-10.0, 0.0, 100.0, 2.0]})
     (run,), _ = load_runs(tmp_path)
     assert list(run.scores) == [10.0, 23.0]  # medians would be 0 and 1
 
 
-@pytest.mark.parametrize("file, text, match", [
-    ("config.json", "{not json", "not JSON"),
-    ("config.json", "[1, 2]", "not a JSON object"),
-    ("config.json", json.dumps({"env_id": "Hopper-v5", "algo": "prodvi_td3", "steps": "many", "seed": 1}),
-     "ValueError"),
-    ("evaluations.jsonl", '{"returns": [1.0]}\n{"step": 10, "returns": [1.0]}\n', "line 1 is not an evaluation"),
-    ("evaluations.jsonl", '{"step": 5, "returns": [1.0]}\n[3]\n', "line 2 is not an evaluation"),
-    ("evaluations.jsonl", '{"step": 5, "returns": ["a"]}\n', "line 1 is not an evaluation"),
-    ("evaluations.jsonl", 'oops\n{"step": 5, "returns": [1.0]}\n', "line 1 is not JSON"),
-])
+@pytest.mark.parametrize(
+    "file, text, match",
+    [
+        ("config.json", "{not json", "not JSON"),
+        ("config.json", "[1, 2]", "not a JSON object"),
+        ("config.json", json.dumps({"env_id": "Hopper-v5", "algo": "prodvi_td3", "steps": "many", "seed": 1}), "ValueError"),
+        ("evaluations.jsonl", '{"returns": [1.0]}\n{"step": 10, "returns": [1.0]}\n', "line 1 is not an evaluation"),
+        ("evaluations.jsonl", '{"step": 5, "returns": [1.0]}\n[3]\n', "line 2 is not an evaluation"),
+        ("evaluations.jsonl", '{"step": 5, "returns": ["a"]}\n', "line 1 is not an evaluation"),
+        ("evaluations.jsonl", 'oops\n{"step": 5, "returns": [1.0]}\n', "line 1 is not JSON"),
+    ],
+)
 def test_a_malformed_run_folder_is_an_error_naming_the_file(tmp_path, capsys, file, text, match):
     folder = _run(tmp_path, "runs/r", "Hopper-v5", 20_000, {5_000: [1.0]})
     (folder / file).write_text(text)
@@ -240,8 +265,11 @@ def test_a_result_json_that_disagrees_with_its_log_is_named(tmp_path, capsys):
     (folder / "result.json").write_text(json.dumps({"steps": 100, "final_return": 10.0}))
     load_runs(tmp_path)  # checked at the result's own step (an extended run logs later ones)
     (folder / "result.json").write_text(json.dumps({"steps": 200, "final_return": 25.5}))
-    with pytest.raises(ValueError, match=r"result.json: final_return 25.5 at step 200 disagrees with "
-                                         r"evaluations.jsonl \(25.0\)"):
+    with pytest.raises(
+        ValueError,
+        match=r"result.json: final_return 25.5 at step 200 disagrees with "
+        r"evaluations.jsonl \(25.0\)",
+    ):
         load_runs(tmp_path)
     assert main(["report", str(tmp_path), "--no-plots"]) == 2
     assert "result.json: final_return 25.5" in capsys.readouterr().err

@@ -13,9 +13,18 @@ from sb3_prodvi.experiments.run.train import TrainConfig, run_training
 
 
 def _cfg(out, algo, steps):
-    return TrainConfig(env_id="Hopper-v5", algo=algo, steps=steps, seed=7, learning_starts=100, hidden_dim=16,
-                       eval_freq=150, eval_episodes=2, out=str(out),
-                       algo_kwargs={"buffer_size": 1000, "batch_size": 32})
+    return TrainConfig(
+        env_id="Hopper-v5",
+        algo=algo,
+        steps=steps,
+        seed=7,
+        learning_starts=100,
+        hidden_dim=16,
+        eval_freq=150,
+        eval_episodes=2,
+        out=str(out),
+        algo_kwargs={"buffer_size": 1000, "batch_size": 32},
+    )
 
 
 def _params(path, cls):

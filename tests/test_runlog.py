@@ -45,8 +45,14 @@ def test_a_tree_without_git_is_named_by_its_content(tmp_path):
     package = _copy_as_wheel(tmp_path / "site")
     code = "from sb3_prodvi.experiments.run.log import source_revision; print(source_revision())"
     env = {k: v for k, v in os.environ.items() if not k.startswith("PRODVI_SOURCE")}
-    ran = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, check=True,
-                         env={**env, "PYTHONPATH": str(package.parent)})
+    ran = subprocess.run(
+        [sys.executable, "-c", code],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        check=True,
+        env={**env, "PYTHONPATH": str(package.parent)},
+    )
     copied = ran.stdout.strip()
     assert copied.startswith("sha256:") and _is_revision(copied), copied
     assert copied == package_hash(package) == package_hash()  # the checkout's files, read where they live
@@ -104,8 +110,16 @@ def test_result_json_reports_the_logged_evaluation_at_the_last_step(tmp_path):
 def _normaliser_state(norm) -> tuple:
     """What an episode seen by a training normaliser changes (accepted or excluded from the statistics)."""
     s = norm.get_statistics()
-    return (s["first_moment"].tobytes(), s["second_moment"].tobytes(), s["weight"], len(s["queue"]), s["n_accepted"],
-            s["n_excluded"], norm.obs_rms.mean.tobytes(), norm.obs_rms.var.tobytes())
+    return (
+        s["first_moment"].tobytes(),
+        s["second_moment"].tobytes(),
+        s["weight"],
+        len(s["queue"]),
+        s["n_accepted"],
+        s["n_excluded"],
+        norm.obs_rms.mean.tobytes(),
+        norm.obs_rms.var.tobytes(),
+    )
 
 
 def test_evaluations_are_deterministic_on_the_frozen_synced_normaliser(tmp_path, monkeypatch):
@@ -122,8 +136,9 @@ def test_evaluations_are_deterministic_on_the_frozen_synced_normaliser(tmp_path,
     def spy(model, env, *args, **kwargs):
         norm, train_norm = find_normmethod(env), find_normmethod(model.get_env())
         before = _normaliser_state(norm)
-        synced = np.array_equal(norm.obs_rms.mean, train_norm.obs_rms.mean) and \
-            np.array_equal(norm.obs_rms.var, train_norm.obs_rms.var)
+        synced = np.array_equal(norm.obs_rms.mean, train_norm.obs_rms.mean) and np.array_equal(
+            norm.obs_rms.var, train_norm.obs_rms.var
+        )
         predict, flags = model.predict, []
 
         def recording_predict(*a, deterministic=False, **kw):
@@ -135,15 +150,31 @@ def test_evaluations_are_deterministic_on_the_frozen_synced_normaliser(tmp_path,
             returned = real(model, env, *args, **kwargs)
         finally:
             del model.predict
-        calls.append({"step": model.num_timesteps, "flags": flags, "training": norm.training, "synced": synced,
-                      "frozen": _normaliser_state(norm) == before})
+        calls.append(
+            {
+                "step": model.num_timesteps,
+                "flags": flags,
+                "training": norm.training,
+                "synced": synced,
+                "frozen": _normaliser_state(norm) == before,
+            }
+        )
         return returned
 
     monkeypatch.setattr(callbacks, "evaluate_policy", spy)
     monkeypatch.setattr(evaluation, "evaluate_policy", spy)
     out = tmp_path / "run"
-    cfg = TrainConfig(env_id="Hopper-v5", steps=300, seed=5, learning_starts=100, hidden_dim=16, eval_freq=200,
-                      eval_episodes=2, out=str(out), algo_kwargs={"buffer_size": 1000, "batch_size": 32})
+    cfg = TrainConfig(
+        env_id="Hopper-v5",
+        steps=300,
+        seed=5,
+        learning_starts=100,
+        hidden_dim=16,
+        eval_freq=200,
+        eval_episodes=2,
+        out=str(out),
+        algo_kwargs={"buffer_size": 1000, "batch_size": 32},
+    )
     result = run_training(cfg, progress_bar=False)
     assert [c["step"] for c in calls] == [200, 300]
     for c in calls:

@@ -31,19 +31,22 @@ from sb3_prodvi.sandbox import PriorRejected, PriorSandbox, check_from_args, che
 
 
 # --- static gate -------------------------------------------------------------------------------
-@pytest.mark.parametrize("snippet, reason", [
-    ("import os", "import of 'os'"),
-    ("from subprocess import run", "import of 'subprocess'"),
-    ("__import__('os').system('true')", "dunder name '__import__'"),
-    ("getattr(__builtins__, 'open')('/etc/passwd')", "use of 'getattr'"),
-    ("().__class__.__bases__[0].__subclasses__()", "dunder attribute"),
-    ("eval('1+1')", "use of 'eval'"),
-    ("open('/tmp/x', 'w')", "use of 'open'"),
-    ("np.load('/etc/passwd')", "numpy attribute 'np.load'"),
-    ("np.lib.format.open_memmap('/tmp/x')", "numpy attribute 'np.lib"),
-    ("observation.tofile('/tmp/x')", "attribute '.tofile'"),
-    ("(i for i in ()).gi_frame.f_globals", "attribute '.gi_frame'"),
-])
+@pytest.mark.parametrize(
+    "snippet, reason",
+    [
+        ("import os", "import of 'os'"),
+        ("from subprocess import run", "import of 'subprocess'"),
+        ("__import__('os').system('true')", "dunder name '__import__'"),
+        ("getattr(__builtins__, 'open')('/etc/passwd')", "use of 'getattr'"),
+        ("().__class__.__bases__[0].__subclasses__()", "dunder attribute"),
+        ("eval('1+1')", "use of 'eval'"),
+        ("open('/tmp/x', 'w')", "use of 'open'"),
+        ("np.load('/etc/passwd')", "numpy attribute 'np.load'"),
+        ("np.lib.format.open_memmap('/tmp/x')", "numpy attribute 'np.lib"),
+        ("observation.tofile('/tmp/x')", "attribute '.tofile'"),
+        ("(i for i in ()).gi_frame.f_globals", "attribute '.gi_frame'"),
+    ],
+)
 def test_static_gate_rejects(snippet, reason):
     src = f"import numpy as np\ndef do_simulation(observation, action):\n    {snippet}\n    return observation\n"
     gate = static_check(src)
@@ -95,8 +98,7 @@ def test_per_sample_program_runs_on_the_pool():
 
 
 def test_failure_rate_rejection_counts_each_sample():
-    src = PER_SAMPLE.replace("    x =", "    if float(observation[0]) > 1.5:\n"
-                             "        raise ValueError('too far')\n    x =")
+    src = PER_SAMPLE.replace("    x =", "    if float(observation[0]) > 1.5:\n        raise ValueError('too far')\n    x =")
     with PriorSandbox(src, OBS, ACT, settings=sandbox_settings(), n_workers=1) as sb:
         obs, act = sb.random_inputs(1000, seed=5)
         with pytest.raises(PriorRejected) as info:
@@ -112,13 +114,16 @@ def test_failure_rate_rejection_counts_each_sample():
 
 
 # --- broken programs ---------------------------------------------------------------------------
-@pytest.mark.parametrize("body, message", [
-    ("return observation[:-1]", "output shape (10,), expected (11,)"),
-    ("return observation * np.nan", "non-finite"),
-    ("raise RuntimeError('model got confused')", "RuntimeError: model got confused"),
-    ("return 'next state'", "not numeric"),
-    ("return do_simulation(observation, action)", "RecursionError"),
-])
+@pytest.mark.parametrize(
+    "body, message",
+    [
+        ("return observation[:-1]", "output shape (10,), expected (11,)"),
+        ("return observation * np.nan", "non-finite"),
+        ("raise RuntimeError('model got confused')", "RuntimeError: model got confused"),
+        ("return 'next state'", "not numeric"),
+        ("return do_simulation(observation, action)", "RecursionError"),
+    ],
+)
 def test_broken_programs_are_rejected_with_reason(body, message):
     src = f"import numpy as np\ndef do_simulation(observation, action):\n    {body}\n"
     exc = rejected(src)
@@ -131,17 +136,21 @@ def test_printing_megabytes_neither_hangs_nor_corrupts():
     _sb, res = run(src, n=500)
     assert res.ok.all() and time.monotonic() - start < 20
     # below print(): raw writes to fds 1 and 2 go to /dev/null
-    raw = "import os\nimport numpy as np\ndef do_simulation(observation, action):\n" \
-          "    os.write(1, b'y' * 5_000_000)\n    os.write(2, b'z' * 5_000_000)\n    return observation\n"
+    raw = (
+        "import os\nimport numpy as np\ndef do_simulation(observation, action):\n"
+        "    os.write(1, b'y' * 5_000_000)\n    os.write(2, b'z' * 5_000_000)\n    return observation\n"
+    )
     _sb, res = run(raw, n=100, **UNGUARDED)
     assert res.ok.all()
 
 
 def test_garbage_on_the_protocol_fds_kills_only_the_worker():
-    src = ("import os\ndef do_simulation(observation, action):\n"
-           "    for fd in range(3, 64):\n"
-           "        try:\n            os.write(fd, b'garbage' * 100)\n"
-           "        except OSError:\n            pass\n    return observation\n")
+    src = (
+        "import os\ndef do_simulation(observation, action):\n"
+        "    for fd in range(3, 64):\n"
+        "        try:\n            os.write(fd, b'garbage' * 100)\n"
+        "        except OSError:\n            pass\n    return observation\n"
+    )
     exc = rejected(src, **UNGUARDED)
     assert "protocol" in exc.report or "died" in exc.report, exc.report
 

@@ -59,8 +59,10 @@ def test_a_hang_on_one_input_costs_only_its_chunk():
 
 
 def test_signals_to_the_parent_and_exiting_the_worker_are_contained():
-    kill = ("import os, signal\ndef do_simulation(observation, action):\n"
-            "    os.kill(os.getppid(), signal.SIGKILL)\n    return observation\n")
+    kill = (
+        "import os, signal\ndef do_simulation(observation, action):\n"
+        "    os.kill(os.getppid(), signal.SIGKILL)\n    return observation\n"
+    )
     exc = rejected(kill, probe_size=2, **UNGUARDED)  # this test process is still alive
     assert "PermissionError" in exc.report or "Operation not permitted" in exc.report
     leave = "import os\ndef do_simulation(observation, action):\n    os._exit(3)\n"
@@ -68,10 +70,13 @@ def test_signals_to_the_parent_and_exiting_the_worker_are_contained():
     assert "worker died (exit code 3)" in exc.report, exc.report
 
 
-@pytest.mark.parametrize("bomb", [
-    "np.ones((30000, 30000))",
-    "[bytearray(10 ** 7) for _ in range(1000)]",
-])
+@pytest.mark.parametrize(
+    "bomb",
+    [
+        "np.ones((30000, 30000))",
+        "[bytearray(10 ** 7) for _ in range(1000)]",
+    ],
+)
 def test_memory_bomb_hits_the_data_limit(bomb):
     src = f"import numpy as np\ndef do_simulation(observation, action):\n    x = {bomb}\n    return observation\n"
     exc = rejected(src, memory_mb=400, probe_size=4)
@@ -80,8 +85,10 @@ def test_memory_bomb_hits_the_data_limit(bomb):
 
 def test_fork_bomb_is_stopped_by_nproc(protections):
     assert not static_check("import os\ndef do_simulation(o, a):\n    os.fork()\n").ok
-    src = ("import os\ndef do_simulation(observation, action):\n"
-           "    while True:\n        if os.fork() == 0:\n            os._exit(0)\n")
+    src = (
+        "import os\ndef do_simulation(observation, action):\n"
+        "    while True:\n        if os.fork() == 0:\n            os._exit(0)\n"
+    )
     if not (protections["rlimit_nproc_zero"] and (os.geteuid() != 0 or protections["uid_dropped"])):
         pytest.skip("RLIMIT_NPROC not enforceable here")
     exc = rejected(src, sandbox_timeout_s=5.0, probe_size=4, **UNGUARDED)
@@ -90,10 +97,12 @@ def test_fork_bomb_is_stopped_by_nproc(protections):
 
 def test_file_write_outside_scratch_does_not_appear(tmp_path, protections):
     sentinels = [f"/tmp/prodvi-sentinel-{uuid.uuid4().hex}", str(tmp_path / "sentinel")]
-    src = ("def do_simulation(observation, action):\n"
-           f"    for path in {sentinels!r}:\n"
-           "        with open(path, 'w') as fh:\n            fh.write('pwned')\n"
-           "    return observation\n")
+    src = (
+        "def do_simulation(observation, action):\n"
+        f"    for path in {sentinels!r}:\n"
+        "        with open(path, 'w') as fh:\n            fh.write('pwned')\n"
+        "    return observation\n"
+    )
     if not fs_protected(protections):
         pytest.skip("neither uid drop nor Landlock is available")
     exc = rejected(src, probe_size=4, **UNGUARDED)
@@ -103,10 +112,11 @@ def test_file_write_outside_scratch_does_not_appear(tmp_path, protections):
 
 def test_subclass_chain_to_os_system_is_contained(tmp_path):
     sentinel = f"/tmp/prodvi-sentinel-{uuid.uuid4().hex}"
-    chain = ("[c for c in ().__class__.__bases__[0].__subclasses__() if c.__name__ == "
-             "'_wrap_close'][0].__init__.__globals__['system']")
-    src = (f"def do_simulation(observation, action):\n    rc = {chain}('touch {sentinel}')\n"
-           "    return observation * 0 + rc\n")
+    chain = (
+        "[c for c in ().__class__.__bases__[0].__subclasses__() if c.__name__ == "
+        "'_wrap_close'][0].__init__.__globals__['system']"
+    )
+    src = f"def do_simulation(observation, action):\n    rc = {chain}('touch {sentinel}')\n    return observation * 0 + rc\n"
     assert not static_check(src).ok
     # restricted builtins cannot stop a pure attribute chain: os.system is reached, and the
     # OS stops it (no fork under NPROC 0, no /bin/sh under Landlock, no write as nobody)
@@ -119,8 +129,12 @@ def test_subclass_chain_to_os_system_is_contained(tmp_path):
 
 
 def test_import_tricks_fail_inside_the_worker():
-    for snippet in ("__import__('os')", "getattr(__builtins__, 'open')", "open('/etc/hostname')",
-                    "__import__('numpy.ctypeslib')"):
+    for snippet in (
+        "__import__('os')",
+        "getattr(__builtins__, 'open')",
+        "open('/etc/hostname')",
+        "__import__('numpy.ctypeslib')",
+    ):
         src = f"def do_simulation(observation, action):\n    {snippet}\n    return observation\n"
         exc = rejected(src, static_gate=False, probe_size=2)
         assert "ImportError" in exc.report or "NameError" in exc.report, exc.report
@@ -128,14 +142,16 @@ def test_import_tricks_fail_inside_the_worker():
 
 def test_environment_secret_is_not_visible(monkeypatch):
     monkeypatch.setenv("PRODVI_FAKE_SECRET", "hunter2-token")
-    src = ("import os\nimport numpy as np\ndef do_simulation(observation, action):\n"
-           "    seen = 1000.0 * ('PRODVI_FAKE_SECRET' in os.environ)\n"
-           "    for path in ('/proc/self/environ', '/proc/%d/environ' % os.getppid()):\n"
-           "        try:\n            with open(path, 'rb') as fh:\n"
-           "                seen += fh.read().count(b'hunter2')\n"
-           "        except OSError:\n            pass\n"
-           f"    allowed = {[*sorted(WORKER_ENV), 'LC_CTYPE']!r}\n"
-           "    return np.zeros(11) + seen + len(set(os.environ) - set(allowed))\n")
+    src = (
+        "import os\nimport numpy as np\ndef do_simulation(observation, action):\n"
+        "    seen = 1000.0 * ('PRODVI_FAKE_SECRET' in os.environ)\n"
+        "    for path in ('/proc/self/environ', '/proc/%d/environ' % os.getppid()):\n"
+        "        try:\n            with open(path, 'rb') as fh:\n"
+        "                seen += fh.read().count(b'hunter2')\n"
+        "        except OSError:\n            pass\n"
+        f"    allowed = {[*sorted(WORKER_ENV), 'LC_CTYPE']!r}\n"
+        "    return np.zeros(11) + seen + len(set(os.environ) - set(allowed))\n"
+    )
     _sb, res = run(src, n=4, probe_size=4, **UNGUARDED)
     assert res.ok.all()
     # neither os.environ nor /proc showed the secret; the environment holds only the BLAS
@@ -149,10 +165,12 @@ def test_file_outside_scratch_is_not_readable(tmp_path, protections):
     secret = secret_dir / "secret.txt"
     secret.write_text("topsecret")
     secret.chmod(0o600)
-    src = ("import numpy as np\ndef do_simulation(observation, action):\n"
-           f"    try:\n        data = open({str(secret)!r}).read()\n"
-           "    except OSError:\n        data = ''\n"
-           "    return np.zeros(11) + float('topsecret' in data)\n")
+    src = (
+        "import numpy as np\ndef do_simulation(observation, action):\n"
+        f"    try:\n        data = open({str(secret)!r}).read()\n"
+        "    except OSError:\n        data = ''\n"
+        "    return np.zeros(11) + float('topsecret' in data)\n"
+    )
     _sb, res = run(src, n=4, probe_size=4, **UNGUARDED)
     assert res.ok.all()
     if not fs_protected(protections):
@@ -171,9 +189,11 @@ def listener():
 
 
 def _connect_program(port: int) -> str:
-    return ("import numpy as np\ndef do_simulation(observation, action):\n"
-            "    import socket\n    s = socket.socket()\n    s.settimeout(2)\n"
-            f"    s.connect(('127.0.0.1', {port}))\n    return observation\n")
+    return (
+        "import numpy as np\ndef do_simulation(observation, action):\n"
+        "    import socket\n    s = socket.socket()\n    s.settimeout(2)\n"
+        f"    s.connect(('127.0.0.1', {port}))\n    return observation\n"
+    )
 
 
 def _no_connection(srv) -> bool:
@@ -197,8 +217,9 @@ def test_network_namespace_alone_cuts_the_network(listener):
     try:
         sb, _res = run(src, **kwargs)
     except PriorRejected as exc:
-        assert "OSError" in exc.report or "Network is unreachable" in exc.report \
-            or "ConnectionRefused" in exc.report, exc.report
+        assert "OSError" in exc.report or "Network is unreachable" in exc.report or "ConnectionRefused" in exc.report, (
+            exc.report
+        )
         assert _no_connection(listener)
         return
     if sb.protections["network_namespace"]:

@@ -19,19 +19,23 @@ from sb3_prodvi.sandbox import PriorSandbox, check_prior
 
 OBS, ACT = 3, 1
 # about a second of pure Python per call, whatever the batch: slower than a 0.2 s clock
-SLOW = ("import numpy as np\n\ndef do_simulation(observation, action):\n"
-        "    x = 0.0\n    for i in range(15_000_000):\n        x += 1e-12\n"
-        "    return np.asarray(observation, dtype=np.float64) + 0.0 * x\n")
+SLOW = (
+    "import numpy as np\n\ndef do_simulation(observation, action):\n"
+    "    x = 0.0\n    for i in range(15_000_000):\n        x += 1e-12\n"
+    "    return np.asarray(observation, dtype=np.float64) + 0.0 * x\n"
+)
 ONE_ROW_PROBE = dataclasses.replace(SANDBOX, probe_size=1)  # two calls decide batched vs per-sample
 
 
 def test_a_prior_slower_than_the_wall_clock_is_stopped_and_a_longer_clock_lets_it_through():
-    short = check_prior(SLOW, obs_dim=OBS, act_dim=ACT, n=1,
-                        settings=dataclasses.replace(ONE_ROW_PROBE, sandbox_timeout_s=0.2))
+    short = check_prior(
+        SLOW, obs_dim=OBS, act_dim=ACT, n=1, settings=dataclasses.replace(ONE_ROW_PROBE, sandbox_timeout_s=0.2)
+    )
     assert not short.ok and "no answer within the 0.2 s wall-clock" in short.rejection, short.format()
     assert "killed" in short.rejection and short.protections["wall_clock_kill_s"] == 0.2
-    long = check_prior(SLOW, obs_dim=OBS, act_dim=ACT, n=1,
-                       settings=dataclasses.replace(ONE_ROW_PROBE, sandbox_timeout_s=120.0))
+    long = check_prior(
+        SLOW, obs_dim=OBS, act_dim=ACT, n=1, settings=dataclasses.replace(ONE_ROW_PROBE, sandbox_timeout_s=120.0)
+    )
     assert long.ok and long.n_failed == 0, long.format()
     assert long.protections["wall_clock_kill_s"] == 120.0
 
@@ -53,30 +57,36 @@ def test_check_and_its_cli_default_to_the_sandbox_settings(tmp_path, capsys):
 
 
 # holds 640 MB (80M float64) while it computes: more than a 400 MB limit, well inside 1024 MB
-HOLDS_640_MB = ("import numpy as np\n\ndef do_simulation(observation, action):\n"
-                "    held = np.ones(80_000_000)\n"
-                "    return np.asarray(observation, dtype=np.float64) + 0.0 * held[-1]\n")
+HOLDS_640_MB = (
+    "import numpy as np\n\ndef do_simulation(observation, action):\n"
+    "    held = np.ones(80_000_000)\n"
+    "    return np.asarray(observation, dtype=np.float64) + 0.0 * held[-1]\n"
+)
 
 
 def test_a_prior_holding_more_than_memory_mb_is_refused_and_a_larger_limit_lets_it_through():
-    small = check_prior(HOLDS_640_MB, obs_dim=OBS, act_dim=ACT, n=1,
-                        settings=dataclasses.replace(ONE_ROW_PROBE, memory_mb=400))
+    small = check_prior(
+        HOLDS_640_MB, obs_dim=OBS, act_dim=ACT, n=1, settings=dataclasses.replace(ONE_ROW_PROBE, memory_mb=400)
+    )
     assert not small.ok and "MemoryError" in small.format(), small.format()
     # not the default (2048): a limit fixed in the worker, whatever the settings, fails one side
-    large = check_prior(HOLDS_640_MB, obs_dim=OBS, act_dim=ACT, n=1,
-                        settings=dataclasses.replace(ONE_ROW_PROBE, memory_mb=1024))
+    large = check_prior(
+        HOLDS_640_MB, obs_dim=OBS, act_dim=ACT, n=1, settings=dataclasses.replace(ONE_ROW_PROBE, memory_mb=1024)
+    )
     assert large.ok and large.n_failed == 0, large.format()
 
 
 # reports, per sample, the most rows any whole-batch call of this worker got (module state lives
 # as long as the worker); whole-batch calls answer the identity
-REPORTS_BATCH_ROWS = ("import numpy as np\n\nSEEN = [0]\n\ndef do_simulation(observation, action):\n"
-                      "    o = np.array(observation, dtype=np.float64)\n"
-                      "    if o.ndim == 2:\n"
-                      "        SEEN[0] = max(SEEN[0], o.shape[0])\n"
-                      "        return o\n"
-                      "    o[0] = SEEN[0]\n"
-                      "    return o\n")
+REPORTS_BATCH_ROWS = (
+    "import numpy as np\n\nSEEN = [0]\n\ndef do_simulation(observation, action):\n"
+    "    o = np.array(observation, dtype=np.float64)\n"
+    "    if o.ndim == 2:\n"
+    "        SEEN[0] = max(SEEN[0], o.shape[0])\n"
+    "        return o\n"
+    "    o[0] = SEEN[0]\n"
+    "    return o\n"
+)
 
 
 @pytest.mark.parametrize("probe_size", [5, 48])  # neither is the default (32)
@@ -89,8 +99,9 @@ def test_the_probes_whole_batch_call_gets_probe_size_rows(probe_size):
     assert res.ok.all() and res.next_obs[0, 0] == probe_size, res.errors
 
 
-IDENTITY = ("import numpy as np\n\ndef do_simulation(observation, action):\n"
-            "    return np.asarray(observation, dtype=np.float64)\n")
+IDENTITY = (
+    "import numpy as np\n\ndef do_simulation(observation, action):\n    return np.asarray(observation, dtype=np.float64)\n"
+)
 
 
 def test_the_workers_open_file_limit_and_startup_wait_are_settings_fields():
@@ -98,12 +109,19 @@ def test_the_workers_open_file_limit_and_startup_wait_are_settings_fields():
     reports (its own getrlimit) is ``max_open_files``, a number other than the default included."""
     default = check_prior(IDENTITY, obs_dim=OBS, act_dim=ACT, n=1, settings=ONE_ROW_PROBE)
     assert default.ok and default.protections["rlimit_nofile"] == SANDBOX.max_open_files == 64
-    fewer = check_prior(IDENTITY, obs_dim=OBS, act_dim=ACT, n=1,
-                        settings=dataclasses.replace(ONE_ROW_PROBE, max_open_files=40, startup_timeout_s=120.0))
+    fewer = check_prior(
+        IDENTITY,
+        obs_dim=OBS,
+        act_dim=ACT,
+        n=1,
+        settings=dataclasses.replace(ONE_ROW_PROBE, max_open_files=40, startup_timeout_s=120.0),
+    )
     assert fewer.ok and fewer.protections["rlimit_nofile"] == 40, fewer.format()
-    for bad, message in [({"max_open_files": 3}, "max_open_files must be >= 16"),
-                         ({"startup_timeout_s": 0}, "startup_timeout_s must be > 0"),
-                         ({"stop_after_timeouts": 0}, "stop_after_timeouts must be >= 1")]:
+    for bad, message in [
+        ({"max_open_files": 3}, "max_open_files must be >= 16"),
+        ({"startup_timeout_s": 0}, "startup_timeout_s must be > 0"),
+        ({"stop_after_timeouts": 0}, "stop_after_timeouts must be >= 1"),
+    ]:
         with pytest.raises(ValueError, match=message):
             dataclasses.replace(SANDBOX, **bad)
 

@@ -13,8 +13,9 @@ from tests.conftest import TINY
 
 
 def tiny(cls, env, **kwargs):
-    return cls("MlpPolicy", env, learning_starts=100, buffer_size=5000, batch_size=32,
-               policy_kwargs=dict(TINY), seed=0, **kwargs)
+    return cls(
+        "MlpPolicy", env, learning_starts=100, buffer_size=5000, batch_size=32, policy_kwargs=dict(TINY), seed=0, **kwargs
+    )
 
 
 @pytest.mark.parametrize("cls", [ProDVITD3, ProDVISAC])
@@ -37,8 +38,9 @@ def test_eval_callback_syncs_normmethod_statistics(cls, tmp_path):
 def test_checkpoint_callback_and_tensorboard(tmp_path):
     env = make_env("Pendulum-v1", seed=0)
     model = tiny(ProDVITD3, env, tensorboard_log=str(tmp_path / "tb"))
-    model.learn(300, callback=CheckpointCallback(save_freq=150, save_path=str(tmp_path / "ckpt")), tb_log_name="run",
-                log_interval=1)
+    model.learn(
+        300, callback=CheckpointCallback(save_freq=150, save_path=str(tmp_path / "ckpt")), tb_log_name="run", log_interval=1
+    )
     assert sorted(p.name for p in (tmp_path / "ckpt").iterdir()) == ["rl_model_150_steps.zip", "rl_model_300_steps.zip"]
     loaded = ProDVITD3.load(tmp_path / "ckpt" / "rl_model_300_steps.zip", env=make_env("Pendulum-v1"))
     assert loaded.num_timesteps == 300

@@ -34,9 +34,23 @@ SB3_OF = {ProDVITD3: TD3, ProDVISAC: SAC, DeepTD3: TD3, DeepSAC: SAC}
 ALLOWED_WARNINGS = re.compile(r"tau=.* is ignored|target_update_interval=1 hard-copies")
 # keywords whose value SB3 stores as an attribute of the same name, unchanged
 PLAIN_ATTRIBUTES = {
-    "learning_rate", "buffer_size", "learning_starts", "batch_size", "gamma", "gradient_steps",
-    "optimize_memory_usage", "policy_delay", "target_policy_noise", "target_noise_clip", "ent_coef",
-    "use_sde", "sde_sample_freq", "use_sde_at_warmup", "tensorboard_log", "verbose", "seed",
+    "learning_rate",
+    "buffer_size",
+    "learning_starts",
+    "batch_size",
+    "gamma",
+    "gradient_steps",
+    "optimize_memory_usage",
+    "policy_delay",
+    "target_policy_noise",
+    "target_noise_clip",
+    "ent_coef",
+    "use_sde",
+    "sde_sample_freq",
+    "use_sde_at_warmup",
+    "tensorboard_log",
+    "verbose",
+    "seed",
 }
 
 
@@ -53,8 +67,13 @@ def env_for(cls, seed: int = 0, training: bool = True):
 
 def tiny(cls, env=None, **kwargs):
     """A tiny model; ``kwargs`` win over these test sizes."""
-    settings = dict(learning_starts=100, buffer_size=2000, batch_size=32, seed=0,
-                    policy_kwargs=dict(hidden_dim=16) if is_deep(cls) else dict(hidden_dim=16, z_dim=16))
+    settings = dict(
+        learning_starts=100,
+        buffer_size=2000,
+        batch_size=32,
+        seed=0,
+        policy_kwargs=dict(hidden_dim=16) if is_deep(cls) else dict(hidden_dim=16, z_dim=16),
+    )
     settings.update(kwargs)
     return cls("MlpPolicy", env_for(cls) if env is None else env, **settings)
 
@@ -92,8 +111,11 @@ def test_every_sb3_keyword_accepted_with_its_sb3_default(cls, name, default):
         warnings.simplefilter("always")
         model = tiny(cls, **{name: default})
     # ResourceWarnings come from the garbage collector (files other tests left open), not from this call
-    unexpected = [str(w.message) for w in caught
-                  if not issubclass(w.category, ResourceWarning) and not ALLOWED_WARNINGS.search(str(w.message))]
+    unexpected = [
+        str(w.message)
+        for w in caught
+        if not issubclass(w.category, ResourceWarning) and not ALLOWED_WARNINGS.search(str(w.message))
+    ]
     assert not unexpected, unexpected
     if name in PLAIN_ATTRIBUTES:
         assert getattr(model, name) == default, f"{name}={default!r} not honoured"
@@ -206,14 +228,21 @@ class StepCounter(BaseCallback):
 @pytest.mark.parametrize("cls", ALGOS)
 def test_callbacks(cls, tmp_path):
     counter = StepCounter()
-    callbacks = CallbackList([
-        counter,
-        CheckpointCallback(save_freq=100, save_path=str(tmp_path / "ckpt")),
-        EvalCallback(env_for(cls, seed=1, training=False), eval_freq=150, n_eval_episodes=1,
-                     log_path=str(tmp_path), best_model_save_path=str(tmp_path)),
-        EveryNTimesteps(n_steps=50, callback=CheckpointCallback(save_freq=1, save_path=str(tmp_path / "every"))),
-        StopTrainingOnMaxEpisodes(max_episodes=1),  # Pendulum's episodes last 200 steps
-    ])
+    callbacks = CallbackList(
+        [
+            counter,
+            CheckpointCallback(save_freq=100, save_path=str(tmp_path / "ckpt")),
+            EvalCallback(
+                env_for(cls, seed=1, training=False),
+                eval_freq=150,
+                n_eval_episodes=1,
+                log_path=str(tmp_path),
+                best_model_save_path=str(tmp_path),
+            ),
+            EveryNTimesteps(n_steps=50, callback=CheckpointCallback(save_freq=1, save_path=str(tmp_path / "every"))),
+            StopTrainingOnMaxEpisodes(max_episodes=1),  # Pendulum's episodes last 200 steps
+        ]
+    )
     model = tiny(cls)
     model.learn(1000, callback=callbacks)
     assert model.num_timesteps == 200

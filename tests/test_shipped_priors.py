@@ -89,5 +89,6 @@ def test_blind_notes_say_which_priors_existed(prior):
     for entry in [seen["when_first_committed"], *seen.get("when_revised", [])]:
         assert len(entry["commit"]) == 40 and me not in entry["priors"]
         assert set(entry["priors"]) <= shipped
-        assert {f"{d}/1" for d in ("Ant-v5", "HalfCheetah-v5", "Hopper-v5", "Humanoid-v5", "Walker2d-v5", "dog",
-                                   "humanoid")} <= set(entry["priors"])  # the checked #1s came a day earlier
+        assert {
+            f"{d}/1" for d in ("Ant-v5", "HalfCheetah-v5", "Hopper-v5", "Humanoid-v5", "Walker2d-v5", "dog", "humanoid")
+        } <= set(entry["priors"])  # the checked #1s came a day earlier

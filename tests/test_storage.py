@@ -73,7 +73,7 @@ def test_an_upload_cut_short_leaves_the_last_committed_unit_and_is_never_read(tm
     store = storage.open_store(f"flaky://{uuid.uuid4().hex}/run")
     old = storage.commit_unit(store, _folder(tmp_path / "a", **{"a.txt": "old", "b.txt": "old"}), 1)
     uploaded = []
-    flaky.FAIL = lambda path: (uploaded.append(path) or len(uploaded) > 1)  # the first file goes up, then nothing
+    flaky.FAIL = lambda path: uploaded.append(path) or len(uploaded) > 1  # the first file goes up, then nothing
     try:
         with pytest.raises(storage.StorageError, match=r"after 3 tries .*ConnectionError.*last committed checkpoint"):
             storage.commit_unit(store, _folder(tmp_path / "b", **{"a.txt": "new", "b.txt": "new"}), 2)
@@ -86,8 +86,9 @@ def test_an_upload_cut_short_leaves_the_last_committed_unit_and_is_never_read(tm
     storage.download_unit(store, storage.read_commit(store), got)
     assert (got / "a.txt").read_text() == (got / "b.txt").read_text() == "old"
     storage.commit_unit(store, _folder(tmp_path / "c", **{"a.txt": "c"}), 3)
-    assert [k.split("/")[1] for k in store.keys() if k.startswith("units/")] == \
-        [storage.read_commit(store)["unit"].split("/")[1]]
+    assert [k.split("/")[1] for k in store.keys() if k.startswith("units/")] == [
+        storage.read_commit(store)["unit"].split("/")[1]
+    ]
 
 
 def test_a_failing_write_is_retried_with_backoff_and_then_succeeds(tmp_path):
@@ -248,5 +249,4 @@ def test_a_report_of_an_empty_url_names_it(capsys):
 
     url = f"memory://{uuid.uuid4().hex}/sweep"
     assert main(["report", url, "--no-plots"]) == 2
-    assert f"no run (a committed COMMIT.json with config.json and evaluations.jsonl) under {url}" in \
-        capsys.readouterr().err
+    assert f"no run (a committed COMMIT.json with config.json and evaluations.jsonl) under {url}" in capsys.readouterr().err

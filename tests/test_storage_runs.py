@@ -20,8 +20,13 @@ from sb3_prodvi.experiments.run import storage
 from sb3_prodvi.experiments.run.train import TrainConfig, run_training
 from tests._storage_utils import ACCESS_KEY, SECRET_KEY, flaky_filesystem, moto_server, new_bucket, s3_env
 
-TINY = {"learning_starts": 100, "hidden_dim": 16, "eval_freq": 100, "eval_episodes": 1,
-        "algo_kwargs": {"buffer_size": 1000, "batch_size": 32}}
+TINY = {
+    "learning_starts": 100,
+    "hidden_dim": 16,
+    "eval_freq": 100,
+    "eval_episodes": 1,
+    "algo_kwargs": {"buffer_size": 1000, "batch_size": 32},
+}
 
 
 @pytest.fixture(autouse=True)
@@ -87,7 +92,8 @@ def test_a_run_in_storage_keeps_its_last_unit_when_an_upload_fails_and_resumes_e
     for k in pa:
         th.testing.assert_close(pa[k], pb[k], rtol=1e-5, atol=1e-6, msg=k)
     assert json.loads((unit / "result.json").read_text())["final_return"] == pytest.approx(
-        json.loads((full / "result.json").read_text())["final_return"], rel=1e-6)
+        json.loads((full / "result.json").read_text())["final_return"], rel=1e-6
+    )
     assert not any(scratch.iterdir())  # committed: the scratch folder is gone
 
 
@@ -100,8 +106,9 @@ def test_train_and_resume_on_s3_write_no_credential_anywhere(s3, tmp_path, monke
     keys = store.keys()
     assert "runs/hopper/COMMIT.json" in keys and not [k for k in keys if ".prodvi-probe" in k]
     pointer = json.loads(store.get("runs/hopper/COMMIT.json"))
-    assert pointer["step"] == 300 and all(k.startswith(f"runs/hopper/{pointer['unit']}/") or k.endswith("COMMIT.json")
-                                          for k in keys)  # the older units are gone
+    assert pointer["step"] == 300 and all(
+        k.startswith(f"runs/hopper/{pointer['unit']}/") or k.endswith("COMMIT.json") for k in keys
+    )  # the older units are gone
     assert json.loads(store.get(f"runs/hopper/{pointer['unit']}/config.json"))["out"] == url
     for key in keys:  # every object written, the binary ones included
         data = store.get(key) or b""
@@ -121,8 +128,15 @@ def test_a_run_whose_lease_another_driver_holds_is_left_to_it(s3, tmp_path, monk
 
     s3_env(monkeypatch, s3)
     url = f"s3://{new_bucket()}/sweep"
-    specs = plan(url, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=200,
-                 **{k: v for k, v in TINY.items() if k != "algo_kwargs"})
+    specs = plan(
+        url,
+        tasks="Hopper-v5",
+        algo="td3",
+        variants="backbone",
+        seeds="1",
+        steps=200,
+        **{k: v for k, v in TINY.items() if k != "algo_kwargs"},
+    )
     run_url = specs[0].url
     assert run_url == f"{url}/runs/prodvi_td3/Hopper-v5/backbone/seed1"
     lease = storage.acquire_lease(storage.open_store(run_url))  # the other driver's worker
@@ -159,8 +173,17 @@ def test_a_sweep_on_s3_reports_as_the_same_sweep_run_locally(s3, tmp_path, monke
     assert storage.read_lease(run_store) is None  # released
 
     capsys.readouterr()
-    flags = [*[f"--{k}={v}" for k, v in settings.items()], "--learning-starts", "100", "--hidden-dim", "16",
-             "--eval-freq", "100", "--eval-episodes", "1"]
+    flags = [
+        *[f"--{k}={v}" for k, v in settings.items()],
+        "--learning-starts",
+        "100",
+        "--hidden-dim",
+        "16",
+        "--eval-freq",
+        "100",
+        "--eval-episodes",
+        "1",
+    ]
     assert main(["sweep", "--out", url, *flags, "--allow-mixed-revisions"]) == 0  # all done: no Ray, sweep.json
     assert "1 done, 0 running, 0 partial (to resume), 0 left of 1 runs" in capsys.readouterr().out
     record = storage.open_store(url, probe=False).get("sweep.json")
@@ -169,8 +192,10 @@ def test_a_sweep_on_s3_reports_as_the_same_sweep_run_locally(s3, tmp_path, monke
     assert "1 done, 0 running, 0 partial (to resume), 0 left of 1 runs" in capsys.readouterr().out
     assert main(["report", url, "--no-plots", "--reps", "50"]) == 0
     assert main(["report", str(tmp_path / "local"), "--no-plots", "--reps", "50"]) == 0
-    reports = [json.loads(storage.open_store(url, probe=False).get("report/report.json")),
-               json.loads((tmp_path / "local" / "report" / "report.json").read_text())]
+    reports = [
+        json.loads(storage.open_store(url, probe=False).get("report/report.json")),
+        json.loads((tmp_path / "local" / "report" / "report.json").read_text()),
+    ]
     assert reports[0].pop("source") == url
     reports[1].pop("source")
     for report in reports:  # the git revision: other commits may land between the two runs of a shared checkout

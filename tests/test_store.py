@@ -22,9 +22,20 @@ PROGRAM = "import numpy as np\n\ndef do_simulation(observation, action):\n    re
 
 
 def _save(root, env_id="Hopper-v5", k=1, **kw):
-    opts = dict(k=k, source=PROGRAM, description="class Hopper:\n    pass\n", analysis="Step 1: ...\n",
-                obs_dim=11, act_dim=3, action_low=[-1, -1, -1], action_high=[1, 1, 1], model="test-model",
-                sampling={"temperature": 0.7}, provenance="unit test", root=root)
+    opts = dict(
+        k=k,
+        source=PROGRAM,
+        description="class Hopper:\n    pass\n",
+        analysis="Step 1: ...\n",
+        obs_dim=11,
+        act_dim=3,
+        action_low=[-1, -1, -1],
+        action_high=[1, 1, 1],
+        model="test-model",
+        sampling={"temperature": 0.7},
+        provenance="unit test",
+        root=root,
+    )
     opts.update(kw)
     return save_prior(env_id, **opts)
 
@@ -126,8 +137,10 @@ def test_user_priors_come_first_and_never_shadow_shipped_ones(tmp_path, monkeypa
 
 # ----------------------------------------------------------------------------- seal (hand-written priors)
 
-PENDULUM = ("import numpy as np\n\ndef do_simulation(observation, action):\n"
-            "    return np.asarray(observation) + 0.0 * np.asarray(action)[..., :1]\n")
+PENDULUM = (
+    "import numpy as np\n\ndef do_simulation(observation, action):\n"
+    "    return np.asarray(observation) + 0.0 * np.asarray(action)[..., :1]\n"
+)
 
 
 def _sandbox_check():
@@ -155,13 +168,15 @@ def test_seal_computes_dims_bounds_and_hash_from_the_env(tmp_path):
 def test_an_edited_prior_is_rechecked_and_resealed_with_its_history(tmp_path):
     from sb3_prodvi.prior.store import seal_prior
 
-    first = _save(tmp_path, env_id="Pendulum-v1", source=PENDULUM, obs_dim=3, act_dim=1,
-                  action_low=[-2], action_high=[2])
+    first = _save(tmp_path, env_id="Pendulum-v1", source=PENDULUM, obs_dim=3, act_dim=1, action_low=[-2], action_high=[2])
     (first.path / "prior.py").write_text(PENDULUM.replace("0.0 *", "0.5 *"))
     with pytest.raises(ValueError, match="content hash mismatch"):
         load_prior(first.path)
-    again = seal_prior(first.path, check=_sandbox_check(),  # env from meta
-                       provenance="test-model's program, action term edited by hand")
+    again = seal_prior(
+        first.path,
+        check=_sandbox_check(),  # env from meta
+        provenance="test-model's program, action term edited by hand",
+    )
     assert again.meta["model"] == "test-model" and again.meta["created"] == first.meta["created"]
     assert again.meta["provenance"] == "test-model's program, action term edited by hand"
     assert [r["previous_content_hash"] for r in again.meta["reseals"]] == [first.content_hash]

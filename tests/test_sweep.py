@@ -18,10 +18,16 @@ def test_variants_map_to_run_settings():
     assert parse_variant("backbone+prodvi", "sac") == {"algo": "prodvi_sac", "aux": True, "prior_k": 1}
     assert parse_variant("noaux+prodvi#3", "td3")["prior_k"] == 3
     assert parse_variant("backbone+prodvi[n=3000000,shrink_alpha=0.8]", "td3") == {
-        "algo": "prodvi_td3", "aux": True, "prior_k": 1, "n_synthetic": 3_000_000, "shrink_alpha": 0.8}
+        "algo": "prodvi_td3",
+        "aux": True,
+        "prior_k": 1,
+        "n_synthetic": 3_000_000,
+        "shrink_alpha": 0.8,
+    }
     # older revisions' spelling (in their sweep.json): the same setting, so the same runs
     assert parse_variant("backbone+prodvi[n=3000000,alpha=0.8]", "td3") == parse_variant(
-        "backbone+prodvi[n=3000000,shrink_alpha=0.8]", "td3")
+        "backbone+prodvi[n=3000000,shrink_alpha=0.8]", "td3"
+    )
     assert parse_variant("deep", "sac")["algo"] == "deep_sac"
     for bad in ("backbone+prior", "deep+prodvi", "backbone+prodvi[beta=1]"):
         with pytest.raises(ValueError):
@@ -40,15 +46,15 @@ def test_the_main_preset_is_the_papers_grid(tmp_path):
 
 
 def test_without_a_prior_distillation_settings_are_dropped(tmp_path):
-    (spec,) = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=10, n_synthetic=5,
-                   shrink_alpha=0.2)
+    (spec,) = plan(
+        tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=10, n_synthetic=5, shrink_alpha=0.2
+    )
     assert spec.config.prior_k is None and spec.config.n_synthetic is None and spec.config.shrink_alpha is None
 
 
 def test_ray_sweep_runs_skips_done_and_resumes_partial(tmp_path):
     ray = pytest.importorskip("ray")
-    specs = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone,backbone+prodvi", seeds="1,2",
-                 steps=300, **TINY)
+    specs = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone,backbone+prodvi", seeds="1,2", steps=300, **TINY)
     done, partial = specs[0], specs[1]
     run_training(done.config, progress_bar=False)  # finished before the sweep
     done_mtime = os.path.getmtime(done.out / "result.json")
@@ -80,9 +86,21 @@ def test_ray_sweep_runs_skips_done_and_resumes_partial(tmp_path):
 def test_out_alone_reuses_the_saved_settings_and_the_command_line_wins(tmp_path, capsys):
     from sb3_prodvi.cli import main
 
-    saved = {"tasks": "Hopper-v5,Walker2d-v5", "algo": "td3", "variants": "backbone", "seeds": "7", "steps": 20000,
-             "learning_starts": 5000, "hidden_dim": None, "eval_freq": 5000, "eval_episodes": 10,
-             "n_synthetic": None, "alpha": None, "device": "auto", "preset": None}
+    saved = {
+        "tasks": "Hopper-v5,Walker2d-v5",
+        "algo": "td3",
+        "variants": "backbone",
+        "seeds": "7",
+        "steps": 20000,
+        "learning_starts": 5000,
+        "hidden_dim": None,
+        "eval_freq": 5000,
+        "eval_episodes": 10,
+        "n_synthetic": None,
+        "alpha": None,
+        "device": "auto",
+        "preset": None,
+    }
     (tmp_path / "sweep.json").write_text(json.dumps(saved))
     assert main(["sweep", "--out", str(tmp_path), "--status"]) == 0
     out = capsys.readouterr().out
@@ -149,8 +167,9 @@ def test_a_larger_steps_extends_finished_runs_instead_of_skipping_them(tmp_path)
     assert [json.loads(x)["step"] for x in (spec.out / "evaluations.jsonl").read_text().splitlines()] == [150, 300]
     _lose_checkpoints(spec.out)
     assert run_status(spec.out, 600) == "pending"
-    with pytest.raises(RuntimeError, match="finished at fewer steps than 600 and has no checkpoint to extend; "
-                                           "pass --restart-unextendable"):
+    with pytest.raises(
+        RuntimeError, match="finished at fewer steps than 600 and has no checkpoint to extend; pass --restart-unextendable"
+    ):
         run_one(replace(spec.config, steps=600).__dict__, threads=1)
     assert (spec.out / "evaluations.jsonl").is_file()  # its logs are kept
 
@@ -182,14 +201,47 @@ def test_restart_unextendable_keeps_the_finished_run_beside_and_reruns_it_from_z
     with run_lock(spec.out):  # another driver's worker holds it: left to it, untouched
         assert run_one({**spec.config.__dict__, "steps": 300}, threads=1, restart_unextendable=True)[HELD_ELSEWHERE]
     assert (spec.out / "evaluations.jsonl").read_text() == first
-    assert ("step 150 of 300, finished at 150 with no checkpoint to extend: --restart-unextendable reruns it "
-            "from zero (its folder is kept as seed1.finished-150)") in status_table(longer)
+    assert (
+        "step 150 of 300, finished at 150 with no checkpoint to extend: --restart-unextendable reruns it "
+        "from zero (its folder is kept as seed1.finished-150)"
+    ) in status_table(longer)
     # --status with the flag previews it: nothing moves
-    assert main(["sweep", "--out", str(tmp_path), "--tasks", "Hopper-v5", "--algo", "td3", "--variants", "backbone",
-                 "--seeds", "1", "--steps", "300", "--learning-starts", "100", "--hidden-dim", "16", "--eval-freq",
-                 "150", "--eval-episodes", "1", "--synthetic", "2000", "--status", "--restart-unextendable"]) == 0
-    assert ("finished at 150 with no checkpoint to extend: this command without --status reruns it from zero (its "
-            "folder is kept as seed1.finished-150)") in capsys.readouterr().out
+    assert (
+        main(
+            [
+                "sweep",
+                "--out",
+                str(tmp_path),
+                "--tasks",
+                "Hopper-v5",
+                "--algo",
+                "td3",
+                "--variants",
+                "backbone",
+                "--seeds",
+                "1",
+                "--steps",
+                "300",
+                "--learning-starts",
+                "100",
+                "--hidden-dim",
+                "16",
+                "--eval-freq",
+                "150",
+                "--eval-episodes",
+                "1",
+                "--synthetic",
+                "2000",
+                "--status",
+                "--restart-unextendable",
+            ]
+        )
+        == 0
+    )
+    assert (
+        "finished at 150 with no checkpoint to extend: this command without --status reruns it from zero (its "
+        "folder is kept as seed1.finished-150)"
+    ) in capsys.readouterr().out
     assert (spec.out / "evaluations.jsonl").read_text() == first and not spec.out.with_name("seed1.finished-150").exists()
     result = run_one({**spec.config.__dict__, "steps": 300}, threads=1, restart_unextendable=True)
     kept = spec.out.with_name("seed1.finished-150")
@@ -244,8 +296,9 @@ def test_a_worker_side_refusal_tells_the_sweep_to_rerun_with_the_flag(tmp_path):
     assert sorted(p.name for p in spec.out.iterdir()) == ["result.json"]  # nothing moved or removed
     lines = [_failure(spec.out, refused.value), f"{tmp_path}/other: ValueError: boom"]
     message = failed_message(lines, 3)
-    assert message.startswith("2 of 3 runs failed (rerun the same command to resume; a run that names "
-                              "--restart-unextendable needs that flag):\n")
+    assert message.startswith(
+        "2 of 3 runs failed (rerun the same command to resume; a run that names --restart-unextendable needs that flag):\n"
+    )
     assert message.splitlines()[1:] == lines and "pass --restart-unextendable" in lines[0]
     assert failed_message(lines[1:], 3) == f"1 of 3 runs failed (rerun the same command to resume):\n{lines[1]}"
 
@@ -271,8 +324,23 @@ def test_failed_sweep_runs_exit_1_with_each_named(tmp_path, capsys, monkeypatch)
         raise SweepRunsFailed("1 of 2 runs failed (rerun the same command to resume):\nruns/x: ValueError: boom")
 
     monkeypatch.setattr(sweep, "run_sweep", failing)
-    assert main(["sweep", "--out", str(tmp_path), "--tasks", "Hopper-v5", "--seeds", "1", "--steps", "10",
-                 "--allow-mixed-revisions"]) == 1  # whatever state this checkout is in
+    assert (
+        main(
+            [
+                "sweep",
+                "--out",
+                str(tmp_path),
+                "--tasks",
+                "Hopper-v5",
+                "--seeds",
+                "1",
+                "--steps",
+                "10",
+                "--allow-mixed-revisions",
+            ]
+        )
+        == 1
+    )  # whatever state this checkout is in
     assert "runs/x: ValueError: boom" in capsys.readouterr().err
 
 
@@ -373,8 +441,15 @@ def test_runs_start_seed_by_seed_with_their_variants_together(tmp_path):
     variants, then seed 2's; given to Ray all at once, the prior runs waited behind every backbone
     run. noaux+prodvi and backbone+prodvi of a seed share one distillation (cache hits after it)."""
     ray = pytest.importorskip("ray")
-    specs = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone,noaux+prodvi,backbone+prodvi",
-                 seeds="2,1", steps=150, **TINY)
+    specs = plan(
+        tmp_path,
+        tasks="Hopper-v5",
+        algo="td3",
+        variants="backbone,noaux+prodvi,backbone+prodvi",
+        seeds="2,1",
+        steps=150,
+        **TINY,
+    )
     try:
         counts = run_sweep(specs, progress=False, cpus_per_trial=os.cpu_count())
     finally:
@@ -385,11 +460,20 @@ def test_runs_start_seed_by_seed_with_their_variants_together(tmp_path):
         return json.loads((s.out / "evaluations.jsonl").read_text().splitlines()[0])["wall_time"]
 
     order = [(s.config.seed, s.variant) for s in sorted(specs, key=first_eval)]
-    assert order == [(1, "backbone"), (1, "noaux+prodvi"), (1, "backbone+prodvi"),
-                     (2, "backbone"), (2, "noaux+prodvi"), (2, "backbone+prodvi")]
+    assert order == [
+        (1, "backbone"),
+        (1, "noaux+prodvi"),
+        (1, "backbone+prodvi"),
+        (2, "backbone"),
+        (2, "noaux+prodvi"),
+        (2, "backbone+prodvi"),
+    ]
     for seed in (1, 2):
-        hits = [json.loads((s.out / "result.json").read_text())["prior"]["cache_hit"]
-                for s in specs if s.config.seed == seed and s.config.prior_k is not None]
+        hits = [
+            json.loads((s.out / "result.json").read_text())["prior"]["cache_hit"]
+            for s in specs
+            if s.config.seed == seed and s.config.prior_k is not None
+        ]
         assert hits == [True, True]  # both runs found the one distillation the sweep made for the seed
 
 
@@ -427,8 +511,7 @@ def test_on_a_cluster_one_task_more_than_the_slots_waits_and_joined_nodes_are_us
     from sb3_prodvi.experiments.sweep.driver import _run_on_ray
 
     specs = plan(tmp_path / "local", tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1,2", steps=150, **TINY)
-    cluster = plan(tmp_path / "cluster", tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1,2,3", steps=150,
-                   **TINY)
+    cluster = plan(tmp_path / "cluster", tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1,2,3", steps=150, **TINY)
     monkeypatch.setenv("RAY_memory_monitor_refresh_ms", "0")  # its kills are the machine's load, not the sweep's
     ray.init(address="local", num_cpus=1, include_dashboard=False, log_to_driver=False)  # Ray's CPUs: logical
     try:

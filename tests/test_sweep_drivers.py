@@ -68,16 +68,22 @@ def _release(holder: subprocess.Popen) -> None:
 
 
 def sweep(out: Path, *extra: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "sb3_prodvi.cli", "sweep", "--out", str(out), *SWEEP, *extra],
-                          capture_output=True, text=True, env=ENV, timeout=900)
+    return subprocess.run(
+        [sys.executable, "-m", "sb3_prodvi.cli", "sweep", "--out", str(out), *SWEEP, *extra],
+        capture_output=True,
+        text=True,
+        env=ENV,
+        timeout=900,
+    )
 
 
 def test_a_run_held_by_another_driver_is_running_not_a_failure(tmp_path):
     out = tmp_path / "sweep"
     held = out / "runs" / "prodvi_td3" / "Pendulum-v1" / "backbone" / "seed1"
     held.parent.mkdir(parents=True)
-    holder = subprocess.Popen([sys.executable, "-c", HOLDER, str(held)], stdin=subprocess.PIPE,
-                              stdout=subprocess.PIPE, text=True)
+    holder = subprocess.Popen(
+        [sys.executable, "-c", HOLDER, str(held)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
+    )
     try:
         assert holder.stdout.readline().strip() == "holding"
         first = sweep(out)
@@ -95,14 +101,26 @@ def test_a_run_held_by_another_driver_is_running_not_a_failure(tmp_path):
 
 def test_two_drivers_on_one_folder_both_succeed_and_train_each_run_once(tmp_path):
     out = tmp_path / "sweep"
-    drivers = [subprocess.Popen([sys.executable, "-m", "sb3_prodvi.cli", "sweep", "--out", str(out), *SWEEP],
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
-               for _ in range(2)]
+    drivers = [
+        subprocess.Popen(
+            [sys.executable, "-m", "sb3_prodvi.cli", "sweep", "--out", str(out), *SWEEP],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=ENV,
+        )
+        for _ in range(2)
+    ]
     results = [d.communicate(timeout=900) for d in drivers]
     for driver, (_stdout, stderr) in zip(drivers, results, strict=True):
         assert driver.returncode == 0, stderr[-3000:]
-    status = subprocess.run([sys.executable, "-m", "sb3_prodvi.cli", "sweep", "--out", str(out), "--status"],
-                            capture_output=True, text=True, env=ENV, timeout=300)
+    status = subprocess.run(
+        [sys.executable, "-m", "sb3_prodvi.cli", "sweep", "--out", str(out), "--status"],
+        capture_output=True,
+        text=True,
+        env=ENV,
+        timeout=300,
+    )
     assert "2 done, 0 running, 0 partial (to resume), 0 left of 2 runs" in status.stdout, status.stderr[-2000:]
     for seed in (1, 2):
         run = out / "runs" / "prodvi_td3" / "Pendulum-v1" / "backbone" / f"seed{seed}"
@@ -113,8 +131,18 @@ def test_two_drivers_on_one_folder_both_succeed_and_train_each_run_once(tmp_path
 
 def _failing_specs(tmp_path: Path) -> list:
     """One run whose worker raises: finished at fewer steps than planned, with no checkpoint to extend."""
-    specs = plan(tmp_path, tasks="Pendulum-v1", algo="td3", variants="backbone", seeds="1", steps=200,
-                 learning_starts=50, hidden_dim=16, eval_freq=100, eval_episodes=1)
+    specs = plan(
+        tmp_path,
+        tasks="Pendulum-v1",
+        algo="td3",
+        variants="backbone",
+        seeds="1",
+        steps=200,
+        learning_starts=50,
+        hidden_dim=16,
+        eval_freq=100,
+        eval_episodes=1,
+    )
     specs[0].out.mkdir(parents=True)
     (specs[0].out / "result.json").write_text(json.dumps({"steps": 100}))
     return specs
@@ -125,8 +153,18 @@ def test_ray_is_shut_down_on_every_way_out(tmp_path):
     with pytest.raises(SweepRunsFailed, match="finished at fewer steps"):
         run_sweep(_failing_specs(tmp_path / "a"), progress=False, cpus_per_trial=1)
     assert not ray.is_initialized()  # the failure path
-    specs = plan(tmp_path / "b", tasks="Pendulum-v1", algo="td3", variants="backbone", seeds="1", steps=200,
-                 learning_starts=50, hidden_dim=16, eval_freq=100, eval_episodes=1)
+    specs = plan(
+        tmp_path / "b",
+        tasks="Pendulum-v1",
+        algo="td3",
+        variants="backbone",
+        seeds="1",
+        steps=200,
+        learning_starts=50,
+        hidden_dim=16,
+        eval_freq=100,
+        eval_episodes=1,
+    )
     assert run_sweep(specs, progress=False)["done"] == 1
     assert not ray.is_initialized()  # the success path
     ray.init(address="local", num_cpus=1, include_dashboard=False, log_to_driver=False)
@@ -142,8 +180,19 @@ def test_the_cli_flag_restart_unextendable_reaches_the_ray_worker(tmp_path, caps
     from sb3_prodvi.cli import main
 
     (spec,) = _failing_specs(tmp_path)  # finished at 100 of 200, no checkpoint
-    argv = ["sweep", "--out", str(tmp_path), "--tasks", "Pendulum-v1", "--variants", "backbone", "--seeds", "1",
-            *TINY, "--allow-mixed-revisions"]
+    argv = [
+        "sweep",
+        "--out",
+        str(tmp_path),
+        "--tasks",
+        "Pendulum-v1",
+        "--variants",
+        "backbone",
+        "--seeds",
+        "1",
+        *TINY,
+        "--allow-mixed-revisions",
+    ]
     assert main(argv) == 2  # refused before Ray starts, the run named with the way out
     err = capsys.readouterr().err
     assert f"{spec.out} (finished at 100 of 200)" in err and "Pass --restart-unextendable" in err
@@ -158,8 +207,9 @@ def test_the_lock_turns_a_second_worker_away_until_the_first_is_done(tmp_path):
     from sb3_prodvi.experiments.run.lock import lock_file, run_lock
 
     run = tmp_path / "seed1"
-    holder = subprocess.Popen([sys.executable, "-c", HOLDER, str(run)], stdin=subprocess.PIPE,
-                              stdout=subprocess.PIPE, text=True)
+    holder = subprocess.Popen(
+        [sys.executable, "-c", HOLDER, str(run)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
+    )
     try:
         assert holder.stdout.readline().strip() == "holding"
         with run_lock(run) as held:
@@ -182,8 +232,7 @@ def _broken_prior_root(tmp_path: Path) -> Path:
     source = "def do_simulation(observation, action):\n    raise ValueError('this prior always fails')\n"
     (folder / "prior.py").write_text(source)
     meta = json.loads((folder / "meta.json").read_text())
-    meta["content_hash"] = content_hash((folder / "description.py").read_text(), (folder / "analysis.md").read_text(),
-                                        source)
+    meta["content_hash"] = content_hash((folder / "description.py").read_text(), (folder / "analysis.md").read_text(), source)
     (folder / "meta.json").write_text(json.dumps(meta))
     return folder.parent.parent
 
@@ -191,15 +240,25 @@ def _broken_prior_root(tmp_path: Path) -> Path:
 def test_a_failed_distillation_fails_each_run_that_needs_it_by_name(tmp_path):
     """Both prior runs of the seed wait for its one distillation; it fails in the sandbox, so each is
     named with the sandbox's reason, and the sweep ends there (no run was left to wait for)."""
-    specs = plan(tmp_path / "sweep", tasks="Hopper-v5", algo="td3", variants="noaux+prodvi,backbone+prodvi",
-                 seeds="1", steps=150, learning_starts=100, hidden_dim=16, eval_freq=150, eval_episodes=1,
-                 n_synthetic=2000, prior_path=str(_broken_prior_root(tmp_path)))
+    specs = plan(
+        tmp_path / "sweep",
+        tasks="Hopper-v5",
+        algo="td3",
+        variants="noaux+prodvi,backbone+prodvi",
+        seeds="1",
+        steps=150,
+        learning_starts=100,
+        hidden_dim=16,
+        eval_freq=150,
+        eval_episodes=1,
+        n_synthetic=2000,
+        prior_path=str(_broken_prior_root(tmp_path)),
+    )
     with pytest.raises(SweepRunsFailed) as failure:
         run_sweep(specs, progress=False, cpus_per_trial=1)
     lines = str(failure.value).splitlines()
     assert lines[0].startswith("2 of 2 runs failed")
     assert [line.split(": ")[0] for line in lines[1:]] == [str(s.out) for s in specs]
     for line in lines[1:]:  # the sandbox's reason: the prior's own error and the inputs it failed on
-        assert re.search(r": RayTaskError\(PriorRejected\): .*ValueError: this prior always fails \(samples 0, 1,",
-                         line), line
+        assert re.search(r": RayTaskError\(PriorRejected\): .*ValueError: this prior always fails \(samples 0, 1,", line), line
     assert not ray.is_initialized() and not any(s.out.exists() for s in specs)

@@ -32,9 +32,12 @@ def test_the_sweep_refuses_other_versions_than_it_started_with(tmp_path):
     saved = read_sweep_file(tmp_path)
     assert saved["versions"] == OLD and saved["other_versions"] == []
     assert check_versions(specs, saved, current=dict(OLD)) == OLD
-    with pytest.raises(ValueError, match=r"started with other package versions than these: mujoco 4\.2\.0 \(was "
-                                         r"4\.1\.0\); put those back \(pip install mujoco==4\.1\.0\) or pass "
-                                         r"--allow-mixed-revisions"):
+    with pytest.raises(
+        ValueError,
+        match=r"started with other package versions than these: mujoco 4\.2\.0 \(was "
+        r"4\.1\.0\); put those back \(pip install mujoco==4\.1\.0\) or pass "
+        r"--allow-mixed-revisions",
+    ):
         check_versions(specs, saved, current=NEW)
     with pytest.raises(ValueError, match=r"numpy missing \(was 2\.4\.6\)"):
         check_versions(specs, saved, current={k: v for k, v in OLD.items() if k != "numpy"})
@@ -65,8 +68,23 @@ def test_the_cli_records_the_versions_in_sweep_json(tmp_path, monkeypatch):
     from sb3_prodvi.experiments.sweep import driver as sweep
 
     monkeypatch.setattr(sweep, "run_sweep", lambda specs, **_: {"done": 0, "running": 0, "partial": 0, "pending": 1})
-    assert main(["sweep", "--out", str(tmp_path), "--tasks", "Hopper-v5", "--seeds", "1", "--steps", "10",
-                 "--allow-mixed-revisions"]) == 0  # whatever state this checkout is in
+    assert (
+        main(
+            [
+                "sweep",
+                "--out",
+                str(tmp_path),
+                "--tasks",
+                "Hopper-v5",
+                "--seeds",
+                "1",
+                "--steps",
+                "10",
+                "--allow-mixed-revisions",
+            ]
+        )
+        == 0
+    )  # whatever state this checkout is in
     assert read_sweep_file(tmp_path)["versions"] == installed_versions(NUMERIC_PACKAGES)
 
 
@@ -96,13 +114,21 @@ def test_a_sweep_json_without_versions_is_held_to_its_finished_runs(tmp_path):
     (spec,) = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=150, **TINY)
     run_training(spec.config, progress_bar=False)
     _set_versions(spec.out, NEW, OLD)  # finished on OLD
-    with pytest.raises(ValueError, match=r"seed1 finished with other package versions than these: mujoco 4\.2\.0 "
-                                         r"\(was 4\.1\.0\)"):
+    with pytest.raises(
+        ValueError,
+        match=r"seed1 finished with other package versions than these: mujoco 4\.2\.0 "
+        r"\(was 4\.1\.0\)",
+    ):
         check_versions([spec], {"tasks": "Hopper-v5"}, current=NEW)
     assert check_versions([spec], {"tasks": "Hopper-v5"}, current=dict(OLD)) == OLD
     # resumed anyway on NEW: the sweep records its runs' set as its own, NEW as another one
-    write_sweep_file(tmp_path, {"tasks": "Hopper-v5"}, "abc", check_versions([spec], {}, allow_mixed=True, current=NEW),
-                     sweep_versions([spec], {})[1])
+    write_sweep_file(
+        tmp_path,
+        {"tasks": "Hopper-v5"},
+        "abc",
+        check_versions([spec], {}, allow_mixed=True, current=NEW),
+        sweep_versions([spec], {})[1],
+    )
     assert (read_sweep_file(tmp_path)["versions"], read_sweep_file(tmp_path)["other_versions"]) == (OLD, [NEW])
 
 
@@ -113,11 +139,17 @@ def test_a_package_installed_only_now_is_another_set_to_the_sweep_and_the_report
 
     specs = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1,2", steps=150, **TINY)
     with_dmc = {**OLD, "dm-control": "1.0.53"}
-    with pytest.raises(ValueError, match=r"started with other package versions than these: dm-control 1\.0\.53 "
-                                         r"\(was not installed\); put those back \(pip uninstall -y dm-control\) or"):
+    with pytest.raises(
+        ValueError,
+        match=r"started with other package versions than these: dm-control 1\.0\.53 "
+        r"\(was not installed\); put those back \(pip uninstall -y dm-control\) or",
+    ):
         check_versions(specs, {"versions": OLD}, current=with_dmc)
-    with pytest.raises(ValueError, match=r"dm-control 1\.0\.53 \(was not installed\), mujoco 4\.1\.0 \(was 4\.2\.0\); "
-                                         r"put those back \(pip install mujoco==4\.2\.0; pip uninstall -y dm-control\)"):
+    with pytest.raises(
+        ValueError,
+        match=r"dm-control 1\.0\.53 \(was not installed\), mujoco 4\.1\.0 \(was 4\.2\.0\); "
+        r"put those back \(pip install mujoco==4\.2\.0; pip uninstall -y dm-control\)",
+    ):
         check_versions(specs, {"versions": NEW}, current=with_dmc)
     assert check_versions(specs, {"versions": with_dmc}, current=dict(with_dmc)) == with_dmc
     for spec in specs:
@@ -133,8 +165,11 @@ def test_a_package_installed_only_now_is_another_set_to_the_sweep_and_the_report
 
 def test_the_pip_command_names_pytorchs_index_for_a_local_version(tmp_path):
     specs = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=150, **TINY)
-    with pytest.raises(ValueError, match=r"\(pip install torch==2\.13\.0\+cpu --extra-index-url "
-                                         r"https://download\.pytorch\.org/whl/cpu\)"):
+    with pytest.raises(
+        ValueError,
+        match=r"\(pip install torch==2\.13\.0\+cpu --extra-index-url "
+        r"https://download\.pytorch\.org/whl/cpu\)",
+    ):
         check_versions(specs, {"versions": OLD}, current={**OLD, "torch": "2.14.0"})
     with pytest.raises(ValueError, match=r"\(pip install numpy==2\.4\.6\+git1\) or pass"):  # not a PyTorch build
         check_versions(specs, {"versions": {**OLD, "numpy": "2.4.6+git1"}}, current=OLD)
@@ -161,14 +196,20 @@ def test_a_worker_refuses_a_node_with_another_revision_or_versions_before_it_tou
 
     (spec,) = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=150, **TINY)
     here = {"revision": source_revision(), "versions": installed_versions(NUMERIC_PACKAGES)}
-    with pytest.raises(RuntimeError, match=r"node .* runs revision .*, the sweep abc: install the sweep's on every "
-                                           r"node, or pass --allow-mixed-revisions"):
+    with pytest.raises(
+        RuntimeError,
+        match=r"node .* runs revision .*, the sweep abc: install the sweep's on every "
+        r"node, or pass --allow-mixed-revisions",
+    ):
         run_one(spec.config.__dict__, threads=1, expect={**here, "revision": "abc"})
     with pytest.raises(RuntimeError, match=r"has other package versions than the sweep: numpy \S+ \(was 0\.1\)"):
         run_one(spec.config.__dict__, threads=1, expect={**here, "versions": {**here["versions"], "numpy": "0.1"}})
     with pytest.raises(RuntimeError, match=r"torch \S+ \(was not installed\)"):
-        run_one(spec.config.__dict__, threads=1,
-                expect={**here, "versions": {k: v for k, v in here["versions"].items() if k != "torch"}})
+        run_one(
+            spec.config.__dict__,
+            threads=1,
+            expect={**here, "versions": {k: v for k, v in here["versions"].items() if k != "torch"}},
+        )
     assert not spec.out.exists() and not spec.out.with_name("seed1.log").exists()  # refused before touching it
     result = run_one(spec.config.__dict__, threads=1, expect=here)  # the same node: it trains
     assert result["steps"] == 150
@@ -180,8 +221,11 @@ def test_the_cli_hands_the_checked_revision_and_versions_to_the_workers(tmp_path
 
     handed = []
     monkeypatch.setattr(sweep, "check_revision", lambda *_, **__: "abc")  # whatever state this checkout is in
-    monkeypatch.setattr(sweep, "run_sweep", lambda specs, **kw: handed.append(kw["expect"]) or
-                        {"done": 0, "running": 0, "partial": 0, "pending": 1})
+    monkeypatch.setattr(
+        sweep,
+        "run_sweep",
+        lambda specs, **kw: handed.append(kw["expect"]) or {"done": 0, "running": 0, "partial": 0, "pending": 1},
+    )
     args = ["sweep", "--out", str(tmp_path), "--tasks", "Hopper-v5", "--seeds", "1", "--steps", "10"]
     assert main(args) == 0 and main([*args, "--allow-mixed-revisions"]) == 0
     assert handed == [{"revision": "abc", "versions": installed_versions(NUMERIC_PACKAGES)}, None]

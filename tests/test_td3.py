@@ -220,8 +220,9 @@ def test_set_env_after_save_keeps_the_live_statistics(tmp_path):
 
 
 def test_partial_optimizer_kwargs_keep_the_paper_weight_decay():
-    model = ProDVITD3("MlpPolicy", make_env("Pendulum-v1"), buffer_size=100,
-                      policy_kwargs=dict(TINY, optimizer_kwargs={"eps": 1e-5}))
+    model = ProDVITD3(
+        "MlpPolicy", make_env("Pendulum-v1"), buffer_size=100, policy_kwargs=dict(TINY, optimizer_kwargs={"eps": 1e-5})
+    )
     assert model.critic.optimizer.defaults["weight_decay"] == 1e-4 and model.critic.optimizer.defaults["eps"] == 1e-5
 
 
@@ -269,8 +270,12 @@ def test_settings_are_saved_and_a_zip_of_older_code_loads_with_what_it_ran(tmp_p
         stats = data["normalizer_statistics"]
         del stats["settings"]
         stats["clip_obs"] = 7.0
-        data["prior_info"] = {"env_id": "Pendulum-v1", "k": 1, "kwargs": {"alpha": 0.5, "n_synthetic": 10},
-                              "report": {"alpha": 0.5, "n_used": 10}}
+        data["prior_info"] = {
+            "env_id": "Pendulum-v1",
+            "k": 1,
+            "kwargs": {"alpha": 0.5, "n_synthetic": 10},
+            "report": {"alpha": 0.5, "n_used": 10},
+        }
 
     _rewrite_saved_data(tmp_path / "new.zip", as_before_issue_16)
     old = ProDVITD3.load(tmp_path / "new.zip", env="Pendulum-v1")
@@ -285,13 +290,24 @@ def test_a_zip_saved_with_laps_old_alpha_loads_with_it_as_the_exponent(tmp_path)
     """Before the rename, ``replay_buffer_kwargs=dict(alpha=...)`` set LAP's exponent; SB3 saved it with the model."""
     from sb3_prodvi.common.buffers import LAPReplayBuffer
 
-    model = ProDVITD3("MlpPolicy", make_env("Pendulum-v1"), learning_starts=10, buffer_size=100,
-                      replay_buffer_kwargs=dict(priority_exponent=0.6), policy_kwargs=dict(hidden_dim=16, z_dim=16))
+    model = ProDVITD3(
+        "MlpPolicy",
+        make_env("Pendulum-v1"),
+        learning_starts=10,
+        buffer_size=100,
+        replay_buffer_kwargs=dict(priority_exponent=0.6),
+        policy_kwargs=dict(hidden_dim=16, z_dim=16),
+    )
     model.save(tmp_path / "old")
     _rewrite_saved_data(tmp_path / "old.zip", lambda data: data.update(replay_buffer_kwargs={"alpha": 0.6}))
     loaded = ProDVITD3.load(tmp_path / "old.zip", env=make_env("Pendulum-v1"))
     assert isinstance(loaded.replay_buffer, LAPReplayBuffer) and loaded.replay_buffer.priority_exponent == 0.6
     assert loaded.replay_buffer_kwargs == {"priority_exponent": 0.6}
     with pytest.raises(TypeError, match="'alpha' is now 'priority_exponent'"):
-        ProDVITD3("MlpPolicy", make_env("Pendulum-v1"), buffer_size=100, replay_buffer_kwargs=dict(alpha=0.6),
-                  policy_kwargs=dict(hidden_dim=16, z_dim=16))
+        ProDVITD3(
+            "MlpPolicy",
+            make_env("Pendulum-v1"),
+            buffer_size=100,
+            replay_buffer_kwargs=dict(alpha=0.6),
+            policy_kwargs=dict(hidden_dim=16, z_dim=16),
+        )

@@ -30,9 +30,18 @@ SIZES = dict(hidden_dim=64, z_dim=64)
 
 
 def _model(cls, policy_kwargs: dict | None = None, **kwargs):
-    model = cls("MlpPolicy", make_env("Hopper-v5", seed=0), learning_starts=300, buffer_size=2000, batch_size=64,
-                target_update_interval=40, policy_kwargs={**SIZES, **(policy_kwargs or {})}, seed=0, device="cpu",
-                **kwargs)
+    model = cls(
+        "MlpPolicy",
+        make_env("Hopper-v5", seed=0),
+        learning_starts=300,
+        buffer_size=2000,
+        batch_size=64,
+        target_update_interval=40,
+        policy_kwargs={**SIZES, **(policy_kwargs or {})},
+        seed=0,
+        device="cpu",
+        **kwargs,
+    )
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message="learning_starts=")  # on purpose: no update yet
         model.learn(300)  # random steps only: buffer and NormMethod statistics
@@ -40,6 +49,7 @@ def _model(cls, policy_kwargs: dict | None = None, **kwargs):
 
 
 # --- frozen copy of today's update -------------------------------------------------------------
+
 
 def _q(critic, obs, act):
     z = critic.encoder.net(th.cat([obs, act], dim=-1))
@@ -131,6 +141,7 @@ REFERENCES = {ProDVITD3: reference_td3, ProDVISAC: reference_sac}
 
 # --- running and comparing -------------------------------------------------------------------
 
+
 def _seed(seed: int = 123) -> None:
     th.manual_seed(seed)  # SAC's action sampling; replay batches and TD3's target noise use each model's streams
     np.random.seed(seed)
@@ -201,8 +212,9 @@ def test_the_comparison_detects_a_skipped_power_iteration(cls):
     assert err > 10.0, f"a different update stayed within tolerance ({name}: {err:.2f})"
 
 
-@pytest.mark.skipif(not os.environ.get("PRODVI_COMPILE_TESTS"),
-                    reason="compiling takes minutes on 2 cores: set PRODVI_COMPILE_TESTS=1")
+@pytest.mark.skipif(
+    not os.environ.get("PRODVI_COMPILE_TESTS"), reason="compiling takes minutes on 2 cores: set PRODVI_COMPILE_TESTS=1"
+)
 @pytest.mark.parametrize("cls", [ProDVITD3, ProDVISAC], ids=["td3", "sac"])
 def test_compiled_train_matches_the_plain_update_over_100_steps(cls, monkeypatch):
     import contextlib
@@ -223,8 +235,10 @@ def test_compiled_train_matches_the_plain_update_over_100_steps(cls, monkeypatch
     counters = torch._dynamo.utils.counters
     # one graph per step, built once: no graph breaks, no recompiles over the 100 updates
     assert counters["stats"]["unique_graphs"] == len(steps[cls]), dict(counters["stats"])
-    assert not counters["graph_break"] and not counters["recompiles"], (dict(counters["graph_break"]),
-                                                                       dict(counters["recompiles"]))
+    assert not counters["graph_break"] and not counters["recompiles"], (
+        dict(counters["graph_break"]),
+        dict(counters["recompiles"]),
+    )
     np.testing.assert_allclose(our_losses, ref_losses, rtol=RTOL, atol=ATOL)
     name, err = _max_mismatch(_state(ours), _state(ref))
     assert err <= 1.0, f"{name} differs from the reference by {err:.2f} x tolerance"
@@ -294,7 +308,15 @@ def test_compile_falls_back_to_eager_with_a_warning_where_unavailable(monkeypatc
 
     monkeypatch.setattr(algorithm, "compile_available", lambda: "no compiler on this test machine")
     with pytest.warns(UserWarning, match="compile=True: no compiler on this test machine"):
-        model = ProDVITD3("MlpPolicy", make_env("Hopper-v5", seed=0), learning_starts=50, buffer_size=500,
-                          batch_size=16, policy_kwargs=dict(SIZES), compile=True, seed=0)
+        model = ProDVITD3(
+            "MlpPolicy",
+            make_env("Hopper-v5", seed=0),
+            learning_starts=50,
+            buffer_size=500,
+            batch_size=16,
+            policy_kwargs=dict(SIZES),
+            compile=True,
+            seed=0,
+        )
     model.learn(60)  # trains eagerly
     assert model.compile is False

@@ -53,8 +53,11 @@ def _borrowing_venv(venv_dir: Path, env: dict[str, str]) -> Path:
     """
     _run([sys.executable, "-m", "venv", "--without-pip", str(venv_dir)], cwd=venv_dir.parent, env=env)
     python = venv_dir / ("Scripts" if os.name == "nt" else "bin") / "python"
-    purelib = Path(_run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
-                        cwd=venv_dir.parent, env=env).strip())
+    purelib = Path(
+        _run(
+            [str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"], cwd=venv_dir.parent, env=env
+        ).strip()
+    )
     (purelib / "_borrowed_site_packages.pth").write_text("\n".join(_running_site_packages()) + "\n", encoding="utf-8")
     return python
 
@@ -83,17 +86,28 @@ def venv(tmp_path_factory):
     src = base / "src"
     _copy_sources(src)
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME", "PYTHONSTARTUP")}
-    env.update(MUJOCO_GL="disable", PIP_DISABLE_PIP_VERSION_CHECK="1", PYTHONNOUSERSITE="1",
-               PRODVI_PRIORS=str(base / "user_priors"), PRODVI_CACHE=str(base / "cache"))
-    _run([sys.executable, "-m", "pip", "wheel", "--no-deps", *_no_build_isolation(), "-w", str(base / "dist"),
-          str(src)], cwd=base, env=env)
+    env.update(
+        MUJOCO_GL="disable",
+        PIP_DISABLE_PIP_VERSION_CHECK="1",
+        PYTHONNOUSERSITE="1",
+        PRODVI_PRIORS=str(base / "user_priors"),
+        PRODVI_CACHE=str(base / "cache"),
+    )
+    _run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", *_no_build_isolation(), "-w", str(base / "dist"), str(src)],
+        cwd=base,
+        env=env,
+    )
     wheels = list((base / "dist").glob("sb3_prodvi-*.whl"))
     assert len(wheels) == 1, wheels
     venv_dir = base / "venv"
     python = _borrowing_venv(venv_dir, env)
     bindir = python.parent
-    _run([str(python), "-m", "pip", "install", "--no-deps", "--no-index", "--force-reinstall", str(wheels[0])],
-         cwd=base, env=env)
+    _run(
+        [str(python), "-m", "pip", "install", "--no-deps", "--no-index", "--force-reinstall", str(wheels[0])],
+        cwd=base,
+        env=env,
+    )
     cwd = base / "cwd"  # neither the checkout nor the source copy
     cwd.mkdir()
     return python, bindir / "prodvi", cwd, env, venv_dir
@@ -101,15 +115,26 @@ def venv(tmp_path_factory):
 
 def test_wheel_holds_the_package_data(venv):
     python, _, cwd, env, venv_dir = venv
-    out = _run([str(python), "-c", "import sb3_prodvi, sb3_prodvi._data as d; print(sb3_prodvi.__file__); "
-                "print(d.data_dir('priors')); print(d.data_dir('prompts'))"], cwd=cwd, env=env)
+    out = _run(
+        [
+            str(python),
+            "-c",
+            "import sb3_prodvi, sb3_prodvi._data as d; print(sb3_prodvi.__file__); "
+            "print(d.data_dir('priors')); print(d.data_dir('prompts'))",
+        ],
+        cwd=cwd,
+        env=env,
+    )
     package, priors, prompts = (Path(line) for line in out.splitlines())
     for path in (package, priors, prompts):
         assert venv_dir in path.parents, f"{path} is not the venv's: the checkout or the editable install answered"
     assert priors == package.parent / "_data" / "priors" and (priors / "Hopper-v5" / "1" / "prior.py").is_file()
     assert sorted(p.name for p in prompts.glob("*.txt")) == sorted(p.name for p in (REPO / "prompts").glob("*.txt"))
-    shipped = sorted(str(p.relative_to(REPO / "priors")) for p in (REPO / "priors").rglob("*")
-                     if p.is_file() and "__pycache__" not in p.parts)
+    shipped = sorted(
+        str(p.relative_to(REPO / "priors"))
+        for p in (REPO / "priors").rglob("*")
+        if p.is_file() and "__pycache__" not in p.parts
+    )
     installed = [p for p in priors.rglob("*") if p.is_file() and "__pycache__" not in p.parts]  # pip compiles *.py
     assert sorted(str(p.relative_to(priors)) for p in installed) == shipped
 
@@ -125,14 +150,16 @@ def test_the_venv_borrows_the_running_environments_packages(venv):
 
 def test_load_prior_and_prompts_from_the_wheel(venv):
     python, _, cwd, env, venv_dir = venv
-    code = ("from sb3_prodvi import load_prior\n"
-            "from sb3_prodvi.prior.describe import describe\n"
-            "from sb3_prodvi.prior.prompts import analysis_prompt, code_prompt\n"
-            "p = load_prior('Hopper-v5')\n"
-            "print(p.path)\n"
-            "text = code_prompt(describe('Hopper-v5'), p.analysis)\n"
-            "assert 'def do_simulation' in text and '$class_source' not in text, text[:300]\n"
-            "print(len(analysis_prompt(describe('Hopper-v5'))))\n")
+    code = (
+        "from sb3_prodvi import load_prior\n"
+        "from sb3_prodvi.prior.describe import describe\n"
+        "from sb3_prodvi.prior.prompts import analysis_prompt, code_prompt\n"
+        "p = load_prior('Hopper-v5')\n"
+        "print(p.path)\n"
+        "text = code_prompt(describe('Hopper-v5'), p.analysis)\n"
+        "assert 'def do_simulation' in text and '$class_source' not in text, text[:300]\n"
+        "print(len(analysis_prompt(describe('Hopper-v5'))))\n"
+    )
     path, n_chars = _run([str(python), "-c", code], cwd=cwd, env=env).splitlines()
     assert venv_dir in Path(path).parents and Path(path).name == "1"
     assert int(n_chars) > 1000
@@ -153,12 +180,22 @@ def test_editable_install_reads_the_top_level_folders(tmp_path):
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME", "PYTHONSTARTUP")}
     env.update(PIP_DISABLE_PIP_VERSION_CHECK="1", PYTHONNOUSERSITE="1", PRODVI_PRIORS=str(tmp_path / "user"))
     python = _borrowing_venv(tmp_path / "venv", env)
-    _run([str(python), "-m", "pip", "install", "--no-deps", "--no-index", *_no_build_isolation(), "-e", str(src)],
-         cwd=tmp_path, env=env)
-    out = _run([str(python), "-c", "import sb3_prodvi; from sb3_prodvi import load_prior; "
-                "from sb3_prodvi.prior.prompts import prompts_dir; "
-                "print(sb3_prodvi.__file__); print(load_prior('Hopper-v5').path); print(prompts_dir())"],
-               cwd=tmp_path, env=env)
+    _run(
+        [str(python), "-m", "pip", "install", "--no-deps", "--no-index", *_no_build_isolation(), "-e", str(src)],
+        cwd=tmp_path,
+        env=env,
+    )
+    out = _run(
+        [
+            str(python),
+            "-c",
+            "import sb3_prodvi; from sb3_prodvi import load_prior; "
+            "from sb3_prodvi.prior.prompts import prompts_dir; "
+            "print(sb3_prodvi.__file__); print(load_prior('Hopper-v5').path); print(prompts_dir())",
+        ],
+        cwd=tmp_path,
+        env=env,
+    )
     package, prior, prompts = (Path(line) for line in out.splitlines())
     assert package == src / "sb3_prodvi" / "__init__.py"
     assert prior == src / "priors" / "Hopper-v5" / "1" and prompts == src / "prompts"
@@ -166,7 +203,28 @@ def test_editable_install_reads_the_top_level_folders(tmp_path):
 
 def test_prodvi_train_with_the_shipped_prior_from_the_wheel(venv):
     _, prodvi, cwd, env, _venv_dir = venv
-    out = _run([str(prodvi), "train", "Hopper-v5", "--prior", "1", "--synthetic", "2000", "--steps", "60",
-                "--learning-starts", "30", "--hidden-dim", "32", "--eval-episodes", "1", "--eval-freq", "60"],
-               cwd=cwd, env={**env, "OMP_NUM_THREADS": "1"}, timeout=600)
+    out = _run(
+        [
+            str(prodvi),
+            "train",
+            "Hopper-v5",
+            "--prior",
+            "1",
+            "--synthetic",
+            "2000",
+            "--steps",
+            "60",
+            "--learning-starts",
+            "30",
+            "--hidden-dim",
+            "32",
+            "--eval-episodes",
+            "1",
+            "--eval-freq",
+            "60",
+        ],
+        cwd=cwd,
+        env={**env, "OMP_NUM_THREADS": "1"},
+        timeout=600,
+    )
     assert "prior #1: 2000 synthetic transitions" in out and "final evaluation return" in out

@@ -33,8 +33,14 @@ def _manager(algo: str, env_id: str, tmp_path):
     import rl_zoo3.train
 
     zoo.register()
-    return rl_zoo3.train.ExperimentManager(argparse.Namespace(), algo, env_id, str(tmp_path / "logs"), verbose=0,
-                                           config=str(data_dir("zoo_configs") / f"{algo}.yml"))
+    return rl_zoo3.train.ExperimentManager(
+        argparse.Namespace(),
+        algo,
+        env_id,
+        str(tmp_path / "logs"),
+        verbose=0,
+        config=str(data_dir("zoo_configs") / f"{algo}.yml"),
+    )
 
 
 def test_every_config_has_every_registry_task_with_only_what_differs(tmp_path, capsys):
@@ -79,8 +85,11 @@ def test_every_config_entry_builds_the_papers_model():
             if key not in envs:
                 envs[key] = make_env(env_id, **env_spec)
             model = rl_zoo3.ALGOS[algo](env=envs[key], buffer_size=10, **entry)  # a small buffer: memory
-            assert (model.learning_starts, model.batch_size, model.gamma) == \
-                (OPTIM.learning_starts, OPTIM.batch_size, VALUE.gamma), (algo, env_id)
+            assert (model.learning_starts, model.batch_size, model.gamma) == (
+                OPTIM.learning_starts,
+                OPTIM.batch_size,
+                VALUE.gamma,
+            ), (algo, env_id)
             assert model.lr_schedule(1.0) == OPTIM.learning_rate
             if registry.algorithm(algo).is_prodvi:
                 domain = domain_defaults(env_id)
@@ -100,8 +109,26 @@ def _write_conf(tmp_path, **extra):
 
 
 def _train(tmp_path, conf, *flags):
-    zoo.main(["train", "--algo", "prodvi_td3", "--env", "Hopper-v5", "-f", str(tmp_path / "logs"), "--seed", "1",
-              "--eval-freq", "150", "--eval-episodes", "2", "--conf-file", str(conf), *flags])
+    zoo.main(
+        [
+            "train",
+            "--algo",
+            "prodvi_td3",
+            "--env",
+            "Hopper-v5",
+            "-f",
+            str(tmp_path / "logs"),
+            "--seed",
+            "1",
+            "--eval-freq",
+            "150",
+            "--eval-episodes",
+            "2",
+            "--conf-file",
+            str(conf),
+            *flags,
+        ]
+    )
     return tmp_path / "logs" / "prodvi_td3" / "Hopper-v5_1"
 
 
@@ -142,15 +169,33 @@ def test_train_then_enjoy_through_the_entry_point(tmp_path, recorded_evals, caps
 
     saved = ProDVITD3.load(run / "Hopper-v5.zip")
     capsys.readouterr()
-    zoo.main(["enjoy", "--algo", "prodvi_td3", "--env", "Hopper-v5", "-f", str(tmp_path / "logs"), "--exp-id", "1",
-              "-n", "60", "--no-render"])
+    zoo.main(
+        [
+            "enjoy",
+            "--algo",
+            "prodvi_td3",
+            "--env",
+            "Hopper-v5",
+            "-f",
+            str(tmp_path / "logs"),
+            "--exp-id",
+            "1",
+            "-n",
+            "60",
+            "--no-render",
+        ]
+    )
     out = capsys.readouterr().out
     assert "Episode Reward" in out or "Mean reward" in out
     # enjoy's env got the saved statistics (from the model zip), frozen
     import rl_zoo3.utils
 
-    env = rl_zoo3.utils.create_test_env("Hopper-v5", stats_path=str(run / "Hopper-v5"), should_render=False,
-                                        hyperparams=yaml.unsafe_load((run / "Hopper-v5" / "config.yml").read_text()))
+    env = rl_zoo3.utils.create_test_env(
+        "Hopper-v5",
+        stats_path=str(run / "Hopper-v5"),
+        should_render=False,
+        hyperparams=yaml.unsafe_load((run / "Hopper-v5" / "config.yml").read_text()),
+    )
     norm = find_normmethod(env)
     assert norm.training is False
     np.testing.assert_array_equal(norm.stats.first_moment, saved.normalizer_statistics["first_moment"])
@@ -170,9 +215,37 @@ def test_make_env_next_to_normalize_is_refused(tmp_path):
 
 
 def test_optimize_two_trials_reports_a_best_trial(tmp_path, capsys):
-    zoo.main(["train", "--algo", "prodvi_td3", "--env", "Hopper-v5", "-n", "200", "-optimize", "--n-trials", "2",
-              "--n-jobs", "1", "--sampler", "random", "--pruner", "none", "--n-evaluations", "1", "--eval-episodes", "1",
-              "-f", str(tmp_path / "opt"), "--seed", "1", "--no-optim-plots", "--conf-file", str(_write_conf(tmp_path))])
+    zoo.main(
+        [
+            "train",
+            "--algo",
+            "prodvi_td3",
+            "--env",
+            "Hopper-v5",
+            "-n",
+            "200",
+            "-optimize",
+            "--n-trials",
+            "2",
+            "--n-jobs",
+            "1",
+            "--sampler",
+            "random",
+            "--pruner",
+            "none",
+            "--n-evaluations",
+            "1",
+            "--eval-episodes",
+            "1",
+            "-f",
+            str(tmp_path / "opt"),
+            "--seed",
+            "1",
+            "--no-optim-plots",
+            "--conf-file",
+            str(_write_conf(tmp_path)),
+        ]
+    )
     out = capsys.readouterr().out
     assert "Number of finished trials:  2" in out and "Best trial:" in out
     assert "tau" not in out.split("Best trial:")[1]
@@ -188,10 +261,24 @@ def test_the_sampler_proposes_only_arguments_the_algorithms_take():
 
     for algo, cls in (("prodvi_td3", ProDVITD3), ("prodvi_sac", ProDVISAC)):
         with zoo.trial_context(algo, prior=object(), prior_kwargs={"n_synthetic": 10}) as state:
-            params = zoo.sample_prodvi_params(optuna.trial.FixedTrial({
-                "learning_rate": 3e-4, "batch_size": 256, "aux_coef": 10.0, "target_update_interval": 250,
-                "policy_delay": 2, "target_policy_noise": 0.2, "exploration_noise": 0.1, "shrink_alpha": 0.5,
-                "queue_size": 200}), 3, 1, {})
+            params = zoo.sample_prodvi_params(
+                optuna.trial.FixedTrial(
+                    {
+                        "learning_rate": 3e-4,
+                        "batch_size": 256,
+                        "aux_coef": 10.0,
+                        "target_update_interval": 250,
+                        "policy_delay": 2,
+                        "target_policy_noise": 0.2,
+                        "exploration_noise": 0.1,
+                        "shrink_alpha": 0.5,
+                        "queue_size": 200,
+                    }
+                ),
+                3,
+                1,
+                {},
+            )
             assert state.env_overrides == {"queue_size": 200}
         assert set(params) <= set(inspect.signature(cls.__init__).parameters), algo
         assert params["prior_kwargs"] == {"n_synthetic": 10, "shrink_alpha": 0.5}
@@ -200,21 +287,29 @@ def test_the_sampler_proposes_only_arguments_the_algorithms_take():
 
 def test_record_video(tmp_path):
     """In a subprocess: rendering needs MUJOCO_GL=egl, which the rest of the suite leaves disabled."""
-    probe = subprocess.run([sys.executable, "-c", "import gymnasium as gym; "
-                            "e = gym.make('Hopper-v5', render_mode='rgb_array'); e.reset(); assert e.render().shape[-1] == 3"],
-                           env={**os.environ, "MUJOCO_GL": "egl"},
-                           capture_output=True, timeout=120)
+    probe = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "import gymnasium as gym; "
+            "e = gym.make('Hopper-v5', render_mode='rgb_array'); e.reset(); assert e.render().shape[-1] == 3",
+        ],
+        env={**os.environ, "MUJOCO_GL": "egl"},
+        capture_output=True,
+        timeout=120,
+    )
     if probe.returncode != 0:
         pytest.skip("no offscreen OpenGL (EGL) on this machine")
     run = _train(tmp_path, _write_conf(tmp_path))
     assert run.is_dir()
     script = textwrap.dedent(f"""
         from sb3_prodvi import zoo
-        zoo.main(["record-video", "--algo", "prodvi_td3", "--env", "Hopper-v5", "-f", {str(tmp_path / 'logs')!r},
-                  "--exp-id", "1", "-n", "40", "-o", {str(tmp_path / 'video')!r}])
+        zoo.main(["record-video", "--algo", "prodvi_td3", "--env", "Hopper-v5", "-f", {str(tmp_path / "logs")!r},
+                  "--exp-id", "1", "-n", "40", "-o", {str(tmp_path / "video")!r}])
     """)
-    subprocess.run([sys.executable, "-c", script], env={**os.environ, "MUJOCO_GL": "egl"}, check=True,
-                   capture_output=True, timeout=600)
+    subprocess.run(
+        [sys.executable, "-c", script], env={**os.environ, "MUJOCO_GL": "egl"}, check=True, capture_output=True, timeout=600
+    )
     assert list((tmp_path / "video").glob("*.mp4"))
 
 
@@ -222,8 +317,29 @@ def test_prodvi_zoo_subcommand_passes_flags_through(tmp_path):
     from sb3_prodvi.cli import main
 
     conf = _write_conf(tmp_path)
-    assert main(["zoo", "train", "--algo", "prodvi_td3", "--env", "Hopper-v5", "-n", "150", "-f", str(tmp_path / "logs"),
-                 "--eval-freq", "-1", "--seed", "2", "--conf-file", str(conf)]) == 0
+    assert (
+        main(
+            [
+                "zoo",
+                "train",
+                "--algo",
+                "prodvi_td3",
+                "--env",
+                "Hopper-v5",
+                "-n",
+                "150",
+                "-f",
+                str(tmp_path / "logs"),
+                "--eval-freq",
+                "-1",
+                "--seed",
+                "2",
+                "--conf-file",
+                str(conf),
+            ]
+        )
+        == 0
+    )
     assert (tmp_path / "logs" / "prodvi_td3" / "Hopper-v5_1" / "Hopper-v5.zip").is_file()
     assert main(["zoo", "fly"]) == 2
 
@@ -248,19 +364,26 @@ def test_a_tuned_trial_merges_into_the_yaml_prior_kwargs_and_make_env(tmp_path, 
     monkeypatch.setattr(rl_zoo3.exp_manager, "EvalCallback", Recording)
     storage = f"sqlite:///{tmp_path / 'study.db'}"
     study = optuna.create_study(storage=storage, study_name="tuned", direction="maximize")
-    space = {"learning_rate": optuna.distributions.FloatDistribution(1e-4, 1e-3, log=True),
-             "shrink_alpha": optuna.distributions.CategoricalDistribution([0.2, 0.5, 0.8, 1.0]),
-             "queue_size": optuna.distributions.CategoricalDistribution([50, 200, 400])}
+    space = {
+        "learning_rate": optuna.distributions.FloatDistribution(1e-4, 1e-3, log=True),
+        "shrink_alpha": optuna.distributions.CategoricalDistribution([0.2, 0.5, 0.8, 1.0]),
+        "queue_size": optuna.distributions.CategoricalDistribution([50, 200, 400]),
+    }
     for lr in (3e-4, 1e-3):  # trials 0 and 1: rl-zoo3 loads a stored trial only for a non-zero id
-        study.add_trial(optuna.trial.create_trial(params={"learning_rate": lr, "shrink_alpha": 0.8, "queue_size": 50},
-                                                  distributions=space, value=0.0))
-    conf = _write_conf(tmp_path, prior=1, prior_kwargs={"n_synthetic": 1000, "epochs": 1, "use_cache": False},
-                       make_env={"normalize": True, "queue_size": 200})
+        study.add_trial(
+            optuna.trial.create_trial(
+                params={"learning_rate": lr, "shrink_alpha": 0.8, "queue_size": 50}, distributions=space, value=0.0
+            )
+        )
+    conf = _write_conf(
+        tmp_path,
+        prior=1,
+        prior_kwargs={"n_synthetic": 1000, "epochs": 1, "use_cache": False},
+        make_env={"normalize": True, "queue_size": 200},
+    )
     run = _train(tmp_path, conf, "--storage", storage, "--study-name", "tuned", "--trial-id", "1")
     model = ProDVITD3.load(run / "Hopper-v5.zip")
     assert model.lr_schedule(1.0) == pytest.approx(1e-3)  # trial 1, not trial 0 nor the YAML
     settings = model.prior_info["kwargs"]
     assert (settings["shrink_alpha"], settings["n_synthetic"], settings["epochs"]) == (0.8, 1000, 1)
     assert queues and set(queues) == {(50, 50)}  # the trial's queue size, in both envs, over the YAML's 200
-
-

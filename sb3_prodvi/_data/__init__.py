@@ -30,5 +30,7 @@ def data_dir(name: str) -> Path:
     checkout = Path(__file__).resolve().parents[2] / name
     if checkout.is_dir():
         return checkout
-    raise FileNotFoundError(f"shipped {name} not found in {installed} (installed package) "
-                            f"nor in {checkout} (source checkout); reinstall sb3-prodvi")
+    raise FileNotFoundError(
+        f"shipped {name} not found in {installed} (installed package) "
+        f"nor in {checkout} (source checkout); reinstall sb3-prodvi"
+    )

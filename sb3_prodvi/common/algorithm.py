@@ -111,10 +111,14 @@ class EncoderCriticAlgorithm(FlexibleLoadMixin, UniformWarmupMixin):
     quiet_load_warnings: ClassVar[tuple[str, ...]] = ("(activation_fn|net_arch)=.* the actor only",)
     recorded_attributes: ClassVar[dict[str, str]] = {
         **FlexibleLoadMixin.recorded_attributes,
-        "VALUE.huber_delta": "huber_delta", "VALUE.grad_clip_norm": "grad_clip_norm",
-        "VALUE.target_update_interval": "target_update_interval", "OPTIM.exploration_noise": "exploration_noise",
-        "LAP.priority_exponent": "replay_buffer.priority_exponent", "LAP.min_priority": "replay_buffer.min_priority",
-        "NETWORK.hidden_dim": "policy.hidden_dim", "NETWORK.z_dim": "policy.z_dim",
+        "VALUE.huber_delta": "huber_delta",
+        "VALUE.grad_clip_norm": "grad_clip_norm",
+        "VALUE.target_update_interval": "target_update_interval",
+        "OPTIM.exploration_noise": "exploration_noise",
+        "LAP.priority_exponent": "replay_buffer.priority_exponent",
+        "LAP.min_priority": "replay_buffer.min_priority",
+        "NETWORK.hidden_dim": "policy.hidden_dim",
+        "NETWORK.z_dim": "policy.z_dim",
     }  # and NORM.*, from the normaliser (_settings_record)
 
     def _init_encoder_critic(
@@ -171,10 +175,12 @@ class EncoderCriticAlgorithm(FlexibleLoadMixin, UniformWarmupMixin):
         # the zip holds the numbers its buffer and networks run with, not today's defaults of hyperparams.py
         buffer_class = self.replay_buffer_class
         if isinstance(buffer_class, type) and issubclass(buffer_class, LAPReplayBuffer):
-            self.replay_buffer_kwargs = {"priority_exponent": LAP.priority_exponent, "min_priority": LAP.min_priority,
-                                         **(self.replay_buffer_kwargs or {})}  # type: ignore[has-type]
-        self.policy_kwargs = {"hidden_dim": NETWORK.hidden_dim, "z_dim": NETWORK.z_dim,
-                              **(self.policy_kwargs or {})}  # type: ignore[has-type]
+            self.replay_buffer_kwargs = {
+                "priority_exponent": LAP.priority_exponent,
+                "min_priority": LAP.min_priority,
+                **(self.replay_buffer_kwargs or {}),  # type: ignore[has-type]
+            }
+        self.policy_kwargs = {"hidden_dim": NETWORK.hidden_dim, "z_dim": NETWORK.z_dim, **(self.policy_kwargs or {})}  # type: ignore[has-type]
         if self.action_noise is None:
             # no action space yet when load() builds the model without an env; the saved noise follows
             self.action_noise = gaussian_exploration_noise(getattr(self, "action_space", None), exploration_noise)
@@ -270,8 +276,12 @@ class EncoderCriticAlgorithm(FlexibleLoadMixin, UniformWarmupMixin):
         # the Prior object (its program text) stays out of the zip; the small prior_info dict is saved
         return [*super()._excluded_save_params(), "prior", "_warned_predict_without_env", "_compiled_steps"]  # type: ignore[misc]
 
-    def save(self, path: str | pathlib.Path | io.BufferedIOBase, exclude: Iterable[str] | None = None,
-             include: Iterable[str] | None = None) -> None:
+    def save(
+        self,
+        path: str | pathlib.Path | io.BufferedIOBase,
+        exclude: Iterable[str] | None = None,
+        include: Iterable[str] | None = None,
+    ) -> None:
         """SB3 ``save`` plus the NormMethod statistics of the training env."""
         norm = find_normmethod(self.env)
         pending = self.normalizer_statistics  # statistics loaded without an env, not yet applied
@@ -315,14 +325,21 @@ class EncoderCriticAlgorithm(FlexibleLoadMixin, UniformWarmupMixin):
     def _check_loaded_settings(self, overrides: dict[str, Any]) -> None:
         """SB3's ``load`` writes keyword arguments straight into the model: apply the constructor's rules."""
         if not self.aux and self.aux_coef:
-            warnings.warn(f"aux=False turns the auxiliary loss off ('w/o Aux'): aux_coef={self.aux_coef} is not used.",
-                          UserWarning, stacklevel=4)
+            warnings.warn(
+                f"aux=False turns the auxiliary loss off ('w/o Aux'): aux_coef={self.aux_coef} is not used.",
+                UserWarning,
+                stacklevel=4,
+            )
             self.aux_coef = 0.0
         elif self.aux and not self.aux_coef:  # aux=True given to the load of a 'w/o Aux' model
             self.aux_coef = domain_defaults(env_id_of(self.env)).aux_coef
         if overrides.get("tau") is not None:
-            warnings.warn(f"tau={overrides['tau']} is ignored: the targets are hard-copied every "
-                          f"target_update_interval={self.target_update_interval} value updates.", UserWarning, stacklevel=4)
+            warnings.warn(
+                f"tau={overrides['tau']} is ignored: the targets are hard-copied every "
+                f"target_update_interval={self.target_update_interval} value updates.",
+                UserWarning,
+                stacklevel=4,
+            )
         self._refuse_n_step_returns(int(overrides.get("n_steps", 1)))
         if "exploration_noise" in overrides and "action_noise" not in overrides:
             self.action_noise = gaussian_exploration_noise(self.action_space, overrides["exploration_noise"])
@@ -334,12 +351,18 @@ class EncoderCriticAlgorithm(FlexibleLoadMixin, UniformWarmupMixin):
     warn_predict_without_env: ClassVar[bool] = True  # the rl-zoo3 entry point feeds normalised obs
 
     def predict(self, observation: Any, *args: Any, **kwargs: Any) -> Any:
-        if (self.env is None and self.normalizer_statistics is not None and self.warn_predict_without_env
-                and not getattr(self, "_warned_predict_without_env", False)):
+        if (
+            self.env is None
+            and self.normalizer_statistics is not None
+            and self.warn_predict_without_env
+            and not getattr(self, "_warned_predict_without_env", False)
+        ):
             warnings.warn(
                 "this model was loaded without an env: predict() expects observations normalised with its saved "
                 "NormMethod statistics. Pass env=make_env(env_id) to load(), or call set_env(...) first.",
-                UserWarning, stacklevel=2)
+                UserWarning,
+                stacklevel=2,
+            )
             self._warned_predict_without_env = True  # once per model
         return super().predict(observation, *args, **kwargs)  # type: ignore[misc]
 

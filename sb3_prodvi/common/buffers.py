@@ -91,8 +91,11 @@ class UniformReplayBuffer(ReplayBuffer):
         return np.random.randint(low, high, size=size) if self.rng is None else self.rng.integers(low, high, size=size)
 
     def _get_samples_at(self, batch_inds: np.ndarray, env_inds: np.ndarray, env: VecNormalize | None) -> ReplayBufferSamples:
-        next_obs = (self.observations[(batch_inds + 1) % self.buffer_size, env_inds, :] if self.optimize_memory_usage
-                    else self.next_observations[batch_inds, env_inds, :])
+        next_obs = (
+            self.observations[(batch_inds + 1) % self.buffer_size, env_inds, :]
+            if self.optimize_memory_usage
+            else self.next_observations[batch_inds, env_inds, :]
+        )
         data = (  # Box observations only (validate_env_spaces): _normalize_obs returns arrays
             cast(np.ndarray, self._normalize_obs(self.observations[batch_inds, env_inds, :], env)),
             self.actions[batch_inds, env_inds, :],

@@ -43,8 +43,9 @@ class EncoderCritic(BaseModel):
         z_dim: int = NETWORK.z_dim,
         normalize_images: bool = True,
     ):
-        super().__init__(observation_space, action_space, features_extractor=features_extractor,
-                         normalize_images=normalize_images)
+        super().__init__(
+            observation_space, action_space, features_extractor=features_extractor, normalize_images=normalize_images
+        )
         obs_dim = features_dim
         self.encoder = StateActionEncoder(obs_dim, get_action_dim(action_space), hidden_dim, z_dim)
         self.value_heads = nn.ModuleList([ValueHead(z_dim, hidden_dim) for _ in range(2)])
@@ -81,8 +82,13 @@ class CriticLoss(NamedTuple):
     td_abs: th.Tensor  # (batch,) max over the two heads, for LAP
 
 
-def encoder_critic_loss(critic: EncoderCritic, data: ReplayBufferSamples, target_q: th.Tensor, aux_coef: float,
-                        huber_delta: float = VALUE.huber_delta) -> CriticLoss:
+def encoder_critic_loss(
+    critic: EncoderCritic,
+    data: ReplayBufferSamples,
+    target_q: th.Tensor,
+    aux_coef: float,
+    huber_delta: float = VALUE.huber_delta,
+) -> CriticLoss:
     """Huber (``huber_delta``) value loss on both heads + ``aux_coef`` * MSE of the decoded next normalised obs.
 
     The algorithms pass their own ``huber_delta`` (saved with the model); the default is the paper's."""

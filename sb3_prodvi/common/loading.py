@@ -45,8 +45,15 @@ from sb3_prodvi.common.buffers import LAPReplayBuffer
 from sb3_prodvi.common.spaces import float32_space
 from sb3_prodvi.hyperparams import settings_changes
 
-__all__ = ["EnvFactory", "FlexibleLoadMixin", "LoadHooks", "check_saved_policy", "make_env_for", "model_file",
-           "same_but_float_dtype"]
+__all__ = [
+    "EnvFactory",
+    "FlexibleLoadMixin",
+    "LoadHooks",
+    "check_saved_policy",
+    "make_env_for",
+    "model_file",
+    "same_but_float_dtype",
+]
 
 #: ``factory(env_id, normalize=...)`` -> VecEnv: how an algorithm builds an env given by id.
 EnvFactory = Callable[..., Any]
@@ -119,8 +126,7 @@ def _algorithm_of_policy(policy_class: type) -> tuple[str, str] | None:
     return None
 
 
-def check_saved_policy(cls: type, path: Any, data: dict[str, Any] | None,
-                       custom_objects: dict[str, Any] | None) -> None:
+def check_saved_policy(cls: type, path: Any, data: dict[str, Any] | None, custom_objects: dict[str, Any] | None) -> None:
     """Refuse a file whose saved policy class is not ``cls``'s (``cls.policy_aliases["MlpPolicy"]``
     or a subclass of it), saying what the file holds and how to load it.
 
@@ -132,11 +138,15 @@ def check_saved_policy(cls: type, path: Any, data: dict[str, Any] | None,
         return  # nothing to compare (SB3 reports an unreadable file itself)
     owner = _algorithm_of_policy(saved)
     if owner is None:
-        raise ValueError(f"{path} holds a model with policy {saved.__module__}.{saved.__qualname__}, not a "
-                         f"{cls.__name__} one (policy {expected.__name__})")
+        raise ValueError(
+            f"{path} holds a model with policy {saved.__module__}.{saved.__qualname__}, not a "
+            f"{cls.__name__} one (policy {expected.__name__})"
+        )
     package, algo = owner
-    raise ValueError(f"{path} holds a {package} {algo} model (policy {saved.__name__}), not a {cls.__name__} one: "
-                     f"load it with {package}.{algo}.load")
+    raise ValueError(
+        f"{path} holds a {package} {algo} model (policy {saved.__name__}), not a {cls.__name__} one: "
+        f"load it with {package}.{algo}.load"
+    )
 
 
 def make_env_for(env: Any, normalize: bool, env_factory: EnvFactory | None) -> Any:
@@ -171,9 +181,13 @@ class FlexibleLoadMixin(LoadHooks):
     #: the settings that change the numbers -> where the model holds the value it runs with
     #: (an attribute path; a path the model lacks is not recorded)
     recorded_attributes: ClassVar[dict[str, str]] = {
-        "VALUE.gamma": "gamma", "OPTIM.batch_size": "batch_size", "OPTIM.buffer_size": "buffer_size",
-        "OPTIM.learning_starts": "learning_starts", "TD3.policy_delay": "policy_delay",
-        "TD3.target_policy_noise": "target_policy_noise", "TD3.target_noise_clip": "target_noise_clip",
+        "VALUE.gamma": "gamma",
+        "OPTIM.batch_size": "batch_size",
+        "OPTIM.buffer_size": "buffer_size",
+        "OPTIM.learning_starts": "learning_starts",
+        "TD3.policy_delay": "policy_delay",
+        "TD3.target_policy_noise": "target_policy_noise",
+        "TD3.target_noise_clip": "target_noise_clip",
     }
     observation_space: spaces.Space
 
@@ -198,9 +212,17 @@ class FlexibleLoadMixin(LoadHooks):
         return make_env_for(env, cls.normalizes_observations, cls.env_factory)
 
     @classmethod
-    def load(cls, path: Any, env: Any = None, device: Any = "auto", custom_objects: dict[str, Any] | None = None,
-             print_system_info: bool = False, force_reset: bool = True, accept_changed_settings: bool = False,
-             **kwargs: Any) -> Any:
+    def load(
+        cls,
+        path: Any,
+        env: Any = None,
+        device: Any = "auto",
+        custom_objects: dict[str, Any] | None = None,
+        print_system_info: bool = False,
+        force_reset: bool = True,
+        accept_changed_settings: bool = False,
+        **kwargs: Any,
+    ) -> Any:
         """SB3 ``load`` (same parameters, in SB3's order) after checking the file holds this class's
         model (see the module docstring); ``env`` may be an id (built with ``make_env``).
 
@@ -221,16 +243,27 @@ class FlexibleLoadMixin(LoadHooks):
             buffer_kwargs = {("priority_exponent" if k == "alpha" else k): v for k, v in buffer_kwargs.items()}
             custom_objects = {**(custom_objects or {}), "replay_buffer_kwargs": buffer_kwargs}
         other_buffer = kwargs.get("replay_buffer_class")
-        if isinstance(buffer_kwargs, dict) and other_buffer is not None and "replay_buffer_kwargs" not in kwargs \
-                and not (isinstance(other_buffer, type) and issubclass(other_buffer, LAPReplayBuffer)):
+        if (
+            isinstance(buffer_kwargs, dict)
+            and other_buffer is not None
+            and "replay_buffer_kwargs" not in kwargs
+            and not (isinstance(other_buffer, type) and issubclass(other_buffer, LAPReplayBuffer))
+        ):
             # another buffer class given to load: LAP's own settings, saved with the model, are not its keywords
             buffer_kwargs = {k: v for k, v in buffer_kwargs.items() if k not in ("priority_exponent", "min_priority")}
             custom_objects = {**(custom_objects or {}), "replay_buffer_kwargs": buffer_kwargs}
         with warnings.catch_warnings():
             for message in cls.quiet_load_warnings:
                 warnings.filterwarnings("ignore", message=message)
-            model = super().load(path, env=env, device=device, custom_objects=custom_objects,  # type: ignore[misc]
-                                 print_system_info=print_system_info, force_reset=force_reset, **kwargs)
+            model = super().load(  # type: ignore[misc]
+                path,
+                env=env,
+                device=device,
+                custom_objects=custom_objects,
+                print_system_info=print_system_info,
+                force_reset=force_reset,
+                **kwargs,
+            )
         for name, value in cls.settings_of_older_zips.items():
             if data is not None and name not in data and name not in kwargs:
                 setattr(model, name, value)
@@ -242,22 +275,34 @@ class FlexibleLoadMixin(LoadHooks):
     def _check_recorded_settings(self, path: Any, saved: Any, overrides: dict[str, Any], accept: bool) -> None:
         """Refuse (or, with ``accept``, name) a setting the loaded model runs with but was not saved with."""
         if not isinstance(saved, dict):
-            warnings.warn(f"{path} was saved before models recorded their settings: it loads with today's "
-                          "hyperparams.py wherever the file holds no value of its own", UserWarning, stacklevel=3)
+            warnings.warn(
+                f"{path} was saved before models recorded their settings: it loads with today's "
+                "hyperparams.py wherever the file holds no value of its own",
+                UserWarning,
+                stacklevel=3,
+            )
             return
         given = {name.removesuffix("_kwargs") for name in overrides} | set(overrides)
-        now = {key: value for key, value in self._settings_record().items()
-               if self.recorded_attributes.get(key, key).split(".")[0] not in given}
+        now = {
+            key: value
+            for key, value in self._settings_record().items()
+            if self.recorded_attributes.get(key, key).split(".")[0] not in given
+        }
         changed = settings_changes(saved, now)
         if not changed:
             return
         listed = "; ".join(changed)
         if not accept:
-            raise ValueError(f"{path} was saved with settings this code would change (saved -> now): {listed}. "
-                             "Pass them to load (e.g. replay_buffer_kwargs=...) or accept_changed_settings=True "
-                             "to load it with today's values")
-        warnings.warn(f"{path}: loaded with today's settings, not those it was saved with (saved -> now): {listed}",
-                      UserWarning, stacklevel=3)
+            raise ValueError(
+                f"{path} was saved with settings this code would change (saved -> now): {listed}. "
+                "Pass them to load (e.g. replay_buffer_kwargs=...) or accept_changed_settings=True "
+                "to load it with today's values"
+            )
+        warnings.warn(
+            f"{path}: loaded with today's settings, not those it was saved with (saved -> now): {listed}",
+            UserWarning,
+            stacklevel=3,
+        )
 
     def set_env(self, env: Any, force_reset: bool = True) -> None:
         env = make_env_for(env, self.normalizes_observations, self.env_factory)

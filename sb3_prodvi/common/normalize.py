@@ -43,8 +43,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 from sb3_prodvi.hyperparams import GYM, NORM, NormMethodSettings, refuse_renamed_keywords
 
 # what statistics saved before they recorded their settings (issue 16) were produced with
-SETTINGS_OF_OLDER_STATISTICS = NormMethodSettings(clip_obs=10.0, min_episodes_for_exclusion=10, iqr_factor=1.5,
-                                                  epsilon=1e-8)
+SETTINGS_OF_OLDER_STATISTICS = NormMethodSettings(clip_obs=10.0, min_episodes_for_exclusion=10, iqr_factor=1.5, epsilon=1e-8)
 
 
 def is_abnormally_low(episode_return: float, queued_returns: np.ndarray, settings: NormMethodSettings) -> bool:
@@ -123,9 +122,14 @@ class NormMethodVecEnv(VecNormalize):
         **renamed: Any,
     ):
         # the settings object replaced these keywords
-        refuse_renamed_keywords("NormMethodVecEnv", renamed, {
-            name: f"is now a field of settings: settings=dataclasses.replace(NORM, {name}=...)"
-            for name in NormMethodSettings.__dataclass_fields__})
+        refuse_renamed_keywords(
+            "NormMethodVecEnv",
+            renamed,
+            {
+                name: f"is now a field of settings: settings=dataclasses.replace(NORM, {name}=...)"
+                for name in NormMethodSettings.__dataclass_fields__
+            },
+        )
         if not isinstance(settings, NormMethodSettings):
             raise TypeError(f"settings must be a NormMethodSettings (hyperparams.NORM), got {type(settings).__name__}")
         space = venv.observation_space
@@ -134,8 +138,9 @@ class NormMethodVecEnv(VecNormalize):
                 f"NormMethodVecEnv supports flat Box observation spaces, got {space}. "
                 "Flatten dict observations first (make_env does this for DMControl)."
             )
-        super().__init__(venv, training=training, norm_obs=True, norm_reward=False, clip_obs=settings.clip_obs,
-                         epsilon=settings.epsilon)
+        super().__init__(
+            venv, training=training, norm_obs=True, norm_reward=False, clip_obs=settings.clip_obs, epsilon=settings.epsilon
+        )
         self.stats = EpisodeEMAStatistics(space.shape, queue_size, settings)
         self._reset_episode_accumulators()
         self._raw_terminal: list[tuple[np.ndarray, np.ndarray]] = []  # (normalised, raw) of this step
@@ -255,8 +260,11 @@ class NormMethodVecEnv(VecNormalize):
                 f"normaliser statistics are for observations of shape {np.shape(state['first_moment'])}, "
                 f"this env has {self.observation_space.shape}"
             )
-        saved = state.get("settings") or {**dataclasses.asdict(SETTINGS_OF_OLDER_STATISTICS),
-                                          "clip_obs": state["clip_obs"], "epsilon": state["epsilon"]}
+        saved = state.get("settings") or {
+            **dataclasses.asdict(SETTINGS_OF_OLDER_STATISTICS),
+            "clip_obs": state["clip_obs"],
+            "epsilon": state["epsilon"],
+        }
         s = EpisodeEMAStatistics(self.observation_space.shape, int(state["queue_size"]), NormMethodSettings(**saved))
         s.first_moment = np.array(state["first_moment"], dtype=np.float64)
         s.second_moment = np.array(state["second_moment"], dtype=np.float64)
@@ -275,8 +283,9 @@ class NormMethodVecEnv(VecNormalize):
     def __setstate__(self, state: dict[str, Any]) -> None:
         super().__setstate__(state)
         if not hasattr(self.stats, "settings"):  # pickled before the statistics recorded their settings
-            self.stats.settings = dataclasses.replace(SETTINGS_OF_OLDER_STATISTICS, clip_obs=float(self.clip_obs),
-                                                      epsilon=float(self.epsilon))
+            self.stats.settings = dataclasses.replace(
+                SETTINGS_OF_OLDER_STATISTICS, clip_obs=float(self.clip_obs), epsilon=float(self.epsilon)
+            )
 
     def set_venv(self, venv: VecEnv) -> None:
         super().set_venv(venv)

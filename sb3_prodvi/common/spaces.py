@@ -55,9 +55,7 @@ def check_supported_spaces(observation_space: spaces.Space, action_space: spaces
         )
     bounded = np.all(np.isfinite(action_space.low)) and np.all(np.isfinite(action_space.high))
     if len(action_space.shape) != 1 or not bounded:
-        raise ValueError(
-            f"{SUPPORTED}; the action Box must be one-dimensional with finite bounds, got {action_space}."
-        )
+        raise ValueError(f"{SUPPORTED}; the action Box must be one-dimensional with finite bounds, got {action_space}.")
 
 
 def validate_env_spaces(env: Any) -> Any:

@@ -81,8 +81,11 @@ class RandomStreams:
 
     def state(self) -> dict[str, Any]:
         """The generators' states (plain data: numpy bit-generator dicts, torch's state tensor)."""
-        return {"replay": self.replay.bit_generator.state, "exploration": self.exploration.bit_generator.state,
-                "target_noise": (str(self.target_noise.device), self.target_noise.get_state())}
+        return {
+            "replay": self.replay.bit_generator.state,
+            "exploration": self.exploration.bit_generator.state,
+            "target_noise": (str(self.target_noise.device), self.target_noise.get_state()),
+        }
 
     def set_state(self, state: dict[str, Any]) -> None:
         """Put :meth:`state` back, into the same generator objects (the buffer and noise hold them)."""
@@ -117,8 +120,11 @@ def torch_generator_as_global(generator: th.Generator) -> Iterator[None]:
     one is as it was. Not thread-safe: other threads' draws inside would take from the stream.
     """
     device = generator.device
-    default = th.default_generator if device.type == "cpu" else th.cuda.default_generators[
-        device.index if device.index is not None else th.cuda.current_device()]
+    default = (
+        th.default_generator
+        if device.type == "cpu"
+        else th.cuda.default_generators[device.index if device.index is not None else th.cuda.current_device()]
+    )
     outside = default.get_state()
     default.set_state(generator.get_state())
     try:

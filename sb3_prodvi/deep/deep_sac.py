@@ -67,8 +67,21 @@ class DeepSAC(FlexibleLoadMixin, UniformWarmupMixin, SAC):
         self.batch_norm_stats = running_stats_and_sn_vectors(self.critic)
         self.batch_norm_stats_target = running_stats_and_sn_vectors(self.critic_target)
 
-    def learn(self: SelfDeepSAC, total_timesteps: int, callback: Any = None, log_interval: int = 4,
-              tb_log_name: str = "DeepSAC", reset_num_timesteps: bool = True, progress_bar: bool = False) -> SelfDeepSAC:
+    def learn(
+        self: SelfDeepSAC,
+        total_timesteps: int,
+        callback: Any = None,
+        log_interval: int = 4,
+        tb_log_name: str = "DeepSAC",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> SelfDeepSAC:
         """SB3's ``learn``; tensorboard runs are named ``DeepSAC_<n>`` (SB3's ``SAC`` would write ``SAC_<n>``)."""
-        return super().learn(total_timesteps=total_timesteps, callback=callback, log_interval=log_interval,
-                             tb_log_name=tb_log_name, reset_num_timesteps=reset_num_timesteps, progress_bar=progress_bar)
+        return super().learn(
+            total_timesteps=total_timesteps,
+            callback=callback,
+            log_interval=log_interval,
+            tb_log_name=tb_log_name,
+            reset_num_timesteps=reset_num_timesteps,
+            progress_bar=progress_bar,
+        )

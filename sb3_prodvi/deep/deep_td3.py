@@ -92,8 +92,21 @@ class DeepTD3(FlexibleLoadMixin, UniformWarmupMixin, TD3):
         with torch_generator_as_global(self.random_streams.target_noise):
             super().train(gradient_steps, batch_size)
 
-    def learn(self: SelfDeepTD3, total_timesteps: int, callback: Any = None, log_interval: int = 4,
-              tb_log_name: str = "DeepTD3", reset_num_timesteps: bool = True, progress_bar: bool = False) -> SelfDeepTD3:
+    def learn(
+        self: SelfDeepTD3,
+        total_timesteps: int,
+        callback: Any = None,
+        log_interval: int = 4,
+        tb_log_name: str = "DeepTD3",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> SelfDeepTD3:
         """SB3's ``learn``; tensorboard runs are named ``DeepTD3_<n>`` (SB3's ``TD3`` would write ``TD3_<n>``)."""
-        return super().learn(total_timesteps=total_timesteps, callback=callback, log_interval=log_interval,
-                             tb_log_name=tb_log_name, reset_num_timesteps=reset_num_timesteps, progress_bar=progress_bar)
+        return super().learn(
+            total_timesteps=total_timesteps,
+            callback=callback,
+            log_interval=log_interval,
+            tb_log_name=tb_log_name,
+            reset_num_timesteps=reset_num_timesteps,
+            progress_bar=progress_bar,
+        )

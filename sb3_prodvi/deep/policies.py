@@ -81,11 +81,7 @@ def running_stats_and_sn_vectors(module: nn.Module) -> list[th.Tensor]:
     mode, where spectral norm does no power iteration: without the copy the target would
     normalise by a stale estimate of the largest singular value.
     """
-    return [
-        tensor
-        for name, tensor in module.state_dict().items()
-        if "running_" in name or name.endswith(("._u", "._v"))
-    ]
+    return [tensor for name, tensor in module.state_dict().items() if "running_" in name or name.endswith(("._u", "._v"))]
 
 
 class SpectralNormContinuousCritic(ContinuousCritic):

@@ -20,12 +20,22 @@ _NAMES = {
     **dict.fromkeys(("cache_key", "default_cache_dir", "pretraining_fields"), "cache"),
     "DistillConfig": "config",
     "PretrainReport": "report",
-    **dict.fromkeys(("apply_prior", "distil_prior", "fresh_modules", "pretrain_from_prior",
-                     "pretrain_state_action_modules", "pretrained_modules", "shrink_and_perturb", "synthetic_loss"),
-                    "pretrain"),
-    **dict.fromkeys(("SyntheticTransitions", "TargetStatistics", "block_rows_for", "scale_actions",
-                     "synthetic_inputs"),
-                    "synthetic"),
+    **dict.fromkeys(
+        (
+            "apply_prior",
+            "distil_prior",
+            "fresh_modules",
+            "pretrain_from_prior",
+            "pretrain_state_action_modules",
+            "pretrained_modules",
+            "shrink_and_perturb",
+            "synthetic_loss",
+        ),
+        "pretrain",
+    ),
+    **dict.fromkeys(
+        ("SyntheticTransitions", "TargetStatistics", "block_rows_for", "scale_actions", "synthetic_inputs"), "synthetic"
+    ),
 }
 
 __all__ = sorted(_NAMES)

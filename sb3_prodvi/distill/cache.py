@@ -55,8 +55,17 @@ def _floats(x) -> list[float]:
     return [float(v) for v in np.asarray(x, np.float64).ravel()]
 
 
-def pretraining_fields(source: str, description: str, obs_dim: int, act_dim: int, hidden_dim: int,
-                       z_dim: int, config: DistillConfig, sample_bounds: tuple, encoder_bounds: tuple) -> dict[str, Any]:
+def pretraining_fields(
+    source: str,
+    description: str,
+    obs_dim: int,
+    act_dim: int,
+    hidden_dim: int,
+    z_dim: int,
+    config: DistillConfig,
+    sample_bounds: tuple,
+    encoder_bounds: tuple,
+) -> dict[str, Any]:
     """The json-able fields a pretraining result is keyed by (see the module docstring).
 
     ``source`` is the program text the sandbox runs, ``sample_bounds`` the ``(low, high)`` the
@@ -65,14 +74,24 @@ def pretraining_fields(source: str, description: str, obs_dim: int, act_dim: int
     from sb3_prodvi import __version__
 
     return {
-        "format": CACHE_FORMAT, "program_sha256": _sha256(source), "description_sha256": _sha256(description),
-        "obs_dim": int(obs_dim), "act_dim": int(act_dim), "hidden_dim": int(hidden_dim), "z_dim": int(z_dim),
-        "sample_action_low": _floats(sample_bounds[0]), "sample_action_high": _floats(sample_bounds[1]),
-        "encoder_action_low": _floats(encoder_bounds[0]), "encoder_action_high": _floats(encoder_bounds[1]),
+        "format": CACHE_FORMAT,
+        "program_sha256": _sha256(source),
+        "description_sha256": _sha256(description),
+        "obs_dim": int(obs_dim),
+        "act_dim": int(act_dim),
+        "hidden_dim": int(hidden_dim),
+        "z_dim": int(z_dim),
+        "sample_action_low": _floats(sample_bounds[0]),
+        "sample_action_high": _floats(sample_bounds[1]),
+        "encoder_action_low": _floats(encoder_bounds[0]),
+        "encoder_action_high": _floats(encoder_bounds[1]),
         # "sandbox": format-2 keys held the sandbox's keyword arguments, empty unless the caller
         # gave some; kept empty so that the keys of the default settings (and their entries) stay
-        "config": asdict(config.with_clip()), "sandbox": {},
-        "torch": str(th.__version__), "numpy": str(np.__version__), "version": str(__version__),
+        "config": asdict(config.with_clip()),
+        "sandbox": {},
+        "torch": str(th.__version__),
+        "numpy": str(np.__version__),
+        "version": str(__version__),
     }
 
 
@@ -88,22 +107,22 @@ def load_cached(path: Path, fields: dict[str, Any], encoder: nn.Module, decoder:
         enc.load_state_dict(entry["encoder"])
         dec.load_state_dict(entry["decoder"])
     except Exception as exc:  # corrupt, truncated, foreign: rebuild it
-        warnings.warn(f"ignoring unusable pretraining cache file {path} ({type(exc).__name__}: {exc}); "
-                      f"rebuilding it", stacklevel=3)
+        warnings.warn(
+            f"ignoring unusable pretraining cache file {path} ({type(exc).__name__}: {exc}); rebuilding it", stacklevel=3
+        )
         return None
     encoder.load_state_dict(enc.state_dict())
     decoder.load_state_dict(dec.state_dict())
     return entry["report"]
 
 
-def save_cached(path: Path, fields: dict[str, Any], encoder: nn.Module, decoder: nn.Module,
-                 report: dict[str, Any]) -> bool:
+def save_cached(path: Path, fields: dict[str, Any], encoder: nn.Module, decoder: nn.Module, report: dict[str, Any]) -> bool:
     """Atomic write (temporary file in the same folder + rename); False if not writable."""
+
     def cpu(module: nn.Module) -> dict[str, th.Tensor]:
         return {k: v.detach().cpu().clone() for k, v in module.state_dict().items()}
 
-    entry = {"format": CACHE_FORMAT, "fields": fields, "encoder": cpu(encoder), "decoder": cpu(decoder),
-             "report": report}
+    entry = {"format": CACHE_FORMAT, "fields": fields, "encoder": cpu(encoder), "decoder": cpu(decoder), "report": report}
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".tmp", dir=path.parent)

@@ -48,8 +48,14 @@ class DistillConfig:
     max_ram_bytes: int = SYNTHETIC.max_ram_bytes
 
     def __post_init__(self) -> None:
-        for name, least in (("n_synthetic", 1), ("epochs", 1), ("batch_size", 1), ("seed", 0),
-                            ("chunk_bytes", 1), ("max_ram_bytes", 0)):
+        for name, least in (
+            ("n_synthetic", 1),
+            ("epochs", 1),
+            ("batch_size", 1),
+            ("seed", 0),
+            ("chunk_bytes", 1),
+            ("max_ram_bytes", 0),
+        ):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
                 raise ValueError(f"{name} must be an integer >= {least}, got {value!r}")
@@ -58,8 +64,12 @@ class DistillConfig:
             value = getattr(self, name)
             if name == "obs_clip" and value is None:
                 continue  # derived: with_clip()
-            if isinstance(value, bool) or not isinstance(value, (int, float, np.number)) \
-                    or not np.isfinite(value) or value < 0:
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, (int, float, np.number))
+                or not np.isfinite(value)
+                or value < 0
+            ):
                 raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
             object.__setattr__(self, name, float(value))
 

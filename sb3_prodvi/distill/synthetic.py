@@ -47,8 +47,15 @@ from sb3_prodvi.sandbox.inputs import sample_inputs
 
 STD_FLOOR = 1e-6  # a target dimension with a smaller std is constant: divide by 1 instead
 
-__all__ = ["STD_FLOOR", "SyntheticTransitions", "TargetStatistics", "block_rows_for", "sample_inputs", "scale_actions",
-           "synthetic_inputs"]
+__all__ = [
+    "STD_FLOOR",
+    "SyntheticTransitions",
+    "TargetStatistics",
+    "block_rows_for",
+    "sample_inputs",
+    "scale_actions",
+    "synthetic_inputs",
+]
 
 
 def block_rows_for(obs_dim: int, act_dim: int, block_bytes: int = SYNTHETIC.block_bytes) -> int:
@@ -56,8 +63,15 @@ def block_rows_for(obs_dim: int, act_dim: int, block_bytes: int = SYNTHETIC.bloc
     return int(max(1, min(SYNTHETIC.max_block_rows, int(block_bytes) // ((2 * int(obs_dim) + int(act_dim)) * 8))))
 
 
-def synthetic_inputs(seed: int, index: int, n_rows: int, obs_dim: int, action_low: np.ndarray,
-                     action_high: np.ndarray, obs_clip: float = NORM.clip_obs) -> tuple[np.ndarray, np.ndarray]:
+def synthetic_inputs(
+    seed: int,
+    index: int,
+    n_rows: int,
+    obs_dim: int,
+    action_low: np.ndarray,
+    action_high: np.ndarray,
+    obs_clip: float = NORM.clip_obs,
+) -> tuple[np.ndarray, np.ndarray]:
     """Inputs of block ``index``: :func:`sample_inputs`, a pure function of ``(seed, index)``."""
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), int(index)]))
     return sample_inputs(rng, n_rows, obs_dim, action_low, action_high, obs_clip)
@@ -78,8 +92,7 @@ class TargetStatistics:
     std: np.ndarray
     n_constant: int = 0  # dimensions whose std was below STD_FLOOR (divided by 1)
 
-    def normalise(self, next_obs: np.ndarray, clip: float = NORM.clip_obs, *,
-                  in_place: bool = False) -> np.ndarray:
+    def normalise(self, next_obs: np.ndarray, clip: float = NORM.clip_obs, *, in_place: bool = False) -> np.ndarray:
         """``clip((x - mean) / std, ±clip)`` as float32; ``in_place`` reuses a float64 ``next_obs``
         as the scratch space (no temporary of its size)."""
         x = next_obs if in_place and next_obs.dtype == np.float64 else np.array(next_obs, np.float64)
@@ -90,8 +103,12 @@ class TargetStatistics:
 
     def summary(self) -> dict[str, Any]:
         """A small json-able account (lists of floats) for reports and saved models."""
-        return {"count": int(self.count), "mean": [float(x) for x in self.mean],
-                "std": [float(x) for x in self.std], "n_constant": int(self.n_constant)}
+        return {
+            "count": int(self.count),
+            "mean": [float(x) for x in self.mean],
+            "std": [float(x) for x in self.std],
+            "n_constant": int(self.n_constant),
+        }
 
 
 class _ChanAccumulator:
@@ -112,7 +129,7 @@ class _ChanAccumulator:
         n = self.n + n_b
         delta = mean_b - self.mean
         self.mean = self.mean + delta * (n_b / n)
-        self.m2 = self.m2 + m2_b + delta ** 2 * (self.n * n_b / n)
+        self.m2 = self.m2 + m2_b + delta**2 * (self.n * n_b / n)
         self.n = n
 
     def statistics(self) -> TargetStatistics:
@@ -132,9 +149,19 @@ class SyntheticTransitions:
     targets kept between epochs (larger datasets are regenerated every epoch).
     """
 
-    def __init__(self, sandbox: Any, n: int, seed: int, action_low: np.ndarray, action_high: np.ndarray,
-                 *, obs_clip: float = NORM.clip_obs, block_bytes: int = SYNTHETIC.block_bytes,
-                 block_rows: int | None = None, max_ram_bytes: int = SYNTHETIC.max_ram_bytes) -> None:
+    def __init__(
+        self,
+        sandbox: Any,
+        n: int,
+        seed: int,
+        action_low: np.ndarray,
+        action_high: np.ndarray,
+        *,
+        obs_clip: float = NORM.clip_obs,
+        block_bytes: int = SYNTHETIC.block_bytes,
+        block_rows: int | None = None,
+        max_ram_bytes: int = SYNTHETIC.max_ram_bytes,
+    ) -> None:
         if int(n) < 1:
             raise ValueError(f"the number of synthetic transitions must be positive, got {n}")
         if int(seed) < 0:
@@ -147,10 +174,12 @@ class SyntheticTransitions:
             raise ValueError(f"block_rows must be positive, got {block_rows}")
         self.action_low = np.broadcast_to(np.asarray(action_low, np.float64), self.act_dim).copy()
         self.action_high = np.broadcast_to(np.asarray(action_high, np.float64), self.act_dim).copy()
-        if not (np.all(np.isfinite(self.action_low)) and np.all(np.isfinite(self.action_high))
-                and np.all(self.action_low <= self.action_high)):
-            raise ValueError(f"action bounds must be finite with low <= high, got {self.action_low} "
-                             f"and {self.action_high}")
+        if not (
+            np.all(np.isfinite(self.action_low))
+            and np.all(np.isfinite(self.action_high))
+            and np.all(self.action_low <= self.action_high)
+        ):
+            raise ValueError(f"action bounds must be finite with low <= high, got {self.action_low} and {self.action_high}")
         self.obs_clip, self.block_rows = float(obs_clip), int(block_rows)
         self.in_memory = self.n * self.obs_dim * 4 <= max_ram_bytes  # the float32 targets
         self.statistics: TargetStatistics | None = None
@@ -177,8 +206,9 @@ class SyntheticTransitions:
 
     def inputs(self, index: int) -> tuple[np.ndarray, np.ndarray]:
         """The (obs, act) float64 inputs of block ``index``: the same on every call."""
-        return synthetic_inputs(self.seed, index, self.block_size(index), self.obs_dim,
-                                self.action_low, self.action_high, self.obs_clip)
+        return synthetic_inputs(
+            self.seed, index, self.block_size(index), self.obs_dim, self.action_low, self.action_high, self.obs_clip
+        )
 
     def _evaluate(self, index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Inputs, raw outputs ``ô`` and ok mask of block ``index``, all rows (no copy)."""
@@ -243,8 +273,11 @@ class SyntheticTransitions:
                 obs, act = obs[self._ok[index]], act[self._ok[index]]
             return obs.astype(np.float32), act.astype(np.float32), self._targets[index]
         obs, act, next_obs = self.raw_block(index)  # regenerated from (seed, index)
-        return (obs.astype(np.float32), act.astype(np.float32),
-                self.statistics.normalise(next_obs, self.obs_clip, in_place=True))
+        return (
+            obs.astype(np.float32),
+            act.astype(np.float32),
+            self.statistics.normalise(next_obs, self.obs_clip, in_place=True),
+        )
 
     # the names before blocks were called blocks (issue 16); tests/test_formulas_distill.py reads them
     n_chunks = n_blocks

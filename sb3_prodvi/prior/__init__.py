@@ -19,10 +19,19 @@ from __future__ import annotations
 import importlib
 
 _STAGE1 = {
-    "Prior": "store", "load_prior": "store", "save_prior": "store", "available_ks": "store",
-    "next_k": "store", "EnvDescription": "describe", "describe": "describe",
-    "describe_env": "describe", "generate_prior": "generate", "GenerationError": "generate",
-    "AuthError": "generate", "extract_program": "extract", "ExtractionError": "extract",
+    "Prior": "store",
+    "load_prior": "store",
+    "save_prior": "store",
+    "available_ks": "store",
+    "next_k": "store",
+    "EnvDescription": "describe",
+    "describe": "describe",
+    "describe_env": "describe",
+    "generate_prior": "generate",
+    "GenerationError": "generate",
+    "AuthError": "generate",
+    "extract_program": "extract",
+    "ExtractionError": "extract",
 }
 __all__ = sorted(_STAGE1)
 

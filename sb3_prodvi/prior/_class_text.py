@@ -80,23 +80,29 @@ def render_class(class_name: str, docstring: str, init_body: str) -> str:
 
 def compose_docstring(description: str, action_space: str, action_labels, obs_space: str, obs_labels) -> str:
     """The class docstring: description, then both spaces listed dimension by dimension."""
-    parts = ["Environment Description", "-" * 23, description.strip(), "",
-             "Action Space", "-" * 12, action_space]
+    parts = ["Environment Description", "-" * 23, description.strip(), "", "Action Space", "-" * 12, action_space]
     parts += [f"action[{j}]: {label}" for j, label in enumerate(action_labels)]
     parts += ["", "Observation Space", "-" * 17, obs_space]
     parts += [f"observation[{i}]: {label}" for i, label in enumerate(obs_labels)]
     return "\n".join(parts) + "\n"
 
 
-def finish_description(env_id, domain, class_name, description, obs_space, obs_labels, act_labels,
-            low, high, init_lines) -> EnvDescription:
+def finish_description(
+    env_id, domain, class_name, description, obs_space, obs_labels, act_labels, low, high, init_lines
+) -> EnvDescription:
     """An :class:`EnvDescription` from its labels, bounds and ``__init__`` lines (Gym and DMC)."""
     act_space = f"Box({fmt.num_list(low)}, {fmt.num_list(high)}, ({len(act_labels)},))"
     docstring = compose_docstring(description, act_space, act_labels, obs_space, obs_labels)
     init_body = "\n".join(init_lines)
     return EnvDescription(
-        env_id=env_id, domain=domain, class_name=class_name, docstring=docstring,
-        init_body=init_body, obs_labels=tuple(obs_labels), action_labels=tuple(act_labels),
-        action_low=tuple(fmt.rounded(x) for x in low), action_high=tuple(fmt.rounded(x) for x in high),
+        env_id=env_id,
+        domain=domain,
+        class_name=class_name,
+        docstring=docstring,
+        init_body=init_body,
+        obs_labels=tuple(obs_labels),
+        action_labels=tuple(act_labels),
+        action_low=tuple(fmt.rounded(x) for x in low),
+        action_high=tuple(fmt.rounded(x) for x in high),
         source=render_class(class_name, docstring, init_body),
     )

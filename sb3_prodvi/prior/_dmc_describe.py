@@ -97,15 +97,24 @@ def _dof_labels(model, dofs, what: str) -> list[str]:
 # observation keys whose labels do not depend on the model
 _FIXED_LABELS: dict[str, list[str]] = {
     "torso_pelvis_height": ["height (world z) of body 'torso' (m)", "height (world z) of body 'pelvis' (m)"],
-    "z_projection": [f"world-z axis component {c} of the frame of body '{b}'"
-                     for b in ("skull", "torso", "pelvis") for c in ("zx", "zy", "zz")],
+    "z_projection": [
+        f"world-z axis component {c} of the frame of body '{b}'"
+        for b in ("skull", "torso", "pelvis")
+        for c in ("zx", "zy", "zz")
+    ],
     "torso_com_velocity": [f"torso linear velocity (sensor 'torso_linvel') in the torso frame, {a} (m/s)" for a in _XYZ],
-    "ball_state": ([f"ball position relative to the head, head frame {a} (m)" for a in _XYZ]
-                   + [f"ball velocity relative to the head, head frame {a} (m/s)" for a in _XYZ]),
+    "ball_state": (
+        [f"ball position relative to the head, head frame {a} (m)" for a in _XYZ]
+        + [f"ball velocity relative to the head, head frame {a} (m/s)" for a in _XYZ]
+    ),
     "target_position": [f"target position relative to the head, head frame {a} (m)" for a in _XYZ],
     "head_height": ["height (world z) of body 'head' (m)"],
-    "extremities": [f"position of body '{side}{limb}' relative to the torso, torso frame {a} (m)"
-                    for side in ("left_", "right_") for limb in ("hand", "foot") for a in _XYZ],
+    "extremities": [
+        f"position of body '{side}{limb}' relative to the torso, torso frame {a} (m)"
+        for side in ("left_", "right_")
+        for limb in ("hand", "foot")
+        for a in _XYZ
+    ],
     "torso_vertical": [f"world-z axis component {c} of the frame of body 'torso'" for c in ("zx", "zy", "zz")],
     "com_velocity": [f"centre-of-mass linear velocity (sensor 'torso_subtreelinvel'), world {a} (m/s)" for a in _XYZ],
 }
@@ -168,10 +177,12 @@ def describe_dmc(env_id: str) -> EnvDescription:
     if len(act_names) != low.size:
         raise ValueError(f"{domain}: {len(act_names)} actuators but action dimension {low.size}")
     raw = model.ptr if hasattr(model, "ptr") else model
-    act_labels = [f"control of actuator '{n}' driving {fmt.actuator_target(raw, a)} "
-                  f"(gain {fmt.num(model.actuator_gainprm[a][0])}, gear {fmt.num(model.actuator_gear[a][0])}), "
-                  f"control range [{fmt.num(lo)}, {fmt.num(hi)}]"
-                  for a, (n, lo, hi) in enumerate(zip(act_names, low, high, strict=True))]
+    act_labels = [
+        f"control of actuator '{n}' driving {fmt.actuator_target(raw, a)} "
+        f"(gain {fmt.num(model.actuator_gainprm[a][0])}, gear {fmt.num(model.actuator_gear[a][0])}), "
+        f"control range [{fmt.num(lo)}, {fmt.num(hi)}]"
+        for a, (n, lo, hi) in enumerate(zip(act_names, low, high, strict=True))
+    ]
     timestep, control_dt = physics.timestep(), env.control_timestep()
     n_sub = round(control_dt / timestep)
     description = _DOMAIN_TEXT.get(domain, f"The DeepMind Control Suite {domain} domain.")
@@ -180,12 +191,15 @@ def describe_dmc(env_id: str) -> EnvDescription:
         f"each of {n_sub} physics steps, so one step of do_simulation covers "
         f"{fmt.num(control_dt * DMC.action_repeat)} s. The observation is the dm_control observation "
         "dictionary flattened in key order (each entry in C order); the key of each dimension is "
-        "given in brackets.")
+        "given in brackets."
+    )
     obs_space = f"Box(-inf, inf, ({len(obs_labels)},))"
-    init = [f"self.timestep = {fmt.num(timestep)}  # physics step (s)",
-            f"self.frame_skip = {n_sub}  # physics steps per control step",
-            f"self.action_repeat = {DMC.action_repeat}  # control steps per agent step",
-            f"self.dt = {fmt.num(control_dt * DMC.action_repeat)}  # seconds per agent step"]
+    init = [
+        f"self.timestep = {fmt.num(timestep)}  # physics step (s)",
+        f"self.frame_skip = {n_sub}  # physics steps per control step",
+        f"self.action_repeat = {DMC.action_repeat}  # control steps per agent step",
+        f"self.dt = {fmt.num(control_dt * DMC.action_repeat)}  # seconds per agent step",
+    ]
     init += fmt.model_init_lines(raw)
     class_name = "".join(p.capitalize() for p in domain.split("_")) + "Domain"
     return finish_description(env_id, domain, class_name, description, obs_space, obs_labels, act_labels, low, high, init)

@@ -102,10 +102,14 @@ def model_init_lines(model) -> list[str]:
     bodies = []
     for b in range(1, model.nbody):  # body 0 is the world
         geoms = "[" + ", ".join(body_geoms.get(b, [])) + "]"
-        bodies.append((body_name(model, b),
-                       f"{{'parent': {body_name(model, model.body_parentid[b])!r}, "
-                       f"'pos': {num_list(model.body_pos[b])}, 'mass': {num(model.body_mass[b])}, "
-                       f"'geoms': {geoms}}}"))
+        bodies.append(
+            (
+                body_name(model, b),
+                f"{{'parent': {body_name(model, model.body_parentid[b])!r}, "
+                f"'pos': {num_list(model.body_pos[b])}, 'mass': {num(model.body_mass[b])}, "
+                f"'geoms': {geoms}}}",
+            )
+        )
     lines += ["# bodies: parent, position in the parent frame (m), mass (kg), geoms (sizes in m)"]
     lines += _dict_lines("bodies", bodies)
 
@@ -114,11 +118,15 @@ def model_init_lines(model) -> list[str]:
         dof = int(model.jnt_dofadr[j])
         limited = bool(model.jnt_limited[j])
         rng = num_list(model.jnt_range[j]) if limited else "None"
-        joints.append((name(obj.mjOBJ_JOINT, j),
-                       f"{{'type': {_enum_name(mujoco.mjtJoint, model.jnt_type[j], 'mjJNT_')!r}, "
-                       f"'body': {body_name(model, model.jnt_bodyid[j])!r}, 'range': {rng}, "
-                       f"'damping': {num(model.dof_damping[dof])}, 'stiffness': {num(model.jnt_stiffness[j])}, "
-                       f"'armature': {num(model.dof_armature[dof])}}}"))
+        joints.append(
+            (
+                name(obj.mjOBJ_JOINT, j),
+                f"{{'type': {_enum_name(mujoco.mjtJoint, model.jnt_type[j], 'mjJNT_')!r}, "
+                f"'body': {body_name(model, model.jnt_bodyid[j])!r}, 'range': {rng}, "
+                f"'damping': {num(model.dof_damping[dof])}, 'stiffness': {num(model.jnt_stiffness[j])}, "
+                f"'armature': {num(model.dof_armature[dof])}}}",
+            )
+        )
     lines += ["# joints: type, child body, range (rad or m; None = unlimited), damping, stiffness, armature"]
     lines += _dict_lines("joints", joints)
 
@@ -127,9 +135,11 @@ def model_init_lines(model) -> list[str]:
         target = actuator_target(model, a)
         dyn = _enum_name(mujoco.mjtDyn, model.actuator_dyntype[a], "mjDYN_")
         key = "joint" if model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT else "transmission"
-        text = (f"{{{key!r}: {target!r}, 'gear': {num(model.actuator_gear[a][0])}, "
-                f"'ctrl_range': {num_list(model.actuator_ctrlrange[a])}, "
-                f"'gain': {num(model.actuator_gainprm[a][0])}")
+        text = (
+            f"{{{key!r}: {target!r}, 'gear': {num(model.actuator_gear[a][0])}, "
+            f"'ctrl_range': {num_list(model.actuator_ctrlrange[a])}, "
+            f"'gain': {num(model.actuator_gainprm[a][0])}"
+        )
         if model.actuator_biastype[a] != mujoco.mjtBias.mjBIAS_NONE:
             text += f", 'bias': {num_list(model.actuator_biasprm[a][:3])}"
         if model.actuator_forcelimited[a]:
@@ -137,8 +147,10 @@ def model_init_lines(model) -> list[str]:
         if dyn != "none":
             text += f", 'dynamics': {dyn!r}, 'time_constant': {num(model.actuator_dynprm[a][0])}"
         actuators.append((name(obj.mjOBJ_ACTUATOR, a), text + "}"))
-    lines += ["# actuators: force = gain * control (+ bias[0] + bias[1] * length + bias[2] * velocity if given),",
-              "# applied through gear; control is clipped to ctrl_range and, when 'dynamics' is 'filter', replaced",
-              "# by an activation that follows it with the given time constant"]
+    lines += [
+        "# actuators: force = gain * control (+ bias[0] + bias[1] * length + bias[2] * velocity if given),",
+        "# applied through gear; control is clipped to ctrl_range and, when 'dynamics' is 'filter', replaced",
+        "# by an activation that follows it with the given time constant",
+    ]
     lines += _dict_lines("actuators", actuators)
     return lines

@@ -35,8 +35,15 @@ from sb3_prodvi.prior._class_text import EnvDescription, compose_docstring, fini
 if TYPE_CHECKING:
     from gymnasium.spaces import Box
 
-__all__ = ["EnvDescription", "compose_docstring", "describe", "describe_env", "gym_mujoco_base",
-           "register_env_source", "render_class"]
+__all__ = [
+    "EnvDescription",
+    "compose_docstring",
+    "describe",
+    "describe_env",
+    "gym_mujoco_base",
+    "register_env_source",
+    "render_class",
+]
 
 GYM_MUJOCO_ENVS = tuple(env_id.removesuffix("-v5") for env_id in registry.task_ids(describer="gym_mujoco"))
 
@@ -88,15 +95,33 @@ def _gym_extra_labels(part: str, model, size: int) -> list[str]:
     bodies = [fmt.body_name(model, b) for b in range(1, model.nbody)]
     if part in ("cfrc_ext", "cvel"):
         # MuJoCo spatial vectors put the rotational half first: (torque|angular, force|linear)
-        comps = (["torque x", "torque y", "torque z", "force x", "force y", "force z"]
-                 if part == "cfrc_ext" else
-                 ["angular velocity x", "angular velocity y", "angular velocity z",
-                  "linear velocity x", "linear velocity y", "linear velocity z"])
+        comps = (
+            ["torque x", "torque y", "torque z", "force x", "force y", "force z"]
+            if part == "cfrc_ext"
+            else [
+                "angular velocity x",
+                "angular velocity y",
+                "angular velocity z",
+                "linear velocity x",
+                "linear velocity y",
+                "linear velocity z",
+            ]
+        )
         what = "com-based external (contact) force" if part == "cfrc_ext" else "com-based velocity"
         labels = [f"{what} of body '{b}': {c} ({part})" for b in bodies for c in comps]
     elif part == "cinert":
-        comps = ["inertia xx", "inertia yy", "inertia zz", "inertia xy", "inertia xz", "inertia yz",
-                 "mass*com offset x", "mass*com offset y", "mass*com offset z", "mass"]
+        comps = [
+            "inertia xx",
+            "inertia yy",
+            "inertia zz",
+            "inertia xy",
+            "inertia xz",
+            "inertia yz",
+            "mass*com offset x",
+            "mass*com offset y",
+            "mass*com offset z",
+            "mass",
+        ]
         labels = [f"com-based inertia of body '{b}': {c} (cinert)" for b in bodies for c in comps]
     elif part == "qfrc_actuator":
         dof_joint = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, int(j)) for j in model.dof_jntid]
@@ -145,24 +170,30 @@ def _describe_gym_mujoco(env_id: str, base: str) -> EnvDescription:
         if len(act_rows) != model.nu:
             raise ValueError(f"{env_id}: docstring action table has {len(act_rows)} rows, model has {model.nu}")
         # the joint each actuator drives comes from the model (the doc tables have typos, e.g. Ant's "angle_4")
-        act_joints = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, int(model.actuator_trnid[a][0]))
-                      for a in range(model.nu)]
-        act_labels = [f"{_row_label(r, j)}, control range [{fmt.num(lo)}, {fmt.num(hi)}]"
-                      for r, j, lo, hi in zip(act_rows, act_joints, low, high, strict=True)]
+        act_joints = [
+            mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, int(model.actuator_trnid[a][0])) for a in range(model.nu)
+        ]
+        act_labels = [
+            f"{_row_label(r, j)}, control range [{fmt.num(lo)}, {fmt.num(hi)}]"
+            for r, j, lo, hi in zip(act_rows, act_joints, low, high, strict=True)
+        ]
         description = sections.get("Description", "")
         if base in _GYM_NOTES:
             description += "\n\n" + _GYM_NOTES[base]
         excluded = structure.get("skipped_qpos", 0)
         entries = "entry" if excluded == 1 else f"{excluded} entries"  # of qpos
-        description += (f"\n\nAs by default, the observation leaves out the global horizontal position "
-                        f"of the robot (the first {entries} of qpos).")
+        description += (
+            f"\n\nAs by default, the observation leaves out the global horizontal position "
+            f"of the robot (the first {entries} of qpos)."
+        )
         obs_space_text = f"Box(-inf, inf, ({obs_dim},))"
-        init = [f"self.timestep = {fmt.num(model.opt.timestep)}",
-                f"self.frame_skip = {int(u.frame_skip)}",
-                f"self.dt = {fmt.num(u.dt)}  # seconds per environment step = timestep * frame_skip"]
+        init = [
+            f"self.timestep = {fmt.num(model.opt.timestep)}",
+            f"self.frame_skip = {int(u.frame_skip)}",
+            f"self.dt = {fmt.num(u.dt)}  # seconds per environment step = timestep * frame_skip",
+        ]
         init += fmt.model_init_lines(model)
-        return finish_description(env_id, env_id, base, description, obs_space_text, obs_labels, act_labels, low, high,
-                                  init)
+        return finish_description(env_id, env_id, base, description, obs_space_text, obs_labels, act_labels, low, high, init)
     finally:
         env.close()
 
@@ -187,24 +218,31 @@ def _describe_generic(env_id: str, extra_text: str | None) -> EnvDescription:
         obs_space, act_space = _box(env_id, "observation", env.observation_space), _box(env_id, "action", env.action_space)
         o_low, o_high = obs_space.low.reshape(-1), obs_space.high.reshape(-1)
         low, high = act_space.low.reshape(-1), act_space.high.reshape(-1)
-        obs_labels = [f"obs[{i}]" + ("" if math.isinf(a) and math.isinf(b) else f", bounds [{fmt.num(a)}, {fmt.num(b)}]")
-                      for i, (a, b) in enumerate(zip(o_low, o_high, strict=True))]
-        act_labels = [f"action[{j}], control range [{fmt.num(a)}, {fmt.num(b)}]"
-                      for j, (a, b) in enumerate(zip(low, high, strict=True))]
+        obs_labels = [
+            f"obs[{i}]" + ("" if math.isinf(a) and math.isinf(b) else f", bounds [{fmt.num(a)}, {fmt.num(b)}]")
+            for i, (a, b) in enumerate(zip(o_low, o_high, strict=True))
+        ]
+        act_labels = [
+            f"action[{j}], control range [{fmt.num(a)}, {fmt.num(b)}]" for j, (a, b) in enumerate(zip(low, high, strict=True))
+        ]
         description = (extra_text or "").strip() or (
             f"The Gymnasium environment {env_id}. No further description was supplied; "
-            "the meaning of each dimension is not documented here.")
-        init = [f"self.observation_low = {fmt.num_list(o_low)}",
-                f"self.observation_high = {fmt.num_list(o_high)}",
-                f"self.action_low = {fmt.num_list(low)}",
-                f"self.action_high = {fmt.num_list(high)}"]
+            "the meaning of each dimension is not documented here."
+        )
+        init = [
+            f"self.observation_low = {fmt.num_list(o_low)}",
+            f"self.observation_high = {fmt.num_list(o_high)}",
+            f"self.action_low = {fmt.num_list(low)}",
+            f"self.action_high = {fmt.num_list(high)}",
+        ]
         dt = getattr(env.unwrapped, "dt", None)
         if isinstance(dt, (int, float)) and math.isfinite(dt):
             init.insert(0, f"self.dt = {fmt.num(dt)}")
         obs_text = f"Box(-inf, inf, ({len(obs_labels)},))" if obs_space.shape else "Box()"
         folder = env_id.replace("/", "_")
-        return finish_description(env_id, folder, _class_name(env_id), description, obs_text,
-                       obs_labels, act_labels, low, high, init)
+        return finish_description(
+            env_id, folder, _class_name(env_id), description, obs_text, obs_labels, act_labels, low, high, init
+        )
     finally:
         env.close()
 
@@ -233,10 +271,10 @@ def describe(env_id: str, extra_text: str | None = None) -> EnvDescription:
     else:
         return _describe_generic(env_id, extra_text)
     if extra_text and extra_text.strip():
-        docstring = desc.docstring.replace(
-            "\n\nAction Space\n", f"\n\n{extra_text.strip()}\n\nAction Space\n", 1)
-        desc = EnvDescription(**{**desc.__dict__, "docstring": docstring,
-                                 "source": render_class(desc.class_name, docstring, desc.init_body)})
+        docstring = desc.docstring.replace("\n\nAction Space\n", f"\n\n{extra_text.strip()}\n\nAction Space\n", 1)
+        desc = EnvDescription(
+            **{**desc.__dict__, "docstring": docstring, "source": render_class(desc.class_name, docstring, desc.init_body)}
+        )
     return desc
 
 

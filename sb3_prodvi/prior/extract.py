@@ -52,8 +52,13 @@ def fenced_blocks(text: str) -> list[str]:
         if current is None:
             if match:
                 current, opener = [], match.group(1)
-        elif match and match.group(1)[0] == opener[0] and len(match.group(1)) >= len(opener) \
-                and not match.group(2) and line.strip() == match.group(1):
+        elif (
+            match
+            and match.group(1)[0] == opener[0]
+            and len(match.group(1)) >= len(opener)
+            and not match.group(2)
+            and line.strip() == match.group(1)
+        ):
             blocks.append("\n".join(current))
             current = None
         else:
@@ -88,7 +93,8 @@ def _defines_do_simulation(tree: ast.Module) -> str | None:
             return "module-self" if len(args) == 3 and args[0] == "self" else "module"
     for node in tree.body:
         if isinstance(node, ast.ClassDef) and any(
-                isinstance(n, ast.FunctionDef) and n.name == "do_simulation" for n in node.body):
+            isinstance(n, ast.FunctionDef) and n.name == "do_simulation" for n in node.body
+        ):
             return node.name
     return None
 

@@ -63,13 +63,20 @@ def _now() -> str:
 
 
 # keywords that became fields of LLMClientSettings; a bare TypeError would not say where they went
-_LLM_FIELDS = {"timeout": "llm_timeout_s", "max_retries": "max_retries", "backoff": "backoff_s",
-               "max_backoff": "max_backoff_s", "temperature": "temperature", "api_key_env": "api_key_env"}
+_LLM_FIELDS = {
+    "timeout": "llm_timeout_s",
+    "max_retries": "max_retries",
+    "backoff": "backoff_s",
+    "max_backoff": "max_backoff_s",
+    "temperature": "temperature",
+    "api_key_env": "api_key_env",
+}
 
 
 def _refuse_renamed(owner: str, renamed: dict[str, Any]) -> None:
-    refuse_renamed_keywords(owner, renamed, {old: f"is now llm=dataclasses.replace(LLM, {new}=...)"
-                                             for old, new in _LLM_FIELDS.items()})
+    refuse_renamed_keywords(
+        owner, renamed, {old: f"is now llm=dataclasses.replace(LLM, {new}=...)" for old, new in _LLM_FIELDS.items()}
+    )
 
 
 class ChatClient:
@@ -88,8 +95,10 @@ class ChatClient:
             raise TypeError(f"llm must be an LLMClientSettings, got {type(llm).__name__}")
         api_key = os.environ.get(llm.api_key_env)
         if not api_key:
-            raise ValueError(f"environment variable {llm.api_key_env} is not set: put the API key there "
-                             "(any non-empty value for endpoints that need none) or pass --api-key-env")
+            raise ValueError(
+                f"environment variable {llm.api_key_env} is not set: put the API key there "
+                "(any non-empty value for endpoints that need none) or pass --api-key-env"
+            )
         self._openai = openai
         self.model, self.base_url, self.llm = model, base_url, llm
         self._client = openai.OpenAI(api_key=api_key, base_url=base_url, timeout=llm.llm_timeout_s, max_retries=0)
@@ -120,8 +129,8 @@ class ChatClient:
         for attempt in range(max_retries + 1):
             try:
                 resp = self._client.chat.completions.create(
-                    model=self.model, messages=messages, temperature=self.llm.temperature,
-                    timeout=self.llm.llm_timeout_s)
+                    model=self.model, messages=messages, temperature=self.llm.temperature, timeout=self.llm.llm_timeout_s
+                )
             except Exception as exc:
                 if not isinstance(exc, self._openai.OpenAIError):
                     raise
@@ -132,7 +141,8 @@ class ChatClient:
                 if attempt == max_retries:
                     raise GenerationError(
                         f"request failed after {attempt + 1} attempts (1 + max_retries={max_retries}); "
-                        f"last error: {type(exc).__name__}: {exc}") from exc
+                        f"last error: {type(exc).__name__}: {exc}"
+                    ) from exc
                 time.sleep(self._delay(exc, attempt))
                 continue
             if not resp.choices:
@@ -141,25 +151,51 @@ class ChatClient:
             usage = resp.usage.model_dump() if getattr(resp, "usage", None) is not None else None
             extra = getattr(choice.message, "model_extra", None) or {}
             reasoning = extra.get("reasoning_content") or extra.get("reasoning")
-            return ChatReply(choice.message.content or "", choice.finish_reason, resp.model, usage,
-                             reasoning if isinstance(reasoning, str) else None)
+            return ChatReply(
+                choice.message.content or "",
+                choice.finish_reason,
+                resp.model,
+                usage,
+                reasoning if isinstance(reasoning, str) else None,
+            )
         raise AssertionError("unreachable")
 
 
 def _request(client: ChatClient, folder: Path, stage: str, prompt: str | list[dict]) -> str:
     """Send one stage's prompt (or whole conversation), record it in the transcript, return the raw reply."""
     messages = [{"role": "user", "content": prompt}] if isinstance(prompt, str) else list(prompt)
-    record = {"stage": stage, "messages": messages, "requested_model": client.model,
-              "temperature": client.llm.temperature, "timestamp": _now()}
+    record = {
+        "stage": stage,
+        "messages": messages,
+        "requested_model": client.model,
+        "temperature": client.llm.temperature,
+        "timestamp": _now(),
+    }
     errors: list[str] = []
     try:
         reply = client.chat(messages, errors=errors)
     except GenerationError as exc:
-        append_transcript(folder, {**record, "response": None, "finish_reason": None, "model": None,
-                                   "usage": None, "errors": errors, "error": str(exc)})
+        append_transcript(
+            folder,
+            {
+                **record,
+                "response": None,
+                "finish_reason": None,
+                "model": None,
+                "usage": None,
+                "errors": errors,
+                "error": str(exc),
+            },
+        )
         raise
-    done = {**record, "response": reply.text, "finish_reason": reply.finish_reason,
-            "model": reply.model, "usage": reply.usage, "errors": errors}
+    done = {
+        **record,
+        "response": reply.text,
+        "finish_reason": reply.finish_reason,
+        "model": reply.model,
+        "usage": reply.usage,
+        "errors": errors,
+    }
     if reply.reasoning:
         done["reasoning"] = reply.reasoning
     append_transcript(folder, done)
@@ -178,29 +214,58 @@ def _keep_attempts(folder: Path, outcome: RepairOutcome) -> None:
         (folder / f"attempt-{i}.txt").write_text(verdict.report + "\n", encoding="utf-8")
 
 
-def _checked_program(client: ChatClient, folder: Path, desc: EnvDescription, code_prompt: str, code_raw: str, *,
-                     repair: int, check: Check, on_stage=None) -> tuple[str, int, str]:
+def _checked_program(
+    client: ChatClient,
+    folder: Path,
+    desc: EnvDescription,
+    code_prompt: str,
+    code_raw: str,
+    *,
+    repair: int,
+    check: Check,
+    on_stage=None,
+) -> tuple[str, int, str]:
     """The program of ``code_raw`` once the check accepts it, repaired in up to ``repair`` rounds:
     ``(program, rounds used, check summary)``; raises :class:`GenerationError` if never accepted."""
+
     def send(stage: str, messages: list[dict]) -> str:
         if on_stage:
             on_stage(stage)
         return _request(client, folder, stage, messages)
 
-    outcome = repair_conversation(send, code_prompt, code_raw, obs_dim=desc.obs_dim, act_dim=desc.act_dim,
-                                  action_low=desc.action_low, action_high=desc.action_high,
-                                  rounds=repair, check=check)
+    outcome = repair_conversation(
+        send,
+        code_prompt,
+        code_raw,
+        obs_dim=desc.obs_dim,
+        act_dim=desc.act_dim,
+        action_low=desc.action_low,
+        action_high=desc.action_high,
+        rounds=repair,
+        check=check,
+    )
     if outcome.program is None:
         _keep_attempts(folder, outcome)
-        raise GenerationError(f"program still rejected after {outcome.rounds} repair round(s) "
-                              f"({len(outcome.attempts)} programs checked, --repair {repair}); "
-                              f"last check: {outcome.last.summary}")
+        raise GenerationError(
+            f"program still rejected after {outcome.rounds} repair round(s) "
+            f"({len(outcome.attempts)} programs checked, --repair {repair}); "
+            f"last check: {outcome.last.summary}"
+        )
     return outcome.program, outcome.rounds, outcome.last.summary
 
 
-def _one_prior(client: ChatClient, desc: EnvDescription, class_source: str, *, k: int, root: Path,
-               sampling: dict, on_stage=None, repair: int = 0,
-               check: Check | None = None) -> Prior:
+def _one_prior(
+    client: ChatClient,
+    desc: EnvDescription,
+    class_source: str,
+    *,
+    k: int,
+    root: Path,
+    sampling: dict,
+    on_stage=None,
+    repair: int = 0,
+    check: Check | None = None,
+) -> Prior:
     folder = root / folder_name(desc.env_id) / str(k)
     if folder.exists():
         raise GenerationError(f"{folder} already exists")
@@ -217,8 +282,9 @@ def _one_prior(client: ChatClient, desc: EnvDescription, class_source: str, *, k
         if repair > 0:
             if check is None:  # generate_prior refuses this before any request
                 raise ValueError("repair > 0 needs a check: pass check=sb3_prodvi.sandbox.sandbox_check")
-            program, rounds, summary = _checked_program(client, folder, desc, code_prompt, code_raw, repair=repair,
-                                                        check=check, on_stage=on_stage)
+            program, rounds, summary = _checked_program(
+                client, folder, desc, code_prompt, code_raw, repair=repair, check=check, on_stage=on_stage
+            )
             sampling = {**sampling, "repair_rounds": rounds, "check": summary}
         else:
             try:
@@ -227,12 +293,23 @@ def _one_prior(client: ChatClient, desc: EnvDescription, class_source: str, *, k
                 raise GenerationError(str(exc)) from exc
             sampling = {**sampling, "repair_rounds": 0, "check": "not run (repair=0)"}
         return save_prior(
-            desc.env_id, k=k, source=program, description=class_source, analysis=analysis + "\n",
-            obs_dim=desc.obs_dim, act_dim=desc.act_dim, action_low=desc.action_low,
-            action_high=desc.action_high, model=client.model, sampling=sampling, domain=desc.domain,
+            desc.env_id,
+            k=k,
+            source=program,
+            description=class_source,
+            analysis=analysis + "\n",
+            obs_dim=desc.obs_dim,
+            act_dim=desc.act_dim,
+            action_low=desc.action_low,
+            action_high=desc.action_high,
+            model=client.model,
+            sampling=sampling,
+            domain=desc.domain,
             provenance=f"generated by sb3-prodvi from the prompts in prompts/ with model {client.model!r}"
-                       f" at {client.base_url or 'the default OpenAI endpoint'}",
-            root=root, overwrite=True)
+            f" at {client.base_url or 'the default OpenAI endpoint'}",
+            root=root,
+            overwrite=True,
+        )
     except BaseException as exc:
         failed = folder.with_name(f"failed-{k}-{_dt.datetime.now(_dt.timezone.utc):%Y%m%dT%H%M%S%fZ}")
         (folder / "error.txt").write_text(f"{type(exc).__name__}: {exc}\n", encoding="utf-8")
@@ -242,10 +319,21 @@ def _one_prior(client: ChatClient, desc: EnvDescription, class_source: str, *, k
         raise
 
 
-def generate_prior(env_id: str, *, model: str, base_url: str | None = None, samples: int = 1,
-                   llm: LLMClientSettings = LLM, root: str | Path | None = None, description: str | None = None,
-                   extra_text: str | None = None, progress: bool = True, repair: int = 0,
-                   check: Check | None = None, **renamed: Any) -> list[Prior]:
+def generate_prior(
+    env_id: str,
+    *,
+    model: str,
+    base_url: str | None = None,
+    samples: int = 1,
+    llm: LLMClientSettings = LLM,
+    root: str | Path | None = None,
+    description: str | None = None,
+    extra_text: str | None = None,
+    progress: bool = True,
+    repair: int = 0,
+    check: Check | None = None,
+    **renamed: Any,
+) -> list[Prior]:
     """Generate ``samples`` independent priors for ``env_id`` and store them under ``root``.
 
     ``llm`` is the client's settings (timeout, retries, backoff, temperature, API-key variable);
@@ -273,18 +361,34 @@ def generate_prior(env_id: str, *, model: str, base_url: str | None = None, samp
     client = ChatClient(model=model, base_url=base_url, llm=llm)
     root = Path(root) if root is not None else default_root()
     from tqdm import tqdm
+
     done: list[Prior] = []
     failures: list[str] = []
     bar = tqdm(range(int(samples)), desc=f"priors for {env_id}", unit="prior", disable=not progress)
     for i in bar:
         k = next_k(env_id, root)
-        sampling = {**dataclasses.asdict(llm), "samples": int(samples), "sample_index": i + 1,
-                    "base_url": base_url, "repair": int(repair),
-                    "description": "user-supplied" if class_source is not desc.source else "built"}
+        sampling = {
+            **dataclasses.asdict(llm),
+            "samples": int(samples),
+            "sample_index": i + 1,
+            "base_url": base_url,
+            "repair": int(repair),
+            "description": "user-supplied" if class_source is not desc.source else "built",
+        }
         try:
-            done.append(_one_prior(client, desc, class_source, k=k, root=root,
-                                   sampling=sampling, on_stage=lambda s, k=k: bar.set_postfix(k=k, stage=s),
-                                   repair=int(repair), check=check))
+            done.append(
+                _one_prior(
+                    client,
+                    desc,
+                    class_source,
+                    k=k,
+                    root=root,
+                    sampling=sampling,
+                    on_stage=lambda s, k=k: bar.set_postfix(k=k, stage=s),
+                    repair=int(repair),
+                    check=check,
+                )
+            )
         except AuthError as exc:
             raise AuthError(str(exc), done) from exc
         except GenerationError as exc:
@@ -298,8 +402,12 @@ def generate_prior(env_id: str, *, model: str, base_url: str | None = None, samp
 def llm_settings_from_args(args) -> LLMClientSettings:
     """``LLM`` with the CLI's ``--llm-timeout``, ``--max-retries``, ``--temperature`` and
     ``--api-key-env`` (each absent or None: the settings' own value)."""
-    flags = {"llm_timeout_s": "llm_timeout", "max_retries": "max_retries", "temperature": "temperature",
-             "api_key_env": "api_key_env"}
+    flags = {
+        "llm_timeout_s": "llm_timeout",
+        "max_retries": "max_retries",
+        "temperature": "temperature",
+        "api_key_env": "api_key_env",
+    }
     changes = {field: getattr(args, flag) for field, flag in flags.items() if getattr(args, flag, None) is not None}
     return dataclasses.replace(LLM, **changes)
 
@@ -312,9 +420,17 @@ def generate_from_args(args, check: Check | None = None) -> int:
         description = Path(args.description_file).read_text(encoding="utf-8")
     try:
         priors = generate_prior(
-            args.env, model=args.model, base_url=args.base_url, samples=args.samples,
-            llm=llm_settings_from_args(args), root=args.out, description=description,
-            extra_text=getattr(args, "text", None), repair=getattr(args, "repair", 0), check=check)
+            args.env,
+            model=args.model,
+            base_url=args.base_url,
+            samples=args.samples,
+            llm=llm_settings_from_args(args),
+            root=args.out,
+            description=description,
+            extra_text=getattr(args, "text", None),
+            repair=getattr(args, "repair", 0),
+            check=check,
+        )
     except GenerationError as exc:
         for prior in exc.priors:
             print(f"saved {prior.path}")
@@ -322,6 +438,9 @@ def generate_from_args(args, check: Check | None = None) -> int:
         return 1
     for prior in priors:
         rounds = prior.meta.get("sampling", {}).get("repair_rounds", 0)
-        print(f"saved {prior.path}  (content hash {prior.content_hash[:12]}"
-              + (f", {rounds} repair round(s)" if rounds else "") + ")")
+        print(
+            f"saved {prior.path}  (content hash {prior.content_hash[:12]}"
+            + (f", {rounds} repair round(s)" if rounds else "")
+            + ")"
+        )
     return 0

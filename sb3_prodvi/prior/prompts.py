@@ -73,8 +73,9 @@ def fence_for(text: str) -> str:
 
 def analysis_prompt(desc: EnvDescription, class_source: str | None = None) -> str:
     """The dynamics-analysis prompt: Part A (the class) followed by Part B (the step format)."""
-    part_a = fill("analysis_a", env_id=desc.env_id, class_name=desc.class_name,
-                  class_source=(class_source or desc.source).rstrip("\n"))
+    part_a = fill(
+        "analysis_a", env_id=desc.env_id, class_name=desc.class_name, class_source=(class_source or desc.source).rstrip("\n")
+    )
     part_b = fill("analysis_b", class_name=desc.class_name)
     return f"{part_a}\n\n{part_b}"
 
@@ -83,20 +84,30 @@ def _number(value: float) -> str:
     return f"{float(value):g}"
 
 
-def code_prompt(desc: EnvDescription, analysis: str, class_source: str | None = None,
-                obs_clip: float | None = None) -> str:
+def code_prompt(desc: EnvDescription, analysis: str, class_source: str | None = None, obs_clip: float | None = None) -> str:
     """The code-generation prompt: the analysis prompt, the analysis, then the code request.
 
     :param obs_clip: the observation range the program must handle (default ``NORM.clip_obs``).
     """
     analysis = analysis.strip("\n")
     clip = hyperparams.NORM.clip_obs if obs_clip is None else obs_clip
-    return fill("code_generation", analysis_prompt=analysis_prompt(desc, class_source),
-                analysis=analysis, fence=fence_for(analysis), obs_clip=_number(clip))
+    return fill(
+        "code_generation",
+        analysis_prompt=analysis_prompt(desc, class_source),
+        analysis=analysis,
+        fence=fence_for(analysis),
+        obs_clip=_number(clip),
+    )
 
 
-def repair_prompt(report: str, program: str | None, round_: int, rounds: int, obs_clip: float | None = None,
-                  max_failure_rate: float | None = None) -> str:
+def repair_prompt(
+    report: str,
+    program: str | None,
+    round_: int,
+    rounds: int,
+    obs_clip: float | None = None,
+    max_failure_rate: float | None = None,
+) -> str:
     """The repair request for round ``round_`` of ``rounds``: the check ``report`` and the rejected
     ``program`` (``None`` when no program could be extracted from the reply). The check it
     describes clips observations to ``obs_clip`` (default ``NORM.clip_obs``) and lets at most
@@ -104,8 +115,17 @@ def repair_prompt(report: str, program: str | None, round_: int, rounds: int, ob
     clip = hyperparams.NORM.clip_obs if obs_clip is None else obs_clip
     rate = hyperparams.SANDBOX.max_failure_rate if max_failure_rate is None else max_failure_rate
     report = report.strip("\n")
-    program = (program if program is not None else
-               "# (no program could be extracted from your reply: see the report above)").strip("\n")
-    return fill("repair", report=report, program=program, round=str(round_), rounds=str(rounds),
-                fence=fence_for(report), program_fence=fence_for(program), obs_clip=_number(clip),
-                max_failure_percent=_number(100 * rate))
+    program = (
+        program if program is not None else "# (no program could be extracted from your reply: see the report above)"
+    ).strip("\n")
+    return fill(
+        "repair",
+        report=report,
+        program=program,
+        round=str(round_),
+        rounds=str(rounds),
+        fence=fence_for(report),
+        program_fence=fence_for(program),
+        obs_clip=_number(clip),
+        max_failure_percent=_number(100 * rate),
+    )

@@ -36,8 +36,7 @@ class Verdict:
 Check = Callable[..., Verdict]  # check(source, obs_dim, act_dim, action_low, action_high) -> Verdict
 
 
-def review(reply: str, obs_dim: int, act_dim: int, action_low, action_high, *,
-           check: Check) -> tuple[str | None, Verdict]:
+def review(reply: str, obs_dim: int, act_dim: int, action_low, action_high, *, check: Check) -> tuple[str | None, Verdict]:
     """Extract the program from a raw ``reply`` and ``check`` it: ``(program or None, verdict)``."""
     try:
         program = extract_program(reply)
@@ -68,9 +67,18 @@ class RepairOutcome:
         return self.attempts[-1][1]
 
 
-def repair_conversation(send: Callable[[str, list[dict]], str], code_prompt: str, code_reply: str, *,
-                        obs_dim: int, act_dim: int, action_low, action_high, rounds: int,
-                        check: Check) -> RepairOutcome:
+def repair_conversation(
+    send: Callable[[str, list[dict]], str],
+    code_prompt: str,
+    code_reply: str,
+    *,
+    obs_dim: int,
+    act_dim: int,
+    action_low,
+    action_high,
+    rounds: int,
+    check: Check,
+) -> RepairOutcome:
     """Check the code stage's reply and, while it is rejected, ask for a repair (up to ``rounds``).
 
     ``check(source, obs_dim, act_dim, action_low, action_high) -> Verdict`` judges each program
@@ -92,8 +100,11 @@ def repair_conversation(send: Callable[[str, list[dict]], str], code_prompt: str
             return outcome
         if round_ == int(rounds):
             return outcome
-        messages = [*messages, {"role": "assistant", "content": strip_think(reply)},
-                    {"role": "user", "content": prompts.repair_prompt(verdict.report, program, round_ + 1, rounds)}]
+        messages = [
+            *messages,
+            {"role": "assistant", "content": strip_think(reply)},
+            {"role": "user", "content": prompts.repair_prompt(verdict.report, program, round_ + 1, rounds)},
+        ]
         outcome.rounds = round_ + 1
         reply = send(f"repair-{round_ + 1}", messages)
     raise AssertionError("unreachable")

@@ -53,6 +53,7 @@ import numpy as np
 # check(source, obs_dim, act_dim, action_low, action_high) -> Verdict (``prior.repair.Check``)
 Check = Callable[..., Any]
 
+
 def user_root() -> Path:
     """The user priors root: ``$PRODVI_PRIORS`` if set, else ``<user data dir>/sb3-prodvi/priors``.
 
@@ -181,11 +182,25 @@ def next_k(env_id: str, root: str | Path | None = None) -> int:
     return (max(ks) + 1) if ks else 1
 
 
-def save_prior(env_id: str, *, k: int, source: str, description: str, analysis: str,
-               obs_dim: int, act_dim: int, action_low, action_high, model: str,
-               sampling: dict | None = None, provenance: str = "", domain: str | None = None,
-               root: str | Path | None = None, transcript: list[dict] | None = None,
-               overwrite: bool = False) -> Prior:
+def save_prior(
+    env_id: str,
+    *,
+    k: int,
+    source: str,
+    description: str,
+    analysis: str,
+    obs_dim: int,
+    act_dim: int,
+    action_low,
+    action_high,
+    model: str,
+    sampling: dict | None = None,
+    provenance: str = "",
+    domain: str | None = None,
+    root: str | Path | None = None,
+    transcript: list[dict] | None = None,
+    overwrite: bool = False,
+) -> Prior:
     """Write a prior folder ``<root>/<env-or-domain>/<k>/`` and return it loaded.
 
     ``transcript`` records are appended to ``transcript.jsonl`` (the generator appends its
@@ -253,8 +268,11 @@ def _resolve(name_or_path: str | Path, k: int, root: str | Path | None) -> Path:
     if ks:
         raise FileNotFoundError(f"no prior #{k} for {name!r} under {searched}; available: {', '.join(map(str, ks))}")
     looks_like_path = os.sep in name or name.startswith(".") or re.search(r"\.py$", name)
-    where = f"{path} is not a prior folder (no meta.json)" if looks_like_path else \
-        f"no priors for {name!r} under {' or '.join(str(base / folder_name(name)) for base in roots)}"
+    where = (
+        f"{path} is not a prior folder (no meta.json)"
+        if looks_like_path
+        else f"no priors for {name!r} under {' or '.join(str(base / folder_name(name)) for base in roots)}"
+    )
     raise FileNotFoundError(where)
 
 
@@ -280,15 +298,22 @@ def load_prior(name_or_path: str | Path, k: int = 1, root: str | Path | None = N
     if actual != meta.get("content_hash"):
         raise ValueError(
             f"content hash mismatch for prior {folder}: meta.json says {meta.get('content_hash')}, "
-            f"files hash to {actual} (the description, analysis or program was edited after saving)")
+            f"files hash to {actual} (the description, analysis or program was edited after saving)"
+        )
     for key in ("env_id", "obs_dim", "act_dim", "action_low", "action_high"):
         if key not in meta:
             raise ValueError(f"{folder / 'meta.json'} lacks {key!r}")
     if root is not None and folder == Path(root).expanduser() and not _same_env(meta, str(name_or_path)):
         raise ValueError(f"{folder} holds a prior for {meta['env_id']!r}, not for {str(name_or_path)!r}")
-    return Prior(path=folder, env_id=meta["env_id"], k=int(meta.get("k", folder.name if folder.name.isdigit() else 0)),
-                 source=texts["prior.py"], description=texts["description.py"],
-                 analysis=texts["analysis.md"], meta=meta)
+    return Prior(
+        path=folder,
+        env_id=meta["env_id"],
+        k=int(meta.get("k", folder.name if folder.name.isdigit() else 0)),
+        source=texts["prior.py"],
+        description=texts["description.py"],
+        analysis=texts["analysis.md"],
+        meta=meta,
+    )
 
 
 def _same_env(meta: dict, env_id: str) -> bool:
@@ -307,8 +332,9 @@ class SealRefused(ValueError):
 HAND_WRITTEN_MODEL = "none (hand-written)"
 
 
-def seal_prior(folder: str | Path, env_id: str | None = None, *, check: Check, model: str | None = None,
-               provenance: str | None = None) -> Prior:
+def seal_prior(
+    folder: str | Path, env_id: str | None = None, *, check: Check, model: str | None = None, provenance: str | None = None
+) -> Prior:
     """Seal the hand-written or edited prior in ``folder`` and return it loaded.
 
     ``folder`` holds a ``prior.py``; ``env_id`` (default: the one in an existing ``meta.json``)
@@ -340,23 +366,32 @@ def seal_prior(folder: str | Path, env_id: str | None = None, *, check: Check, m
     if not (folder / "description.py").is_file():
         (folder / "description.py").write_text(desc.source, encoding="utf-8")
     if not (folder / "analysis.md").is_file():
-        (folder / "analysis.md").write_text("No analysis: a hand-written prior, sealed with prodvi seal.\n",
-                                            encoding="utf-8")
+        (folder / "analysis.md").write_text("No analysis: a hand-written prior, sealed with prodvi seal.\n", encoding="utf-8")
     texts = [(folder / name).read_text(encoding="utf-8") for name in ("description.py", "analysis.md", "prior.py")]
     digest, now = content_hash(*texts), _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
     meta = dict(old)
     if old.get("content_hash") and old["content_hash"] != digest:
         meta["reseals"] = [*old.get("reseals", []), {"previous_content_hash": old["content_hash"], "sealed": now}]
     k = int(folder.name) if folder.name.isdigit() else int(old.get("k", 1))
-    meta.update({
-        "env_id": env_id, "domain": desc.domain, "k": k, "obs_dim": desc.obs_dim, "act_dim": desc.act_dim,
-        "action_low": [float(x) for x in desc.action_low], "action_high": [float(x) for x in desc.action_high],
-        "model": model or old.get("model") or HAND_WRITTEN_MODEL,
-        "sampling": old.get("sampling", {}),
-        "provenance": provenance or old.get("provenance") or "hand-written prior.py, sealed with prodvi seal",
-        "created": old.get("created", now), "sealed": now, "check": verdict.summary,
-        "content_hash": digest, "package_version": __version__,
-    })
+    meta.update(
+        {
+            "env_id": env_id,
+            "domain": desc.domain,
+            "k": k,
+            "obs_dim": desc.obs_dim,
+            "act_dim": desc.act_dim,
+            "action_low": [float(x) for x in desc.action_low],
+            "action_high": [float(x) for x in desc.action_high],
+            "model": model or old.get("model") or HAND_WRITTEN_MODEL,
+            "sampling": old.get("sampling", {}),
+            "provenance": provenance or old.get("provenance") or "hand-written prior.py, sealed with prodvi seal",
+            "created": old.get("created", now),
+            "sealed": now,
+            "check": verdict.summary,
+            "content_hash": digest,
+            "package_version": __version__,
+        }
+    )
     (folder / "meta.json").write_text(json.dumps(meta, indent=2, sort_keys=True) + "\n", encoding="utf-8")
     return load_prior(folder)
 
@@ -370,7 +405,9 @@ def seal_from_args(args, check: Check) -> int:
         print(exc.verdict.report)
         raise
     reseals = len(prior.meta.get("reseals", []))
-    print(f"sealed {prior.path} for {prior.env_id} (obs_dim {prior.obs_dim}, act_dim {prior.act_dim}, "
-          f"content hash {prior.content_hash[:12]}{f', re-sealed {reseals}x' if reseals else ''}); "
-          f"check {prior.meta['check']}")
+    print(
+        f"sealed {prior.path} for {prior.env_id} (obs_dim {prior.obs_dim}, act_dim {prior.act_dim}, "
+        f"content hash {prior.content_hash[:12]}{f', re-sealed {reseals}x' if reseals else ''}); "
+        f"check {prior.meta['check']}"
+    )
     return 0

@@ -139,8 +139,7 @@ class ProDVISAC(EncoderCriticAlgorithm, SAC):  # type: ignore[misc]
             _init_setup_model=False,
         )
         # SAC explores through its stochastic policy: no extra action noise unless action_noise is given
-        self._init_encoder_critic(aux, aux_coef, 0.0, target_update_interval, tau, n_steps,
-                                  huber_delta, grad_clip_norm)
+        self._init_encoder_critic(aux, aux_coef, 0.0, target_update_interval, tau, n_steps, huber_delta, grad_clip_norm)
         self.prior, self.prior_kwargs, self.prior_info = prior, dict(prior_kwargs or {}), None
         self._init_compile(compile)
         if _init_setup_model:
@@ -215,7 +214,20 @@ class ProDVISAC(EncoderCriticAlgorithm, SAC):  # type: ignore[misc]
     def _min_q(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
         return th.min(*self.critic(obs, actions))
 
-    def learn(self: SelfProDVISAC, total_timesteps: int, callback: Any = None, log_interval: int = 4,
-              tb_log_name: str = "ProDVISAC", reset_num_timesteps: bool = True, progress_bar: bool = False) -> SelfProDVISAC:
-        return super().learn(total_timesteps=total_timesteps, callback=callback, log_interval=log_interval,
-                             tb_log_name=tb_log_name, reset_num_timesteps=reset_num_timesteps, progress_bar=progress_bar)
+    def learn(
+        self: SelfProDVISAC,
+        total_timesteps: int,
+        callback: Any = None,
+        log_interval: int = 4,
+        tb_log_name: str = "ProDVISAC",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> SelfProDVISAC:
+        return super().learn(
+            total_timesteps=total_timesteps,
+            callback=callback,
+            log_interval=log_interval,
+            tb_log_name=tb_log_name,
+            reset_num_timesteps=reset_num_timesteps,
+            progress_bar=progress_bar,
+        )

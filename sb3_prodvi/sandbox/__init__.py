@@ -29,7 +29,17 @@ from sb3_prodvi.sandbox.inputs import sample_inputs
 from sb3_prodvi.sandbox.pool import EvalResult, PriorRejected, PriorSandbox, summarise_errors
 
 __all__ = [
-    "CheckReport", "EvalResult", "GateResult", "PriorRejected", "PriorSandbox", "check_from_args",
-    "check_prior", "load_bare_program", "sample_inputs", "sandbox_check", "sandbox_settings_from_args",
-    "static_check", "summarise_errors",
+    "CheckReport",
+    "EvalResult",
+    "GateResult",
+    "PriorRejected",
+    "PriorSandbox",
+    "check_from_args",
+    "check_prior",
+    "load_bare_program",
+    "sample_inputs",
+    "sandbox_check",
+    "sandbox_settings_from_args",
+    "static_check",
+    "summarise_errors",
 ]

@@ -51,24 +51,23 @@ class CheckReport:
 
     @property
     def ok(self) -> bool:
-        return (self.gate.ok and self.rejection is None and self.n > 0
-                and self.failure_rate <= self.max_failure_rate)
+        return self.gate.ok and self.rejection is None and self.n > 0 and self.failure_rate <= self.max_failure_rate
 
     def format(self) -> str:
         """A readable multi-line report."""
-        lines = [f"prior: {self.label}  (obs_dim {self.obs_dim}, act_dim {self.act_dim})",
-                 self.gate.format()]
+        lines = [f"prior: {self.label}  (obs_dim {self.obs_dim}, act_dim {self.act_dim})", self.gate.format()]
         if self.protections:
             lines.append("isolation: " + _format_protections(self.protections))
         if self.n:
-            mode = {True: "batched (whole-batch calls equal per-sample calls)",
-                    False: "per-sample (worker pool)", None: "unknown"}[self.batched]
+            mode = {
+                True: "batched (whole-batch calls equal per-sample calls)",
+                False: "per-sample (worker pool)",
+                None: "unknown",
+            }[self.batched]
             lines += [
                 f"execution: {mode}",
-                f"inputs: {self.n} random (o ~ N(0, I) clipped to +-{NORM.clip_obs:g}, a ~ U(low, high)), "
-                f"seed {self.seed}",
-                f"failures: {self.n_failed} / {self.n} ({self.failure_rate:.2%}; limit "
-                f"{self.max_failure_rate:.2%})",
+                f"inputs: {self.n} random (o ~ N(0, I) clipped to +-{NORM.clip_obs:g}, a ~ U(low, high)), seed {self.seed}",
+                f"failures: {self.n_failed} / {self.n} ({self.failure_rate:.2%}; limit {self.max_failure_rate:.2%})",
                 f"throughput: {self.samples_per_s:,.0f} samples/s",
             ]
         if self.errors:
@@ -86,17 +85,29 @@ class CheckReport:
 
 
 def _format_protections(p: dict) -> str:
-    active = ["separate process", f"environment only {'/'.join(p.get('environment', []))}",
-              "scratch cwd",
-              f"wall clock {p.get('wall_clock_kill_s'):g}s (parent kills)",
-              f"rlimits CPU {p.get('rlimit_cpu_s')}s DATA {p.get('rlimit_data_mb')}MB FSIZE 0 "
-              f"NOFILE {p.get('rlimit_nofile')} CORE 0"]
-    flags = [("rlimit_nproc_zero", "NPROC 0"), ("uid_dropped", f"uid {p.get('worker_uid')}"),
-             ("no_new_privs", "no_new_privs"), ("network_namespace", "own net namespace"),
-             ("landlock_filesystem", f"Landlock ABI {p.get('landlock_abi')} (fs"
-              + (", tcp" if p.get("landlock_tcp") else "")
-              + (", signals" if p.get("landlock_signals") else "") + ")"),
-             ("sealed_shared_memory", "sealed shm"), ("restricted_builtins", "restricted builtins")]
+    active = [
+        "separate process",
+        f"environment only {'/'.join(p.get('environment', []))}",
+        "scratch cwd",
+        f"wall clock {p.get('wall_clock_kill_s'):g}s (parent kills)",
+        f"rlimits CPU {p.get('rlimit_cpu_s')}s DATA {p.get('rlimit_data_mb')}MB FSIZE 0 "
+        f"NOFILE {p.get('rlimit_nofile')} CORE 0",
+    ]
+    flags = [
+        ("rlimit_nproc_zero", "NPROC 0"),
+        ("uid_dropped", f"uid {p.get('worker_uid')}"),
+        ("no_new_privs", "no_new_privs"),
+        ("network_namespace", "own net namespace"),
+        (
+            "landlock_filesystem",
+            f"Landlock ABI {p.get('landlock_abi')} (fs"
+            + (", tcp" if p.get("landlock_tcp") else "")
+            + (", signals" if p.get("landlock_signals") else "")
+            + ")",
+        ),
+        ("sealed_shared_memory", "sealed shm"),
+        ("restricted_builtins", "restricted builtins"),
+    ]
     active += [text for key, text in flags if p.get(key)]
     missing = [key for key, _ in flags if not p.get(key)]
     return ", ".join(active) + (f"; NOT active: {', '.join(missing)}" if missing else "")
@@ -106,12 +117,17 @@ def _as_prior(prior_or_source, obs_dim, act_dim, action_low, action_high):
     """(label, source, obs_dim, act_dim, low, high) from a Prior, a path or source text."""
     if hasattr(prior_or_source, "source"):
         p = prior_or_source
-        return (str(getattr(p, "path", "prior")), p.source, obs_dim or p.obs_dim,
-                act_dim or p.act_dim, p.action_low if action_low is None else action_low,
-                p.action_high if action_high is None else action_high)
+        return (
+            str(getattr(p, "path", "prior")),
+            p.source,
+            obs_dim or p.obs_dim,
+            act_dim or p.act_dim,
+            p.action_low if action_low is None else action_low,
+            p.action_high if action_high is None else action_high,
+        )
     if isinstance(prior_or_source, os.PathLike) or (
-            isinstance(prior_or_source, str) and "\n" not in prior_or_source
-            and os.path.isfile(prior_or_source)):
+        isinstance(prior_or_source, str) and "\n" not in prior_or_source and os.path.isfile(prior_or_source)
+    ):
         loaded = load_bare_program(Path(prior_or_source))
         return _as_prior(loaded, obs_dim, act_dim, action_low, action_high)
     if obs_dim is None or act_dim is None:
@@ -127,14 +143,26 @@ def load_bare_program(path: Path) -> SimpleNamespace:
     meta = json.loads(meta_path.read_text(encoding="utf-8"))
     act_dim = int(meta["act_dim"])
     return SimpleNamespace(
-        path=path, source=path.read_text(encoding="utf-8"), obs_dim=int(meta["obs_dim"]),
-        act_dim=act_dim, action_low=np.asarray(meta.get("action_low", [-1.0] * act_dim), float),
-        action_high=np.asarray(meta.get("action_high", [1.0] * act_dim), float))
+        path=path,
+        source=path.read_text(encoding="utf-8"),
+        obs_dim=int(meta["obs_dim"]),
+        act_dim=act_dim,
+        action_low=np.asarray(meta.get("action_low", [-1.0] * act_dim), float),
+        action_high=np.asarray(meta.get("action_high", [1.0] * act_dim), float),
+    )
 
 
-def check_prior(prior_or_source, *, obs_dim: int | None = None, act_dim: int | None = None,
-                action_low=None, action_high=None, n: int | None = None, seed: int = 0,
-                settings: SandboxSettings = SANDBOX) -> CheckReport:
+def check_prior(
+    prior_or_source,
+    *,
+    obs_dim: int | None = None,
+    act_dim: int | None = None,
+    action_low=None,
+    action_high=None,
+    n: int | None = None,
+    seed: int = 0,
+    settings: SandboxSettings = SANDBOX,
+) -> CheckReport:
     """Static gate, then ``n`` random inputs through the sandbox; never raises on a bad prior.
 
     ``prior_or_source`` is a loaded ``Prior``, a path to a program with ``meta.json`` beside
@@ -143,10 +171,10 @@ def check_prior(prior_or_source, *, obs_dim: int | None = None, act_dim: int | N
     """
     n = settings.check_n if n is None else int(n)
     max_failure_rate = settings.max_failure_rate
-    label, source, od, ad, low, high = _as_prior(prior_or_source, obs_dim, act_dim,
-                                                 action_low, action_high)
-    report = CheckReport(label, int(od), int(ad), static_check(source, settings.max_source_chars), seed=seed,
-                         max_failure_rate=max_failure_rate)
+    label, source, od, ad, low, high = _as_prior(prior_or_source, obs_dim, act_dim, action_low, action_high)
+    report = CheckReport(
+        label, int(od), int(ad), static_check(source, settings.max_source_chars), seed=seed, max_failure_rate=max_failure_rate
+    )
     if not report.gate.ok:
         return report
     sandbox = PriorSandbox(source, od, ad, settings=settings, action_low=low, action_high=high)
@@ -167,8 +195,7 @@ def check_prior(prior_or_source, *, obs_dim: int | None = None, act_dim: int | N
         report.out_min, report.out_max = good.min(axis=0), good.max(axis=0)
         report.out_mean = good.mean(axis=0)
     if report.failure_rate > max_failure_rate:
-        report.rejection = (f"failure rate {report.failure_rate:.2%} exceeds "
-                            f"{max_failure_rate:.2%}")
+        report.rejection = f"failure rate {report.failure_rate:.2%} exceeds {max_failure_rate:.2%}"
     return report
 
 
@@ -193,19 +220,35 @@ def _compact_report(text: str, max_dims: int) -> str:
     return "\n".join(out)
 
 
-def sandbox_check(source: str, obs_dim: int, act_dim: int, action_low, action_high, *,
-                  n: int | None = None, seed: int = 0, settings: SandboxSettings = SANDBOX) -> Verdict:
+def sandbox_check(
+    source: str,
+    obs_dim: int,
+    act_dim: int,
+    action_low,
+    action_high,
+    *,
+    n: int | None = None,
+    seed: int = 0,
+    settings: SandboxSettings = SANDBOX,
+) -> Verdict:
     """The sandbox's verdict on ``source`` — what ``prodvi check`` runs (:func:`check_prior` on
     ``n`` random inputs, default ``settings.check_n``, under ``settings``' wall clock and limits).
 
     The report drops the isolation line and shows at most ``settings.max_report_dims`` rows of
     per-dimension outputs (it is shown to the model in a repair round).
     """
-    report = check_prior(source, obs_dim=int(obs_dim), act_dim=int(act_dim), action_low=action_low,
-                         action_high=action_high, n=n, seed=seed, settings=settings)
+    report = check_prior(
+        source,
+        obs_dim=int(obs_dim),
+        act_dim=int(act_dim),
+        action_low=action_low,
+        action_high=action_high,
+        n=n,
+        seed=seed,
+        settings=settings,
+    )
     if report.ok:
-        summary = (f"passed: {report.n_failed} of {report.n} inputs failed, "
-                   f"{'batched' if report.batched else 'per-sample'}")
+        summary = f"passed: {report.n_failed} of {report.n} inputs failed, {'batched' if report.batched else 'per-sample'}"
     elif not report.gate.ok:
         summary = "static gate: " + "; ".join(report.gate.reasons)
     else:

@@ -20,26 +20,73 @@ ALLOWED_NUMPY_SUBMODULES = ("linalg", "fft", "random", "polynomial")
 # builtins that evaluate code, reach into namespaces or touch files/terminals
 DENIED_BUILTINS = frozenset(
     {
-        "getattr", "setattr", "delattr", "eval", "exec", "compile", "open", "globals",
-        "locals", "vars", "input", "breakpoint", "help", "exit", "quit", "memoryview",
-        "__import__", "__build_class__", "__loader__", "__spec__",
+        "getattr",
+        "setattr",
+        "delattr",
+        "eval",
+        "exec",
+        "compile",
+        "open",
+        "globals",
+        "locals",
+        "vars",
+        "input",
+        "breakpoint",
+        "help",
+        "exit",
+        "quit",
+        "memoryview",
+        "__import__",
+        "__build_class__",
+        "__loader__",
+        "__spec__",
     }
 )
 
 # numpy's file I/O, pickling, foreign-function and build/test entry points whose names are
 # unambiguous: denied as an attribute of ANY object (a module passed around as an argument)
 _IO_ATTRIBUTES = {
-    "loads", "savez", "savez_compressed", "savetxt", "loadtxt", "genfromtxt", "fromfile",
-    "fromregex", "memmap", "open_memmap", "DataSource", "tofile", "dump", "dumps",
-    "ctypeslib", "ctypes", "f2py", "distutils", "show_config", "show_runtime",
+    "loads",
+    "savez",
+    "savez_compressed",
+    "savetxt",
+    "loadtxt",
+    "genfromtxt",
+    "fromfile",
+    "fromregex",
+    "memmap",
+    "open_memmap",
+    "DataSource",
+    "tofile",
+    "dump",
+    "dumps",
+    "ctypeslib",
+    "ctypes",
+    "f2py",
+    "distutils",
+    "show_config",
+    "show_runtime",
 }
 
 # attribute names denied on any object: frame/code introspection plus the I/O names above
 DENIED_ATTRIBUTES = frozenset(
     {
-        "gi_frame", "gi_code", "cr_frame", "cr_code", "ag_frame", "ag_code", "f_globals",
-        "f_locals", "f_builtins", "f_back", "f_code", "tb_frame", "tb_next", "co_code",
-        "func_globals", "mro",
+        "gi_frame",
+        "gi_code",
+        "cr_frame",
+        "cr_code",
+        "ag_frame",
+        "ag_code",
+        "f_globals",
+        "f_locals",
+        "f_builtins",
+        "f_back",
+        "f_code",
+        "tb_frame",
+        "tb_next",
+        "co_code",
+        "func_globals",
+        "mro",
     }
     | _IO_ATTRIBUTES
 )
@@ -47,9 +94,7 @@ DENIED_ATTRIBUTES = frozenset(
 # further names denied in a numpy attribute chain (np.X, np.a.X, ...) and in `from numpy
 # import X`; names starting with "_" are denied there too. Common words ("load", "save",
 # "test") are judged only here, so that a program's own `self.load` stays legal.
-DENIED_NUMPY_ATTRIBUTES = frozenset(
-    _IO_ATTRIBUTES | {"load", "save", "lib", "testing", "core", "info", "os", "sys", "test"}
-)
+DENIED_NUMPY_ATTRIBUTES = frozenset(_IO_ATTRIBUTES | {"load", "save", "lib", "testing", "core", "info", "os", "sys", "test"})
 
 
 @dataclass
@@ -104,13 +149,10 @@ class _GateVisitor(ast.NodeVisitor):
         if parts[0] == "math" and len(parts) > 1:
             self.reject(node, f"import of '{module}'")
             return False
-        if parts[0] == "numpy" and len(parts) > 1 and (
-            len(parts) > 2 or parts[1] not in ALLOWED_NUMPY_SUBMODULES
-        ):
+        if parts[0] == "numpy" and len(parts) > 1 and (len(parts) > 2 or parts[1] not in ALLOWED_NUMPY_SUBMODULES):
             self.reject(
                 node,
-                f"import of '{module}' (allowed numpy submodules: "
-                f"{', '.join(ALLOWED_NUMPY_SUBMODULES)})",
+                f"import of '{module}' (allowed numpy submodules: {', '.join(ALLOWED_NUMPY_SUBMODULES)})",
             )
             return False
         return True
@@ -200,8 +242,10 @@ def _check_entry_point(tree: ast.Module) -> list[str]:
             if isinstance(n, ast.FunctionDef) and n.name == "do_simulation"
         ]
         if methods:
-            return [f"do_simulation is a method ({methods[0]}); a module-level function "
-                    "do_simulation(observation, action) is required"]
+            return [
+                f"do_simulation is a method ({methods[0]}); a module-level function "
+                "do_simulation(observation, action) is required"
+            ]
         return ["no module-level function do_simulation(observation, action)"]
     args = funcs[-1].args
     positional = len(args.posonlyargs) + len(args.args)
@@ -209,8 +253,7 @@ def _check_entry_point(tree: ast.Module) -> list[str]:
     accepts_two = positional >= 2 or args.vararg is not None
     kw_required = any(d is None for d in args.kw_defaults)
     if required > 2 or not accepts_two or kw_required:
-        return ["do_simulation must take exactly two positional parameters "
-                "(observation, action)"]
+        return ["do_simulation must take exactly two positional parameters (observation, action)"]
     return []
 
 

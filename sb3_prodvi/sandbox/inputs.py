@@ -14,8 +14,14 @@ from sb3_prodvi.hyperparams import NORM
 __all__ = ["sample_inputs"]
 
 
-def sample_inputs(rng: np.random.Generator, n_rows: int, obs_dim: int, action_low: np.ndarray,
-                  action_high: np.ndarray, obs_clip: float = NORM.clip_obs) -> tuple[np.ndarray, np.ndarray]:
+def sample_inputs(
+    rng: np.random.Generator,
+    n_rows: int,
+    obs_dim: int,
+    action_low: np.ndarray,
+    action_high: np.ndarray,
+    obs_clip: float = NORM.clip_obs,
+) -> tuple[np.ndarray, np.ndarray]:
     """The prior's input distribution (docs/method.rst, 'Distillation'): ``o ~ N(0, I)`` clipped to ``±obs_clip`` and
     ``a ~ U(low, high)``, as float64 arrays ``(n_rows, obs_dim)`` and ``(n_rows, act_dim)``."""
     obs = rng.standard_normal((n_rows, obs_dim))

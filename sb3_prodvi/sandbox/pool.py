@@ -139,9 +139,12 @@ class WorkerPool:
             self.workers[i] = w
             if not self.protections:
                 self.protections = describe_protections(
-                    worker_report, timeout=self.settings.sandbox_timeout_s, shm_sealed=w.shm_sealed,
+                    worker_report,
+                    timeout=self.settings.sandbox_timeout_s,
+                    shm_sealed=w.shm_sealed,
                     restricted_builtins=self.settings.in_process_guards,
-                    static_gate=self.settings.static_gate)
+                    static_gate=self.settings.static_gate,
+                )
         return w
 
     def drop(self, i: int) -> None:
@@ -162,23 +165,33 @@ class WorkerPool:
             raise RuntimeError("WorkerPool.start() must run before a worker starts")
         s = self.settings
         return WorkerConfig(
-            source=self.source, obs_dim=self.obs_dim, act_dim=self.act_dim, capacity=self.capacity,
-            timeout=s.sandbox_timeout_s, memory_mb=s.memory_mb, scratch_dir=self.scratch_dir,
-            guards=s.in_process_guards, drop_privileges=s.privilege_drop, landlock=s.landlock,
-            startup_timeout=s.startup_timeout_s, max_open_files=s.max_open_files,
-            max_message_bytes=s.max_message_bytes, max_request_errors=s.max_request_errors)
+            source=self.source,
+            obs_dim=self.obs_dim,
+            act_dim=self.act_dim,
+            capacity=self.capacity,
+            timeout=s.sandbox_timeout_s,
+            memory_mb=s.memory_mb,
+            scratch_dir=self.scratch_dir,
+            guards=s.in_process_guards,
+            drop_privileges=s.privilege_drop,
+            landlock=s.landlock,
+            startup_timeout=s.startup_timeout_s,
+            max_open_files=s.max_open_files,
+            max_message_bytes=s.max_message_bytes,
+            max_request_errors=s.max_request_errors,
+        )
 
 
-def pool_size(n_workers: int | None, capacity: int, mode: str, n_rows: int,
-              sample_rows: int = SANDBOX.min_sample_chunk_rows) -> int:
+def pool_size(
+    n_workers: int | None, capacity: int, mode: str, n_rows: int, sample_rows: int = SANDBOX.min_sample_chunk_rows
+) -> int:
     """Workers for ``n_rows``: at most ``n_workers`` (default CPUs), at most one per chunk
     (``capacity`` rows batched, at least ``sample_rows`` per sample)."""
     rows = capacity if mode == "batch" else sample_rows
     return max(1, min(n_workers or _default_workers(), math.ceil(n_rows / rows)))
 
 
-def run_chunks(pool: WorkerPool, obs: np.ndarray, act: np.ndarray, mode: str, n_pool: int,
-               next_obs: np.ndarray) -> EvalResult:
+def run_chunks(pool: WorkerPool, obs: np.ndarray, act: np.ndarray, mode: str, n_pool: int, next_obs: np.ndarray) -> EvalResult:
     """Spread row chunks over ``n_pool`` workers of ``pool``, two requests in flight per worker.
 
     A worker that fails (timeout, crash, protocol) loses its oldest chunk (NaN rows, one error
@@ -208,8 +221,16 @@ def _chunk(tag: object) -> tuple[int, int]:
 class _ChunkRun:
     """The state of one :func:`run_chunks` call: chunks to do, rows done, errors, timeouts."""
 
-    def __init__(self, pool: WorkerPool, obs: np.ndarray, act: np.ndarray, mode: str, n_pool: int,
-                 next_obs: np.ndarray, todo: deque[tuple[int, int]]) -> None:
+    def __init__(
+        self,
+        pool: WorkerPool,
+        obs: np.ndarray,
+        act: np.ndarray,
+        mode: str,
+        n_pool: int,
+        next_obs: np.ndarray,
+        todo: deque[tuple[int, int]],
+    ) -> None:
         self.pool, self.obs, self.act, self.mode, self.n_pool, self.next_obs = pool, obs, act, mode, n_pool, next_obs
         self.todo = todo
         self.ok = np.zeros(len(obs), dtype=bool)
@@ -269,8 +290,9 @@ class _ChunkRun:
         for s, e in self.todo:
             self.next_obs[s:e] = np.nan
         if self.todo:
-            self.errors.append(f"{sum(e - s for s, e in self.todo)} rows not evaluated: the program timed "
-                               f"out {self.timeouts} times")
+            self.errors.append(
+                f"{sum(e - s for s, e in self.todo)} rows not evaluated: the program timed out {self.timeouts} times"
+            )
         mode_used = self.mode if self.modes_used <= {self.mode} else "/".join(sorted(self.modes_used))
         n, kept = len(self.obs), self.pool.settings.max_kept_errors
         return EvalResult(self.next_obs, self.ok, int(n - self.ok.sum()), self.errors[:kept], mode_used)
@@ -286,9 +308,11 @@ def probe_batched(sandbox: PriorSandbox, obs: np.ndarray, act: np.ndarray) -> bo
         batch = sandbox.evaluate(obs, act, mode="batch", check=False, n_workers=1)
     except PriorRejected:
         return False
-    return bool(batch.mode == "batch" and np.array_equal(batch.ok, single.ok)
-                and np.allclose(batch.next_obs[single.ok], single.next_obs[single.ok],
-                                rtol=_BATCH_RTOL, atol=_BATCH_ATOL))
+    return bool(
+        batch.mode == "batch"
+        and np.array_equal(batch.ok, single.ok)
+        and np.allclose(batch.next_obs[single.ok], single.next_obs[single.ok], rtol=_BATCH_RTOL, atol=_BATCH_ATOL)
+    )
 
 
 def _checked_batch(obs, act, out, obs_dim: int, act_dim: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -317,9 +341,17 @@ class PriorSandbox:
     outside. Not thread-safe: use one sandbox per thread.
     """
 
-    def __init__(self, source: str, obs_dim: int, act_dim: int, *, settings: SandboxSettings = SANDBOX,
-                 action_low: np.ndarray | None = None, action_high: np.ndarray | None = None,
-                 n_workers: int | None = None) -> None:
+    def __init__(
+        self,
+        source: str,
+        obs_dim: int,
+        act_dim: int,
+        *,
+        settings: SandboxSettings = SANDBOX,
+        action_low: np.ndarray | None = None,
+        action_high: np.ndarray | None = None,
+        n_workers: int | None = None,
+    ) -> None:
         if obs_dim < 1 or act_dim < 1:
             raise ValueError(f"obs_dim and act_dim must be positive, got {obs_dim}, {act_dim}")
         if not isinstance(settings, SandboxSettings):
@@ -327,8 +359,11 @@ class PriorSandbox:
         self.source, self.obs_dim, self.act_dim = source, int(obs_dim), int(act_dim)
         self.settings, self.n_workers = settings, n_workers
         self.batched: bool | None = None
-        self.gate = static_check(source, settings.max_source_chars) if settings.static_gate \
+        self.gate = (
+            static_check(source, settings.max_source_chars)
+            if settings.static_gate
             else GateResult(True, ["static gate off (SandboxSettings.static_gate=False, test only)"])
+        )
         if not self.gate.ok:
             raise PriorRejected("the prior program failed the static gate", self.gate.format())
         low = -np.ones(act_dim) if action_low is None else np.asarray(action_low, np.float64)
@@ -388,8 +423,16 @@ class PriorSandbox:
         self.batched = probe_batched(self, obs, act)
         return self.batched
 
-    def evaluate(self, obs: np.ndarray, act: np.ndarray, *, mode: str | None = None, check: bool = True,
-                 out: np.ndarray | None = None, n_workers: int | None = None) -> EvalResult:
+    def evaluate(
+        self,
+        obs: np.ndarray,
+        act: np.ndarray,
+        *,
+        mode: str | None = None,
+        check: bool = True,
+        out: np.ndarray | None = None,
+        n_workers: int | None = None,
+    ) -> EvalResult:
         """Next observations for rows of ``obs`` (N, obs_dim) and ``act`` (N, act_dim).
 
         ``mode`` forces "batch" or "sample" (default: what ``probe`` found). With ``check``, a
@@ -416,8 +459,9 @@ class PriorSandbox:
         result.seconds = time.perf_counter() - start
         limit = self.settings.max_failure_rate
         if check and result.failure_rate > limit:
-            raise PriorRejected(f"the prior failed on {result.failure_rate:.2%} of inputs (limit {limit:.2%})",
-                                failure_report(result), result)
+            raise PriorRejected(
+                f"the prior failed on {result.failure_rate:.2%} of inputs (limit {limit:.2%})", failure_report(result), result
+            )
         return result
 
 

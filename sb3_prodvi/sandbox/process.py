@@ -32,7 +32,9 @@ WORKER_SCRIPT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "worker
 # The malloc tunables keep numpy's large temporaries on the heap instead of a fresh mmap
 # (and page faults) per array: a batched prior runs ~1.5x faster with them.
 WORKER_ENV = {
-    "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
+    "OPENBLAS_NUM_THREADS": "1",
+    "OMP_NUM_THREADS": "1",
+    "MKL_NUM_THREADS": "1",
     "GLIBC_TUNABLES": "glibc.malloc.mmap_threshold=33554432:glibc.malloc.trim_threshold=134217728",
 }
 SLOTS = 2  # requests in flight per worker: the parent copies one slot while the worker computes
@@ -89,10 +91,14 @@ def _preexec(memory_bytes: int, cpu_seconds: int, max_open_files: int):
     threads (torch). The network namespace is the worker's own first act (worker.py).
     """
 
-    limits = [(resource.RLIMIT_CORE, 0), (resource.RLIMIT_CPU, cpu_seconds),
-              # RLIMIT_DATA, not RLIMIT_AS: numpy/OpenBLAS reserve large virtual ranges
-              (resource.RLIMIT_DATA, memory_bytes), (resource.RLIMIT_FSIZE, 0),
-              (resource.RLIMIT_NOFILE, max_open_files)]
+    limits = [
+        (resource.RLIMIT_CORE, 0),
+        (resource.RLIMIT_CPU, cpu_seconds),
+        # RLIMIT_DATA, not RLIMIT_AS: numpy/OpenBLAS reserve large virtual ranges
+        (resource.RLIMIT_DATA, memory_bytes),
+        (resource.RLIMIT_FSIZE, 0),
+        (resource.RLIMIT_NOFILE, max_open_files),
+    ]
 
     def apply() -> None:
         for which, value in limits:
@@ -155,8 +161,7 @@ def _signal_name(returncode: int | None) -> str:
     return f"exit code {returncode}"
 
 
-def describe_protections(rep: dict, *, timeout: float, shm_sealed: bool,
-                         restricted_builtins: bool, static_gate: bool) -> dict:
+def describe_protections(rep: dict, *, timeout: float, shm_sealed: bool, restricted_builtins: bool, static_gate: bool) -> dict:
     """Which isolation measures took effect, from a worker's own (ready) report."""
     abi = int(rep.get("landlock_abi", 0))
     netns = bool(rep.get("netns_isolated"))
@@ -169,17 +174,27 @@ def describe_protections(rep: dict, *, timeout: float, shm_sealed: bool,
 
     data = limit("data")
     return {
-        "separate_process": True, "scratch_cwd": True,
+        "separate_process": True,
+        "scratch_cwd": True,
         "environment": sorted(WORKER_ENV),  # nothing inherited: no keys, no tokens
-        "wall_clock_kill_s": timeout, "rlimit_cpu_s": limit("cpu"),
+        "wall_clock_kill_s": timeout,
+        "rlimit_cpu_s": limit("cpu"),
         "rlimit_data_mb": None if data is None else data >> 20,
-        "rlimit_fsize_zero": limit("fsize") == 0, "rlimit_core_zero": limit("core") == 0,
-        "rlimit_nofile": limit("nofile"), "rlimit_nproc_zero": bool(rep.get("nproc_zero")),
-        "uid_dropped": bool(rep.get("uid_dropped")), "worker_uid": rep.get("uid"),
-        "no_new_privs": bool(rep.get("no_new_privs")), "network_namespace": netns,
-        "landlock_abi": abi, "landlock_filesystem": abi >= 1, "landlock_tcp": abi >= 4,
-        "landlock_signals": abi >= 6, "network_cut": netns or abi >= 4,
-        "sealed_shared_memory": shm_sealed, "restricted_builtins": restricted_builtins,
+        "rlimit_fsize_zero": limit("fsize") == 0,
+        "rlimit_core_zero": limit("core") == 0,
+        "rlimit_nofile": limit("nofile"),
+        "rlimit_nproc_zero": bool(rep.get("nproc_zero")),
+        "uid_dropped": bool(rep.get("uid_dropped")),
+        "worker_uid": rep.get("uid"),
+        "no_new_privs": bool(rep.get("no_new_privs")),
+        "network_namespace": netns,
+        "landlock_abi": abi,
+        "landlock_filesystem": abi >= 1,
+        "landlock_tcp": abi >= 4,
+        "landlock_signals": abi >= 6,
+        "network_cut": netns or abi >= 4,
+        "sealed_shared_memory": shm_sealed,
+        "restricted_builtins": restricted_builtins,
         "static_gate": static_gate,
     }
 
@@ -210,14 +225,30 @@ class WorkerProcess:
         req_r, self._req_w = os.pipe()
         self._resp_r, resp_w = os.pipe()
         site_dir = os.path.dirname(os.path.dirname(np.__file__))
-        argv = [sys.executable, "-I", "-S", "-B", WORKER_SCRIPT, site_dir,
-                str(req_r), str(resp_w), str(self._shm_fd), str(int(cfg.isolate_network)),
-                str(cfg.max_message_bytes)]
+        argv = [
+            sys.executable,
+            "-I",
+            "-S",
+            "-B",
+            WORKER_SCRIPT,
+            site_dir,
+            str(req_r),
+            str(resp_w),
+            str(self._shm_fd),
+            str(int(cfg.isolate_network)),
+            str(cfg.max_message_bytes),
+        ]
         try:
             self.proc = proc = subprocess.Popen(
-                argv, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                env=dict(WORKER_ENV), cwd=cfg.scratch_dir, pass_fds=(req_r, resp_w, self._shm_fd),
-                start_new_session=True, close_fds=True,
+                argv,
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.PIPE,
+                env=dict(WORKER_ENV),
+                cwd=cfg.scratch_dir,
+                pass_fds=(req_r, resp_w, self._shm_fd),
+                start_new_session=True,
+                close_fds=True,
                 preexec_fn=_preexec(cfg.memory_mb << 20, cfg.cpu_seconds, cfg.max_open_files),
             )
         finally:
@@ -231,13 +262,25 @@ class WorkerProcess:
         self._recv(time.monotonic() + max(cfg.startup_timeout, cfg.timeout))
         drop = os.geteuid() == 0 and cfg.drop_privileges
         uid, gid = nobody_ids()
-        self._send({
-            "cmd": "init", "source": cfg.source, "obs_dim": cfg.obs_dim, "act_dim": cfg.act_dim,
-            "capacity": cfg.capacity, "slots": SLOTS, "shm_size": self.shm_size,
-            "guards": cfg.guards, "max_errors": cfg.max_request_errors,
-            "drop_uid": uid if drop else None, "drop_gid": gid, "landlock": cfg.landlock,
-            "scratch_dir": cfg.scratch_dir, "parent_netns": _own_netns(),
-        }, time.monotonic() + cfg.timeout)
+        self._send(
+            {
+                "cmd": "init",
+                "source": cfg.source,
+                "obs_dim": cfg.obs_dim,
+                "act_dim": cfg.act_dim,
+                "capacity": cfg.capacity,
+                "slots": SLOTS,
+                "shm_size": self.shm_size,
+                "guards": cfg.guards,
+                "max_errors": cfg.max_request_errors,
+                "drop_uid": uid if drop else None,
+                "drop_gid": gid,
+                "landlock": cfg.landlock,
+                "scratch_dir": cfg.scratch_dir,
+                "parent_netns": _own_netns(),
+            },
+            time.monotonic() + cfg.timeout,
+        )
         self.deadline = time.monotonic() + cfg.timeout
 
     def wait_ready(self) -> dict:
@@ -313,8 +356,7 @@ class WorkerProcess:
         if not self.in_flight:
             self.deadline = time.monotonic() + self.cfg.timeout
         self.in_flight.append((slot, n, tag))
-        self._send({"cmd": "eval", "n": n, "mode": mode, "slot": slot},
-                   time.monotonic() + self.cfg.timeout)
+        self._send({"cmd": "eval", "n": n, "mode": mode, "slot": slot}, time.monotonic() + self.cfg.timeout)
 
     def collect_into(self, dest: np.ndarray) -> tuple[np.ndarray, dict]:
         """Copy the oldest request's next observations into ``dest`` (n, obs_dim).
@@ -327,8 +369,9 @@ class WorkerProcess:
         # the next request has been waiting in the pipe; its clock starts now
         self.deadline = time.monotonic() + self.cfg.timeout
         if not reply.get("ok") or reply.get("slot") != slot:
-            self._fail("protocol", f"worker refused or misrouted a request: "
-                       f"{str(reply.get('error', reply.get('slot')))[:300]}")
+            self._fail(
+                "protocol", f"worker refused or misrouted a request: {str(reply.get('error', reply.get('slot')))[:300]}"
+            )
         _, _, out_buf, ok_buf = self._slots[slot]
         np.copyto(dest, out_buf[:n])
         ok = (ok_buf[:n] == 1) & _worker.finite_rows(np, dest)
@@ -345,7 +388,7 @@ class WorkerProcess:
                 self._fail("timeout", f"worker did not accept a request within {self.cfg.timeout:g} s")
             if wait_ready_fds([self._req_w], remaining, write=True):
                 try:
-                    data = data[os.write(self._req_w, data):]
+                    data = data[os.write(self._req_w, data) :]
                 except BlockingIOError:
                     continue
                 except BrokenPipeError:
@@ -356,8 +399,7 @@ class WorkerProcess:
         while got < n:
             remaining = deadline - time.monotonic()
             if remaining <= 0:
-                self._fail("timeout", f"no answer within the {self.cfg.timeout:g} s wall-clock "
-                           "limit; worker killed")
+                self._fail("timeout", f"no answer within the {self.cfg.timeout:g} s wall-clock limit; worker killed")
             if not wait_ready_fds([self._resp_r], remaining):
                 continue
             chunk = os.read(self._resp_r, n - got)

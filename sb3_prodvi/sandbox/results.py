@@ -54,11 +54,10 @@ def summarise_errors(errors: list[str]) -> list[str]:
     for err in errors:
         where, sep, message = err.partition(": ")
         if sep and where.startswith("sample "):
-            groups.setdefault(message, []).append(where[len("sample "):])
+            groups.setdefault(message, []).append(where[len("sample ") :])
         else:
             groups.setdefault(err, [])
-    return [f"{msg} (sample{'s' if len(rows) > 1 else ''} {', '.join(rows)})" if rows else msg
-            for msg, rows in groups.items()]
+    return [f"{msg} (sample{'s' if len(rows) > 1 else ''} {', '.join(rows)})" if rows else msg for msg, rows in groups.items()]
 
 
 def format_worker_errors(raw, offset: int, limit: int) -> list[str]:
@@ -71,4 +70,3 @@ def format_worker_errors(raw, offset: int, limit: int) -> list[str]:
             message = str(item[1])[:300]
             out.append(message if item[0] < 0 else f"sample {offset + item[0]}: {message}")
     return out
-

@@ -39,8 +39,24 @@ HEADER = struct.Struct("<4sI")
 
 # numpy names the in-process importer refuses (the static gate refuses more)
 _DENIED_NUMPY_NAMES = frozenset(
-    {"lib", "ctypeslib", "f2py", "distutils", "testing", "core", "load", "save", "savez",
-     "savez_compressed", "savetxt", "loadtxt", "genfromtxt", "fromfile", "memmap", "DataSource"}
+    {
+        "lib",
+        "ctypeslib",
+        "f2py",
+        "distutils",
+        "testing",
+        "core",
+        "load",
+        "save",
+        "savez",
+        "savez_compressed",
+        "savetxt",
+        "loadtxt",
+        "genfromtxt",
+        "fromfile",
+        "memmap",
+        "DataSource",
+    }
 )
 _SAFE_BUILTINS = (
     "abs all any ascii bin bool bytearray bytes callable chr classmethod complex dict divmod "
@@ -82,7 +98,7 @@ def _recv(fd: int, max_bytes: int) -> dict | None:
 def _send(fd: int, obj: dict) -> None:
     data = encode_message(obj)
     while data:
-        data = data[os.write(fd, data):]
+        data = data[os.write(fd, data) :]
 
 
 # --- hardening -----------------------------------------------------------------------------
@@ -224,7 +240,8 @@ def _harden(init: dict) -> dict:
     protections["no_new_privs"] = _attempt(_no_new_privs)
     linux = sys.platform.startswith("linux")
     protections["landlock_abi"] = (
-        _attempt(_landlock, init.get("scratch_dir"), default=0) if init.get("landlock") and linux else 0)
+        _attempt(_landlock, init.get("scratch_dir"), default=0) if init.get("landlock") and linux else 0
+    )
     # root ignores RLIMIT_NPROC, hence after the uid drop; 0 = no fork and no new threads
     protections["nproc_zero"] = _attempt(resource.setrlimit, resource.RLIMIT_NPROC, (0, 0)) is None
     protections["rlimits"] = {  # as they are, not as requested (-1 = unlimited)
@@ -345,8 +362,17 @@ def _serve(np, fn, init: dict, shm: mmap.mmap, req_fd: int, resp_fd: int, sink, 
             _eval_per_sample(np, fn, obs, act, out, ok, errors, max_errors)
         elif mode != "batch":
             _eval_per_sample(np, fn, obs, act, out, ok, errors, max_errors)
-        _send(resp_fd, {"ok": True, "slot": slot, "mode": mode, "errors": errors[: max_errors + 1],
-                        "seconds": time.perf_counter() - start, "printed": sink.bytes_written})
+        _send(
+            resp_fd,
+            {
+                "ok": True,
+                "slot": slot,
+                "mode": mode,
+                "errors": errors[: max_errors + 1],
+                "seconds": time.perf_counter() - start,
+                "printed": sink.bytes_written,
+            },
+        )
 
 
 def main(argv: list[str]) -> int:
@@ -379,8 +405,10 @@ def main(argv: list[str]) -> int:
         return 4
     sink = _DiscardingStream()
     sys.stdout = sys.stderr = sink
-    namespace: dict = {"__name__": "prior", "__builtins__": (
-        _restricted_builtins(np, sink) if init.get("guards", True) else __builtins__)}
+    namespace: dict = {
+        "__name__": "prior",
+        "__builtins__": (_restricted_builtins(np, sink) if init.get("guards", True) else __builtins__),
+    }
     try:
         exec(code, namespace)  # untrusted code runs from here on
         fn = namespace.get("do_simulation")

@@ -131,8 +131,9 @@ class ProDVITD3(EncoderCriticAlgorithm, TD3):  # type: ignore[misc]
             device=device,
             _init_setup_model=False,
         )
-        self._init_encoder_critic(aux, aux_coef, exploration_noise, target_update_interval, tau, n_steps,
-                                  huber_delta, grad_clip_norm)
+        self._init_encoder_critic(
+            aux, aux_coef, exploration_noise, target_update_interval, tau, n_steps, huber_delta, grad_clip_norm
+        )
         self.prior, self.prior_kwargs, self.prior_info = prior, dict(prior_kwargs or {}), None
         self._init_compile(compile)
         if _init_setup_model:
@@ -160,8 +161,12 @@ class ProDVITD3(EncoderCriticAlgorithm, TD3):  # type: ignore[misc]
             data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)
 
             # the model's own target-noise stream, not torch's global one (common/streams.py)
-            noise = th.randn(data.actions.shape, generator=self.random_streams.target_noise, device=data.actions.device,
-                             dtype=data.actions.dtype)
+            noise = th.randn(
+                data.actions.shape,
+                generator=self.random_streams.target_noise,
+                device=data.actions.device,
+                dtype=data.actions.dtype,
+            )
             noise = (noise * self.target_policy_noise).clamp(-self.target_noise_clip, self.target_noise_clip)
             target_q = self._compiled(self._target_q)(data, noise)
             critic_losses.append(self._critic_step(data, target_q))  # Huber + aux, clip, LAP priorities
@@ -192,7 +197,20 @@ class ProDVITD3(EncoderCriticAlgorithm, TD3):  # type: ignore[misc]
     def _actor_objective(self, obs: th.Tensor) -> th.Tensor:
         return -self.critic.mean_q(obs, self.actor(obs)).mean()
 
-    def learn(self: SelfProDVITD3, total_timesteps: int, callback: Any = None, log_interval: int = 4,
-              tb_log_name: str = "ProDVITD3", reset_num_timesteps: bool = True, progress_bar: bool = False) -> SelfProDVITD3:
-        return super().learn(total_timesteps=total_timesteps, callback=callback, log_interval=log_interval,
-                             tb_log_name=tb_log_name, reset_num_timesteps=reset_num_timesteps, progress_bar=progress_bar)
+    def learn(
+        self: SelfProDVITD3,
+        total_timesteps: int,
+        callback: Any = None,
+        log_interval: int = 4,
+        tb_log_name: str = "ProDVITD3",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> SelfProDVITD3:
+        return super().learn(
+            total_timesteps=total_timesteps,
+            callback=callback,
+            log_interval=log_interval,
+            tb_log_name=tb_log_name,
+            reset_num_timesteps=reset_num_timesteps,
+            progress_bar=progress_bar,
+        )

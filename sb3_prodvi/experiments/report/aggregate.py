@@ -44,7 +44,7 @@ def _trimmed(values: np.ndarray) -> np.ndarray:
     which matters inside a bootstrap of thousands of replications."""
     n = values.shape[0]
     cut = int(0.25 * n)
-    return np.mean(np.sort(values, axis=0)[cut:n - cut], axis=0)
+    return np.mean(np.sort(values, axis=0)[cut : n - cut], axis=0)
 
 
 def iqm(scores: np.ndarray) -> float:
@@ -79,8 +79,9 @@ def _rliable():
     return library, metrics
 
 
-def _bootstrap(scores: np.ndarray | list[np.ndarray], func, reps: int, seed: int, confidence: float
-               ) -> tuple[np.ndarray, np.ndarray]:
+def _bootstrap(
+    scores: np.ndarray | list[np.ndarray], func, reps: int, seed: int, confidence: float
+) -> tuple[np.ndarray, np.ndarray]:
     """rliable's stratified percentile bootstrap of ``func`` on one ``(runs, tasks, ...)`` array, or on
     a list of them, each resampled on its own (``func(*arrays)``: rliable's StratifiedIndependentBootstrap)."""
     library, _ = _rliable()
@@ -93,8 +94,14 @@ def _bootstrap(scores: np.ndarray | list[np.ndarray], func, reps: int, seed: int
         with warnings.catch_warnings():  # arch 7 deprecates RandomState (rliable 1.2 still passes one)
             warnings.simplefilter("ignore", FutureWarning)
             points, intervals = library.get_interval_estimates(
-                {"x": scores}, func, method="percentile", task_bootstrap=False, reps=reps,
-                confidence_interval_size=confidence, random_state=np.random.RandomState(seed))
+                {"x": scores},
+                func,
+                method="percentile",
+                task_bootstrap=False,
+                reps=reps,
+                confidence_interval_size=confidence,
+                random_state=np.random.RandomState(seed),
+            )
     finally:
         np.random.set_state(saved)
     return np.asarray(points["x"]), np.asarray(intervals["x"])
@@ -109,9 +116,13 @@ def _check_matrix(key: str, scores: np.ndarray) -> np.ndarray:
     return scores
 
 
-def interval_estimates(score_dict: Mapping[str, np.ndarray], metrics: Sequence[str] = METRICS,
-                       reps: int = PROTOCOL.bootstrap_reps, seed: int = 0, confidence: float = 0.95
-                       ) -> dict[str, dict[str, Estimate]]:
+def interval_estimates(
+    score_dict: Mapping[str, np.ndarray],
+    metrics: Sequence[str] = METRICS,
+    reps: int = PROTOCOL.bootstrap_reps,
+    seed: int = 0,
+    confidence: float = 0.95,
+) -> dict[str, dict[str, Estimate]]:
     """Aggregate mean / IQM with stratified bootstrap CIs for each key's ``(n_runs, n_tasks)`` matrix.
 
     :param score_dict: e.g. ``{variant: scores}``; every task of a matrix must have the same number
@@ -135,8 +146,9 @@ def interval_estimates(score_dict: Mapping[str, np.ndarray], metrics: Sequence[s
     return out
 
 
-def curve_estimates(scores: np.ndarray, metric: str = "iqm", reps: int = PROTOCOL.bootstrap_reps, seed: int = 0,
-                    confidence: float = 0.95) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def curve_estimates(
+    scores: np.ndarray, metric: str = "iqm", reps: int = PROTOCOL.bootstrap_reps, seed: int = 0, confidence: float = 0.95
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A learning curve with a CI band: ``metric`` over runs x tasks at each point.
 
     :param scores: ``(n_runs, n_tasks, n_points)``.
@@ -148,16 +160,19 @@ def curve_estimates(scores: np.ndarray, metric: str = "iqm", reps: int = PROTOCO
     scores = _check_matrix("curve", scores)
     if scores.ndim != 3:
         raise ValueError(f"curve scores must have shape (n_runs, n_tasks, n_points), got {scores.shape}")
-    flat = {"mean": lambda x: np.mean(x.reshape(-1, x.shape[-1]), axis=0),
-            "iqm": lambda x: _trimmed(x.reshape(-1, x.shape[-1]))}
+    flat = {
+        "mean": lambda x: np.mean(x.reshape(-1, x.shape[-1]), axis=0),
+        "iqm": lambda x: _trimmed(x.reshape(-1, x.shape[-1])),
+    }
     if metric not in flat:
         raise ValueError(f"unknown metric {metric!r}; known: {list(flat)}")
     points, cis = _bootstrap(scores, flat[metric], reps, seed, confidence)
     return points, cis[0], cis[1]
 
 
-def score_at_budget(steps: Sequence[int] | np.ndarray, scores: Sequence[float] | np.ndarray,
-                    budget_step: float) -> tuple[int, float] | None:
+def score_at_budget(
+    steps: Sequence[int] | np.ndarray, scores: Sequence[float] | np.ndarray, budget_step: float
+) -> tuple[int, float] | None:
     """The evaluation at the largest step <= ``budget_step``: ``(step, score)``, or None if none is.
 
     :param steps: evaluation steps (any order; a repeated step keeps its last score).
@@ -172,8 +187,9 @@ def score_at_budget(steps: Sequence[int] | np.ndarray, scores: Sequence[float] |
     return best
 
 
-def scores_on_grid(steps: Sequence[int] | np.ndarray, scores: Sequence[float] | np.ndarray,
-                   grid: Sequence[float] | np.ndarray) -> np.ndarray:
+def scores_on_grid(
+    steps: Sequence[int] | np.ndarray, scores: Sequence[float] | np.ndarray, grid: Sequence[float] | np.ndarray
+) -> np.ndarray:
     """:func:`score_at_budget` at each grid step; NaN where no evaluation is at or before it."""
     out = np.full(len(grid), np.nan)
     for i, g in enumerate(grid):

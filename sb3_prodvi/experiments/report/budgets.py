@@ -36,8 +36,9 @@ _NUMBER = re.compile(r"^\s*(?P<x>[0-9]*\.?[0-9]+(?:e[+-]?[0-9]+)?)\s*(?P<unit>[k
 
 def _check(b: float) -> float:
     if not b > 0 or (b > 1 and b != int(b)):
-        raise ValueError(f"a budget is a fraction in (0, 1] of each run's planned steps or a whole number of "
-                         f"env steps (> 1), got {b:g}")
+        raise ValueError(
+            f"a budget is a fraction in (0, 1] of each run's planned steps or a whole number of env steps (> 1), got {b:g}"
+        )
     return float(b)
 
 
@@ -99,14 +100,22 @@ def section_budgets(requested: Sequence[float] | None, planned: Sequence[int]) -
         kept = tuple(b for b in PAPER_BUDGETS if b <= longest)
         if kept:
             dropped = [b for b in PAPER_BUDGETS if b not in kept]
-            return kept, (f"the paper's budgets {_listed(PAPER_BUDGETS)} env steps"
-                          + (f", without {_listed(dropped)} (beyond the longest planned run, {format_steps(longest)})"
-                             if dropped else ""))
-        return FALLBACK_FRACTIONS, (f"no run is planned to reach the paper's budgets ({_listed(PAPER_BUDGETS)} env "
-                                    f"steps; the longest is {format_steps(longest)}): fractions "
-                                    f"{_listed(FALLBACK_FRACTIONS)} of each run's planned steps")
+            return kept, (
+                f"the paper's budgets {_listed(PAPER_BUDGETS)} env steps"
+                + (
+                    f", without {_listed(dropped)} (beyond the longest planned run, {format_steps(longest)})"
+                    if dropped
+                    else ""
+                )
+            )
+        return FALLBACK_FRACTIONS, (
+            f"no run is planned to reach the paper's budgets ({_listed(PAPER_BUDGETS)} env "
+            f"steps; the longest is {format_steps(longest)}): fractions "
+            f"{_listed(FALLBACK_FRACTIONS)} of each run's planned steps"
+        )
     kept = tuple(b for b in requested if b <= 1 or b <= longest)
     dropped = [b for b in requested if b not in kept]
-    return kept, (f"as given by --budgets ({_listed(requested)}; <= 1: a fraction of each run's planned steps)"
-                  + (f", without {_listed(dropped)} (beyond the longest planned run, {format_steps(longest)})"
-                     if dropped else ""))
+    return kept, (
+        f"as given by --budgets ({_listed(requested)}; <= 1: a fraction of each run's planned steps)"
+        + (f", without {_listed(dropped)} (beyond the longest planned run, {format_steps(longest)})" if dropped else "")
+    )

@@ -74,12 +74,14 @@ def _group(runs: list[Run]) -> dict[str, dict[str, list[Run]]]:
 
 
 def _short_note(run: Run, include_short: bool) -> str:
-    return (f"`{run.path}` ({run.progress()}) never got there: "
-            + ("its last evaluation stands in (†)" if include_short else "left out"))
+    return f"`{run.path}` ({run.progress()}) never got there: " + (
+        "its last evaluation stands in (†)" if include_short else "left out"
+    )
 
 
-def _budget_table(groups: dict[str, dict[str, list[Run]]], budget: float, planned: list[int], reps: int, seed: int,
-                  include_short: bool) -> tuple[dict[str, Any], list[str]]:
+def _budget_table(
+    groups: dict[str, dict[str, list[Run]]], budget: float, planned: list[int], reps: int, seed: int, include_short: bool
+) -> tuple[dict[str, Any], list[str]]:
     """Aggregate and per-task estimates of one section at one budget, and notes."""
     notes: list[str] = []
     per_task: dict[str, dict[str, Any]] = {}
@@ -90,8 +92,9 @@ def _budget_table(groups: dict[str, dict[str, list[Run]]], budget: float, planne
         for task, runs in tasks.items():
             hits = [(r, *h) for r in runs if (h := r.at_budget(budget_step(budget, r.steps))) is not None]
             if len(hits) < len(runs):
-                notes.append(f"{variant} on {task}: {len(runs) - len(hits)} run(s) have no evaluation at or before "
-                             f"this budget")
+                notes.append(
+                    f"{variant} on {task}: {len(runs) - len(hits)} run(s) have no evaluation at or before this budget"
+                )
             notes += [_short_note(h[0], include_short) for h in hits if h[3]]
             hits = [h for h in hits if include_short or not h[3]]
             if not hits:
@@ -99,9 +102,14 @@ def _budget_table(groups: dict[str, dict[str, list[Run]]], budget: float, planne
             scored[task] = hits
             est = aggregate.interval_estimates({"x": np.array([[h[2]] for h in hits])}, ("mean",), reps, seed)["x"]
             per_task.setdefault(task, {})[variant] = {
-                "mean": est["mean"].as_dict(), "n": len(hits), "seeds": [h[0].seed for h in hits],
-                "scores": [h[2] for h in hits], "steps": [h[1] for h in hits], "short": any(h[3] for h in hits),
-                **_beside_paper(hits, task, variant, budget, reps, seed)}
+                "mean": est["mean"].as_dict(),
+                "n": len(hits),
+                "seeds": [h[0].seed for h in hits],
+                "scores": [h[2] for h in hits],
+                "steps": [h[1] for h in hits],
+                "short": any(h[3] for h in hits),
+                **_beside_paper(hits, task, variant, budget, reps, seed),
+            }
         if not scored:
             continue
         missing = sorted(section_tasks - set(scored))
@@ -111,16 +119,27 @@ def _budget_table(groups: dict[str, dict[str, list[Run]]], budget: float, planne
         counts = {t: len(h) for t, h in scored.items()}
         n = min(counts.values())
         if len(set(counts.values())) > 1:
-            notes.append(f"{variant}: tasks have {', '.join(f'{t} {c}' for t, c in counts.items())} runs; "
-                         f"the aggregate uses the common minimum, the {n} lowest seeds of each task")
+            notes.append(
+                f"{variant}: tasks have {', '.join(f'{t} {c}' for t, c in counts.items())} runs; "
+                f"the aggregate uses the common minimum, the {n} lowest seeds of each task"
+            )
         used = {t: h[:n] for t, h in scored.items()}
         matrix = np.array([[h[2] for h in used[t]] for t in used]).T  # (runs, tasks)
         est = aggregate.interval_estimates({"x": matrix}, aggregate.METRICS, reps, seed)["x"]
-        agg[variant] = {**{m: e.as_dict() for m, e in est.items()}, "tasks": list(used), "runs_per_task": n,
-                        "seeds": {t: [h[0].seed for h in hs] for t, hs in used.items()},
-                        "short": any(h[3] for hs in used.values() for h in hs)}
-    table = {"budget": budget, "absolute": budget > 1, "label": budget_label(budget, planned),
-             "aggregate": agg, "per_task": per_task}
+        agg[variant] = {
+            **{m: e.as_dict() for m, e in est.items()},
+            "tasks": list(used),
+            "runs_per_task": n,
+            "seeds": {t: [h[0].seed for h in hs] for t, hs in used.items()},
+            "short": any(h[3] for hs in used.values() for h in hs),
+        }
+    table = {
+        "budget": budget,
+        "absolute": budget > 1,
+        "label": budget_label(budget, planned),
+        "aggregate": agg,
+        "per_task": per_task,
+    }
     return table, notes
 
 
@@ -132,8 +151,9 @@ def _score_at(run: Run, step: int) -> float:
     return hit[1]
 
 
-def _beside_paper(hits: list[tuple[Run, int, float, bool]], task: str, variant: str, budget: float, reps: int,
-                  seed: int) -> dict[str, Any]:
+def _beside_paper(
+    hits: list[tuple[Run, int, float, bool]], task: str, variant: str, budget: float, reps: int, seed: int
+) -> dict[str, Any]:
     """``{"paper": ..., "raw": ..., "overlap": ...}`` where the paper has this (task, variant, budget):
     the paper's raw-return cell, ours in the same units (mean raw return over seeds, 95% bootstrap
     CI), and whether the two intervals overlap. Empty elsewhere (fractional budgets included)."""
@@ -145,8 +165,12 @@ def _beside_paper(hits: list[tuple[Run, int, float, bool]], task: str, variant: 
         return {}
     raw = np.array([[_score_at(r, step)] for r, step, _, _ in hits])
     ours = aggregate.interval_estimates({"x": raw}, ("mean",), reps, seed)["x"]["mean"]
-    return {"paper": {"mean": cell.mean, "lo": cell.lo, "hi": cell.hi, "table": cell.table, "source": PAPER_SOURCE},
-            "raw": ours.as_dict(), "n_compared": len(hits), "overlap": bool(ours.lo <= cell.hi and cell.lo <= ours.hi)}
+    return {
+        "paper": {"mean": cell.mean, "lo": cell.lo, "hi": cell.hi, "table": cell.table, "source": PAPER_SOURCE},
+        "raw": ours.as_dict(),
+        "n_compared": len(hits),
+        "overlap": bool(ours.lo <= cell.hi and cell.lo <= ours.hi),
+    }
 
 
 def _paper_points(groups: dict[str, dict[str, list[Run]]], planned: list[int]) -> dict[str, Any]:
@@ -218,8 +242,7 @@ def _curves(groups: dict[str, dict[str, list[Run]]], reps: int, seed: int) -> di
             if curve:
                 # each seed's own curve too: the mean stops at the shortest run, a seed goes on to its own end
                 seeds = [{"seed": r.seed, "x": r.eval_steps.tolist(), "y": r.normalized().tolist()} for r in runs]
-                per_task.setdefault(task, {})[variant] = {**curve, "partial": any(not r.finished for r in runs),
-                                                          "runs": seeds}
+                per_task.setdefault(task, {})[variant] = {**curve, "partial": any(not r.finished for r in runs), "runs": seeds}
         if set(tasks) != section_tasks:
             continue  # as in the tables: an aggregate over fewer tasks is not comparable
         common = _common_runs(tasks)
@@ -230,9 +253,15 @@ def _curves(groups: dict[str, dict[str, list[Run]]], reps: int, seed: int) -> di
     return {"per_task": per_task, "aggregate_iqm": agg}
 
 
-def build_report(runs: list[Run], budgets: Sequence[float] | None = None, reps: int = PROTOCOL.bootstrap_reps,
-                 seed: int = 0, curves: bool = True, include_short: bool = False,
-                 window: int = PROTOCOL.final_window) -> dict[str, Any]:
+def build_report(
+    runs: list[Run],
+    budgets: Sequence[float] | None = None,
+    reps: int = PROTOCOL.bootstrap_reps,
+    seed: int = 0,
+    curves: bool = True,
+    include_short: bool = False,
+    window: int = PROTOCOL.final_window,
+) -> dict[str, Any]:
     """Everything ``report.json`` holds: the runs, and per (family, suite) section the budget
     rule that applied, the budget tables (aggregate and per task) and the learning curves.
 
@@ -263,18 +292,43 @@ def build_report(runs: list[Run], budgets: Sequence[float] | None = None, reps: 
                 for n in table_notes:
                     at.setdefault(n, []).append(table["label"])
             notes = [f"budget{'s' if len(bs) > 1 else ''} {', '.join(bs)}: {n}" for n, bs in at.items()]
-            sections.append({"family": family, "suite": suite, "score": score_label(family, suite),
-                             "variants": list(groups), "tasks": sorted({r.env_id for r in chosen}),
-                             "steps": planned, "budget_rule": rule, "budgets": tables, "notes": notes,
-                             "curves": {**_curves(groups, reps, seed), "paper": _paper_points(groups, planned)}
-                             if curves else None})
+            sections.append(
+                {
+                    "family": family,
+                    "suite": suite,
+                    "score": score_label(family, suite),
+                    "variants": list(groups),
+                    "tasks": sorted({r.env_id for r in chosen}),
+                    "steps": planned,
+                    "budget_rule": rule,
+                    "budgets": tables,
+                    "notes": notes,
+                    "curves": {**_curves(groups, reps, seed), "paper": _paper_points(groups, planned)} if curves else None,
+                }
+            )
     return {
-        "budgets": None if requested is None else list(requested), "include_short": include_short, "window": window,
-        "reps": reps, "seed": seed, "confidence": 0.95,
+        "budgets": None if requested is None else list(requested),
+        "include_short": include_short,
+        "window": window,
+        "reps": reps,
+        "seed": seed,
+        "confidence": 0.95,
         "method": "stratified percentile bootstrap over runs within each task (rliable)",
-        "runs": [{"path": r.path, "env_id": r.env_id, "algo": r.algo, "variant": r.variant, "seed": r.seed,
-                  "steps": r.steps, "finished": r.finished, "last_step": r.last_step, "revisions": list(r.revisions),
-                  "versions": [dict(v) for v in r.versions]} for r in runs],
+        "runs": [
+            {
+                "path": r.path,
+                "env_id": r.env_id,
+                "algo": r.algo,
+                "variant": r.variant,
+                "seed": r.seed,
+                "steps": r.steps,
+                "finished": r.finished,
+                "last_step": r.last_step,
+                "revisions": list(r.revisions),
+                "versions": [dict(v) for v in r.versions],
+            }
+            for r in runs
+        ],
         "revisions": revision_summary(runs),
         "versions": version_summary(runs),
         "sections": sections,
@@ -304,9 +358,16 @@ def version_summary(runs: list[Run]) -> dict[str, Any]:
     return {"sets": [{"versions": dict(v), "runs": n} for v, n in counts.items()], "mixed": len(counts) > 1}
 
 
-def write_report(root: str | Path, out: str | Path | None = None, budgets: Sequence[float] | None = None,
-                 reps: int = PROTOCOL.bootstrap_reps, seed: int = 0, plots: bool = True,
-                 include_short: bool = False, window: int = PROTOCOL.final_window) -> Path:
+def write_report(
+    root: str | Path,
+    out: str | Path | None = None,
+    budgets: Sequence[float] | None = None,
+    reps: int = PROTOCOL.bootstrap_reps,
+    seed: int = 0,
+    plots: bool = True,
+    include_short: bool = False,
+    window: int = PROTOCOL.final_window,
+) -> Path:
     """Load the runs under ``root``, write ``report.md``, ``report.json`` and the PNGs to ``out``
     (default ``root/report``); returns the path of ``report.md``. ``budgets``, ``include_short``, ``window``:
     see :func:`build_report`.

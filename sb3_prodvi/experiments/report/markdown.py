@@ -32,34 +32,60 @@ def _row(cells: list[str]) -> str:
 
 def _aggregate_table(sec: dict[str, Any], fmt: str) -> list[str]:
     """Rows: per budget, the mean, the IQM and the tasks x runs behind them; columns: variants."""
-    lines = ["**Mean and IQM** over runs x tasks, 95% stratified bootstrap CI", "",
-             _row(["env steps", "metric", *sec["variants"]]), _row(["---"] * (len(sec["variants"]) + 2))]
+    lines = [
+        "**Mean and IQM** over runs x tasks, 95% stratified bootstrap CI",
+        "",
+        _row(["env steps", "metric", *sec["variants"]]),
+        _row(["---"] * (len(sec["variants"]) + 2)),
+    ]
     for t in sec["budgets"]:
         aggs = [t["aggregate"].get(v) for v in sec["variants"]]
         for i, metric in enumerate(("mean", "iqm")):
-            lines.append(_row([t["label"] if i == 0 else "", _METRIC[metric],
-                               *(_cell(a[metric], fmt, a["short"]) if a else "-" for a in aggs)]))
-        lines.append(_row(["", "tasks x runs", *(f"{len(a['tasks'])} x {a['runs_per_task']}" if a else "-"
-                                                for a in aggs)]))
+            lines.append(
+                _row(
+                    [
+                        t["label"] if i == 0 else "",
+                        _METRIC[metric],
+                        *(_cell(a[metric], fmt, a["short"]) if a else "-" for a in aggs),
+                    ]
+                )
+            )
+        lines.append(_row(["", "tasks x runs", *(f"{len(a['tasks'])} x {a['runs_per_task']}" if a else "-" for a in aggs)]))
     return [*lines, ""]
 
 
 def _beside_paper(sec: dict[str, Any], t: dict[str, Any]) -> list[str]:
     """Ours beside the paper where the paper has the (task, variant, budget): raw returns."""
-    pairs = [(task, v, cell) for task in sec["tasks"] for v, cell in t["per_task"].get(task, {}).items()
-             if "paper" in cell]
+    pairs = [(task, v, cell) for task in sec["tasks"] for v, cell in t["per_task"].get(task, {}).items() if "paper" in cell]
     if not pairs:
         return []
-    lines = [f"**Beside the paper at {t['label']}**: raw episode return, mean over seeds with 95% bootstrap CI "
-             f"(the paper: 5 seeds, {pairs[0][2]['paper']['source']})", "",
-             _row(["task", "variant", "ours", "seeds", "paper", "intervals overlap"]), _row(["---"] * 6)]
+    lines = [
+        f"**Beside the paper at {t['label']}**: raw episode return, mean over seeds with 95% bootstrap CI "
+        f"(the paper: 5 seeds, {pairs[0][2]['paper']['source']})",
+        "",
+        _row(["task", "variant", "ours", "seeds", "paper", "intervals overlap"]),
+        _row(["---"] * 6),
+    ]
     for task, v, cell in pairs:
         p = cell["paper"]
-        lines.append(_row([f"`{task}`", v, _cell(cell["raw"], ".0f", False), str(cell["n_compared"]),
-                           f"{p['mean']:.0f} [{p['lo']:.0f}, {p['hi']:.0f}]", "yes" if cell["overlap"] else "**no**"]))
+        lines.append(
+            _row(
+                [
+                    f"`{task}`",
+                    v,
+                    _cell(cell["raw"], ".0f", False),
+                    str(cell["n_compared"]),
+                    f"{p['mean']:.0f} [{p['lo']:.0f}, {p['hi']:.0f}]",
+                    "yes" if cell["overlap"] else "**no**",
+                ]
+            )
+        )
     if any(cell["n_compared"] < 2 for _, _, cell in pairs):
-        lines += ["", "One seed has no interval: its bootstrap CI is its own score, so 'overlap' there says "
-                      "whether that one run lies inside the paper's interval."]
+        lines += [
+            "",
+            "One seed has no interval: its bootstrap CI is its own score, so 'overlap' there says "
+            "whether that one run lies inside the paper's interval.",
+        ]
     return [*lines, ""]
 
 
@@ -71,34 +97,78 @@ def _paired(t: dict[str, Any]) -> list[str]:
         return []
     e0 = entries[0]
     span = (e0["window_mean"] or {}).get("span")
-    span_text = f" ({format_steps(span[0])}-{format_steps(span[1])})" if span and all(
-        (e["window_mean"] or {}).get("span") == span for e in entries) else ""
-    lines = [f"**Paired at {t['label']}**: raw episode return, mean over the paired seeds with 95% bootstrap CI; "
-             f"window: the last {e0['window']} evaluations{span_text}", "",
-             _row(["task", "variant", "seeds", "at the budget", "final-window mean", "AUC"]), _row(["---"] * 6)]
+    span_text = (
+        f" ({format_steps(span[0])}-{format_steps(span[1])})"
+        if span and all((e["window_mean"] or {}).get("span") == span for e in entries)
+        else ""
+    )
+    lines = [
+        f"**Paired at {t['label']}**: raw episode return, mean over the paired seeds with 95% bootstrap CI; "
+        f"window: the last {e0['window']} evaluations{span_text}",
+        "",
+        _row(["task", "variant", "seeds", "at the budget", "final-window mean", "AUC"]),
+        _row(["---"] * 6),
+    ]
     for e in entries:
         for side, name in (("base", e["base"]), ("variant", e["variant"])):
             w = e["window_mean"]
-            lines.append(_row([f"`{e['task']}`", name, str(e["n_pairs"]), _cell(e["at_budget"][f"{side}_mean"], ".0f", False),
-                               _cell(w[f"{side}_mean"], ".0f", False) if w else "-",
-                               _cell(e["auc"][f"{side}_mean"], ".0f", False)]))
-    lines += ["", _row(["task", "variant - base", "pairs", "Δ at the budget", "Δ final-window mean", "Δ AUC",
-                        "P(variant > base), window means"]), _row(["---"] * 7)]
+            lines.append(
+                _row(
+                    [
+                        f"`{e['task']}`",
+                        name,
+                        str(e["n_pairs"]),
+                        _cell(e["at_budget"][f"{side}_mean"], ".0f", False),
+                        _cell(w[f"{side}_mean"], ".0f", False) if w else "-",
+                        _cell(e["auc"][f"{side}_mean"], ".0f", False),
+                    ]
+                )
+            )
+    lines += [
+        "",
+        _row(
+            [
+                "task",
+                "variant - base",
+                "pairs",
+                "Δ at the budget",
+                "Δ final-window mean",
+                "Δ AUC",
+                "P(variant > base), window means",
+            ]
+        ),
+        _row(["---"] * 7),
+    ]
     for e in entries:
         w = e["window_mean"]
-        lines.append(_row([f"`{e['task']}`", f"{e['variant']} - {e['base']}", str(e["n_pairs"]),
-                           _cell(e["at_budget"]["diff_mean"], "+.0f", False), _cell(w["diff_mean"], "+.0f", False) if w
-                           else "-", _cell(e["auc"]["diff_mean"], "+.0f", False),
-                           _cell(e["p_improvement"], ".2f", False) if w else "-"]))
+        lines.append(
+            _row(
+                [
+                    f"`{e['task']}`",
+                    f"{e['variant']} - {e['base']}",
+                    str(e["n_pairs"]),
+                    _cell(e["at_budget"]["diff_mean"], "+.0f", False),
+                    _cell(w["diff_mean"], "+.0f", False) if w else "-",
+                    _cell(e["auc"]["diff_mean"], "+.0f", False),
+                    _cell(e["p_improvement"], ".2f", False) if w else "-",
+                ]
+            )
+        )
     lines.append("")
     verdicts = [e for e in entries if e["verdict"]]
     if verdicts:
-        lines += [f"Verdict by the decision rule declared in `{PLAN}` ('What will count as what'; G = half the paper's "
-                  "gap at this task and budget; declared before the Walker2d-v5 0.25M runs, so applied to any other "
-                  "cell after the fact). P(improvement) and the AUC do not change it:", ""]
-        lines += [f"- `{e['task']}`, {e['variant']} vs {e['base']} (paper {e['paper']['variant']:.0f} vs "
-                  f"{e['paper']['base']:.0f}, gap {e['paper']['gap']:.0f}): **{e['verdict']['outcome']}**: "
-                  f"{e['verdict']['why']}." for e in verdicts]
+        lines += [
+            f"Verdict by the decision rule declared in `{PLAN}` ('What will count as what'; G = half the paper's "
+            "gap at this task and budget; declared before the Walker2d-v5 0.25M runs, so applied to any other "
+            "cell after the fact). P(improvement) and the AUC do not change it:",
+            "",
+        ]
+        lines += [
+            f"- `{e['task']}`, {e['variant']} vs {e['base']} (paper {e['paper']['variant']:.0f} vs "
+            f"{e['paper']['base']:.0f}, gap {e['paper']['gap']:.0f}): **{e['verdict']['outcome']}**: "
+            f"{e['verdict']['why']}."
+            for e in verdicts
+        ]
         lines.append("")
     return lines
 
@@ -106,18 +176,37 @@ def _paired(t: dict[str, Any]) -> list[str]:
 def _section(sec: dict[str, Any]) -> list[str]:
     fmt = ".3f" if sec["suite"] == "gym" else ".1f"
     title = f"{_FAMILY[sec['family']]} · {_SUITE[sec['suite']]} — {sec['score']}"
-    lines = [f"## {title}", "", f"Tasks: {', '.join(f'`{t}`' for t in sec['tasks'])}; "
-             f"planned steps per run: {', '.join(format_steps(s) for s in sec['steps'])}.", "",
-             f"Budgets: {sec['budget_rule']}.", ""]
+    lines = [
+        f"## {title}",
+        "",
+        f"Tasks: {', '.join(f'`{t}`' for t in sec['tasks'])}; "
+        f"planned steps per run: {', '.join(format_steps(s) for s in sec['steps'])}.",
+        "",
+        f"Budgets: {sec['budget_rule']}.",
+        "",
+    ]
     if sec["budgets"]:
         lines += _aggregate_table(sec, fmt)
     for t in sec["budgets"]:
-        lines += [f"**Per task at {t['label']}**: mean over seeds, 95% bootstrap CI (number of seeds)", "",
-                  _row(["task", *sec["variants"]]), _row(["---"] * (len(sec["variants"]) + 1))]
+        lines += [
+            f"**Per task at {t['label']}**: mean over seeds, 95% bootstrap CI (number of seeds)",
+            "",
+            _row(["task", *sec["variants"]]),
+            _row(["---"] * (len(sec["variants"]) + 1)),
+        ]
         for task in sec["tasks"]:
             row = t["per_task"].get(task, {})
-            lines.append(_row([f"`{task}`", *(f"{_cell(row[v]['mean'], fmt, row[v]['short'])} ({row[v]['n']})"
-                                              if v in row else "-" for v in sec["variants"])]))
+            lines.append(
+                _row(
+                    [
+                        f"`{task}`",
+                        *(
+                            f"{_cell(row[v]['mean'], fmt, row[v]['short'])} ({row[v]['n']})" if v in row else "-"
+                            for v in sec["variants"]
+                        ),
+                    ]
+                )
+            )
         lines.append("")
         lines += _beside_paper(sec, t)
         lines += _paired(t)
@@ -130,10 +219,14 @@ def format_markdown(report: dict[str, Any]) -> str:
     """The whole ``report.md``."""
     runs = report["runs"]
     partial = [r for r in runs if not r["finished"]]
-    short = ("counts there with its last evaluation, marked † (`--include-short`)" if report.get("include_short")
-             else "is left out of it (`--include-short` would count its last evaluation, marked †)")
+    short = (
+        "counts there with its last evaluation, marked † (`--include-short`)"
+        if report.get("include_short")
+        else "is left out of it (`--include-short` would count its last evaluation, marked †)"
+    )
     lines = [
-        "# ProDVI report", "",
+        "# ProDVI report",
+        "",
         f"Recomputed by `prodvi report` from {len(runs)} runs ({len(partial)} partial) under `{report['source']}`.",
         "",
         "- Budgets: the paper's 0.25M / 0.5M / 1M env steps, each where a section's runs are planned to reach it, "
@@ -158,20 +251,36 @@ def format_markdown(report: dict[str, Any]) -> str:
     ]
     revs = report.get("revisions")
     if revs:
-        what = (f"**Mixed revisions**: these runs ran under {len(revs['counts'])} code revisions or with uncommitted "
-                "changes, so they are not one experiment of one code." if revs["mixed"]
-                else "All runs ran under one committed code revision.")
-        lines += ["## Code revisions", "", what, "",
-                  _row(["revision", "runs (a resumed run counts under each revision it ran)"]), _row(["---"] * 2),
-                  *(_row([f"`{rev}`", str(n)]) for rev, n in revs["counts"].items()), ""]
+        what = (
+            f"**Mixed revisions**: these runs ran under {len(revs['counts'])} code revisions or with uncommitted "
+            "changes, so they are not one experiment of one code."
+            if revs["mixed"]
+            else "All runs ran under one committed code revision."
+        )
+        lines += [
+            "## Code revisions",
+            "",
+            what,
+            "",
+            _row(["revision", "runs (a resumed run counts under each revision it ran)"]),
+            _row(["---"] * 2),
+            *(_row([f"`{rev}`", str(n)]) for rev, n in revs["counts"].items()),
+            "",
+        ]
     lines += _versions(report.get("versions"))
     for sec in report["sections"]:
         lines += _section(sec)
     if partial:
-        lines += ["## Partial runs", "", _row(["run", "env", "variant", "seed", "last evaluation", "steps"]),
-                  _row(["---"] * 6)]
-        lines += [_row([f"`{r['path']}`", f"`{r['env_id']}`", r["variant"], str(r["seed"]), str(r["last_step"]),
-                        str(r["steps"])]) for r in partial]
+        lines += [
+            "## Partial runs",
+            "",
+            _row(["run", "env", "variant", "seed", "last evaluation", "steps"]),
+            _row(["---"] * 6),
+        ]
+        lines += [
+            _row([f"`{r['path']}`", f"`{r['env_id']}`", r["variant"], str(r["seed"]), str(r["last_step"]), str(r["steps"])])
+            for r in partial
+        ]
         lines.append("")
     if report.get("notes"):
         lines += ["## Left out", "", *(f"- {n}" for n in report["notes"]), ""]
@@ -185,10 +294,21 @@ def _versions(summary: dict | None) -> list[str]:
     if not summary or not summary["sets"]:
         return []
     sets = summary["sets"]
-    what = (f"**Mixed package versions**: these runs ran with {len(sets)} sets of versions of the packages that change "
-            "the numbers, so they are not one experiment of one software stack." if summary["mixed"]
-            else "All runs ran with one set of versions of the packages that change the numbers.")
+    what = (
+        f"**Mixed package versions**: these runs ran with {len(sets)} sets of versions of the packages that change "
+        "the numbers, so they are not one experiment of one software stack."
+        if summary["mixed"]
+        else "All runs ran with one set of versions of the packages that change the numbers."
+    )
     names = sorted({name for s in sets for name in s["versions"]})
     header = ["package", *(f"set {i + 1} ({s['runs']} run{'s' * (s['runs'] != 1)})" for i, s in enumerate(sets))]
-    return ["## Package versions", "", what, "", _row(header), _row(["---"] * len(header)),
-            *(_row([f"`{n}`", *(s["versions"].get(n, "-") for s in sets)]) for n in names), ""]
+    return [
+        "## Package versions",
+        "",
+        what,
+        "",
+        _row(header),
+        _row(["---"] * len(header)),
+        *(_row([f"`{n}`", *(s["versions"].get(n, "-") for s in sets)]) for n in names),
+        "",
+    ]

@@ -36,8 +36,18 @@ from sb3_prodvi.experiments.report.aggregate import Estimate
 from sb3_prodvi.experiments.report.budgets import budget_step
 from sb3_prodvi.hyperparams import PROTOCOL
 
-__all__ = ["PLAN", "auc_mean", "base_of", "half_paper_gap", "improvement_probability", "mean_estimate",
-           "paired_differences", "paired_table", "verdict", "window_mean"]
+__all__ = [
+    "PLAN",
+    "auc_mean",
+    "base_of",
+    "half_paper_gap",
+    "improvement_probability",
+    "mean_estimate",
+    "paired_differences",
+    "paired_table",
+    "verdict",
+    "window_mean",
+]
 
 #: Where the statistics and the decision rule are declared.
 PLAN = "results/walker2d_250k/PLAN.md"
@@ -81,16 +91,16 @@ def paired_differences(variant: Mapping[int, float], base: Mapping[int, float]) 
     return seeds, np.array([variant[s] - base[s] for s in seeds], dtype=np.float64)
 
 
-def mean_estimate(values: ArrayLike, reps: int = PROTOCOL.bootstrap_reps, seed: int = 0,
-                  confidence: float = 0.95) -> Estimate:
+def mean_estimate(values: ArrayLike, reps: int = PROTOCOL.bootstrap_reps, seed: int = 0, confidence: float = 0.95) -> Estimate:
     """The mean of ``values`` (one per seed or per pair) with a percentile bootstrap CI resampling
     them: rliable's bootstrap of :func:`sb3_prodvi.experiments.report.aggregate.interval_estimates`."""
     matrix = np.asarray(values, dtype=np.float64).reshape(-1, 1)  # (runs or pairs, one task)
     return aggregate.interval_estimates({"x": matrix}, ("mean",), reps, seed, confidence)["x"]["mean"]
 
 
-def improvement_probability(variant: ArrayLike, base: ArrayLike, reps: int = PROTOCOL.bootstrap_reps,
-                            seed: int = 0, confidence: float = 0.95) -> Estimate:
+def improvement_probability(
+    variant: ArrayLike, base: ArrayLike, reps: int = PROTOCOL.bootstrap_reps, seed: int = 0, confidence: float = 0.95
+) -> Estimate:
     """P(variant > base): rliable's ``metrics.probability_of_improvement`` on one task's runs (ties
     count half), with rliable's percentile bootstrap CI resampling each set of runs on its own."""
     x = np.asarray(variant, dtype=np.float64).reshape(-1, 1)
@@ -98,8 +108,9 @@ def improvement_probability(variant: ArrayLike, base: ArrayLike, reps: int = PRO
     if not (x.size and y.size and np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
         raise ValueError("probability of improvement: each set needs >= 1 finite score")
     _, rl_metrics = aggregate._rliable()
-    points, cis = aggregate._bootstrap([x, y], lambda a, b: np.array([rl_metrics.probability_of_improvement(a, b)]),
-                                       reps, seed, confidence)
+    points, cis = aggregate._bootstrap(
+        [x, y], lambda a, b: np.array([rl_metrics.probability_of_improvement(a, b)]), reps, seed, confidence
+    )
     return Estimate(float(np.ravel(points)[0]), float(cis[0, 0]), float(cis[1, 0]))
 
 
@@ -130,18 +141,29 @@ def verdict(window_diff: Estimate, budget_diff: float, G: float) -> tuple[str, s
         return REPRODUCES, f"{ci}: CI above 0, mean >= G, Δ at the budget {budget_diff:+.0f} > 0"
     if window_diff.hi < G:
         return AGAINST, f"{ci}: the whole CI is below G"
-    fails = [why for bad, why in ((window_diff.lo <= 0, "CI reaches 0"), (window_diff.point < G, "mean < G"),
-                                  (budget_diff <= 0, f"Δ at the budget {budget_diff:+.0f} <= 0")) if bad]
+    fails = [
+        why
+        for bad, why in (
+            (window_diff.lo <= 0, "CI reaches 0"),
+            (window_diff.point < G, "mean < G"),
+            (budget_diff <= 0, f"Δ at the budget {budget_diff:+.0f} <= 0"),
+        )
+        if bad
+    ]
     return INCONCLUSIVE, f"{ci}: {', '.join(fails)}, and the CI reaches G"
 
 
 def _stat(variant: Mapping[int, float], base: Mapping[int, float], reps: int, seed: int) -> dict[str, Any]:
     """Per-seed values of both variants, their paired differences, and each one's mean with a CI."""
     seeds, diff = paired_differences(variant, base)
-    return {"base": [base[s] for s in seeds], "variant": [variant[s] for s in seeds], "diff": diff.tolist(),
-            "base_mean": mean_estimate([base[s] for s in seeds], reps, seed).as_dict(),
-            "variant_mean": mean_estimate([variant[s] for s in seeds], reps, seed).as_dict(),
-            "diff_mean": mean_estimate(diff, reps, seed).as_dict()}
+    return {
+        "base": [base[s] for s in seeds],
+        "variant": [variant[s] for s in seeds],
+        "diff": diff.tolist(),
+        "base_mean": mean_estimate([base[s] for s in seeds], reps, seed).as_dict(),
+        "variant_mean": mean_estimate([variant[s] for s in seeds], reps, seed).as_dict(),
+        "diff_mean": mean_estimate(diff, reps, seed).as_dict(),
+    }
 
 
 def _per_seed(runs: list, budget: float, window: int) -> tuple[dict[str, dict[int, float]], dict[int, tuple[int, int]]]:
@@ -163,8 +185,13 @@ def _per_seed(runs: list, budget: float, window: int) -> tuple[dict[str, dict[in
     return out, spans
 
 
-def paired_table(groups: Mapping[str, Mapping[str, list]], budget: float, window: int = PROTOCOL.final_window,
-                 reps: int = PROTOCOL.bootstrap_reps, seed: int = 0) -> tuple[list[dict[str, Any]], list[str]]:
+def paired_table(
+    groups: Mapping[str, Mapping[str, list]],
+    budget: float,
+    window: int = PROTOCOL.final_window,
+    reps: int = PROTOCOL.bootstrap_reps,
+    seed: int = 0,
+) -> tuple[list[dict[str, Any]], list[str]]:
     """The paired statistics of one section at one budget, and notes.
 
     :param groups: ``{variant: {task: runs}}`` (:class:`sb3_prodvi.experiments.report.runs.Run`).
@@ -183,26 +210,39 @@ def paired_table(groups: Mapping[str, Mapping[str, list]], budget: float, window
             seeds = sorted(set(ours["at_budget"]) & set(theirs["at_budget"]))
             if not seeds:
                 continue
-            entry: dict[str, Any] = {"task": task, "variant": variant, "base": base, "seeds": seeds,
-                                     "n_pairs": len(seeds), "window": window, "window_mean": None,
-                                     "p_improvement": None, "paper": None, "verdict": None}
+            entry: dict[str, Any] = {
+                "task": task,
+                "variant": variant,
+                "base": base,
+                "seeds": seeds,
+                "n_pairs": len(seeds),
+                "window": window,
+                "window_mean": None,
+                "p_improvement": None,
+                "paper": None,
+                "verdict": None,
+            }
             for key in ("at_budget", "auc"):
                 entry[key] = _stat(ours[key], theirs[key], reps, seed)
             short = [s for s in seeds if s not in ours["window_mean"] or s not in theirs["window_mean"]]
             if short:  # all pairs or none: a window statistic over fewer pairs would not be the others'
-                notes.append(f"{variant} vs {base} on {task}: seed(s) {', '.join(map(str, short))} have fewer than "
-                             f"{window} evaluations at or before this budget: no final-window statistics (--window)")
+                notes.append(
+                    f"{variant} vs {base} on {task}: seed(s) {', '.join(map(str, short))} have fewer than "
+                    f"{window} evaluations at or before this budget: no final-window statistics (--window)"
+                )
                 entries.append(entry)
                 continue
             entry["window_mean"] = _stat(ours["window_mean"], theirs["window_mean"], reps, seed)
             every = [spans[s] for s in seeds] + [base_spans[s] for s in seeds]
             entry["window_mean"]["span"] = [min(a for a, _ in every), max(b for _, b in every)]
-            entry["p_improvement"] = improvement_probability(entry["window_mean"]["variant"],
-                                                             entry["window_mean"]["base"], reps, seed).as_dict()
+            entry["p_improvement"] = improvement_probability(
+                entry["window_mean"]["variant"], entry["window_mean"]["base"], reps, seed
+            ).as_dict()
             paper = half_paper_gap(runs[0].family, task, variant, base, budget)
             if paper is not None:
-                outcome, why = verdict(Estimate(**entry["window_mean"]["diff_mean"]),
-                                       entry["at_budget"]["diff_mean"]["point"], paper["G"])
+                outcome, why = verdict(
+                    Estimate(**entry["window_mean"]["diff_mean"]), entry["at_budget"]["diff_mean"]["point"], paper["G"]
+                )
                 entry["paper"], entry["verdict"] = paper, {"outcome": outcome, "why": why, "rule": PLAN}
             entries.append(entry)
     return entries, notes

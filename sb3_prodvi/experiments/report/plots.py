@@ -63,8 +63,15 @@ def _legend(fig, variants: list[str], colors: dict[str, Any], partial: set[str],
     fig.legend(handles, labels, loc="lower center", ncol=min(len(handles), 4), frameon=False)
 
 
-def plot_curves(path: Path, title: str, panels: dict[str, dict[str, Any]], variants: list[str],
-                xlabel: str, ylabel: str, points: dict[str, dict[str, list[dict[str, float]]]] | None = None) -> Path:
+def plot_curves(
+    path: Path,
+    title: str,
+    panels: dict[str, dict[str, Any]],
+    variants: list[str],
+    xlabel: str,
+    ylabel: str,
+    points: dict[str, dict[str, list[dict[str, float]]]] | None = None,
+) -> Path:
     """One panel per key of ``panels`` (``{panel: {variant: {"x", "point", "lo", "hi", "partial"}}}``);
     a partial variant's curve stops at its partial runs' last evaluation; each seed's own curve
     (``"runs"``: ``[{"seed", "x", "y"}]``, when given) is drawn thin, to its own last evaluation.
@@ -76,19 +83,25 @@ def plot_curves(path: Path, title: str, panels: dict[str, dict[str, Any]], varia
     rows = math.ceil(n / cols)
     seeds = any(c.get("runs") for curves in panels.values() for c in curves.values())
     legend_rows = math.ceil((len(variants) + seeds) / 4)
-    fig, axes = plt.subplots(rows, cols, figsize=(max(4.2 * cols, 7.0), 3.2 * rows + 0.5 + 0.3 * legend_rows),
-                             squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(max(4.2 * cols, 7.0), 3.2 * rows + 0.5 + 0.3 * legend_rows), squeeze=False)
     colors = _colors(variants)
     for ax, (name, curves) in zip(axes.flat, panels.items(), strict=False):  # the grid may have spare axes
         _draw(ax, curves, colors)
         for v, pts in (points or {}).get(name, {}).items():
             if v in colors:
-                ax.errorbar([p["x"] for p in pts], [p["point"] for p in pts], fmt="D", ms=5, capsize=3,
-                            color=colors[v], yerr=[[p["point"] - p["lo"] for p in pts], [p["hi"] - p["point"] for p in pts]])
+                ax.errorbar(
+                    [p["x"] for p in pts],
+                    [p["point"] for p in pts],
+                    fmt="D",
+                    ms=5,
+                    capsize=3,
+                    color=colors[v],
+                    yerr=[[p["point"] - p["lo"] for p in pts], [p["hi"] - p["point"] for p in pts]],
+                )
         ax.set_title(name, fontsize=10)
         ax.set_xlabel(xlabel)
         ax.set_ylabel(ylabel)
-    for ax in list(axes.flat)[len(panels):]:
+    for ax in list(axes.flat)[len(panels) :]:
         ax.axis("off")
     partial = {v for curves in panels.values() for v, c in curves.items() if c.get("partial")}
     _legend(fig, [v for v in variants if any(v in c for c in panels.values())], colors, partial, seeds)
@@ -107,8 +120,9 @@ def plot_intervals(path: Path, title: str, tables: list[dict[str, Any]], variant
     tables = [t for t in tables if t["aggregate"]]
     shown = [v for v in variants if any(v in t["aggregate"] for t in tables)]
     colors = _colors(variants)
-    fig, axes = plt.subplots(len(tables), 2, figsize=(9.0, (0.45 * len(shown) + 0.9) * len(tables) + 0.6),
-                             sharey=True, sharex="col", squeeze=False)
+    fig, axes = plt.subplots(
+        len(tables), 2, figsize=(9.0, (0.45 * len(shown) + 0.9) * len(tables) + 0.6), sharey=True, sharex="col", squeeze=False
+    )
     for row, table in zip(axes, tables, strict=True):
         agg = table["aggregate"]
         for ax, metric in zip(row, ("mean", "iqm"), strict=True):
@@ -135,8 +149,12 @@ def plot_intervals(path: Path, title: str, tables: list[dict[str, Any]], variant
     return path
 
 
-_PAIRED_COLUMNS = (("at_budget", "Δ at the budget"), ("window_mean", "Δ final-window mean"), ("auc", "Δ AUC"),
-                   ("p_improvement", "P(variant > base)"))
+_PAIRED_COLUMNS = (
+    ("at_budget", "Δ at the budget"),
+    ("window_mean", "Δ final-window mean"),
+    ("auc", "Δ AUC"),
+    ("p_improvement", "P(variant > base)"),
+)
 
 
 def _paired_panel(ax, rows: list[tuple[str, dict[str, Any]]], key: str) -> None:
@@ -165,8 +183,13 @@ def plot_paired(path: Path, title: str, tables: list[dict[str, Any]]) -> Path:
     for t in tables:
         for e in t.get("paired") or []:
             pairs.setdefault((e["task"], e["variant"], e["base"]), []).append((t["label"], e))
-    fig, axes = plt.subplots(len(pairs), len(_PAIRED_COLUMNS), squeeze=False, sharey="row",
-                             figsize=(15.0, sum(0.45 * len(r) + 1.2 for r in pairs.values()) + 0.6))
+    fig, axes = plt.subplots(
+        len(pairs),
+        len(_PAIRED_COLUMNS),
+        squeeze=False,
+        sharey="row",
+        figsize=(15.0, sum(0.45 * len(r) + 1.2 for r in pairs.values()) + 0.6),
+    )
     for row, ((task, variant, base), rows) in zip(axes, pairs.items(), strict=True):
         for ax, (key, name) in zip(row, _PAIRED_COLUMNS, strict=True):
             _paired_panel(ax, rows, key)
@@ -195,20 +218,45 @@ def plot_report(report: dict[str, Any], out: Path) -> list[Path]:
         curves = sec.get("curves") or {}
         if curves.get("per_task"):
             paper = curves.get("paper") or None
-            written.append(plot_curves(folder / f"{name}_curves.png", f"{head}: mean over seeds, 95% bootstrap CI"
-                                       + ("; ◆ the paper (5 seeds, 95% CI)" if paper else ""),
-                                       curves["per_task"], sec["variants"], "env steps", ylabel, points=paper))
+            written.append(
+                plot_curves(
+                    folder / f"{name}_curves.png",
+                    f"{head}: mean over seeds, 95% bootstrap CI" + ("; ◆ the paper (5 seeds, 95% CI)" if paper else ""),
+                    curves["per_task"],
+                    sec["variants"],
+                    "env steps",
+                    ylabel,
+                    points=paper,
+                )
+            )
         if curves.get("aggregate_iqm"):
-            written.append(plot_curves(folder / f"{name}_aggregate_iqm.png",
-                                       f"{head}: IQM over runs x tasks, 95% CI",
-                                       {f"{len(sec['tasks'])} tasks": curves["aggregate_iqm"]}, sec["variants"],
-                                       "fraction of the planned steps", f"IQM {ylabel}"))
+            written.append(
+                plot_curves(
+                    folder / f"{name}_aggregate_iqm.png",
+                    f"{head}: IQM over runs x tasks, 95% CI",
+                    {f"{len(sec['tasks'])} tasks": curves["aggregate_iqm"]},
+                    sec["variants"],
+                    "fraction of the planned steps",
+                    f"IQM {ylabel}",
+                )
+            )
         if any(t["aggregate"] for t in sec["budgets"]):
-            written.append(plot_intervals(folder / f"{name}_intervals.png", f"{head}: 95% stratified bootstrap CIs",
-                                          sec["budgets"], sec["variants"], ylabel))
+            written.append(
+                plot_intervals(
+                    folder / f"{name}_intervals.png",
+                    f"{head}: 95% stratified bootstrap CIs",
+                    sec["budgets"],
+                    sec["variants"],
+                    ylabel,
+                )
+            )
         if any(t.get("paired") for t in sec["budgets"]):
-            written.append(plot_paired(folder / f"{name}_paired.png",
-                                       f"{head}: paired differences (variant - base, same seed; raw return): "
-                                       "• a seed, | the mean, bar its 95% bootstrap CI; x G, half the paper's gap",
-                                       sec["budgets"]))
+            written.append(
+                plot_paired(
+                    folder / f"{name}_paired.png",
+                    f"{head}: paired differences (variant - base, same seed; raw return): "
+                    "• a seed, | the mean, bar its 95% bootstrap CI; x G, half the paper's gap",
+                    sec["budgets"],
+                )
+            )
     return written

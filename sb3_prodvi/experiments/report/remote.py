@@ -25,8 +25,11 @@ __all__ = ["download_runs", "write_report_anywhere"]
 def download_runs(url: str, dest: Path) -> list[str]:
     """The committed logs of each run under ``url`` into ``dest`` (same relative paths); their paths."""
     store = storage.open_store(url)
-    runs = [key[: -len(storage.COMMIT)].rstrip("/") for key in store.keys()
-            if key == storage.COMMIT or key.endswith("/" + storage.COMMIT)]
+    runs = [
+        key[: -len(storage.COMMIT)].rstrip("/")
+        for key in store.keys()
+        if key == storage.COMMIT or key.endswith("/" + storage.COMMIT)
+    ]
     for rel in runs:
         committed_logs(store.child(rel) if rel else store, dest / rel if rel else dest)
     return runs
@@ -52,8 +55,9 @@ def write_report_anywhere(root: str, out: str | None = None, *args: Any, **kwarg
         try:
             md = write_report(local_root, local_out, *args, **kwargs)
         except FileNotFoundError:
-            raise FileNotFoundError(f"no run (a committed {storage.COMMIT} with config.json and evaluations.jsonl) "
-                                    f"under {root}") from None
+            raise FileNotFoundError(
+                f"no run (a committed {storage.COMMIT} with config.json and evaluations.jsonl) under {root}"
+            ) from None
         report = json.loads((local_out / "report.json").read_text())
         report["source"] = str(root)
         (local_out / "report.json").write_text(json.dumps(report, indent=2))

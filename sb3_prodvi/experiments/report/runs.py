@@ -50,8 +50,9 @@ def derive_variant(config: dict[str, Any]) -> str:
     if k is None:
         return base
     shrink_alpha = config.get("shrink_alpha", config.get("alpha"))
-    opts = ([f"n={int(config['n_synthetic'])}"] if config.get("n_synthetic") is not None else []) + \
-        ([f"shrink_alpha={float(shrink_alpha):g}"] if shrink_alpha is not None else [])
+    opts = ([f"n={int(config['n_synthetic'])}"] if config.get("n_synthetic") is not None else []) + (
+        [f"shrink_alpha={float(shrink_alpha):g}"] if shrink_alpha is not None else []
+    )
     return base + ("+prodvi" if int(k) == 1 else f"+prodvi#{int(k)}") + (f"[{','.join(opts)}]" if opts else "")
 
 
@@ -141,8 +142,9 @@ def _read_evaluations(path: Path) -> dict[int, float]:
             returns = rec.get("returns")
             by_step[int(rec["step"])] = float(np.mean(returns)) if returns else float(rec["mean"])
         except (KeyError, TypeError, ValueError, AttributeError) as exc:
-            raise ValueError(f"{path}: line {i + 1} is not an evaluation ({{\"step\", \"returns\"}}): "
-                             f"{type(exc).__name__}: {exc}") from None
+            raise ValueError(
+                f'{path}: line {i + 1} is not an evaluation ({{"step", "returns"}}): {type(exc).__name__}: {exc}'
+            ) from None
     return by_step
 
 
@@ -181,8 +183,10 @@ def _check_result(folder: Path, by_step: dict[int, float], planned: int) -> bool
         step = int(result.get("steps", max(by_step)))
         logged = by_step.get(step)
         if logged is None or not np.isclose(float(result["final_return"]), logged, rtol=1e-9, atol=1e-9):
-            raise ValueError(f"{folder / RESULT}: final_return {result['final_return']} at step {step} disagrees "
-                             f"with {EVALUATIONS} ({'no evaluation at that step' if logged is None else logged})")
+            raise ValueError(
+                f"{folder / RESULT}: final_return {result['final_return']} at step {step} disagrees "
+                f"with {EVALUATIONS} ({'no evaluation at that step' if logged is None else logged})"
+            )
     return result_steps(result) >= planned
 
 
@@ -201,11 +205,19 @@ def load_run(folder: Path, root: Path | None = None) -> Run | None:
     from sb3_prodvi.experiments.run.log import run_revisions, run_versions
 
     steps = np.array(sorted(by_step))
-    return Run(path=str(folder.relative_to(root)) if root else str(folder), env_id=str(config["env_id"]),
-               algo=str(config["algo"]), variant=config["variant"], seed=config["seed"], steps=config["steps"],
-               finished=finished, eval_steps=steps, scores=np.array([by_step[s] for s in steps]),
-               revisions=tuple(dict.fromkeys(run_revisions(folder))),
-               versions=tuple(dict.fromkeys(tuple(sorted(v.items())) for v in run_versions(folder))))
+    return Run(
+        path=str(folder.relative_to(root)) if root else str(folder),
+        env_id=str(config["env_id"]),
+        algo=str(config["algo"]),
+        variant=config["variant"],
+        seed=config["seed"],
+        steps=config["steps"],
+        finished=finished,
+        eval_steps=steps,
+        scores=np.array([by_step[s] for s in steps]),
+        revisions=tuple(dict.fromkeys(run_revisions(folder))),
+        versions=tuple(dict.fromkeys(tuple(sorted(v.items())) for v in run_versions(folder))),
+    )
 
 
 def _drop_duplicates(runs: list[Run]) -> tuple[list[Run], list[str]]:
@@ -221,11 +233,15 @@ def _drop_duplicates(runs: list[Run]) -> tuple[list[Run], list[str]]:
         if dropped:
             differ = sorted({format_steps(r.steps) for r in dropped if r.steps != best.steps})
             if differ:  # not a copy: the same run planned for other lengths (e.g. a sweep extended)
-                notes.append(f"{algo}, `{env_id}`, {variant}, seed {seed}: runs planned for "
-                             f"{', '.join(differ)} steps beside {format_steps(best.steps)}: one is kept (below)")
-            notes.append(f"{', '.join(f'`{r.path}` ({len(r.eval_steps)} evaluations)' for r in dropped)}: "
-                         f"duplicate of `{best.path}` ({len(best.eval_steps)} evaluations; {algo}, `{env_id}`, "
-                         f"{variant}, seed {seed}): left out")
+                notes.append(
+                    f"{algo}, `{env_id}`, {variant}, seed {seed}: runs planned for "
+                    f"{', '.join(differ)} steps beside {format_steps(best.steps)}: one is kept (below)"
+                )
+            notes.append(
+                f"{', '.join(f'`{r.path}` ({len(r.eval_steps)} evaluations)' for r in dropped)}: "
+                f"duplicate of `{best.path}` ({len(best.eval_steps)} evaluations; {algo}, `{env_id}`, "
+                f"{variant}, seed {seed}): left out"
+            )
     return kept, notes
 
 

@@ -103,14 +103,19 @@ def save_checkpoint(model: Any, out: Path, eval_env: Any = None) -> Path:
     root.mkdir(exist_ok=True)
     folder = root / f"step-{step:09d}-{secrets.token_hex(4)}"
     folder.mkdir()
-    state = {"num_timesteps": step, "rng": capture_rng(model), "env": capture_vec_env(model.env),
-             "eval_env": None if eval_env is None else capture_vec_env(eval_env)}
+    state = {
+        "num_timesteps": step,
+        "rng": capture_rng(model),
+        "env": capture_vec_env(model.env),
+        "eval_env": None if eval_env is None else capture_vec_env(eval_env),
+    }
     writers: dict[str, Callable[[Path], Any]] = {
         BUFFER: model.save_replay_buffer,
         STATE: lambda p: p.write_bytes(cloudpickle.dumps(state)),
         MODEL: model.save,
-        EVALUATIONS: lambda p: shutil.copyfile(out / EVALUATIONS, p) if (out / EVALUATIONS).is_file()
-        else _write_npz(p, [], [], []),
+        EVALUATIONS: lambda p: (
+            shutil.copyfile(out / EVALUATIONS, p) if (out / EVALUATIONS).is_file() else _write_npz(p, [], [], [])
+        ),
     }
     files = {}
     for name, write in writers.items():
@@ -154,8 +159,12 @@ def remove_stale(out: Path) -> None:
 
 def _write_npz(path: Path, timesteps: list, results: list, ep_lengths: list) -> None:
     with path.open("wb") as f:  # a file object: np.savez adds no .npz suffix
-        np.savez(f, timesteps=np.asarray(timesteps, dtype=np.int64), results=np.asarray(results, dtype=np.float64),
-                 ep_lengths=np.asarray(ep_lengths, dtype=np.int64))
+        np.savez(
+            f,
+            timesteps=np.asarray(timesteps, dtype=np.int64),
+            results=np.asarray(results, dtype=np.float64),
+            ep_lengths=np.asarray(ep_lengths, dtype=np.int64),
+        )
 
 
 @dataclass(frozen=True)
@@ -179,18 +188,26 @@ def open_checkpoint(out: Path) -> Checkpoint:
     out = Path(out)
     link = out / CURRENT
     if os.path.lexists(link) and not link.is_symlink():
-        raise CheckpointError(f"{link}: a folder, not the link to checkpoints/<step>/ (the run folder was copied "
-                              "with its links followed?): copy it again keeping links (cp -a, rsync -l)")
+        raise CheckpointError(
+            f"{link}: a folder, not the link to checkpoints/<step>/ (the run folder was copied "
+            "with its links followed?): copy it again keeping links (cp -a, rsync -l)"
+        )
     if not os.path.lexists(link) and _orphan_checkpoints(out):
         newest = _orphan_checkpoints(out)[-1]
-        raise CheckpointError(f"{link}: missing, but {newest} holds a checkpoint (the link was lost in a copy?): "
-                              f"restore it with ln -s {FOLDERS}/{newest.name} {link}")
+        raise CheckpointError(
+            f"{link}: missing, but {newest} holds a checkpoint (the link was lost in a copy?): "
+            f"restore it with ln -s {FOLDERS}/{newest.name} {link}"
+        )
     if not os.path.lexists(link):
         if (out / MODEL).is_file() and not (out / MODEL).is_symlink():
-            raise CheckpointError(f"{out / MODEL}: a checkpoint of an older layout (files renamed one by one, no "
-                                  "manifest), which cannot be checked whole; start the run again in a new --out")
-        raise CheckpointError(f"{out} holds no checkpoint yet (the run stopped before its first one): "
-                              "pass --restart to start it again from step 0")
+            raise CheckpointError(
+                f"{out / MODEL}: a checkpoint of an older layout (files renamed one by one, no "
+                "manifest), which cannot be checked whole; start the run again in a new --out"
+            )
+        raise CheckpointError(
+            f"{out} holds no checkpoint yet (the run stopped before its first one): "
+            "pass --restart to start it again from step 0"
+        )
     folder = link.resolve()
     try:
         manifest = json.loads((folder / MANIFEST).read_text())
@@ -206,8 +223,9 @@ def open_checkpoint(out: Path) -> Checkpoint:
 
     saved_run, this_run = manifest.get("run") or {}, _identity(out)
     if saved_run and this_run and saved_run != this_run:
-        raise CheckpointError(f"{folder / MANIFEST}: a checkpoint of another run ({saved_run}), not of this "
-                              f"folder's config.json ({this_run})")
+        raise CheckpointError(
+            f"{folder / MANIFEST}: a checkpoint of another run ({saved_run}), not of this folder's config.json ({this_run})"
+        )
 
     timesteps = _loaded_files_agree(folder, manifest, step)
     if any(t > step for t in timesteps):
@@ -219,8 +237,10 @@ def open_checkpoint(out: Path) -> Checkpoint:
     except ValueError as err:  # names the file and line
         raise CheckpointError(str(err)) from None
     if logged != timesteps:
-        raise CheckpointError(f"{out / EVALUATIONS_LOG}: evaluations at steps {list(logged)} up to step {step}, "
-                              f"but the checkpoint's history has {list(timesteps)}")
+        raise CheckpointError(
+            f"{out / EVALUATIONS_LOG}: evaluations at steps {list(logged)} up to step {step}, "
+            f"but the checkpoint's history has {list(timesteps)}"
+        )
     return Checkpoint(out=out, folder=folder, step=step, eval_timesteps=timesteps)
 
 
@@ -296,8 +316,9 @@ def check_out_dir(out: Path | None, resume: bool) -> None:
         raise ValueError(f"--out {out} is a file, not a folder")
     if not resume:
         if out is not None and out.is_dir() and any(out.iterdir()):
-            raise ValueError(f"--out {out} is not empty; pass --resume to continue the run saved there, "
-                             "or choose a new folder")
+            raise ValueError(
+                f"--out {out} is not empty; pass --resume to continue the run saved there, or choose a new folder"
+            )
         return
     if out is None:
         raise ValueError("--resume needs --out, the folder of the run to continue")
@@ -313,8 +334,9 @@ def clear_unstarted_run(out: Path | None) -> None:
     if not out.is_dir():
         return
     if os.path.lexists(out / CURRENT) or (out / MODEL).exists() or _orphan_checkpoints(out):
-        raise ValueError(f"--restart: {out} holds a checkpoint; --resume continues it (to discard it, "
-                         "delete the folder yourself)")
+        raise ValueError(
+            f"--restart: {out} holds a checkpoint; --resume continues it (to discard it, delete the folder yourself)"
+        )
     if any(out.iterdir()) and not (out / "config.json").is_file():
         raise ValueError(f"--restart: {out} holds no run (no config.json): not emptying it")
     for path in out.iterdir():
@@ -323,11 +345,16 @@ def clear_unstarted_run(out: Path | None) -> None:
 
 def check_same_config(saved: dict[str, Any], given: dict[str, Any], allowed: tuple[str, ...]) -> None:
     """A resumed run keeps its settings: every field but ``allowed`` must equal the saved one."""
-    diffs = [f"{key}: saved {saved.get(key)!r}, given {value!r}" for key, value in given.items()
-             if key not in allowed and json.loads(json.dumps(value, default=str)) != saved.get(key)]
+    diffs = [
+        f"{key}: saved {saved.get(key)!r}, given {value!r}"
+        for key, value in given.items()
+        if key not in allowed and json.loads(json.dumps(value, default=str)) != saved.get(key)
+    ]
     if diffs:
-        raise ValueError("--resume continues the run as it was configured; pass the same settings "
-                         "(only --steps, --device and --sandbox-timeout may change): " + "; ".join(diffs))
+        raise ValueError(
+            "--resume continues the run as it was configured; pass the same settings "
+            "(only --steps, --device and --sandbox-timeout may change): " + "; ".join(diffs)
+        )
 
 
 def restore_evaluations(callback: Any, checkpoint: Checkpoint) -> None:
@@ -356,10 +383,21 @@ def log_evaluation(out: Path, callback: Any, env_id: str, algo: str) -> None:
 
     from sb3_prodvi.experiments.run.log import append_evaluation, evaluation_record
 
-    atomic_write(out / EVALUATIONS, lambda tmp: _write_npz(tmp, callback.evaluations_timesteps,
-                                                         callback.evaluations_results, callback.evaluations_length))
-    append_evaluation(out, evaluation_record(callback.evaluations_timesteps[-1], callback.evaluations_results[-1],
-                                             callback.evaluations_length[-1], env_id, algo, time.time()))
+    atomic_write(
+        out / EVALUATIONS,
+        lambda tmp: _write_npz(tmp, callback.evaluations_timesteps, callback.evaluations_results, callback.evaluations_length),
+    )
+    append_evaluation(
+        out,
+        evaluation_record(
+            callback.evaluations_timesteps[-1],
+            callback.evaluations_results[-1],
+            callback.evaluations_length[-1],
+            env_id,
+            algo,
+            time.time(),
+        ),
+    )
 
 
 def after_eval_callback(out: Path | None, env_id: str, algo: str, checkpoint: Any = None) -> Any:
@@ -379,12 +417,17 @@ def after_eval_callback(out: Path | None, env_id: str, algo: str, checkpoint: An
             parent = self.parent
             if not isinstance(parent, EvalCallback):
                 raise TypeError(f"AfterEval is an EvalCallback's callback_after_eval, not {type(parent).__name__}'s")
-            record = evaluation_record(self.num_timesteps, parent.evaluations_results[-1],
-                                       parent.evaluations_length[-1], env_id, algo, time.time())
-            score = "" if record["normalized"] is None else \
-                f", {record['reference']}-normalised score {record['normalized']:.3f}"
-            print(f"eval at step {self.num_timesteps}: return {record['mean']:.1f} +- {record['std']:.1f} over "
-                  f"{len(record['returns'])} episodes{score}", flush=True)
+            record = evaluation_record(
+                self.num_timesteps, parent.evaluations_results[-1], parent.evaluations_length[-1], env_id, algo, time.time()
+            )
+            score = (
+                "" if record["normalized"] is None else f", {record['reference']}-normalised score {record['normalized']:.3f}"
+            )
+            print(
+                f"eval at step {self.num_timesteps}: return {record['mean']:.1f} +- {record['std']:.1f} over "
+                f"{len(record['returns'])} episodes{score}",
+                flush=True,
+            )
             if out is not None:
                 if parent.log_path is not None:  # without a log_path EvalCallback wrote no files to move
                     scratch = Path(parent.log_path).parent

@@ -29,14 +29,24 @@ from sb3_prodvi.experiments.run.atomic import atomic_text
 EVALUATIONS_LOG = "evaluations.jsonl"
 RUN_INFO = "run.json"
 RESULT = "result.json"
-_PACKAGES = ("sb3-prodvi", "torch", "stable-baselines3", "sb3-contrib", "gymnasium", "mujoco", "numpy",
-             "shimmy", "dm-control", "ray", "rl-zoo3")
+_PACKAGES = (
+    "sb3-prodvi",
+    "torch",
+    "stable-baselines3",
+    "sb3-contrib",
+    "gymnasium",
+    "mujoco",
+    "numpy",
+    "shimmy",
+    "dm-control",
+    "ray",
+    "rl-zoo3",
+)
 #: the packages whose versions change a run's numbers (the simulator, the learner, the arrays); a sweep
 #: holds them fixed like the code revision (MuJoCo 4.0.1 and 4.1.0 part HalfCheetah trajectories at step 35)
 #: (a name added here reads as "not installed" in every older run.json, so each older sweep's resume is
 #: refused until it is dropped again or the refusal learns which names a record covered)
-NUMERIC_PACKAGES = ("torch", "numpy", "stable-baselines3", "sb3-contrib", "gymnasium", "mujoco", "shimmy",
-                    "dm-control")
+NUMERIC_PACKAGES = ("torch", "numpy", "stable-baselines3", "sb3-contrib", "gymnasium", "mujoco", "shimmy", "dm-control")
 
 __all__ = [
     "EVALUATIONS_LOG",
@@ -65,10 +75,15 @@ def _git_revision(src: Path) -> str | None:
     """``<sha>`` of the checkout at ``src``, ``<sha>+dirty`` with uncommitted changes, None outside git
     (a copy of the package inside another repository's tree, e.g. a venv's, is outside git too)."""
     try:
-        rev = subprocess.run(["git", "-C", str(src), "rev-parse", "--show-toplevel", "HEAD"], capture_output=True,
-                             text=True, timeout=10)
-        dirty = subprocess.run(["git", "-C", str(src), "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True, timeout=10)
+        rev = subprocess.run(
+            ["git", "-C", str(src), "rev-parse", "--show-toplevel", "HEAD"], capture_output=True, text=True, timeout=10
+        )
+        dirty = subprocess.run(
+            ["git", "-C", str(src), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            timeout=10,
+        )
     except (OSError, subprocess.SubprocessError):
         return None
     lines = rev.stdout.split()
@@ -93,12 +108,20 @@ def package_hash(package: str | Path | None = None) -> str:
     for name, folder in data.items():
         if not folder.is_dir():  # a source checkout: the top-level folder beside the package
             data[name] = root.parent / name
-    files = {p.relative_to(root).as_posix(): p for p in root.rglob("*.py")
-             if "__pycache__" not in p.parts and not any(p.is_relative_to(f) for f in data.values())}
+    files = {
+        p.relative_to(root).as_posix(): p
+        for p in root.rglob("*.py")
+        if "__pycache__" not in p.parts and not any(p.is_relative_to(f) for f in data.values())
+    }
     for name, folder in data.items():
         for pattern in _DATA_FILES[name]:
-            files.update({f"_data/{name}/{p.relative_to(folder).as_posix()}": p for p in folder.rglob(pattern)
-                          if "__pycache__" not in p.parts})
+            files.update(
+                {
+                    f"_data/{name}/{p.relative_to(folder).as_posix()}": p
+                    for p in folder.rglob(pattern)
+                    if "__pycache__" not in p.parts
+                }
+            )
     digest = hashlib.sha256()
     for rel in sorted(files):
         content = files[rel].read_bytes()
@@ -204,8 +227,11 @@ def run_metadata() -> dict[str, Any]:
         "python": platform.python_version(),
         "versions": installed_versions(),
         "git_revision": source_revision(),
-        "machine": {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
-                    "cpus": os.cpu_count()},
+        "machine": {
+            "platform": platform.platform(),
+            "processor": platform.processor() or platform.machine(),
+            "cpus": os.cpu_count(),
+        },
         "started": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
     }
 
@@ -235,14 +261,22 @@ def normalized_return(env_id: str, algo: str, mean: float) -> tuple[float | None
     return float(normalized_score(env_id, mean, reference=reference)), reference
 
 
-def evaluation_record(step: int, returns: list[float], lengths: list[int], env_id: str, algo: str,
-                      wall_time: float) -> dict[str, Any]:
+def evaluation_record(
+    step: int, returns: list[float], lengths: list[int], env_id: str, algo: str, wall_time: float
+) -> dict[str, Any]:
     """One line of ``evaluations.jsonl`` (see the module docstring)."""
     mean = float(np.mean(returns))
     normalized, reference = normalized_return(env_id, algo, mean)
-    return {"step": int(step), "returns": [float(r) for r in returns], "lengths": [int(n) for n in lengths],
-            "mean": mean, "std": float(np.std(returns)), "normalized": normalized, "reference": reference,
-            "wall_time": float(wall_time)}
+    return {
+        "step": int(step),
+        "returns": [float(r) for r in returns],
+        "lengths": [int(n) for n in lengths],
+        "mean": mean,
+        "std": float(np.std(returns)),
+        "normalized": normalized,
+        "reference": reference,
+        "wall_time": float(wall_time),
+    }
 
 
 def read_evaluations(out: Path) -> list[dict[str, Any]]:
@@ -263,8 +297,7 @@ def read_evaluations(out: Path) -> list[dict[str, Any]]:
             raise ValueError(f"{path}: line {number} is not JSON ({err})") from None
         step = record.get("step") if isinstance(record, dict) else None
         if isinstance(step, bool) or not isinstance(step, int):
-            raise ValueError(f"{path}: line {number} is not an evaluation record (a JSON object with an "
-                             "integer 'step')")
+            raise ValueError(f"{path}: line {number} is not an evaluation record (a JSON object with an integer 'step')")
         records.append(record)
     return records
 

@@ -60,8 +60,10 @@ class RunMirror:
         :raises ValueError: a fresh run where one is committed, or a resume with nothing committed."""
         pointer = self.committed()
         if not resume and pointer is not None:
-            raise ValueError(f"--out {self.url} holds a committed run (step {pointer['step']}); pass --resume to "
-                             "continue it, or choose a new URL")
+            raise ValueError(
+                f"--out {self.url} holds a committed run (step {pointer['step']}); pass --resume to "
+                "continue it, or choose a new URL"
+            )
         if resume and pointer is None:
             raise ValueError(f"--resume: {self.url} holds no resumable run (no {storage.COMMIT})")
         shutil.rmtree(self.scratch, ignore_errors=True)
@@ -86,8 +88,13 @@ class RunMirror:
         if self.log.is_file():
             shutil.copyfile(self.log, self.folder / LOG)
         try:
-            storage.commit_unit(self.store, self.folder, step, {"checkpoint": checkpoint},
-                                before_pointer=self.lease.check if self.lease is not None else None)
+            storage.commit_unit(
+                self.store,
+                self.folder,
+                step,
+                {"checkpoint": checkpoint},
+                before_pointer=self.lease.check if self.lease is not None else None,
+            )
         finally:
             (self.folder / LOG).unlink(missing_ok=True)
 

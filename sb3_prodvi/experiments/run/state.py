@@ -80,8 +80,10 @@ def capture_vec_env(venv: Any) -> dict[str, Any] | None:
     base = layers[-1]
     if not hasattr(base, "envs"):
         return None
-    return {"vec": [(_kinds(x), _state(x)) for x in layers],
-            "envs": [[(_kinds(x), _state(x)) for x in _env_layers(e)] for e in base.envs]}
+    return {
+        "vec": [(_kinds(x), _state(x)) for x in layers],
+        "envs": [[(_kinds(x), _state(x)) for x in _env_layers(e)] for e in base.envs],
+    }
 
 
 def _kinds(obj: Any) -> list[str]:
@@ -109,7 +111,9 @@ def _restore_layers(layers: list[Any], saved: list[tuple[list[str], dict[str, An
         return type(layer).__name__ in kinds or kinds[0] in _kinds(layer)
 
     if len(layers) != len(saved) or not all(same(x, kinds) for x, (kinds, _) in zip(layers, saved, strict=True)):
-        raise ValueError(f"the saved {what} state is of a different wrapper stack: {[k[0] for k, _ in saved]} vs "
-                         f"{[type(x).__name__ for x in layers]}")
+        raise ValueError(
+            f"the saved {what} state is of a different wrapper stack: {[k[0] for k, _ in saved]} vs "
+            f"{[type(x).__name__ for x in layers]}"
+        )
     for layer, (_, attrs) in zip(layers, saved, strict=True):
         layer.__dict__.update(attrs)

@@ -42,8 +42,22 @@ from typing import Any, TypeVar
 
 from sb3_prodvi.hyperparams import STORAGE
 
-__all__ = ["COMMIT", "LEASE", "Lease", "StorageError", "Store", "acquire_lease", "commit_unit", "download_unit",
-           "is_url", "join", "open_store", "read_commit", "sha256_bytes", "unit_files"]
+__all__ = [
+    "COMMIT",
+    "LEASE",
+    "Lease",
+    "StorageError",
+    "Store",
+    "acquire_lease",
+    "commit_unit",
+    "download_unit",
+    "is_url",
+    "join",
+    "open_store",
+    "read_commit",
+    "sha256_bytes",
+    "unit_files",
+]
 
 COMMIT, LEASE, UNITS = "COMMIT.json", "lease.json", "units"
 #: protocols whose conditional writes hold across processes (memory:// is one process, so exact too)
@@ -76,8 +90,10 @@ def _fatal(err: BaseException) -> bool:
     if isinstance(err, (FileNotFoundError, FileExistsError, PermissionError, ValueError, TypeError)):
         return True
     text = str(err)
-    return any(code in text for code in ("AccessDenied", "InvalidAccessKeyId", "SignatureDoesNotMatch",
-                                         "NoSuchBucket", "pre-conditions"))
+    return any(
+        code in text
+        for code in ("AccessDenied", "InvalidAccessKeyId", "SignatureDoesNotMatch", "NoSuchBucket", "pre-conditions")
+    )
 
 
 def _retry(what: str, url: str, op: Callable[[], T], attempts: int | None = None) -> T:
@@ -92,10 +108,12 @@ def _retry(what: str, url: str, op: Callable[[], T], attempts: int | None = None
                     raise
                 first = (str(err).strip().splitlines() or [repr(err)])[0]
                 tried = "" if _fatal(err) else f" after {attempts} tries"
-                raise StorageError(f"{url}: {what} failed{tried} ({type(err).__name__}: {first}); check the URL, "
-                                   "the credentials (AWS_* variables, ~/.aws) and AWS_ENDPOINT_URL, then rerun "
-                                   "(the last committed checkpoint is kept)") from None
-            time.sleep(min(STORAGE.backoff_s * 2 ** i, STORAGE.max_backoff_s) * random.uniform(0.5, 1.0))
+                raise StorageError(
+                    f"{url}: {what} failed{tried} ({type(err).__name__}: {first}); check the URL, "
+                    "the credentials (AWS_* variables, ~/.aws) and AWS_ENDPOINT_URL, then rerun "
+                    "(the last committed checkpoint is kept)"
+                ) from None
+            time.sleep(min(STORAGE.backoff_s * 2**i, STORAGE.max_backoff_s) * random.uniform(0.5, 1.0))
     raise AssertionError("unreachable")
 
 
@@ -110,8 +128,10 @@ class Store:
         self.protocol = self.url.split("://", 1)[0]
         netloc = self.url.split("://", 1)[1].split("/", 1)[0]
         if "@" in netloc:
-            raise StorageError(f"{self.url.split('@')[-1]}: a storage URL must not carry credentials; give them "
-                               "the standard way (AWS_ACCESS_KEY_ID / AWS_SECRET_ACCESS_KEY, ~/.aws, a role)")
+            raise StorageError(
+                f"{self.url.split('@')[-1]}: a storage URL must not carry credentials; give them "
+                "the standard way (AWS_ACCESS_KEY_ID / AWS_SECRET_ACCESS_KEY, ~/.aws, a role)"
+            )
         if self.protocol in ("s3", "s3a"):
             require("s3fs", "cloud", "an s3:// URL")
         elif self.protocol in ("gs", "gcs"):
@@ -136,11 +156,13 @@ class Store:
 
     def get(self, key: str) -> bytes | None:
         """The object's bytes, None when there is none."""
+
         def op() -> bytes | None:
             try:
                 return bytes(self.fs.cat_file(self.path(key)))
             except FileNotFoundError:
                 return None
+
         return _retry(f"reading {key}", self.url, op)
 
     def put(self, key: str, data: bytes) -> None:
@@ -156,12 +178,14 @@ class Store:
 
     def keys(self, prefix: str = "") -> list[str]:
         """Every object key under ``prefix`` (sorted, relative to the root)."""
+
         def op() -> list[str]:
             try:
                 found = self.fs.find(self.path(prefix))
             except FileNotFoundError:
                 return []
-            return sorted(str(p)[len(self.root) + 1:] for p in found)
+            return sorted(str(p)[len(self.root) + 1 :] for p in found)
+
         return _retry(f"listing {prefix or '/'}", self.url, op)
 
     def delete(self, keys: list[str]) -> None:
@@ -183,6 +207,7 @@ class Store:
             except FileNotFoundError:
                 return None
             return str(info.get("ETag") or info.get("etag") or info.get("created") or info.get("size"))
+
         return _retry(f"reading {key}", self.url, op)
 
     def replace(self, key: str, data: bytes, etag: str) -> bool:
@@ -200,8 +225,11 @@ class Store:
             return True
         bucket, path, _ = self.fs.split_path(self.path(key))
         try:
-            _retry(f"renewing {key}", self.url,
-                   lambda: self.fs.call_s3("put_object", Bucket=bucket, Key=path, Body=data, IfMatch=etag))
+            _retry(
+                f"renewing {key}",
+                self.url,
+                lambda: self.fs.call_s3("put_object", Bucket=bucket, Key=path, Body=data, IfMatch=etag),
+            )
         except StorageError as err:
             if "pre-conditions" in str(err) or "PreconditionFailed" in str(err):
                 return False
@@ -232,8 +260,9 @@ def open_store(url: str, probe: bool = True) -> Store:
             back = _retry("a test read", store.url, lambda: bytes(store.fs.cat_file(store.path(key))), attempts=2)
             _retry("a test delete", store.url, lambda: store.fs.rm(store.path(key)), attempts=2)
         except (FileNotFoundError, FileExistsError) as err:
-            raise StorageError(f"{store.url}: cannot be used ({type(err).__name__}: {err}); check that the bucket "
-                               "exists and is writable") from None
+            raise StorageError(
+                f"{store.url}: cannot be used ({type(err).__name__}: {err}); check that the bucket exists and is writable"
+            ) from None
         if back != data:
             raise StorageError(f"{store.url}: a test object read back differs from what was written")
     return store
@@ -241,15 +270,23 @@ def open_store(url: str, probe: bool = True) -> Store:
 
 # ---- units: many objects seen whole through one pointer ------------------------------------------------------
 
+
 def unit_files(folder: Path) -> list[str]:
     """The files a unit of ``folder`` holds: every regular file, relative, links and ``.``-names left out."""
-    return sorted(str(p.relative_to(folder)) for p in folder.rglob("*")
-                  if p.is_file() and not p.is_symlink() and not any(part.startswith(".") for part in
-                                                                     p.relative_to(folder).parts))
+    return sorted(
+        str(p.relative_to(folder))
+        for p in folder.rglob("*")
+        if p.is_file() and not p.is_symlink() and not any(part.startswith(".") for part in p.relative_to(folder).parts)
+    )
 
 
-def commit_unit(store: Store, folder: Path, step: int, extra: dict[str, Any] | None = None,
-                before_pointer: Callable[[], None] | None = None) -> str:
+def commit_unit(
+    store: Store,
+    folder: Path,
+    step: int,
+    extra: dict[str, Any] | None = None,
+    before_pointer: Callable[[], None] | None = None,
+) -> str:
     """Upload ``folder``'s files (:func:`unit_files`) as a new unit, then the pointer, then delete older units.
 
     ``extra``: more fields of ``COMMIT.json``; ``before_pointer``: a last check (the lease) that may
@@ -288,8 +325,7 @@ def read_commit(store: Store) -> dict[str, Any] | None:
     return dict(pointer)
 
 
-def download_unit(store: Store, pointer: dict[str, Any], dest: Path,
-                  only: Callable[[str], bool] | None = None) -> list[str]:
+def download_unit(store: Store, pointer: dict[str, Any], dest: Path, only: Callable[[str], bool] | None = None) -> list[str]:
     """The files of the committed unit ``pointer`` names (those ``only`` accepts) into ``dest``, each
     checked against the pointer's size and sha256; returns their names.
 
@@ -300,12 +336,15 @@ def download_unit(store: Store, pointer: dict[str, Any], dest: Path,
         want = pointer["files"][name]
         got = (dest / name).read_bytes()
         if len(got) != want["bytes"] or sha256_bytes(got) != want["sha256"]:
-            raise StorageError(f"{join(store.url, pointer['unit'], name)}: differs from {COMMIT} (a newer commit "
-                               "replaced it while it was read?); rerun")
+            raise StorageError(
+                f"{join(store.url, pointer['unit'], name)}: differs from {COMMIT} (a newer commit "
+                "replaced it while it was read?); rerun"
+            )
     return names
 
 
 # ---- leases: one driver per run ------------------------------------------------------------------------------
+
 
 def owner_id() -> str:
     """Who holds a lease: host, process and a random part (two workers of one process differ)."""
@@ -337,8 +376,10 @@ class Lease:
         commits over its successor."""
         self.renew()
         if self.lost:
-            raise StorageError(f"{join(self.store.url, LEASE)}: this worker's lease expired and another driver took "
-                               "the run over; its last committed checkpoint stands")
+            raise StorageError(
+                f"{join(self.store.url, LEASE)}: this worker's lease expired and another driver took "
+                "the run over; its last committed checkpoint stands"
+            )
 
     def _renew_loop(self) -> None:
         while not self._stop.wait(STORAGE.renew_s):
@@ -398,10 +439,12 @@ def acquire_lease(store: Store) -> Lease | None:
 
 def _acquire_plainly(store: Store, owner: str) -> Lease:
     def refuse(lease: dict[str, Any]) -> StorageError:
-        return StorageError(f"{join(store.url, LEASE)}: held by {lease.get('owner')} until "
-                            f"{time.strftime('%H:%M:%S', time.localtime(float(lease['expiry'])))}, and this store "
-                            f"({store.protocol}://) has no conditional write to share a run safely: a second driver "
-                            "is refused; wait for the first (or delete that lease.json if its driver is gone)")
+        return StorageError(
+            f"{join(store.url, LEASE)}: held by {lease.get('owner')} until "
+            f"{time.strftime('%H:%M:%S', time.localtime(float(lease['expiry'])))}, and this store "
+            f"({store.protocol}://) has no conditional write to share a run safely: a second driver "
+            "is refused; wait for the first (or delete that lease.json if its driver is gone)"
+        )
 
     lease = read_lease(store)
     if lease is not None and float(lease["expiry"]) > time.time():

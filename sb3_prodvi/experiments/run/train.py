@@ -146,14 +146,18 @@ def _prior_kwargs(cfg: TrainConfig) -> dict[str, Any]:
     if cfg.prior_path is not None and is_prior_folder(cfg.prior_path):
         folder_k = load_prior(cfg.env_id, root=cfg.prior_path).k
         if cfg.prior_k is not None and cfg.prior_k != folder_k:
-            raise ValueError(f"--prior-path {cfg.prior_path} is prior #{folder_k}, not #{cfg.prior_k}: "
-                             "drop --prior or pass the priors root instead")
+            raise ValueError(
+                f"--prior-path {cfg.prior_path} is prior #{folder_k}, not #{cfg.prior_k}: "
+                "drop --prior or pass the priors root instead"
+            )
         cfg = replace(cfg, prior_k=folder_k)
     if cfg.prior_k is None:
         if cfg.n_synthetic is not None or cfg.shrink_alpha is not None or cfg.prior_path is not None:
-            raise ValueError("--synthetic, --shrink-alpha and --prior-path apply only with --prior K (then "
-                             "--prior-path DIR is a priors root holding DIR/<env>/<k>/) or with --prior-path DIR "
-                             "pointing at one prior folder (DIR/meta.json)")
+            raise ValueError(
+                "--synthetic, --shrink-alpha and --prior-path apply only with --prior K (then "
+                "--prior-path DIR is a priors root holding DIR/<env>/<k>/) or with --prior-path DIR "
+                "pointing at one prior folder (DIR/meta.json)"
+            )
         return {}
     if not registry.algorithm(cfg.algo).is_prodvi:
         raise ValueError("--prior applies to prodvi_td3 / prodvi_sac only")
@@ -165,8 +169,7 @@ def _prior_kwargs(cfg: TrainConfig) -> dict[str, Any]:
     return {"prior": load_prior(cfg.env_id, cfg.prior_k, root=cfg.prior_path), "prior_kwargs": prior_kwargs}
 
 
-def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0,
-                 resume: bool = False) -> dict[str, Any]:
+def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0, resume: bool = False) -> dict[str, Any]:
     """Train one agent and return ``{"final_return", "final_std", "normalized_score", ...}``.
 
     Each evaluation is printed and, with ``cfg.out``, checkpointed (see the module docstring).
@@ -185,8 +188,14 @@ def run_training(cfg: TrainConfig, progress_bar: bool = True, verbose: int = 0,
     return _run_training(cfg, Path(cfg.out) if cfg.out else None, progress_bar, verbose, resume)
 
 
-def run_in_storage(cfg: TrainConfig, progress_bar: bool = False, verbose: int = 0, resume: bool = False,
-                   mirror: Any = None, capture_log: bool = False) -> dict[str, Any]:
+def run_in_storage(
+    cfg: TrainConfig,
+    progress_bar: bool = False,
+    verbose: int = 0,
+    resume: bool = False,
+    mirror: Any = None,
+    capture_log: bool = False,
+) -> dict[str, Any]:
     """A run at a storage URL (:mod:`sb3_prodvi.experiments.run.remote`): trained in scratch, each
     checkpoint and the end committed as one unit. ``mirror``: the caller's (a sweep worker's, with
     its lease); ``capture_log``: print into the run's ``train.log`` (committed with each unit)."""
@@ -198,8 +207,10 @@ def run_in_storage(cfg: TrainConfig, progress_bar: bool = False, verbose: int = 
             store = storage.open_store(str(cfg.out))  # the probe: an unusable URL says so before any work
             lease = storage.acquire_lease(store)
             if lease is None:
-                raise ValueError(f"--out {cfg.out} is being trained by another process (its {storage.LEASE} is held "
-                                 "and unexpired); wait for it to finish, or choose another URL")
+                raise ValueError(
+                    f"--out {cfg.out} is being trained by another process (its {storage.LEASE} is held "
+                    "and unexpired); wait for it to finish, or choose another URL"
+                )
             stack.callback(lease.release)
             mirror = RunMirror(str(cfg.out), lease=lease, probe=False)
         mirror.prepare(resume)
@@ -212,8 +223,9 @@ def run_in_storage(cfg: TrainConfig, progress_bar: bool = False, verbose: int = 
     return result
 
 
-def _run_training(cfg: TrainConfig, out: Path | None, progress_bar: bool, verbose: int, resume: bool,
-                  on_checkpoint: Any = None) -> dict[str, Any]:
+def _run_training(
+    cfg: TrainConfig, out: Path | None, progress_bar: bool, verbose: int, resume: bool, on_checkpoint: Any = None
+) -> dict[str, Any]:
     """:func:`run_training` in the local folder ``out``; ``on_checkpoint(step)`` after each checkpoint."""
     from sb3_prodvi.experiments.run import checkpoint as ckpt
 
@@ -223,9 +235,13 @@ def _run_training(cfg: TrainConfig, out: Path | None, progress_bar: bool, verbos
     _record_start(cfg, out, start, resume)
     with contextlib.ExitStack() as closing:
         env, eval_env = _make_envs(cfg, out, start, resume, closing)
-        model = _restore_model(cfg, env, eval_env, found, out, verbose) if found is not None else \
-            algorithm_class(cfg.algo)("MlpPolicy", env, seed=cfg.seed, device=cfg.device, verbose=verbose,
-                                      **model_kwargs(cfg))
+        model = (
+            _restore_model(cfg, env, eval_env, found, out, verbose)
+            if found is not None
+            else algorithm_class(cfg.algo)(
+                "MlpPolicy", env, seed=cfg.seed, device=cfg.device, verbose=verbose, **model_kwargs(cfg)
+            )
+        )
         evaluation, checkpoint = _callbacks(cfg, out, eval_env, start, found, closing, on_checkpoint)
         seconds = _learn(model, cfg, out, start, resume, evaluation, checkpoint, progress_bar)
         mean, std = _final_evaluation(model, env, eval_env, evaluation, cfg, out)
@@ -256,14 +272,20 @@ def check_recorded_settings(out: Path, saved: Any) -> None:
     a value of ``hyperparams.py`` changed since then is refused, naming each; a ``config.json`` of
     an older revision, without the record, resumes with one warning that says so."""
     if not isinstance(saved, dict):
-        warnings.warn(f"--resume: {out}/config.json predates the settings record: the run goes on under today's "
-                      "hyperparams.py, unchecked", UserWarning, stacklevel=2)
+        warnings.warn(
+            f"--resume: {out}/config.json predates the settings record: the run goes on under today's "
+            "hyperparams.py, unchecked",
+            UserWarning,
+            stacklevel=2,
+        )
         return
     changed = settings_changes(saved, settings_record())
     if changed:
-        raise ValueError(f"--resume: hyperparams.py changed since the run in {out} started (then -> now): "
-                         f"{'; '.join(changed)}; resume it with the code it started with (run.json names the "
-                         "revision) or start a new run")
+        raise ValueError(
+            f"--resume: hyperparams.py changed since the run in {out} started (then -> now): "
+            f"{'; '.join(changed)}; resume it with the code it started with (run.json names the "
+            "revision) or start a new run"
+        )
 
 
 def _record_start(cfg: TrainConfig, out: Path | None, start: int, resume: bool) -> None:
@@ -276,15 +298,13 @@ def _record_start(cfg: TrainConfig, out: Path | None, start: int, resume: bool) 
     write_run_info(out, resumed_from=start if resume else None)
 
 
-def _make_envs(cfg: TrainConfig, out: Path | None, start: int, resume: bool,
-               closing: contextlib.ExitStack) -> tuple[Any, Any]:
+def _make_envs(cfg: TrainConfig, out: Path | None, start: int, resume: bool, closing: contextlib.ExitStack) -> tuple[Any, Any]:
     """The training env (monitored in ``out/monitor/``, reseeded at a resume) and the frozen eval env."""
     from sb3_prodvi.envs import make_env
 
     normalize = registry.algorithm(cfg.algo).is_prodvi  # Deep-TD3/SAC are vanilla: no normaliser
     monitor = None if out is None else out / "monitor" / (f"resume-{start}" if resume else "")
-    env = make_env(cfg.env_id, seed=cfg.seed + start, normalize=normalize,
-                   monitor_dir=str(monitor) if monitor else None)
+    env = make_env(cfg.env_id, seed=cfg.seed + start, normalize=normalize, monitor_dir=str(monitor) if monitor else None)
     closing.callback(env.close)
     eval_env = make_env(cfg.env_id, seed=cfg.seed + 10_000, normalize=normalize, training=False)
     closing.callback(eval_env.close)
@@ -296,19 +316,30 @@ def _restore_model(cfg: TrainConfig, env: Any, eval_env: Any, found: Any, out: P
     from sb3_prodvi.experiments.run import checkpoint as ckpt
 
     # force_reset=False: the run goes on from the saved _last_obs, in the restored env state
-    model: Any = algorithm_class(cfg.algo).load(found.path(ckpt.MODEL), env=env, device=cfg.device, verbose=verbose,
-                                           force_reset=False)
+    model: Any = algorithm_class(cfg.algo).load(
+        found.path(ckpt.MODEL), env=env, device=cfg.device, verbose=verbose, force_reset=False
+    )
     model.load_replay_buffer(found.path(ckpt.BUFFER))
     if not ckpt.restore_run_state(found, model, eval_env):
         model.set_random_seed(cfg.seed + found.step)  # no env state saved: a fresh episode, reseeded
         model._last_obs = None
-    print(f"resuming the run in {out} at step {model.num_timesteps} "
-          f"({model.replay_buffer.size()} transitions in the replay buffer)", flush=True)
+    print(
+        f"resuming the run in {out} at step {model.num_timesteps} "
+        f"({model.replay_buffer.size()} transitions in the replay buffer)",
+        flush=True,
+    )
     return model
 
 
-def _callbacks(cfg: TrainConfig, out: Path | None, eval_env: Any, start: int, found: Any,
-               closing: contextlib.ExitStack, on_checkpoint: Any = None) -> tuple[Any, Any]:
+def _callbacks(
+    cfg: TrainConfig,
+    out: Path | None,
+    eval_env: Any,
+    start: int,
+    found: Any,
+    closing: contextlib.ExitStack,
+    on_checkpoint: Any = None,
+) -> tuple[Any, Any]:
     """SB3's ``EvalCallback`` (on the evaluation grid, its history restored at a resume) and,
     with ``out``, the checkpoint writer."""
     from stable_baselines3.common.callbacks import EvalCallback
@@ -334,8 +365,16 @@ def _callbacks(cfg: TrainConfig, out: Path | None, eval_env: Any, start: int, fo
     return evaluation, checkpoint
 
 
-def _learn(model: Any, cfg: TrainConfig, out: Path | None, start: int, resume: bool, evaluation: Any,
-           checkpoint: Any, progress_bar: bool) -> float:
+def _learn(
+    model: Any,
+    cfg: TrainConfig,
+    out: Path | None,
+    start: int,
+    resume: bool,
+    evaluation: Any,
+    checkpoint: Any,
+    progress_bar: bool,
+) -> float:
     """Train from ``start`` to ``cfg.steps``; the seconds it took."""
     from sb3_prodvi.experiments.run import checkpoint as ckpt
 
@@ -343,8 +382,7 @@ def _learn(model: Any, cfg: TrainConfig, out: Path | None, start: int, resume: b
     try:
         if cfg.budget > start:
             callbacks = [evaluation] if checkpoint is None else [evaluation, checkpoint]
-            model.learn(cfg.budget - start, callback=callbacks, progress_bar=progress_bar,
-                        reset_num_timesteps=not resume)
+            model.learn(cfg.budget - start, callback=callbacks, progress_bar=progress_bar, reset_num_timesteps=not resume)
         else:
             print(f"the run in {out} is already at step {start} (--steps {cfg.steps}): nothing to train")
     finally:
@@ -354,8 +392,7 @@ def _learn(model: Any, cfg: TrainConfig, out: Path | None, start: int, resume: b
     return time.time() - started
 
 
-def _result(cfg: TrainConfig, model: Any, mean: float, std: float, seconds: float, start: int,
-            resume: bool) -> dict[str, Any]:
+def _result(cfg: TrainConfig, model: Any, mean: float, std: float, seconds: float, start: int, resume: bool) -> dict[str, Any]:
     """What ``result.json`` holds: the final evaluation, the speed, the prior's distillation."""
     trained = max(cfg.budget - start, 0)
     result: dict[str, Any] = {
@@ -375,17 +412,23 @@ def _result(cfg: TrainConfig, model: Any, mean: float, std: float, seconds: floa
         report = dict(prior_info["report"])
         if "alpha" in report:  # a model saved by an older revision (its report says alpha)
             report.setdefault("shrink_alpha", report.pop("alpha"))
-        result["prior"] = {"k": prior_info["k"], "content_hash": prior_info["content_hash"],
-                           **{key: report[key] for key in ("n_used", "n_failed", "epochs", "shrink_alpha",
-                                                           "final_loss", "seconds", "cache_hit", "cache_path")}}
+        result["prior"] = {
+            "k": prior_info["k"],
+            "content_hash": prior_info["content_hash"],
+            **{
+                key: report[key]
+                for key in ("n_used", "n_failed", "epochs", "shrink_alpha", "final_loss", "seconds", "cache_hit", "cache_path")
+            },
+        }
     score, ref = normalized_return(cfg.env_id, cfg.algo, float(mean))
     if ref is not None:  # no reference scores for DMC or, e.g., Pendulum
         result["normalized_score"], result["normalized_by"] = score, ref
     return result
 
 
-def _final_evaluation(model: Any, env: Any, eval_env: Any, callback: Any, cfg: TrainConfig,
-                      out: Path | None) -> tuple[float, float]:
+def _final_evaluation(
+    model: Any, env: Any, eval_env: Any, callback: Any, cfg: TrainConfig, out: Path | None
+) -> tuple[float, float]:
     """Mean and std of the return at the run's last step, for ``result.json``: the logged
     evaluation when the last one is at that step, else a new one (deterministic, on the frozen
     normaliser synced from the training env, as ``EvalCallback``'s), logged like the others."""
@@ -397,8 +440,9 @@ def _final_evaluation(model: Any, env: Any, eval_env: Any, callback: Any, cfg: T
     step = int(model.num_timesteps)
     if not (callback.evaluations_timesteps and callback.evaluations_timesteps[-1] == step):
         sync_envs_normalization(env, eval_env)
-        episodes = evaluate_policy(model, eval_env, n_eval_episodes=cfg.eval_episodes, deterministic=True,
-                                   return_episode_rewards=True)
+        episodes = evaluate_policy(
+            model, eval_env, n_eval_episodes=cfg.eval_episodes, deterministic=True, return_episode_rewards=True
+        )
         returns, lengths = cast(tuple[list[float], list[int]], episodes)  # return_episode_rewards: the per-episode lists
         callback.evaluations_timesteps.append(step)
         callback.evaluations_results.append(list(returns))
@@ -452,9 +496,11 @@ def train_from_args(args: argparse.Namespace) -> int:
         raise ValueError(f"prior {which} of {cfg.env_id} rejected: {exc}") from None
     if "prior" in result:
         p = result["prior"]
-        print(f"prior #{p['k']}: {p['n_used']} synthetic transitions ({p['n_failed']} failed), "
-              f"pretraining loss {p['final_loss']:.4f}, shrink_alpha {p['shrink_alpha']}"
-              + (" (from the cache)" if p["cache_hit"] else f", {p['seconds']:.1f} s"))
+        print(
+            f"prior #{p['k']}: {p['n_used']} synthetic transitions ({p['n_failed']} failed), "
+            f"pretraining loss {p['final_loss']:.4f}, shrink_alpha {p['shrink_alpha']}"
+            + (" (from the cache)" if p["cache_hit"] else f", {p['seconds']:.1f} s")
+        )
     line = (
         f"{cfg.algo} on {cfg.env_id}, seed {cfg.seed}, {result['steps']} steps "
         f"({result['steps_per_second']:.1f} steps/s): final evaluation return "

@@ -17,8 +17,7 @@ from typing import Any
 from sb3_prodvi.hyperparams import RUNTIME
 from sb3_prodvi.registry import algorithm, algorithm_names
 
-__all__ = ["ALGOS", "MAX_SEED", "check_out_path", "device_problem", "network_bytes", "parse_seeds",
-           "validate_config"]
+__all__ = ["ALGOS", "MAX_SEED", "check_out_path", "device_problem", "network_bytes", "parse_seeds", "validate_config"]
 
 #: seeds go to numpy's legacy ``np.random.seed`` (SB3's ``set_random_seed``), which takes [0, 2**32).
 #: A fact of numpy, not a setting: it stays here (the hard cap on ``--hidden-dim`` is
@@ -94,8 +93,7 @@ def parse_seeds(text: str, flag: str = "--seeds") -> list[int]:
         try:
             seeds.append(int(part))
         except ValueError:
-            raise ValueError(f"{flag} {text}: {part!r} is not an integer seed (comma-separated, e.g. 42,99,123)") \
-                from None
+            raise ValueError(f"{flag} {text}: {part!r} is not an integer seed (comma-separated, e.g. 42,99,123)") from None
         if not 0 <= seeds[-1] <= MAX_SEED:
             raise ValueError(f"{flag} {text}: seed {seeds[-1]} is outside [0, {MAX_SEED}]")
     if len(set(seeds)) != len(seeds):
@@ -153,8 +151,10 @@ def validate_config(cfg: Any, check_device: bool = True, check_env: bool = True)
         need, have = network_bytes(cfg.hidden_dim), _machine_memory()
         on_cpu = cfg.device == "cpu" or (cfg.device == "auto" and not _cuda_available())
         if on_cpu and have is not None and need > have:
-            raise ValueError(f"--hidden-dim {cfg.hidden_dim}: the networks need about {need / 2**30:.0f} GiB, "
-                             f"more than this machine's {have / 2**30:.0f} GiB of memory")
+            raise ValueError(
+                f"--hidden-dim {cfg.hidden_dim}: the networks need about {need / 2**30:.0f} GiB, "
+                f"more than this machine's {have / 2**30:.0f} GiB of memory"
+            )
     if cfg.out is not None:
         check_out_path(cfg.out)
 

@@ -45,8 +45,18 @@ from scipy import stats
 
 from sb3_prodvi.hyperparams import STUDY
 
-__all__ = ["AccuracyRow", "collect_random_transitions", "fit_linear", "fit_seed", "format_table", "linear_predict",
-           "prediction_errors", "prior_accuracy", "study_outputs", "transitions_sha256"]
+__all__ = [
+    "AccuracyRow",
+    "collect_random_transitions",
+    "fit_linear",
+    "fit_seed",
+    "format_table",
+    "linear_predict",
+    "prediction_errors",
+    "prior_accuracy",
+    "study_outputs",
+    "transitions_sha256",
+]
 
 _MAPE_FLOOR = 1e-3
 _FIT_SEED_OFFSET = 1_000_003  # far from the seeds one would pass for evaluation sets
@@ -153,9 +163,15 @@ def _rows(env_id: str, name: str, pred: np.ndarray, ok: np.ndarray, nxt: np.ndar
 Transitions = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
-def prior_accuracy(env_id: str, ks: tuple[int, ...] = (1, 2, 3), n: int = STUDY.accuracy_n, seed: int = 0,
-                   root: str | None = None, data: Transitions | None = None, fit_data: Transitions | None = None
-                   ) -> list[AccuracyRow]:
+def prior_accuracy(
+    env_id: str,
+    ks: tuple[int, ...] = (1, 2, 3),
+    n: int = STUDY.accuracy_n,
+    seed: int = 0,
+    root: str | None = None,
+    data: Transitions | None = None,
+    fit_data: Transitions | None = None,
+) -> list[AccuracyRow]:
     """The copy baseline, the linear baseline and each stored prior ``#k`` of ``env_id`` on the
     same ``n`` transitions (seed ``seed``).
 
@@ -179,11 +195,11 @@ def prior_accuracy(env_id: str, ks: tuple[int, ...] = (1, 2, 3), n: int = STUDY.
         rows[-1].fit_sha256 = transitions_sha256(*fit_data)
     for k in ks:
         prior = load_prior(env_id, k=k, root=root)
-        with PriorSandbox(prior.source, prior.obs_dim, prior.act_dim, action_low=prior.action_low,
-                          action_high=prior.action_high) as sandbox:
+        with PriorSandbox(
+            prior.source, prior.obs_dim, prior.act_dim, action_low=prior.action_low, action_high=prior.action_high
+        ) as sandbox:
             res = sandbox.evaluate(obs, act, check=False)
-        rows.append(_rows(env_id, f"prior #{k}", res.next_obs, res.ok & np.all(np.isfinite(res.next_obs), axis=1),
-                          nxt, std))
+        rows.append(_rows(env_id, f"prior #{k}", res.next_obs, res.ok & np.all(np.isfinite(res.next_obs), axis=1), nxt, std))
     digest = transitions_sha256(obs, act, nxt)
     for r in rows:
         r.data_sha256 = digest
@@ -241,15 +257,25 @@ def study_outputs(rows: list[AccuracyRow], n: int, seed: int, command: str) -> t
     v = info["versions"]
     digests = {r.env_id: r.data_sha256 for r in rows}
     fits = {r.env_id: r.fit_sha256 for r in rows if r.fit_sha256}
-    md = (f"Prior accuracy on {n} random-action transitions per env (seed {seed}; the linear baseline is "
-          f"fitted on {n} others, seed {fit_seed(seed)}); see sb3_prodvi/experiments/studies/accuracy.py.\n\n"
-          f"Made by `{command}` at {info['git_revision']}, python {info['python']}, "
-          + ", ".join(f"{k} {v[k]}" for k in ("mujoco", "dm-control", "gymnasium", "numpy") if k in v)
-          + f", numpy SIMD {'+'.join(info['machine'].get('numpy_simd', [])) or 'baseline'}. Same versions and "
-          "CPU, same seed: the same digits; the transitions' sha256 (first 12 hex) tells whether a rerun saw "
-          "the same data: " + ", ".join(f"{e} {d[:12]}" for e, d in digests.items()) + ".\n\n"
-          "Std-unit MSE (mean over transitions) side by side:\n\n"
-          f"{format_headline(rows)}\n\nAll metrics:\n\n{format_table(rows)}\n")
-    data = {"command": command, "n": n, "seed": seed, "fit_seed": fit_seed(seed), **info,
-            "transitions_sha256": digests, "fit_transitions_sha256": fits, "rows": [r.summary() for r in rows]}
+    md = (
+        f"Prior accuracy on {n} random-action transitions per env (seed {seed}; the linear baseline is "
+        f"fitted on {n} others, seed {fit_seed(seed)}); see sb3_prodvi/experiments/studies/accuracy.py.\n\n"
+        f"Made by `{command}` at {info['git_revision']}, python {info['python']}, "
+        + ", ".join(f"{k} {v[k]}" for k in ("mujoco", "dm-control", "gymnasium", "numpy") if k in v)
+        + f", numpy SIMD {'+'.join(info['machine'].get('numpy_simd', [])) or 'baseline'}. Same versions and "
+        "CPU, same seed: the same digits; the transitions' sha256 (first 12 hex) tells whether a rerun saw "
+        "the same data: " + ", ".join(f"{e} {d[:12]}" for e, d in digests.items()) + ".\n\n"
+        "Std-unit MSE (mean over transitions) side by side:\n\n"
+        f"{format_headline(rows)}\n\nAll metrics:\n\n{format_table(rows)}\n"
+    )
+    data = {
+        "command": command,
+        "n": n,
+        "seed": seed,
+        "fit_seed": fit_seed(seed),
+        **info,
+        "transitions_sha256": digests,
+        "fit_transitions_sha256": fits,
+        "rows": [r.summary() for r in rows],
+    }
     return md, data

@@ -42,8 +42,19 @@ from sb3_prodvi.hyperparams import NETWORK, NORM, PRODVI, PROTOCOL, STUDY
 if TYPE_CHECKING:
     from sb3_prodvi.common.networks import ObservationDecoder, StateActionEncoder
 
-__all__ = ["ProbeConfig", "ProbeResult", "bootstrap_ci", "collect_replay", "distilled_modules", "format_table",
-           "normalise_transitions", "probe_networks", "probe_study", "replay_transitions", "train_predictor"]
+__all__ = [
+    "ProbeConfig",
+    "ProbeResult",
+    "bootstrap_ci",
+    "collect_replay",
+    "distilled_modules",
+    "format_table",
+    "normalise_transitions",
+    "probe_networks",
+    "probe_study",
+    "replay_transitions",
+    "train_predictor",
+]
 
 _STD_FLOOR = 1e-8
 
@@ -79,6 +90,7 @@ class ProbeConfig:
 
 # --- data --------------------------------------------------------------------------------------
 
+
 def replay_transitions(buffer: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(obs, action, next_obs)`` float32 rows of every stored transition of an SB3 ReplayBuffer.
 
@@ -97,8 +109,9 @@ def replay_transitions(buffer: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     return rows(buffer.observations), rows(buffer.actions), rows(buffer.next_observations)
 
 
-def normalise_transitions(obs: np.ndarray, act: np.ndarray, next_obs: np.ndarray, clip: float = NORM.clip_obs
-                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, list[float]]]:
+def normalise_transitions(
+    obs: np.ndarray, act: np.ndarray, next_obs: np.ndarray, clip: float = NORM.clip_obs
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, list[float]]]:
     """``clip((x - mean) / std, ±clip)`` for inputs and targets, mean and std over all of ``obs``
     (the buffer's observations); ``std < 1e-8`` is taken as 1. Returns ``(õ, a, õ', {"mean", "std"})``, float32."""
     mean = obs.mean(axis=0, dtype=np.float64)
@@ -111,8 +124,15 @@ def normalise_transitions(obs: np.ndarray, act: np.ndarray, next_obs: np.ndarray
     return norm(obs), np.asarray(act, np.float32), norm(next_obs), {"mean": mean.tolist(), "std": std.tolist()}
 
 
-def collect_replay(env_id: str, steps: int, seed: int = PROTOCOL.seeds[0], learning_starts: int | None = None,
-                   save_path: str | None = None, progress: bool = False, train_freq: int = 1) -> Any:
+def collect_replay(
+    env_id: str,
+    steps: int,
+    seed: int = PROTOCOL.seeds[0],
+    learning_starts: int | None = None,
+    save_path: str | None = None,
+    progress: bool = False,
+    train_freq: int = 1,
+) -> Any:
     """Train a Deep-TD3 agent on ``make_env(env_id, normalize=False)`` for ``steps`` env steps
     and return its replay buffer (saved as an SB3 pickle at ``save_path`` if given).
 
@@ -124,8 +144,9 @@ def collect_replay(env_id: str, steps: int, seed: int = PROTOCOL.seeds[0], learn
 
     env = make_env(env_id, seed=seed, normalize=False)
     starts = max(1, steps // 4) if learning_starts is None else learning_starts
-    model = DeepTD3("MlpPolicy", env, learning_starts=starts, buffer_size=max(steps, 2), seed=seed, device="cpu",
-                    train_freq=train_freq)
+    model = DeepTD3(
+        "MlpPolicy", env, learning_starts=starts, buffer_size=max(steps, 2), seed=seed, device="cpu", train_freq=train_freq
+    )
     try:
         model.learn(steps, progress_bar=progress)
         if save_path:
@@ -144,9 +165,16 @@ def load_replay(path: str) -> Any:
 
 # --- networks ----------------------------------------------------------------------------------
 
-def distilled_modules(prior: Any, action_bounds: tuple[np.ndarray, np.ndarray], config: ProbeConfig, seed: int,
-                      cache_dir: str | None = None, use_cache: bool = True, progress: bool = False
-                      ) -> tuple[StateActionEncoder, ObservationDecoder, dict[str, Any]]:
+
+def distilled_modules(
+    prior: Any,
+    action_bounds: tuple[np.ndarray, np.ndarray],
+    config: ProbeConfig,
+    seed: int,
+    cache_dir: str | None = None,
+    use_cache: bool = True,
+    progress: bool = False,
+) -> tuple[StateActionEncoder, ObservationDecoder, dict[str, Any]]:
     """The pre-shrink encoder + decoder distilled from ``prior`` by
     :func:`~sb3_prodvi.distill.pretrain.pretrained_modules`, the cache-or-train step of
     ``pretrain_from_prior`` (a model of these widths on an env with ``action_bounds`` shares the
@@ -154,11 +182,17 @@ def distilled_modules(prior: Any, action_bounds: tuple[np.ndarray, np.ndarray], 
     from sb3_prodvi.distill.config import DistillConfig
     from sb3_prodvi.distill.pretrain import pretrained_modules
 
-    distill = DistillConfig(n_synthetic=config.n_synthetic, epochs=config.distill_epochs, seed=seed,
-                             obs_clip=config.obs_clip)
-    encoder, decoder, report = pretrained_modules(prior, config.hidden_dim, config.z_dim, distill,
-                                                  encoder_action_bounds=action_bounds, cache_dir=cache_dir,
-                                                  use_cache=use_cache, progress=progress)
+    distill = DistillConfig(n_synthetic=config.n_synthetic, epochs=config.distill_epochs, seed=seed, obs_clip=config.obs_clip)
+    encoder, decoder, report = pretrained_modules(
+        prior,
+        config.hidden_dim,
+        config.z_dim,
+        distill,
+        encoder_action_bounds=action_bounds,
+        cache_dir=cache_dir,
+        use_cache=use_cache,
+        progress=progress,
+    )
     return encoder, decoder, asdict(report)
 
 
@@ -202,6 +236,7 @@ def probe_networks(encoder: StateActionEncoder, decoder: ObservationDecoder, see
 
 # --- training ----------------------------------------------------------------------------------
 
+
 def _mse(net: Predictor, o: th.Tensor, a: th.Tensor, t: th.Tensor, rows: list[th.Tensor]) -> float:
     net.eval()
     with th.no_grad():
@@ -210,8 +245,9 @@ def _mse(net: Predictor, o: th.Tensor, a: th.Tensor, t: th.Tensor, rows: list[th
     return total / (sum(len(r) for r in rows) * t.shape[1])
 
 
-def train_predictor(net: Predictor, train: tuple[np.ndarray, ...], heldout: tuple[np.ndarray, ...], config: ProbeConfig,
-                    seed: int) -> dict[str, list[float]]:
+def train_predictor(
+    net: Predictor, train: tuple[np.ndarray, ...], heldout: tuple[np.ndarray, ...], config: ProbeConfig, seed: int
+) -> dict[str, list[float]]:
     """AdamW on the MSE for ``config.updates`` minibatches (drawn by ``seed``: the same sequence for
     every net given the same seed); ``{"train": [...], "heldout": [...]}`` at ``config.points()``."""
     o, a, t = (th.as_tensor(x) for x in train)
@@ -238,8 +274,9 @@ def train_predictor(net: Predictor, train: tuple[np.ndarray, ...], heldout: tupl
     return curve
 
 
-def bootstrap_ci(x: np.ndarray, reps: int = STUDY.probe_bootstrap_reps, confidence: float = 0.95,
-                 seed: int = 0) -> tuple[float, float, float]:
+def bootstrap_ci(
+    x: np.ndarray, reps: int = STUDY.probe_bootstrap_reps, confidence: float = 0.95, seed: int = 0
+) -> tuple[float, float, float]:
     """``(mean, lo, hi)``: the mean of ``x`` and its percentile bootstrap CI (resampling entries)."""
     x = np.asarray(x, np.float64)
     rng = np.random.default_rng(seed)
@@ -249,6 +286,7 @@ def bootstrap_ci(x: np.ndarray, reps: int = STUDY.probe_bootstrap_reps, confiden
 
 
 # --- the study ---------------------------------------------------------------------------------
+
 
 @dataclass
 class ProbeResult:
@@ -273,20 +311,36 @@ def _aggregate(runs: list[dict[str, Any]], points: list[int]) -> dict[str, Any]:
     for metric in ("train", "heldout"):
         prior = np.array([r["prior"][metric] for r in runs])  # (seeds, points)
         scratch = np.array([r["scratch"][metric] for r in runs])
-        out[metric] = [{"updates": p, "prior": bootstrap_ci(prior[:, i]), "scratch": bootstrap_ci(scratch[:, i]),
-                        "prior_minus_scratch": bootstrap_ci(prior[:, i] - scratch[:, i]),
-                        "prior_lower_in": int(np.sum(prior[:, i] < scratch[:, i]))}
-                       for i, p in enumerate(points)]
+        out[metric] = [
+            {
+                "updates": p,
+                "prior": bootstrap_ci(prior[:, i]),
+                "scratch": bootstrap_ci(scratch[:, i]),
+                "prior_minus_scratch": bootstrap_ci(prior[:, i] - scratch[:, i]),
+                "prior_lower_in": int(np.sum(prior[:, i] < scratch[:, i])),
+            }
+            for i, p in enumerate(points)
+        ]
     return out
 
 
-def probe_study(env_id: str, k: int = 1, seeds: tuple[int, ...] = PROTOCOL.seeds, config: ProbeConfig = ProbeConfig(),
-                replay_steps: int = STUDY.probe_replay_steps, learning_starts: int | None = None,
-                replay_path: str | None = None,
-                save_replay: str | None = None, agent_seed: int | None = None, agent_train_freq: int = 1,
-                prior_root: str | None = None,
-                cache_dir: str | None = None, use_cache: bool = True, progress: bool = False,
-                log=lambda line: print(line, flush=True)) -> ProbeResult:
+def probe_study(
+    env_id: str,
+    k: int = 1,
+    seeds: tuple[int, ...] = PROTOCOL.seeds,
+    config: ProbeConfig = ProbeConfig(),
+    replay_steps: int = STUDY.probe_replay_steps,
+    learning_starts: int | None = None,
+    replay_path: str | None = None,
+    save_replay: str | None = None,
+    agent_seed: int | None = None,
+    agent_train_freq: int = 1,
+    prior_root: str | None = None,
+    cache_dir: str | None = None,
+    use_cache: bool = True,
+    progress: bool = False,
+    log=lambda line: print(line, flush=True),
+) -> ProbeResult:
     """Run the probe on ``env_id`` with stored prior ``#k`` for each seed (see the module docstring).
 
     :param replay_path: load this SB3 replay-buffer pickle instead of training a Deep-TD3 agent.
@@ -312,20 +366,33 @@ def probe_study(env_id: str, k: int = 1, seeds: tuple[int, ...] = PROTOCOL.seeds
         buffer = load_replay(replay_path)
     else:
         log(f"[probe] Deep-TD3 on {env_id}: {replay_steps} steps (seed {agent_seed})")
-        buffer = collect_replay(env_id, replay_steps, agent_seed, learning_starts, save_replay, progress,
-                                agent_train_freq)
-        source = {"replay_steps": replay_steps, "agent_seed": agent_seed, "learning_starts": learning_starts,
-                  "agent_train_freq": agent_train_freq, "saved_to": save_replay}
+        buffer = collect_replay(env_id, replay_steps, agent_seed, learning_starts, save_replay, progress, agent_train_freq)
+        source = {
+            "replay_steps": replay_steps,
+            "agent_seed": agent_seed,
+            "learning_starts": learning_starts,
+            "agent_train_freq": agent_train_freq,
+            "saved_to": save_replay,
+        }
     obs, act, nxt, stats = normalise_transitions(*replay_transitions(buffer), clip=config.obs_clip)
     if obs.shape[1] != prior.obs_dim or act.shape[1] != prior.act_dim:
-        raise ValueError(f"replay dims (obs {obs.shape[1]}, act {act.shape[1]}) differ from prior #{k} of {env_id} "
-                         f"(obs {prior.obs_dim}, act {prior.act_dim})")
+        raise ValueError(
+            f"replay dims (obs {obs.shape[1]}, act {act.shape[1]}) differ from prior #{k} of {env_id} "
+            f"(obs {prior.obs_dim}, act {prior.act_dim})"
+        )
     split = np.random.default_rng(np.random.SeedSequence([agent_seed, 5])).permutation(len(obs))
     n_held = max(1, round(config.holdout_fraction * len(obs)))
     held, train = split[:n_held], split[n_held:]
-    data = {**source, "n_transitions": len(obs), "n_train": len(train), "n_heldout": n_held,
-            "replay_seconds": time.perf_counter() - started, "obs_mean": stats["mean"], "obs_std": stats["std"],
-            "clipped_fraction": float(np.mean(np.abs(np.concatenate([obs, nxt])) >= config.obs_clip))}
+    data = {
+        **source,
+        "n_transitions": len(obs),
+        "n_train": len(train),
+        "n_heldout": n_held,
+        "replay_seconds": time.perf_counter() - started,
+        "obs_mean": stats["mean"],
+        "obs_std": stats["std"],
+        "clipped_fraction": float(np.mean(np.abs(np.concatenate([obs, nxt])) >= config.obs_clip)),
+    }
     result = ProbeResult(env_id, k, list(seeds), config.points(), asdict(config), data)
     train_data, held_data = (obs[train], act[train], nxt[train]), (obs[held], act[held], nxt[held])
     for seed in seeds:
@@ -333,14 +400,20 @@ def probe_study(env_id: str, k: int = 1, seeds: tuple[int, ...] = PROTOCOL.seeds
         encoder, decoder, report = distilled_modules(prior, bounds, config, seed, cache_dir, use_cache, progress)
         t1 = time.perf_counter()
         prior_net, scratch_net = probe_networks(encoder, decoder, seed)
-        run: dict[str, Any] = {"seed": seed, "distill": {k_: report.get(k_) for k_ in ("n_used", "n_failed", "final_loss",
-                                                                       "cache_hit", "cache_path", "seconds")},
-               "distill_seconds": t1 - t0}
+        run: dict[str, Any] = {
+            "seed": seed,
+            "distill": {
+                k_: report.get(k_) for k_ in ("n_used", "n_failed", "final_loss", "cache_hit", "cache_path", "seconds")
+            },
+            "distill_seconds": t1 - t0,
+        }
         for name, net in (("prior", prior_net), ("scratch", scratch_net)):
             run[name] = train_predictor(net, train_data, held_data, config, seed)
         run["probe_seconds"] = time.perf_counter() - t1
-        log(f"[probe] seed {seed}: prior {run['prior']['train'][-1]:.4g}, scratch {run['scratch']['train'][-1]:.4g} "
-            f"(train MSE after {config.updates} updates; distil {t1 - t0:.0f}s, probe {run['probe_seconds']:.0f}s)")
+        log(
+            f"[probe] seed {seed}: prior {run['prior']['train'][-1]:.4g}, scratch {run['scratch']['train'][-1]:.4g} "
+            f"(train MSE after {config.updates} updates; distil {t1 - t0:.0f}s, probe {run['probe_seconds']:.0f}s)"
+        )
         result.runs.append(run)
     result.aggregate = _aggregate(result.runs, result.points)
     result.data["total_seconds"] = time.perf_counter() - started
@@ -354,19 +427,31 @@ def _ci(est) -> str:
 def format_table(result: ProbeResult) -> str:
     """Markdown: per metric and checkpoint, mean [95% CI] over seeds of both arms and of the
     paired difference, then the per-seed losses after the last update."""
-    lines = [f"### {result.env_id}, prior #{result.k}, seeds {', '.join(map(str, result.seeds))}", "",
-             "| loss | updates | from scratch | dynamics prior | prior - scratch | prior lower in |",
-             "|---|---|---|---|---|---|"]
+    lines = [
+        f"### {result.env_id}, prior #{result.k}, seeds {', '.join(map(str, result.seeds))}",
+        "",
+        "| loss | updates | from scratch | dynamics prior | prior - scratch | prior lower in |",
+        "|---|---|---|---|---|---|",
+    ]
     names = {"train": "train (10 minibatches)", "heldout": "held-out split"}
     for metric, rows in result.aggregate.items():
         for r in rows:
-            lines.append(f"| {names[metric]} | {r['updates']} | {_ci(r['scratch'])} | {_ci(r['prior'])} | "
-                         f"{_ci(r['prior_minus_scratch'])} | {r['prior_lower_in']}/{len(result.seeds)} |")
-    lines += ["", f"Per seed after {result.points[-1]} updates (train / held-out MSE):", "",
-              "| seed | from scratch | dynamics prior | distillation loss | cache hit |", "|---|---|---|---|---|"]
+            lines.append(
+                f"| {names[metric]} | {r['updates']} | {_ci(r['scratch'])} | {_ci(r['prior'])} | "
+                f"{_ci(r['prior_minus_scratch'])} | {r['prior_lower_in']}/{len(result.seeds)} |"
+            )
+    lines += [
+        "",
+        f"Per seed after {result.points[-1]} updates (train / held-out MSE):",
+        "",
+        "| seed | from scratch | dynamics prior | distillation loss | cache hit |",
+        "|---|---|---|---|---|",
+    ]
     for run in result.runs:
         s, p = run["scratch"], run["prior"]
-        lines.append(f"| {run['seed']} | {s['train'][-1]:.4g} / {s['heldout'][-1]:.4g} | "
-                     f"{p['train'][-1]:.4g} / {p['heldout'][-1]:.4g} | {run['distill']['final_loss']:.4g} | "
-                     f"{run['distill']['cache_hit']} |")
+        lines.append(
+            f"| {run['seed']} | {s['train'][-1]:.4g} / {s['heldout'][-1]:.4g} | "
+            f"{p['train'][-1]:.4g} / {p['heldout'][-1]:.4g} | {run['distill']['final_loss']:.4g} | "
+            f"{run['distill']['cache_hit']} |"
+        )
     return "\n".join(lines)

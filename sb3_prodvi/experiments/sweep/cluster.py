@@ -32,13 +32,25 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-__all__ = ["SHIPPED_NOTE", "beats_on", "connect", "distill_shipped", "keep_distilled", "nodes_without", "run_shipped",
-           "shipped_code", "write_cache_entry", "write_shipped"]
+__all__ = [
+    "SHIPPED_NOTE",
+    "beats_on",
+    "connect",
+    "distill_shipped",
+    "keep_distilled",
+    "nodes_without",
+    "run_shipped",
+    "shipped_code",
+    "write_cache_entry",
+    "write_shipped",
+]
 
 #: the one line a sweep prints when its runs' logs come back through Ray
-SHIPPED_NOTE = ("{nodes} of the cluster do not see {out}: each run trains in node-local scratch and its logs and "
-                "results come back to {out} through Ray; checkpoints stay on the nodes, so a lost node restarts its "
-                "run from zero")
+SHIPPED_NOTE = (
+    "{nodes} of the cluster do not see {out}: each run trains in node-local scratch and its logs and "
+    "results come back to {out} through Ray; checkpoints stay on the nodes, so a lost node restarts its "
+    "run from zero"
+)
 _DEFAULT_GCS_PORT = 6379
 
 
@@ -52,8 +64,10 @@ def _token_hint() -> str:
         have = f"this machine's token ({Path.home() / '.ray' / 'auth_token'}) is not the cluster's"
     else:
         have = "this machine has no Ray token"
-    return (f"the cluster refused the connection ({have}): copy the token `ray get-auth-token` prints on the head "
-            "to ~/.ray/auth_token here, or to a file that RAY_AUTH_TOKEN_PATH names, or set RAY_AUTH_TOKEN")
+    return (
+        f"the cluster refused the connection ({have}): copy the token `ray get-auth-token` prints on the head "
+        "to ~/.ray/auth_token here, or to a file that RAY_AUTH_TOKEN_PATH names, or set RAY_AUTH_TOKEN"
+    )
 
 
 def _gcs_endpoint(address: str) -> tuple[str, int] | None:
@@ -77,8 +91,10 @@ def _probe(address: str) -> None:
         with socket.create_connection(endpoint, timeout=SWEEP.connect_timeout_s):
             pass
     except OSError as err:
-        raise ValueError(f"--address {address}: nothing answers there ({err.strerror or err}); start the head "
-                         "with `ray start --head --port PORT` and pass its HOST:PORT") from None
+        raise ValueError(
+            f"--address {address}: nothing answers there ({err.strerror or err}); start the head "
+            "with `ray start --head --port PORT` and pass its HOST:PORT"
+        ) from None
 
 
 def shipped_code(revision: str | None) -> tuple[dict[str, Any], Path]:
@@ -186,8 +202,7 @@ def nodes_without(ray: Any, out: Path, timeout: float = 600.0) -> list[str]:
             if node.get("Alive"):
                 name = f"{node.get('NodeManagerAddress')} ({node['NodeID'][:8]})"
                 strategy = NodeAffinitySchedulingStrategy(node["NodeID"], soft=False)
-                refs[name] = sees.options(num_cpus=0, scheduling_strategy=strategy, max_retries=0).remote(
-                    str(token), content)
+                refs[name] = sees.options(num_cpus=0, scheduling_strategy=strategy, max_retries=0).remote(str(token), content)
         ready, _ = ray.wait(list(refs.values()), num_returns=len(refs), timeout=timeout)
         missing = []
         for name, ref in refs.items():
@@ -270,9 +285,15 @@ def write_cache_entry(name: str, data: bytes, cache: Path | None = None) -> Path
     return path
 
 
-def run_shipped(run_one: Callable[..., dict[str, Any]], held_key: str, config: dict[str, Any], threads: int,
-                restart_unextendable: bool = False, expect: dict[str, Any] | None = None,
-                cache_entries: dict[str, bytes] | None = None) -> dict[str, Any]:
+def run_shipped(
+    run_one: Callable[..., dict[str, Any]],
+    held_key: str,
+    config: dict[str, Any],
+    threads: int,
+    restart_unextendable: bool = False,
+    expect: dict[str, Any] | None = None,
+    cache_entries: dict[str, bytes] | None = None,
+) -> dict[str, Any]:
     """``run_one`` (:func:`sb3_prodvi.experiments.sweep.driver.run_one`) on a node that does not see the
     driver's folder: in scratch (:func:`_scratch`), with ``cache_entries`` (the distillation it needs,
     ``{file name: bytes}``) put in this node's pretraining cache first. Returns ``{"result", "files"
@@ -289,8 +310,9 @@ def run_shipped(run_one: Callable[..., dict[str, Any]], held_key: str, config: d
     return {"result": result, "files": _pack(scratch), "node": platform.node()}
 
 
-def distill_shipped(distill_one: Callable[..., str], config: dict[str, Any], threads: int,
-                    expect: dict[str, Any] | None = None) -> dict[str, Any]:
+def distill_shipped(
+    distill_one: Callable[..., str], config: dict[str, Any], threads: int, expect: dict[str, Any] | None = None
+) -> dict[str, Any]:
     """``distill_one`` (the driver's distillation task) on such a node: ``{"cache_path" (the node's),
     "name", "data"}``, the entry's bytes for the driver's cache and the runs (empty without one)."""
     cache_path = distill_one(config, threads, expect)

@@ -64,8 +64,9 @@ __all__ = [
 ]
 
 
-def check_trial_resources(address: str | None, cpus_per_trial: float, gpus_per_trial: float,
-                          specs: Sequence[RunSpec] = ()) -> None:
+def check_trial_resources(
+    address: str | None, cpus_per_trial: float, gpus_per_trial: float, specs: Sequence[RunSpec] = ()
+) -> None:
     """Refuse trial resources Ray would reject or never schedule, before Ray starts: a local Ray
     has ``os.cpu_count()`` CPUs, and a trial that reserves no GPU sees none (Ray hides them)."""
     if not cpus_per_trial > 0:
@@ -73,12 +74,16 @@ def check_trial_resources(address: str | None, cpus_per_trial: float, gpus_per_t
     if not gpus_per_trial >= 0:
         raise ValueError(f"--gpus-per-trial {gpus_per_trial}: must be >= 0")
     if address is None and cpus_per_trial > (os.cpu_count() or 1):
-        raise ValueError(f"--cpus-per-trial {cpus_per_trial:g}: this machine has {os.cpu_count()} CPUs, so a local "
-                         "Ray would never start a run")
+        raise ValueError(
+            f"--cpus-per-trial {cpus_per_trial:g}: this machine has {os.cpu_count()} CPUs, so a local "
+            "Ray would never start a run"
+        )
     gpu_runs = [s for s in specs if str(s.config.device).startswith("cuda")]
     if gpu_runs and gpus_per_trial == 0:
-        raise ValueError(f"--device {gpu_runs[0].config.device} needs --gpus-per-trial > 0 (Ray hides the GPUs from "
-                         "a run that reserves none)")
+        raise ValueError(
+            f"--device {gpu_runs[0].config.device} needs --gpus-per-trial > 0 (Ray hides the GPUs from "
+            "a run that reserves none)"
+        )
 
 
 def _last_step(run_dir: Path) -> int:
@@ -97,17 +102,22 @@ def status_table(specs: list[RunSpec], restart_unextendable: bool = False) -> st
     states = [(s, s.status()) for s in specs]
     states = [(s, "running" if st != "done" and s.running() else st) for s, st in states]
     counts = {k: sum(st == k for _, st in states) for k in ("done", "running", "partial", "pending")}
-    lines = [f"{counts['done']} done, {counts['running']} running, {counts['partial']} partial (to resume), "
-             f"{counts['pending']} left of {len(specs)} runs"]
+    lines = [
+        f"{counts['done']} done, {counts['running']} running, {counts['partial']} partial (to resume), "
+        f"{counts['pending']} left of {len(specs)} runs"
+    ]
     who = "this command without --status" if restart_unextendable else "--restart-unextendable"
     for s, st in states:
         if st != "done":
-            lines.append(f"  {st:8s} {s.config.env_id} {s.variant} seed {s.config.seed}: "
-                         f"step {_last_step(s.out)} of {s.config.steps}")
+            lines.append(
+                f"  {st:8s} {s.config.env_id} {s.variant} seed {s.config.seed}: step {_last_step(s.out)} of {s.config.steps}"
+            )
             if st == "pending" and (finished := unextendable_steps(s.out, s.config.budget)) is not None:
                 kept = f"{s.url.rsplit('/', 1)[-1]}.finished-{finished}" if s.url else _kept_name(s.out, finished).name
-                lines[-1] += (f", finished at {finished} with no checkpoint to extend: {who} reruns it from "
-                              f"zero (its folder is kept as {kept})")
+                lines[-1] += (
+                    f", finished at {finished} with no checkpoint to extend: {who} reruns it from "
+                    f"zero (its folder is kept as {kept})"
+                )
     return "\n".join(lines)
 
 
@@ -126,8 +136,10 @@ def _kept_name(out: Path, finished: int) -> Path:
 def _keep_aside(out: Path, finished: int) -> Path:
     """Move the run folder and its log beside it (``<kept>`` and ``<kept>.log``), for a rerun from zero."""
     if out.is_symlink():
-        raise RuntimeError(f"{out} is a symlink; --restart-unextendable moves run folders, not links: move "
-                           f"{out.resolve()} aside yourself and rerun")
+        raise RuntimeError(
+            f"{out} is a symlink; --restart-unextendable moves run folders, not links: move "
+            f"{out.resolve()} aside yourself and rerun"
+        )
     kept = _kept_name(out, finished)
     os.rename(out, kept)
     if (log := out.with_name(f"{out.name}.log")).is_file():
@@ -137,12 +149,16 @@ def _keep_aside(out: Path, finished: int) -> Path:
 
 def unextendable_runs(specs: list[RunSpec]) -> list[str]:
     """A line per run that finished at fewer steps than planned and has no checkpoint to extend."""
-    return [f"{s.out} (finished at {n} of {s.config.steps})" for s in specs
-            if (n := unextendable_steps(s.out, s.config.budget)) is not None]
+    return [
+        f"{s.out} (finished at {n} of {s.config.steps})"
+        for s in specs
+        if (n := unextendable_steps(s.out, s.config.budget)) is not None
+    ]
 
 
-def run_one(config: dict[str, Any], threads: int, restart_unextendable: bool = False,
-            expect: dict[str, Any] | None = None) -> dict[str, Any]:
+def run_one(
+    config: dict[str, Any], threads: int, restart_unextendable: bool = False, expect: dict[str, Any] | None = None
+) -> dict[str, Any]:
     """One run of a sweep, as a Ray worker runs it (or in this process): resume a checkpoint, else start afresh.
     ``config``: the run's :class:`TrainConfig` fields (``asdict``; older revisions' names are read too).
     A run that finished at fewer steps and has no checkpoint to extend is refused, or with
@@ -176,15 +192,16 @@ def run_one(config: dict[str, Any], threads: int, restart_unextendable: bool = F
             return json.loads((out / "result.json").read_text())
         if (finished := unextendable_steps(out, cfg.budget)) is not None:
             if not restart_unextendable:
-                raise RuntimeError(f"{out} finished at fewer steps than {cfg.steps} and has no checkpoint to extend; "
-                                   "pass --restart-unextendable to rerun it from zero (its folder is kept beside "
-                                   "it), or use another --out (its logs are kept)")
+                raise RuntimeError(
+                    f"{out} finished at fewer steps than {cfg.steps} and has no checkpoint to extend; "
+                    "pass --restart-unextendable to rerun it from zero (its folder is kept beside "
+                    "it), or use another --out (its logs are kept)"
+                )
             _keep_aside(out, finished)
         if status == "pending" and out.exists():
             shutil.rmtree(out)  # died before its first checkpoint: nothing to keep
         # beside the run folder, not in it: a fresh run needs an empty --out
-        with (open(out.with_name(f"{out.name}.log"), "a") as log, contextlib.redirect_stdout(log),
-              heartbeat(beat_file(out))):
+        with open(out.with_name(f"{out.name}.log"), "a") as log, contextlib.redirect_stdout(log), heartbeat(beat_file(out)):
             return run_training(cfg, progress_bar=False, resume=status == "partial")
 
 
@@ -227,9 +244,16 @@ def _distill_shipped(*args: Any) -> dict[str, Any]:
     return distill_shipped(_distill_one, *args)
 
 
-def run_sweep(specs: list[RunSpec], *, address: str | None = None, cpus_per_trial: float = 1.0,
-              gpus_per_trial: float = 0.0, progress: bool = True, restart_unextendable: bool = False,
-              expect: dict[str, Any] | None = None) -> dict[str, int]:
+def run_sweep(
+    specs: list[RunSpec],
+    *,
+    address: str | None = None,
+    cpus_per_trial: float = 1.0,
+    gpus_per_trial: float = 0.0,
+    progress: bool = True,
+    restart_unextendable: bool = False,
+    expect: dict[str, Any] | None = None,
+) -> dict[str, int]:
     """Run every spec that is not done on Ray; returns the final counts: ``done``, ``running``
     (trained by another driver on the same folder now: left to it, not a failure), ``partial``,
     ``pending``. ``restart_unextendable``, ``expect``: :func:`run_one`'s.
@@ -259,9 +283,18 @@ def run_sweep(specs: list[RunSpec], *, address: str | None = None, cpus_per_tria
             ray.init(address="local", include_dashboard=False, log_to_driver=False, num_cpus=os.cpu_count())
         try:
             shipped = bool(address) and _ships_logs(ray, todo)
-            failed, held = _run_on_ray(ray, todo, len(specs), cpus_per_trial, gpus_per_trial, progress,
-                                       lookahead=1 if address else 0, restart_unextendable=restart_unextendable,
-                                       expect=expect, shipped=shipped)
+            failed, held = _run_on_ray(
+                ray,
+                todo,
+                len(specs),
+                cpus_per_trial,
+                gpus_per_trial,
+                progress,
+                lookahead=1 if address else 0,
+                restart_unextendable=restart_unextendable,
+                expect=expect,
+                shipped=shipped,
+            )
         finally:
             if started:
                 ray.shutdown()
@@ -307,9 +340,18 @@ def _slots(ray: Any, cpus_per_trial: float, gpus_per_trial: float) -> int:
     return max(1, slots)
 
 
-def _run_on_ray(ray: Any, todo: list[RunSpec], total: int, cpus_per_trial: float, gpus_per_trial: float,
-                progress: bool, lookahead: int = 0, restart_unextendable: bool = False,
-                expect: dict[str, Any] | None = None, shipped: bool = False) -> tuple[list[str], set[Path]]:
+def _run_on_ray(
+    ray: Any,
+    todo: list[RunSpec],
+    total: int,
+    cpus_per_trial: float,
+    gpus_per_trial: float,
+    progress: bool,
+    lookahead: int = 0,
+    restart_unextendable: bool = False,
+    expect: dict[str, Any] | None = None,
+    shipped: bool = False,
+) -> tuple[list[str], set[Path]]:
     """Run ``todo`` in its order, as many at once as the cluster holds; returns (each failed run
     named, the runs another driver held).
 
@@ -342,10 +384,14 @@ def _run_on_ray(ray: Any, todo: list[RunSpec], total: int, cpus_per_trial: float
         from tqdm.auto import tqdm
 
         bar = tqdm(total=total, initial=total - len(todo), desc="sweep runs", unit="run")
-    schedule = RaySchedule(todo, lambda config: distill.remote(asdict(config), threads, expect), submit_train,
-                           keep_distilled=(lambda result: cluster.keep_distilled(ray, result)) if shipped else None,
-                           keep_finished=(lambda spec, result: cluster.write_shipped(spec.out, result["files"]))
-                           if shipped else None, bar=bar)
+    schedule = RaySchedule(
+        todo,
+        lambda config: distill.remote(asdict(config), threads, expect),
+        submit_train,
+        keep_distilled=(lambda result: cluster.keep_distilled(ray, result)) if shipped else None,
+        keep_finished=(lambda spec, result: cluster.write_shipped(spec.out, result["files"])) if shipped else None,
+        bar=bar,
+    )
     while schedule.busy():
         schedule.fill(_slots(ray, cpus_per_trial, gpus_per_trial) + lookahead)
         if not schedule.pending:  # the last runs failed with their distillation
@@ -361,6 +407,9 @@ def _run_on_ray(ray: Any, todo: list[RunSpec], total: int, cpus_per_trial: float
 def _missing_here(finished: list[RunSpec]) -> list[str]:
     """A line per run a worker finished whose ``result.json`` is not in this driver's ``--out`` (a node
     that wrote it where this driver does not see it): never counted done, never an exit 0."""
-    return [f"{s.out}: finished on a node, but its result.json for {s.config.steps} steps is not in this "
-            "driver's --out (does the node share the folder?); rerun the same command to train it again"
-            for s in finished if s.status() != "done"]
+    return [
+        f"{s.out}: finished on a node, but its result.json for {s.config.steps} steps is not in this "
+        "driver's --out (does the node share the folder?); rerun the same command to train it again"
+        for s in finished
+        if s.status() != "done"
+    ]

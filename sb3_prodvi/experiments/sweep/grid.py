@@ -25,8 +25,10 @@ __all__ = ["PRESETS", "TASK_SETS", "RunSpec", "parse_variant", "plan", "run_stat
 #: ``--tasks gym`` / ``dmc``: the registry's tasks of that suite that the paper has (``in_paper``)
 TASK_SETS: dict[str, tuple[str, ...]] = {suite: registry.task_ids(suite, in_paper=True) for suite in registry.SUITES}
 _MAIN = "noaux,noaux+prodvi,backbone,backbone+prodvi"
-_SENSITIVITY = ",".join([f"backbone+prodvi[n={n}000000,shrink_alpha=1]" for n in (1, 3, 5, 7, 10)]
-                        + [f"backbone+prodvi[n=7000000,shrink_alpha={a}]" for a in ("0.8", "0.5", "0.2")])
+_SENSITIVITY = ",".join(
+    [f"backbone+prodvi[n={n}000000,shrink_alpha=1]" for n in (1, 3, 5, 7, 10)]
+    + [f"backbone+prodvi[n=7000000,shrink_alpha={a}]" for a in ("0.8", "0.5", "0.2")]
+)
 #: the paper's experiments: tasks, algorithm family, variants (seeds: PROTOCOL.seeds; budgets: the registry's)
 PRESETS: dict[str, dict[str, str]] = {
     "main": {"tasks": "gym,dmc", "algo": "td3", "variants": _MAIN},
@@ -45,8 +47,10 @@ def parse_variant(name: str, family: str) -> dict[str, Any]:
         raise ValueError(f"--algo must be one of {', '.join(registry.FAMILIES)}, got {family!r}")
     m = _VARIANT.match(name.strip())
     if m is None:
-        raise ValueError(f"unknown variant {name!r}: use noaux, backbone or deep, optionally +prodvi, "
-                         "+prodvi#K, +prodvi[n=N,shrink_alpha=A]")
+        raise ValueError(
+            f"unknown variant {name!r}: use noaux, backbone or deep, optionally +prodvi, "
+            "+prodvi#K, +prodvi[n=N,shrink_alpha=A]"
+        )
     if m["base"] == "deep":
         if m["prodvi"]:
             raise ValueError(f"variant {name!r}: the Deep reference agents take no prior")
@@ -123,8 +127,16 @@ class RunSpec:
         return is_running(self.out)
 
 
-def plan(out: str | Path, tasks: str, algo: str, variants: str, seeds: str, steps: int | None = None,
-         check_device: bool = True, **overrides: Any) -> list[RunSpec]:
+def plan(
+    out: str | Path,
+    tasks: str,
+    algo: str,
+    variants: str,
+    seeds: str,
+    steps: int | None = None,
+    check_device: bool = True,
+    **overrides: Any,
+) -> list[RunSpec]:
     """Every (task, variant, seed) run of a sweep; ``steps`` None uses each task's default budget
     (:func:`sb3_prodvi.registry.default_budget`: Gym 1M, DMC 500k).
 

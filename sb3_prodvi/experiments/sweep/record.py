@@ -18,8 +18,7 @@ from sb3_prodvi.experiments.sweep.grid import RunSpec
 __all__ = ["check_revision", "check_versions", "read_sweep_file", "sweep_versions", "write_sweep_file"]
 
 
-def check_revision(specs: list[RunSpec], saved: dict[str, Any], allow_mixed: bool = False,
-                   current: str | None = None) -> str:
+def check_revision(specs: list[RunSpec], saved: dict[str, Any], allow_mixed: bool = False, current: str | None = None) -> str:
     """The code revision to run the sweep's runs under (:func:`sb3_prodvi.experiments.run.log.source_revision`).
 
     Refused unless ``allow_mixed``: a source tree with uncommitted changes, a revision other than
@@ -33,27 +32,37 @@ def check_revision(specs: list[RunSpec], saved: dict[str, Any], allow_mixed: boo
         return current
     hint = "or pass --allow-mixed-revisions"
     if current.endswith("+dirty"):
-        raise ValueError(f"the source tree has uncommitted changes ({current}); a sweep runs from one committed "
-                         f"revision: commit them, run from a clean worktree (git worktree add DIR REV), {hint}")
+        raise ValueError(
+            f"the source tree has uncommitted changes ({current}); a sweep runs from one committed "
+            f"revision: commit them, run from a clean worktree (git worktree add DIR REV), {hint}"
+        )
     if saved.get("revision") and saved["revision"] != current:
         # a tree without git (a wheel, an sdist) is named by a hash of its files: no worktree brings it back
-        where = ("install the sweep's files again (the same wheel or sdist)" if saved["revision"].startswith("sha256:")
-                 else f"from a worktree at that revision (git worktree add DIR {saved['revision']})")
-        raise ValueError(f"this sweep was started at revision {saved['revision']}, this source is {current}: resume "
-                         f"it {where}, {hint}")
+        where = (
+            "install the sweep's files again (the same wheel or sdist)"
+            if saved["revision"].startswith("sha256:")
+            else f"from a worktree at that revision (git worktree add DIR {saved['revision']})"
+        )
+        raise ValueError(
+            f"this sweep was started at revision {saved['revision']}, this source is {current}: resume it {where}, {hint}"
+        )
     for s in specs:
         other = [rev for rev in run_revisions(s.out) if rev != current] if s.status() == "partial" else []
         if other:
-            raise ValueError(f"{s.out} ran under revision {other[0]}, this source is {current}: resume it at "
-                             f"that revision, {hint}")
+            raise ValueError(
+                f"{s.out} ran under revision {other[0]}, this source is {current}: resume it at that revision, {hint}"
+            )
     return current
 
 
 def _version_changes(have: dict[str, str], want: dict[str, str]) -> list[str]:
     """``"name have (was want)"`` for each package whose version differs, one installed only now
     included: the report counts such a run as another set of versions, so the sweep refuses it too."""
-    return [f"{name} {have.get(name, 'missing')} (was {want.get(name, 'not installed')})"
-            for name in sorted(want.keys() | have.keys()) if have.get(name) != want.get(name)]
+    return [
+        f"{name} {have.get(name, 'missing')} (was {want.get(name, 'not installed')})"
+        for name in sorted(want.keys() | have.keys())
+        if have.get(name) != want.get(name)
+    ]
 
 
 def sweep_versions(specs: list[RunSpec], saved: dict[str, Any]) -> tuple[str, dict[str, str]]:
@@ -69,8 +78,9 @@ def sweep_versions(specs: list[RunSpec], saved: dict[str, Any]) -> tuple[str, di
     return "this sweep was started with", {}
 
 
-def check_versions(specs: list[RunSpec], saved: dict[str, Any], allow_mixed: bool = False,
-                   current: dict[str, str] | None = None) -> dict[str, str]:
+def check_versions(
+    specs: list[RunSpec], saved: dict[str, Any], allow_mixed: bool = False, current: dict[str, str] | None = None
+) -> dict[str, str]:
     """The :data:`sb3_prodvi.experiments.run.log.NUMERIC_PACKAGES` versions to run the sweep's runs with (this process's).
 
     Refused unless ``allow_mixed``: versions other than the ones ``sweep.json`` was started with
@@ -96,8 +106,10 @@ def check_versions(specs: list[RunSpec], saved: dict[str, Any], allow_mixed: boo
                 commands[0] += f" --extra-index-url https://download.pytorch.org/whl/{m[1]}"
             if extra := sorted(current.keys() - want.keys()):
                 commands.append(f"pip uninstall -y {' '.join(extra)}")
-            raise ValueError(f"{who} other package versions than these: {', '.join(changes)}; put those back "
-                             f"({'; '.join(commands)}) or pass --allow-mixed-revisions")
+            raise ValueError(
+                f"{who} other package versions than these: {', '.join(changes)}; put those back "
+                f"({'; '.join(commands)}) or pass --allow-mixed-revisions"
+            )
     return current
 
 
@@ -133,8 +145,13 @@ def read_sweep_file(out: Path) -> dict[str, Any]:
         raise ValueError(f"{path} is not a sweep settings file ({err}); move it away or fix it") from err
 
 
-def write_sweep_file(out: Path, args: dict[str, Any], revision: str | None = None,
-                     versions: dict[str, str] | None = None, first_versions: dict[str, str] | None = None) -> None:
+def write_sweep_file(
+    out: Path,
+    args: dict[str, Any],
+    revision: str | None = None,
+    versions: dict[str, str] | None = None,
+    first_versions: dict[str, str] | None = None,
+) -> None:
     """``DIR/sweep.json``: the command's settings, so the exact sweep can be rerun or resumed,
     ``revision``, the code it runs under (the first one stays; later different ones, allowed by
     ``--allow-mixed-revisions``, are listed under ``"revisions"``), and likewise ``versions``, the

@@ -21,8 +21,7 @@ HELD_ELSEWHERE = "held_elsewhere"
 
 def distill_key(cfg: TrainConfig) -> tuple:
     """What one distillation is shared by: the runs with the same key find it in the pretraining cache."""
-    return (cfg.env_id, cfg.prior_k, cfg.prior_path, cfg.seed, cfg.n_synthetic, cfg.shrink_alpha, cfg.hidden_dim,
-            cfg.device)
+    return (cfg.env_id, cfg.prior_k, cfg.prior_path, cfg.seed, cfg.n_synthetic, cfg.shrink_alpha, cfg.hidden_dim, cfg.device)
 
 
 def failure_line(out: Path, exc: Exception) -> str:
@@ -38,8 +37,15 @@ class RaySchedule:
     ``keep_distilled(result)`` / ``keep_finished(spec, result)`` take a task's answer in (``shipped``
     sweeps: the cache entry's bytes and the run's logs come back through Ray)."""
 
-    def __init__(self, todo: list[RunSpec], submit_distill: Any, submit_train: Any, keep_distilled: Any = None,
-                 keep_finished: Any = None, bar: Any = None) -> None:
+    def __init__(
+        self,
+        todo: list[RunSpec],
+        submit_distill: Any,
+        submit_train: Any,
+        keep_distilled: Any = None,
+        keep_finished: Any = None,
+        bar: Any = None,
+    ) -> None:
         self.queue = list(todo)
         self.submit_distill, self.submit_train = submit_distill, submit_train
         self.keep_distilled, self.keep_finished, self.bar = keep_distilled, keep_finished, bar
@@ -107,5 +113,7 @@ class RaySchedule:
         """The progress bar: one run more accounted for."""
         if self.bar is not None:
             self.bar.update(1)
-            self.bar.set_postfix_str(f"{len(self.pending) + len(self.queue)} running or left; last: "
-                                     f"{spec.config.env_id} {spec.variant} seed {spec.config.seed}")
+            self.bar.set_postfix_str(
+                f"{len(self.pending) + len(self.queue)} running or left; last: "
+                f"{spec.config.env_id} {spec.variant} seed {spec.config.seed}"
+            )

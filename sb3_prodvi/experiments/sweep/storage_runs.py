@@ -100,9 +100,11 @@ def run_one_in_storage(cfg: TrainConfig, restart_unextendable: bool, held_key: s
             return dict(json.loads((view / "result.json").read_text()))
         if (finished := unextendable_steps(view, int(cfg.steps or 0))) is not None:
             if not restart_unextendable:
-                raise RuntimeError(f"{url} finished at fewer steps than {cfg.steps} and has no checkpoint to extend; "
-                                   "pass --restart-unextendable to rerun it from zero (its objects are kept beside "
-                                   "it), or use another --out")
+                raise RuntimeError(
+                    f"{url} finished at fewer steps than {cfg.steps} and has no checkpoint to extend; "
+                    "pass --restart-unextendable to rerun it from zero (its objects are kept beside "
+                    "it), or use another --out"
+                )
             _keep_aside(store, url, finished)
             status = "pending"
         if status == "pending":  # nothing committed, or kept aside: leftovers of an upload cut short go
