@@ -9,5 +9,4 @@ from setuptools import find_namespace_packages, setup
 
 DATA_PACKAGES = ["sb3_prodvi._data.priors", "sb3_prodvi._data.prompts", "sb3_prodvi._data.zoo_configs"]
 
-setup(packages=find_namespace_packages(include=["sb3_prodvi", "sb3_prodvi.*"], exclude=["*.__pycache__"])
-      + DATA_PACKAGES)
+setup(packages=find_namespace_packages(include=["sb3_prodvi", "sb3_prodvi.*"], exclude=["*.__pycache__"]) + DATA_PACKAGES)
