@@ -118,6 +118,8 @@ def test_readme_commands_are_the_install_page_commands():
     """The README's two set-up commands, which CI runs, are the ones the install page shows."""
     readme = re.findall(r"```bash\n(.*?)\n```", (ROOT / "README.md").read_text(encoding="utf-8"), re.DOTALL)
     install = (DOCS / "install.rst").read_text(encoding="utf-8")
-    assert readme[1] == 'pip install torch==2.13.0 && pip install -e ".[test]" && python -m pytest -q'
+    ci = [line for line in (ROOT / ".ci" / "run").read_text(encoding="utf-8").splitlines() if line.startswith("pip ")]
+    assert ci == [readme[1]]  # CI runs the README's test command exactly
+    assert readme[1].endswith("ruff check && ruff format --check && mypy sb3_prodvi && python -m pytest -q")
     for command in readme[:2]:
         assert f"\n   {command}\n" in install, command

@@ -129,6 +129,7 @@ def test_wheel_holds_the_package_data(venv):
     for path in (package, priors, prompts):
         assert venv_dir in path.parents, f"{path} is not the venv's: the checkout or the editable install answered"
     assert priors == package.parent / "_data" / "priors" and (priors / "Hopper-v5" / "1" / "prior.py").is_file()
+    assert (package.parent / "py.typed").is_file()  # PEP 561: type checkers read the installed package's hints
     assert sorted(p.name for p in prompts.glob("*.txt")) == sorted(p.name for p in (REPO / "prompts").glob("*.txt"))
     shipped = sorted(
         str(p.relative_to(REPO / "priors"))
