@@ -10,6 +10,10 @@ class MissingExtraError(ImportError):
     """An optional dependency is missing; the message names the pip extra that provides it."""
 
 
+# its public name, in tracebacks and the API docs: sb3_prodvi.MissingExtraError (this module is private)
+MissingExtraError.__module__ = "sb3_prodvi"
+
+
 def require(module: str, extra: str, purpose: str = "") -> ModuleType:
     """Import ``module`` or raise :class:`MissingExtraError` naming ``sb3-prodvi[extra]``."""
     try:

@@ -131,3 +131,12 @@ def test_short_prodvitd3_run_on_dmc():
     model.learn(120)
     assert model.num_timesteps == 120
     env.close()
+
+
+def test_the_missing_extra_error_has_a_public_name():
+    """What a traceback and the API docs call it is importable as such: not the private ``_extras``."""
+    import sb3_prodvi
+
+    cls = sb3_prodvi.MissingExtraError
+    assert f"{cls.__module__}.{cls.__qualname__}" == "sb3_prodvi.MissingExtraError"
+    assert issubclass(cls, ImportError)
