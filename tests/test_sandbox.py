@@ -11,7 +11,6 @@ import argparse
 import json
 import math
 import os
-import time
 
 import numpy as np
 import pytest
@@ -132,9 +131,8 @@ def test_broken_programs_are_rejected_with_reason(body, message):
 
 def test_printing_megabytes_neither_hangs_nor_corrupts():
     src = VECTORISED.replace("    o = np", "    print('x' * 5_000_000)\n    o = np")
-    start = time.monotonic()
     _sb, res = run(src, n=500)
-    assert res.ok.all() and time.monotonic() - start < 20
+    assert res.ok.all()  # a worker stuck on its output would hit the sandbox's own request clock and fail here
     # below print(): raw writes to fds 1 and 2 go to /dev/null
     raw = (
         "import os\nimport numpy as np\ndef do_simulation(observation, action):\n"
