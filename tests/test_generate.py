@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import re
 import threading
 import time
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
@@ -222,7 +223,9 @@ def test_the_prompts_state_the_clip_and_failure_limit_of_the_settings(monkeypatc
     assert "[-2.5, 2.5]" in prompts.code_prompt(desc, "Step 1.", obs_clip=2.5)
     for name in prompts.TEMPLATE_NAMES:
         text = (prompts.prompts_dir() / f"{name}.txt").read_text()
-        assert "10, 10]" not in text and "1% " not in text, name
+        # no range, clip or rate stated as a number: they come from the settings
+        stated = re.findall(r"±\s*\d|\d\s*%|\[-?\d+(?:\.\d+)?,\s*-?\d+(?:\.\d+)?\]", text)
+        assert stated == [], (name, stated)
 
 
 def test_cli_generate_end_to_end(tmp_path, capsys):
