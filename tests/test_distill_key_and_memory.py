@@ -206,3 +206,21 @@ def test_synthetic_data_memory_is_flat_in_n_for_a_humanoid_sized_prior():
     assert large < 512 << 20, large
     kept, in_memory = _peak_rss(100_000, 512 << 20)  # kept in RAM: the float32 targets only
     assert in_memory and kept - large < 100_000 * 348 * 4 + (64 << 20), (large, kept)
+
+
+def test_a_changed_cap_on_rows_per_block_is_in_the_key(monkeypatch):
+    """SYNTHETIC.max_block_rows decides which rows a seed gives (blocks are seeded by index): a changed cap
+    that changes the rows per block changes the key; the default keeps the format-2 key."""
+    from sb3_prodvi import hyperparams
+    from sb3_prodvi.distill import cache, synthetic
+    from sb3_prodvi.distill.cache import pretraining_fields
+
+    def key() -> dict:
+        return pretraining_fields(
+            "src", "", 11, 3, 450, 450, DistillConfig(), (-np.ones(3), np.ones(3)), (-np.ones(3), np.ones(3))
+        )
+
+    assert "block_rows" not in key()  # 64 MiB blocks of Hopper's dims: capped at 262,144 rows
+    smaller = dataclasses.replace(hyperparams.SYNTHETIC, max_block_rows=100_000)
+    monkeypatch.setattr(synthetic, "SYNTHETIC", smaller)
+    assert key()["block_rows"] == 100_000 and cache.CACHE_FORMAT == 2

@@ -24,6 +24,7 @@ NOT_LIMITS = {
     ("experiments/studies/accuracy.py", "_FIT_SEED_OFFSET"): "an offset that keeps fit seeds away from eval seeds",
     ("distill/pretrain.py", "_POWER_ITERATIONS"): "the spectral-norm estimate's refresh, part of the method",
     ("distill/cache.py", "CACHE_FORMAT"): "a file-format version number",
+    ("distill/cache.py", "_FORMAT2_MAX_BLOCK_ROWS"): "a fact of the format-2 cache entries already written, not a setting",
     ("experiments/report/build.py", "_CURVE_POINTS"): "the report's plot resolution, presentation",
     ("experiments/sweep/cluster.py", "_DEFAULT_GCS_PORT"): "Ray's default GCS port, a fact of Ray",
 }

@@ -30,8 +30,11 @@ import torch as th
 from torch import nn
 
 from sb3_prodvi.distill.config import DistillConfig
+from sb3_prodvi.distill.synthetic import block_rows_for
 
 CACHE_FORMAT = 2
+# the cap on rows per synthetic block that every format-2 entry was made under (SYNTHETIC.max_block_rows then)
+_FORMAT2_MAX_BLOCK_ROWS = 262_144
 
 __all__ = ["CACHE_FORMAT", "cache_key", "default_cache_dir", "load_cached", "pretraining_fields", "save_cached"]
 
@@ -73,7 +76,7 @@ def pretraining_fields(
     """
     from sb3_prodvi import __version__
 
-    return {
+    fields = {
         "format": CACHE_FORMAT,
         "program_sha256": _sha256(source),
         "description_sha256": _sha256(description),
@@ -93,6 +96,12 @@ def pretraining_fields(
         "numpy": str(np.__version__),
         "version": str(__version__),
     }
+    # a seed gives its rows block by block, so the rows per block decide the synthetic dataset: keyed when they
+    # differ from what the format-2 entries were made with (their keys stay as they were)
+    rows = block_rows_for(obs_dim, act_dim, config.chunk_bytes)
+    if rows != max(1, min(_FORMAT2_MAX_BLOCK_ROWS, int(config.chunk_bytes) // ((2 * int(obs_dim) + int(act_dim)) * 8))):
+        fields["block_rows"] = rows
+    return fields
 
 
 def load_cached(path: Path, fields: dict[str, Any], encoder: nn.Module, decoder: nn.Module) -> dict | None:
