@@ -139,9 +139,11 @@ class Cluster:
             "--node-ip-address=127.0.0.1",
         ]
 
-    def _start(self, name: str, argv: list[str]) -> subprocess.Popen:
+    def _start(self, name: str, argv: list[str], env: dict[str, str] | None = None) -> subprocess.Popen:
         log = open(self.root / f"{name}.out", "ab")
-        proc = subprocess.Popen(argv, env=self.env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        proc = subprocess.Popen(
+            argv, env={**self.env, **(env or {})}, stdout=log, stderr=subprocess.STDOUT, start_new_session=True
+        )
         self.nodes[name] = proc
         return proc
 
@@ -163,13 +165,16 @@ class Cluster:
         )
         self._wait("head", alive=True)
 
-    def start_worker(self, name: str, cpus: int = 1, hide: tuple[Path, ...] = ()) -> subprocess.Popen:
-        """A worker node; ``hide``: folders it sees as an empty tmpfs of its own (a private mount namespace)."""
+    def start_worker(
+        self, name: str, cpus: int = 1, hide: tuple[Path, ...] = (), env: dict[str, str] | None = None
+    ) -> subprocess.Popen:
+        """A worker node; ``hide``: folders it sees as an empty tmpfs of its own (a private mount namespace);
+        ``env``: variables this node's ``ray start`` has on top of the cluster's (its workers inherit them)."""
         argv = [RAY, "start", f"--address={self.address}", f"--num-cpus={cpus}", *self._ports(name), "--block"]
         if hide:
             mounts = " && ".join(f"mkdir -p {shlex.quote(str(h))} && mount -t tmpfs tmpfs {shlex.quote(str(h))}" for h in hide)
             argv = ["unshare", "-m", "--propagation", "private", "sh", "-c", f"{mounts} && exec {shlex.join(argv)}"]
-        proc = self._start(name, argv)
+        proc = self._start(name, argv, env)
         self._wait(name, alive=True)
         return proc
 

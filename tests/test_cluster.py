@@ -157,6 +157,64 @@ def test_a_sweep_on_a_node_without_the_drivers_disk_brings_every_run_back(cluste
 
 
 @CLUSTER_TIMEOUT
+def test_a_sweep_to_s3_from_a_node_without_the_drivers_disk_reports_as_the_local_sweep(cluster, local_run, monkeypatch):
+    """--out s3://: the node trains in its own scratch and commits to the bucket with the credentials of its
+    own ``ray start`` (the driver ships none); the report from storage equals the local sweep's."""
+    pytest.importorskip("s3fs")
+    from _storage_utils import moto_server, new_bucket, s3_env
+
+    from sb3_prodvi.experiments.run import storage
+
+    root = cluster.root
+    with moto_server() as (_server, endpoint):  # on 127.0.0.1: the node shares this network namespace
+        s3_env(monkeypatch, endpoint)
+        aws = {k: v for k, v in os.environ.items() if k.startswith("AWS_")}
+        env = {**cluster.env, **aws}
+        url = f"s3://{new_bucket()}/sweep"
+        cluster.start_worker("s3", hide=(root / "sweeps", root / "cache", root / "scratch"), env=aws)
+        try:
+            sweep = subprocess.Popen(
+                [PRODVI, "sweep", "--out", url, *RUN, "--address", cluster.address],
+                env=env,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.PIPE,
+                text=True,
+            )
+            returncode, stdout, stderr = _finish(sweep)
+        finally:
+            cluster.kill("s3")
+        assert returncode == 0, stderr[-3000:]
+        assert "0 left of 1 runs" in stdout and "1 done" in stdout, stdout
+        run_store = storage.open_store(f"{url}/{RUN_DIR.as_posix()}", probe=False)
+        pointer = storage.read_commit(run_store)
+        assert pointer is not None and pointer["step"] == 300 and f"{pointer['unit']}/result.json" in run_store.keys()
+        unit = root / "s3_unit"
+        storage.download_unit(run_store, pointer, unit)
+        _assert_same_run(unit, local_run)
+
+        def prodvi(*args: str) -> str:
+            proc = subprocess.run([PRODVI, *args], env=env, capture_output=True, text=True, timeout=1800)
+            assert proc.returncode == 0, proc.stderr[-3000:]
+            return proc.stdout
+
+        assert "1 done, 0 running, 0 partial (to resume), 0 left of 1 runs" in prodvi("sweep", "--status", "--out", url)
+        local = root / "local"  # the local_run fixture's sweep
+        prodvi("report", url, "--no-plots", "--reps", "50")
+        prodvi("report", str(local), "--no-plots", "--reps", "50")
+        reports = [
+            json.loads(storage.open_store(url, probe=False).get("report/report.json")),
+            json.loads((local / "report" / "report.json").read_text()),
+        ]
+    assert reports[0].pop("source") == url
+    reports[1].pop("source")
+    for report in reports:  # the git revision: other commits may land between the two runs of a shared checkout
+        report.pop("revisions")
+        for entry in report["runs"]:
+            assert entry.pop("revisions")
+    assert reports[0] == reports[1]
+
+
+@CLUSTER_TIMEOUT
 def test_the_nodes_run_the_code_the_driver_ships(cluster, monkeypatch):
     """A node imports sb3_prodvi from the copy the driver uploads, and names it by the driver's revision."""
     from sb3_prodvi.experiments.sweep.cluster import connect
