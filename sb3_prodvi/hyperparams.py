@@ -246,7 +246,19 @@ class StorageSettings:
     backoff_s: float = 0.5  # the wait after the first failed try, doubled after each further one
     max_backoff_s: float = 20.0  # the longest wait between two tries
     lease_s: float = 120.0  # a run's lease.json expires this long after its last renewal
-    renew_s: float = 30.0  # the worker renews its lease this often (well inside lease_s)
+    renew_s: float = 30.0  # the worker renews its lease this often, on a timer (well inside lease_s)
+    # a worker that finds a run's lease held watches it: a holder that renews it within this many renew_s is
+    # live (the run is left to it); one that does not is dead (its node died), and its lease is taken over at expiry
+    renew_grace: float = 1.5
+    takeover_margin_s: float = 5.0  # the wait for a dead holder's lease ends this long after its expiry
+
+    def __post_init__(self) -> None:
+        # below one period a live holder would look dead; a watch past the expiry would outlast its lease
+        _require(self.renew_grace >= 1.0, f"renew_grace must be >= 1, got {self.renew_grace}")
+        _require(
+            self.renew_s * self.renew_grace < self.lease_s,
+            f"renew_s * renew_grace ({self.renew_s * self.renew_grace}) must be below lease_s ({self.lease_s})",
+        )
 
 
 @dataclass(frozen=True)

@@ -250,3 +250,82 @@ def test_a_report_of_an_empty_url_names_it(capsys):
     url = f"memory://{uuid.uuid4().hex}/sweep"
     assert main(["report", url, "--no-plots"]) == 2
     assert f"no run (a committed COMMIT.json with config.json and evaluations.jsonl) under {url}" in capsys.readouterr().err
+
+
+@pytest.fixture
+def quick_leases(monkeypatch):
+    """Leases of seconds: renewed every 0.2 s, expired 1.5 s after the last renewal."""
+    quick = replace(storage.STORAGE, lease_s=1.5, renew_s=0.2, renew_grace=1.5, takeover_margin_s=0.2)
+    monkeypatch.setattr(storage, "STORAGE", quick)
+    return quick
+
+
+def _die(lease: storage.Lease) -> None:
+    """The holder's node dies: its renewal thread stops and nothing releases its lease."""
+    lease._stop.set()
+    lease._thread.join()
+
+
+def test_a_dead_holders_lease_is_taken_over_at_its_expiry_and_its_run_resumed(bucket, quick_leases, tmp_path):
+    """Ray's retry of a run whose node died finds the dead worker's lease unexpired: it watches it, sees
+    no renewal, waits out its expiry and takes the run over (here a finished one: it returns its result)."""
+    from sb3_prodvi.experiments.run.train import TrainConfig
+    from sb3_prodvi.experiments.sweep.storage_runs import run_one_in_storage
+
+    url = f"s3://{bucket}/runs/seed1"
+    store = storage.open_store(url)
+    storage.commit_unit(store, _folder(tmp_path, **{"result.json": json.dumps({"steps": 200, "final": 1.0})}), 200)
+    dead = storage.acquire_lease(store)
+    _die(dead)
+    expiry = json.loads(store.get(storage.LEASE))["expiry"]
+    cfg = TrainConfig(env_id="Hopper-v5", algo="prodvi_td3", steps=200, seed=1, out=url)
+    assert run_one_in_storage(cfg, False, "held") == {"steps": 200, "final": 1.0}  # not {"held": True, ...}
+    assert time.time() >= expiry  # taken only once expired
+    assert store.get(storage.LEASE) is None  # the taker released it at the end
+    with pytest.raises(storage.StorageError, match="another driver took the run over"):
+        dead.check()  # a holder that only stalled never commits over its successor
+
+
+def test_a_watched_lease_of_a_dead_holder_goes_to_exactly_one_taker(bucket, quick_leases):
+    store = storage.open_store(f"s3://{bucket}/run", probe=False)
+    dead = storage.acquire_lease(store)
+    _die(dead)
+    got, start = [], threading.Barrier(3)
+
+    def take() -> None:
+        start.wait()
+        got.append(storage.acquire_lease(store, watch=True))
+
+    threads = [threading.Thread(target=take) for _ in range(3)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    winners = [lease for lease in got if lease is not None]
+    assert len(winners) == 1 and json.loads(store.get(storage.LEASE))["owner"] == winners[0].owner != dead.owner
+    winners[0].release()
+
+
+def test_a_watched_lease_whose_holder_keeps_renewing_is_left_to_it(bucket, quick_leases):
+    """The holder renews on its timer (between checkpoints too): a watcher sees the renewal and leaves
+    the run to it, however long the holder keeps it."""
+    store = storage.open_store(f"s3://{bucket}/run", probe=False)
+    live = storage.acquire_lease(store)
+    try:
+        seen = store.etag(storage.LEASE)
+        assert storage.acquire_lease(store, watch=True) is None
+        assert store.etag(storage.LEASE) != seen  # it was renewed meanwhile, by its timer alone
+        assert json.loads(store.get(storage.LEASE))["owner"] == live.owner and not live.lost
+        time.sleep(quick_leases.lease_s + quick_leases.takeover_margin_s)  # past the first expiry: still live
+        assert storage.acquire_lease(store, watch=True) is None and not live.lost
+    finally:
+        live.release()
+    assert store.get(storage.LEASE) is None
+
+
+def test_lease_periods_that_would_misjudge_a_live_holder_are_refused():
+    with pytest.raises(ValueError, match="renew_grace must be >= 1"):
+        replace(storage.STORAGE, renew_grace=0.9)
+    with pytest.raises(ValueError, match=r"renew_s \* renew_grace \(45.0\) must be below lease_s \(40.0\)"):
+        replace(storage.STORAGE, lease_s=40.0)
+    replace(storage.STORAGE, lease_s=46.0)  # a watch that ends inside the lease is fine

@@ -21,7 +21,8 @@ stays down ends in :class:`StorageError`, one line, with the last committed unit
 
 Two drivers on one URL: a run's ``lease.json`` (``{"owner", "expiry"}``) is created with a
 conditional write (S3 ``If-None-Match: *``), renewed by its worker and taken over, again
-conditionally (``If-Match`` its ETag), only once expired (:class:`Lease`). A store without
+conditionally (``If-Match`` its ETag), only once expired (:class:`Lease`); a sweep worker that finds it
+held watches it and takes over the lease of a holder that stopped renewing (:func:`acquire_lease`). A store without
 conditional writes cannot hold a lease safely: there :func:`acquire_lease` refuses a second driver
 with one line.
 """
@@ -230,6 +231,8 @@ class Store:
                 self.url,
                 lambda: self.fs.call_s3("put_object", Bucket=bucket, Key=path, Body=data, IfMatch=etag),
             )
+        except FileNotFoundError:  # deleted since (a successor took it and released it): changed too
+            return False
         except StorageError as err:
             if "pre-conditions" in str(err) or "PreconditionFailed" in str(err):
                 return False
@@ -415,8 +418,12 @@ def lease_held(store: Store) -> bool:
     return lease is not None and float(lease["expiry"]) > time.time()
 
 
-def acquire_lease(store: Store) -> Lease | None:
+def acquire_lease(store: Store, watch: bool = False) -> Lease | None:
     """The run's lease for this worker, or None when another holds it unexpired.
+
+    ``watch`` (a sweep worker, which Ray may start at once on another node when the holder's node
+    died): a lease held by another is watched instead (:func:`_watch_lease`), and taken over at its
+    expiry when its holder stops renewing it.
 
     On a store without conditional writes two drivers could both take a free lease, so there a
     lease held by another is refused with one line instead (and a free one is written plainly,
@@ -429,9 +436,14 @@ def acquire_lease(store: Store) -> Lease | None:
     if store.create(LEASE, _lease_body(owner)):
         return Lease(store, owner, store.etag(LEASE) or "")
     etag = store.etag(LEASE)
-    if lease_held(store) or etag is None:
+    if etag is None:
         return None
-    # expired: take it over only if nobody renewed or took it meanwhile
+    if lease_held(store):
+        if not watch or (etag := _watch_lease(store, etag)) is None:
+            if watch and store.etag(LEASE) is None and store.create(LEASE, _lease_body(owner)):
+                return Lease(store, owner, store.etag(LEASE) or "")  # released while watched: free
+            return None
+    # expired (or watched past its dead holder's expiry): take it over only if nobody renewed or took it meanwhile
     if store.replace(LEASE, _lease_body(owner), etag):
         return Lease(store, owner, store.etag(LEASE) or "")
     return None
@@ -455,3 +467,24 @@ def _acquire_plainly(store: Store, owner: str) -> Lease:
     if lease is None or lease.get("owner") != owner:
         raise refuse(lease or {"owner": "another driver", "expiry": time.time()})
     return Lease(store, owner, store.etag(LEASE) or "")
+
+
+def _watch_lease(store: Store, etag: str) -> str | None:
+    """The ETag of a held lease whose holder is dead, once it may be taken over; None when its holder is live.
+
+    A live holder renews on a timer (:class:`Lease`, every ``STORAGE.renew_s``), so a lease that
+    changes within ``STORAGE.renew_grace`` renewal periods has a live holder (or a new one). One that
+    does not was left by a dead worker: it is waited out to its expiry plus ``STORAGE.takeover_margin_s``
+    (at most ``STORAGE.lease_s`` from now plus the margin: a clock ahead of this one cannot make the
+    wait longer), still watched, and the caller's conditional write takes it over (one taker wins)."""
+    start = time.monotonic()
+    live_by = start + STORAGE.renew_grace * STORAGE.renew_s
+    poll = min(1.0, STORAGE.renew_s / 10)
+    lease = read_lease(store)
+    left = min(float(lease["expiry"]) - time.time(), STORAGE.lease_s) if lease is not None else 0.0
+    take_at = max(live_by, start + left + STORAGE.takeover_margin_s)
+    while time.monotonic() < take_at:
+        time.sleep(poll)
+        if store.etag(LEASE) != etag:
+            return None  # renewed (a live holder), taken by another worker, or released
+    return etag

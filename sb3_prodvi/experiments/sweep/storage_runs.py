@@ -84,13 +84,15 @@ def _keep_aside(store: storage.Store, url: str, finished: int) -> str:
 def run_one_in_storage(cfg: TrainConfig, restart_unextendable: bool, held_key: str) -> dict[str, Any]:
     """:func:`sb3_prodvi.experiments.sweep.driver.run_one` for a run at a storage URL: the run's lease
     is held from the look at its state to its last commit; a run whose lease another worker holds
-    unexpired is left to it (``{held_key: True, "out": url}``)."""
+    and renews is left to it (``{held_key: True, "out": url}``), and one whose holder stopped renewing
+    (its node died) is taken over at the lease's expiry and resumed from its last committed unit."""
     from sb3_prodvi.experiments.run.train import run_in_storage
     from sb3_prodvi.experiments.sweep.grid import run_status, unextendable_steps
 
     url = str(cfg.out)
     store = storage.open_store(url)  # the probe: an unusable store says so before any work
-    lease = storage.acquire_lease(store)
+    # watched: Ray retries a run whose node died at once, before the dead worker's lease expires
+    lease = storage.acquire_lease(store, watch=True)
     if lease is None:
         return {held_key: True, "out": url}
     try:
