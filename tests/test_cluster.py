@@ -215,28 +215,32 @@ def test_a_sweep_to_s3_from_a_node_without_the_drivers_disk_reports_as_the_local
 
 
 @CLUSTER_TIMEOUT
-def test_the_nodes_run_the_code_the_driver_ships(cluster, monkeypatch):
-    """A node imports sb3_prodvi from the copy the driver uploads, and names it by the driver's revision."""
-    from sb3_prodvi.experiments.sweep.cluster import connect
+def test_the_nodes_run_the_code_the_driver_ships(cluster):
+    """A node imports sb3_prodvi from the copy the driver uploads, and names it by the driver's revision.
 
+    The driver is a subprocess: Ray keeps the token of its first connection for the life of a process, so an
+    in-process connection with the cluster's token would break every later local Ray of this pytest run."""
     cluster.start_worker("code", hide=(cluster.root / "sweeps",))
-    for key, value in cluster.env.items():
-        if key.startswith(("RAY_", "PRODVI_")):
-            monkeypatch.setenv(key, value)
-    monkeypatch.delenv("RAY_AUTH_TOKEN_PATH", raising=False)
-
-    def where() -> tuple[str, str]:
-        import sb3_prodvi
-        from sb3_prodvi.experiments.run.log import source_revision
-
-        return sb3_prodvi.__file__, source_revision()
-
+    env = {k: v for k, v in cluster.env.items() if k != "RAY_AUTH_TOKEN_PATH"}
+    script = (
+        "import json, ray\n"
+        "from sb3_prodvi.experiments.sweep.cluster import connect\n"
+        "def where():\n"
+        "    import sb3_prodvi\n"
+        "    from sb3_prodvi.experiments.run.log import source_revision\n"
+        "    return sb3_prodvi.__file__, source_revision()\n"
+        f"connect(ray, {cluster.address!r}, 'f' * 40)\n"
+        "try:\n"
+        "    print(json.dumps(ray.get(ray.remote(where).options(num_cpus=1).remote(), timeout=600)))\n"
+        "finally:\n"
+        "    ray.shutdown()\n"
+    )
     try:
-        connect(ray, cluster.address, "f" * 40)
-        module, revision = ray.get(ray.remote(where).options(num_cpus=1).remote(), timeout=600)
+        done = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=900)
     finally:
-        ray.shutdown()
         cluster.kill("code")
+    assert done.returncode == 0, done.stderr[-3000:]
+    module, revision = json.loads(done.stdout.strip().splitlines()[-1])
     assert "runtime_resources" in module and str(cluster.root / "ray-code") in module, module
     assert revision == "f" * 40
 
