@@ -141,21 +141,19 @@ def test_the_plans_decision_rule(window_diff, at_budget, outcome):
     assert got == outcome and "G = 667.0" in why
 
 
-def test_the_probability_of_improvement_is_on_the_window_means_not_the_scores_at_the_budget():
+def _hopper_run(variant: str, seed: int, steps, scores):
+    """A finished TD3 Hopper-v5 run planned for its last evaluation step, scoring ``scores`` at ``steps``."""
     from sb3_prodvi.experiments.report.runs import Run
 
+    at = np.array(steps)
+    return Run(
+        f"{variant}/{seed}", "Hopper-v5", "prodvi_td3", variant, seed, int(at[-1]), True, at, np.array(scores, dtype=float)
+    )
+
+
+def test_the_probability_of_improvement_is_on_the_window_means_not_the_scores_at_the_budget():
     def run(variant, seed, scores):
-        return Run(
-            f"{variant}/{seed}",
-            "Hopper-v5",
-            "prodvi_td3",
-            variant,
-            seed,
-            30,
-            True,
-            np.array([10, 20, 30]),
-            np.array(scores, dtype=float),
-        )
+        return _hopper_run(variant, seed, [10, 20, 30], scores)
 
     groups = {
         "backbone": {"Hopper-v5": [run("backbone", s, [5.0, 0.0, 100.0]) for s in (1, 2)]},
@@ -167,6 +165,33 @@ def test_the_probability_of_improvement_is_on_the_window_means_not_the_scores_at
     assert entry["at_budget"]["diff"] == [-40.0, -40.0]  # 60 - 100: behind at the budget itself
     assert entry["auc"]["diff"] == pytest.approx([140 / 3 - 35] * 2)  # (0 + 80 + 60) / 3 - (5 + 0 + 100) / 3
     assert entry["p_improvement"]["point"] == 1.0
+
+
+@pytest.mark.parametrize(
+    "base_scores, variant_scores, window_diff, budget_diff, outcome, because",
+    [
+        # Δ window mean 650 < G rules the gain out; Δ at the budget (1000 >= G) alone would reproduce it
+        ([0.0, 1000.0, 1000.0], [0.0, 1300.0, 2000.0], 650.0, 1000.0, paired.AGAINST, "the whole CI is below G"),
+        # Δ window mean 1000 >= G, but Δ at the budget -1000: inconclusive (swapped, it would count against,
+        # and the window's Δ in place of the budget's would reproduce)
+        ([0.0, 1000.0, 3000.0], [0.0, 4000.0, 2000.0], 1000.0, -1000.0, paired.INCONCLUSIVE, "Δ at the budget -1000 <= 0"),
+    ],
+)
+def test_the_report_decides_on_the_window_means_difference_and_checks_the_sign_at_the_budget(
+    base_scores, variant_scores, window_diff, budget_diff, outcome, because
+):
+    # the PLAN: the CI and the G test are on the final-window means; the difference at the budget only needs to be > 0
+    steps = [230_000, 240_000, 250_000]
+    groups = {
+        variant: {"Hopper-v5": [_hopper_run(variant, s, steps, np.add(scores, 100.0 * s)) for s in (1, 2)]}
+        for variant, scores in (("backbone", base_scores), ("backbone+prodvi", variant_scores))
+    }
+    (entry,), _ = paired.paired_table(groups, 250_000, window=2, reps=REPS)
+    assert entry["window_mean"]["diff"] == pytest.approx([window_diff] * 2)
+    assert entry["at_budget"]["diff"] == pytest.approx([budget_diff] * 2)
+    assert entry["paper"]["G"] == 666.5
+    assert entry["verdict"]["outcome"] == outcome and because in entry["verdict"]["why"]
+    assert f"Δ window mean {window_diff:+.0f} [{window_diff:+.0f}, {window_diff:+.0f}]" in entry["verdict"]["why"]
 
 
 # ---------------------------------------------------------------------------- a results folder
