@@ -3,7 +3,7 @@
 "Today's" baseline is the update as it was before the speed work, in a bare loop: torch's
 spectral-norm parametrisation at every forward (``module.net``), the per-tensor AdamW loop and a
 critic that records a graph in the actor objective. Ours is ``model.train`` (eager, and with
-``compile=True``); pretraining is ``distill.pretrain._train`` against a bare loop of the same
+``compile=True``); pretraining is ``distill.training._train`` against a bare loop of the same
 math and against today's loop.
 """
 
@@ -84,7 +84,7 @@ class PretrainSides:
         return enc, dec, opt
 
     def ours(self, n_samples: int) -> None:
-        from sb3_prodvi.distill.pretrain import _train
+        from sb3_prodvi.distill.training import _train
 
         self.data.n_used = n_samples  # one epoch over the first n_samples rows
         self.data.block_rows, self.data.n_blocks = n_samples, 1

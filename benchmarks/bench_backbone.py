@@ -20,7 +20,7 @@ Ratios, each measured side by side in one run (alternating rounds, medians; see
 5.-8. (issue 10) ProDVITD3 / ProDVISAC updates/s, eager and ``compile=True``, ÷ today's eager
    loop (the update before the speed work); 1 vs 2 torch threads. Targets >= 1.15 and >= 1.4.
 9. ProDVISAC env steps/s ÷ SB3 ``SAC`` [w]x3. Target >= 0.8.
-10.-11. Pretraining samples/s (``distill.pretrain._train``) ÷ a bare loop of the same math
+10.-11. Pretraining samples/s (``distill.training._train``) ÷ a bare loop of the same math
    (>= 0.9) and ÷ today's loop (> 1); 1 vs 2 threads.
 
 Rates are per CPU second of this process with one torch thread by default (robust on a

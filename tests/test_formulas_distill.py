@@ -1,7 +1,7 @@
 """Distillation formulas pinned against independent references (SPEC §3.6-3.8), on Pendulum's
 shapes (obs 3, action 1 in [-2, 2]) with a tiny vectorised prior and real sandbox workers.
 
-Each test turns red under a named hand mutation of ``sb3_prodvi/distill/pretrain.py``:
+Each test turns red under a named hand mutation of ``sb3_prodvi/distill/training.py`` or ``pretrain.py``:
 pretraining for a fixed number of epochs, AdamW's settings, the loss, the encoder's action scale,
 the seeded start point, and θ₀ of shrink-and-perturb as a fresh draw (not the start point).
 """

@@ -2,10 +2,11 @@
 
 * :mod:`~sb3_prodvi.distill.synthetic` — the synthetic transitions, made block by block
   through the sandbox in bounded memory (numpy only);
-* :mod:`~sb3_prodvi.distill.pretrain` — encoder+decoder pretraining, :func:`shrink_and_perturb`,
-  :func:`pretrained_modules` (cache or train), :func:`distil_prior` (into a model, from a
-  :class:`DistillConfig`), :func:`pretrain_from_prior` (the same by keywords) and
-  :func:`apply_prior` (what ``prior=`` runs);
+* :mod:`~sb3_prodvi.distill.training` — encoder+decoder pretraining on the synthetic data and
+  :func:`pretrained_modules` (cache or train);
+* :mod:`~sb3_prodvi.distill.pretrain` — into a model: :func:`shrink_and_perturb`,
+  :func:`distil_prior` (from a :class:`DistillConfig`), :func:`pretrain_from_prior` (the same by
+  keywords) and :func:`apply_prior` (what ``prior=`` runs);
 * :mod:`~sb3_prodvi.distill.config` — :class:`DistillConfig`, the settings of one distillation;
 * :mod:`~sb3_prodvi.distill.cache` — pretrained weights on disk, keyed by what actually ran.
 
@@ -20,19 +21,8 @@ _NAMES = {
     **dict.fromkeys(("cache_key", "default_cache_dir", "pretraining_fields"), "cache"),
     "DistillConfig": "config",
     "PretrainReport": "report",
-    **dict.fromkeys(
-        (
-            "apply_prior",
-            "distil_prior",
-            "fresh_modules",
-            "pretrain_from_prior",
-            "pretrain_state_action_modules",
-            "pretrained_modules",
-            "shrink_and_perturb",
-            "synthetic_loss",
-        ),
-        "pretrain",
-    ),
+    **dict.fromkeys(("apply_prior", "distil_prior", "pretrain_from_prior", "shrink_and_perturb"), "pretrain"),
+    **dict.fromkeys(("fresh_modules", "pretrain_state_action_modules", "pretrained_modules", "synthetic_loss"), "training"),
     **dict.fromkeys(
         ("SyntheticTransitions", "TargetStatistics", "block_rows_for", "scale_actions", "synthetic_inputs"), "synthetic"
     ),

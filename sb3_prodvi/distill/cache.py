@@ -1,5 +1,5 @@
 """On-disk cache of pretrained encoder+decoder weights (docs/method.rst, 'Distillation', Reuse), used by
-:mod:`~sb3_prodvi.distill.pretrain`.
+:mod:`~sb3_prodvi.distill.training`.
 
 Entries are keyed by the sha256 of what determines the pretrained weights, taken from what
 actually runs (:func:`pretraining_fields`): the program text given to the sandbox, the

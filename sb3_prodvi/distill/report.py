@@ -12,7 +12,7 @@ __all__ = ["PretrainReport"]
 @dataclass
 class PretrainReport:
     """What a distillation did (:func:`~sb3_prodvi.distill.pretrain.distil_prior`,
-    :func:`~sb3_prodvi.distill.pretrain.pretrained_modules`); :meth:`summary` is the json-able
+    :func:`~sb3_prodvi.distill.training.pretrained_modules`); :meth:`summary` is the json-able
     part (``prior_info["report"]``), ``dataclasses.asdict`` what a cache entry keeps."""
 
     n_requested: int
