@@ -377,7 +377,7 @@ def _add_seal(sub: argparse._SubParsersAction) -> None:
 
 
 def _run_seal(args: argparse.Namespace) -> int:
-    from sb3_prodvi.prior.store import seal_from_args
+    from sb3_prodvi.prior.seal import seal_from_args
     from sb3_prodvi.sandbox import sandbox_check
 
     return seal_from_args(args, check=sandbox_check)  # the face passes the sandbox's check

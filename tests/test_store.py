@@ -152,7 +152,7 @@ def _sandbox_check():
 
 def test_seal_computes_dims_bounds_and_hash_from_the_env(tmp_path):
     from sb3_prodvi.prior.describe import describe_env
-    from sb3_prodvi.prior.store import seal_prior
+    from sb3_prodvi.prior.seal import seal_prior
 
     (tmp_path / "prior.py").write_text(PENDULUM)
     prior = seal_prior(tmp_path, "Pendulum-v1", check=_sandbox_check())
@@ -166,7 +166,7 @@ def test_seal_computes_dims_bounds_and_hash_from_the_env(tmp_path):
 
 
 def test_an_edited_prior_is_rechecked_and_resealed_with_its_history(tmp_path):
-    from sb3_prodvi.prior.store import seal_prior
+    from sb3_prodvi.prior.seal import seal_prior
 
     first = _save(tmp_path, env_id="Pendulum-v1", source=PENDULUM, obs_dim=3, act_dim=1, action_low=[-2], action_high=[2])
     (first.path / "prior.py").write_text(PENDULUM.replace("0.0 *", "0.5 *"))
@@ -185,7 +185,7 @@ def test_an_edited_prior_is_rechecked_and_resealed_with_its_history(tmp_path):
 
 
 def test_seal_refuses_a_failing_program_and_writes_nothing(tmp_path):
-    from sb3_prodvi.prior.store import SealRefused, seal_prior
+    from sb3_prodvi.prior.seal import SealRefused, seal_prior
 
     (tmp_path / "prior.py").write_text(PENDULUM)
     sealed = seal_prior(tmp_path, "Pendulum-v1", check=_sandbox_check())

@@ -3,9 +3,11 @@
 * :mod:`~sb3_prodvi.prior.describe` — env → Python-class description (helpers:
   ``_class_text``, ``_mj_format``, ``_dmc_describe``);
 * :mod:`~sb3_prodvi.prior.prompts` — the prompt templates, filled;
-* :mod:`~sb3_prodvi.prior.generate` — the OpenAI-compatible client and its transcripts;
+* :mod:`~sb3_prodvi.prior.generate` — the two requests per prior and their transcripts;
+* :mod:`~sb3_prodvi.prior.client` — the OpenAI-compatible client (timeout, retries, backoff);
 * :mod:`~sb3_prodvi.prior.extract` — the program out of a raw response;
-* :mod:`~sb3_prodvi.prior.store` — a :class:`Prior` on disk, :func:`load_prior`.
+* :mod:`~sb3_prodvi.prior.store` — a :class:`Prior` on disk, :func:`load_prior`;
+* :mod:`~sb3_prodvi.prior.seal` — sealing a hand-written prior (``prodvi seal``).
 
 Running a program is :mod:`sb3_prodvi.sandbox` (stage 2), distilling it is
 :mod:`sb3_prodvi.distill` (stage 3); nothing here imports or names either (where stage 1 needs
