@@ -19,7 +19,7 @@ NOT_LIMITS = {
     ("deep/policies.py", "ACTOR_HIDDEN_LAYERS"): "the Deep-TD3 architecture (paper), fixes the state dict",
     ("deep/policies.py", "VALUE_HIDDEN_LAYERS"): "the Deep-TD3 architecture (paper), fixes the state dict",
     ("distill/synthetic.py", "STD_FLOOR"): "a numerical floor: a smaller std is a constant dimension",
-    ("experiments/studies/probe.py", "_STD_FLOOR"): "a numerical floor against division by zero",
+    ("experiments/studies/probe_data.py", "_STD_FLOOR"): "a numerical floor against division by zero",
     ("experiments/studies/accuracy.py", "_MAPE_FLOOR"): "a numerical floor of the MAPE's denominator",
     ("experiments/studies/accuracy.py", "_FIT_SEED_OFFSET"): "an offset that keeps fit seeds away from eval seeds",
     ("distill/pretrain.py", "_POWER_ITERATIONS"): "the spectral-norm estimate's refresh, part of the method",
