@@ -17,12 +17,14 @@ import pytest
 pytest.importorskip("fsspec")
 
 from sb3_prodvi.experiments.run import storage
+from sb3_prodvi.hyperparams import STORAGE
 from tests._storage_utils import flaky_filesystem, moto_server, new_bucket, s3_env
 
 
 @pytest.fixture(autouse=True)
 def quick_retries(monkeypatch):
-    monkeypatch.setattr(storage, "STORAGE", replace(storage.STORAGE, attempts=3, backoff_s=0.01, max_backoff_s=0.02))
+    quick = replace(STORAGE, attempts=3, backoff_s=0.01, max_backoff_s=0.02)
+    monkeypatch.setattr("sb3_prodvi.experiments.run.store.STORAGE", quick)  # the retries are the store's
 
 
 @pytest.fixture(scope="module")
@@ -255,8 +257,8 @@ def test_a_report_of_an_empty_url_names_it(capsys):
 @pytest.fixture
 def quick_leases(monkeypatch):
     """Leases of seconds: renewed every 0.2 s, expired 1.5 s after the last renewal."""
-    quick = replace(storage.STORAGE, lease_s=1.5, renew_s=0.2, renew_grace=1.5, takeover_margin_s=0.2)
-    monkeypatch.setattr(storage, "STORAGE", quick)
+    quick = replace(STORAGE, lease_s=1.5, renew_s=0.2, renew_grace=1.5, takeover_margin_s=0.2)
+    monkeypatch.setattr("sb3_prodvi.experiments.run.lease.STORAGE", quick)
     return quick
 
 
@@ -325,7 +327,7 @@ def test_a_watched_lease_whose_holder_keeps_renewing_is_left_to_it(bucket, quick
 
 def test_lease_periods_that_would_misjudge_a_live_holder_are_refused():
     with pytest.raises(ValueError, match="renew_grace must be >= 1"):
-        replace(storage.STORAGE, renew_grace=0.9)
+        replace(STORAGE, renew_grace=0.9)
     with pytest.raises(ValueError, match=r"renew_s \* renew_grace \(45.0\) must be below lease_s \(40.0\)"):
-        replace(storage.STORAGE, lease_s=40.0)
-    replace(storage.STORAGE, lease_s=46.0)  # a watch that ends inside the lease is fine
+        replace(STORAGE, lease_s=40.0)
+    replace(STORAGE, lease_s=46.0)  # a watch that ends inside the lease is fine

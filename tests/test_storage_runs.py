@@ -18,6 +18,7 @@ pytest.importorskip("fsspec")
 
 from sb3_prodvi.experiments.run import storage
 from sb3_prodvi.experiments.run.train import TrainConfig, run_training
+from sb3_prodvi.hyperparams import STORAGE
 from tests._storage_utils import ACCESS_KEY, SECRET_KEY, flaky_filesystem, moto_server, new_bucket, s3_env
 
 TINY = {
@@ -32,7 +33,8 @@ TINY = {
 @pytest.fixture(autouse=True)
 def scratch(tmp_path, monkeypatch):
     monkeypatch.setenv("PRODVI_SCRATCH", str(tmp_path / "scratch"))
-    monkeypatch.setattr(storage, "STORAGE", replace(storage.STORAGE, attempts=2, backoff_s=0.01, max_backoff_s=0.02))
+    quick = replace(STORAGE, attempts=2, backoff_s=0.01, max_backoff_s=0.02)
+    monkeypatch.setattr("sb3_prodvi.experiments.run.store.STORAGE", quick)  # the retries are the store's
     return tmp_path / "scratch"
 
 
@@ -140,7 +142,8 @@ def test_a_run_whose_lease_another_driver_holds_is_left_to_it(s3, tmp_path, monk
     run_url = specs[0].url
     assert run_url == f"{url}/runs/prodvi_td3/Hopper-v5/backbone/seed1"
     # leases of seconds: the worker watches the held lease for 1.5 renewals and sees the holder renew it
-    monkeypatch.setattr(storage, "STORAGE", replace(storage.STORAGE, lease_s=2.0, renew_s=0.3, takeover_margin_s=0.2))
+    quick = replace(STORAGE, lease_s=2.0, renew_s=0.3, takeover_margin_s=0.2)
+    monkeypatch.setattr("sb3_prodvi.experiments.run.lease.STORAGE", quick)
     lease = storage.acquire_lease(storage.open_store(run_url))  # the other driver's worker
     try:
         from dataclasses import asdict
