@@ -2,10 +2,14 @@
 
 * :mod:`~sb3_prodvi.sandbox.gate` — the static check before anything runs;
 * :mod:`~sb3_prodvi.sandbox.worker` / :mod:`~sb3_prodvi.sandbox.process` — the isolated
-  worker process and its parent side (limits, clock, protocol);
-* :mod:`~sb3_prodvi.sandbox.pool` — :class:`WorkerPool`, :func:`run_chunks` (a batch cut into
-  chunks, one worker request each) and :class:`PriorSandbox`, the facade that evaluates
-  ``do_simulation`` on batches;
+  worker process and its parent side (limits, clock, protocol); the worker's
+  :mod:`~sb3_prodvi.sandbox.worker_protocol` (frames, shared-memory slots, shared by both sides)
+  and :mod:`~sb3_prodvi.sandbox.worker_hardening` (its lock-down), and
+  :mod:`~sb3_prodvi.sandbox.isolation` (what the parent starts it with);
+* :mod:`~sb3_prodvi.sandbox.pool` — :class:`PriorSandbox`, the facade that evaluates
+  ``do_simulation`` on batches, over :mod:`~sb3_prodvi.sandbox.worker_pool` (:class:`WorkerPool`)
+  and :mod:`~sb3_prodvi.sandbox.chunks` (:func:`run_chunks`: a batch cut into chunks, one worker
+  request each);
 * :mod:`~sb3_prodvi.sandbox.results` — :class:`EvalResult`, :class:`PriorRejected`, error summaries;
 * :mod:`~sb3_prodvi.sandbox.inputs` — the prior's input distribution;
 * :mod:`~sb3_prodvi.sandbox.check` — ``prodvi check``: the report on a prior, and

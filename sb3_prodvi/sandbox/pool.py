@@ -14,11 +14,11 @@ static gate (:func:`static_check`) refuses the obvious; the isolation is the san
 
 ``PriorSandbox.protections`` says which of these are active on the running machine.
 
-Three parts: :class:`WorkerPool` owns the worker processes and their scratch dir;
-:func:`run_chunks` spreads a batch over the pool as *chunks* (one worker request, at most
-16 MiB of rows) and survives hangs and crashes; :class:`PriorSandbox` is the facade (gate,
-probe, failure-rate verdict). Every limit comes from one
-:class:`~sb3_prodvi.hyperparams.SandboxSettings`.
+Three parts: :class:`~sb3_prodvi.sandbox.worker_pool.WorkerPool` owns the worker processes and
+their scratch dir; :func:`~sb3_prodvi.sandbox.chunks.run_chunks` spreads a batch over the pool as
+*chunks* (one worker request, at most 16 MiB of rows) and survives hangs and crashes;
+:class:`PriorSandbox`, here, is the facade (gate, probe, failure-rate verdict). Every limit
+comes from one :class:`~sb3_prodvi.hyperparams.SandboxSettings`.
 
 Usage::
 
@@ -28,274 +28,21 @@ Usage::
 
 from __future__ import annotations
 
-import math
-import os
-import shutil
-import tempfile
 import time
-import weakref
-from collections import deque
-from typing import cast
 
 import numpy as np
 
 from sb3_prodvi.hyperparams import SANDBOX, SandboxSettings
+from sb3_prodvi.sandbox.chunks import run_chunks
 from sb3_prodvi.sandbox.gate import GateResult, static_check
-from sb3_prodvi.sandbox.inputs import sample_inputs
-from sb3_prodvi.sandbox.process import (
-    SLOTS,
-    WorkerConfig,
-    WorkerError,
-    WorkerProcess,
-    describe_protections,
-    nobody_ids,
-    wait_ready_fds,
-)
-from sb3_prodvi.sandbox.results import (
-    EvalResult,
-    PriorRejected,
-    failure_report,
-    format_worker_errors,
-    summarise_errors,
-)  # the one definition of the input distribution
+from sb3_prodvi.sandbox.inputs import sample_inputs  # the one definition of the input distribution
+from sb3_prodvi.sandbox.results import EvalResult, PriorRejected, failure_report, summarise_errors
+from sb3_prodvi.sandbox.worker_pool import WorkerPool, pool_size
 
 __all__ = ["EvalResult", "PriorRejected", "PriorSandbox", "WorkerPool", "run_chunks", "summarise_errors"]
 
 # batch results must equal per-sample ones up to floating-point reassociation
 _BATCH_RTOL, _BATCH_ATOL = 1e-7, 1e-9
-
-
-def chunk_capacity(obs_dim: int, act_dim: int, settings: SandboxSettings = SANDBOX) -> int:
-    """Rows in one chunk (one worker request): obs, act and next_obs in ``settings.chunk_bytes``
-    (at most ``settings.max_chunk_rows``)."""
-    return int(max(1, min(settings.max_chunk_rows, settings.chunk_bytes // ((2 * obs_dim + act_dim) * 8 + 1))))
-
-
-def _default_workers() -> int:
-    try:
-        return max(1, min(8, len(os.sched_getaffinity(0))))
-    except AttributeError:
-        return max(1, min(8, os.cpu_count() or 1))
-
-
-class WorkerPool:
-    """The worker processes of one program and their scratch dir, started on demand.
-
-    ``workers[i]`` is worker ``i`` or ``None`` (not started, or dropped after a failure);
-    :meth:`worker` (re)starts it. ``protections`` describes the isolation of the first worker.
-    """
-
-    def __init__(self, source: str, obs_dim: int, act_dim: int, settings: SandboxSettings) -> None:
-        self.source, self.obs_dim, self.act_dim, self.settings = source, obs_dim, act_dim, settings
-        self.capacity = chunk_capacity(obs_dim, act_dim, settings)
-        self.protections: dict = {}
-        # one list object for the lifetime of the pool, shared with the finalizer
-        self.workers: list[WorkerProcess | None] = []
-        self.scratch_dir: str | None = None
-
-    def start(self) -> None:
-        """Create the scratch dir and the first worker; load the program (may reject it)."""
-        if self.workers:
-            return
-        self.scratch_dir = tempfile.mkdtemp(prefix="prodvi-sandbox-")
-        # a pool dropped without close() still stops its workers and removes the dir
-        self._finalizer = weakref.finalize(self, _release, self.workers, self.scratch_dir)
-        if os.geteuid() == 0 and self.settings.privilege_drop:
-            os.chown(self.scratch_dir, *nobody_ids())  # the worker's cwd, after the uid drop
-        self.workers.append(None)
-        self.worker(0)
-
-    def close(self) -> None:
-        """Stop every worker and remove the scratch dir. Safe to call twice."""
-        if self.scratch_dir:
-            self._finalizer()
-            self.scratch_dir = None
-
-    def grow(self, n: int) -> None:
-        """Room for ``n`` workers (started lazily by :meth:`worker`)."""
-        self.workers.extend([None] * (n - len(self.workers)))
-
-    def worn_out(self, w: WorkerProcess) -> bool:
-        """True when the worker's RLIMIT_CPU could be hit by the requests it may still get:
-        it is then drained and replaced, rather than killed mid-request by SIGXCPU."""
-        return w.cpu_seconds_used() + (SLOTS + 0.5) * self.settings.sandbox_timeout_s > w.cfg.cpu_seconds
-
-    def worker(self, i: int) -> WorkerProcess:
-        """Worker ``i``, started (or restarted after a kill / CPU budget) on demand."""
-        w = self.workers[i]
-        if w is not None and (w.proc is None or w.proc.poll() is not None or self.worn_out(w)):
-            w.close()
-            w = None
-        if w is None:
-            try:
-                w = WorkerProcess(self._config())  # cleans up after itself if it fails
-                try:
-                    worker_report = w.wait_ready()
-                except BaseException:
-                    w.close()
-                    raise
-            except WorkerError as exc:
-                raise PriorRejected("the prior program could not be loaded", str(exc)) from None
-            self.workers[i] = w
-            if not self.protections:
-                self.protections = describe_protections(
-                    worker_report,
-                    timeout=self.settings.sandbox_timeout_s,
-                    shm_sealed=w.shm_sealed,
-                    restricted_builtins=self.settings.in_process_guards,
-                    static_gate=self.settings.static_gate,
-                )
-        return w
-
-    def drop(self, i: int) -> None:
-        """Stop worker ``i`` (its answers in flight are lost); it restarts on demand."""
-        w = self.workers[i]
-        if w is not None:
-            w.close()
-        self.workers[i] = None
-
-    def drop_busy(self) -> None:
-        """Stop every worker with requests in flight (after an interrupted batch)."""
-        for i, w in enumerate(self.workers):
-            if w is not None and w.in_flight:
-                self.drop(i)
-
-    def _config(self) -> WorkerConfig:
-        if self.scratch_dir is None:
-            raise RuntimeError("WorkerPool.start() must run before a worker starts")
-        s = self.settings
-        return WorkerConfig(
-            source=self.source,
-            obs_dim=self.obs_dim,
-            act_dim=self.act_dim,
-            capacity=self.capacity,
-            timeout=s.sandbox_timeout_s,
-            memory_mb=s.memory_mb,
-            scratch_dir=self.scratch_dir,
-            guards=s.in_process_guards,
-            drop_privileges=s.privilege_drop,
-            landlock=s.landlock,
-            startup_timeout=s.startup_timeout_s,
-            max_open_files=s.max_open_files,
-            max_message_bytes=s.max_message_bytes,
-            max_request_errors=s.max_request_errors,
-        )
-
-
-def pool_size(
-    n_workers: int | None, capacity: int, mode: str, n_rows: int, sample_rows: int = SANDBOX.min_sample_chunk_rows
-) -> int:
-    """Workers for ``n_rows``: at most ``n_workers`` (default CPUs), at most one per chunk
-    (``capacity`` rows batched, at least ``sample_rows`` per sample)."""
-    rows = capacity if mode == "batch" else sample_rows
-    return max(1, min(n_workers or _default_workers(), math.ceil(n_rows / rows)))
-
-
-def run_chunks(pool: WorkerPool, obs: np.ndarray, act: np.ndarray, mode: str, n_pool: int, next_obs: np.ndarray) -> EvalResult:
-    """Spread row chunks over ``n_pool`` workers of ``pool``, two requests in flight per worker.
-
-    A worker that fails (timeout, crash, protocol) loses its oldest chunk (NaN rows, one error
-    line); its other chunks are run again elsewhere. After ``settings.stop_after_timeouts`` timeouts nothing more is sent.
-    """
-    n = len(obs)
-    if mode == "batch":
-        rows = pool.capacity
-    else:  # several chunks per worker balance the load; a hang costs only one chunk
-        rows = min(pool.capacity, max(pool.settings.min_sample_chunk_rows, math.ceil(n / (4 * n_pool))))
-    pool.grow(n_pool)
-    run = _ChunkRun(pool, obs, act, mode, n_pool, next_obs, deque((s, min(n, s + rows)) for s in range(0, n, rows)))
-    while True:
-        run.submit_round()
-        flying = [w for w in pool.workers[:n_pool] if w is not None and w.in_flight]
-        if not flying:
-            break
-        run.collect(flying)
-    return run.result()
-
-
-def _chunk(tag: object) -> tuple[int, int]:
-    """The (start, end) rows of a request; run_chunks tags every request with them."""
-    return cast(tuple[int, int], tag)
-
-
-class _ChunkRun:
-    """The state of one :func:`run_chunks` call: chunks to do, rows done, errors, timeouts."""
-
-    def __init__(
-        self,
-        pool: WorkerPool,
-        obs: np.ndarray,
-        act: np.ndarray,
-        mode: str,
-        n_pool: int,
-        next_obs: np.ndarray,
-        todo: deque[tuple[int, int]],
-    ) -> None:
-        self.pool, self.obs, self.act, self.mode, self.n_pool, self.next_obs = pool, obs, act, mode, n_pool, next_obs
-        self.todo = todo
-        self.ok = np.zeros(len(obs), dtype=bool)
-        self.errors: list[str] = []
-        self.modes_used: set[str] = set()
-        self.timeouts = 0
-
-    def abandon(self, i: int, exc: WorkerError) -> None:
-        """Worker i failed: its oldest chunk is to blame, the others are run again."""
-        self.timeouts += exc.kind == "timeout"
-        w = self.pool.workers[i]
-        (s, e), *innocent = [_chunk(tag) for _, _, tag in (w.in_flight if w is not None else ())]
-        self.next_obs[s:e] = np.nan
-        self.errors.append(f"rows {s}-{e - 1}: {exc}")
-        self.todo.extendleft(reversed(innocent))
-        self.pool.drop(i)
-
-    def submit_round(self) -> None:
-        """Fill the free request slots of every worker, (re)starting idle ones."""
-        workers, todo = self.pool.workers, self.todo
-        for i in range(self.n_pool):
-            w = workers[i]
-            if not todo or self.timeouts >= self.pool.settings.stop_after_timeouts:
-                break
-            if w is not None and w.in_flight and self.pool.worn_out(w):
-                continue  # drain it; it is replaced once idle
-            if w is None or not w.in_flight:
-                w = self.pool.worker(i)  # (re)start only while idle: nothing is lost
-            while todo and w.has_free_slot:
-                s, e = todo.popleft()
-                try:
-                    w.submit(self.obs[s:e], self.act[s:e], self.mode, tag=(s, e))
-                except WorkerError as exc:
-                    self.abandon(i, exc)
-                    break
-
-    def collect(self, flying: list[WorkerProcess]) -> None:
-        """Wait for the first answer or deadline, then take every answer that is ready."""
-        wait = max(0.0, min(w.deadline for w in flying) - time.monotonic())
-        ready = set(wait_ready_fds([w.fileno() for w in flying], wait + 0.01))
-        for w in flying:
-            if w.fileno() not in ready and time.monotonic() < w.deadline:
-                continue
-            s, e = _chunk(w.in_flight[0][2])
-            try:
-                row_ok, reply = w.collect_into(self.next_obs[s:e])
-            except WorkerError as exc:
-                self.abandon(self.pool.workers.index(w), exc)
-                continue
-            self.modes_used.add(str(reply.get("mode")))
-            self.ok[s:e] = row_ok
-            if len(self.errors) < self.pool.settings.max_kept_errors:
-                self.errors.extend(format_worker_errors(reply.get("errors"), s, self.pool.settings.max_kept_errors))
-
-    def result(self) -> EvalResult:
-        """NaN rows for the chunks never run, and the :class:`EvalResult`."""
-        for s, e in self.todo:
-            self.next_obs[s:e] = np.nan
-        if self.todo:
-            self.errors.append(
-                f"{sum(e - s for s, e in self.todo)} rows not evaluated: the program timed out {self.timeouts} times"
-            )
-        mode_used = self.mode if self.modes_used <= {self.mode} else "/".join(sorted(self.modes_used))
-        n, kept = len(self.obs), self.pool.settings.max_kept_errors
-        return EvalResult(self.next_obs, self.ok, int(n - self.ok.sum()), self.errors[:kept], mode_used)
 
 
 def probe_batched(sandbox: PriorSandbox, obs: np.ndarray, act: np.ndarray) -> bool:
@@ -463,12 +210,3 @@ class PriorSandbox:
                 f"the prior failed on {result.failure_rate:.2%} of inputs (limit {limit:.2%})", failure_report(result), result
             )
         return result
-
-
-def _release(workers: list, scratch: str) -> None:
-    """Close every worker in ``workers`` (emptying it) and remove ``scratch``."""
-    while workers:
-        w = workers.pop()
-        if w is not None:
-            w.close()
-    shutil.rmtree(scratch, ignore_errors=True)

@@ -4,6 +4,10 @@ Nothing the worker sends is trusted: message sizes are bounded, every read and w
 deadline, result arrays are re-checked by the caller, and a worker that overstays its
 deadline is killed together with its process group (SIGALRM cannot interrupt C code, so the
 wall clock is the parent's job).
+
+How a worker is started (script, environment, rlimits, uid, shared memory) is
+:mod:`sb3_prodvi.sandbox.isolation`; the frames and slots it speaks are
+:mod:`sb3_prodvi.sandbox.worker_protocol`.
 """
 
 from __future__ import annotations
@@ -11,13 +15,10 @@ from __future__ import annotations
 import json
 import mmap
 import os
-import pwd
-import resource
 import select
 import signal
 import subprocess
 import sys
-import tempfile
 import time
 from collections import deque
 from dataclasses import dataclass
@@ -25,18 +26,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from sb3_prodvi.hyperparams import SANDBOX
-from sb3_prodvi.sandbox import worker as _worker
+from sb3_prodvi.sandbox import worker_protocol as protocol
+from sb3_prodvi.sandbox.isolation import WORKER_ENV, WORKER_SCRIPT, nobody_ids, preexec_limits, shared_block
 
-WORKER_SCRIPT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "worker.py")
-# One BLAS thread: workers are the parallelism, and RLIMIT_NPROC 0 forbids threads anyway.
-# The malloc tunables keep numpy's large temporaries on the heap instead of a fresh mmap
-# (and page faults) per array: a batched prior runs ~1.5x faster with them.
-WORKER_ENV = {
-    "OPENBLAS_NUM_THREADS": "1",
-    "OMP_NUM_THREADS": "1",
-    "MKL_NUM_THREADS": "1",
-    "GLIBC_TUNABLES": "glibc.malloc.mmap_threshold=33554432:glibc.malloc.trim_threshold=134217728",
-}
 SLOTS = 2  # requests in flight per worker: the parent copies one slot while the worker computes
 
 
@@ -75,62 +67,6 @@ class WorkerConfig:
         return int(2 * (SLOTS + 1) * self.timeout) + 30
 
 
-def nobody_ids() -> tuple[int, int]:
-    """(uid, gid) of the unprivileged user the worker drops to when started as root."""
-    try:
-        entry = pwd.getpwnam("nobody")
-        return entry.pw_uid, entry.pw_gid
-    except KeyError:
-        return 65534, 65534
-
-
-def _preexec(memory_bytes: int, cpu_seconds: int, max_open_files: int):
-    """Runs in the child between fork and exec: limits that must hold from the first byte.
-
-    Only setrlimit calls: code between fork and exec must stay trivial when the parent has
-    threads (torch). The network namespace is the worker's own first act (worker.py).
-    """
-
-    limits = [
-        (resource.RLIMIT_CORE, 0),
-        (resource.RLIMIT_CPU, cpu_seconds),
-        # RLIMIT_DATA, not RLIMIT_AS: numpy/OpenBLAS reserve large virtual ranges
-        (resource.RLIMIT_DATA, memory_bytes),
-        (resource.RLIMIT_FSIZE, 0),
-        (resource.RLIMIT_NOFILE, max_open_files),
-    ]
-
-    def apply() -> None:
-        for which, value in limits:
-            hard = value + 5 if which == resource.RLIMIT_CPU else value  # SIGXCPU, then SIGKILL
-            try:
-                resource.setrlimit(which, (value, hard))
-            except (ValueError, OSError):
-                pass  # an OS without this limit; the worker still runs
-
-    return apply
-
-
-def _shared_block(size: int) -> tuple[int, bool]:
-    """An fd of ``size`` bytes to mmap in both processes; True if sealed against resizing.
-
-    Sealing matters: a worker that could shrink the block would make the parent's next read
-    of the mapping raise SIGBUS.
-    """
-    if hasattr(os, "memfd_create"):
-        import fcntl
-
-        fd = os.memfd_create("prodvi-sandbox", os.MFD_CLOEXEC | os.MFD_ALLOW_SEALING)
-        os.ftruncate(fd, size)
-        fcntl.fcntl(fd, fcntl.F_ADD_SEALS, fcntl.F_SEAL_SHRINK | fcntl.F_SEAL_GROW | fcntl.F_SEAL_SEAL)
-        return fd, True
-    handle = tempfile.TemporaryFile()
-    fd = os.dup(handle.fileno())
-    handle.close()
-    os.ftruncate(fd, size)
-    return fd, False
-
-
 def wait_ready_fds(fds: list[int], timeout: float, *, write: bool = False) -> list[int]:
     """The fds among ``fds`` ready to read (or write) within ``timeout`` seconds.
 
@@ -161,54 +97,16 @@ def _signal_name(returncode: int | None) -> str:
     return f"exit code {returncode}"
 
 
-def describe_protections(rep: dict, *, timeout: float, shm_sealed: bool, restricted_builtins: bool, static_gate: bool) -> dict:
-    """Which isolation measures took effect, from a worker's own (ready) report."""
-    abi = int(rep.get("landlock_abi", 0))
-    netns = bool(rep.get("netns_isolated"))
-    rlimits = rep.get("rlimits")
-    lim = rlimits if isinstance(rlimits, dict) else {}
-
-    def limit(name: str) -> int | None:  # None = unlimited or unknown
-        value = lim.get(name, -1)
-        return value if isinstance(value, int) and value >= 0 else None
-
-    data = limit("data")
-    return {
-        "separate_process": True,
-        "scratch_cwd": True,
-        "environment": sorted(WORKER_ENV),  # nothing inherited: no keys, no tokens
-        "wall_clock_kill_s": timeout,
-        "rlimit_cpu_s": limit("cpu"),
-        "rlimit_data_mb": None if data is None else data >> 20,
-        "rlimit_fsize_zero": limit("fsize") == 0,
-        "rlimit_core_zero": limit("core") == 0,
-        "rlimit_nofile": limit("nofile"),
-        "rlimit_nproc_zero": bool(rep.get("nproc_zero")),
-        "uid_dropped": bool(rep.get("uid_dropped")),
-        "worker_uid": rep.get("uid"),
-        "no_new_privs": bool(rep.get("no_new_privs")),
-        "network_namespace": netns,
-        "landlock_abi": abi,
-        "landlock_filesystem": abi >= 1,
-        "landlock_tcp": abi >= 4,
-        "landlock_signals": abi >= 6,
-        "network_cut": netns or abi >= 4,
-        "sealed_shared_memory": shm_sealed,
-        "restricted_builtins": restricted_builtins,
-        "static_gate": static_gate,
-    }
-
-
 class WorkerProcess:
     """One long-lived worker evaluating batches of one program."""
 
     def __init__(self, cfg: WorkerConfig) -> None:
         self.cfg = cfg
         od, ad, cap = cfg.obs_dim, cfg.act_dim, cfg.capacity
-        self.shm_size = SLOTS * _worker.slot_bytes(cap, od, ad)
-        self._shm_fd, self.shm_sealed = _shared_block(self.shm_size)
+        self.shm_size = SLOTS * protocol.slot_bytes(cap, od, ad)
+        self._shm_fd, self.shm_sealed = shared_block(self.shm_size)
         self._shm = mmap.mmap(self._shm_fd, self.shm_size)
-        self._slots = [_worker.slot_views(np, self._shm, k, cap, od, ad) for k in range(SLOTS)]
+        self._slots = [protocol.slot_views(np, self._shm, k, cap, od, ad) for k in range(SLOTS)]
         self.in_flight: deque[tuple[int, int, object]] = deque()  # (slot, rows, caller tag)
         self.deadline = 0.0  # for the oldest request in flight
         self.proc: subprocess.Popen | None = None
@@ -249,7 +147,7 @@ class WorkerProcess:
                 pass_fds=(req_r, resp_w, self._shm_fd),
                 start_new_session=True,
                 close_fds=True,
-                preexec_fn=_preexec(cfg.memory_mb << 20, cfg.cpu_seconds, cfg.max_open_files),
+                preexec_fn=preexec_limits(cfg.memory_mb << 20, cfg.cpu_seconds, cfg.max_open_files),
             )
         finally:
             os.close(req_r)
@@ -309,7 +207,7 @@ class WorkerProcess:
         """Ask the worker to exit, kill it if it does not, release fds and memory."""
         if self.proc is not None and self.proc.poll() is None:
             try:
-                os.write(self._req_w, _worker.encode_message({"cmd": "exit"}))
+                os.write(self._req_w, protocol.encode_message({"cmd": "exit"}))
                 self.proc.wait(timeout=0.5)
             except (OSError, subprocess.TimeoutExpired):
                 pass
@@ -374,14 +272,14 @@ class WorkerProcess:
             )
         _, _, out_buf, ok_buf = self._slots[slot]
         np.copyto(dest, out_buf[:n])
-        ok = (ok_buf[:n] == 1) & _worker.finite_rows(np, dest)
+        ok = (ok_buf[:n] == 1) & protocol.finite_rows(np, dest)
         if not ok.all():
             dest[~ok] = np.nan
         return ok, reply
 
     # --- framing with deadlines ---------------------------------------------------------------
     def _send(self, msg: dict, deadline: float) -> None:
-        data = memoryview(_worker.encode_message(msg))
+        data = memoryview(protocol.encode_message(msg))
         while data:
             remaining = deadline - time.monotonic()
             if remaining <= 0:
@@ -410,8 +308,8 @@ class WorkerProcess:
         return b"".join(chunks)
 
     def _recv(self, deadline: float) -> dict:
-        magic, length = _worker.HEADER.unpack(self._read_exact(_worker.HEADER.size, deadline))
-        if magic != _worker.MAGIC or length > self.cfg.max_message_bytes:
+        magic, length = protocol.HEADER.unpack(self._read_exact(protocol.HEADER.size, deadline))
+        if magic != protocol.MAGIC or length > self.cfg.max_message_bytes:
             self._fail("protocol", "worker broke the protocol (bad frame)")
         try:
             msg = json.loads(self._read_exact(length, deadline))

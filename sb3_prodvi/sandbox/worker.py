@@ -12,245 +12,44 @@ It imports only numpy, math and the standard library. The order of its life matt
    /dev/null, restricted builtins;
 4. only then execute the program and serve ``eval`` requests until ``exit`` or EOF.
 
-Protocol (dedicated pipe fds, never stdin/stdout, so a program's prints cannot corrupt it):
-every message is ``b"PDVI" + uint32 length + JSON``. The worker says ``hello`` once numpy is
-imported; ``init`` is answered by ``ok`` + protections (or an error); each ``eval`` (rows,
-slot, mode) by ``ok`` + ``[row, message]`` error pairs (row -1: the batch call as a whole);
-``exit`` or EOF ends the worker. Arrays travel through a shared memory
-block (fd ``SHM``) of ``slots`` slots, each laid out as obs | act | next_obs | ok-mask with
-``capacity`` rows; two slots let the parent fill one while the worker computes the other.
+The protocol (framing, shared-memory slots) is :mod:`sb3_prodvi.sandbox.worker_protocol`, the
+hardening of step 3 :mod:`sb3_prodvi.sandbox.worker_hardening`; this module evaluates the
+program on the rows of a request. ``-I -S`` leave neither the package nor this directory on
+``sys.path`` (and importing the package would load far more than the standard library), so the
+two are loaded from their files next to this one, at start-up, while files can still be read.
 """
 
 from __future__ import annotations
 
-import ctypes  # imported before the uid drop: afterwards the stdlib may be unreadable
-import json
+import importlib.util
 import math
 import mmap
 import os
-import resource
 import signal
-import struct
 import sys
 import time
-
-MAGIC = b"PDVI"
-HEADER = struct.Struct("<4sI")
-
-# numpy names the in-process importer refuses (the static gate refuses more)
-_DENIED_NUMPY_NAMES = frozenset(
-    {
-        "lib",
-        "ctypeslib",
-        "f2py",
-        "distutils",
-        "testing",
-        "core",
-        "load",
-        "save",
-        "savez",
-        "savez_compressed",
-        "savetxt",
-        "loadtxt",
-        "genfromtxt",
-        "fromfile",
-        "memmap",
-        "DataSource",
-    }
-)
-_SAFE_BUILTINS = (
-    "abs all any ascii bin bool bytearray bytes callable chr classmethod complex dict divmod "
-    "enumerate filter float format frozenset hasattr hash hex id int isinstance issubclass "
-    "iter len list map max min next object oct ord pow property range repr reversed round set "
-    "slice sorted staticmethod str sum super tuple type zip True False None Ellipsis "
-    "NotImplemented __build_class__"
-).split()
+from types import ModuleType
+from typing import TYPE_CHECKING
 
 
-# --- framing (also imported by the parent) ------------------------------------------------
-def encode_message(obj: dict) -> bytes:
-    body = json.dumps(obj, allow_nan=False).encode()
-    return HEADER.pack(MAGIC, len(body)) + body
-
-
-def _read_exact_blocking(fd: int, n: int) -> bytes | None:
-    chunks, got = [], 0
-    while got < n:
-        chunk = os.read(fd, n - got)
-        if not chunk:
-            return None
-        chunks.append(chunk)
-        got += len(chunk)
-    return b"".join(chunks)
-
-
-def _recv(fd: int, max_bytes: int) -> dict | None:
-    head = _read_exact_blocking(fd, HEADER.size)
-    if head is None:
-        return None
-    magic, length = HEADER.unpack(head)
-    if magic != MAGIC or length > max_bytes:
-        return None
-    body = _read_exact_blocking(fd, length)
-    return None if body is None else json.loads(body)
-
-
-def _send(fd: int, obj: dict) -> None:
-    data = encode_message(obj)
-    while data:
-        data = data[os.write(fd, data) :]
-
-
-# --- hardening -----------------------------------------------------------------------------
-class _DiscardingStream:
-    """Stands in for sys.stdout/stderr: counts what the program prints and drops it."""
-
-    def __init__(self) -> None:
-        self.bytes_written = 0
-
-    def write(self, text: str) -> int:
-        self.bytes_written += len(text)
-        return len(text)
-
-    def flush(self) -> None:
-        pass
-
-
-def _unshare_network() -> None:
-    """Move into a fresh, empty network namespace (no interfaces but a down loopback).
-
-    Must run while the process is single-threaded (before numpy starts BLAS threads). As
-    root a network namespace alone; otherwise inside a new user namespace, which grants no
-    rights outside it. Failure is fine: the parent compares namespaces afterwards.
-    """
-    clone_newuser, clone_newnet = 0x10000000, 0x40000000
-    libc = ctypes.CDLL(None, use_errno=True)
-    flags = clone_newnet if os.geteuid() == 0 else clone_newuser | clone_newnet
-    libc.unshare(flags)
-
-
-def _drop_privileges(uid: int, gid: int) -> bool:
-    if os.getuid() != 0:
-        return False
-    os.setgroups([])
-    os.setgid(gid)
-    os.setuid(uid)
-    return os.getuid() == uid
-
-
-def _landlock(scratch_dir: str | None) -> int:
-    """Deny all filesystem access except beneath ``scratch_dir``, TCP and outbound signals.
-
-    Returns the Landlock ABI used, 0 where the kernel lacks Landlock. Already-open fds
-    (protocol pipes, shared memory) keep working; imported modules are already in memory.
-    """
-    libc = ctypes.CDLL(None, use_errno=True)
-    libc.syscall.restype = ctypes.c_long
-    sys_create, sys_add_rule, sys_restrict = 444, 445, 446  # same numbers on all arches
-    abi = libc.syscall(sys_create, None, ctypes.c_size_t(0), ctypes.c_uint32(1))
-    if abi < 1:
-        return 0
-    fs_bits = {1: 13, 2: 14, 3: 15, 4: 15, 5: 16}.get(abi, 16)
-    handled_fs = (1 << fs_bits) - 1
-    handled_net = 0b11 if abi >= 4 else 0  # BIND_TCP | CONNECT_TCP
-    scoped = 0b11 if abi >= 6 else 0  # abstract unix sockets | signals
-
-    class RulesetAttr(ctypes.Structure):
-        _fields_ = [("fs", ctypes.c_uint64), ("net", ctypes.c_uint64), ("scoped", ctypes.c_uint64)]
-
-    class PathBeneath(ctypes.Structure):
-        _pack_ = 1
-        _fields_ = [("allowed", ctypes.c_uint64), ("parent_fd", ctypes.c_int32)]
-
-    attr = RulesetAttr(handled_fs, handled_net, scoped)
-    size = 8 if abi < 4 else (16 if abi < 6 else 24)
-    ruleset = libc.syscall(sys_create, ctypes.byref(attr), ctypes.c_size_t(size), ctypes.c_uint32(0))
-    if ruleset < 0:
-        return 0
-    try:
-        if scratch_dir:
-            dir_fd = os.open(scratch_dir, os.O_PATH | os.O_DIRECTORY)
-            try:
-                rule = PathBeneath(handled_fs & ~1, dir_fd)  # everything but EXECUTE
-                libc.syscall(sys_add_rule, ruleset, 1, ctypes.byref(rule), ctypes.c_uint32(0))
-            finally:
-                os.close(dir_fd)
-        if libc.syscall(sys_restrict, ruleset, ctypes.c_uint32(0)) != 0:
-            return 0
-    finally:
-        os.close(ruleset)
-    return abi
-
-
-def _no_new_privs() -> bool:
-    libc = ctypes.CDLL(None, use_errno=True)
-    return libc.prctl(38, 1, 0, 0, 0) == 0  # PR_SET_NO_NEW_PRIVS
-
-
-def _restricted_builtins(np, sink: _DiscardingStream) -> dict:
-    """Whitelisted builtins; ``__import__`` hands out only numpy (some parts) and math."""
-    import builtins
-
-    real_import = builtins.__import__
-
-    def guarded_import(name, globals=None, locals=None, fromlist=(), level=0):
-        top, _, rest = name.partition(".")
-        if level != 0 or top not in ("numpy", "math"):
-            raise ImportError(f"import of {name!r} is not allowed in a prior program")
-        if rest.split(".")[0] in _DENIED_NUMPY_NAMES or any(
-            f in _DENIED_NUMPY_NAMES or f.startswith("_") for f in (fromlist or ())
-        ):
-            raise ImportError(f"import from {name!r} of a denied name")
-        return real_import(name, globals, locals, fromlist, level)
-
-    def guarded_print(*args, sep=" ", end="\n", file=None, flush=False):
-        sink.write(sep.join(map(str, args)) + end)
-
-    safe = {name: getattr(builtins, name) for name in _SAFE_BUILTINS}
-    for name in dir(builtins):  # every exception class, so programs may raise/catch them
-        obj = getattr(builtins, name)
-        if isinstance(obj, type) and issubclass(obj, BaseException):
-            safe[name] = obj
-    safe["__import__"] = guarded_import
-    safe["print"] = guarded_print
-    return safe
-
-
-def _redirect_std_fds(devnull: int) -> None:
-    for fd in (0, 1, 2):
-        os.dup2(devnull, fd)
-    os.close(devnull)
-
-
-def _attempt(step, *args, default=False):
-    """Run one hardening step; a step the OS does not offer degrades to ``default``."""
-    try:
-        return step(*args)
-    except (OSError, AttributeError, ValueError):
-        return default
-
-
-def _harden(init: dict) -> dict:
-    """Lock the worker down before any untrusted code runs; report what took effect."""
-    protections: dict = {}
-    devnull = os.open(os.devnull, os.O_RDWR)  # before Landlock, which would refuse it
-    if init.get("drop_uid") is not None:
-        protections["uid_dropped"] = _attempt(_drop_privileges, init["drop_uid"], init["drop_gid"])
-    protections["uid"] = os.getuid()
-    protections["no_new_privs"] = _attempt(_no_new_privs)
-    linux = sys.platform.startswith("linux")
-    protections["landlock_abi"] = (
-        _attempt(_landlock, init.get("scratch_dir"), default=0) if init.get("landlock") and linux else 0
+def _load_sibling(name: str) -> ModuleType:
+    """The module ``name`` of this directory, executed from its file (no ``sys.path`` entry)."""
+    spec = importlib.util.spec_from_file_location(
+        f"_prodvi_sandbox_{name}", os.path.join(os.path.dirname(os.path.abspath(__file__)), f"{name}.py")
     )
-    # root ignores RLIMIT_NPROC, hence after the uid drop; 0 = no fork and no new threads
-    protections["nproc_zero"] = _attempt(resource.setrlimit, resource.RLIMIT_NPROC, (0, 0)) is None
-    protections["rlimits"] = {  # as they are, not as requested (-1 = unlimited)
-        name.lower(): resource.getrlimit(getattr(resource, f"RLIMIT_{name}"))[0]
-        for name in ("CPU", "DATA", "FSIZE", "NOFILE", "CORE", "NPROC")
-        if hasattr(resource, f"RLIMIT_{name}")
-    }
-    _redirect_std_fds(devnull)
-    return protections
+    if spec is None or spec.loader is None:
+        raise ImportError(f"cannot load the sandbox module {name} next to {__file__}")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+if TYPE_CHECKING:
+    from sb3_prodvi.sandbox import worker_hardening as hardening
+    from sb3_prodvi.sandbox import worker_protocol as protocol
+else:
+    protocol, hardening = _load_sibling("worker_protocol"), _load_sibling("worker_hardening")
 
 
 # --- evaluation ------------------------------------------------------------------------------
@@ -264,18 +63,6 @@ def _check_row(np, out, obs_dim: int):
     if not np.isfinite(arr).all():
         raise ValueError(f"non-finite output at dims {np.flatnonzero(~np.isfinite(arr))[:8].tolist()}")
     return arr
-
-
-def finite_rows(np, a):
-    """Boolean mask of the rows of ``a`` (n, d) that are all finite.
-
-    The whole-array test first: a reduction along short rows is ~10x slower, and almost
-    every batch is entirely finite.
-    """
-    finite = np.isfinite(a)
-    if finite.all():
-        return np.ones(len(a), dtype=bool)
-    return finite.all(axis=1)
 
 
 def _describe(exc: BaseException) -> str:
@@ -317,7 +104,7 @@ def _eval_batch(np, fn, obs, act, out, ok, errors: list, max_errors: int) -> boo
         errors.append([-1, f"batch call: {_describe(exc)}"])
         return False
     out[:] = res
-    finite = finite_rows(np, out)
+    finite = protocol.finite_rows(np, out)
     ok[:] = finite
     if not finite.all():
         out[~finite] = math.nan
@@ -326,32 +113,17 @@ def _eval_batch(np, fn, obs, act, out, ok, errors: list, max_errors: int) -> boo
     return True
 
 
-def slot_bytes(cap: int, od: int, ad: int) -> int:
-    """Bytes of one shared-memory slot: obs | act | next_obs (float64) | ok mask (uint8)."""
-    return -(-(cap * (2 * od + ad) * 8 + cap) // 64) * 64  # 64-byte aligned slots
-
-
-def slot_views(np, buf, slot: int, cap: int, od: int, ad: int):
-    """(obs, act, next_obs, ok) arrays of ``slot`` in the shared block ``buf``."""
-    base = slot * slot_bytes(cap, od, ad)
-    obs = np.frombuffer(buf, np.float64, cap * od, base).reshape(cap, od)
-    act = np.frombuffer(buf, np.float64, cap * ad, base + cap * od * 8).reshape(cap, ad)
-    out = np.frombuffer(buf, np.float64, cap * od, base + cap * (od + ad) * 8).reshape(cap, od)
-    ok = np.frombuffer(buf, np.uint8, cap, base + cap * (2 * od + ad) * 8)
-    return obs, act, out, ok
-
-
 def _serve(np, fn, init: dict, shm: mmap.mmap, req_fd: int, resp_fd: int, sink, max_bytes: int) -> None:
     cap, od, ad = init["capacity"], init["obs_dim"], init["act_dim"]
     max_errors = int(init["max_errors"])  # SANDBOX.max_request_errors, from the parent
-    slots = [slot_views(np, shm, k, cap, od, ad) for k in range(init["slots"])]
+    slots = [protocol.slot_views(np, shm, k, cap, od, ad) for k in range(init["slots"])]
     while True:
-        req = _recv(req_fd, max_bytes)
+        req = protocol.read_message(req_fd, max_bytes)
         if req is None or req.get("cmd") != "eval":
             return
         n, slot = int(req["n"]), int(req.get("slot", 0))
         if not (0 < n <= cap and 0 <= slot < len(slots)):
-            _send(resp_fd, {"ok": False, "error": f"bad request: {n} rows in slot {slot}"})
+            protocol.write_message(resp_fd, {"ok": False, "error": f"bad request: {n} rows in slot {slot}"})
             continue
         obs, act, out, ok = (a[:n] for a in slots[slot])
         errors: list = []
@@ -362,7 +134,7 @@ def _serve(np, fn, init: dict, shm: mmap.mmap, req_fd: int, resp_fd: int, sink, 
             _eval_per_sample(np, fn, obs, act, out, ok, errors, max_errors)
         elif mode != "batch":
             _eval_per_sample(np, fn, obs, act, out, ok, errors, max_errors)
-        _send(
+        protocol.write_message(
             resp_fd,
             {
                 "ok": True,
@@ -380,7 +152,7 @@ def main(argv: list[str]) -> int:
     site_dir, req_fd, resp_fd, shm_fd = argv[1], int(argv[2]), int(argv[3]), int(argv[4])
     max_bytes = int(argv[6])  # SANDBOX.max_message_bytes, from the parent: it bounds the init message too
     if argv[5] == "1" and sys.platform.startswith("linux"):
-        _attempt(_unshare_network)
+        hardening.attempt(hardening.unshare_network)
     sys.path.insert(0, site_dir)
     import numpy as np
 
@@ -390,24 +162,24 @@ def main(argv: list[str]) -> int:
     import warnings
 
     warnings.simplefilter("ignore")
-    _send(resp_fd, {"hello": True})  # started: the parent's clock for the program begins
-    init = _recv(req_fd, max_bytes)
+    protocol.write_message(resp_fd, {"hello": True})  # started: the parent's clock for the program begins
+    init = protocol.read_message(req_fd, max_bytes)
     if init is None or init.get("cmd") != "init":
         return 3
     try:
         shm = mmap.mmap(shm_fd, init["shm_size"])
         code = compile(init["source"], "<prior>", "exec")
         netns = os.readlink("/proc/self/ns/net") if os.path.exists("/proc/self/ns/net") else ""
-        protections = _harden(init)
+        protections = hardening.harden(init)
         protections["netns_isolated"] = bool(netns) and netns != init.get("parent_netns")
     except BaseException as exc:
-        _send(resp_fd, {"ok": False, "error": f"worker setup failed: {_describe(exc)}"})
+        protocol.write_message(resp_fd, {"ok": False, "error": f"worker setup failed: {_describe(exc)}"})
         return 4
-    sink = _DiscardingStream()
+    sink = hardening.DiscardingStream()
     sys.stdout = sys.stderr = sink
     namespace: dict = {
         "__name__": "prior",
-        "__builtins__": (_restricted_builtins(np, sink) if init.get("guards", True) else __builtins__),
+        "__builtins__": (hardening.restricted_builtins(np, sink) if init.get("guards", True) else __builtins__),
     }
     try:
         exec(code, namespace)  # untrusted code runs from here on
@@ -415,9 +187,9 @@ def main(argv: list[str]) -> int:
         if not callable(fn):
             raise TypeError("the program defines no callable do_simulation")
     except BaseException as exc:
-        _send(resp_fd, {"ok": False, "error": f"program failed to load: {_describe(exc)}"})
+        protocol.write_message(resp_fd, {"ok": False, "error": f"program failed to load: {_describe(exc)}"})
         return 5
-    _send(resp_fd, {"ok": True, "protections": protections})
+    protocol.write_message(resp_fd, {"ok": True, "protections": protections})
     _serve(np, fn, init, shm, req_fd, resp_fd, sink, max_bytes)
     return 0
 
