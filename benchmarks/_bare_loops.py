@@ -10,8 +10,8 @@ import torch.nn.functional as F
 from torch import nn
 from torch.distributions import Normal
 
-from sb3_prodvi.common.algorithm import frozen_parameters
 from sb3_prodvi.common.networks import ObservationDecoder, StateActionEncoder, ValueHead
+from sb3_prodvi.common.torch_steps import frozen_parameters
 from sb3_prodvi.hyperparams import GYM, OPTIM, VALUE
 from sb3_prodvi.hyperparams import TD3 as TD3_HP
 

@@ -11,7 +11,7 @@ pytest.importorskip("shimmy")
 suite = pytest.importorskip("dm_control.suite")
 
 from sb3_prodvi import MissingExtraError  # noqa: E402
-from sb3_prodvi.common.algorithm import env_id_of  # noqa: E402
+from sb3_prodvi.common.constructor import env_id_of  # noqa: E402
 from sb3_prodvi.common.normalize import NormMethodVecEnv  # noqa: E402
 from sb3_prodvi.dmc import PAPER_DMC_TASKS, dmc_observation_layout, make_dmc_env  # noqa: E402
 from sb3_prodvi.envs import make_env  # noqa: E402

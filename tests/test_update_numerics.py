@@ -21,7 +21,7 @@ import torch as th
 import torch.nn.functional as F
 
 from sb3_prodvi import ProDVISAC, ProDVITD3, make_env
-from sb3_prodvi.common.algorithm import copy_into_target
+from sb3_prodvi.common.torch_steps import copy_into_target
 from sb3_prodvi.hyperparams import VALUE
 
 N_UPDATES = 100

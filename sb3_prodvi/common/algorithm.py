@@ -4,7 +4,9 @@
 provides the paper's defaults, the value update on the encoder-critic (Huber + aux, per-component
 gradient clipping, LAP priorities), the hard target sync and saving/restoring NormMethod
 statistics with the model. Each algorithm's ``train()`` then only holds its own target and
-actor/entropy updates.
+actor/entropy updates. What the constructors settle before SB3's (the env, defaults, refused
+options) is :mod:`~sb3_prodvi.common.constructor`; the torch mechanics of the steps (target copy,
+frozen parameters, compile) are :mod:`~sb3_prodvi.common.torch_steps`.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import dataclasses
 import io
 import pathlib
 import warnings
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable
 from typing import Any, ClassVar
 
 import numpy as np
@@ -25,76 +27,16 @@ from stable_baselines3.common.vec_env import VecEnv
 from torch import nn
 
 from sb3_prodvi.common.buffers import LAPReplayBuffer
+from sb3_prodvi.common.constructor import env_id_of, refuse_memory_optimized_buffer
 from sb3_prodvi.common.critic import CriticLoss, EncoderCritic, encoder_critic_loss
 from sb3_prodvi.common.exploration import UniformWarmupMixin, gaussian_exploration_noise
-from sb3_prodvi.common.loading import EnvFactory, FlexibleLoadMixin, make_env_for
+from sb3_prodvi.common.loading import FlexibleLoadMixin
 from sb3_prodvi.common.normalize import find_normmethod
 from sb3_prodvi.common.spaces import validate_env_spaces
-from sb3_prodvi.hyperparams import LAP, NETWORK, OPTIM, VALUE, domain_defaults
+from sb3_prodvi.common.torch_steps import compile_available, copy_into_target
+from sb3_prodvi.hyperparams import LAP, NETWORK, VALUE, domain_defaults
 
-
-def prepare_normalized_env(env: Any, env_factory: EnvFactory | None) -> Any:
-    """Env for a ProDVI algorithm: an id becomes ``env_factory(id, normalize=True)`` (the
-    algorithm's ``make_env``: NormMethod-wrapped); any other env is checked, with a warning when
-    no NormMethodVecEnv normalises its observations."""
-    if isinstance(env, str):
-        return make_env_for(env, True, env_factory)
-    env = validate_env_spaces(env)
-    if env is not None and find_normmethod(env) is None:
-        warnings.warn(
-            "ProDVI expects observations normalised by NormMethodVecEnv (the aux targets and the "
-            "prior's synthetic data live in that space); build the env with sb3_prodvi.make_env(env_id).",
-            UserWarning,
-            stacklevel=3,
-        )
-    return env
-
-
-def env_id_of(env: VecEnv | None) -> str | None:
-    """The registered id of the first sub-environment, if it has one."""
-    if env is None:
-        return None
-    try:
-        spec = env.get_attr("spec", indices=[0])[0]
-        return spec.id if spec is not None else None
-    except (AttributeError, IndexError):
-        return None
-
-
-def copy_into_target(online: nn.Module, target: nn.Module) -> None:
-    """Hard target update: parameters and buffers (the spectral-norm u/v vectors too)."""
-    target.load_state_dict(online.state_dict())
-
-
-@contextlib.contextmanager
-def frozen_parameters(module: nn.Module) -> Iterator[None]:
-    """Forwards inside record no graph for ``module``'s parameters (restored on exit).
-
-    For the actor objective: its backward goes into the actor only, so the critic's weights need
-    no gradient bookkeeping (and a compiled graph then computes no critic weight gradients).
-    """
-    params = [p for p in module.parameters() if p.requires_grad]
-    for p in params:
-        p.requires_grad_(False)
-    try:
-        yield
-    finally:
-        for p in params:
-            p.requires_grad_(True)
-
-
-def compile_available() -> str | None:
-    """None when ``torch.compile`` can run here, else the reason it cannot."""
-    if not hasattr(th, "compile"):
-        return f"torch {th.__version__} has no torch.compile"
-    try:
-        import torch._dynamo
-
-        if not torch._dynamo.is_dynamo_supported():
-            return "torch.compile (dynamo) is not supported on this Python / platform"
-    except Exception as err:  # any import problem means: not available
-        return f"torch.compile is unavailable ({err})"
-    return None
+__all__ = ["EncoderCriticAlgorithm"]
 
 
 class EncoderCriticAlgorithm(FlexibleLoadMixin, UniformWarmupMixin):
@@ -371,42 +313,3 @@ class EncoderCriticAlgorithm(FlexibleLoadMixin, UniformWarmupMixin):
         if norm is not None and self.normalizer_statistics is not None:
             norm.set_statistics(self.normalizer_statistics)
             self.normalizer_statistics = None  # from now on the env holds the live statistics
-
-
-def encoder_critic_constructor_defaults(
-    replay_buffer_class: type | None, learning_starts: int | None, learning_rate: Any
-) -> tuple[type, int, Any]:
-    """Paper defaults for SB3 constructor arguments that the user left unset."""
-    return (
-        replay_buffer_class or LAPReplayBuffer,
-        OPTIM.learning_starts if learning_starts is None else learning_starts,
-        OPTIM.learning_rate if learning_rate is None else learning_rate,
-    )
-
-
-def refuse_memory_optimized_buffer(optimize_memory_usage: bool) -> None:
-    """SB3's ``optimize_memory_usage=True`` is refused with a clear error (``False`` is accepted).
-
-    The memory-optimised buffer keeps one observation array and reads a transition's next
-    observation from the following slot, which the next episode's first observation overwrites at
-    every episode end: the auxiliary decoder's target (and, at a time limit, the bootstrap) would
-    be the wrong observation. ``LAPReplayBuffer`` has no such mode either.
-    """
-    if optimize_memory_usage:
-        raise ValueError(
-            "ProDVI supports optimize_memory_usage=False only: the memory-optimised replay buffer overwrites "
-            "each episode's last next observation with the next episode's first one, the auxiliary decoder's "
-            "target; LAPReplayBuffer stores observations and next observations as float32 instead."
-        )
-
-
-__all__ = [
-    "EncoderCriticAlgorithm",
-    "compile_available",
-    "copy_into_target",
-    "encoder_critic_constructor_defaults",
-    "env_id_of",
-    "frozen_parameters",
-    "prepare_normalized_env",
-    "refuse_memory_optimized_buffer",
-]

@@ -16,13 +16,13 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.sac import SAC
 
-from sb3_prodvi.common.algorithm import (
-    EncoderCriticAlgorithm,
+from sb3_prodvi.common.algorithm import EncoderCriticAlgorithm
+from sb3_prodvi.common.constructor import (
     encoder_critic_constructor_defaults,
-    frozen_parameters,
     prepare_normalized_env,
     refuse_memory_optimized_buffer,
 )
+from sb3_prodvi.common.torch_steps import frozen_parameters
 from sb3_prodvi.envs import make_env
 from sb3_prodvi.hyperparams import OPTIM, VALUE
 from sb3_prodvi.sac.policies import MlpPolicy, ProDVISACPolicy
@@ -41,7 +41,7 @@ class ProDVISAC(EncoderCriticAlgorithm, SAC):  # type: ignore[misc]
     :param tau: not used (hard copies replace Polyak averaging; a warning says so when it is given).
     :param n_steps: must be 1 (n-step returns are refused: see ``_refuse_n_step_returns``).
     :param optimize_memory_usage: must be ``False`` (see
-        :func:`~sb3_prodvi.common.algorithm.refuse_memory_optimized_buffer`).
+        :func:`~sb3_prodvi.common.constructor.refuse_memory_optimized_buffer`).
     :param action_noise: added to the policy's sampled actions after warm-up, as in SB3's SAC
         (default ``None``: SAC explores through its stochastic policy).
     :param use_sde: gSDE exploration in the actor, as in SB3's SAC (the critic does not depend on it);

@@ -17,13 +17,13 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.td3 import TD3
 
-from sb3_prodvi.common.algorithm import (
-    EncoderCriticAlgorithm,
+from sb3_prodvi.common.algorithm import EncoderCriticAlgorithm
+from sb3_prodvi.common.constructor import (
     encoder_critic_constructor_defaults,
-    frozen_parameters,
     prepare_normalized_env,
     refuse_memory_optimized_buffer,
 )
+from sb3_prodvi.common.torch_steps import frozen_parameters
 from sb3_prodvi.envs import make_env
 from sb3_prodvi.hyperparams import OPTIM, VALUE
 from sb3_prodvi.hyperparams import TD3 as TD3_DEFAULTS
@@ -59,7 +59,7 @@ class ProDVITD3(EncoderCriticAlgorithm, TD3):  # type: ignore[misc]
         (a warning says so when it is given).
     :param n_steps: must be 1 (n-step returns are refused: see ``_refuse_n_step_returns``).
     :param optimize_memory_usage: must be ``False`` (see
-        :func:`~sb3_prodvi.common.algorithm.refuse_memory_optimized_buffer`).
+        :func:`~sb3_prodvi.common.constructor.refuse_memory_optimized_buffer`).
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MlpPolicy}
