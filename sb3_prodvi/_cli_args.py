@@ -1,7 +1,8 @@
-"""What every ``prodvi`` subcommand parser shares: the help formatter and the argument validators.
+"""What every ``prodvi`` subcommand parser shares: the help formatter, the argument validators and
+the options several subcommands take (``--prior-path``'s help, the env-source options).
 
-Kept apart from :mod:`sb3_prodvi.cli` so that :mod:`sb3_prodvi.cli_experiments` can use them
-without an import circle.
+Kept apart from :mod:`sb3_prodvi.cli` so that the subcommand modules (``cli_train``, ``cli_priors``,
+``cli_experiments``, ``cli_studies``, ``cli_sweep``) can use them without an import circle.
 """
 
 from __future__ import annotations
@@ -107,3 +108,26 @@ def _seed_list(value: str) -> str:
     except ValueError as exc:
         raise argparse.ArgumentTypeError(str(exc).lstrip()) from None
     return value
+
+
+_PRIOR_PATH_HELP = (
+    "priors root DIR/<env>/<k>/ to search instead of the user priors root and the shipped priors, "
+    "or one prior folder (DIR/meta.json)"
+)
+
+
+def _add_env_source(p: argparse.ArgumentParser) -> None:
+    """Options making a user's own Gymnasium env known (applied by :func:`sb3_prodvi.cli.main` before the subcommand)."""
+    p.add_argument(
+        "--gym-packages",
+        action="append",
+        default=[],
+        metavar="MODULE",
+        help="import MODULE first, so that it registers its env ids (repeat for several)",
+    )
+    p.add_argument(
+        "--entry-point",
+        default=None,
+        metavar="MODULE:CLASS",
+        help="register the env id for this gymnasium.Env class (unless the id is registered)",
+    )
