@@ -11,6 +11,7 @@ group of its own, stopped by killing that group (never ``ray stop``).
 from __future__ import annotations
 
 import os
+import re
 import secrets
 import shlex
 import signal
@@ -21,6 +22,36 @@ import time
 from pathlib import Path
 
 RAY = str(Path(sys.executable).with_name("ray"))
+DOCS = Path(__file__).resolve().parents[1] / "docs" / "experiments.rst"
+HEAD = "HEAD:6379"  # the walk's placeholder for the head's address
+
+
+def docs_walk() -> list[str]:
+    """The command lines of the ``cluster-walk`` block of docs/experiments.rst (comments dropped)."""
+    lines = DOCS.read_text().splitlines()
+    start = lines.index("   :name: cluster-walk") + 1
+    commands = []
+    for line in lines[start:]:
+        if line.strip() and not line.startswith("   "):
+            break
+        if (command := line.strip()) and not command.startswith("#"):
+            commands.append(command)
+    return commands
+
+
+def walk_command(prefix: str) -> tuple[dict[str, str], list[str]]:
+    """The walk's one line whose command (after its ``VAR=value`` prefixes) starts with ``prefix``:
+    (those variables, its argv)."""
+    found = []
+    for line in docs_walk():
+        words = shlex.split(line)
+        n = next(i for i, w in enumerate(words) if not re.fullmatch(r"[A-Z_][A-Z0-9_]*=.*", w))
+        env, argv = dict(w.split("=", 1) for w in words[:n]), words[n:]
+        if shlex.join(argv).startswith(prefix):
+            found.append((env, argv))
+    if len(found) != 1:
+        raise LookupError(f"docs/experiments.rst's cluster walk has {len(found)} lines starting {prefix!r}")
+    return found[0]
 
 
 def free_port() -> int:
@@ -148,12 +179,13 @@ class Cluster:
         return proc
 
     def start_head(self) -> None:
+        env, argv = walk_command("ray start --head")
+        assert argv == ["ray", "start", "--head", f"--port={HEAD.split(':')[1]}"], argv  # what is replaced below
         self._start(
             "head",
             [
                 RAY,
-                "start",
-                "--head",
+                *argv[1:-1],
                 f"--port={self.port}",
                 "--num-cpus=0",
                 "--include-dashboard=false",
@@ -162,6 +194,7 @@ class Cluster:
                 *self._ports("head"),
                 "--block",
             ],
+            env,
         )
         self._wait("head", alive=True)
 
@@ -170,7 +203,9 @@ class Cluster:
     ) -> subprocess.Popen:
         """A worker node; ``hide``: folders it sees as an empty tmpfs of its own (a private mount namespace);
         ``env``: variables this node's ``ray start`` has on top of the cluster's (its workers inherit them)."""
-        argv = [RAY, "start", f"--address={self.address}", f"--num-cpus={cpus}", *self._ports(name), "--block"]
+        walk_env, walk = walk_command("ray start --address")
+        argv = [RAY, *(a.replace(HEAD, self.address) for a in walk[1:]), f"--num-cpus={cpus}", *self._ports(name), "--block"]
+        env = {**walk_env, **(env or {})}
         if hide:
             mounts = " && ".join(f"mkdir -p {shlex.quote(str(h))} && mount -t tmpfs tmpfs {shlex.quote(str(h))}" for h in hide)
             argv = ["unshare", "-m", "--propagation", "private", "sh", "-c", f"{mounts} && exec {shlex.join(argv)}"]

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import os
+import shlex
 import shutil
 import subprocess
 import sys
@@ -22,34 +23,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from _ray_cluster import Cluster, free_port, unshare_refusal
+from _ray_cluster import HEAD, RAY, Cluster, docs_walk, free_port, unshare_refusal, walk_command
 
 from sb3_prodvi.experiments.run.log import read_evaluations
 
 ray = pytest.importorskip("ray")
 
 PRODVI = str(Path(sys.executable).with_name("prodvi"))
-RUN = [
-    "--tasks",
-    "Hopper-v5",
-    "--variants",
-    "backbone+prodvi",
-    "--seeds",
-    "1",
-    "--steps",
-    "300",
-    "--learning-starts",
-    "100",
-    "--hidden-dim",
-    "16",
-    "--eval-freq",
-    "100",
-    "--eval-episodes",
-    "1",
-    "--synthetic",
-    "2000",
-    "--allow-mixed-revisions",
-]
+# the walk's tiny sweep (docs/experiments.rst): one +prodvi run, its flags after --out URL --address HEAD
+_, _TRY = walk_command("prodvi sweep --out s3://BUCKET/try --address")
+assert _TRY[2:6] == ["--out", "s3://BUCKET/try", "--address", HEAD], _TRY
+RUN = [*_TRY[6:], "--allow-mixed-revisions"]  # revisions: other commits may land between the runs of a shared checkout
 RUN_DIR = Path("runs/prodvi_td3/Hopper-v5/backbone+prodvi/seed1")
 # node start-ups and whole sweeps (the first test also starts the head and runs the local reference):
 # minutes each on a loaded 2-core machine, beyond the suite's default 600 s
@@ -102,7 +86,12 @@ def local_run(cluster) -> Path:
     env = {**cluster.env, "PRODVI_CACHE": str(cluster.root / "local_cache")}
     code, _, stderr = _finish(_sweep(cluster, out, env=env))
     assert code == 0, stderr[-3000:]
-    return out / RUN_DIR
+    return local_run_dir(cluster)
+
+
+def local_run_dir(cluster: Cluster) -> Path:
+    """The reference run's folder (the local_run fixture's)."""
+    return cluster.root / "local" / RUN_DIR
 
 
 def _assert_same_run(run: Path, reference: Path) -> None:
@@ -157,50 +146,73 @@ def test_a_sweep_on_a_node_without_the_drivers_disk_brings_every_run_back(cluste
 
 
 @CLUSTER_TIMEOUT
-def test_a_sweep_to_s3_from_a_node_without_the_drivers_disk_reports_as_the_local_sweep(cluster, local_run, monkeypatch):
-    """--out s3://: the node trains in its own scratch and commits to the bucket with the credentials of its
-    own ``ray start`` (the driver ships none); the report from storage equals the local sweep's."""
+def test_the_docs_cluster_walk_to_s3_survives_a_dead_node(cluster, local_run, monkeypatch, tmp_path):
+    """docs/experiments.rst's ``cluster-walk`` block, line by line, ``HEAD`` and ``BUCKET`` filled in.
+
+    The worker node shares no disk with the driver and has the S3 credentials of its own ``ray start``
+    (the driver ships none). It is killed after the run's first commit to the bucket and a new node joins:
+    Ray's retry waits out the dead worker's lease, takes the run over and resumes it from its last committed
+    unit, so it ends as the uninterrupted local run; the report from storage equals the local sweep's."""
     pytest.importorskip("s3fs")
     from _storage_utils import moto_server, new_bucket, s3_env
 
+    from sb3_prodvi.cli import build_parser
     from sb3_prodvi.experiments.run import storage
 
     root = cluster.root
-    with moto_server() as (_server, endpoint):  # on 127.0.0.1: the node shares this network namespace
+    hide = (root / "sweeps", root / "cache", root / "scratch")
+    home = tmp_path / "home"
+    home.mkdir()
+    with moto_server() as (_server, endpoint):  # on 127.0.0.1: the nodes share this network namespace
         s3_env(monkeypatch, endpoint)
         aws = {k: v for k, v in os.environ.items() if k.startswith("AWS_")}
-        env = {**cluster.env, **aws}
-        url = f"s3://{new_bucket()}/sweep"
-        cluster.start_worker("s3", hide=(root / "sweeps", root / "cache", root / "scratch"), env=aws)
-        try:
-            sweep = subprocess.Popen(
-                [PRODVI, "sweep", "--out", url, *RUN, "--address", cluster.address],
-                env=env,
-                stdout=subprocess.PIPE,
-                stderr=subprocess.PIPE,
-                text=True,
-            )
-            returncode, stdout, stderr = _finish(sweep)
-        finally:
-            cluster.kill("s3")
-        assert returncode == 0, stderr[-3000:]
-        assert "0 left of 1 runs" in stdout and "1 done" in stdout, stdout
-        run_store = storage.open_store(f"{url}/{RUN_DIR.as_posix()}", probe=False)
-        pointer = storage.read_commit(run_store)
-        assert pointer is not None and pointer["step"] == 300 and f"{pointer['unit']}/result.json" in run_store.keys()
-        unit = root / "s3_unit"
-        storage.download_unit(run_store, pointer, unit)
-        _assert_same_run(unit, local_run)
+        bucket = new_bucket()
+        # the driver: its token only from where the walk puts it
+        driver = {k: v for k, v in cluster.env.items() if k not in ("RAY_AUTH_TOKEN", "RAY_AUTH_TOKEN_PATH")}
+        driver.update(aws, HOME=str(home))
+        token = ""
+        ran: list[str] = []
 
-        def prodvi(*args: str) -> str:
-            proc = subprocess.run([PRODVI, *args], env=env, capture_output=True, text=True, timeout=1800)
+        def prodvi(argv: list[str]) -> str:
+            proc = subprocess.run(argv, env=driver, capture_output=True, text=True, timeout=1800)
             assert proc.returncode == 0, proc.stderr[-3000:]
             return proc.stdout
 
-        assert "1 done, 0 running, 0 partial (to resume), 0 left of 1 runs" in prodvi("sweep", "--status", "--out", url)
+        for line in docs_walk():
+            argv = shlex.split(line.replace(HEAD, cluster.address).replace("BUCKET", bucket))
+            argv = [a for a in argv if not a.startswith("RAY_AUTH_MODE=")]  # the harness's nodes run in token mode
+            if argv[:3] == ["ray", "start", "--head"]:
+                ran.append("head")  # the fixture's head was started from this line (_ray_cluster.walk_command)
+            elif argv == ["ray", "get-auth-token"]:
+                token = subprocess.run([RAY, *argv[1:]], env=cluster.env, capture_output=True, text=True).stdout.strip()
+                assert token == cluster.token
+                ran.append("token")
+            elif argv[:2] == ["ray", "start"]:
+                cluster.start_worker("walk", hide=hide, env=aws)  # from this line too
+                ran.append("worker")
+            elif argv[0] == "export":
+                name, _, value = argv[1].partition("=")
+                driver[name] = value.replace("~", str(home), 1)
+                Path(driver[name]).write_text(token)
+                ran.append("export")
+            elif argv[:2] == ["prodvi", "sweep"] and f"s3://{bucket}/try" in argv and "--address" in argv:
+                assert [*argv[6:], "--allow-mixed-revisions"] == RUN  # the reference run's flags
+                argv.append("--allow-mixed-revisions")  # as the reference: a checkout under work may be dirty
+                ran.append(_sweep_killing_the_node_mid_run(cluster, driver, argv, f"s3://{bucket}/try", hide, aws))
+            elif argv[:2] == ["prodvi", "sweep"] and f"s3://{bucket}/try" in argv:
+                assert "1 done, 0 running, 0 partial (to resume), 0 left of 1 runs" in prodvi([PRODVI, *argv[1:]])
+                ran.append("status")
+            elif argv[:2] == ["prodvi", "report"]:
+                prodvi([PRODVI, *argv[1:]])
+                ran.append("report")
+            else:  # the paper's sweep: too long to run here; it parses
+                build_parser().parse_args(argv[1:])
+                ran.append("parsed")
+        assert ran == ["head", "token", "worker", "export", "sweep", "status", "report", "parsed"], ran
+
+        url = f"s3://{bucket}/try"
         local = root / "local"  # the local_run fixture's sweep
-        prodvi("report", url, "--no-plots", "--reps", "50")
-        prodvi("report", str(local), "--no-plots", "--reps", "50")
+        prodvi([PRODVI, "report", str(local)])
         reports = [
             json.loads(storage.open_store(url, probe=False).get("report/report.json")),
             json.loads((local / "report" / "report.json").read_text()),
@@ -212,6 +224,74 @@ def test_a_sweep_to_s3_from_a_node_without_the_drivers_disk_reports_as_the_local
         for entry in report["runs"]:
             assert entry.pop("revisions")
     assert reports[0] == reports[1]
+
+
+def _sweep_killing_the_node_mid_run(
+    cluster: Cluster, driver: dict, argv: list[str], url: str, hide: tuple[Path, ...], aws: dict
+) -> str:
+    """The walk's tiny sweep, its node killed once the run has committed a checkpoint; the run then
+    resumes on a new node from that commit and ends as the uninterrupted reference."""
+    from sb3_prodvi.experiments.run import storage
+
+    run_store = storage.open_store(f"{url}/{RUN_DIR.as_posix()}", probe=False)
+    sweep = subprocess.Popen([PRODVI, *argv[1:]], env=driver, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline, pointer = time.monotonic() + 1200, None
+        while sweep.poll() is None and time.monotonic() < deadline:
+            pointer = storage.read_commit(run_store)
+            if pointer is not None and pointer.get("checkpoint"):
+                break
+            time.sleep(0.2)
+        assert sweep.poll() is None and pointer is not None, f"the run never committed a checkpoint: {_finish(sweep)}"
+        cluster.kill("walk")
+        assert 100 <= pointer["step"] < 300, pointer
+        cluster.start_worker("walk2", hide=hide, env=aws)
+        returncode, stdout, stderr = _finish(sweep)
+    finally:
+        if sweep.poll() is None:
+            sweep.kill()
+        for name in ("walk", "walk2"):
+            cluster.kill(name) if name in cluster.nodes else None
+    assert returncode == 0, stderr[-3000:]
+    assert "0 left of 1 runs" in stdout and "1 done" in stdout, stdout
+    final = storage.read_commit(run_store)
+    assert final is not None and final["step"] == 300 and f"{final['unit']}/result.json" in run_store.keys()
+    unit = cluster.root / "s3_unit"
+    storage.download_unit(run_store, final, unit)
+    info = json.loads((unit / "run.json").read_text())
+    assert [r["at_step"] for r in info.get("resumes", [])] == [pointer["step"]], info.get("resumes")
+    _assert_same_run(unit, local_run_dir(cluster))
+    return "sweep"
+
+
+@CLUSTER_TIMEOUT
+def test_a_node_that_joins_after_the_start_without_the_drivers_disk_sends_its_run_back(cluster, local_run):
+    """At the start the only node is the head, which sees --out (and has no CPUs: the run waits); a node
+    without the driver's disk joins after that check. Its run reads the sweep's token file, finds it
+    missing, trains in scratch and sends its logs back: the run is in --out as the uninterrupted one."""
+    root = cluster.root
+    out = root / "sweeps" / "late"
+    sweep = _sweep(cluster, out, "--address", cluster.address)
+    try:
+        deadline = time.monotonic() + 900
+        while not list(out.glob(".node-check-*")) and sweep.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert sweep.poll() is None, f"the sweep ended before the node joined: {_finish(sweep)}"
+        time.sleep(2.0)  # the check has listed the nodes alive now (the head alone)
+        cluster.start_worker("late", hide=(root / "sweeps", root / "cache", root / "scratch"))
+        code, stdout, stderr = _finish(sweep)
+    finally:
+        if sweep.poll() is None:
+            sweep.kill()
+        cluster.kill("late") if "late" in cluster.nodes else None
+    assert code == 0, stderr[-3000:]
+    assert "do not see" not in stdout, stdout  # the start's check saw every node of that moment
+    assert "0 left of 1 runs" in stdout and "1 done" in stdout, stdout
+    run = out / RUN_DIR
+    assert {"evaluations.jsonl", "result.json", "run.json", "config.json"} <= {p.name for p in run.iterdir()}
+    assert not (run / "checkpoints").exists()  # trained in the node's scratch
+    _assert_same_run(run, local_run)
+    assert not list(out.glob(".node-check-*"))  # the token file lives as long as the sweep
 
 
 @CLUSTER_TIMEOUT

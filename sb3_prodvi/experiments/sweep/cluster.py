@@ -10,12 +10,14 @@ runs on nodes that do not see the sweep's folder. Used by :mod:`sb3_prodvi.exper
   records the driver's revision (``$PRODVI_SOURCE_REVISION``); the versions of the dependencies are
   still each node's own, checked by :func:`sb3_prodvi.experiments.sweep.record.check_node`.
 * :func:`nodes_without`: which alive nodes do not see a local ``--out`` (a token file the driver
-  writes, read by a task pinned to each node). On such a cluster each run trains in node-local
-  scratch (:func:`run_shipped`) and its logs come back through Ray's object store to the driver,
-  which writes them into its ``--out`` (:func:`write_shipped`); the pretraining cache entry a
-  distillation makes comes back the same way (:func:`distill_shipped`) into the driver's cache and
-  goes to the runs that need it. Checkpoints stay on the nodes, so a lost node restarts its run
-  from zero (on a retry on the same node, its scratch checkpoint resumes it).
+  writes for the sweep's duration, :func:`node_check_file`, read by a task pinned to each node). Each
+  run reads it too (:func:`run_shipped`), so a node that joins later is checked as well: on a node
+  that does not see ``--out`` the run trains in node-local scratch and its logs come back through
+  Ray's object store to the driver, which writes them into its ``--out`` (:func:`write_shipped`).
+  The pretraining cache entry a distillation makes comes back the same way (:func:`distill_shipped`)
+  into the driver's cache and goes to the runs that need it, whichever node they land on. Checkpoints
+  stay on the nodes, so a lost node restarts its runs from zero (a retry on the same node resumes
+  from its scratch checkpoint).
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ import secrets
 import shutil
 import socket
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -38,6 +40,7 @@ __all__ = [
     "connect",
     "distill_shipped",
     "keep_distilled",
+    "node_check_file",
     "nodes_without",
     "run_shipped",
     "shipped_code",
@@ -47,9 +50,9 @@ __all__ = [
 
 #: the one line a sweep prints when its runs' logs come back through Ray
 SHIPPED_NOTE = (
-    "{nodes} of the cluster do not see {out}: each run trains in node-local scratch and its logs and "
+    "{nodes} of the cluster do not see {out}: a run there trains in node-local scratch and its logs and "
     "results come back to {out} through Ray; checkpoints stay on the nodes, so a lost node restarts its "
-    "run from zero"
+    "runs from zero"
 )
 _DEFAULT_GCS_PORT = 6379
 
@@ -186,35 +189,43 @@ def _sees(path: str, content: str) -> bool:
         return False
 
 
-def nodes_without(ray: Any, out: Path, timeout: float = 600.0) -> list[str]:
-    """The alive nodes that do not see ``out`` (``<ip> (<node id[:8]>)``), found by a task pinned to
-    each that reads a token file the driver writes there; a node that does not answer within
-    ``timeout`` counts as one that does not see it."""
-    from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
-
+@contextlib.contextmanager
+def node_check_file(out: Path) -> Iterator[tuple[str, str]]:
+    """A token file in ``out`` for the sweep's duration, ``(its path, its content)``: a task reads it to
+    know whether its node sees ``out`` (:func:`nodes_without` at the start, :func:`run_shipped` for each
+    run, so that a node joining later is checked too)."""
     out.mkdir(parents=True, exist_ok=True)
     token, content = out / f".node-check-{secrets.token_hex(8)}", secrets.token_hex(16)
     token.write_text(content)
     try:
-        sees = ray.remote(_sees)
-        refs = {}
-        for node in ray.nodes():
-            if node.get("Alive"):
-                name = f"{node.get('NodeManagerAddress')} ({node['NodeID'][:8]})"
-                strategy = NodeAffinitySchedulingStrategy(node["NodeID"], soft=False)
-                refs[name] = sees.options(num_cpus=0, scheduling_strategy=strategy, max_retries=0).remote(str(token), content)
-        ready, _ = ray.wait(list(refs.values()), num_returns=len(refs), timeout=timeout)
-        missing = []
-        for name, ref in refs.items():
-            try:
-                seen = ref in ready and bool(ray.get(ref))
-            except Exception:  # the node died meanwhile: it saw nothing
-                seen = False
-            if not seen:
-                missing.append(name)
-        return missing
+        yield str(token), content
     finally:
         token.unlink(missing_ok=True)
+
+
+def nodes_without(ray: Any, check: tuple[str, str], timeout: float = 600.0) -> list[str]:
+    """The alive nodes that do not see the token file ``check`` (:func:`node_check_file`), as
+    ``<ip> (<node id[:8]>)``, found by a task pinned to each; a node that does not answer within
+    ``timeout`` counts as one that does not see it."""
+    from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
+
+    sees = ray.remote(_sees)
+    refs = {}
+    for node in ray.nodes():
+        if node.get("Alive"):
+            name = f"{node.get('NodeManagerAddress')} ({node['NodeID'][:8]})"
+            strategy = NodeAffinitySchedulingStrategy(node["NodeID"], soft=False)
+            refs[name] = sees.options(num_cpus=0, scheduling_strategy=strategy, max_retries=0).remote(*check)
+    ready, _ = ray.wait(list(refs.values()), num_returns=len(refs), timeout=timeout)
+    missing = []
+    for name, ref in refs.items():
+        try:
+            seen = ref in ready and bool(ray.get(ref))
+        except Exception:  # the node died meanwhile: it saw nothing
+            seen = False
+        if not seen:
+            missing.append(name)
+    return missing
 
 
 def beats_on(run_dir: Path, period: float | None = None) -> bool:
@@ -288,20 +299,26 @@ def write_cache_entry(name: str, data: bytes, cache: Path | None = None) -> Path
 def run_shipped(
     run_one: Callable[..., dict[str, Any]],
     held_key: str,
+    check: tuple[str, str],
     config: dict[str, Any],
     threads: int,
     restart_unextendable: bool = False,
     expect: dict[str, Any] | None = None,
     cache_entries: dict[str, bytes] | None = None,
 ) -> dict[str, Any]:
-    """``run_one`` (:func:`sb3_prodvi.experiments.sweep.driver.run_one`) on a node that does not see the
-    driver's folder: in scratch (:func:`_scratch`), with ``cache_entries`` (the distillation it needs,
-    ``{file name: bytes}``) put in this node's pretraining cache first. Returns ``{"result", "files"
-    (:func:`_pack`), "node"}``, or ``run_one``'s answer for a run held elsewhere (``held_key`` set)."""
+    """``run_one`` (:func:`sb3_prodvi.experiments.sweep.driver.run_one`) on a cluster node, with
+    ``cache_entries`` (the distillation it needs, ``{file name: bytes}``) put in this node's pretraining
+    cache first. A node that sees the driver's folder (the token file ``check``, :func:`node_check_file`)
+    trains the run there; one that does not trains it in scratch (:func:`_scratch`) and returns its logs.
+    Returns ``{"result", "files" (:func:`_pack`; empty where the node sees the folder), "node"}``, or
+    ``run_one``'s answer for a run held elsewhere (``held_key`` set)."""
     import platform
 
     for name, data in (cache_entries or {}).items():
         write_cache_entry(name, data)
+    if _sees(*check):
+        result = run_one(config, threads, restart_unextendable, expect)
+        return result if result.get(held_key) else {"result": result, "files": {}, "node": platform.node()}
     scratch = _scratch(str(config["out"]))
     scratch.parent.mkdir(parents=True, exist_ok=True)
     result = run_one({**config, "out": str(scratch)}, threads, restart_unextendable, expect)

@@ -31,6 +31,7 @@ from sb3_prodvi.experiments.run.storage import is_url
 from sb3_prodvi.experiments.run.train import TrainConfig, train_config
 from sb3_prodvi.experiments.sweep.errors import SweepRunsFailed
 from sb3_prodvi.experiments.sweep.grid import PRESETS, TASK_SETS, RunSpec, parse_variant, plan, run_status, unextendable_steps
+from sb3_prodvi.experiments.sweep.progress import kept_name, status_table, unextendable_runs
 from sb3_prodvi.experiments.sweep.record import (
     check_node,
     check_revision,
@@ -86,53 +87,6 @@ def check_trial_resources(
         )
 
 
-def _last_step(run_dir: Path) -> int:
-    from sb3_prodvi.experiments.run.log import read_evaluations
-
-    evals = read_evaluations(run_dir)
-    return evals[-1]["step"] if evals else 0
-
-
-def status_table(specs: list[RunSpec], restart_unextendable: bool = False) -> str:
-    """The progress view: counts (done / running / partial, i.e. a checkpoint to resume / left), then one
-    line per run that is not done with the step of its last evaluation. A run that finished at fewer
-    steps with no checkpoint to extend says what ``--restart-unextendable`` does to it; with
-    ``restart_unextendable`` (``--status`` with the flag: a preview), that the same command without
-    ``--status`` does it."""
-    states = [(s, s.status()) for s in specs]
-    states = [(s, "running" if st != "done" and s.running() else st) for s, st in states]
-    counts = {k: sum(st == k for _, st in states) for k in ("done", "running", "partial", "pending")}
-    lines = [
-        f"{counts['done']} done, {counts['running']} running, {counts['partial']} partial (to resume), "
-        f"{counts['pending']} left of {len(specs)} runs"
-    ]
-    who = "this command without --status" if restart_unextendable else "--restart-unextendable"
-    for s, st in states:
-        if st != "done":
-            lines.append(
-                f"  {st:8s} {s.config.env_id} {s.variant} seed {s.config.seed}: step {_last_step(s.out)} of {s.config.steps}"
-            )
-            if st == "pending" and (finished := unextendable_steps(s.out, s.config.budget)) is not None:
-                kept = f"{s.url.rsplit('/', 1)[-1]}.finished-{finished}" if s.url else _kept_name(s.out, finished).name
-                lines[-1] += (
-                    f", finished at {finished} with no checkpoint to extend: {who} reruns it from "
-                    f"zero (its folder is kept as {kept})"
-                )
-    return "\n".join(lines)
-
-
-#: what a worker returns for a run another driver's worker holds (its lock, or a live heartbeat)
-
-
-def _kept_name(out: Path, finished: int) -> Path:
-    """Where ``--restart-unextendable`` keeps a run that finished at ``finished`` steps: beside it, a free name."""
-    kept, n = out.with_name(f"{out.name}.finished-{finished}"), 1
-    while os.path.lexists(kept) or os.path.lexists(kept.with_name(f"{kept.name}.log")):  # a dangling link too
-        n += 1
-        kept = out.with_name(f"{out.name}.finished-{finished}-{n}")
-    return kept
-
-
 def _keep_aside(out: Path, finished: int) -> Path:
     """Move the run folder and its log beside it (``<kept>`` and ``<kept>.log``), for a rerun from zero."""
     if out.is_symlink():
@@ -140,20 +94,11 @@ def _keep_aside(out: Path, finished: int) -> Path:
             f"{out} is a symlink; --restart-unextendable moves run folders, not links: move "
             f"{out.resolve()} aside yourself and rerun"
         )
-    kept = _kept_name(out, finished)
+    kept = kept_name(out, finished)
     os.rename(out, kept)
     if (log := out.with_name(f"{out.name}.log")).is_file():
         os.rename(log, kept.with_name(f"{kept.name}.log"))
     return kept
-
-
-def unextendable_runs(specs: list[RunSpec]) -> list[str]:
-    """A line per run that finished at fewer steps than planned and has no checkpoint to extend."""
-    return [
-        f"{s.out} (finished at {n} of {s.config.steps})"
-        for s in specs
-        if (n := unextendable_steps(s.out, s.config.budget)) is not None
-    ]
 
 
 def run_one(
@@ -230,14 +175,15 @@ def _distill_one(config: dict[str, Any], threads: int, expect: dict[str, Any] | 
 
 
 def _run_shipped(*args: Any) -> dict[str, Any]:
-    """:func:`run_one` on a node that does not see ``--out`` (:func:`sb3_prodvi.experiments.sweep.cluster.run_shipped`)."""
+    """:func:`run_one` on a node of a cluster with a local ``--out``, its logs returned where the node does not
+    see it (:func:`sb3_prodvi.experiments.sweep.cluster.run_shipped`)."""
     from sb3_prodvi.experiments.sweep.cluster import run_shipped
 
     return run_shipped(run_one, HELD_ELSEWHERE, *args)
 
 
 def _distill_shipped(*args: Any) -> dict[str, Any]:
-    """:func:`_distill_one` on such a node, its cache entry returned
+    """:func:`_distill_one` on such a cluster, its cache entry returned
     (:func:`sb3_prodvi.experiments.sweep.cluster.distill_shipped`)."""
     from sb3_prodvi.experiments.sweep.cluster import distill_shipped
 
@@ -282,19 +228,19 @@ def run_sweep(
         elif started:  # "local": a new instance of our own, never one found on this machine
             ray.init(address="local", include_dashboard=False, log_to_driver=False, num_cpus=os.cpu_count())
         try:
-            shipped = bool(address) and _ships_logs(ray, todo)
-            failed, held = _run_on_ray(
-                ray,
-                todo,
-                len(specs),
-                cpus_per_trial,
-                gpus_per_trial,
-                progress,
-                lookahead=1 if address else 0,
-                restart_unextendable=restart_unextendable,
-                expect=expect,
-                shipped=shipped,
-            )
+            with _node_check(address, todo) as check:
+                failed, held = _run_on_ray(
+                    ray,
+                    todo,
+                    len(specs),
+                    cpus_per_trial,
+                    gpus_per_trial,
+                    progress,
+                    lookahead=1 if address else 0,
+                    restart_unextendable=restart_unextendable,
+                    expect=expect,
+                    check=check if check is not None and _ships_logs(ray, todo, check) else None,
+                )
         finally:
             if started:
                 ray.shutdown()
@@ -308,18 +254,25 @@ def run_sweep(
     return counts
 
 
-def _ships_logs(ray: Any, todo: list[RunSpec]) -> bool:
-    """Whether the runs' logs come back through Ray: a local ``--out`` that some alive node does not
-    see (:func:`sb3_prodvi.experiments.sweep.cluster.nodes_without`); said in one line when so."""
+def _node_check(address: str | None, todo: list[RunSpec]) -> contextlib.AbstractContextManager[tuple[str, str] | None]:
+    """On a cluster with a local ``--out``, the token file that tells a node whether it sees ``--out``
+    (:func:`sb3_prodvi.experiments.sweep.cluster.node_check_file`), for the sweep's duration; else None."""
+    if not address or not todo or any(is_url(str(s.config.out)) for s in todo):  # a storage URL: every node reaches it
+        return contextlib.nullcontext(None)
+    from sb3_prodvi.experiments.sweep.cluster import node_check_file
+
+    return node_check_file(todo[0].out.parents[4])  # DIR/runs/<algo>/<task>/<variant>/seed<k>
+
+
+def _ships_logs(ray: Any, todo: list[RunSpec], check: tuple[str, str]) -> bool:
+    """Whether a run on a node that does not see ``--out`` sends its logs back through Ray: always on a
+    cluster with a local ``--out``, since a node may join later; the nodes that do not see it now
+    (:func:`sb3_prodvi.experiments.sweep.cluster.nodes_without`) are said in one line."""
     from sb3_prodvi.experiments.sweep.cluster import SHIPPED_NOTE, nodes_without
 
-    if not todo or any(is_url(str(s.config.out)) for s in todo):  # a storage URL: every node reaches it
-        return False
-    sweep_dir = todo[0].out.parents[4]  # DIR/runs/<algo>/<task>/<variant>/seed<k>
-    if not (blind := nodes_without(ray, sweep_dir)):
-        return False
-    nodes = f"node {blind[0]}" if len(blind) == 1 else f"{len(blind)} nodes ({', '.join(blind)})"
-    print(SHIPPED_NOTE.format(nodes=nodes, out=sweep_dir), flush=True)
+    if blind := nodes_without(ray, check):
+        nodes = f"node {blind[0]}" if len(blind) == 1 else f"{len(blind)} nodes ({', '.join(blind)})"
+        print(SHIPPED_NOTE.format(nodes=nodes, out=todo[0].out.parents[4]), flush=True)
     return True
 
 
@@ -350,34 +303,31 @@ def _run_on_ray(
     lookahead: int = 0,
     restart_unextendable: bool = False,
     expect: dict[str, Any] | None = None,
-    shipped: bool = False,
+    check: tuple[str, str] | None = None,
 ) -> tuple[list[str], set[Path]]:
-    """Run ``todo`` in its order, as many at once as the cluster holds; returns (each failed run
-    named, the runs another driver held).
-
-    Only a free slot gets a task, so runs start in ``todo``'s order (each seed's variants together):
-    given all at once, Ray would start a prior run only after every run that waited for nothing.
-    A prior run that starts from zero first gets its distillation, one task per distillation key
-    (``noaux+prodvi`` and ``backbone+prodvi`` of a seed share it); the runs behind it may take the
-    other slots meanwhile. A failed distillation fails the runs that need it, each named.
+    """Run ``todo`` in its order, as many at once as the cluster holds (the order and the distillations:
+    :class:`sb3_prodvi.experiments.sweep.schedule.RaySchedule`); returns (each failed run named, the runs
+    another driver held).
 
     On a cluster (``lookahead`` 1) one task more than the slots waits in Ray's queue, so that an
     autoscaler sees the demand for another node, and the slots are counted again at least once a
-    minute, so that nodes that join are used; there a run may start one place out of order.
-    A task whose node dies is retried (``SWEEP.max_retries`` times) on another, where the run resumes
-    from its last checkpoint. ``shipped``: the nodes do not see ``--out``, so the runs' logs and the
-    distillations' cache entries come back through Ray (:mod:`sb3_prodvi.experiments.sweep.cluster`).
-    A run that finished on a node but whose ``result.json`` is not in ``--out`` then counts as failed."""
+    minute, so that nodes that join are used. A task whose node dies is retried (``SWEEP.max_retries``
+    times) on another. ``check``: a cluster with a local ``--out`` (:func:`_node_check`); a run on a node
+    that does not see it sends its logs back through Ray, and every distillation its cache entry
+    (:mod:`sb3_prodvi.experiments.sweep.cluster`). A run that finished on a node but whose
+    ``result.json`` is not in ``--out`` counts as failed."""
     from sb3_prodvi.experiments.sweep import cluster
     from sb3_prodvi.hyperparams import SWEEP
 
     threads = max(1, int(cpus_per_trial))
     options = {"num_cpus": cpus_per_trial, "num_gpus": gpus_per_trial, "max_retries": SWEEP.max_retries}
+    shipped = check is not None
     distill = ray.remote(_distill_shipped if shipped else _distill_one).options(**options)
     train = ray.remote(_run_shipped if shipped else run_one).options(**options)
 
     def submit_train(config: TrainConfig, entry: Any) -> Any:  # shipped: the ref of its cache entry's bytes, or None
-        return train.remote(asdict(config), threads, restart_unextendable, expect, *([entry] if shipped else []))
+        args = (asdict(config), threads, restart_unextendable, expect)
+        return train.remote(check, *args, entry) if shipped else train.remote(*args)
 
     bar = None
     if progress:
