@@ -220,7 +220,8 @@ class RunProtocolSettings:
     eval_freq: int = 5_000  # env steps between evaluations
     eval_episodes: int = 10
     seeds: tuple[int, ...] = (42, 99, 123, 520, 668)
-    bootstrap_reps: int = 2000  # stratified bootstrap resamples for the report's 95% CIs
+    bootstrap_reps: int = 2000  # stratified bootstrap resamples for the report's CIs
+    confidence: float = 0.95  # the coverage of every CI the report and the studies give
     heartbeat_s: float = 30.0  # a training run touches its <run>.running this often (experiments/run/lock.py)
     stale_after_beats: int = 4  # --status takes a run as running until this many heartbeats are missed
     final_window: int = 10  # evaluations in the report's final-window mean (results/walker2d_250k/PLAN.md)

@@ -127,3 +127,28 @@ def test_a_message_above_max_message_bytes_is_refused_by_the_worker():
     assert _errors_of(padded, SANDBOX) == []
     with pytest.raises(PriorRejected, match="could not be loaded"):
         _errors_of(padded, dataclasses.replace(SANDBOX, max_message_bytes=1 << 16))
+
+
+def test_every_confidence_interval_takes_its_coverage_from_the_protocol():
+    """A CI's coverage is one setting (``PROTOCOL.confidence``): no function defaults ``confidence`` to a
+    literal, and the report records the setting it used."""
+    literal = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                args = [*node.args.posonlyargs, *node.args.args]
+                pairs = [*zip(args[len(args) - len(node.args.defaults) :], node.args.defaults, strict=True)]
+                pairs += [(a, d) for a, d in zip(node.args.kwonlyargs, node.args.kw_defaults, strict=True) if d is not None]
+                literal += [
+                    f"{path.relative_to(PACKAGE)}:{node.lineno} {node.name}"
+                    for a, d in pairs
+                    if a.arg == "confidence" and _is_number(d)
+                ]
+    assert not literal, literal
+    import inspect
+
+    from sb3_prodvi.experiments.report import aggregate, paired
+    from sb3_prodvi.hyperparams import PROTOCOL
+
+    for func in (aggregate.interval_estimates, paired.mean_estimate, paired.improvement_probability):
+        assert inspect.signature(func).parameters["confidence"].default == PROTOCOL.confidence, func

@@ -121,7 +121,7 @@ def interval_estimates(
     metrics: Sequence[str] = METRICS,
     reps: int = PROTOCOL.bootstrap_reps,
     seed: int = 0,
-    confidence: float = 0.95,
+    confidence: float = PROTOCOL.confidence,
 ) -> dict[str, dict[str, Estimate]]:
     """Aggregate mean / IQM with stratified bootstrap CIs for each key's ``(n_runs, n_tasks)`` matrix.
 
@@ -147,7 +147,11 @@ def interval_estimates(
 
 
 def curve_estimates(
-    scores: np.ndarray, metric: str = "iqm", reps: int = PROTOCOL.bootstrap_reps, seed: int = 0, confidence: float = 0.95
+    scores: np.ndarray,
+    metric: str = "iqm",
+    reps: int = PROTOCOL.bootstrap_reps,
+    seed: int = 0,
+    confidence: float = PROTOCOL.confidence,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A learning curve with a CI band: ``metric`` over runs x tasks at each point.
 

@@ -312,7 +312,7 @@ def build_report(
         "window": window,
         "reps": reps,
         "seed": seed,
-        "confidence": 0.95,
+        "confidence": PROTOCOL.confidence,
         "method": "stratified percentile bootstrap over runs within each task (rliable)",
         "runs": [
             {

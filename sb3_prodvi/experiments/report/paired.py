@@ -91,7 +91,9 @@ def paired_differences(variant: Mapping[int, float], base: Mapping[int, float]) 
     return seeds, np.array([variant[s] - base[s] for s in seeds], dtype=np.float64)
 
 
-def mean_estimate(values: ArrayLike, reps: int = PROTOCOL.bootstrap_reps, seed: int = 0, confidence: float = 0.95) -> Estimate:
+def mean_estimate(
+    values: ArrayLike, reps: int = PROTOCOL.bootstrap_reps, seed: int = 0, confidence: float = PROTOCOL.confidence
+) -> Estimate:
     """The mean of ``values`` (one per seed or per pair) with a percentile bootstrap CI resampling
     them: rliable's bootstrap of :func:`sb3_prodvi.experiments.report.aggregate.interval_estimates`."""
     matrix = np.asarray(values, dtype=np.float64).reshape(-1, 1)  # (runs or pairs, one task)
@@ -99,7 +101,11 @@ def mean_estimate(values: ArrayLike, reps: int = PROTOCOL.bootstrap_reps, seed: 
 
 
 def improvement_probability(
-    variant: ArrayLike, base: ArrayLike, reps: int = PROTOCOL.bootstrap_reps, seed: int = 0, confidence: float = 0.95
+    variant: ArrayLike,
+    base: ArrayLike,
+    reps: int = PROTOCOL.bootstrap_reps,
+    seed: int = 0,
+    confidence: float = PROTOCOL.confidence,
 ) -> Estimate:
     """P(variant > base): rliable's ``metrics.probability_of_improvement`` on one task's runs (ties
     count half), with rliable's percentile bootstrap CI resampling each set of runs on its own."""

@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from sb3_prodvi._extras import require
+from sb3_prodvi.hyperparams import PROTOCOL
 
 __all__ = ["plot_curves", "plot_intervals", "plot_paired", "plot_report"]
 
@@ -221,7 +222,8 @@ def plot_report(report: dict[str, Any], out: Path) -> list[Path]:
             written.append(
                 plot_curves(
                     folder / f"{name}_curves.png",
-                    f"{head}: mean over seeds, 95% bootstrap CI" + ("; ◆ the paper (5 seeds, 95% CI)" if paper else ""),
+                    f"{head}: mean over seeds, {PROTOCOL.confidence:.0%} bootstrap CI"
+                    + ("; ◆ the paper (5 seeds, 95% CI)" if paper else ""),
                     curves["per_task"],
                     sec["variants"],
                     "env steps",
@@ -233,7 +235,7 @@ def plot_report(report: dict[str, Any], out: Path) -> list[Path]:
             written.append(
                 plot_curves(
                     folder / f"{name}_aggregate_iqm.png",
-                    f"{head}: IQM over runs x tasks, 95% CI",
+                    f"{head}: IQM over runs x tasks, {PROTOCOL.confidence:.0%} CI",
                     {f"{len(sec['tasks'])} tasks": curves["aggregate_iqm"]},
                     sec["variants"],
                     "fraction of the planned steps",

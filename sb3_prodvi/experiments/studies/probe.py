@@ -47,7 +47,7 @@ __all__ = ["ProbeResult", "bootstrap_ci", "format_table", "probe_study"]
 
 
 def bootstrap_ci(
-    x: np.ndarray, reps: int = STUDY.probe_bootstrap_reps, confidence: float = 0.95, seed: int = 0
+    x: np.ndarray, reps: int = STUDY.probe_bootstrap_reps, confidence: float = PROTOCOL.confidence, seed: int = 0
 ) -> tuple[float, float, float]:
     """``(mean, lo, hi)``: the mean of ``x`` and its percentile bootstrap CI (resampling entries)."""
     x = np.asarray(x, np.float64)
