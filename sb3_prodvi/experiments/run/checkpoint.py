@@ -2,7 +2,8 @@
 
 A checkpoint is written after an evaluation, at the start of the next rollout (once the update
 of the evaluated step is done, so the model, the replay buffer and the envs agree on one step
-N, and the buffer holds all N transitions), and at the end of a run. It is **one unit**: a new
+N, and the buffer holds all N transitions: :mod:`sb3_prodvi.experiments.run.callbacks`), and at
+the end of a run. It is **one unit**: a new
 folder ``checkpoints/step-<N>-<token>/`` receives ``replay_buffer.pkl`` (SB3's
 ``save_replay_buffer``, with the LAP priorities), ``run_state.pkl`` (random streams and the
 training and evaluation envs mid-episode, :mod:`sb3_prodvi.experiments.run.state`), ``model.zip`` (with ``_last_obs``
@@ -114,7 +115,7 @@ def save_checkpoint(model: Any, out: Path, eval_env: Any = None) -> Path:
         STATE: lambda p: p.write_bytes(cloudpickle.dumps(state)),
         MODEL: model.save,
         EVALUATIONS: lambda p: (
-            shutil.copyfile(out / EVALUATIONS, p) if (out / EVALUATIONS).is_file() else _write_npz(p, [], [], [])
+            shutil.copyfile(out / EVALUATIONS, p) if (out / EVALUATIONS).is_file() else write_evaluations_npz(p, [], [], [])
         ),
     }
     files = {}
@@ -157,7 +158,8 @@ def remove_stale(out: Path) -> None:
                 os.symlink(Path(CURRENT) / name, out / name)
 
 
-def _write_npz(path: Path, timesteps: list, results: list, ep_lengths: list) -> None:
+def write_evaluations_npz(path: Path, timesteps: list, results: list, ep_lengths: list) -> None:
+    """``evaluations.npz`` as SB3's ``EvalCallback`` writes it, from an evaluation history."""
     with path.open("wb") as f:  # a file object: np.savez adds no .npz suffix
         np.savez(
             f,
@@ -289,27 +291,6 @@ def restore_run_state(checkpoint: Checkpoint, model: Any, eval_env: Any = None) 
     return restored
 
 
-def checkpoint_at_rollout_start(out: Path, eval_env: Any, on_saved: Callable[[int], Any] | None = None) -> Any:
-    """A callback that writes the checkpoint at the start of the rollout after each evaluation, then
-    calls ``on_saved(step)`` (a run at a storage URL commits it there)."""
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    class CheckpointAtRolloutStart(BaseCallback):
-        due = False
-
-        def _on_rollout_start(self) -> None:
-            if self.due:
-                save_checkpoint(self.model, out, eval_env)
-                self.due = False
-                if on_saved is not None:
-                    on_saved(int(self.model.num_timesteps))
-
-        def _on_step(self) -> bool:
-            return True
-
-    return CheckpointAtRolloutStart()
-
-
 def check_out_dir(out: Path | None, resume: bool) -> None:
     """Refuse to overwrite a non-empty ``out`` without ``resume``, and ``resume`` without a saved run."""
     if out is not None and out.exists() and not out.is_dir():
@@ -374,71 +355,3 @@ def restore_evaluations(callback: Any, checkpoint: Checkpoint) -> None:
     if callback.evaluations_results:
         callback.best_mean_reward = max(float(np.mean(r)) for r in callback.evaluations_results)
         callback.last_mean_reward = float(np.mean(callback.evaluations_results[-1]))
-
-
-def log_evaluation(out: Path, callback: Any, env_id: str, algo: str) -> None:
-    """Log an ``EvalCallback``'s last evaluation (appended to its history by the caller) to
-    ``evaluations.npz`` (rewritten from the history) and ``evaluations.jsonl``."""
-    import time
-
-    from sb3_prodvi.experiments.run.log import append_evaluation, evaluation_record
-
-    atomic_write(
-        out / EVALUATIONS,
-        lambda tmp: _write_npz(tmp, callback.evaluations_timesteps, callback.evaluations_results, callback.evaluations_length),
-    )
-    append_evaluation(
-        out,
-        evaluation_record(
-            callback.evaluations_timesteps[-1],
-            callback.evaluations_results[-1],
-            callback.evaluations_length[-1],
-            env_id,
-            algo,
-            time.time(),
-        ),
-    )
-
-
-def after_eval_callback(out: Path | None, env_id: str, algo: str, checkpoint: Any = None) -> Any:
-    """The ``callback_after_eval`` of the run's ``EvalCallback``: print the evaluation, log it to
-    ``evaluations.jsonl`` (:mod:`sb3_prodvi.experiments.run.log`), move a new ``best_model.zip`` in from the scratch folder
-    (fsynced, renamed) and mark ``checkpoint`` (from :func:`checkpoint_at_rollout_start`) due."""
-    import time
-
-    from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
-
-    from sb3_prodvi.experiments.run.log import append_evaluation, evaluation_record
-
-    class AfterEval(BaseCallback):
-        """Prints ``step N: return mean +- std ...`` and writes the log and checkpoint to ``out``."""
-
-        def _on_step(self) -> bool:
-            parent = self.parent
-            if not isinstance(parent, EvalCallback):
-                raise TypeError(f"AfterEval is an EvalCallback's callback_after_eval, not {type(parent).__name__}'s")
-            record = evaluation_record(
-                self.num_timesteps, parent.evaluations_results[-1], parent.evaluations_length[-1], env_id, algo, time.time()
-            )
-            score = (
-                "" if record["normalized"] is None else f", {record['reference']}-normalised score {record['normalized']:.3f}"
-            )
-            print(
-                f"eval at step {self.num_timesteps}: return {record['mean']:.1f} +- {record['std']:.1f} over "
-                f"{len(record['returns'])} episodes{score}",
-                flush=True,
-            )
-            if out is not None:
-                if parent.log_path is not None:  # without a log_path EvalCallback wrote no files to move
-                    scratch = Path(parent.log_path).parent
-                    for name in (EVALUATIONS, "best_model.zip"):
-                        if (scratch / name).is_file():
-                            fsync_file(scratch / name)
-                            os.replace(scratch / name, out / name)
-                fsync_dir(out)
-                append_evaluation(out, record)
-            if checkpoint is not None:
-                checkpoint.due = True
-            return True
-
-    return AfterEval()

@@ -345,10 +345,11 @@ def _callbacks(
     from stable_baselines3.common.callbacks import EvalCallback
 
     from sb3_prodvi.experiments.run import checkpoint as ckpt
+    from sb3_prodvi.experiments.run.callbacks import after_eval_callback, checkpoint_at_rollout_start
 
     # EvalCallback needs a log_path: out/<scratch>, moved into out/ after each evaluation, or a temporary one
     log_root = out / ckpt.EVAL_SCRATCH if out is not None else Path(closing.enter_context(tempfile.TemporaryDirectory()))
-    checkpoint = ckpt.checkpoint_at_rollout_start(out, eval_env, on_checkpoint) if out is not None else None
+    checkpoint = checkpoint_at_rollout_start(out, eval_env, on_checkpoint) if out is not None else None
     evaluation = EvalCallback(
         eval_env,
         eval_freq=max(1, min(cfg.eval_freq, cfg.budget)),
@@ -356,7 +357,7 @@ def _callbacks(
         deterministic=True,
         log_path=str(log_root),
         best_model_save_path=str(log_root) if out else None,  # moved into out/ whole, after each evaluation
-        callback_after_eval=ckpt.after_eval_callback(out, cfg.env_id, cfg.algo, checkpoint),
+        callback_after_eval=after_eval_callback(out, cfg.env_id, cfg.algo, checkpoint),
         verbose=0,
     )
     evaluation.n_calls = start  # one env, one call per step: evaluations stay at multiples of eval_freq
@@ -435,7 +436,7 @@ def _final_evaluation(
     from stable_baselines3.common.evaluation import evaluate_policy
     from stable_baselines3.common.vec_env import sync_envs_normalization
 
-    from sb3_prodvi.experiments.run import checkpoint as ckpt
+    from sb3_prodvi.experiments.run.callbacks import log_evaluation
 
     step = int(model.num_timesteps)
     if not (callback.evaluations_timesteps and callback.evaluations_timesteps[-1] == step):
@@ -448,7 +449,7 @@ def _final_evaluation(
         callback.evaluations_results.append(list(returns))
         callback.evaluations_length.append(list(lengths))
         if out is not None:
-            ckpt.log_evaluation(out, callback, cfg.env_id, cfg.algo)
+            log_evaluation(out, callback, cfg.env_id, cfg.algo)
     returns = callback.evaluations_results[-1]
     return float(np.mean(returns)), float(np.std(returns))
 
