@@ -324,7 +324,21 @@ def run_shipped(
     result = run_one({**config, "out": str(scratch)}, threads, restart_unextendable, expect)
     if result.get(held_key):
         return result
-    return {"result": result, "files": _pack(scratch), "node": platform.node()}
+    files = _pack(scratch)
+    _drop_checkpoints(scratch)
+    return {"result": result, "files": files, "node": platform.node()}
+
+
+def _drop_checkpoints(run: Path) -> None:
+    """A finished run's checkpoints off the node's scratch (its replay buffer is most of it). Its logs
+    stay: Ray's retry of a task whose answer the driver never got finds the run done and sends them
+    again. The driver's ``--out`` holds no checkpoint of such a run, so none could extend it."""
+    from sb3_prodvi.experiments.run.checkpoint import CURRENT, FOLDERS, LINKED
+
+    for name in (CURRENT, *LINKED):
+        if os.path.islink(run / name):
+            os.unlink(run / name)
+    shutil.rmtree(run / FOLDERS, ignore_errors=True)
 
 
 def distill_shipped(
