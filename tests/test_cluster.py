@@ -433,3 +433,19 @@ def test_a_heartbeat_from_another_host_counts_only_while_it_beats(tmp_path):
     assert beats_on(run, period=1000.0)
     beat.unlink()
     assert not beats_on(run, period=1000.0)
+
+
+def test_where_unshare_is_refused_the_cluster_tests_skip_saying_why(tmp_path):
+    """No ``unshare`` on the PATH: the cluster's tests are skipped, and pytest's summary line says why."""
+    env = {**os.environ, "PATH": str(tmp_path)}  # an empty folder: no unshare, no mount
+    proc = subprocess.run(
+        [sys.executable, "-m", "pytest", "-q", __file__, "-k", "nothing_listens"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=Path(__file__).resolve().parents[1],
+    )
+    assert proc.returncode == 0, proc.stdout[-3000:]
+    assert "1 skipped" in proc.stdout, proc.stdout[-3000:]
+    assert "SKIPPED" in proc.stdout and "no worker node without the driver's disk: unshare is not available" in proc.stdout
