@@ -324,20 +324,6 @@ def clear_unstarted_run(out: Path | None) -> None:
         shutil.rmtree(path) if path.is_dir() and not path.is_symlink() else path.unlink()
 
 
-def check_same_config(saved: dict[str, Any], given: dict[str, Any], allowed: tuple[str, ...]) -> None:
-    """A resumed run keeps its settings: every field but ``allowed`` must equal the saved one."""
-    diffs = [
-        f"{key}: saved {saved.get(key)!r}, given {value!r}"
-        for key, value in given.items()
-        if key not in allowed and json.loads(json.dumps(value, default=str)) != saved.get(key)
-    ]
-    if diffs:
-        raise ValueError(
-            "--resume continues the run as it was configured; pass the same settings "
-            "(only --steps, --device and --sandbox-timeout may change): " + "; ".join(diffs)
-        )
-
-
 def restore_evaluations(callback: Any, checkpoint: Checkpoint) -> None:
     """Refill an ``EvalCallback``'s history from the checkpoint's ``evaluations.npz``, put that
     history back as ``out/evaluations.npz`` and drop the lines of ``evaluations.jsonl`` after it."""
