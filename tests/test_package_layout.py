@@ -241,9 +241,8 @@ def test_the_top_layers_use_of_the_root_face_is_seen_and_allowed(edges):
     assert classes == {"sb3_prodvi.td3", "sb3_prodvi.sac", "sb3_prodvi.deep"}
     for user in ("sb3_prodvi.experiments.run.config", "sb3_prodvi.zoo"):  # getattr(sb3_prodvi, spec.public_name)
         assert classes <= set(edges[user]["face"]), edges[user]["face"]
-    assert not any(
-        user in v for vs in rule_violations(edges).values() for v in vs for user in ("experiments.run.config", "sb3_prodvi.zoo")
-    )
+    users = ("experiments.run.config", "sb3_prodvi.zoo")
+    assert not any(user in v for vs in rule_violations(edges).values() for v in vs for user in users)
 
 
 def test_no_module_uses_a_bottom_of_file_reexport():
