@@ -59,12 +59,11 @@ class TrainConfig:
     algo_kwargs: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        if self.steps is None:
-            self.steps = registry.default_budget(self.env_id)
+        self.steps = self.budget  # resolved once: a saved config names its steps
 
     @property
     def budget(self) -> int:
-        """The env steps the run is planned for: ``steps``, which ``__post_init__`` has set (None: the task's budget)."""
+        """The env steps the run is planned for (``steps`` as an int; None: the task's default budget)."""
         return registry.default_budget(self.env_id) if self.steps is None else self.steps
 
 
