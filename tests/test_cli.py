@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 import pytest
-from test_generate import ANALYSIS, PROGRAM, FakeChatServer
+from _chat_server import ANALYSIS, PROGRAM, FakeChatServer
 
 from sb3_prodvi import ProDVITD3, __version__, make_env
 from sb3_prodvi.cli import build_parser, main
