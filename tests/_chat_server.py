@@ -112,3 +112,9 @@ def _generate(server, tmp_path, *, check=sandbox_check, **client):
         check=check,
         **opts,
     )
+
+
+def generate_argv(env_id: str, server, *extra: str) -> list[str]:
+    """``prodvi generate`` of ``env_id`` against ``server`` with the fake model and the test's key, then ``extra``."""
+    fake = ["--model", "fake-model", "--base-url", server.base_url, "--api-key-env", "PRODVI_TEST_KEY"]
+    return ["generate", env_id, *fake, *extra]

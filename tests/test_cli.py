@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 import pytest
-from _chat_server import ANALYSIS, PROGRAM, FakeChatServer
+from _chat_server import ANALYSIS, PROGRAM, FakeChatServer, generate_argv
 
 from sb3_prodvi import ProDVITD3, __version__, make_env
 from sb3_prodvi.cli import build_parser, main
@@ -271,21 +271,7 @@ def test_generate_defaults_to_the_user_root_that_train_and_check_search(tmp_path
     monkeypatch.setenv("PRODVI_PRIORS", str(tmp_path / "user"))
     monkeypatch.setenv("PRODVI_TEST_KEY", "sk-test")
     with FakeChatServer([(200, ANALYSIS, "stop"), (200, PROGRAM, "stop")]) as server:
-        assert (
-            main(
-                [
-                    "generate",
-                    "Hopper-v5",
-                    "--model",
-                    "fake-model",
-                    "--base-url",
-                    server.base_url,
-                    "--api-key-env",
-                    "PRODVI_TEST_KEY",
-                ]
-            )
-            == 0
-        )
+        assert main(generate_argv("Hopper-v5", server)) == 0
     k = max(available_ks("Hopper-v5", shipped_root())) + 1  # numbered after the shipped Hopper priors
     folder = tmp_path / "user" / "Hopper-v5" / str(k)
     assert f"saved {folder}" in capsys.readouterr().out

@@ -14,6 +14,7 @@ from _chat_server import (
     FakeChatServer,
     _api_key,  # noqa: F401 (autouse: PRODVI_TEST_KEY is set for every test here)
     _generate,
+    generate_argv,
 )
 
 from sb3_prodvi.hyperparams import LLM
@@ -99,22 +100,7 @@ def test_cli_generate_end_to_end(tmp_path, capsys):
     from sb3_prodvi.cli import main
 
     with FakeChatServer([(200, ANALYSIS, "stop"), (200, PROGRAM, "stop")]) as server:
-        rc = main(
-            [
-                "generate",
-                "Pendulum-v1",
-                "--model",
-                "fake-model",
-                "--base-url",
-                server.base_url,
-                "--api-key-env",
-                "PRODVI_TEST_KEY",
-                "--out",
-                str(tmp_path),
-                "--llm-timeout",
-                "5",
-            ]
-        )
+        rc = main(generate_argv("Pendulum-v1", server, "--out", str(tmp_path), "--llm-timeout", "5"))
     assert rc == 0 and "saved" in capsys.readouterr().out
     assert load_prior(tmp_path / "Pendulum-v1" / "1").source == PROGRAM
 

@@ -13,6 +13,7 @@ from _chat_server import (
     FakeChatServer,
     _api_key,  # noqa: F401 (autouse: PRODVI_TEST_KEY is set for every test here)
     _generate,
+    generate_argv,
 )
 
 from sb3_prodvi.hyperparams import SANDBOX
@@ -95,24 +96,7 @@ def test_cli_generate_repair(tmp_path, capsys):
 
     script = [(200, ANALYSIS, "stop"), (200, _fenced(NAN), "stop")]
     with FakeChatServer(script) as server:
-        rc = main(
-            [
-                "generate",
-                "Pendulum-v1",
-                "--model",
-                "fake-model",
-                "--base-url",
-                server.base_url,
-                "--api-key-env",
-                "PRODVI_TEST_KEY",
-                "--out",
-                str(tmp_path),
-                "--llm-timeout",
-                "5",
-                "--repair",
-                "1",
-            ]
-        )
+        rc = main(generate_argv("Pendulum-v1", server, "--out", str(tmp_path), "--llm-timeout", "5", "--repair", "1"))
     out = capsys.readouterr().out
     assert rc == 1 and "still rejected after 1 repair round(s)" in out and len(server.requests) == 3
     assert len(out.strip().splitlines()) == 1
