@@ -8,12 +8,12 @@ from __future__ import annotations
 import json
 
 import pytest
+from _sweep_utils import TINY
 
 from sb3_prodvi.experiments.run.log import NUMERIC_PACKAGES, RUN_INFO, installed_versions, run_versions
 from sb3_prodvi.experiments.run.train import run_training
 from sb3_prodvi.experiments.sweep.driver import check_versions, plan, read_sweep_file, sweep_versions, write_sweep_file
 
-TINY = dict(learning_starts=100, hidden_dim=16, eval_freq=150, eval_episodes=1, n_synthetic=2000)
 OLD = {"mujoco": "4.1.0", "torch": "2.13.0+cpu", "numpy": "2.4.6"}
 NEW = {**OLD, "mujoco": "4.2.0"}
 
