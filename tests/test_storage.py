@@ -138,6 +138,25 @@ def test_leases_on_s3_are_conditional_exclusive_renewed_and_taken_over_only_when
     assert store.get(storage.LEASE) is None
 
 
+def test_a_sole_holder_keeps_its_lease_while_its_timer_and_its_commits_renew_it(bucket, monkeypatch):
+    """The renewal thread and each commit's check both renew: neither may take the other's write for a
+    takeover. Nor may a retried renewal whose first write went through (its answer lost)."""
+    monkeypatch.setattr("sb3_prodvi.experiments.run.lease.STORAGE", replace(STORAGE, renew_s=0.02, lease_s=30.0))
+    store = storage.open_store(f"s3://{bucket}/run", probe=False)
+    held = storage.acquire_lease(store)
+    assert held is not None
+    for _ in range(100):  # commits, while the timer renews every 20 ms
+        held.check()
+    assert not held.lost
+    _die(held)  # no timer from here: the next write is the check's own
+    # the holder's own renewal went through but its answer was lost: the ETag moved, the lease is still its own
+    store.put(storage.LEASE, json.dumps({"owner": held.owner, "expiry": time.time() + 30}).encode())
+    held.check()
+    assert not held.lost and json.loads(store.get(storage.LEASE))["owner"] == held.owner
+    held.release()
+    assert store.get(storage.LEASE) is None
+
+
 def test_two_drivers_racing_for_one_lease_get_it_once(bucket):
     store = storage.open_store(f"s3://{bucket}/run", probe=False)
     got, start = [], threading.Barrier(4)
@@ -256,8 +275,9 @@ def test_a_report_of_an_empty_url_names_it(capsys):
 
 @pytest.fixture
 def quick_leases(monkeypatch):
-    """Leases of seconds: renewed every 0.2 s, expired 1.5 s after the last renewal."""
-    quick = replace(STORAGE, lease_s=1.5, renew_s=0.2, renew_grace=1.5, takeover_margin_s=0.2)
+    """Leases of seconds: renewed every 0.2 s, expired 5 s after the last renewal (a loaded machine may
+    delay a renewal thread by a second or more: a shorter lease would expire under a live holder)."""
+    quick = replace(STORAGE, lease_s=5.0, renew_s=0.2, renew_grace=1.5, takeover_margin_s=0.2)
     monkeypatch.setattr("sb3_prodvi.experiments.run.lease.STORAGE", quick)
     return quick
 

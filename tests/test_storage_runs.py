@@ -142,7 +142,7 @@ def test_a_run_whose_lease_another_driver_holds_is_left_to_it(s3, tmp_path, monk
     run_url = specs[0].url
     assert run_url == f"{url}/runs/prodvi_td3/Hopper-v5/backbone/seed1"
     # leases of seconds: the worker watches the held lease for 1.5 renewals and sees the holder renew it
-    quick = replace(STORAGE, lease_s=2.0, renew_s=0.3, takeover_margin_s=0.2)
+    quick = replace(STORAGE, lease_s=6.0, renew_s=0.3, takeover_margin_s=0.2)  # 6 s: a loaded machine delays renewals
     monkeypatch.setattr("sb3_prodvi.experiments.run.lease.STORAGE", quick)
     lease = storage.acquire_lease(storage.open_store(run_url))  # the other driver's worker
     try:

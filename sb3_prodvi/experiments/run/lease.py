@@ -36,19 +36,25 @@ class Lease:
 
     def __init__(self, store: Store, owner: str, etag: str) -> None:
         self.store, self.owner, self._etag, self.lost = store, owner, etag, False
+        self._lock = threading.Lock()  # the timer's renewal and a commit's check: one conditional write at a time
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._renew_loop, daemon=True, name="storage-lease")
         self._thread.start()
 
     def renew(self) -> None:
         """Push the expiry on (conditionally: a lease taken over since is :attr:`lost`)."""
-        if self.lost:
-            return
-        body = _lease_body(self.owner)
-        if not self.store.replace(LEASE, body, self._etag):
-            self.lost = True
-            return
-        self._etag = self.store.etag(LEASE) or self._etag
+        with self._lock:
+            if self.lost:
+                return
+            if self.store.replace(LEASE, _lease_body(self.owner), self._etag):
+                self._etag = self.store.etag(LEASE) or self._etag
+                return
+            # refused: taken over, or our own write whose answer was lost and whose retry the If-Match refused
+            etag, lease = self.store.etag(LEASE), read_lease(self.store)
+            if etag is not None and lease is not None and lease.get("owner") == self.owner:
+                self._etag = etag
+            else:
+                self.lost = True
 
     def check(self) -> None:
         """Renew now, conditionally, and raise when the lease was lost (another driver took the run
@@ -71,8 +77,9 @@ class Lease:
     def release(self) -> None:
         self._stop.set()
         self._thread.join()
-        if not self.lost and self.store.etag(LEASE) == self._etag:
-            self.store.delete([LEASE])
+        with self._lock:
+            if not self.lost and self.store.etag(LEASE) == self._etag:
+                self.store.delete([LEASE])
 
 
 def _lease_body(owner: str) -> bytes:
