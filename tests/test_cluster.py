@@ -376,6 +376,23 @@ def test_an_address_where_nothing_listens_is_one_line(cluster, tmp_path):
 
 
 @CLUSTER_TIMEOUT
+def test_a_driver_on_a_machine_that_is_no_node_is_one_line_naming_ray_client(cluster, tmp_path):
+    """HOST:PORT from a machine without a raylet of the cluster (here: a PID namespace where no Ray process
+    shows): Ray would wait over a minute and say only that it could not connect."""
+    sweep = [PRODVI, "sweep", "--out", str(tmp_path / "s"), *RUN, "--address", cluster.address]
+    proc = subprocess.run(
+        ["unshare", "-p", "-f", "--mount-proc", *sweep],
+        env=cluster.env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    line = _one_line_error(proc)
+    assert "not a node of that cluster" in line and "ray attach" in line, line
+    assert f"--address ray://{cluster.address.rsplit(':', 1)[0]}:10001" in line, line
+
+
+@CLUSTER_TIMEOUT
 def test_a_wrong_or_missing_token_is_one_line_saying_where_the_token_goes(cluster, tmp_path):
     wrong = {**cluster.env, "RAY_AUTH_TOKEN": "0" * 64}
     line = _sweep_error(cluster, tmp_path / "a", cluster.address, wrong)

@@ -27,6 +27,7 @@ NOT_LIMITS = {
     ("distill/cache.py", "_FORMAT2_MAX_BLOCK_ROWS"): "a fact of the format-2 cache entries already written, not a setting",
     ("experiments/report/build.py", "_CURVE_POINTS"): "the report's plot resolution, presentation",
     ("experiments/sweep/cluster.py", "_DEFAULT_GCS_PORT"): "Ray's default GCS port, a fact of Ray",
+    ("experiments/sweep/cluster.py", "_DEFAULT_CLIENT_PORT"): "Ray Client's default port, a fact of Ray",
 }
 
 

@@ -229,3 +229,17 @@ def test_the_cli_hands_the_checked_revision_and_versions_to_the_workers(tmp_path
     args = ["sweep", "--out", str(tmp_path), "--tasks", "Hopper-v5", "--seeds", "1", "--steps", "10"]
     assert main(args) == 0 and main([*args, "--allow-mixed-revisions"]) == 0
     assert handed == [{"revision": "abc", "versions": installed_versions(NUMERIC_PACKAGES)}, None]
+
+
+def test_a_node_with_other_versions_or_code_is_refused_saying_how_to_fix_it():
+    """check_node, on each worker before it touches its run: the driver's revision and package versions."""
+    from sb3_prodvi.experiments.run.log import source_revision
+    from sb3_prodvi.experiments.sweep.record import check_node
+
+    have = installed_versions(NUMERIC_PACKAGES)
+    check_node({"revision": source_revision(), "versions": have})  # the driver's: nothing to say
+    check_node(None)  # --allow-mixed-revisions
+    with pytest.raises(RuntimeError, match=r"other package versions .*numpy.*on that node: pip install numpy==1\.0\.0;"):
+        check_node({"revision": source_revision(), "versions": {**have, "numpy": "1.0.0"}})
+    with pytest.raises(RuntimeError, match=r"runs revision .*, the sweep f{40}: install the sweep's"):
+        check_node({"revision": "f" * 40, "versions": have})

@@ -54,7 +54,8 @@ SHIPPED_NOTE = (
     "results come back to {out} through Ray; checkpoints stay on the nodes, so a lost node restarts its "
     "runs from zero"
 )
-_DEFAULT_GCS_PORT = 6379
+_DEFAULT_GCS_PORT = 6379  # Ray's default port of the head's GCS
+_DEFAULT_CLIENT_PORT = 10001  # Ray's default port of its Ray Client server
 
 
 def _token_hint() -> str:
@@ -74,13 +75,32 @@ def _token_hint() -> str:
 
 
 def _gcs_endpoint(address: str) -> tuple[str, int] | None:
-    """(host, port) of a ``host[:port]`` address; None for one Ray resolves itself (``ray://``, ``auto``)."""
+    """(host, port) of a ``host[:port]`` or ``ray://host[:port]`` address (Ray Client: its server's port,
+    10001 by default); None for one Ray resolves itself (``auto``) or another scheme."""
+    client = address.startswith("ray://")
+    if client:
+        address = address[len("ray://") :]
     if "://" in address or address in ("auto", "local"):
         return None
     m = re.fullmatch(r"\[?(?P<host>[^\]]+?)\]?(?::(?P<port>\d+))?", address.strip())
     if m is None:
         return None
-    return m["host"], int(m["port"] or _DEFAULT_GCS_PORT)
+    return m["host"], int(m["port"] or (_DEFAULT_CLIENT_PORT if client else _DEFAULT_GCS_PORT))
+
+
+def _is_a_node_of(port: int) -> bool | None:
+    """Whether a raylet on this machine belongs to a cluster whose GCS listens on ``port`` (a driver given
+    ``HOST:PORT`` must run on a node; Ray waits a minute and more before it says it found none). None when
+    Ray's process scan is unavailable."""
+    try:
+        from ray._private.services import find_gcs_addresses
+    except ImportError:
+        return None
+    try:
+        found = find_gcs_addresses()
+    except Exception:
+        return None
+    return any(str(a).rsplit(":", 1)[-1] == str(port) for a in found)
 
 
 def _probe(address: str) -> None:
@@ -98,6 +118,12 @@ def _probe(address: str) -> None:
             f"--address {address}: nothing answers there ({err.strerror or err}); start the head "
             "with `ray start --head --port PORT` and pass its HOST:PORT"
         ) from None
+    if not address.startswith("ray://") and _is_a_node_of(endpoint[1]) is False:
+        raise ValueError(
+            f"--address {address}: this machine is not a node of that cluster (a driver given HOST:PORT runs on "
+            f"one): run prodvi sweep on the head (ssh, or `ray attach` for `ray up`), or use Ray Client from here, "
+            f"--address ray://{endpoint[0]}:{_DEFAULT_CLIENT_PORT}"
+        )
 
 
 def shipped_code(revision: str | None) -> tuple[dict[str, Any], Path]:

@@ -99,18 +99,23 @@ def check_versions(
     wanted += [(f"{s.out} last ran with", (run_versions(s.out) or [{}])[-1]) for s in specs if s.status() == "partial"]
     for who, want in wanted:
         if want and (changes := _version_changes(current, want)):  # nothing recorded yet: nothing to hold to
-            differ = {name: v for name, v in sorted(want.items()) if current.get(name) != v}
-            commands = [f"pip install {' '.join(f'{name}=={v}' for name, v in differ.items())}"] if differ else []
-            # torch 2.13.0+cpu (+cu121, +rocm6.1) is on PyTorch's index of that build, not on PyPI
-            if m := re.fullmatch(r"[^+]+\+(cpu|cu\d+|rocm[\d.]+)", differ.get("torch", "")):
-                commands[0] += f" --extra-index-url https://download.pytorch.org/whl/{m[1]}"
-            if extra := sorted(current.keys() - want.keys()):
-                commands.append(f"pip uninstall -y {' '.join(extra)}")
             raise ValueError(
                 f"{who} other package versions than these: {', '.join(changes)}; put those back "
-                f"({'; '.join(commands)}) or pass --allow-mixed-revisions"
+                f"({'; '.join(_restore_commands(current, want))}) or pass --allow-mixed-revisions"
             )
     return current
+
+
+def _restore_commands(current: dict[str, str], want: dict[str, str]) -> list[str]:
+    """The ``pip install`` (and ``pip uninstall``) that turn the ``current`` versions into ``want``."""
+    differ = {name: v for name, v in sorted(want.items()) if current.get(name) != v}
+    commands = [f"pip install {' '.join(f'{name}=={v}' for name, v in differ.items())}"] if differ else []
+    # torch 2.13.0+cpu (+cu121, +rocm6.1) is on PyTorch's index of that build, not on PyPI
+    if m := re.fullmatch(r"[^+]+\+(cpu|cu\d+|rocm[\d.]+)", differ.get("torch", "")):
+        commands[0] += f" --extra-index-url https://download.pytorch.org/whl/{m[1]}"
+    if extra := sorted(current.keys() - want.keys()):
+        commands.append(f"pip uninstall -y {' '.join(extra)}")
+    return commands
 
 
 def check_node(expect: dict[str, Any] | None) -> None:
@@ -130,8 +135,12 @@ def check_node(expect: dict[str, Any] | None) -> None:
     node, hint = platform.node(), "install the sweep's on every node, or pass --allow-mixed-revisions"
     if (rev := source_revision()) != expect["revision"]:
         raise RuntimeError(f"node {node} runs revision {rev}, the sweep {expect['revision']}: {hint}")
-    if changes := _version_changes(installed_versions(NUMERIC_PACKAGES), expect["versions"]):
-        raise RuntimeError(f"node {node} has other package versions than the sweep: {', '.join(changes)}; {hint}")
+    if changes := _version_changes(have := installed_versions(NUMERIC_PACKAGES), expect["versions"]):
+        fix = "; ".join(_restore_commands(have, expect["versions"]))
+        raise RuntimeError(
+            f"node {node} has other package versions than the sweep: {', '.join(changes)}; on that node: {fix}; "
+            "or pass --allow-mixed-revisions"
+        )
 
 
 def read_sweep_file(out: Path) -> dict[str, Any]:
