@@ -2,8 +2,10 @@
 #
 #   ray get-auth-token --generate          # this machine's token (~/.ray/auth_token), copied to every node below
 #   ray up docs/ray_cluster_aws.yaml       # from the root of an sb3-prodvi checkout (file_mounts copies it)
-#   ray attach docs/ray_cluster_aws.yaml -p 6379   # or open the head's port 6379 to this machine
-#   prodvi sweep --preset main --out s3://BUCKET/main --address HEAD_IP:6379
+#   # the sweep runs on the head (HOST:PORT needs a node of the cluster), in tmux so that it outlives the ssh session
+#   ray exec docs/ray_cluster_aws.yaml --tmux \
+#     'cd ~/sb3-prodvi && prodvi sweep --preset main --out s3://BUCKET/main --address "$(hostname -I | cut -d" " -f1):6379"'
+#   ray attach docs/ray_cluster_aws.yaml --tmux   # to watch it; prodvi sweep --out s3://BUCKET/main --status from anywhere
 #   ray down docs/ray_cluster_aws.yaml
 #
 # The nodes start Ray as the cluster walk of docs/experiments.rst does (token authentication, the head on 6379);
