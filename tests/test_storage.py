@@ -51,8 +51,12 @@ def test_a_url_is_told_from_a_path_and_joined_without_folding():
     assert storage.is_url("s3://b/p") and storage.is_url("memory://x")
     assert not storage.is_url("/nfs/sweep") and not storage.is_url("runs/a") and not storage.is_url("file:///tmp/x")
     assert storage.join("s3://b/p/", "runs", "x/") == "s3://b/p/runs/x"
-    with pytest.raises(storage.StorageError, match="must not carry credentials"):
-        storage.Store("s3://KEY:SECRET@bucket/p")
+    with pytest.raises(storage.StorageError, match="must not carry credentials") as refused:
+        storage.Store("s3://AKIAKEY42:Zq9xsecret@bucket/p")
+    assert "Zq9xsecret" not in str(refused.value) and "AKIAKEY42" not in str(refused.value)  # it repeats neither
+    for bare in ("s3://", "s3:///", "gs://"):  # no bucket: one line, not an IndexError from deep inside
+        with pytest.raises(storage.StorageError, match="names a bucket or a path"):
+            storage.Store(bare)
 
 
 def test_a_commit_is_seen_whole_through_its_pointer_and_replaces_the_old_unit(tmp_path):

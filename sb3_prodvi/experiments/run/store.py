@@ -96,9 +96,12 @@ class Store:
         from sb3_prodvi._extras import require
 
         fsspec = require("fsspec", "cloud", "a storage URL")
+        scheme, _, rest = str(url).partition("://")
+        if not rest.strip("/"):
+            raise StorageError(f"{url}: a storage URL names a bucket or a path after {scheme or 'its scheme'}://")
         self.url = str(url).rstrip("/")
-        self.protocol = self.url.split("://", 1)[0]
-        netloc = self.url.split("://", 1)[1].split("/", 1)[0]
+        self.protocol = scheme
+        netloc = rest.split("/", 1)[0]
         if "@" in netloc:
             raise StorageError(
                 f"{self.url.split('@')[-1]}: a storage URL must not carry credentials; give them "
