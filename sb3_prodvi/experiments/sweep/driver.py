@@ -339,7 +339,7 @@ def _run_on_ray(
         lambda config: distill.remote(asdict(config), threads, expect),
         submit_train,
         keep_distilled=(lambda result: cluster.keep_distilled(ray, result)) if shipped else None,
-        keep_finished=(lambda spec, result: cluster.write_shipped(spec.out, result["files"])) if shipped else None,
+        keep_finished=_keep_shipped if shipped else None,
         bar=bar,
     )
     while schedule.busy():
@@ -352,6 +352,18 @@ def _run_on_ray(
     if bar is not None:
         bar.close()
     return schedule.failed + _missing_here(schedule.finished), schedule.held
+
+
+def _keep_shipped(spec: RunSpec, result: dict[str, Any]) -> None:
+    """A run's logs returned by a node that does not see ``--out`` written into it. A run there that had
+    finished at fewer steps with no checkpoint to extend (the sweep goes on only with
+    ``--restart-unextendable``) was trained from zero in the node's scratch: its old folder is kept beside
+    it first, as on a node that sees ``--out``."""
+    from sb3_prodvi.experiments.sweep.cluster import write_shipped
+
+    if result["files"] and (finished := unextendable_steps(spec.out, spec.config.budget)) is not None:
+        _keep_aside(spec.out, finished)
+    write_shipped(spec.out, result["files"])
 
 
 def _missing_here(finished: list[RunSpec]) -> list[str]:

@@ -96,14 +96,23 @@ class RaySchedule:
             else:
                 self.failed.append(failure_line(what.out, exc))
         else:
+            # taking a shipped answer in writes this driver's disk: a write that fails (a full disk) fails that
+            # run or distillation, named, and the sweep goes on with the others
             if kind == "distill":
-                self.distilled[what] = self.keep_distilled(result) if self.keep_distilled else result
+                try:
+                    self.distilled[what] = self.keep_distilled(result) if self.keep_distilled else result
+                except OSError as exc:
+                    self.distilled[what] = exc
             elif result.get(HELD_ELSEWHERE):
                 self.held.add(what.out)
             else:
-                if self.keep_finished is not None:
-                    self.keep_finished(what, result)
-                self.finished.append(what)
+                try:
+                    if self.keep_finished is not None:
+                        self.keep_finished(what, result)
+                except OSError as exc:
+                    self.failed.append(failure_line(what.out, exc))
+                else:
+                    self.finished.append(what)
         if kind == "distill":
             self.distilling.discard(what)
         else:
