@@ -161,6 +161,28 @@ def test_a_sole_holder_keeps_its_lease_while_its_timer_and_its_commits_renew_it(
     assert store.get(storage.LEASE) is None
 
 
+def test_an_s3_server_that_ignores_conditional_writes_gets_no_shared_lease(bucket, monkeypatch):
+    """An S3-compatible server that takes If-None-Match and If-Match as plain writes would let two drivers
+    both take a run: it is asked once, and then treated as a store without conditional writes."""
+    from sb3_prodvi.experiments.run import store as store_module
+
+    monkeypatch.setattr(store_module, "_HONOURS", {})
+    assert storage.open_store(f"s3://{bucket}/run", probe=False).conditional  # moto honours them
+    assert store_module._HONOURS and not [k for k in storage.open_store(f"s3://{bucket}/run").keys() if "probe" in k]
+
+    def ignoring_if_none_match(self, key: str, data: bytes) -> bool:
+        self.put(key, data)
+        return True
+
+    monkeypatch.setattr(store_module, "_HONOURS", {})
+    monkeypatch.setattr(store_module.Store, "create", ignoring_if_none_match)
+    store = storage.open_store(f"s3://{bucket}/other", probe=False)
+    assert not store.conditional
+    store.put(storage.LEASE, json.dumps({"owner": "the first driver", "expiry": time.time() + 60}).encode())
+    with pytest.raises(storage.StorageError, match="no conditional write to share a run safely"):
+        storage.acquire_lease(store)
+
+
 def test_two_drivers_racing_for_one_lease_get_it_once(bucket):
     store = storage.open_store(f"s3://{bucket}/run", probe=False)
     got, start = [], threading.Barrier(4)

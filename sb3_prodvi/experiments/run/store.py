@@ -18,6 +18,7 @@ writes (:meth:`Store.create`, :meth:`Store.replace`) are what a lease is built o
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 import random
@@ -217,11 +218,36 @@ class Store:
 
     @property
     def conditional(self) -> bool:
-        """Conditional writes hold across processes on this store (see :data:`_CONDITIONAL`)."""
-        return self.protocol in _CONDITIONAL
+        """Conditional writes hold across processes on this store (see :data:`_CONDITIONAL`). An S3 endpoint
+        is asked once per process and bucket (:meth:`_honours_conditions`): an S3-compatible server that
+        ignores ``If-None-Match`` / ``If-Match`` would let two drivers both take a lease."""
+        if self.protocol not in _CONDITIONAL:
+            return False
+        if self.protocol == "memory":
+            return True
+        key = (os.environ.get("AWS_ENDPOINT_URL", ""), self.root.split("/", 1)[0])
+        if key not in _HONOURS:
+            _HONOURS[key] = self._honours_conditions()
+        return _HONOURS[key]
+
+    def _honours_conditions(self) -> bool:
+        """Whether the server refuses a second create of one object and a write with a stale ETag."""
+        probe = f".prodvi-conditional-probe-{secrets.token_hex(6)}"
+        try:
+            if not self.create(probe, b"1"):
+                return False
+            etag = self.etag(probe) or ""
+            honoured = not self.create(probe, b"2") and not self.replace(probe, b"3", f'"{"0" * 32}"')
+            return honoured and self.etag(probe) == etag
+        except StorageError:  # e.g. 501 Not Implemented
+            return False
+        finally:
+            with contextlib.suppress(StorageError):
+                self.delete([probe])
 
 
 _MEMORY_LOCK = threading.Lock()
+_HONOURS: dict[tuple[str, str], bool] = {}  # (endpoint, bucket) -> conditional writes honoured
 
 
 def open_store(url: str, probe: bool = True) -> Store:
