@@ -97,6 +97,50 @@ def test_an_upload_cut_short_leaves_the_last_committed_unit_and_is_never_read(tm
     ]
 
 
+def test_a_pointer_that_cannot_be_written_leaves_the_old_unit_whole(tmp_path):
+    """The server goes away at the pointer itself: the old unit must still be there, whole (older units
+    are deleted only after the new pointer is written)."""
+    flaky = flaky_filesystem()
+    store = storage.open_store(f"flaky://{uuid.uuid4().hex}/run")
+    storage.commit_unit(store, _folder(tmp_path / "a", **{"a.txt": "old"}), 1)
+    flaky.FAIL = lambda path: path.endswith(storage.COMMIT)
+    try:
+        with pytest.raises(storage.StorageError):
+            storage.commit_unit(store, _folder(tmp_path / "b", **{"a.txt": "new"}), 2)
+    finally:
+        flaky.FAIL = None
+    pointer = storage.read_commit(store)
+    assert pointer["step"] == 1
+    storage.download_unit(store, pointer, tmp_path / "read")
+    assert (tmp_path / "read" / "a.txt").read_text() == "old"
+
+
+def test_a_commit_whose_last_check_refuses_keeps_the_old_pointer(tmp_path):
+    """``before_pointer`` (the lease's check) raising: the pointer still names the old unit; and a
+    RunMirror whose lease another driver took commits nothing over it."""
+    from sb3_prodvi.experiments.run.remote import RunMirror
+
+    store = storage.open_store(f"memory://{uuid.uuid4().hex}/run")
+    old = storage.commit_unit(store, _folder(tmp_path / "a", **{"a.txt": "old"}), 1)
+
+    def lost() -> None:
+        raise storage.StorageError("another driver took the run over")
+
+    with pytest.raises(storage.StorageError, match="took the run over"):
+        storage.commit_unit(store, _folder(tmp_path / "b", **{"a.txt": "new"}), 2, before_pointer=lost)
+    assert storage.read_commit(store)["unit"] == old
+
+    class LostLease:
+        def check(self) -> None:
+            lost()
+
+    mirror = RunMirror(store.url, lease=LostLease(), probe=False)  # type: ignore[arg-type]
+    _folder(mirror.folder, **{"a.txt": "stalled worker's"})
+    with pytest.raises(storage.StorageError, match="took the run over"):
+        mirror.commit(3)
+    assert storage.read_commit(store)["unit"] == old
+
+
 def test_a_failing_write_is_retried_with_backoff_and_then_succeeds(tmp_path):
     flaky = flaky_filesystem()
     store = storage.open_store(f"flaky://{uuid.uuid4().hex}/run")
