@@ -199,10 +199,10 @@ def connect(ray: Any, address: str, revision: str | None) -> None:
             ray.shutdown()
         if _is_auth_error(err):
             raise ValueError(f"--address {address}: {_token_hint()}") from None
+        last = (str(err).strip().splitlines() or [type(err).__name__])[-1]
         if isinstance(err, (ConnectionError, TimeoutError)):
-            last = (str(err).strip().splitlines() or [type(err).__name__])[-1]
             raise ValueError(f"--address {address}: Ray could not connect ({last})") from None
-        raise
+        raise ValueError(f"--address {address}: Ray refused the connection ({type(err).__name__}: {last})") from None
     finally:
         os.chdir(here)
         shutil.rmtree(staging, ignore_errors=True)
