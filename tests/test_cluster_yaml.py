@@ -52,3 +52,13 @@ def test_the_ray_up_nodes_start_ray_as_the_docs_walk_does():
     assert readme_torch is not None
     assert any(c.startswith(f"pip install {readme_torch.group(1)} ") for c in config["setup_commands"])
     assert any("[sweep,cloud]" in c for c in config["setup_commands"])
+
+
+def test_the_readmes_cluster_lines_are_the_docs_walks():
+    """The README's short version starts the nodes with the walk's very lines (which tests/test_cluster.py runs)."""
+    readme = (ROOT / "README.md").read_text()
+    section = readme[readme.index("### Sweeps on a cluster") :]
+    starts = [line.split("#")[0].strip() for line in section.splitlines() if " ray start " in f" {line}"][:2]
+    for prefix, line in zip(("ray start --head", "ray start --address"), starts, strict=True):
+        env, argv = walk_command(prefix)
+        assert line == " ".join([*(f"{k}={v}" for k, v in env.items()), *argv]), line
