@@ -153,6 +153,27 @@ def test_a_failing_write_is_retried_with_backoff_and_then_succeeds(tmp_path):
     assert storage.read_commit(store)["step"] == 1
 
 
+def test_the_waits_between_tries_double_from_backoff_s_up_to_max_backoff_s(monkeypatch):
+    """STORAGE's backoff: jittered in [half, whole] of backoff_s * 2**i, never above max_backoff_s, none
+    after the last try."""
+    from sb3_prodvi.experiments.run import store as store_module
+
+    settings = replace(STORAGE, attempts=6, backoff_s=1.0, max_backoff_s=5.0)
+    monkeypatch.setattr(store_module, "STORAGE", settings)
+    waits: list[float] = []
+    monkeypatch.setattr(store_module.time, "sleep", waits.append)
+
+    def down() -> None:
+        raise ConnectionError("the server is away")
+
+    with pytest.raises(storage.StorageError, match="after 6 tries"):
+        store_module._retry("writing x", "s3://b/p", down)
+    caps = [1.0, 2.0, 4.0, 5.0, 5.0]  # 8 and 16 capped at max_backoff_s
+    assert len(waits) == len(caps)
+    for wait, cap in zip(waits, caps, strict=True):
+        assert cap / 2 <= wait <= cap, (waits, caps)
+
+
 def test_a_unit_changed_under_the_reader_is_refused(tmp_path):
     store = storage.open_store(f"memory://{uuid.uuid4().hex}/run")
     unit = storage.commit_unit(store, _folder(tmp_path, **{"a.txt": "x"}), 1)
