@@ -86,10 +86,20 @@ def test_a_kill_at_each_boundary_of_the_save_resumes_as_the_uninterrupted_run(tm
     assert len(list((out / ckpt.FOLDERS).iterdir())) == 1 and not list(out.glob(".*.tmp"))  # leftovers removed
 
 
-@pytest.fixture
-def finished(tmp_path):
-    out = tmp_path / "run"
+@pytest.fixture(scope="module")
+def _finished_once(tmp_path_factory):
+    out = tmp_path_factory.mktemp("finished") / "run"
     assert _train(out).returncode == 0
+    return out
+
+
+@pytest.fixture
+def finished(tmp_path, _finished_once):
+    """A finished run of its own (a copy of one trained once: the tests damage it), its links kept as links."""
+    import shutil
+
+    out = tmp_path / "run"
+    shutil.copytree(_finished_once, out, symlinks=True)
     return out
 
 
