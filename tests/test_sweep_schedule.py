@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from sb3_prodvi.experiments.run.train import run_training
-from sb3_prodvi.experiments.sweep import cluster, driver
+from sb3_prodvi.experiments.sweep import driver, shipped
 from sb3_prodvi.experiments.sweep.driver import plan
 from sb3_prodvi.experiments.sweep.schedule import RaySchedule
 
@@ -29,7 +29,7 @@ def _files(name: str = "seed1", steps: int = 300) -> dict[str, bytes]:
 def test_returned_logs_are_written_result_last_so_a_failed_write_leaves_no_result(tmp_path, monkeypatch):
     run_out = tmp_path / "runs" / "seed1"
     written: list[str] = []
-    real = cluster._write_bytes
+    real = shipped._write_bytes
 
     def failing_on_the_second(path: Path, data: bytes) -> None:
         if len(written) == 1:
@@ -37,16 +37,16 @@ def test_returned_logs_are_written_result_last_so_a_failed_write_leaves_no_resul
         written.append(path.name)
         real(path, data)
 
-    monkeypatch.setattr(cluster, "_write_bytes", failing_on_the_second)
+    monkeypatch.setattr(shipped, "_write_bytes", failing_on_the_second)
     with pytest.raises(OSError, match="No space"):
-        cluster.write_shipped(run_out, _files())
+        shipped.write_shipped(run_out, _files())
     assert not (run_out / "result.json").exists()  # never counted done half-written
-    monkeypatch.setattr(cluster, "_write_bytes", lambda p, d: (written.append(p.name), real(p, d)))
+    monkeypatch.setattr(shipped, "_write_bytes", lambda p, d: (written.append(p.name), real(p, d)))
     written.clear()
-    cluster.write_shipped(run_out, _files())
+    shipped.write_shipped(run_out, _files())
     assert written[-1] == "result.json" and len(written) == 4
     with pytest.raises(ValueError, match="outside"):
-        cluster.write_shipped(run_out, {"../../escape.json": b"{}"})
+        shipped.write_shipped(run_out, {"../../escape.json": b"{}"})
     assert not (tmp_path.parent / "escape.json").exists()
 
 
@@ -86,7 +86,7 @@ def test_a_run_rerun_from_zero_on_a_node_keeps_the_old_run_beside_it_in_out(tmp_
     run_training(short.config, progress_bar=False)
     from sb3_prodvi.experiments.run.checkpoint import has_checkpoint
 
-    cluster._drop_checkpoints(short.out)  # lost with a machine: finished at 200, nothing to extend
+    shipped._drop_checkpoints(short.out)  # lost with a machine: finished at 200, nothing to extend
     assert not has_checkpoint(short.out)
     old = (short.out / "evaluations.jsonl").read_bytes()
     (longer,) = plan(tmp_path, tasks="Hopper-v5", algo="td3", variants="backbone", seeds="1", steps=300, **TINY)

@@ -176,16 +176,16 @@ def _distill_one(config: dict[str, Any], threads: int, expect: dict[str, Any] | 
 
 def _run_shipped(*args: Any) -> dict[str, Any]:
     """:func:`run_one` on a node of a cluster with a local ``--out``, its logs returned where the node does not
-    see it (:func:`sb3_prodvi.experiments.sweep.cluster.run_shipped`)."""
-    from sb3_prodvi.experiments.sweep.cluster import run_shipped
+    see it (:func:`sb3_prodvi.experiments.sweep.shipped.run_shipped`)."""
+    from sb3_prodvi.experiments.sweep.shipped import run_shipped
 
     return run_shipped(run_one, HELD_ELSEWHERE, *args)
 
 
 def _distill_shipped(*args: Any) -> dict[str, Any]:
     """:func:`_distill_one` on such a cluster, its cache entry returned
-    (:func:`sb3_prodvi.experiments.sweep.cluster.distill_shipped`)."""
-    from sb3_prodvi.experiments.sweep.cluster import distill_shipped
+    (:func:`sb3_prodvi.experiments.sweep.shipped.distill_shipped`)."""
+    from sb3_prodvi.experiments.sweep.shipped import distill_shipped
 
     return distill_shipped(_distill_one, *args)
 
@@ -256,10 +256,10 @@ def run_sweep(
 
 def _node_check(address: str | None, todo: list[RunSpec]) -> contextlib.AbstractContextManager[tuple[str, str] | None]:
     """On a cluster with a local ``--out``, the token file that tells a node whether it sees ``--out``
-    (:func:`sb3_prodvi.experiments.sweep.cluster.node_check_file`), for the sweep's duration; else None."""
+    (:func:`sb3_prodvi.experiments.sweep.shipped.node_check_file`), for the sweep's duration; else None."""
     if not address or not todo or any(is_url(str(s.config.out)) for s in todo):  # a storage URL: every node reaches it
         return contextlib.nullcontext(None)
-    from sb3_prodvi.experiments.sweep.cluster import node_check_file
+    from sb3_prodvi.experiments.sweep.shipped import node_check_file
 
     return node_check_file(todo[0].out.parents[4])  # DIR/runs/<algo>/<task>/<variant>/seed<k>
 
@@ -267,8 +267,8 @@ def _node_check(address: str | None, todo: list[RunSpec]) -> contextlib.Abstract
 def _ships_logs(ray: Any, todo: list[RunSpec], check: tuple[str, str]) -> bool:
     """Whether a run on a node that does not see ``--out`` sends its logs back through Ray: always on a
     cluster with a local ``--out``, since a node may join later; the nodes that do not see it now
-    (:func:`sb3_prodvi.experiments.sweep.cluster.nodes_without`) are said in one line."""
-    from sb3_prodvi.experiments.sweep.cluster import SHIPPED_NOTE, nodes_without
+    (:func:`sb3_prodvi.experiments.sweep.shipped.nodes_without`) are said in one line."""
+    from sb3_prodvi.experiments.sweep.shipped import SHIPPED_NOTE, nodes_without
 
     if blind := nodes_without(ray, check):
         nodes = f"node {blind[0]}" if len(blind) == 1 else f"{len(blind)} nodes ({', '.join(blind)})"
@@ -314,9 +314,9 @@ def _run_on_ray(
     minute, so that nodes that join are used. A task whose node dies is retried (``SWEEP.max_retries``
     times) on another. ``check``: a cluster with a local ``--out`` (:func:`_node_check`); a run on a node
     that does not see it sends its logs back through Ray, and every distillation its cache entry
-    (:mod:`sb3_prodvi.experiments.sweep.cluster`). A run that finished on a node but whose
+    (:mod:`sb3_prodvi.experiments.sweep.shipped`). A run that finished on a node but whose
     ``result.json`` is not in ``--out`` counts as failed."""
-    from sb3_prodvi.experiments.sweep import cluster
+    from sb3_prodvi.experiments.sweep import shipped as shipping
     from sb3_prodvi.hyperparams import SWEEP
 
     threads = max(1, int(cpus_per_trial))
@@ -338,7 +338,7 @@ def _run_on_ray(
         todo,
         lambda config: distill.remote(asdict(config), threads, expect),
         submit_train,
-        keep_distilled=(lambda result: cluster.keep_distilled(ray, result)) if shipped else None,
+        keep_distilled=(lambda result: shipping.keep_distilled(ray, result)) if shipped else None,
         keep_finished=_keep_shipped if shipped else None,
         bar=bar,
     )
@@ -359,7 +359,7 @@ def _keep_shipped(spec: RunSpec, result: dict[str, Any]) -> None:
     finished at fewer steps with no checkpoint to extend (the sweep goes on only with
     ``--restart-unextendable``) was trained from zero in the node's scratch: its old folder is kept beside
     it first, as on a node that sees ``--out``."""
-    from sb3_prodvi.experiments.sweep.cluster import write_shipped
+    from sb3_prodvi.experiments.sweep.shipped import write_shipped
 
     if result["files"] and (finished := unextendable_steps(spec.out, spec.config.budget)) is not None:
         _keep_aside(spec.out, finished)
