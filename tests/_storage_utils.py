@@ -1,4 +1,5 @@
-"""A real S3 server on 127.0.0.1 (moto's server mode) and a filesystem whose writes fail on demand."""
+"""A real S3 server on 127.0.0.1 (moto's server mode) and a filesystem whose writes fail on demand (the
+storage tests' fixtures built on them are in conftest.py)."""
 
 from __future__ import annotations
 
@@ -91,3 +92,11 @@ def flaky_filesystem() -> type:
 
     fsspec.register_implementation("flaky", FlakyFileSystem, clobber=True)
     return FlakyFileSystem
+
+
+def folder_of(tmp_path, **files):
+    """``tmp_path`` holding ``files`` ({relative name: text})."""
+    for name, text in files.items():
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / name).write_text(text)
+    return tmp_path

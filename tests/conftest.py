@@ -30,3 +30,31 @@ def protections() -> dict:
 
 
 TINY = dict(hidden_dim=32, z_dim=32)  # copy before use: SB3 adds keys to policy_kwargs
+
+
+# the storage tests' (tests/test_storage*.py): retries of milliseconds, a moto S3 server per module, a fresh bucket
+@pytest.fixture
+def quick_retries(monkeypatch):
+    from dataclasses import replace
+
+    from sb3_prodvi.hyperparams import STORAGE
+
+    quick = replace(STORAGE, attempts=3, backoff_s=0.01, max_backoff_s=0.02)
+    monkeypatch.setattr("sb3_prodvi.experiments.run.store.STORAGE", quick)  # the retries are the store's
+
+
+@pytest.fixture(scope="module")
+def s3():
+    pytest.importorskip("s3fs")
+    from tests._storage_utils import moto_server
+
+    with moto_server() as (server, endpoint):
+        yield server, endpoint
+
+
+@pytest.fixture
+def bucket(s3, monkeypatch):
+    from tests._storage_utils import new_bucket, s3_env
+
+    s3_env(monkeypatch, s3[1])
+    return new_bucket()

@@ -5,10 +5,7 @@ filesystem whose writes fail on demand (tests/_storage_utils.py)."""
 
 from __future__ import annotations
 
-import json
 import os
-import threading
-import time
 import uuid
 from dataclasses import replace
 
@@ -18,33 +15,9 @@ pytest.importorskip("fsspec")
 
 from sb3_prodvi.experiments.run import storage
 from sb3_prodvi.hyperparams import STORAGE
-from tests._storage_utils import flaky_filesystem, moto_server, new_bucket, s3_env
+from tests._storage_utils import flaky_filesystem, folder_of, moto_server, new_bucket, s3_env
 
-
-@pytest.fixture(autouse=True)
-def quick_retries(monkeypatch):
-    quick = replace(STORAGE, attempts=3, backoff_s=0.01, max_backoff_s=0.02)
-    monkeypatch.setattr("sb3_prodvi.experiments.run.store.STORAGE", quick)  # the retries are the store's
-
-
-@pytest.fixture(scope="module")
-def s3():
-    pytest.importorskip("s3fs")
-    with moto_server() as (server, endpoint):
-        yield server, endpoint
-
-
-@pytest.fixture
-def bucket(s3, monkeypatch):
-    s3_env(monkeypatch, s3[1])
-    return new_bucket()
-
-
-def _folder(tmp_path, **files):
-    for name, text in files.items():
-        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
-        (tmp_path / name).write_text(text)
-    return tmp_path
+pytestmark = pytest.mark.usefixtures("quick_retries")  # tests/conftest.py
 
 
 def test_a_url_is_told_from_a_path_and_joined_without_folding():
@@ -62,10 +35,10 @@ def test_a_url_is_told_from_a_path_and_joined_without_folding():
 def test_a_commit_is_seen_whole_through_its_pointer_and_replaces_the_old_unit(tmp_path):
     store = storage.open_store(f"memory://{uuid.uuid4().hex}/run")
     assert storage.read_commit(store) is None
-    a = storage.commit_unit(store, _folder(tmp_path / "a", **{"x.txt": "one", "sub/y.txt": "two", ".tmp": "no"}), 5)
+    a = storage.commit_unit(store, folder_of(tmp_path / "a", **{"x.txt": "one", "sub/y.txt": "two", ".tmp": "no"}), 5)
     pointer = storage.read_commit(store)
     assert pointer["unit"] == a and pointer["step"] == 5 and set(pointer["files"]) == {"x.txt", "sub/y.txt"}
-    b = storage.commit_unit(store, _folder(tmp_path / "b", **{"x.txt": "three"}), 10)
+    b = storage.commit_unit(store, folder_of(tmp_path / "b", **{"x.txt": "three"}), 10)
     assert storage.read_commit(store)["unit"] == b
     assert not [k for k in store.keys() if k.startswith(a)]  # the old unit goes once the new pointer is written
     names = storage.download_unit(store, storage.read_commit(store), tmp_path / "got")
@@ -77,12 +50,12 @@ def test_an_upload_cut_short_leaves_the_last_committed_unit_and_is_never_read(tm
     whole; the new unit's stray object is deleted by the next commit."""
     flaky = flaky_filesystem()
     store = storage.open_store(f"flaky://{uuid.uuid4().hex}/run")
-    old = storage.commit_unit(store, _folder(tmp_path / "a", **{"a.txt": "old", "b.txt": "old"}), 1)
+    old = storage.commit_unit(store, folder_of(tmp_path / "a", **{"a.txt": "old", "b.txt": "old"}), 1)
     uploaded = []
     flaky.FAIL = lambda path: uploaded.append(path) or len(uploaded) > 1  # the first file goes up, then nothing
     try:
         with pytest.raises(storage.StorageError, match=r"after 3 tries .*ConnectionError.*last committed checkpoint"):
-            storage.commit_unit(store, _folder(tmp_path / "b", **{"a.txt": "new", "b.txt": "new"}), 2)
+            storage.commit_unit(store, folder_of(tmp_path / "b", **{"a.txt": "new", "b.txt": "new"}), 2)
     finally:
         flaky.FAIL = None
     assert storage.read_commit(store)["unit"] == old
@@ -91,7 +64,7 @@ def test_an_upload_cut_short_leaves_the_last_committed_unit_and_is_never_read(tm
     got = tmp_path / "read"
     storage.download_unit(store, storage.read_commit(store), got)
     assert (got / "a.txt").read_text() == (got / "b.txt").read_text() == "old"
-    storage.commit_unit(store, _folder(tmp_path / "c", **{"a.txt": "c"}), 3)
+    storage.commit_unit(store, folder_of(tmp_path / "c", **{"a.txt": "c"}), 3)
     assert [k.split("/")[1] for k in store.keys() if k.startswith("units/")] == [
         storage.read_commit(store)["unit"].split("/")[1]
     ]
@@ -102,11 +75,11 @@ def test_a_pointer_that_cannot_be_written_leaves_the_old_unit_whole(tmp_path):
     are deleted only after the new pointer is written)."""
     flaky = flaky_filesystem()
     store = storage.open_store(f"flaky://{uuid.uuid4().hex}/run")
-    storage.commit_unit(store, _folder(tmp_path / "a", **{"a.txt": "old"}), 1)
+    storage.commit_unit(store, folder_of(tmp_path / "a", **{"a.txt": "old"}), 1)
     flaky.FAIL = lambda path: path.endswith(storage.COMMIT)
     try:
         with pytest.raises(storage.StorageError):
-            storage.commit_unit(store, _folder(tmp_path / "b", **{"a.txt": "new"}), 2)
+            storage.commit_unit(store, folder_of(tmp_path / "b", **{"a.txt": "new"}), 2)
     finally:
         flaky.FAIL = None
     pointer = storage.read_commit(store)
@@ -121,13 +94,13 @@ def test_a_commit_whose_last_check_refuses_keeps_the_old_pointer(tmp_path):
     from sb3_prodvi.experiments.run.remote import RunMirror
 
     store = storage.open_store(f"memory://{uuid.uuid4().hex}/run")
-    old = storage.commit_unit(store, _folder(tmp_path / "a", **{"a.txt": "old"}), 1)
+    old = storage.commit_unit(store, folder_of(tmp_path / "a", **{"a.txt": "old"}), 1)
 
     def lost() -> None:
         raise storage.StorageError("another driver took the run over")
 
     with pytest.raises(storage.StorageError, match="took the run over"):
-        storage.commit_unit(store, _folder(tmp_path / "b", **{"a.txt": "new"}), 2, before_pointer=lost)
+        storage.commit_unit(store, folder_of(tmp_path / "b", **{"a.txt": "new"}), 2, before_pointer=lost)
     assert storage.read_commit(store)["unit"] == old
 
     class LostLease:
@@ -135,7 +108,7 @@ def test_a_commit_whose_last_check_refuses_keeps_the_old_pointer(tmp_path):
             lost()
 
     mirror = RunMirror(store.url, lease=LostLease(), probe=False)  # type: ignore[arg-type]
-    _folder(mirror.folder, **{"a.txt": "stalled worker's"})
+    folder_of(mirror.folder, **{"a.txt": "stalled worker's"})
     with pytest.raises(storage.StorageError, match="took the run over"):
         mirror.commit(3)
     assert storage.read_commit(store)["unit"] == old
@@ -147,7 +120,7 @@ def test_a_failing_write_is_retried_with_backoff_and_then_succeeds(tmp_path):
     failures = iter([True, True])  # two failed tries, then the store is back
     flaky.FAIL = lambda path: next(failures, False)
     try:
-        storage.commit_unit(store, _folder(tmp_path, **{"a.txt": "x"}), 1)
+        storage.commit_unit(store, folder_of(tmp_path, **{"a.txt": "x"}), 1)
     finally:
         flaky.FAIL = None
     assert storage.read_commit(store)["step"] == 1
@@ -176,106 +149,10 @@ def test_the_waits_between_tries_double_from_backoff_s_up_to_max_backoff_s(monke
 
 def test_a_unit_changed_under_the_reader_is_refused(tmp_path):
     store = storage.open_store(f"memory://{uuid.uuid4().hex}/run")
-    unit = storage.commit_unit(store, _folder(tmp_path, **{"a.txt": "x"}), 1)
+    unit = storage.commit_unit(store, folder_of(tmp_path, **{"a.txt": "x"}), 1)
     store.put(f"{unit}/a.txt", b"y")
     with pytest.raises(storage.StorageError, match=r"differs from COMMIT\.json"):
         storage.download_unit(store, storage.read_commit(store), tmp_path / "got")
-
-
-def test_leases_on_s3_are_conditional_exclusive_renewed_and_taken_over_only_when_expired(bucket, monkeypatch):
-    store = storage.open_store(f"s3://{bucket}/run")
-    held = storage.acquire_lease(store)
-    assert held is not None and storage.lease_held(store)
-    assert storage.acquire_lease(store) is None  # a second driver: left to the holder
-    first = json.loads(store.get(storage.LEASE))
-    time.sleep(0.01)
-    held.renew()
-    renewed = json.loads(store.get(storage.LEASE))
-    assert renewed["owner"] == first["owner"] and renewed["expiry"] > first["expiry"]
-    # the holder stalls past its expiry: another driver takes the run over, conditionally
-    store.put(storage.LEASE, json.dumps({**renewed, "expiry": time.time() - 1}).encode())
-    held._etag = store.etag(storage.LEASE)  # the stall happened after its last renewal
-    taker = storage.acquire_lease(store)
-    assert taker is not None and json.loads(store.get(storage.LEASE))["owner"] == taker.owner
-    assert not held.lost  # its renewal thread has not run since
-    with pytest.raises(storage.StorageError, match="another driver took the run over"):
-        held.check()  # before its next pointer: renews with If-Match its old ETag, which fails
-    assert held.lost
-    held.release()
-    assert json.loads(store.get(storage.LEASE))["owner"] == taker.owner  # the loser deletes nothing
-    taker.release()
-    assert store.get(storage.LEASE) is None
-
-
-def test_a_sole_holder_keeps_its_lease_while_its_timer_and_its_commits_renew_it(bucket, monkeypatch):
-    """The renewal thread and each commit's check both renew: neither may take the other's write for a
-    takeover. Nor may a retried renewal whose first write went through (its answer lost)."""
-    monkeypatch.setattr("sb3_prodvi.experiments.run.lease.STORAGE", replace(STORAGE, renew_s=0.02, lease_s=30.0))
-    store = storage.open_store(f"s3://{bucket}/run", probe=False)
-    held = storage.acquire_lease(store)
-    assert held is not None
-    for _ in range(100):  # commits, while the timer renews every 20 ms
-        held.check()
-    assert not held.lost
-    _die(held)  # no timer from here: the next write is the check's own
-    # the holder's own renewal went through but its answer was lost: the ETag moved, the lease is still its own
-    store.put(storage.LEASE, json.dumps({"owner": held.owner, "expiry": time.time() + 30}).encode())
-    held.check()
-    assert not held.lost and json.loads(store.get(storage.LEASE))["owner"] == held.owner
-    held.release()
-    assert store.get(storage.LEASE) is None
-
-
-def test_an_s3_server_that_ignores_conditional_writes_gets_no_shared_lease(bucket, monkeypatch):
-    """An S3-compatible server that takes If-None-Match and If-Match as plain writes would let two drivers
-    both take a run: it is asked once, and then treated as a store without conditional writes."""
-    from sb3_prodvi.experiments.run import store as store_module
-
-    monkeypatch.setattr(store_module, "_HONOURS", {})
-    assert storage.open_store(f"s3://{bucket}/run", probe=False).conditional  # moto honours them
-    assert store_module._HONOURS and not [k for k in storage.open_store(f"s3://{bucket}/run").keys() if "probe" in k]
-
-    def ignoring_if_none_match(self, key: str, data: bytes) -> bool:
-        self.put(key, data)
-        return True
-
-    monkeypatch.setattr(store_module, "_HONOURS", {})
-    monkeypatch.setattr(store_module.Store, "create", ignoring_if_none_match)
-    store = storage.open_store(f"s3://{bucket}/other", probe=False)
-    assert not store.conditional
-    store.put(storage.LEASE, json.dumps({"owner": "the first driver", "expiry": time.time() + 60}).encode())
-    with pytest.raises(storage.StorageError, match="no conditional write to share a run safely"):
-        storage.acquire_lease(store)
-
-
-def test_two_drivers_racing_for_one_lease_get_it_once(bucket):
-    store = storage.open_store(f"s3://{bucket}/run", probe=False)
-    got, start = [], threading.Barrier(4)
-
-    def race() -> None:
-        start.wait()
-        got.append(storage.acquire_lease(store))
-
-    threads = [threading.Thread(target=race) for _ in range(4)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
-    winners = [lease for lease in got if lease is not None]
-    assert len(winners) == 1
-    winners[0].release()
-
-
-def test_a_store_without_conditional_writes_refuses_a_second_driver_with_one_line():
-    flaky_filesystem()
-    store = storage.open_store(f"flaky://{uuid.uuid4().hex}/run")
-    assert not store.conditional
-    first = storage.acquire_lease(store)
-    with pytest.raises(storage.StorageError, match=r"no conditional write .*a second driver is refused") as err:
-        storage.acquire_lease(store)
-    assert "\n" not in str(err.value)
-    first.release()
-    storage.acquire_lease(store).release()  # free again
 
 
 def test_an_unusable_url_gets_one_line_before_any_work(s3, monkeypatch, capsys, tmp_path):
@@ -302,7 +179,7 @@ def test_the_s3_server_stopping_mid_upload_leaves_the_last_unit_whole(tmp_path, 
     with moto_server(port) as (server, endpoint):
         s3_env(monkeypatch, endpoint)
         store = storage.open_store(f"s3://{new_bucket()}/run")
-        old = storage.commit_unit(store, _folder(tmp_path / "a", **{"a.txt": "old", "b.txt": "old"}), 1)
+        old = storage.commit_unit(store, folder_of(tmp_path / "a", **{"a.txt": "old", "b.txt": "old"}), 1)
         put_file, sent = storage.Store.put_file, []
 
         def stop_after_one(self, local, key):
@@ -313,13 +190,13 @@ def test_the_s3_server_stopping_mid_upload_leaves_the_last_unit_whole(tmp_path, 
 
         monkeypatch.setattr(storage.Store, "put_file", stop_after_one)
         with pytest.raises(storage.StorageError, match="after 3 tries"):
-            storage.commit_unit(store, _folder(tmp_path / "b", **{"a.txt": "new", "b.txt": "new"}), 2)
+            storage.commit_unit(store, folder_of(tmp_path / "b", **{"a.txt": "new", "b.txt": "new"}), 2)
         monkeypatch.setattr(storage.Store, "put_file", put_file)
     with moto_server(port):
         assert storage.read_commit(store)["unit"] == old
         storage.download_unit(store, storage.read_commit(store), tmp_path / "read")
         assert (tmp_path / "read" / "b.txt").read_text() == "old"
-        storage.commit_unit(store, _folder(tmp_path / "c", **{"a.txt": "c"}), 3)
+        storage.commit_unit(store, folder_of(tmp_path / "c", **{"a.txt": "c"}), 3)
         assert storage.read_commit(store)["step"] == 3
 
 
@@ -345,14 +222,14 @@ def test_a_run_rerun_from_zero_keeps_its_objects_beside_it_pointer_last(tmp_path
 
     url = f"memory://{uuid.uuid4().hex}/runs/seed1"
     store = storage.open_store(url)
-    unit = storage.commit_unit(store, _folder(tmp_path, **{"result.json": "{}"}), 200)
+    unit = storage.commit_unit(store, folder_of(tmp_path, **{"result.json": "{}"}), 200)
     store.put(storage.LEASE, b"{}")  # the worker's own: it stays
     kept = _keep_aside(store, url, 200)
     assert kept == f"{url}.finished-200"
     assert store.keys() == [storage.LEASE]
     aside = storage.open_store(kept, probe=False)
     assert storage.read_commit(aside)["unit"] == unit and f"{unit}/result.json" in aside.keys()
-    storage.commit_unit(store, _folder(tmp_path / "b", **{"result.json": "{}"}), 200)
+    storage.commit_unit(store, folder_of(tmp_path / "b", **{"result.json": "{}"}), 200)
     assert _keep_aside(store, url, 200) == f"{url}.finished-200-2"  # a free name
 
 
@@ -362,83 +239,3 @@ def test_a_report_of_an_empty_url_names_it(capsys):
     url = f"memory://{uuid.uuid4().hex}/sweep"
     assert main(["report", url, "--no-plots"]) == 2
     assert f"no run (a committed COMMIT.json with config.json and evaluations.jsonl) under {url}" in capsys.readouterr().err
-
-
-@pytest.fixture
-def quick_leases(monkeypatch):
-    """Leases of seconds: renewed every 0.2 s, expired 5 s after the last renewal (a loaded machine may
-    delay a renewal thread by a second or more: a shorter lease would expire under a live holder)."""
-    quick = replace(STORAGE, lease_s=5.0, renew_s=0.2, renew_grace=1.5, takeover_margin_s=0.2)
-    monkeypatch.setattr("sb3_prodvi.experiments.run.lease.STORAGE", quick)
-    return quick
-
-
-def _die(lease: storage.Lease) -> None:
-    """The holder's node dies: its renewal thread stops and nothing releases its lease."""
-    lease._stop.set()
-    lease._thread.join()
-
-
-def test_a_dead_holders_lease_is_taken_over_at_its_expiry_and_its_run_resumed(bucket, quick_leases, tmp_path):
-    """Ray's retry of a run whose node died finds the dead worker's lease unexpired: it watches it, sees
-    no renewal, waits out its expiry and takes the run over (here a finished one: it returns its result)."""
-    from sb3_prodvi.experiments.run.train import TrainConfig
-    from sb3_prodvi.experiments.sweep.storage_runs import run_one_in_storage
-
-    url = f"s3://{bucket}/runs/seed1"
-    store = storage.open_store(url)
-    storage.commit_unit(store, _folder(tmp_path, **{"result.json": json.dumps({"steps": 200, "final": 1.0})}), 200)
-    dead = storage.acquire_lease(store)
-    _die(dead)
-    expiry = json.loads(store.get(storage.LEASE))["expiry"]
-    cfg = TrainConfig(env_id="Hopper-v5", algo="prodvi_td3", steps=200, seed=1, out=url)
-    assert run_one_in_storage(cfg, False, "held") == {"steps": 200, "final": 1.0}  # not {"held": True, ...}
-    assert time.time() >= expiry  # taken only once expired
-    assert store.get(storage.LEASE) is None  # the taker released it at the end
-    with pytest.raises(storage.StorageError, match="another driver took the run over"):
-        dead.check()  # a holder that only stalled never commits over its successor
-
-
-def test_a_watched_lease_of_a_dead_holder_goes_to_exactly_one_taker(bucket, quick_leases):
-    store = storage.open_store(f"s3://{bucket}/run", probe=False)
-    dead = storage.acquire_lease(store)
-    _die(dead)
-    got, start = [], threading.Barrier(3)
-
-    def take() -> None:
-        start.wait()
-        got.append(storage.acquire_lease(store, watch=True))
-
-    threads = [threading.Thread(target=take) for _ in range(3)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
-    winners = [lease for lease in got if lease is not None]
-    assert len(winners) == 1 and json.loads(store.get(storage.LEASE))["owner"] == winners[0].owner != dead.owner
-    winners[0].release()
-
-
-def test_a_watched_lease_whose_holder_keeps_renewing_is_left_to_it(bucket, quick_leases):
-    """The holder renews on its timer (between checkpoints too): a watcher sees the renewal and leaves
-    the run to it, however long the holder keeps it."""
-    store = storage.open_store(f"s3://{bucket}/run", probe=False)
-    live = storage.acquire_lease(store)
-    try:
-        seen = store.etag(storage.LEASE)
-        assert storage.acquire_lease(store, watch=True) is None
-        assert store.etag(storage.LEASE) != seen  # it was renewed meanwhile, by its timer alone
-        assert json.loads(store.get(storage.LEASE))["owner"] == live.owner and not live.lost
-        time.sleep(quick_leases.lease_s + quick_leases.takeover_margin_s)  # past the first expiry: still live
-        assert storage.acquire_lease(store, watch=True) is None and not live.lost
-    finally:
-        live.release()
-    assert store.get(storage.LEASE) is None
-
-
-def test_lease_periods_that_would_misjudge_a_live_holder_are_refused():
-    with pytest.raises(ValueError, match="renew_grace must be >= 1"):
-        replace(STORAGE, renew_grace=0.9)
-    with pytest.raises(ValueError, match=r"renew_s \* renew_grace \(45.0\) must be below lease_s \(40.0\)"):
-        replace(STORAGE, lease_s=40.0)
-    replace(STORAGE, lease_s=46.0)  # a watch that ends inside the lease is fine
