@@ -60,10 +60,12 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def _free_range(n: int) -> int:
-    """The first port of ``n`` consecutive free ones."""
+def _free_range(n: int, avoid: int | None = None) -> int:
+    """The first port of ``n`` consecutive free ones (not holding ``avoid``, a port chosen but not bound yet)."""
     for _ in range(200):
         base = secrets.randbelow(20000) + 30000
+        if avoid is not None and base <= avoid < base + n:
+            continue
         try:
             socks = []
             for p in range(base, base + n):
@@ -151,7 +153,9 @@ class Cluster:
         self.env.pop("RAY_AUTH_TOKEN_PATH", None)
 
     def _ports(self, name: str) -> list[str]:
-        base = _free_range(30)
+        """A node's ports, all from one free range of its own (an OS-picked free port could fall inside another
+        component's range: Ray then refuses to start)."""
+        base = _free_range(30, avoid=self.port)
         ports = {
             "--node-manager-port": base,
             "--object-manager-port": base + 1,
@@ -162,6 +166,8 @@ class Cluster:
             "--min-worker-port": base + 10,
             "--max-worker-port": base + 29,
         }
+        if name == "head":
+            ports.update({"--dashboard-port": base + 6, "--ray-client-server-port": base + 7})
         temp = self.root / f"ray-{name}"
         temp.mkdir(parents=True, exist_ok=True)
         return [f"{k}={v}" for k, v in ports.items()] + [
@@ -189,8 +195,6 @@ class Cluster:
                 f"--port={self.port}",
                 "--num-cpus=0",
                 "--include-dashboard=false",
-                f"--dashboard-port={free_port()}",
-                f"--ray-client-server-port={free_port()}",
                 *self._ports("head"),
                 "--block",
             ],
