@@ -138,6 +138,7 @@ class Cluster:
         self.token = token or secrets.token_hex(32)
         self.port = free_port()
         self.address = f"127.0.0.1:{self.port}"
+        self.client_address = ""  # ray://127.0.0.1:PORT once the head is started
         self.nodes: dict[str, subprocess.Popen] = {}
         self.env = {
             **os.environ,
@@ -168,6 +169,7 @@ class Cluster:
         }
         if name == "head":
             ports.update({"--dashboard-port": base + 6, "--ray-client-server-port": base + 7})
+            self.client_address = f"ray://127.0.0.1:{base + 7}"  # Ray Client's server on the head
         temp = self.root / f"ray-{name}"
         temp.mkdir(parents=True, exist_ok=True)
         return [f"{k}={v}" for k, v in ports.items()] + [

@@ -393,6 +393,32 @@ def test_a_driver_on_a_machine_that_is_no_node_is_one_line_naming_ray_client(clu
 
 
 @CLUSTER_TIMEOUT
+def test_from_a_machine_that_is_no_node_ray_client_runs_the_sweep(cluster, local_run):
+    """The way the error above names: ``--address ray://HOST:PORT`` from a driver that is no node (a PID
+    namespace where no Ray process shows). The run goes to a node without the driver's disk, and its logs
+    come back into the driver's ``--out``, equal to the local run's."""
+    root = cluster.root
+    cluster.start_worker("client", hide=(root / "sweeps", root / "cache", root / "scratch"))
+    out = root / "sweeps" / "client"
+    try:
+        sweep = [PRODVI, "sweep", "--out", str(out), *RUN, "--address", cluster.client_address]
+        proc = subprocess.run(
+            ["unshare", "-p", "-f", "--mount-proc", *sweep],
+            env=cluster.env,
+            capture_output=True,
+            text=True,
+            timeout=1800,
+        )
+    finally:
+        cluster.kill("client")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "1 done" in proc.stdout and "0 left of 1 runs" in proc.stdout, proc.stdout
+    assert "do not see" in proc.stdout, proc.stdout  # the node was found blind, through the client
+    assert not (out / RUN_DIR / "checkpoints").exists()  # they stay on the node
+    _assert_same_run(out / RUN_DIR, local_run)
+
+
+@CLUSTER_TIMEOUT
 def test_a_wrong_or_missing_token_is_one_line_saying_where_the_token_goes(cluster, tmp_path):
     wrong = {**cluster.env, "RAY_AUTH_TOKEN": "0" * 64}
     line = _sweep_error(cluster, tmp_path / "a", cluster.address, wrong)
