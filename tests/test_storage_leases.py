@@ -87,6 +87,33 @@ def test_an_s3_server_that_ignores_conditional_writes_gets_no_shared_lease(bucke
         storage.acquire_lease(store)
 
 
+def test_the_conditional_write_answer_is_per_endpoint_not_per_bucket_name(bucket, monkeypatch):
+    """One bucket name on two servers: the answer of the first is not the second's, whether the endpoint
+    comes from botocore's variable or from fsspec's config."""
+    from _storage_utils import moto_server
+
+    from sb3_prodvi.experiments.run import store as store_module
+
+    monkeypatch.setattr(store_module, "_HONOURS", {})
+    asked = []
+    real = store_module.Store._honours_conditions
+    monkeypatch.setattr(store_module.Store, "_honours_conditions", lambda self: asked.append(self.fs) or real(self))
+    assert storage.open_store(f"s3://{bucket}/a", probe=False).conditional
+    assert storage.open_store(f"s3://{bucket}/b", probe=False).conditional
+    assert len(asked) == 1  # once per endpoint and bucket
+    with moto_server() as (_, other):
+        monkeypatch.setenv("AWS_ENDPOINT_URL", other)  # moto's servers in one process share their buckets
+        assert storage.open_store(f"s3://{bucket}/a", probe=False).conditional
+        assert len(asked) == 2
+        monkeypatch.delenv("AWS_ENDPOINT_URL")
+        import fsspec.config  # its config (FSSPEC_S3_ENDPOINT_URL at import, or ~/.config/fsspec)
+
+        monkeypatch.setitem(fsspec.config.conf, "s3", {**fsspec.config.conf.get("s3", {}), "endpoint_url": other})
+        store = storage.open_store(f"s3://{bucket}/a", probe=False)
+        assert store.fs.endpoint_url == other and store.conditional
+        assert len(asked) == 2  # the same endpoint, named another way: not asked again
+
+
 def test_two_drivers_racing_for_one_lease_get_it_once(bucket):
     store = storage.open_store(f"s3://{bucket}/run", probe=False)
     got, start = [], threading.Barrier(4)

@@ -225,7 +225,11 @@ class Store:
             return False
         if self.protocol == "memory":
             return True
-        key = (os.environ.get("AWS_ENDPOINT_URL", ""), self.root.split("/", 1)[0])
+        # the endpoint the client talks to: fsspec's config (FSSPEC_S3_ENDPOINT_URL) or botocore's variables
+        endpoint = getattr(self.fs, "endpoint_url", None) or os.environ.get(
+            "AWS_ENDPOINT_URL_S3", os.environ.get("AWS_ENDPOINT_URL", "")
+        )
+        key = (f"{self.protocol}:{endpoint}", self.root.split("/", 1)[0])
         if key not in _HONOURS:
             _HONOURS[key] = self._honours_conditions()
         return _HONOURS[key]
@@ -247,7 +251,7 @@ class Store:
 
 
 _MEMORY_LOCK = threading.Lock()
-_HONOURS: dict[tuple[str, str], bool] = {}  # (endpoint, bucket) -> conditional writes honoured
+_HONOURS: dict[tuple[str, str], bool] = {}  # ("protocol:endpoint", bucket) -> conditional writes honoured
 
 
 def open_store(url: str, probe: bool = True) -> Store:
