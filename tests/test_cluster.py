@@ -128,7 +128,8 @@ def test_a_sweep_on_a_node_without_the_drivers_disk_brings_every_run_back(cluste
         # does not exit 0 with the run it counts as trained missing from --out
         forced = root / "sweeps" / "forced"
         code = (
-            "import sys; from sb3_prodvi.experiments.sweep import driver; driver._ships_logs = lambda *a: False; "
+            "import contextlib, sys; from sb3_prodvi.experiments.sweep import driver; "
+            "driver._node_check = lambda *a: contextlib.nullcontext(None); "
             "from sb3_prodvi.cli import main; sys.exit(main(sys.argv[1:]))"
         )
         proc = subprocess.run(

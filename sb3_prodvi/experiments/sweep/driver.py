@@ -229,6 +229,8 @@ def run_sweep(
             ray.init(address="local", include_dashboard=False, log_to_driver=False, num_cpus=os.cpu_count())
         try:
             with _node_check(address, todo) as check:
+                if check is not None:
+                    _say_blind_nodes(ray, todo, check)
                 failed, held = _run_on_ray(
                     ray,
                     todo,
@@ -239,7 +241,7 @@ def run_sweep(
                     lookahead=1 if address else 0,
                     restart_unextendable=restart_unextendable,
                     expect=expect,
-                    check=check if check is not None and _ships_logs(ray, todo, check) else None,
+                    check=check,
                 )
         finally:
             if started:
@@ -264,16 +266,15 @@ def _node_check(address: str | None, todo: list[RunSpec]) -> contextlib.Abstract
     return node_check_file(todo[0].out.parents[4])  # DIR/runs/<algo>/<task>/<variant>/seed<k>
 
 
-def _ships_logs(ray: Any, todo: list[RunSpec], check: tuple[str, str]) -> bool:
-    """Whether a run on a node that does not see ``--out`` sends its logs back through Ray: always on a
-    cluster with a local ``--out``, since a node may join later; the nodes that do not see it now
-    (:func:`sb3_prodvi.experiments.sweep.shipped.nodes_without`) are said in one line."""
+def _say_blind_nodes(ray: Any, todo: list[RunSpec], check: tuple[str, str]) -> None:
+    """One line naming the nodes that do not see ``--out`` now
+    (:func:`sb3_prodvi.experiments.sweep.shipped.nodes_without`): their runs send their logs back through
+    Ray. Every run on a cluster with a local ``--out`` is given the check, since a node may join later."""
     from sb3_prodvi.experiments.sweep.shipped import SHIPPED_NOTE, nodes_without
 
     if blind := nodes_without(ray, check):
         nodes = f"node {blind[0]}" if len(blind) == 1 else f"{len(blind)} nodes ({', '.join(blind)})"
         print(SHIPPED_NOTE.format(nodes=nodes, out=todo[0].out.parents[4]), flush=True)
-    return True
 
 
 def failed_message(failed: list[str], attempted: int) -> str:
