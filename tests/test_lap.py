@@ -145,3 +145,70 @@ def test_empty_and_unsupported():
         buf.update_priorities(np.ones(4))
     with pytest.raises(ValueError, match="optimize_memory_usage"):
         LAPReplayBuffer(8, OBS, ACT, optimize_memory_usage=True)
+
+
+def _arrays(buf) -> dict[str, np.ndarray]:
+    keys = ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")
+    return {k: getattr(buf, k) for k in keys if isinstance(getattr(buf, k, None), np.ndarray)} | {"tree": buf.tree.nodes}
+
+
+@pytest.mark.parametrize("filled", [0, 1, 600, 1000, 1700])
+def test_a_pickled_buffer_holds_its_filled_rows_only_and_loads_as_it_was(filled):
+    """Not yet full: only the rows up to ``pos`` and the priority leaves in use are pickled (a checkpoint of
+    a 1M buffer at 190k steps is a sixth of its whole size), and the loaded buffer equals the original array
+    by array, the sum tree's rebuilt inner nodes bit for bit, and draws the same batches. Full (1000, and
+    1700 after wrapping): all of it."""
+    import pickle
+
+    buf = LAPReplayBuffer(2000, OBS, ACT, device="cpu", n_envs=2)  # 1000 rows of 2 envs
+    assert buf.buffer_size == 1000
+    fill(buf, filled)
+    buf.rng = np.random.default_rng(3)
+    for _ in range(5 if filled else 0):  # priorities of many magnitudes: the tree's inner sums are not round
+        buf.sample(256)
+        buf.update_priorities(buf.rng.lognormal(0.0, 2.0, 256))
+    data = pickle.dumps(buf)
+    loaded = pickle.loads(data)
+    assert "_pickled_rows" not in loaded.__dict__ and (loaded.pos, loaded.full) == (buf.pos, buf.full)
+    got, want = _arrays(loaded), _arrays(buf)
+    assert got.keys() == want.keys()
+    for name in want:
+        assert got[name].dtype == want[name].dtype and np.array_equal(got[name], want[name]), name
+    row_bytes = sum(a[0].nbytes for k, a in want.items() if k != "tree")
+    used = min(filled, 1000) * 2  # leaves: one a slot
+    assert len(data) < used * 8 + row_bytes * min(filled, 1000) + 4096
+    if filled:
+        a, b = buf.sample(64), loaded.sample(64)
+        assert np.array_equal(a.observations.numpy(), b.observations.numpy())
+
+
+def test_a_memory_optimised_uniform_buffer_keeps_the_row_that_holds_its_last_next_observation():
+    import pickle
+
+    from sb3_prodvi.common.buffers import UniformReplayBuffer
+
+    buf = UniformReplayBuffer(50, OBS, ACT, device="cpu", optimize_memory_usage=True, handle_timeout_termination=False)
+    for t in range(7):
+        obs = np.full((1, 3), t, np.float32)
+        buf.add(obs, obs + 100, np.zeros((1, 2)), np.zeros(1), np.zeros(1), [{}])
+    loaded = pickle.loads(pickle.dumps(buf))
+    assert loaded.observations[7, 0, 0] == 106  # the next observation of the last transition
+    assert np.array_equal(loaded.observations, buf.observations)
+
+
+def test_a_buffer_pickled_whole_by_an_older_version_still_loads(monkeypatch):
+    import pickle
+
+    from sb3_prodvi.common.buffers import UniformReplayBuffer
+
+    buf = LAPReplayBuffer(100, OBS, ACT, device="cpu")
+    fill(buf, 30)
+    buf.sample(8)
+    buf.update_priorities(np.linspace(1.0, 3.0, 8))
+    for cls in (UniformReplayBuffer, SumTree):  # as they pickled before
+        monkeypatch.setattr(cls, "__getstate__", lambda self: self.__dict__.copy())
+    data = pickle.dumps(buf)
+    monkeypatch.undo()
+    loaded = pickle.loads(data)
+    for name, want in _arrays(buf).items():
+        assert np.array_equal(_arrays(loaded)[name], want), name

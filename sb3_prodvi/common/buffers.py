@@ -8,7 +8,9 @@ costs no more than a small one.
 
 With ``n_envs > 1`` every (position, env) slot is its own leaf: leaf = pos * n_envs + env.
 The tree is a plain numpy array attribute, so priorities survive ``save_replay_buffer`` /
-``load_replay_buffer`` (SB3 pickles the buffer object). Observations are stored as float32
+``load_replay_buffer`` (SB3 pickles the buffer object). A buffer not yet full pickles only its filled
+rows and priority leaves, and pads them back with zeros on load: a checkpoint of a 1M buffer holds
+what was collected, not the capacity (``benchmarks/bench_checkpoint_size.py``). Observations are stored as float32
 whatever the space's float dtype (:func:`float32_space`; MuJoCo's float64 only doubles memory).
 
 Both buffers here sample from their own ``rng`` (a numpy ``Generator``: the model's ``replay``
@@ -61,6 +63,25 @@ class SumTree:
     def get(self, leaves: np.ndarray) -> np.ndarray:
         return self.nodes[np.asarray(leaves, dtype=np.int64) + self.n_leaves]
 
+    def __getstate__(self) -> dict[str, Any]:
+        # the leaves up to the last non-zero one: the inner nodes are their sums, rebuilt on load
+        leaves = self.nodes[self.n_leaves :]
+        used = int(np.flatnonzero(leaves).max()) + 1 if leaves.any() else 0
+        return {"capacity": self.capacity, "depth": self.depth, "n_leaves": self.n_leaves, "leaves": leaves[:used].copy()}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        if "nodes" in state:  # pickled whole by an older version
+            self.__dict__.update(state)
+            return
+        leaves = state.pop("leaves")
+        self.__dict__.update(state)
+        self.nodes = np.zeros(2 * self.n_leaves, dtype=np.float64)
+        self.nodes[self.n_leaves : self.n_leaves + len(leaves)] = leaves
+        lo = self.n_leaves // 2
+        while lo >= 1:  # each parent = left + right, the sum set() keeps: the same bits as before the save
+            self.nodes[lo : 2 * lo] = self.nodes[2 * lo : 4 * lo : 2] + self.nodes[2 * lo + 1 : 4 * lo : 2]
+            lo //= 2
+
     def find(self, mass: np.ndarray) -> np.ndarray:
         """Leaf indices whose cumulative-priority interval contains each ``mass`` in [0, total)."""
         node = np.ones(len(mass), dtype=np.int64)
@@ -72,6 +93,10 @@ class SumTree:
             mass -= np.where(go_right, left_mass, 0.0)
             node = left + go_right
         return node - self.n_leaves
+
+
+#: SB3's per-row arrays of a ``ReplayBuffer``, shape (buffer_size, n_envs, ...)
+_ROW_ARRAYS = ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")
 
 
 class UniformReplayBuffer(ReplayBuffer):
@@ -86,6 +111,29 @@ class UniformReplayBuffer(ReplayBuffer):
         else:
             batch_inds = self._integers(0, self.buffer_size if self.full else self.pos, batch_size)
         return self._get_samples_at(batch_inds, self._integers(0, self.n_envs, batch_size), env)
+
+    def __getstate__(self) -> dict[str, Any]:
+        # a buffer not yet full pickles its filled rows only (a 1M Walker2d buffer is ~190 MB whole,
+        # saved at every checkpoint); __setstate__ pads them back with the zeros they were allocated as
+        state = self.__dict__.copy()
+        if not self.full:
+            rows = min(self.pos + int(self.optimize_memory_usage), self.buffer_size)
+            for name in _ROW_ARRAYS:
+                if isinstance(state.get(name), np.ndarray):
+                    state[name] = state[name][:rows]
+            state["_pickled_rows"] = rows
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        rows = state.pop("_pickled_rows", None)
+        if rows is not None:
+            for name in _ROW_ARRAYS:
+                kept = state.get(name)
+                if isinstance(kept, np.ndarray):
+                    whole = np.zeros((state["buffer_size"], *kept.shape[1:]), dtype=kept.dtype)
+                    whole[:rows] = kept
+                    state[name] = whole
+        self.__dict__.update(state)
 
     def _integers(self, low: int, high: int, size: int) -> np.ndarray:
         return np.random.randint(low, high, size=size) if self.rng is None else self.rng.integers(low, high, size=size)
@@ -194,7 +242,7 @@ class LAPReplayBuffer(UniformReplayBuffer):
     def __setstate__(self, state: dict[str, Any]) -> None:
         if "alpha" in state:  # pickled before issue 16, when the exponent was named alpha
             state["priority_exponent"] = state.pop("alpha")
-        self.__dict__.update(state)
+        super().__setstate__(state)
 
     def priorities(self) -> np.ndarray:
         """Current priorities, shape (buffer_size, n_envs); zero for slots not yet filled."""
