@@ -370,6 +370,14 @@ def _sweep_error(cluster: Cluster, out: Path, address: str, env: dict) -> str:
     return _one_line_error(proc)
 
 
+def _from_no_node(argv: list[str], cluster: Cluster, timeout: float) -> subprocess.CompletedProcess:
+    """``argv`` in a PID namespace of its own, where no Ray process of this machine shows: a machine that is
+    no node of the cluster."""
+    return subprocess.run(
+        ["unshare", "-p", "-f", "--mount-proc", *argv], env=cluster.env, capture_output=True, text=True, timeout=timeout
+    )
+
+
 @CLUSTER_TIMEOUT
 def test_an_address_where_nothing_listens_is_one_line(cluster, tmp_path):
     line = _sweep_error(cluster, tmp_path / "s", f"127.0.0.1:{free_port()}", cluster.env)
@@ -380,14 +388,7 @@ def test_an_address_where_nothing_listens_is_one_line(cluster, tmp_path):
 def test_a_driver_on_a_machine_that_is_no_node_is_one_line_naming_ray_client(cluster, tmp_path):
     """HOST:PORT from a machine without a raylet of the cluster (here: a PID namespace where no Ray process
     shows): Ray would wait over a minute and say only that it could not connect."""
-    sweep = [PRODVI, "sweep", "--out", str(tmp_path / "s"), *RUN, "--address", cluster.address]
-    proc = subprocess.run(
-        ["unshare", "-p", "-f", "--mount-proc", *sweep],
-        env=cluster.env,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+    proc = _from_no_node([PRODVI, "sweep", "--out", str(tmp_path / "s"), *RUN, "--address", cluster.address], cluster, 600)
     line = _one_line_error(proc)
     assert "not a node of that cluster" in line and "ray attach" in line, line
     assert f"--address ray://{cluster.address.rsplit(':', 1)[0]}:10001" in line, line
@@ -402,14 +403,7 @@ def test_from_a_machine_that_is_no_node_ray_client_runs_the_sweep(cluster, local
     cluster.start_worker("client", hide=(root / "sweeps", root / "cache", root / "scratch"))
     out = root / "sweeps" / "client"
     try:
-        sweep = [PRODVI, "sweep", "--out", str(out), *RUN, "--address", cluster.client_address]
-        proc = subprocess.run(
-            ["unshare", "-p", "-f", "--mount-proc", *sweep],
-            env=cluster.env,
-            capture_output=True,
-            text=True,
-            timeout=1800,
-        )
+        proc = _from_no_node([PRODVI, "sweep", "--out", str(out), *RUN, "--address", cluster.client_address], cluster, 1800)
     finally:
         cluster.kill("client")
     assert proc.returncode == 0, proc.stderr[-3000:]

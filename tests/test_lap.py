@@ -148,8 +148,8 @@ def test_empty_and_unsupported():
 
 
 def _arrays(buf) -> dict[str, np.ndarray]:
-    keys = ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")
-    return {k: getattr(buf, k) for k in keys if isinstance(getattr(buf, k, None), np.ndarray)} | {"tree": buf.tree.nodes}
+    """Every array the buffer holds (any new one too), and the sum tree's nodes."""
+    return {k: v for k, v in vars(buf).items() if isinstance(v, np.ndarray)} | {"tree": buf.tree.nodes}
 
 
 @pytest.mark.parametrize("filled", [0, 1, 600, 1000, 1700])

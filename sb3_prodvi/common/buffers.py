@@ -67,20 +67,15 @@ class SumTree:
         # the leaves up to the last non-zero one: the inner nodes are their sums, rebuilt on load
         leaves = self.nodes[self.n_leaves :]
         used = int(np.flatnonzero(leaves).max()) + 1 if leaves.any() else 0
-        return {"capacity": self.capacity, "depth": self.depth, "n_leaves": self.n_leaves, "leaves": leaves[:used].copy()}
+        return {"capacity": self.capacity, "leaves": leaves[:used].copy()}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         if "nodes" in state:  # pickled whole by an older version
             self.__dict__.update(state)
             return
-        leaves = state.pop("leaves")
-        self.__dict__.update(state)
-        self.nodes = np.zeros(2 * self.n_leaves, dtype=np.float64)
-        self.nodes[self.n_leaves : self.n_leaves + len(leaves)] = leaves
-        lo = self.n_leaves // 2
-        while lo >= 1:  # each parent = left + right, the sum set() keeps: the same bits as before the save
-            self.nodes[lo : 2 * lo] = self.nodes[2 * lo : 4 * lo : 2] + self.nodes[2 * lo + 1 : 4 * lo : 2]
-            lo //= 2
+        SumTree.__init__(self, state["capacity"])
+        # set() sums each parent from its children, as it did for every update: the same bits as before the save
+        self.set(np.arange(len(state["leaves"])), state["leaves"])
 
     def find(self, mass: np.ndarray) -> np.ndarray:
         """Leaf indices whose cumulative-priority interval contains each ``mass`` in [0, total)."""
@@ -121,18 +116,15 @@ class UniformReplayBuffer(ReplayBuffer):
             for name in _ROW_ARRAYS:
                 if isinstance(state.get(name), np.ndarray):
                     state[name] = state[name][:rows]
-            state["_pickled_rows"] = rows
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
-        rows = state.pop("_pickled_rows", None)
-        if rows is not None:
-            for name in _ROW_ARRAYS:
-                kept = state.get(name)
-                if isinstance(kept, np.ndarray):
-                    whole = np.zeros((state["buffer_size"], *kept.shape[1:]), dtype=kept.dtype)
-                    whole[:rows] = kept
-                    state[name] = whole
+        for name in _ROW_ARRAYS:  # shorter than the capacity: pickled by __getstate__ before the buffer filled
+            kept = state.get(name)
+            if isinstance(kept, np.ndarray) and len(kept) < state["buffer_size"]:
+                whole = np.zeros((state["buffer_size"], *kept.shape[1:]), dtype=kept.dtype)
+                whole[: len(kept)] = kept
+                state[name] = whole
         self.__dict__.update(state)
 
     def _integers(self, low: int, high: int, size: int) -> np.ndarray:
