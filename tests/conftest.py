@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 import pytest
 
@@ -58,3 +59,44 @@ def bucket(s3, monkeypatch):
 
     s3_env(monkeypatch, s3[1])
     return new_bucket()
+
+
+# pytest-xdist (``-n logical --dist loadgroup`` in pyproject's addopts) runs a file's tests in one worker, so its
+# module fixtures are built once. Every file whose tests start Ray runs in one worker too, one after another:
+# Ray instances started side by side pick ports that can fall into each other's ranges. They come first, the
+# longest unit of work; the rest fills the other workers.
+RAY_FILES = frozenset(
+    {"test_cluster.py", "test_cluster_yaml.py", "test_sweep_drivers.py", "test_sweep_ray.py", "test_storage_runs.py"}
+)
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    for item in items:
+        item.add_marker(pytest.mark.xdist_group("ray" if item.path.name in RAY_FILES else item.path.name))
+    items.sort(key=lambda item: item.path.name not in RAY_FILES)  # stable: each file keeps its order
+
+
+@pytest.fixture(autouse=True)
+def _ray_only_in_ray_files(request):
+    """A test outside ``RAY_FILES`` that starts Ray fails, saying so (it would run beside the Ray worker)."""
+    if request.node.path.name in RAY_FILES:
+        yield
+        return
+    import shutil
+    import tempfile
+
+    tmp = tempfile.mkdtemp(prefix="ray-", dir="/tmp")  # short: Ray's socket paths live under it
+    old = os.environ.get("RAY_TMPDIR")
+    os.environ["RAY_TMPDIR"] = tmp  # a Ray started by this test, in-process or in a child, makes its session here
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop("RAY_TMPDIR", None)
+        else:
+            os.environ["RAY_TMPDIR"] = old
+        started = any(Path(tmp, "ray").glob("session_*"))
+        shutil.rmtree(tmp, ignore_errors=True)
+    if started:
+        pytest.fail(f"{request.node.path.name} starts Ray: add it to RAY_FILES in tests/conftest.py", pytrace=False)
