@@ -8,13 +8,16 @@
 #   sweep.sh pack     # each run's current checkpoint (one step folder, its link, the logs) as
 #                     # results/<cell>/carry/<algo>/<task>/<variant>/seed<k>.tar.zst, never committed;
 #                     # 'start' unpacks them into a new machine's worktree before the sweep resumes
+#   sweep.sh report   # prodvi report of the committed logs into results/<cell>/report (REPORT_ARGS, then any
+#                     # further flags, e.g. --no-plots); while the cell runs it covers the runs so far
 #
 # start refuses to run when the packages that decide the numbers (versions.json: those every run recorded in its
 # run.json) differ from the installed ones, and prints the pip command that installs the cell's; a new machine's
 # 'pip install -e .[all]' may resolve newer ones (2026-12-23: mujoco 4.2.0 and dm-control 1.0.54 for 4.1.0 and 1.0.53).
 #
 # Set by the cell: REV (the revision every run runs under), CELL (the folder name under results/), TASK, SWEEP_ARGS
-# (the protocol's flags), DEFAULT_STEPS, DEFAULT_VARIANTS, DEFAULT_SEEDS; optionally WT_NAME (the worktree folder).
+# (the protocol's flags), DEFAULT_STEPS, DEFAULT_VARIANTS, DEFAULT_SEEDS; optionally WT_NAME (the worktree folder) and
+# REPORT_ARGS (the report's flags).
 # From the caller's environment: STEPS, VARIANTS, SEEDS (a subset first: a run whose distillation it waits for joins the
 # back of Ray's queue), CPUS_PER_TRIAL (2: one run at a time on two torch threads), PYTHON, PRODVI_WORKTREE.
 set -euo pipefail
@@ -102,6 +105,10 @@ cell_main() {
       mkdir -p "$HERE/pretraining_cache"
       for f in "$WT/.cache/"*.pt; do [ -e "$f" ] && cp -n "$f" "$HERE/pretraining_cache/"; done; true ;;
     status) run --status ;;
+    report)  # from the logs in the repository: the runs so far (an interim report while the cell runs)
+      shift
+      # shellcheck disable=SC2086
+      nice -n 10 "$PY" -m sb3_prodvi.cli report "$HERE" ${REPORT_ARGS:-} "$@" ;;
     pack)
       (cd "$SWEEP/runs" && find . -name checkpoint -type l | sort) | while read -r link; do
         run_dir="$(dirname "${link#./}")"; parent="$(dirname "$run_dir")"; name="$(basename "$run_dir")"
@@ -114,6 +121,6 @@ cell_main() {
            | tar -c --no-recursion -T - | nice zstd -q -3 -f -o "$out.tmp") && mv "$out.tmp" "$out"
         echo "$out: $(du -h "$out" | cut -f1) ($step)"
       done ;;
-    *) echo "usage: $0 start|sync|status|pack" >&2; exit 2 ;;
+    *) echo "usage: $0 start|sync|status|pack|report" >&2; exit 2 ;;
   esac
 }

@@ -10,5 +10,6 @@ DEFAULT_STEPS=250000
 DEFAULT_VARIANTS=backbone,backbone+prodvi
 DEFAULT_SEEDS=42,99,123,520,668
 SWEEP_ARGS="--algo td3 --learning-starts 25000 --eval-freq 5000 --eval-episodes 10"
+REPORT_ARGS="--budgets 100k,250k --window 10"  # PLAN.md's
 . "$(dirname "$0")/../lib/cell.sh"
 cell_main "$@"
