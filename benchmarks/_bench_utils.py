@@ -147,3 +147,11 @@ def write_section(section: str, body: str, path: Path = RESULTS) -> None:
     tmp = path.with_suffix(".md.tmp")
     tmp.write_text(text)
     os.replace(tmp, path)  # other benchmarks write their own sections: never leave a half file
+
+
+def publish(section: str, lines: list[str], load_before: tuple[float, ...], threads: int = 1) -> str:
+    """``lines`` and the machine's line (:func:`machine_description`) as ``section`` of RESULTS.md, printed too."""
+    body = "\n".join([*lines, "", machine_description(threads, load_before, os.getloadavg())])
+    write_section(section, body)
+    print(body)
+    return body

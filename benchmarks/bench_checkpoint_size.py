@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(__file__))
-from _bench_utils import machine_description, write_section
+from _bench_utils import publish
 
 FILLS = (5_000, 100_000, 250_000, 1_000_000)
 
@@ -72,7 +72,8 @@ def main() -> None:
             for filled, whole, now in sizes(task, Path(folder)):
                 lines.append(f"| {task} | {filled:,} | {whole / 1e6:.1f} MB | {now / 1e6:.1f} MB | {now / whole:.3f} |")
                 print(lines[-1], flush=True)
-    body = "\n".join(
+    publish(
+        "## bench_checkpoint_size",
         [
             "`replay_buffer.pkl` of a `LAPReplayBuffer` of the paper's 1M capacity, written by pickle both ways in one",
             "run: before, every row and the whole sum tree; now, a buffer not yet full keeps its filled rows and the",
@@ -80,12 +81,9 @@ def main() -> None:
             "(27 MB for Walker2d-v5 at width 450) and `run_state.pkl`.",
             "",
             *lines,
-            "",
-            machine_description(1, load0, os.getloadavg()),
-        ]
+        ],
+        load0,
     )
-    write_section("## bench_checkpoint_size", body)
-    print(body)
 
 
 if __name__ == "__main__":

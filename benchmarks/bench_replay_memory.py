@@ -24,7 +24,7 @@ import sys
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(__file__))
-from _bench_utils import machine_description, write_section
+from _bench_utils import publish
 
 TASKS = [
     "Ant-v5",
@@ -106,7 +106,8 @@ def main() -> None:
         measured[kind] = json.loads(out.stdout.strip().splitlines()[-1])
         print(kind, measured[kind], flush=True)
     b, a = measured["before"]["rss_growth"], measured["after"]["rss_growth"]
-    body = "\n".join(
+    publish(
+        "## bench_replay_memory",
         [
             "Replay buffer at the paper's 1M transitions (array bytes: observations, next observations, actions,",
             "rewards, dones, timeouts, and the LAP sum tree on our side). Before: SB3's ReplayBuffer on the raw",
@@ -119,12 +120,9 @@ def main() -> None:
             f"Measured, Humanoid-v5, {args.n:,} transitions filled in a fresh process (every page touched), RSS growth:",
             f"before (float64 obs) {b / 2**30:.2f} GiB, after (float32 obs + sum tree) {a / 2**30:.2f} GiB, "
             f"ratio {a / b:.3f}; scaled to 1M: {b / 2**30 * 1e6 / args.n:.2f} GiB -> {a / 2**30 * 1e6 / args.n:.2f} GiB.",
-            "",
-            machine_description(1, load0, os.getloadavg()),
-        ]
+        ],
+        load0,
     )
-    write_section("## bench_replay_memory", body)
-    print(body)
 
 
 if __name__ == "__main__":

@@ -23,7 +23,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, os.path.dirname(__file__))
-from _bench_utils import machine_description, write_section
+from _bench_utils import publish
 
 REPO = Path(__file__).resolve().parents[1]
 # one of each kind the suite holds: trainings in subprocesses killed at checkpoints, Ray sweeps, the docs
@@ -81,18 +81,16 @@ def main() -> None:
         f"Wall clock `-n 0` / `-n {args.workers}`: **{serial[0] / parallel[0]:.2f}** "
         f"(the faster of {args.rounds} round(s) each).",
     ]
-    body = "\n".join(
+    publish(
+        "## bench_suite_workers",
         [
             f"The same test files ({'the whole suite' if args.all else ', '.join(Path(f).stem for f in SUBSET)}) run by "
             f"one pytest process and by pytest-xdist workers, in one run, the order flipped each round.",
             "",
             *lines,
-            "",
-            machine_description(1, load0, os.getloadavg()),
-        ]
+        ],
+        load0,
     )
-    write_section("## bench_suite_workers", body)
-    print(body)
 
 
 if __name__ == "__main__":

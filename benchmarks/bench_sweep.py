@@ -22,7 +22,7 @@ import time
 from dataclasses import replace
 
 sys.path.insert(0, os.path.dirname(__file__))
-from _bench_utils import machine_description, write_section
+from _bench_utils import publish
 
 
 def _direct_trial(cfg) -> None:
@@ -87,7 +87,8 @@ def main() -> None:
             print(side, f"{len(specs) / (time.perf_counter() - t):.4f} trials/s", flush=True)
     ray.shutdown()
     r, d = statistics.median(via_ray), statistics.median(direct)
-    body = "\n".join(
+    publish(
+        "## bench_sweep",
         [
             f"Two ProDVITD3 trials at a time (Hopper-v5, {args.steps} steps, width 128, 1 torch thread each), "
             f"{args.rounds} alternating rounds; median throughput in trials per wall-clock second.",
@@ -99,12 +100,9 @@ def main() -> None:
             "",
             f"Ray local start-up (paid once per sweep, not in the ratio): {ray_start:.1f} s. Per round: Ray "
             f"{', '.join(f'{x:.4f}' for x in via_ray)}; direct {', '.join(f'{x:.4f}' for x in direct)}.",
-            "",
-            machine_description(1, load0, os.getloadavg()),
-        ]
+        ],
+        load0,
     )
-    write_section("## bench_sweep", body)
-    print(body)
 
 
 if __name__ == "__main__":
