@@ -103,7 +103,7 @@ def test_where_unshare_is_refused_the_cluster_tests_skip_saying_why(tmp_path):
     """No ``unshare`` on the PATH: tests/test_cluster.py's tests are skipped, and pytest's summary line says why."""
     env = {**os.environ, "PATH": str(tmp_path)}  # an empty folder: no unshare, no mount
     proc = subprocess.run(
-        [sys.executable, "-m", "pytest", "-q", str(Path(__file__).with_name("test_cluster.py")), "-k", "nothing_listens"],
+        [sys.executable, "-m", "pytest", "-q", "-n0", "-k", "nothing_listens", str(Path(__file__).parent / "test_cluster.py")],
         env=env,
         capture_output=True,
         text=True,
