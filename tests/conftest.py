@@ -86,7 +86,8 @@ def _ray_only_in_ray_files(request):
     import shutil
     import tempfile
 
-    tmp = tempfile.mkdtemp(prefix="ray-", dir="/tmp")  # short: Ray's socket paths live under it
+    # short (/tmp where there is one): the Ray session's socket paths would live under it
+    tmp = tempfile.mkdtemp(prefix="ray-", dir="/tmp" if os.path.isdir("/tmp") else None)
     old = os.environ.get("RAY_TMPDIR")
     os.environ["RAY_TMPDIR"] = tmp  # a Ray started by this test, in-process or in a child, makes its session here
     try:
