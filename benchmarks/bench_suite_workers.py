@@ -5,7 +5,7 @@ files that start Ray together in one, ``tests/conftest.py``). This runs the same
 one run, the order flipped each round, and prints the wall clock, the CPU seconds of pytest and its
 children, and their ratio (the cores kept busy on average).
 
-    python benchmarks/bench_suite_workers.py                  # a mixed subset of the suite, 1 round
+    python benchmarks/bench_suite_workers.py                  # a mixed subset of the suite, 2 rounds
     python benchmarks/bench_suite_workers.py --all --rounds 1 # the whole suite (about 35 min on 2 cores)
 
 The CPU seconds are ``getrusage(RUSAGE_CHILDREN)``: the processes waited for (pytest, its workers and the
@@ -60,9 +60,11 @@ def run_pytest(workers: str, files: list[str]) -> tuple[float, float, str]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--all", action="store_true", help="the whole suite, not the subset")
-    parser.add_argument("--rounds", type=int, default=1, help="rounds of both sides, the order flipped each round")
+    parser.add_argument("--rounds", type=int, default=2, help="rounds of both sides, the order flipped each round")
     parser.add_argument("--workers", default="logical", help="the parallel side's -n (default: a worker per CPU)")
     args = parser.parse_args()
+    if args.workers in ("0", "1"):
+        parser.error("--workers: the parallel side needs 2 or more workers (or auto/logical)")
     files = [] if args.all else list(SUBSET)
     load0 = os.getloadavg()
     sides = {"0": [], args.workers: []}

@@ -62,8 +62,15 @@ def free_port() -> int:
 
 def _free_range(n: int, avoid: int | None = None) -> int:
     """The first port of ``n`` consecutive free ones (not holding ``avoid``, a port chosen but not bound yet)."""
+    low, high = 20000, 32768  # below the kernel's ephemeral ports: a port another process is given can't fall in
+    try:
+        high = min(high, int(Path("/proc/sys/net/ipv4/ip_local_port_range").read_text().split()[0]))
+    except (OSError, ValueError, IndexError):
+        pass
+    if high - low < 1000:  # ephemeral ports start low here: any range may meet them
+        low, high = 30000, 50000
     for _ in range(200):
-        base = secrets.randbelow(20000) + 30000
+        base = secrets.randbelow(max(high - low - n, 1)) + low
         if avoid is not None and base <= avoid < base + n:
             continue
         try:

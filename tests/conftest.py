@@ -65,9 +65,10 @@ def bucket(s3, monkeypatch):
 # module fixtures are built once. Every file whose tests start Ray runs in one worker too, one after another:
 # Ray instances started side by side pick ports that can fall into each other's ranges. They come first, the
 # longest unit of work; the rest fills the other workers.
-RAY_FILES = frozenset(
-    {"test_cluster.py", "test_cluster_yaml.py", "test_sweep_drivers.py", "test_sweep_ray.py", "test_storage_runs.py"}
-)
+pytest_plugins = ["pytester"]  # tests/test_conftest_groups.py runs this file's hooks in a pytest of its own
+RAY_FILES = frozenset({"test_cluster.py", "test_sweep_drivers.py", "test_sweep_ray.py", "test_storage_runs.py"})
+RAY_STARTED = "starts Ray: add it to RAY_FILES in tests/conftest.py"
+_SESSIONS = pytest.StashKey[set[str]]()  # the Ray sessions there were before a test
 
 
 @pytest.hookimpl(tryfirst=True)
@@ -77,27 +78,39 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     items.sort(key=lambda item: item.path.name not in RAY_FILES)  # stable: each file keeps its order
 
 
-@pytest.fixture(autouse=True)
-def _ray_only_in_ray_files(request):
-    """A test outside ``RAY_FILES`` that starts Ray fails, saying so (it would run beside the Ray worker)."""
-    if request.node.path.name in RAY_FILES:
-        yield
-        return
-    import shutil
+def pytest_configure(config: pytest.Config) -> None:
+    """Each pytest process (each xdist worker) gets a Ray temp dir of its own, before any test module is imported:
+    a local Ray a test starts, in-process or in a child, makes its session there (not in another Ray's /tmp/ray)."""
     import tempfile
 
-    # short (/tmp where there is one): the Ray session's socket paths would live under it
-    tmp = tempfile.mkdtemp(prefix="ray-", dir="/tmp" if os.path.isdir("/tmp") else None)
-    old = os.environ.get("RAY_TMPDIR")
-    os.environ["RAY_TMPDIR"] = tmp  # a Ray started by this test, in-process or in a child, makes its session here
-    try:
-        yield
-    finally:
-        if old is None:
-            os.environ.pop("RAY_TMPDIR", None)
-        else:
-            os.environ["RAY_TMPDIR"] = old
-        started = any(Path(tmp, "ray").glob("session_*"))
-        shutil.rmtree(tmp, ignore_errors=True)
-    if started:
-        pytest.fail(f"{request.node.path.name} starts Ray: add it to RAY_FILES in tests/conftest.py", pytrace=False)
+    # short (/tmp where there is one): the sessions' socket paths live under it
+    config._ray_tmpdir = tempfile.mkdtemp(prefix="ray-", dir="/tmp" if os.path.isdir("/tmp") else None)  # type: ignore[attr-defined]
+    os.environ["RAY_TMPDIR"] = config._ray_tmpdir  # type: ignore[attr-defined]
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    import shutil
+
+    if getattr(config, "_ray_tmpdir", None):
+        shutil.rmtree(config._ray_tmpdir, ignore_errors=True)
+
+
+def _ray_sessions(item: pytest.Item) -> set[str]:
+    return {p.name for p in Path(item.config._ray_tmpdir, "ray").glob("session_*")}  # type: ignore[attr-defined]
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_runtest_setup(item: pytest.Item) -> None:
+    item.stash[_SESSIONS] = _ray_sessions(item)  # before any fixture of the test (a module's included) is set up
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo):
+    """A test outside ``RAY_FILES`` during whose setup, call or teardown a Ray session appeared fails, saying so."""
+    outcome = yield
+    report = outcome.get_result()
+    if call.when != "teardown" or item.path.name in RAY_FILES or _SESSIONS not in item.stash:
+        return
+    if _ray_sessions(item) - item.stash[_SESSIONS] and not report.failed:
+        report.outcome = "failed"
+        report.longrepr = f"{item.path.name} {RAY_STARTED}"
