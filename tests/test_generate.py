@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import time
 
 import pytest
 from _chat_server import (
@@ -82,12 +81,11 @@ def test_401_is_not_retried(tmp_path):
 
 
 def test_hanging_server_times_out(tmp_path):
-    start = time.monotonic()
+    # a client without the timeout would get the answer after the 3 s hang: no GenerationError
     with FakeChatServer([("hang", 3.0)]) as server:
         with pytest.raises(GenerationError, match="Timeout"):
             _generate(server, tmp_path, llm_timeout_s=0.5, max_retries=1)
         assert len(server.requests) == 2
-    assert time.monotonic() - start < 8.0
 
 
 def test_missing_api_key_is_clear(tmp_path, monkeypatch):

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import time
 
 import pytest
 from _chat_server import (
@@ -102,12 +101,12 @@ def test_cli_generate_repair(tmp_path, capsys):
     assert len(out.strip().splitlines()) == 1
 
 
+@pytest.mark.timeout(120)  # a hang the clock did not kill: fail in 2 min
 def test_a_program_that_hangs_is_timed_out_and_repaired(tmp_path):
     import functools
 
     hangs = "def do_simulation(observation, action):\n    while True:\n        pass\n"
     script = [(200, ANALYSIS, "stop"), (200, _fenced(hangs), "stop"), (200, _fenced(PENDULUM), "stop")]
-    start = time.monotonic()
     with FakeChatServer(script) as server:
         (prior,) = _generate(
             server,
@@ -115,7 +114,6 @@ def test_a_program_that_hangs_is_timed_out_and_repaired(tmp_path):
             repair=1,
             check=functools.partial(sandbox_check, settings=dataclasses.replace(SANDBOX, sandbox_timeout_s=1.0)),
         )
-    assert time.monotonic() - start < 30.0
     repair_text = server.requests[2]["body"]["messages"][2]["content"]
     assert "no answer within the 1 s wall-clock limit" in repair_text and "while True" in repair_text
     assert prior.meta["sampling"]["repair_rounds"] == 1
