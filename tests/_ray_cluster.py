@@ -70,7 +70,7 @@ def _free_range(n: int, avoid: int | None = None) -> int:
     if high - low < 1000:  # ephemeral ports start low here: any range may meet them
         low, high = 30000, 50000
     for _ in range(200):
-        base = secrets.randbelow(max(high - low - n, 1)) + low
+        base = secrets.randbelow(high - low - n) + low
         if avoid is not None and base <= avoid < base + n:
             continue
         try:

@@ -68,6 +68,7 @@ def bucket(s3, monkeypatch):
 pytest_plugins = ["pytester"]  # tests/test_conftest_groups.py runs this file's hooks in a pytest of its own
 RAY_FILES = frozenset({"test_cluster.py", "test_sweep_drivers.py", "test_sweep_ray.py", "test_storage_runs.py"})
 RAY_STARTED = "starts Ray: add it to RAY_FILES in tests/conftest.py"
+_RAY_TMPDIR = pytest.StashKey[str]()  # this process's Ray temp dir
 _SESSIONS = pytest.StashKey[set[str]]()  # the Ray sessions there were before a test
 
 
@@ -84,19 +85,19 @@ def pytest_configure(config: pytest.Config) -> None:
     import tempfile
 
     # short (/tmp where there is one): the sessions' socket paths live under it
-    config._ray_tmpdir = tempfile.mkdtemp(prefix="ray-", dir="/tmp" if os.path.isdir("/tmp") else None)  # type: ignore[attr-defined]
-    os.environ["RAY_TMPDIR"] = config._ray_tmpdir  # type: ignore[attr-defined]
+    config.stash[_RAY_TMPDIR] = tempfile.mkdtemp(prefix="ray-", dir="/tmp" if os.path.isdir("/tmp") else None)
+    os.environ["RAY_TMPDIR"] = config.stash[_RAY_TMPDIR]
 
 
 def pytest_unconfigure(config: pytest.Config) -> None:
     import shutil
 
-    if getattr(config, "_ray_tmpdir", None):
-        shutil.rmtree(config._ray_tmpdir, ignore_errors=True)
+    if _RAY_TMPDIR in config.stash:
+        shutil.rmtree(config.stash[_RAY_TMPDIR], ignore_errors=True)
 
 
 def _ray_sessions(item: pytest.Item) -> set[str]:
-    return {p.name for p in Path(item.config._ray_tmpdir, "ray").glob("session_*")}  # type: ignore[attr-defined]
+    return {p.name for p in Path(item.config.stash[_RAY_TMPDIR], "ray").glob("session_*")}
 
 
 @pytest.hookimpl(tryfirst=True)
